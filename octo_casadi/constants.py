@@ -1,0 +1,11 @@
+"""Physical constants, kept in one place.
+
+Only quantities that are not properties of the arm or of its surroundings live here;
+everything a user may want to vary is a field of a parameter dataclass
+(:mod:`octo_casadi.parameters`).
+"""
+
+from __future__ import annotations
+
+STANDARD_GRAVITY = 9.81
+"""Gravitational acceleration at the Earth's surface [m/s^2] (paper Eq. 2 uses g)."""

@@ -1,0 +1,292 @@
+"""The symbolic arm: forces, constraints and energies as CasADi SX expressions (Y05 Eq. 1).
+
+``build_arm_model(params)`` is the one place where the physics is written. It returns an
+:class:`ArmModel` holding the symbols (free positions q, velocities v, segment
+activations a) and expressions of them: the applied force f = f_m + f_g + f_w on every
+free coordinate, the compartment areas s(q), their Jacobian G, gamma = -(dG/dt) v, the
+muscle lengths and tensions, and the energies. Formulations (DAE, ODE), the optimal
+control module and the export reuse these expressions; none writes physics again.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from ..geometry import ArmGeometry, build_geometry, initial_points
+from ..parameters import ArmParameters
+from .constraints import compartment_areas
+from .drag import compartment_drag
+from .layout import ArmLayout
+from .muscles import (
+    linear_passive_energy,
+    linear_tension,
+    nonlinear_tension,
+    passive_energy,
+)
+
+__all__ = ["ArmModel", "build_arm_model"]
+
+
+@dataclass(frozen=True)
+class ArmModel:
+    """Symbolic arm model. Units: m, s, kg, N, Pa, J.
+
+    Attributes are CasADi SX expressions in (q, v, a) unless noted.
+    """
+
+    params: ArmParameters
+    geometry: ArmGeometry
+    layout: ArmLayout
+    q: ca.SX
+    """Free positions (4n,) [m], ordered as :meth:`ArmLayout.q_names`."""
+    v: ca.SX
+    """Free velocities (4n,) [m/s]."""
+    a: ca.SX
+    """Segment activations (n,) [-]."""
+    mass: np.ndarray
+    """Diagonal of the mass matrix M for the free coordinates (4n,) [kg] (numeric)."""
+    base_points: np.ndarray
+    """Clamped base pair positions (2, 2) [m] (numeric): ventral, dorsal."""
+    q0: np.ndarray
+    """Initial free positions of the pre-reach posture (4n,) [m] (numeric)."""
+    target_area: np.ndarray
+    """Constant compartment areas s_c = s(q0) (n,) [m^2] (numeric)."""
+    force: ca.SX
+    """Applied force f_m + f_g + f_w on the free coordinates (4n,) [N]."""
+    muscle_force: ca.SX
+    gravity_force: ca.SX
+    drag_force: ca.SX
+    drag_per: ca.SX
+    """Perpendicular part of the drag on the free coordinates (4n,) [N]."""
+    drag_tan: ca.SX
+    """Tangential part of the drag (4n,) [N]."""
+    areas: ca.SX
+    """Compartment areas s(q) (n,) [m^2]."""
+    jacobian: ca.SX
+    """G = ds/dq (n x 4n) [m]; the pressure forces are f_c = G^T p (Y05 Eq. 3, App. B)."""
+    gamma: ca.SX
+    """gamma = -(dG/dt) v (n,) [m^2/s^2], so that s'' = G q'' - gamma (App. B)."""
+    muscle_length: ca.SX
+    muscle_velocity: ca.SX
+    muscle_tension: ca.SX
+    """Tension of each muscle (3n+1,) [N], positive when pulling."""
+    muscle_activation: ca.SX
+    """Activation of each muscle (3n+1,) [-]."""
+    kinetic_energy: ca.SX
+    gravity_energy: ca.SX
+    """Potential of weight minus buoyancy, sum of w_k y_k [J]."""
+    elastic_energy: ca.SX
+    """Energy stored in the passive elastic elements of the muscles [J]."""
+
+    @property
+    def n_segments(self) -> int:
+        return self.layout.n_segments
+
+    @property
+    def n_q(self) -> int:
+        return self.layout.n_q
+
+    def points(self, q) -> tuple:
+        """x and y of all points, base included, from free positions q.
+
+        q may be a CasADi column (returns SX columns) or a NumPy array of shape (..., 4n)
+        (returns arrays of shape (..., 2n+2)).
+        """
+        if isinstance(q, np.ndarray):
+            lead = q.shape[:-1]
+            bx = np.broadcast_to(self.base_points[:, 0], lead + (2,))
+            by = np.broadcast_to(self.base_points[:, 1], lead + (2,))
+            return np.concatenate([bx, q[..., 0::2]], axis=-1), np.concatenate([by, q[..., 1::2]], axis=-1)
+        return (
+            ca.vertcat(ca.DM(self.base_points[:, 0]), q[0::2]),
+            ca.vertcat(ca.DM(self.base_points[:, 1]), q[1::2]),
+        )
+
+    def function(self, name: str) -> ca.Function:
+        """A named CasADi Function of the model (see :data:`MODEL_FUNCTIONS`)."""
+        spec = {
+            "forces": (["q", "v", "a"], ["f", "f_muscle", "f_gravity", "f_drag"]),
+            "drag": (["q", "v"], ["f_drag_per", "f_drag_tan"]),
+            "areas": (["q"], ["s"]),
+            "constraint_jacobian": (["q"], ["G"]),
+            "gamma": (["q", "v"], ["gamma"]),
+            "muscles": (["q", "v", "a"], ["length", "velocity", "tension", "activation"]),
+            "energy": (["q", "v"], ["kinetic", "gravity", "elastic"]),
+        }
+        if name not in spec:
+            raise ValueError(f"model function {name!r} is unknown: use one of {', '.join(spec)}")
+        inputs, outputs = spec[name]
+        sym = {"q": self.q, "v": self.v, "a": self.a}
+        expr = {
+            "f": self.force,
+            "f_muscle": self.muscle_force,
+            "f_gravity": self.gravity_force,
+            "f_drag": self.drag_force,
+            "f_drag_per": self.drag_per,
+            "f_drag_tan": self.drag_tan,
+            "s": self.areas,
+            "G": self.jacobian,
+            "gamma": self.gamma,
+            "length": self.muscle_length,
+            "velocity": self.muscle_velocity,
+            "tension": self.muscle_tension,
+            "activation": self.muscle_activation,
+            "kinetic": self.kinetic_energy,
+            "gravity": self.gravity_energy,
+            "elastic": self.elastic_energy,
+        }
+        return ca.Function(name, [sym[i] for i in inputs], [expr[o] for o in outputs], inputs, outputs)
+
+
+def _free(points_x, points_y) -> ca.SX:
+    """Interleave per-point x and y components and drop the clamped base pair."""
+    return ca.vec(ca.horzcat(points_x, points_y).T)[4:]
+
+
+def _muscle_scale(params: ArmParameters, layout: ArmLayout) -> np.ndarray:
+    """Strength multiplier of each muscle's cross-section from the group ratios (Y05 Fig. 10)."""
+    m = params.muscle
+    scale = np.ones(layout.n_muscles)
+    scale[layout.longitudinal] *= np.sqrt(m.longitudinal_to_transverse)
+    scale[layout.transverse] /= np.sqrt(m.longitudinal_to_transverse)
+    scale[layout.dorsal] *= np.sqrt(m.dorsal_to_ventral)
+    scale[layout.ventral] /= np.sqrt(m.dorsal_to_ventral)
+    return scale
+
+
+def build_arm_model(params: ArmParameters | None = None) -> ArmModel:
+    """Build the symbolic arm model for a parameter set (Y05 'The model in detail')."""
+    params = params or ArmParameters()
+    geometry = build_geometry(params)
+    layout = ArmLayout(geometry.n_segments)
+    n, nq = layout.n_segments, layout.n_q
+
+    points0 = initial_points(geometry, params.initial_shape)
+    base_points = points0[:2].copy()
+    q0 = points0[2:].reshape(-1)
+
+    q = ca.SX.sym("q", nq)
+    v = ca.SX.sym("v", nq)
+    a = ca.SX.sym("a", n)
+
+    x = ca.vertcat(ca.DM(base_points[:, 0]), q[0::2])  # all points, base pair first
+    y = ca.vertcat(ca.DM(base_points[:, 1]), q[1::2])
+    vx = ca.vertcat(ca.DM.zeros(2), v[0::2])
+    vy = ca.vertcat(ca.DM.zeros(2), v[1::2])
+
+    # --- muscles (Y05 Eqs. 10-11) ---
+    ends = layout.muscle_endpoints
+    ia, ib = ends[:, 0].tolist(), ends[:, 1].tolist()
+    dx, dy = x[ib] - x[ia], y[ib] - y[ia]
+    length = ca.sqrt(dx * dx + dy * dy)
+    velocity = (dx * (vx[ib] - vx[ia]) + dy * (vy[ib] - vy[ia])) / length
+    relaxed = np.concatenate([geometry.segment_length, geometry.segment_length, geometry.width])
+    optimal = relaxed / params.muscle.relaxed_length_ratio
+    area = _muscle_scale(params, layout) * np.concatenate(
+        [geometry.longitudinal_area, geometry.longitudinal_area, geometry.transverse_area]
+    )
+    muscle_a = ca.mtimes(ca.DM(layout.activation_map), a)
+    if params.muscle.model == "nonlinear":
+        p_nl = params.muscle.nonlinear
+        tension = nonlinear_tension(length, velocity, muscle_a, ca.DM(area), ca.DM(relaxed), ca.DM(optimal), p_nl)
+        elastic = ca.sum1(ca.DM(area * p_nl.max_stress * optimal) * passive_energy(length / ca.DM(optimal), p_nl))
+    else:
+        p_l = params.muscle.linear
+        tension = linear_tension(length, velocity, muscle_a, ca.DM(area), ca.DM(relaxed), ca.DM(optimal), p_l)
+        elastic = ca.sum1(linear_passive_energy(length, ca.DM(area), ca.DM(relaxed), ca.DM(optimal), p_l))
+    incidence = np.zeros((layout.n_muscles, layout.n_points))
+    incidence[np.arange(layout.n_muscles), ends[:, 0]] = 1.0
+    incidence[np.arange(layout.n_muscles), ends[:, 1]] = -1.0
+    B = ca.sparsify(ca.DM(incidence))
+    fx_m = ca.mtimes(B.T, tension * dx / length)
+    fy_m = ca.mtimes(B.T, tension * dy / length)
+
+    # --- gravity and buoyancy (Y05 Eq. 2), along -y ---
+    fx_g = ca.DM.zeros(layout.n_points)
+    fy_g = ca.DM(-geometry.point_weight)
+
+    # --- drag (Y05 Eqs. 6-7) ---
+    corners = layout.compartment_corners
+    cx = 0.5 * (x[0::2] + x[1::2])  # centre-line nodes (midpoints of the mass pairs)
+    cy = 0.5 * (y[0::2] + y[1::2])
+    ax, ay = cx[1:] - cx[:-1], cy[1:] - cy[:-1]
+    axis_len = ca.sqrt(ax * ax + ay * ay)
+    tx, ty = ax / axis_len, ay / axis_len
+    width_now = length[layout.transverse]
+    radius = 0.25 * (width_now[:-1] + width_now[1:])
+    drag = params.drag
+    share = np.zeros((layout.n_points, n))
+    for k in range(4):
+        share[corners[:, k], np.arange(n)] = 0.25
+    S = ca.sparsify(ca.DM(share))
+    if drag.model == "off":
+        zero = ca.SX.zeros(layout.n_points)
+        per_x = per_y = tan_x = tan_y = zero
+    elif drag.sharing == "compartment":
+        mvx = ca.mtimes(S.T, vx)  # mean velocity of the four corners
+        mvy = ca.mtimes(S.T, vy)
+        d = compartment_drag(mvx, mvy, tx, ty, radius, axis_len, drag, params.environment)
+        per_x, per_y = ca.mtimes(S, d.per_x), ca.mtimes(S, d.per_y)
+        tan_x, tan_y = ca.mtimes(S, d.tan_x), ca.mtimes(S, d.tan_y)
+    else:  # each corner: a quarter compartment moving at its own velocity
+        per_x = per_y = tan_x = tan_y = ca.SX.zeros(layout.n_points)
+        for k in range(4):
+            idx = corners[:, k].tolist()
+            d = compartment_drag(vx[idx], vy[idx], tx, ty, radius, axis_len, drag, params.environment)
+            pick = np.zeros((layout.n_points, n))
+            pick[corners[:, k], np.arange(n)] = 0.25
+            P = ca.sparsify(ca.DM(pick))
+            per_x += ca.mtimes(P, d.per_x)
+            per_y += ca.mtimes(P, d.per_y)
+            tan_x += ca.mtimes(P, d.tan_x)
+            tan_y += ca.mtimes(P, d.tan_y)
+
+    f_muscle = _free(fx_m, fy_m)
+    f_gravity = _free(ca.SX(fx_g), ca.SX(fy_g))
+    f_per = _free(per_x, per_y)
+    f_tan = _free(tan_x, tan_y)
+    f_drag = f_per + f_tan
+    force = f_muscle + f_gravity + f_drag
+
+    # --- constant-area constraints (Y05 App. A-B) ---
+    areas = compartment_areas(x, y, corners)
+    G = ca.jacobian(areas, q)
+    gamma = -ca.mtimes(ca.jacobian(ca.mtimes(G, v), q), v)
+    area_fn = ca.Function("areas", [q], [areas])
+    target = np.asarray(area_fn(q0)).ravel()
+
+    mass = np.asarray(geometry.point_mass[2:]).repeat(2)
+    kinetic = 0.5 * ca.sum1(ca.DM(mass) * v * v)
+    gravity_energy = ca.dot(ca.DM(geometry.point_weight), y)
+
+    return ArmModel(
+        params=params,
+        geometry=geometry,
+        layout=layout,
+        q=q,
+        v=v,
+        a=a,
+        mass=mass,
+        base_points=base_points,
+        q0=q0,
+        target_area=target,
+        force=force,
+        muscle_force=f_muscle,
+        gravity_force=f_gravity,
+        drag_force=f_drag,
+        drag_per=f_per,
+        drag_tan=f_tan,
+        areas=areas,
+        jacobian=G,
+        gamma=gamma,
+        muscle_length=length,
+        muscle_velocity=velocity,
+        muscle_tension=tension,
+        muscle_activation=muscle_a,
+        kinetic_energy=kinetic,
+        gravity_energy=gravity_energy,
+        elastic_energy=elastic,
+    )

@@ -1,0 +1,514 @@
+"""Parameters of the arm model, with units and provenance.
+
+Every quantity of the model is a field of a frozen dataclass below. Each field carries
+its unit, its source (paper equation or section, or "our choice" with the reason) and
+its allowed range in ``dataclasses.field(metadata=...)``; values are validated when the
+object is built, so a bad value fails where it enters, with a message that names the
+parameter, the value and what is allowed.
+
+Source abbreviations: "Y05" is Yekutieli et al., J Neurophysiol 94:1443-1458 (2005),
+part I of the paper this package implements.
+
+The default :class:`ArmParameters` is the paper's standard arm.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import numbers
+from dataclasses import dataclass, field
+from typing import Any, Literal, TypeVar
+
+from .constants import STANDARD_GRAVITY
+
+__all__ = [
+    "ArmParameters",
+    "ConstraintParameters",
+    "DragParameters",
+    "EnvironmentParameters",
+    "GeometryParameters",
+    "InitialShapeParameters",
+    "LinearMuscleParameters",
+    "MuscleParameters",
+    "NonlinearMuscleParameters",
+    "ParameterError",
+    "SolverOptions",
+    "WaveParameters",
+    "describe_parameters",
+    "parameters_from_dict",
+]
+
+
+class ParameterError(ValueError):
+    """A parameter has a value outside its allowed range or of the wrong type."""
+
+
+def param(
+    default: Any,
+    unit: str,
+    source: str,
+    *,
+    low: float | None = None,
+    high: float | None = None,
+    low_open: bool = False,
+    high_open: bool = False,
+    choices: tuple[Any, ...] | None = None,
+    integer: bool = False,
+    optional: bool = False,
+) -> Any:
+    """A dataclass field with unit, source and allowed range recorded in its metadata."""
+    meta = {
+        "unit": unit,
+        "source": source,
+        "low": low,
+        "high": high,
+        "low_open": low_open,
+        "high_open": high_open,
+        "choices": choices,
+        "integer": integer,
+        "optional": optional,
+    }
+    return field(default=default, metadata=meta)
+
+
+def _allowed(meta: dict[str, Any]) -> str:
+    if meta["choices"] is not None:
+        return "one of " + ", ".join(repr(c) for c in meta["choices"])
+    lo, hi = meta["low"], meta["high"]
+    kind = "an integer" if meta["integer"] else "a number"
+    parts = []
+    if lo is not None:
+        parts.append(("> " if meta["low_open"] else ">= ") + f"{lo:g}")
+    if hi is not None:
+        parts.append(("< " if meta["high_open"] else "<= ") + f"{hi:g}")
+    text = kind + (" " + " and ".join(parts) if parts else "")
+    if meta["optional"]:
+        text += " (or None)"
+    return text
+
+
+def _check_field(owner: str, name: str, value: Any, meta: dict[str, Any]) -> Any:
+    """Validate one field and return its normalised value."""
+    label = f"{owner}.{name}"
+    unit = f" {meta['unit']}" if meta["unit"] not in ("", "-", "1") else ""
+    if value is None and meta["optional"]:
+        return None
+    if meta["choices"] is not None:
+        if value not in meta["choices"]:
+            raise ParameterError(f"{label} = {value!r} is not allowed: use {_allowed(meta)}")
+        return value
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ParameterError(f"{label} = {value!r} is not a number: use {_allowed(meta)}")
+    if meta["integer"]:
+        if float(value) != int(value):
+            raise ParameterError(f"{label} = {value!r} is not an integer: use {_allowed(meta)}")
+        value = int(value)
+    else:
+        value = float(value)
+    if not math.isfinite(value):
+        raise ParameterError(f"{label} = {value!r} is not finite: use {_allowed(meta)}")
+    lo, hi = meta["low"], meta["high"]
+    bad = (
+        (lo is not None and (value < lo or (meta["low_open"] and value == lo)))
+        or (hi is not None and (value > hi or (meta["high_open"] and value == hi)))
+    )
+    if bad:
+        raise ParameterError(f"{label} = {value:g}{unit} is out of range: use {_allowed(meta)}{unit}")
+    return value
+
+
+class _Validated:
+    """Mixin: validate and normalise every field from its metadata after construction."""
+
+    def __post_init__(self) -> None:
+        owner = type(self).__name__
+        for f in dataclasses.fields(self):  # type: ignore[arg-type]
+            if "unit" not in f.metadata:
+                continue
+            value = _check_field(owner, f.name, getattr(self, f.name), dict(f.metadata))
+            object.__setattr__(self, f.name, value)
+        self._check_relations()
+
+    def _check_relations(self) -> None:
+        """Checks that involve more than one field (overridden where needed)."""
+
+    def replace(self, **changes: Any):
+        """A copy with some fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)  # type: ignore[type-var]
+
+
+@dataclass(frozen=True)
+class GeometryParameters(_Validated):
+    """Dimensions and density of the relaxed, straight arm (Y05, 'Arm properties')."""
+
+    length: float = param(0.240, "m", "Y05 Arm properties: 240 mm", low=0.0, low_open=True)
+    base_width: float = param(0.015, "m", "Y05 Arm properties: 15 mm", low=0.0, low_open=True)
+    tip_width: float = param(0.001, "m", "Y05 Arm properties: 1 mm", low=0.0, low_open=True)
+    n_segments: int = param(20, "-", "Y05 model assumption 2: 20 segments", low=2, high=400, integer=True)
+    arm_density: float = param(1042.0, "kg/m^3", "Y05 Eq. 2: 1,042 kg/m^3", low=0.0, low_open=True)
+    transverse_end_fraction: float = param(
+        0.5,
+        "-",
+        "our choice: a transverse muscle represents the fibres of the half compartments on "
+        "either side of its mass pair, so the first and last (one neighbour only) get half "
+        "the cross-section A = l_r d of Y05; this conserves muscle volume and makes a "
+        "uniform pressure balance a uniformly tensed straight arm. 1.0 is Y05 read literally.",
+        low=0.0,
+        high=1.0,
+        low_open=True,
+    )
+
+    def _check_relations(self) -> None:
+        if self.tip_width > self.base_width:
+            raise ParameterError(
+                f"GeometryParameters.tip_width = {self.tip_width:g} m is out of range: "
+                f"use a value <= base_width = {self.base_width:g} m (the arm tapers to its tip)"
+            )
+        if self.base_width >= self.length:
+            raise ParameterError(
+                f"GeometryParameters.base_width = {self.base_width:g} m is out of range: "
+                f"use a value < length = {self.length:g} m"
+            )
+
+
+@dataclass(frozen=True)
+class EnvironmentParameters(_Validated):
+    """The water around the arm and gravity."""
+
+    water_density: float = param(1022.0, "kg/m^3", "Y05 Eq. 2: seawater, 1,022 kg/m^3", low=0.0)
+    gravity: float = param(
+        STANDARD_GRAVITY, "m/s^2", "Y05 Eq. 2; 0 switches gravity and buoyancy off", low=0.0
+    )
+    kinematic_viscosity: float = param(
+        1.0e-6, "m^2/s", "Y05 drag experiment: nu = 1e-6 m^2/s", low=0.0, low_open=True
+    )
+
+
+@dataclass(frozen=True)
+class NonlinearMuscleParameters(_Validated):
+    """Hill-type muscle of Y05 Eq. 10: f = A sigma_max [a F_a(l/l0) F_v(v/vmax) + F_p(l/l0)].
+
+    F_a and F_p are fits to unpublished data in Y05 (Fig. 4A); the shapes chosen here are
+    documented in ``docs/model.md`` and in :mod:`octo_casadi.model.muscles`.
+    """
+
+    max_stress: float = param(8.0e4, "N/m^2", "Y05 'Values of F_a, F_p': 8.0e4 N/m^2", low=0.0)
+    max_shortening_velocity: float = param(
+        10.0, "l0/s", "Y05: vmax = 10 muscle lengths per second (Zajac 1989)", low=0.0, low_open=True
+    )
+    active_zero_length: float = param(
+        0.4,
+        "l0",
+        "Y05 linear-model fit: active and passive force both vanish at 0.4 l0; our F_a is a "
+        "smooth quartic bump, zero with zero slope at 1 -/+ (1 - this value)",
+        low=0.0,
+        high=1.0,
+        low_open=True,
+        high_open=True,
+    )
+    passive_slack_length: float = param(
+        0.8,
+        "l0",
+        "Y05 footnote 6: an inactive muscle resists pulling only beyond its relaxed length "
+        "(0.8 l0); F_p is exactly zero below it",
+        low=0.0,
+        high=2.0,
+        low_open=True,
+    )
+    passive_unit_length: float = param(
+        1.5,
+        "l0",
+        "our choice: F_p reaches the peak active force at 1.5 l0, the shape of Y05 Fig. 4A "
+        "and of Zajac (1989); F_p(1.0) = 0.023, F_p(1.1) = 0.079",
+        low=0.0,
+        low_open=True,
+    )
+    passive_exponent: float = param(
+        3.0,
+        "-",
+        "our choice: F_p = ((l/l0 - slack)_+ / (unit - slack))^3 is C2 at the slack length; "
+        "a curve with a kink there stops the trajectory converging as tolerances tighten",
+        low=2.0,
+        high=8.0,
+    )
+    passive_damping: float = param(
+        9.0,
+        "N s/m^2",
+        "our choice: a parallel viscous element of the linear model's alpha0 = 9 N s/m^2 "
+        "(Y05 Eq. 11), force alpha0 A / l_r dl/dt. Eq. 10 damps only active muscle (through "
+        "F_v), so without it the unactivated distal arm flails undamped and its motion is "
+        "not reproducible between tolerances (IDAS and CVODES differ by 0.4% of the arm "
+        "length); 0 gives Eq. 10 exactly",
+        low=0.0,
+    )
+    force_velocity_smoothing: float = param(
+        0.0,
+        "vmax",
+        "our choice: 0 is Y05's piecewise-linear F_v exactly; > 0 rounds its two corners "
+        "with a softplus of this width (in units of v/vmax)",
+        low=0.0,
+        high=0.2,
+    )
+
+    def _check_relations(self) -> None:
+        if self.passive_unit_length <= self.passive_slack_length:
+            raise ParameterError(
+                "NonlinearMuscleParameters.passive_unit_length = "
+                f"{self.passive_unit_length:g} l0 is out of range: use a value > "
+                f"passive_slack_length = {self.passive_slack_length:g} l0"
+            )
+
+
+@dataclass(frozen=True)
+class LinearMuscleParameters(_Validated):
+    """Damped linear spring of Y05 Eq. 11: f = (k0 + kmax a)(l - l_rest) + alpha dl/dt.
+
+    k0, kmax and alpha are stiffness (stress per strain) times the relaxed cross-section
+    over the relaxed length, with the longitudinal/transverse scalings of Y05.
+    """
+
+    passive_stiffness: float = param(2000.0, "N/m^2", "Y05 linear model: T_passive = 2,000 N/m^2", low=0.0)
+    active_stiffness: float = param(1.32e5, "N/m^2", "Y05 linear model: T_active = 1.32e5 N/m^2", low=0.0)
+    damping: float = param(9.0, "N s/m^2", "Y05 linear model: alpha0 = 9 N s/m^2", low=0.0)
+    rest_length_ratio: float = param(
+        0.4, "l0", "Y05 linear model: l_rest = 0.4 l0", low=0.0, high=1.0, low_open=True
+    )
+
+
+@dataclass(frozen=True)
+class MuscleParameters(_Validated):
+    """Which muscle model is used, and how strong the muscle groups are relative to each other."""
+
+    model: Literal["nonlinear", "linear"] = param(
+        "nonlinear", "-", "Y05 uses both; most results with the nonlinear one", choices=("nonlinear", "linear")
+    )
+    relaxed_length_ratio: float = param(
+        0.8,
+        "l0",
+        "Y05: relaxed length = 0.8 l0 (Matzner & Hochner); defines l0 = l_relaxed / 0.8 for "
+        "both muscle models",
+        low=0.0,
+        high=1.0,
+        low_open=True,
+    )
+    nonlinear: NonlinearMuscleParameters = field(default_factory=NonlinearMuscleParameters)
+    linear: LinearMuscleParameters = field(default_factory=LinearMuscleParameters)
+    longitudinal_to_transverse: float = param(
+        1.0,
+        "-",
+        "Y05 Fig. 10A varies it 0.5-2; applied as sqrt(r) on longitudinal and 1/sqrt(r) on "
+        "transverse cross-sections (our choice: the ratio changes, the geometric mean does not)",
+        low=0.0,
+        low_open=True,
+    )
+    dorsal_to_ventral: float = param(
+        1.0,
+        "-",
+        "Y05 Fig. 10B varies it 0.5-2; applied as sqrt(r) on dorsal and 1/sqrt(r) on ventral "
+        "longitudinal cross-sections (our choice, as above)",
+        low=0.0,
+        low_open=True,
+    )
+
+
+@dataclass(frozen=True)
+class DragParameters(_Validated):
+    """Water drag on each compartment, Y05 Eqs. 6-7."""
+
+    model: Literal["constant", "reynolds", "off"] = param(
+        "constant",
+        "-",
+        "Y05 uses the measured constant coefficients; 'reynolds' uses the Jordan (1992) "
+        "curves c_per = 1 + 10 Re^-2/3, c_tan = 0.64 Re^-1/2 that Y05 quotes",
+        choices=("constant", "reynolds", "off"),
+    )
+    c_per: float = param(1.013, "-", "Y05 drag experiment: 1.013 +/- 0.055", low=0.0)
+    c_tan: float = param(0.0256, "-", "Y05 drag experiment: 0.0256 +/- 0.0017", low=0.0)
+    sharing: Literal["compartment", "corner"] = param(
+        "corner",
+        "-",
+        "our choice: 'compartment' computes each compartment's drag from the mean velocity of "
+        "its 4 masses and gives each a quarter (Y05: drag per segment, then decomposed); "
+        "'corner' gives each mass the drag of a quarter compartment at its own velocity",
+        choices=("compartment", "corner"),
+    )
+    reynolds_velocity_floor: float = param(
+        1.0e-4,
+        "m/s",
+        "our choice: the Reynolds number uses sqrt(v^2 + floor^2) so that Re^-k stays finite "
+        "and differentiable at rest; far below arm speeds of 0.2-0.6 m/s",
+        low=0.0,
+        low_open=True,
+    )
+
+
+@dataclass(frozen=True)
+class ConstraintParameters(_Validated):
+    """Drift control of the index-reduced constant-area constraints (Baumgarte 1972).
+
+    The constraint c(q) = s(q) - s_c is imposed as c'' + velocity_gain c' + position_gain c = 0.
+    The defaults are a critically damped correction with a time constant of 20 ms, short
+    against the 1 s reach and long against the integrator's steps.
+    """
+
+    velocity_gain: float = param(1000.0, "1/s", "our choice: 2 omega with omega = 500 1/s", low=0.0)
+    position_gain: float = param(2.5e5, "1/s^2", "our choice: omega^2 with omega = 500 1/s", low=0.0)
+
+
+@dataclass(frozen=True)
+class InitialShapeParameters(_Validated):
+    """The pre-reach posture: curled dorsally near the base, ventral surface up, at rest.
+
+    The centre line keeps its relaxed arc length; its tangent turns by ``curl_angle`` with a
+    Gaussian curvature profile centred at ``bend_position`` (our choice: Y05 describes the
+    posture, 'curled dorsally near the animal's body with its ventral surface up', not a
+    formula). A negative ``curl_angle`` curls the arm ventrally (the mirror image).
+    """
+
+    curl_angle: float = param(
+        math.pi,
+        "rad",
+        "our choice: a half turn, so the distal arm points back with its ventral side up",
+        low=-2.0 * math.pi,
+        high=2.0 * math.pi,
+    )
+    bend_position: float = param(
+        0.2, "arm length", "our choice: the bend sits near the base (Y05 Fig. 6)", low=0.0, high=1.0
+    )
+    bend_width: float = param(
+        0.1, "arm length", "our choice: standard deviation of the curvature profile", low=0.0, low_open=True
+    )
+    base_angle: float = param(
+        0.0, "rad", "our choice: the arm leaves the clamped base along +x, gravity along -y", low=-math.pi, high=math.pi
+    )
+
+
+@dataclass(frozen=True)
+class ArmParameters(_Validated):
+    """Everything that defines the arm model (not the command, not the solver)."""
+
+    geometry: GeometryParameters = field(default_factory=GeometryParameters)
+    environment: EnvironmentParameters = field(default_factory=EnvironmentParameters)
+    muscle: MuscleParameters = field(default_factory=MuscleParameters)
+    drag: DragParameters = field(default_factory=DragParameters)
+    constraint: ConstraintParameters = field(default_factory=ConstraintParameters)
+    initial_shape: InitialShapeParameters = field(default_factory=InitialShapeParameters)
+
+    @property
+    def n_segments(self) -> int:
+        return self.geometry.n_segments
+
+
+@dataclass(frozen=True)
+class WaveParameters(_Validated):
+    """The travelling activation command, Y05 Eqs. 12-13 and footnote 7.
+
+    a(t, i) = ac_a / 2 (1 + tanh(beta (xi(t) - i + i0))) for segment i = 1..n (1 proximal),
+    where xi(t) is the front's position in segments: t / tau with tau = ac_t / n for the
+    constant-velocity front, n * (10 u^3 - 15 u^4 + 6 u^5), u = min(t / ac_t, 1), for the
+    bell-shaped (minimum-jerk) front.
+    """
+
+    ac_a: float = param(0.625, "-", "Y05 Fig. 8C: ac_a = 0.625", low=0.0, high=1.0)
+    ac_t: float = param(1.0, "s", "Y05 Fig. 7: 1.0 s travelling time", low=0.0, low_open=True)
+    profile: Literal["constant", "bell"] = param(
+        "constant", "-", "Y05 Fig. 5C: constant or bell-shaped front velocity", choices=("constant", "bell")
+    )
+    beta: float = param(
+        1.0,
+        "1/segment",
+        "our choice (Y05 gives no value): the front rises from 12% to 88% over 2 segments",
+        low=0.0,
+        low_open=True,
+    )
+    i0: float = param(1.0, "segments", "Y05 Eq. 12: i0 = 1", low=-1000.0, high=1000.0)
+    termination_position: float | None = param(
+        None,
+        "arm length",
+        "Y05 Fig. 8F: where a terminated wave's amplitude reaches zero; None: no termination",
+        low=0.0,
+        high=1.0,
+        optional=True,
+    )
+    termination_length: float = param(
+        0.4, "arm length", "Y05 Fig. 8F: amplitude falls to zero over about 0.4 of the arm", low=0.0, high=1.0, low_open=True
+    )
+
+
+@dataclass(frozen=True)
+class SolverOptions(_Validated):
+    """How the model is integrated."""
+
+    solver: Literal["idas", "cvodes"] = param(
+        "idas",
+        "-",
+        "IDAS integrates the index-1 DAE with the pressures as algebraic states; CVODES the "
+        "ODE with the pressures eliminated",
+        choices=("idas", "cvodes"),
+    )
+    duration: float = param(1.5, "s", "our choice: the standard reach is over by 1.5 s", low=0.0, low_open=True)
+    output_step: float = param(0.01, "s", "our choice: 100 frames per second", low=0.0, low_open=True)
+    rtol: float = param(1.0e-6, "-", "our choice", low=1.0e-14, high=1.0e-1)
+    atol: float = param(
+        1.0e-8, "m, m/s", "our choice: absolute tolerance on positions and velocities", low=1.0e-16, high=1.0e-1
+    )
+    max_num_steps: int = param(100000, "-", "our choice", low=1, integer=True)
+    max_order: int = param(5, "-", "BDF order limit of SUNDIALS", low=1, high=5, integer=True)
+
+    def _check_relations(self) -> None:
+        if self.output_step > self.duration:
+            raise ParameterError(
+                f"SolverOptions.output_step = {self.output_step:g} s is out of range: use a "
+                f"value <= duration = {self.duration:g} s"
+            )
+
+
+_T = TypeVar("_T")
+
+
+def parameters_from_dict(cls: type[_T], data: dict[str, Any] | None, where: str = "") -> _T:
+    """Build a (nested) parameter dataclass from a plain dict, rejecting unknown keys.
+
+    Parameters
+    ----------
+    cls : the dataclass type, e.g. :class:`ArmParameters`.
+    data : mapping of field names to values; nested dataclasses take nested mappings.
+    where : prefix used in error messages (e.g. the config file section).
+    """
+    data = dict(data or {})
+    fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    prefix = where or cls.__name__
+    unknown = sorted(set(data) - set(fields))
+    if unknown:
+        raise ParameterError(
+            f"{prefix}: unknown parameter(s) {', '.join(unknown)}; allowed: {', '.join(sorted(fields))}"
+        )
+    kwargs: dict[str, Any] = {}
+    for name, value in data.items():
+        ftype = fields[name].default_factory  # nested dataclasses use default_factory
+        if dataclasses.is_dataclass(ftype):
+            if not isinstance(value, dict):
+                raise ParameterError(f"{prefix}.{name} must be a table of parameters, got {value!r}")
+            kwargs[name] = parameters_from_dict(ftype, value, f"{prefix}.{name}")  # type: ignore[arg-type]
+        else:
+            kwargs[name] = value
+    try:
+        return cls(**kwargs)
+    except TypeError as exc:  # wrong kind of value for a nested field
+        raise ParameterError(f"{prefix}: {exc}") from None
+
+
+def describe_parameters(obj: Any, prefix: str = "") -> list[dict[str, Any]]:
+    """Flatten a parameter dataclass into rows (name, value, unit, source) for tables and cards."""
+    rows: list[dict[str, Any]] = []
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        name = f"{prefix}{f.name}"
+        if dataclasses.is_dataclass(value):
+            rows.extend(describe_parameters(value, name + "."))
+        else:
+            rows.append(
+                {"name": name, "value": value, "unit": f.metadata.get("unit", ""), "source": f.metadata.get("source", "")}
+            )
+    return rows

@@ -1,0 +1,312 @@
+"""Forward simulation: formulation + solver options -> casadi.integrator -> Trajectory.
+
+:class:`Simulator` builds the model's formulation and the CasADi integrator once (IDAS
+for the DAE with the pressures as algebraic states, CVODES for the ODE with the
+pressures eliminated) and runs it for any value of the command's parameters; the
+function :func:`simulate` is the one-call convenience.
+
+A solver failure does not raise by default: the returned trajectory holds everything
+computed up to the failure, its status is 'failed' and its message says when, why and
+what to try (``raise_on_failure=True`` raises :class:`SimulationError`, which carries the
+partial trajectory).
+"""
+
+from __future__ import annotations
+
+import re
+import time
+from dataclasses import asdict
+from importlib import metadata as importlib_metadata
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from .formulation import Formulation, build_formulation, consistent_state
+from .model.activation import Activation, TravellingWave, activation_from_metadata
+from .model.arm import ArmModel, build_arm_model
+from .parameters import ArmParameters, SolverOptions, parameters_from_dict
+from .trajectory import Trajectory
+
+__all__ = ["SimulationError", "Simulator", "rerun", "simulate"]
+
+_STAT_KEYS = {
+    "nsteps": "steps",
+    "nfevals": "rhs_evaluations",
+    "n_call_jacF": "jacobian_evaluations",
+    "nlinsetups": "linear_solver_setups",
+    "netfails": "error_test_failures",
+    "nncfails": "convergence_failures",
+    "nniters": "newton_iterations",
+    "hlast": "last_step_size",
+    "qlast": "last_order",
+}
+
+_ADVICE = {
+    "TOO_MUCH_WORK": "raise SolverOptions.max_num_steps, loosen rtol/atol, or try the other solver",
+    "TOO_MUCH_ACC": "loosen rtol/atol: the requested accuracy is below machine precision here",
+    "ERR_FAIL": "loosen rtol/atol, lower ac_a, or try the other solver (repeated error-test failures)",
+    "CONV_FAIL": "lower ac_a, loosen rtol/atol, or try the other solver (the Newton iteration did not converge)",
+    "LSETUP_FAIL": "check the state for an inverted compartment or a muscle of zero length",
+    "LSOLVE_FAIL": "check the state for an inverted compartment or a muscle of zero length",
+    "RHSFUNC_FAIL": "the model returned NaN or Inf: check for an inverted compartment or zero-length muscle",
+    "RES_FAIL": "the model returned NaN or Inf: check for an inverted compartment or zero-length muscle",
+}
+
+
+class SimulationError(RuntimeError):
+    """The integrator failed; ``trajectory`` holds what was computed before the failure."""
+
+    def __init__(self, message: str, trajectory: Trajectory) -> None:
+        super().__init__(message)
+        self.trajectory = trajectory
+
+
+def _package_version() -> str:
+    try:
+        return importlib_metadata.version("octo_casadi")
+    except importlib_metadata.PackageNotFoundError:
+        return "unknown"
+
+
+def _output_times(options: SolverOptions) -> np.ndarray:
+    n = max(1, int(np.ceil(options.duration / options.output_step - 1e-9)))
+    return np.linspace(0.0, options.duration, n + 1)
+
+
+def _integrator_options(options: SolverOptions) -> dict[str, Any]:
+    opts: dict[str, Any] = {
+        "abstol": options.atol,
+        "reltol": options.rtol,
+        "max_num_steps": options.max_num_steps,
+        "max_order": float(options.max_order),
+        "linear_solver": "csparse",
+        "disable_internal_warnings": True,
+    }
+    if options.solver == "idas":
+        opts.update({"calc_ic": True, "suppress_algebraic": True})
+    return opts
+
+
+class Simulator:
+    """A model, a kind of command and solver options, with the integrator built once.
+
+    Parameters
+    ----------
+    params : the arm (ignored if ``model`` is given); default: the paper's arm.
+    activation : the command; its numeric parameters are the default of :meth:`run`.
+    options : solver and output grid.
+    model : a prebuilt :class:`ArmModel` to reuse.
+    """
+
+    def __init__(
+        self,
+        params: ArmParameters | None = None,
+        activation: Activation | None = None,
+        options: SolverOptions | None = None,
+        *,
+        model: ArmModel | None = None,
+    ) -> None:
+        self.model = model or build_arm_model(params)
+        self.activation = activation or TravellingWave()
+        self.options = options or SolverOptions()
+        self.formulation: Formulation = build_formulation(self.model, self.activation, self.options.solver)
+        self.output_times = _output_times(self.options)
+        switches = self.activation.switch_times()
+        switches = switches[(switches > 0.0) & (switches < self.options.duration)]
+        self.grid = np.unique(np.concatenate([self.output_times, switches]))
+        self.output_index = np.searchsorted(self.grid, self.output_times)
+        start = time.perf_counter()
+        self.integrator = ca.integrator(
+            "arm", self.options.solver, self.formulation.dae, 0.0, self.grid[1:], _integrator_options(self.options)
+        )
+        self.build_time = time.perf_counter() - start
+
+    # ------------------------------------------------------------------ helpers
+    def initial_state(self, q: np.ndarray | None = None, v: np.ndarray | None = None) -> np.ndarray:
+        """A consistent initial state x0 = (q, v): the model's posture at rest by default.
+
+        User-given positions and velocities are projected onto the constraints and their
+        derivative (the target areas stay those of the model's initial posture).
+        """
+        m = self.model
+        if q is None and v is None:
+            return np.concatenate([m.q0, np.zeros(m.n_q)])
+        q = m.q0 if q is None else np.asarray(q, dtype=float)
+        v = np.zeros(m.n_q) if v is None else np.asarray(v, dtype=float)
+        for name, arr in (("q", q), ("v", v)):
+            if arr.shape != (m.n_q,):
+                raise ValueError(f"initial {name} has shape {arr.shape}: use ({m.n_q},)")
+        q, v = consistent_state(m, q, v)
+        return np.concatenate([q, v])
+
+    def _controls(self, activation: Activation) -> np.ndarray:
+        return activation.control_values(self.grid[:-1], self.model.n_segments)
+
+    # ---------------------------------------------------------------------- run
+    def run(
+        self,
+        activation: Activation | None = None,
+        x0: np.ndarray | None = None,
+        *,
+        raise_on_failure: bool = False,
+    ) -> Trajectory:
+        """Integrate over the output grid.
+
+        Parameters
+        ----------
+        activation : a command of the same kind and size as the simulator's (its numeric
+            parameters and controls are used); default: the simulator's own.
+        x0 : consistent initial state (see :meth:`initial_state`); default: posture at rest.
+        raise_on_failure : raise :class:`SimulationError` instead of returning a partial run.
+        """
+        activation = activation or self.activation
+        if type(activation) is not type(self.activation) or activation.n_controls != self.activation.n_controls:
+            raise ValueError("Simulator.run: the activation must be of the kind the simulator was built for")
+        x0 = self.initial_state() if x0 is None else np.asarray(x0, dtype=float)
+        theta = activation.parameter_values()
+        controls = self._controls(activation)
+        z0 = np.asarray(self.formulation.pressure(0.0, x0, theta, controls[:, :1] if controls.size else [])).ravel()
+        args: dict[str, Any] = {"x0": x0, "p": theta, "u": controls}
+        if self.formulation.kind == "dae":
+            args["z0"] = z0
+        start = time.perf_counter()
+        try:
+            out = self.integrator(**args)
+            failure = None
+        except RuntimeError as exc:
+            out, failure = None, str(exc)
+        wall = time.perf_counter() - start
+        if failure is None:
+            xs = np.hstack([x0[:, None], np.asarray(out["xf"])])
+            zs = np.hstack([z0[:, None], np.asarray(out["zf"])]) if self.formulation.kind == "dae" else None
+            stats = self._stats(wall)
+            traj = self._trajectory(activation, xs, zs, self.grid, controls, stats, "success", "")
+            return traj
+        return self._recover(activation, x0, theta, controls, failure, wall, raise_on_failure)
+
+    def _stats(self, wall: float) -> dict[str, Any]:
+        raw = self.integrator.stats()
+        stats = {new: raw.get(old) for old, new in _STAT_KEYS.items() if old in raw}
+        stats = {k: (float(v) if isinstance(v, float) else v) for k, v in stats.items()}
+        stats["wall_time"] = wall
+        stats["build_time"] = self.build_time
+        return stats
+
+    def _recover(self, activation, x0, theta, controls, failure, wall, raise_on_failure) -> Trajectory:
+        """Integrate interval by interval up to the failure, keep what succeeded, explain it."""
+        f = self.formulation
+        dae = dict(f.dae)
+        xs = [x0]
+        zs = [np.asarray(f.pressure(0.0, x0, theta, controls[:, :1] if controls.size else [])).ravel()]
+        opts = _integrator_options(self.options)
+        fail_time, flag, step = self.grid[-1], "", float("nan")
+        for k in range(len(self.grid) - 1):
+            t0, t1 = self.grid[k], self.grid[k + 1]
+            step_int = ca.integrator("arm_step", self.options.solver, dae, t0, [t1], opts)
+            args = {"x0": xs[-1], "p": theta, "u": controls[:, k : k + 1] if controls.size else []}
+            if f.kind == "dae":
+                args["z0"] = zs[-1]
+            try:
+                res = step_int(**args)
+            except RuntimeError as exc:
+                fail_time, failure = t0, str(exc)
+                break
+            step = float(step_int.stats().get("hlast", float("nan")))
+            xs.append(np.asarray(res["xf"]).ravel())
+            zs.append(np.asarray(res["zf"]).ravel() if f.kind == "dae" else np.zeros(0))
+        match = re.search(r'returned "?([A-Z_]+)"?', failure)
+        flag = match.group(1) if match else "unknown"
+        advice = next((text for key, text in _ADVICE.items() if key in flag), "loosen rtol/atol or try the other solver")
+        message = (
+            f"{self.options.solver.upper()} failed in the interval from t = {fail_time:.6g} s "
+            f"({flag}); last step size {step:.3g} s. Try: {advice}. "
+            f"The trajectory up to t = {self.grid[len(xs) - 1]:.6g} s is kept."
+        )
+        X = np.stack(xs, axis=1)
+        Z = np.stack(zs, axis=1) if f.kind == "dae" else None
+        stats = {"wall_time": wall, "build_time": self.build_time, "sundials_flag": flag, "failure_time": float(fail_time)}
+        traj = self._trajectory(activation, X, Z, self.grid[: len(xs)], controls, stats, "failed", message)
+        if raise_on_failure:
+            raise SimulationError(message, traj)
+        return traj
+
+    def _trajectory(self, activation, X, Z, grid, controls, stats, status, message) -> Trajectory:
+        m, f = self.model, self.formulation
+        keep = self.output_index[self.output_index < X.shape[1]]
+        X, t = X[:, keep], grid[keep]
+        ctrl = controls[:, np.minimum(keep, max(controls.shape[1] - 1, 0))] if controls.size else np.zeros((0, len(t)))
+        theta = activation.parameter_values()
+        if Z is not None:
+            P = Z[:, keep]
+        else:
+            P = np.asarray(f.pressure.map(len(t))(t, X, np.tile(theta[:, None], (1, len(t))), ctrl))
+        A = np.asarray(f.segment_activation.map(len(t))(t, np.tile(theta[:, None], (1, len(t))), ctrl))
+        q, v = X[: m.n_q].T, X[m.n_q :].T
+        px, py = m.points(q)
+        vx, vy = m.points(v)
+        vx[:, :2] = 0.0
+        vy[:, :2] = 0.0
+        pts = np.stack([px, py], axis=-1)
+        vel = np.stack([vx, vy], axis=-1)
+        meta = {
+            "status": status,
+            "message": message,
+            "stats": stats,
+            "params": asdict(m.params),
+            "activation": activation.metadata(),
+            "solver": asdict(self.options),
+            "initial_state": X[:, 0].tolist() if not np.allclose(X[:, 0], self.initial_state()) else None,
+            "target_area": m.target_area.tolist(),
+            "versions": {"octo_casadi": _package_version(), "casadi": ca.__version__, "numpy": np.__version__},
+        }
+        return Trajectory(
+            t=t,
+            ventral=pts[:, 0::2],
+            dorsal=pts[:, 1::2],
+            ventral_velocity=vel[:, 0::2],
+            dorsal_velocity=vel[:, 1::2],
+            pressure=P.T,
+            activation=A.T,
+            metadata=meta,
+        )
+
+
+def simulate(
+    params: ArmParameters | None = None,
+    activation: Activation | None = None,
+    options: SolverOptions | None = None,
+    *,
+    model: ArmModel | None = None,
+    initial_q: np.ndarray | None = None,
+    initial_v: np.ndarray | None = None,
+    raise_on_failure: bool = False,
+) -> Trajectory:
+    """Simulate the arm once.
+
+    Parameters
+    ----------
+    params : the arm; default: the paper's (:class:`ArmParameters`).
+    activation : the command; default: the standard travelling wave (ac_a 0.625, ac_t 1 s).
+    options : solver, tolerances and output grid; default: IDAS, rtol 1e-6, 1.5 s.
+    model : a prebuilt model to reuse (then ``params`` is ignored).
+    initial_q, initial_v : initial free positions [m] and velocities [m/s] (4n,); they
+        are projected onto the constraints. Default: the model's posture at rest.
+    raise_on_failure : raise :class:`SimulationError` rather than return a partial run.
+    """
+    sim = Simulator(params, activation, options, model=model)
+    x0 = sim.initial_state(initial_q, initial_v) if (initial_q is not None or initial_v is not None) else None
+    return sim.run(x0=x0, raise_on_failure=raise_on_failure)
+
+
+def rerun(trajectory_or_metadata: Trajectory | dict[str, Any], **option_changes: Any) -> Trajectory:
+    """Run again the simulation a trajectory's metadata describes (optionally with changed solver options)."""
+    meta = trajectory_or_metadata.metadata if isinstance(trajectory_or_metadata, Trajectory) else trajectory_or_metadata
+    params = parameters_from_dict(ArmParameters, meta["params"], "params")
+    options = parameters_from_dict(SolverOptions, meta["solver"], "solver")
+    if option_changes:
+        options = options.replace(**option_changes)
+    activation = activation_from_metadata(meta["activation"])
+    sim = Simulator(params, activation, options)
+    x0 = None if meta.get("initial_state") is None else np.asarray(meta["initial_state"])
+    return sim.run(x0=x0)

@@ -1,0 +1,164 @@
+"""The result of a simulation: arrays over time, status, statistics and metadata.
+
+A :class:`Trajectory` saves to and loads from one ``.npz`` file whose arrays are named
+``t``, ``ventral``, ``dorsal``, ``ventral_velocity``, ``dorsal_velocity``, ``pressure``,
+``activation``, and a ``metadata`` entry holding a JSON string with every parameter and
+solver setting needed to rerun it, the status and the solver statistics.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["FORMAT_VERSION", "Trajectory", "TrajectoryFileError", "atomic_write"]
+
+FORMAT_VERSION = 1
+"""Version of the .npz layout; bumped whenever a reader of an older version would misread it."""
+
+ARRAYS = ("t", "ventral", "dorsal", "ventral_velocity", "dorsal_velocity", "pressure", "activation")
+
+
+class TrajectoryFileError(ValueError):
+    """A trajectory file is missing, truncated, foreign or of a newer format."""
+
+
+def atomic_write(path: str | os.PathLike, write) -> Path:
+    """Call ``write(tmp_path)`` on a temporary file beside ``path``, then rename it into place.
+
+    A reader never sees a half-written file, and an existing file is replaced only once
+    the new one is complete.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp" + path.suffix, dir=path.parent)
+    os.close(fd)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Arm motion sampled at output times.
+
+    Attributes
+    ----------
+    t : (T,) output times [s].
+    ventral, dorsal : (T, n+1, 2) positions of the ventral and dorsal masses [m], base first.
+    ventral_velocity, dorsal_velocity : (T, n+1, 2) their velocities [m/s].
+    pressure : (T, n) compartment pressures (Lagrange multipliers of the area constraints) [Pa].
+    activation : (T, n) segment activations [-].
+    metadata : parameters, activation command, solver options, status, message and statistics.
+    """
+
+    t: np.ndarray
+    ventral: np.ndarray
+    dorsal: np.ndarray
+    ventral_velocity: np.ndarray
+    dorsal_velocity: np.ndarray
+    pressure: np.ndarray
+    activation: np.ndarray
+    metadata: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def status(self) -> str:
+        """'success', or 'failed' for a partial trajectory that stops where the solver failed."""
+        return self.metadata.get("status", "success")
+
+    @property
+    def success(self) -> bool:
+        return self.status == "success"
+
+    @property
+    def message(self) -> str:
+        return self.metadata.get("message", "")
+
+    @property
+    def stats(self) -> dict[str, Any]:
+        """Solver statistics: steps, right-hand-side and Jacobian evaluations, wall time [s]."""
+        return self.metadata.get("stats", {})
+
+    @property
+    def n_segments(self) -> int:
+        return self.ventral.shape[1] - 1
+
+    @property
+    def points(self) -> np.ndarray:
+        """All point positions (T, 2n+2, 2), interleaved ventral/dorsal as in the model layout."""
+        pts = np.empty((len(self.t), 2 * self.ventral.shape[1], 2))
+        pts[:, 0::2] = self.ventral
+        pts[:, 1::2] = self.dorsal
+        return pts
+
+    @property
+    def centreline(self) -> np.ndarray:
+        """Midpoints of the mass pairs (T, n+1, 2) [m]."""
+        return 0.5 * (self.ventral + self.dorsal)
+
+    def areas(self) -> np.ndarray:
+        """Compartment areas at every output time (T, n) [m^2] (shoelace, Y05 App. A)."""
+        from .model.constraints import compartment_areas
+        from .model.layout import ArmLayout
+
+        pts = self.points
+        return compartment_areas(pts[..., 0], pts[..., 1], ArmLayout(self.n_segments).compartment_corners)
+
+    def area_drift(self) -> float:
+        """Largest relative deviation of any compartment area from its value at t = 0 [-]."""
+        s = self.areas()
+        return float(np.max(np.abs(s / s[0] - 1.0))) if len(s) else 0.0
+
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write the trajectory to one .npz file, atomically."""
+        meta = dict(self.metadata)
+        meta["format_version"] = FORMAT_VERSION
+        meta["format"] = "octo_casadi.trajectory"
+        arrays = {name: np.asarray(getattr(self, name)) for name in ARRAYS}
+
+        def write(tmp: str) -> None:
+            with open(tmp, "wb") as fh:
+                np.savez_compressed(fh, metadata=np.array(json.dumps(meta)), **arrays)
+
+        return atomic_write(path, write)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> Trajectory:
+        """Read a trajectory written by :meth:`save`; raise :class:`TrajectoryFileError` if it is not one."""
+        path = Path(path)
+        if not path.is_file():
+            raise TrajectoryFileError(f"trajectory file {str(path)!r} does not exist")
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                if "metadata" not in data.files:
+                    raise TrajectoryFileError(f"{str(path)!r} is not an octo_casadi trajectory: it has no metadata entry")
+                meta = json.loads(str(data["metadata"]))
+                missing = [a for a in ARRAYS if a not in data.files]
+                arrays = {a: np.array(data[a]) for a in ARRAYS if a in data.files}
+        except TrajectoryFileError:
+            raise
+        except (OSError, ValueError, zipfile.BadZipFile, EOFError, KeyError, json.JSONDecodeError) as exc:
+            raise TrajectoryFileError(f"{str(path)!r} is not a readable trajectory file (truncated or foreign): {exc}") from None
+        if meta.get("format") != "octo_casadi.trajectory":
+            raise TrajectoryFileError(f"{str(path)!r} is not an octo_casadi trajectory (format {meta.get('format')!r})")
+        version = meta.get("format_version")
+        if not isinstance(version, int) or version > FORMAT_VERSION:
+            raise TrajectoryFileError(
+                f"{str(path)!r} has format_version {version!r}; this octo_casadi reads versions up to "
+                f"{FORMAT_VERSION}: upgrade octo_casadi"
+            )
+        if missing:
+            raise TrajectoryFileError(f"{str(path)!r} lacks the arrays {', '.join(missing)}")
+        return cls(metadata=meta, **arrays)
