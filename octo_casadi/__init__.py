@@ -1,1 +1,85 @@
-"""octo_casadi: the dynamic model of the octopus arm (Yekutieli et al. 2005) in CasADi."""
+"""octo_casadi: the dynamic model of the octopus arm (Yekutieli et al. 2005) in CasADi.
+
+The pipeline, one module a step::
+
+    parameters -> geometry -> model (symbolic) -> formulation (DAE or ODE)
+               -> simulate (IDAS / CVODES) -> Trajectory -> analysis, plotting
+
+Quick start::
+
+    import octo_casadi as oc
+    traj = oc.simulate()                       # the paper's standard reach
+    print(oc.extension_time(traj), traj.area_drift())
+    traj.save("reach.npz")
+"""
+
+from .analysis import centreline_length, extension_time, straightness
+from .formulation import Formulation, build_dae, build_formulation, build_ode, consistent_state
+from .geometry import ArmGeometry, build_geometry, initial_points, straight_points
+from .model import (
+    Activation,
+    ArmLayout,
+    ArmModel,
+    ExpressionActivation,
+    PiecewiseConstantActivation,
+    TravellingWave,
+    activation_from_metadata,
+    build_arm_model,
+)
+from .parameters import (
+    ArmParameters,
+    ConstraintParameters,
+    DragParameters,
+    EnvironmentParameters,
+    GeometryParameters,
+    InitialShapeParameters,
+    LinearMuscleParameters,
+    MuscleParameters,
+    NonlinearMuscleParameters,
+    ParameterError,
+    SolverOptions,
+    WaveParameters,
+)
+from .simulate import SimulationError, Simulator, rerun, simulate
+from .trajectory import Trajectory, TrajectoryFileError
+
+__all__ = [
+    "Activation",
+    "ArmGeometry",
+    "ArmLayout",
+    "ArmModel",
+    "ArmParameters",
+    "ConstraintParameters",
+    "DragParameters",
+    "EnvironmentParameters",
+    "ExpressionActivation",
+    "Formulation",
+    "GeometryParameters",
+    "InitialShapeParameters",
+    "LinearMuscleParameters",
+    "MuscleParameters",
+    "NonlinearMuscleParameters",
+    "ParameterError",
+    "PiecewiseConstantActivation",
+    "SimulationError",
+    "Simulator",
+    "SolverOptions",
+    "Trajectory",
+    "TrajectoryFileError",
+    "TravellingWave",
+    "WaveParameters",
+    "activation_from_metadata",
+    "build_arm_model",
+    "build_dae",
+    "build_formulation",
+    "build_geometry",
+    "build_ode",
+    "centreline_length",
+    "consistent_state",
+    "extension_time",
+    "initial_points",
+    "rerun",
+    "simulate",
+    "straight_points",
+    "straightness",
+]

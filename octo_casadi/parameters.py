@@ -274,6 +274,14 @@ class LinearMuscleParameters(_Validated):
     rest_length_ratio: float = param(
         0.4, "l0", "Y05 linear model: l_rest = 0.4 l0", low=0.0, high=1.0, low_open=True
     )
+    stiffness_length: Literal["relaxed", "optimal"] = param(
+        "relaxed",
+        "-",
+        "Y05's text divides stiffness x cross-section by the relaxed length l_r ('relaxed', "
+        "the default); its Fig. 4C line through (0.4, 0) and (1, 1), which is where "
+        "T_total = 1.34e5 N/m^2 comes from, implies dividing by l0 ('optimal'), 1/0.8 softer",
+        choices=("relaxed", "optimal"),
+    )
 
 
 @dataclass(frozen=True)
@@ -326,7 +334,7 @@ class DragParameters(_Validated):
     c_per: float = param(1.013, "-", "Y05 drag experiment: 1.013 +/- 0.055", low=0.0)
     c_tan: float = param(0.0256, "-", "Y05 drag experiment: 0.0256 +/- 0.0017", low=0.0)
     sharing: Literal["compartment", "corner"] = param(
-        "corner",
+        "compartment",
         "-",
         "our choice: 'compartment' computes each compartment's drag from the mean velocity of "
         "its 4 masses and gives each a quarter (Y05: drag per segment, then decomposed); "
@@ -474,7 +482,8 @@ def parameters_from_dict(cls: type[_T], data: dict[str, Any] | None, where: str 
     ----------
     cls : the dataclass type, e.g. :class:`ArmParameters`.
     data : mapping of field names to values; nested dataclasses take nested mappings.
-    where : prefix used in error messages (e.g. the config file section).
+    where : dotted name of this table in error messages (e.g. 'geometry'); nested tables
+        extend it ('muscle.linear').
     """
     data = dict(data or {})
     fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
@@ -490,7 +499,7 @@ def parameters_from_dict(cls: type[_T], data: dict[str, Any] | None, where: str 
         if dataclasses.is_dataclass(ftype):
             if not isinstance(value, dict):
                 raise ParameterError(f"{prefix}.{name} must be a table of parameters, got {value!r}")
-            kwargs[name] = parameters_from_dict(ftype, value, f"{prefix}.{name}")  # type: ignore[arg-type]
+            kwargs[name] = parameters_from_dict(ftype, value, f"{where}.{name}" if where else name)  # type: ignore[arg-type]
         else:
             kwargs[name] = value
     try:

@@ -51,9 +51,19 @@ def plot_snapshots(
     pts = trajectory.points
     norm = matplotlib.colors.Normalize(0.0, 1.0)
     cmap = plt.get_cmap(ACTIVATION_CMAP)
+    lo, hi = pts[idx].reshape(-1, 2).min(0), pts[idx].reshape(-1, 2).max(0)
+    pad = 0.05 * (hi - lo).max()
+    aspect = (hi[1] - lo[1] + 2 * pad) / (hi[0] - lo[0] + 2 * pad)
     if layout == "panels":
-        fig, axes = plt.subplots(1, len(idx), figsize=(2.6 * len(idx), 3.2), sharex=True, sharey=True)
-        axes = np.atleast_1d(axes)
+        ncols = min(4, len(idx))
+        nrows = int(np.ceil(len(idx) / ncols))
+        fig, grid = plt.subplots(
+            nrows, ncols, figsize=(3.4 * ncols, (3.4 * aspect + 0.7) * nrows + 0.6), sharex=True, sharey=True, squeeze=False,
+            layout="constrained",
+        )
+        for extra in grid.ravel()[len(idx):]:
+            extra.set_visible(False)
+        axes = grid.ravel()[: len(idx)]
     else:
         fig, ax0 = (ax.figure, ax) if ax is not None else plt.subplots(figsize=(7, 5))
         axes = [ax0] * len(idx)
@@ -72,16 +82,17 @@ def plot_snapshots(
         else:
             tip = 0.5 * (pts[i, -1] + pts[i, -2])
             axk.annotate(f"{trajectory.t[i]:.2f} s", tip, fontsize=7, xytext=(3, 3), textcoords="offset points")
-    lo, hi = pts[idx].reshape(-1, 2).min(0), pts[idx].reshape(-1, 2).max(0)
-    pad = 0.05 * (hi - lo).max()
     for axk in np.atleast_1d(axes):
         axk.set_xlim(lo[0] - pad, hi[0] + pad)
         axk.set_ylim(lo[1] - pad, hi[1] + pad)
         axk.set_aspect("equal")
-        axk.set_xlabel("x [m]")
-    np.atleast_1d(axes)[0].set_ylabel("y [m]")
+    for axk in np.atleast_1d(axes):
+        if layout != "panels" or axk.get_subplotspec().is_last_row():
+            axk.set_xlabel("x [m]")
+        if layout != "panels" or axk.get_subplotspec().is_first_col():
+            axk.set_ylabel("y [m]")
     sm = matplotlib.cm.ScalarMappable(norm=norm, cmap=cmap)
-    fig.colorbar(sm, ax=list(np.atleast_1d(axes)) if layout == "panels" else axes[0], label="activation", shrink=0.8)
+    fig.colorbar(sm, ax=list(np.atleast_1d(axes)) if layout == "panels" else axes[0], label="activation", shrink=0.6)
     fig.suptitle("Arm snapshots" + (f" ({trajectory.metadata['params']['muscle']['model']} muscles)" if "params" in trajectory.metadata else ""))
     return fig
 
@@ -116,7 +127,7 @@ def plot_muscle_curves(muscle: MuscleParameters | None = None) -> Figure:
     rest = lin.rest_length_ratio
     # stiffness per strain, normalised to sigma_max; strain is per relaxed length l_r = relaxed_ratio l0 (Y05 Eq. 11)
     sigma = muscle.nonlinear.max_stress
-    per_l0 = 1.0 / muscle.relaxed_length_ratio
+    per_l0 = 1.0 / muscle.relaxed_length_ratio if lin.stiffness_length == "relaxed" else 1.0
     ax.plot(lam, fa + fp, "k--", lw=0.8, label="nonlinear total")
     ax.plot(lam, fp, color="C1", lw=0.8, alpha=0.6, label="nonlinear passive")
     ax.plot(lam, (lin.active_stiffness + lin.passive_stiffness) / sigma * per_l0 * (lam - rest), "C0", label="linear, a = 1")

@@ -97,24 +97,29 @@ def nonlinear_tension(
     return hill + p.passive_damping * area / relaxed_length * velocity
 
 
-def linear_coefficients(area, relaxed_length, p: LinearMuscleParameters):
-    """k0 [N/m], kmax [N/m] and alpha [N s/m]: stiffness times relaxed cross-section over relaxed length (Y05)."""
+def linear_coefficients(area, relaxed_length, optimal_length, p: LinearMuscleParameters):
+    """k0 [N/m], kmax [N/m] and alpha [N s/m] of Y05 Eq. 11.
+
+    Stiffness (or alpha0) times the relaxed cross-section, over the relaxed length l_r
+    (Y05's text) or over l0 (``stiffness_length = 'optimal'``, Y05 Fig. 4C).
+    """
+    ref = relaxed_length if p.stiffness_length == "relaxed" else optimal_length
     return (
-        p.passive_stiffness * area / relaxed_length,
-        p.active_stiffness * area / relaxed_length,
-        p.damping * area / relaxed_length,
+        p.passive_stiffness * area / ref,
+        p.active_stiffness * area / ref,
+        p.damping * area / ref,
     )
 
 
 def linear_tension(length, velocity, activation, area, relaxed_length, optimal_length, p: LinearMuscleParameters):
     """Tension of the damped linear spring, Y05 Eq. 11 [N]; l_rest = 0.4 l0."""
-    k0, kmax, alpha = linear_coefficients(area, relaxed_length, p)
+    k0, kmax, alpha = linear_coefficients(area, relaxed_length, optimal_length, p)
     rest = p.rest_length_ratio * optimal_length
     return (k0 + kmax * activation) * (length - rest) + alpha * velocity
 
 
 def linear_passive_energy(length, area, relaxed_length, optimal_length, p: LinearMuscleParameters):
     """Elastic energy of the passive spring k0, (k0/2)(l - l_rest)^2 [J]."""
-    k0, _, _ = linear_coefficients(area, relaxed_length, p)
+    k0, _, _ = linear_coefficients(area, relaxed_length, optimal_length, p)
     rest = p.rest_length_ratio * optimal_length
     return 0.5 * k0 * (length - rest) ** 2

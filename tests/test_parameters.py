@@ -1,0 +1,115 @@
+"""Parameter dataclasses: paper defaults, validation messages, dict round trips, provenance."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+import pytest
+
+from octo_casadi.parameters import (
+    ArmParameters,
+    GeometryParameters,
+    MuscleParameters,
+    NonlinearMuscleParameters,
+    ParameterError,
+    SolverOptions,
+    WaveParameters,
+    describe_parameters,
+    parameters_from_dict,
+)
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_paper_defaults() -> None:
+    """The defaults are the values of Y05 (part I)."""
+    p = ArmParameters()
+    assert (p.geometry.length, p.geometry.base_width, p.geometry.tip_width) == (0.240, 0.015, 0.001)
+    assert p.geometry.n_segments == 20
+    assert (p.geometry.arm_density, p.environment.water_density) == (1042.0, 1022.0)
+    assert p.muscle.nonlinear.max_stress == 8.0e4
+    assert p.muscle.relaxed_length_ratio == 0.8
+    assert p.muscle.nonlinear.max_shortening_velocity == 10.0
+    assert (p.muscle.linear.passive_stiffness, p.muscle.linear.active_stiffness) == (2000.0, 1.32e5)
+    assert (p.muscle.linear.damping, p.muscle.linear.rest_length_ratio) == (9.0, 0.4)
+    assert (p.drag.c_per, p.drag.c_tan) == (1.013, 0.0256)
+    w = WaveParameters()
+    assert (w.ac_a, w.ac_t, w.i0) == (0.625, 1.0, 1.0)
+
+
+@pytest.mark.parametrize(
+    ("cls", "kwargs", "names"),
+    [
+        (GeometryParameters, {"n_segments": 1}, ["n_segments", "1", ">= 2"]),
+        (GeometryParameters, {"n_segments": 2.5}, ["n_segments", "2.5", "integer"]),
+        (GeometryParameters, {"length": -0.1}, ["length", "-0.1", "> 0"]),
+        (GeometryParameters, {"tip_width": 0.02}, ["tip_width", "0.02", "base_width"]),
+        (GeometryParameters, {"arm_density": float("nan")}, ["arm_density", "nan"]),
+        (WaveParameters, {"ac_a": 1.5}, ["ac_a", "1.5", "<= 1"]),
+        (WaveParameters, {"ac_t": 0.0}, ["ac_t", "0", "> 0"]),
+        (WaveParameters, {"profile": "square"}, ["profile", "square", "constant"]),
+        (SolverOptions, {"solver": "rk4"}, ["solver", "rk4", "idas"]),
+        (SolverOptions, {"rtol": 0.5}, ["rtol", "0.5"]),
+        (SolverOptions, {"output_step": 2.0, "duration": 1.0}, ["output_step", "duration"]),
+        (MuscleParameters, {"model": "hill"}, ["model", "hill", "nonlinear"]),
+        (NonlinearMuscleParameters, {"passive_unit_length": 0.7}, ["passive_unit_length", "slack"]),
+        (GeometryParameters, {"n_segments": "20"}, ["n_segments", "'20'", "not a number"]),
+    ],
+)
+def test_bad_values_name_the_parameter(cls, kwargs, names) -> None:
+    """A bad value fails on construction with a message naming parameter, value and allowed range."""
+    with pytest.raises(ParameterError) as info:
+        cls(**kwargs)
+    for text in names:
+        assert text in str(info.value)
+
+
+def test_frozen_and_replace_revalidates() -> None:
+    g = GeometryParameters()
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        g.length = 1.0  # type: ignore[misc]
+    assert g.replace(n_segments=7).n_segments == 7
+    with pytest.raises(ParameterError):
+        g.replace(n_segments=0)
+
+
+def test_integer_valued_float_is_normalised() -> None:
+    assert isinstance(GeometryParameters(n_segments=8.0).n_segments, int)
+
+
+def test_dict_round_trip_and_unknown_keys() -> None:
+    p = ArmParameters().replace(geometry=GeometryParameters(n_segments=9))
+    again = parameters_from_dict(ArmParameters, dataclasses.asdict(p))
+    assert again == p
+    with pytest.raises(ParameterError, match="geometry: unknown parameter.*n_segment"):
+        parameters_from_dict(ArmParameters, {"geometry": {"n_segment": 3}})
+    with pytest.raises(ParameterError, match="muscle.linear: unknown"):
+        parameters_from_dict(ArmParameters, {"muscle": {"linear": {"k": 1}}})
+
+
+def test_every_field_has_unit_and_source() -> None:
+    """Provenance is part of the parameter: no field without a unit and a source."""
+    rows = describe_parameters(ArmParameters()) + describe_parameters(WaveParameters())
+    rows += describe_parameters(SolverOptions())
+    assert len(rows) > 40
+    for row in rows:
+        assert row["unit"], row["name"]
+        assert len(row["source"]) > 3, row["name"]
+
+
+def test_curl_angle_range() -> None:
+    from octo_casadi.parameters import InitialShapeParameters
+
+    assert InitialShapeParameters(curl_angle=-math.pi).curl_angle == -math.pi
+    with pytest.raises(ParameterError, match="curl_angle"):
+        InitialShapeParameters(curl_angle=10.0)
+
+
+def test_readme_parameter_table_is_current() -> None:
+    """The README's table is generated from the dataclasses; it must not drift from them."""
+    import runpy
+
+    table = runpy.run_path(str(ROOT / "scripts" / "parameter_table.py"))["markdown_table"]()
+    assert table in (ROOT / "README.md").read_text()
