@@ -69,10 +69,14 @@ def _run_config(args: argparse.Namespace) -> RunConfig:
         arm = replace(arm, muscle=arm.muscle.replace(model=args.muscle))
     if getattr(args, "segments", None) is not None:
         arm = replace(arm, geometry=arm.geometry.replace(n_segments=args.segments))
-    wave_changes = {k: getattr(args, a) for k, a in (("ac_a", "ac_a"), ("ac_t", "ac_t"), ("profile", "profile"))
-                    if getattr(args, a, None) is not None}
-    solver_changes = {k: getattr(args, k) for k in ("duration", "solver", "rtol", "atol")
-                      if getattr(args, k, None) is not None}
+    wave_changes = {
+        k: getattr(args, a)
+        for k, a in (("ac_a", "ac_a"), ("ac_t", "ac_t"), ("profile", "profile"))
+        if getattr(args, a, None) is not None
+    }
+    solver_changes = {
+        k: getattr(args, k) for k in ("duration", "solver", "rtol", "atol") if getattr(args, k, None) is not None
+    }
     return RunConfig(arm=arm, wave=wave.replace(**wave_changes), solver=solver.replace(**solver_changes))
 
 
@@ -83,17 +87,24 @@ def _simulate(args: argparse.Namespace) -> int:
     traj = simulate(cfg.arm, TravellingWave(cfg.wave), cfg.solver)
     stats = traj.stats
     ext = extension_time(traj)
-    print(f"octo-arm simulate: {cfg.arm.muscle.model} muscles, {cfg.arm.geometry.n_segments} segments, "
-          f"{cfg.solver.solver.upper()}, ac_a {cfg.wave.ac_a:g}, ac_t {cfg.wave.ac_t:g} s, {cfg.wave.profile} front")
+    print(
+        f"octo-arm simulate: {cfg.arm.muscle.model} muscles, {cfg.arm.geometry.n_segments} segments, "
+        f"{cfg.solver.solver.upper()}, ac_a {cfg.wave.ac_a:g}, ac_t {cfg.wave.ac_t:g} s, {cfg.wave.profile} front"
+    )
     print(f"  status            {traj.status}")
     print(f"  simulated         {traj.t[-1]:.3f} s of {cfg.solver.duration:g} s")
-    print(f"  wall time         {stats.get('wall_time', float('nan')):.3f} s (model build {stats.get('build_time', 0):.3f} s)")
+    wall, build = stats.get("wall_time", float("nan")), stats.get("build_time", 0.0)
+    print(f"  wall time         {wall:.3f} s (model build {build:.3f} s)")
     if "steps" in stats:
-        print(f"  steps             {stats['steps']} ({stats['rhs_evaluations']} rhs, "
-              f"{stats['jacobian_evaluations']} Jacobian evaluations)")
+        print(
+            f"  steps             {stats['steps']} ({stats['rhs_evaluations']} rhs, "
+            f"{stats['jacobian_evaluations']} Jacobian evaluations)"
+        )
     print(f"  max area drift    {traj.area_drift():.2e} (relative)")
-    print(f"  straight at       {'never' if ext is None else f'{ext:.3f} s'} (straightness >= 0.95; "
-          f"final {straightness(traj)[-1]:.3f})")
+    print(
+        f"  straight at       {'never' if ext is None else f'{ext:.3f} s'} (straightness >= 0.95; "
+        f"final {straightness(traj)[-1]:.3f})"
+    )
     if args.out:
         path = traj.save(args.out)
         print(f"  trajectory        {path}{' (partial)' if not traj.success else ''}")

@@ -18,10 +18,11 @@ tables or keys are errors)::
 from __future__ import annotations
 
 import os
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+import tomllib
 
 from .parameters import ArmParameters, ParameterError, SolverOptions, WaveParameters, parameters_from_dict
 

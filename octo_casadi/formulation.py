@@ -155,7 +155,9 @@ def build_formulation(model: ArmModel, activation: Activation, solver: str) -> F
     raise ValueError(f"solver = {solver!r} is not allowed: use 'idas' or 'cvodes'")
 
 
-def consistent_state(model: ArmModel, q: np.ndarray, v: np.ndarray, iterations: int = 20) -> tuple[np.ndarray, np.ndarray]:
+def consistent_state(
+    model: ArmModel, q: np.ndarray, v: np.ndarray, iterations: int = 20
+) -> tuple[np.ndarray, np.ndarray]:
     """Project (q, v) onto the constraints: s(q) = s_c and G(q) v = 0.
 
     Positions by Gauss-Newton steps of minimal mass-weighted change; velocities by the

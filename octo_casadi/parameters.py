@@ -109,9 +109,8 @@ def _check_field(owner: str, name: str, value: Any, meta: dict[str, Any]) -> Any
     if not math.isfinite(value):
         raise ParameterError(f"{label} = {value!r} is not finite: use {_allowed(meta)}")
     lo, hi = meta["low"], meta["high"]
-    bad = (
-        (lo is not None and (value < lo or (meta["low_open"] and value == lo)))
-        or (hi is not None and (value > hi or (meta["high_open"] and value == hi)))
+    bad = (lo is not None and (value < lo or (meta["low_open"] and value == lo))) or (
+        hi is not None and (value > hi or (meta["high_open"] and value == hi))
     )
     if bad:
         raise ParameterError(f"{label} = {value:g}{unit} is out of range: use {_allowed(meta)}{unit}")
@@ -177,12 +176,8 @@ class EnvironmentParameters(_Validated):
     """The water around the arm and gravity."""
 
     water_density: float = param(1022.0, "kg/m^3", "Y05 Eq. 2: seawater, 1,022 kg/m^3", low=0.0)
-    gravity: float = param(
-        STANDARD_GRAVITY, "m/s^2", "Y05 Eq. 2; 0 switches gravity and buoyancy off", low=0.0
-    )
-    kinematic_viscosity: float = param(
-        1.0e-6, "m^2/s", "Y05 drag experiment: nu = 1e-6 m^2/s", low=0.0, low_open=True
-    )
+    gravity: float = param(STANDARD_GRAVITY, "m/s^2", "Y05 Eq. 2; 0 switches gravity and buoyancy off", low=0.0)
+    kinematic_viscosity: float = param(1.0e-6, "m^2/s", "Y05 drag experiment: nu = 1e-6 m^2/s", low=0.0, low_open=True)
 
 
 @dataclass(frozen=True)
@@ -271,9 +266,7 @@ class LinearMuscleParameters(_Validated):
     passive_stiffness: float = param(2000.0, "N/m^2", "Y05 linear model: T_passive = 2,000 N/m^2", low=0.0)
     active_stiffness: float = param(1.32e5, "N/m^2", "Y05 linear model: T_active = 1.32e5 N/m^2", low=0.0)
     damping: float = param(9.0, "N s/m^2", "Y05 linear model: alpha0 = 9 N s/m^2", low=0.0)
-    rest_length_ratio: float = param(
-        0.4, "l0", "Y05 linear model: l_rest = 0.4 l0", low=0.0, high=1.0, low_open=True
-    )
+    rest_length_ratio: float = param(0.4, "l0", "Y05 linear model: l_rest = 0.4 l0", low=0.0, high=1.0, low_open=True)
     stiffness_length: Literal["relaxed", "optimal"] = param(
         "relaxed",
         "-",
@@ -294,8 +287,7 @@ class MuscleParameters(_Validated):
     relaxed_length_ratio: float = param(
         0.8,
         "l0",
-        "Y05: relaxed length = 0.8 l0 (Matzner & Hochner); defines l0 = l_relaxed / 0.8 for "
-        "both muscle models",
+        "Y05: relaxed length = 0.8 l0 (Matzner & Hochner); defines l0 = l_relaxed / 0.8 for both muscle models",
         low=0.0,
         high=1.0,
         low_open=True,
@@ -440,7 +432,12 @@ class WaveParameters(_Validated):
         optional=True,
     )
     termination_length: float = param(
-        0.4, "arm length", "Y05 Fig. 8F: amplitude falls to zero over about 0.4 of the arm", low=0.0, high=1.0, low_open=True
+        0.4,
+        "arm length",
+        "Y05 Fig. 8F: amplitude falls to zero over about 0.4 of the arm",
+        low=0.0,
+        high=1.0,
+        low_open=True,
     )
 
 
@@ -518,6 +515,11 @@ def describe_parameters(obj: Any, prefix: str = "") -> list[dict[str, Any]]:
             rows.extend(describe_parameters(value, name + "."))
         else:
             rows.append(
-                {"name": name, "value": value, "unit": f.metadata.get("unit", ""), "source": f.metadata.get("source", "")}
+                {
+                    "name": name,
+                    "value": value,
+                    "unit": f.metadata.get("unit", ""),
+                    "source": f.metadata.get("source", ""),
+                }
             )
     return rows

@@ -58,16 +58,21 @@ def plot_snapshots(
         ncols = min(4, len(idx))
         nrows = int(np.ceil(len(idx) / ncols))
         fig, grid = plt.subplots(
-            nrows, ncols, figsize=(3.4 * ncols, (3.4 * aspect + 0.7) * nrows + 0.6), sharex=True, sharey=True, squeeze=False,
+            nrows,
+            ncols,
+            figsize=(3.4 * ncols, (3.4 * aspect + 0.7) * nrows + 0.6),
+            sharex=True,
+            sharey=True,
+            squeeze=False,
             layout="constrained",
         )
-        for extra in grid.ravel()[len(idx):]:
+        for extra in grid.ravel()[len(idx) :]:
             extra.set_visible(False)
         axes = grid.ravel()[: len(idx)]
     else:
         fig, ax0 = (ax.figure, ax) if ax is not None else plt.subplots(figsize=(7, 5))
         axes = [ax0] * len(idx)
-    for k, (i, axk) in enumerate(zip(idx, axes)):
+    for k, (i, axk) in enumerate(zip(idx, axes, strict=True)):
         polys = pts[i][corners]
         coll = PolyCollection(
             polys,
@@ -93,7 +98,10 @@ def plot_snapshots(
             axk.set_ylabel("y [m]")
     sm = matplotlib.cm.ScalarMappable(norm=norm, cmap=cmap)
     fig.colorbar(sm, ax=list(np.atleast_1d(axes)) if layout == "panels" else axes[0], label="activation", shrink=0.6)
-    fig.suptitle("Arm snapshots" + (f" ({trajectory.metadata['params']['muscle']['model']} muscles)" if "params" in trajectory.metadata else ""))
+    fig.suptitle(
+        "Arm snapshots"
+        + (f" ({trajectory.metadata['params']['muscle']['model']} muscles)" if "params" in trajectory.metadata else "")
+    )
     return fig
 
 
@@ -130,7 +138,9 @@ def plot_muscle_curves(muscle: MuscleParameters | None = None) -> Figure:
     per_l0 = 1.0 / muscle.relaxed_length_ratio if lin.stiffness_length == "relaxed" else 1.0
     ax.plot(lam, fa + fp, "k--", lw=0.8, label="nonlinear total")
     ax.plot(lam, fp, color="C1", lw=0.8, alpha=0.6, label="nonlinear passive")
-    ax.plot(lam, (lin.active_stiffness + lin.passive_stiffness) / sigma * per_l0 * (lam - rest), "C0", label="linear, a = 1")
+    ax.plot(
+        lam, (lin.active_stiffness + lin.passive_stiffness) / sigma * per_l0 * (lam - rest), "C0", label="linear, a = 1"
+    )
     ax.plot(lam, lin.passive_stiffness / sigma * per_l0 * (lam - rest), "C1", label="linear, a = 0")
     ax.set(xlabel="$l / l_0$", title="C: linear model", ylim=(-0.05, 1.6))
     ax.legend(fontsize=8)

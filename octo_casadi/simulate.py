@@ -161,8 +161,11 @@ class Simulator:
         raise_on_failure : raise :class:`SimulationError` instead of returning a partial run.
         """
         activation = activation or self.activation
-        if type(activation) is not type(self.activation) or activation.n_controls != self.activation.n_controls:
-            raise ValueError("Simulator.run: the activation must be of the kind the simulator was built for")
+        if activation.structure() != self.activation.structure():
+            raise ValueError(
+                "Simulator.run: this activation differs from the one the simulator was built for in more "
+                "than its parameters (ac_a, ac_t) or control values; build a new Simulator for it"
+            )
         x0 = self.initial_state() if x0 is None else np.asarray(x0, dtype=float)
         theta = activation.parameter_values()
         controls = self._controls(activation)
@@ -217,7 +220,9 @@ class Simulator:
             zs.append(np.asarray(res["zf"]).ravel() if f.kind == "dae" else np.zeros(0))
         match = re.search(r'returned "?([A-Z_]+)"?', failure)
         flag = match.group(1) if match else "unknown"
-        advice = next((text for key, text in _ADVICE.items() if key in flag), "loosen rtol/atol or try the other solver")
+        advice = next(
+            (text for key, text in _ADVICE.items() if key in flag), "loosen rtol/atol or try the other solver"
+        )
         message = (
             f"{self.options.solver.upper()} failed in the interval from t = {fail_time:.6g} s "
             f"({flag}); last step size {step:.3g} s. Try: {advice}. "
@@ -225,7 +230,12 @@ class Simulator:
         )
         X = np.stack(xs, axis=1)
         Z = np.stack(zs, axis=1) if f.kind == "dae" else None
-        stats = {"wall_time": wall, "build_time": self.build_time, "sundials_flag": flag, "failure_time": float(fail_time)}
+        stats = {
+            "wall_time": wall,
+            "build_time": self.build_time,
+            "sundials_flag": flag,
+            "failure_time": float(fail_time),
+        }
         traj = self._trajectory(activation, X, Z, self.grid[: len(xs)], controls, stats, "failed", message)
         if raise_on_failure:
             raise SimulationError(message, traj)

@@ -143,14 +143,18 @@ class Trajectory:
         try:
             with np.load(path, allow_pickle=False) as data:
                 if "metadata" not in data.files:
-                    raise TrajectoryFileError(f"{str(path)!r} is not an octo_casadi trajectory: it has no metadata entry")
+                    raise TrajectoryFileError(
+                        f"{str(path)!r} is not an octo_casadi trajectory: it has no metadata entry"
+                    )
                 meta = json.loads(str(data["metadata"]))
                 missing = [a for a in ARRAYS if a not in data.files]
                 arrays = {a: np.array(data[a]) for a in ARRAYS if a in data.files}
         except TrajectoryFileError:
             raise
         except (OSError, ValueError, zipfile.BadZipFile, EOFError, KeyError, json.JSONDecodeError) as exc:
-            raise TrajectoryFileError(f"{str(path)!r} is not a readable trajectory file (truncated or foreign): {exc}") from None
+            raise TrajectoryFileError(
+                f"{str(path)!r} is not a readable trajectory file (truncated or foreign): {exc}"
+            ) from None
         if meta.get("format") != "octo_casadi.trajectory":
             raise TrajectoryFileError(f"{str(path)!r} is not an octo_casadi trajectory (format {meta.get('format')!r})")
         version = meta.get("format_version")

@@ -14,8 +14,9 @@ from octo_casadi.trajectory import Trajectory
 
 def test_simulate_writes_trajectory_and_figure(tmp_path, capsys) -> None:
     out, fig = tmp_path / "run.npz", tmp_path / "run.png"
-    status = main(["simulate", "--segments", "6", "--duration", "0.4", "--ac-t", "0.3",
-                   "--out", str(out), "--plot", str(fig)])
+    status = main(
+        ["simulate", "--segments", "6", "--duration", "0.4", "--ac-t", "0.3", "--out", str(out), "--plot", str(fig)]
+    )
     text = capsys.readouterr().out
     assert status == 0
     assert "max area drift" in text and "straight at" in text and "steps" in text
@@ -28,7 +29,9 @@ def test_simulate_writes_trajectory_and_figure(tmp_path, capsys) -> None:
 
 def test_flags_override_config(tmp_path) -> None:
     cfg = tmp_path / "c.toml"
-    cfg.write_text("[geometry]\nn_segments = 5\n[solver]\nsolver = 'cvodes'\nduration = 0.2\n[activation]\nac_a = 0.3\n")
+    cfg.write_text(
+        "[geometry]\nn_segments = 5\n[solver]\nsolver = 'cvodes'\nduration = 0.2\n[activation]\nac_a = 0.3\n"
+    )
     out = tmp_path / "r.npz"
     assert main(["simulate", "--config", str(cfg), "--segments", "4", "--muscle", "linear", "--out", str(out)]) == 0
     meta = Trajectory.load(out).metadata

@@ -16,8 +16,9 @@ from __future__ import annotations
 
 import base64
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import asdict
-from typing import Any, Callable
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -62,7 +63,15 @@ class Activation(ABC):
     def metadata(self) -> dict[str, Any]:
         """A JSON-serialisable description from which :func:`activation_from_metadata` rebuilds it."""
 
-    def check(self, n_segments: int) -> None:
+    def structure(self) -> Any:
+        """What the built expression depends on besides theta and u (a hashable key).
+
+        Two commands with equal structure can share one integrator and differ only in
+        their parameter values and controls.
+        """
+        return type(self).__name__
+
+    def check(self, n_segments: int) -> None:  # noqa: B027 (optional hook, no-op by default)
         """Raise :class:`ParameterError` if the command does not fit an arm of n segments."""
 
 
@@ -118,6 +127,11 @@ class TravellingWave(Activation):
     def parameter_values(self) -> np.ndarray:
         return np.array([self.wave.ac_a, self.wave.ac_t])
 
+    def structure(self) -> Any:
+        fixed = asdict(self.wave)
+        del fixed["ac_a"], fixed["ac_t"]
+        return ("TravellingWave", tuple(sorted(fixed.items())))
+
     def metadata(self) -> dict[str, Any]:
         return {"kind": "travelling_wave", "wave": asdict(self.wave)}
 
@@ -152,8 +166,7 @@ class PiecewiseConstantActivation(Activation):
     def check(self, n_segments: int) -> None:
         if self.n_controls != n_segments:
             raise ParameterError(
-                f"PiecewiseConstantActivation.values has {self.n_controls} columns: use one per "
-                f"segment ({n_segments})"
+                f"PiecewiseConstantActivation.values has {self.n_controls} columns: use one per segment ({n_segments})"
             )
 
     def expression(self, t, theta, u, n_segments):
@@ -161,6 +174,9 @@ class PiecewiseConstantActivation(Activation):
 
     def switch_times(self) -> np.ndarray:
         return self.times
+
+    def structure(self) -> Any:
+        return ("PiecewiseConstantActivation", tuple(self.times.tolist()), self.n_controls)
 
     def control_values(self, interval_starts, n_segments):
         idx = np.searchsorted(self.times, np.asarray(interval_starts) + 1e-12, side="right") - 1
@@ -198,6 +214,9 @@ class ExpressionActivation(Activation):
     def expression(self, t, theta, u, n_segments):
         return ca.vec(self.function(t))
 
+    def structure(self) -> Any:
+        return ("ExpressionActivation", self.function.serialize())
+
     def metadata(self) -> dict[str, Any]:
         blob = self.function.serialize()
         return {"kind": "expression", "function": base64.b64encode(blob.encode()).decode()}
@@ -212,4 +231,6 @@ def activation_from_metadata(data: dict[str, Any]) -> Activation:
         return PiecewiseConstantActivation(data["times"], data["values"])
     if kind == "expression":
         return ExpressionActivation(ca.Function.deserialize(base64.b64decode(data["function"]).decode()))
-    raise ParameterError(f"activation.kind = {kind!r} is not allowed: use travelling_wave, piecewise_constant or expression")
+    raise ParameterError(
+        f"activation.kind = {kind!r} is not allowed: use travelling_wave, piecewise_constant or expression"
+    )

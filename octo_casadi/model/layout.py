@@ -72,12 +72,7 @@ class ArmLayout:
 
     def q_names(self) -> list[str]:
         """Names of the free position coordinates, e.g. 'x_dorsal_20'."""
-        return [
-            f"{c}_{side}_{pair}"
-            for pair in range(1, self.n_pairs)
-            for side in SIDES
-            for c in ("x", "y")
-        ]
+        return [f"{c}_{side}_{pair}" for pair in range(1, self.n_pairs) for side in SIDES for c in ("x", "y")]
 
     @property
     def compartment_corners(self) -> np.ndarray:

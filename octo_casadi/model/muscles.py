@@ -79,9 +79,7 @@ def force_velocity(v_star, p: NonlinearMuscleParameters):
     return eps * _softplus(y / eps) - eps * _softplus((y - FV_MAX) / eps)
 
 
-def nonlinear_tension(
-    length, velocity, activation, area, relaxed_length, optimal_length, p: NonlinearMuscleParameters
-):
+def nonlinear_tension(length, velocity, activation, area, relaxed_length, optimal_length, p: NonlinearMuscleParameters):
     """Tension of the Hill-type muscle, Y05 Eq. 10, plus the parallel viscosity [N].
 
     Parameters
@@ -91,8 +89,10 @@ def nonlinear_tension(
     """
     x = length / optimal_length
     v_star = velocity / (p.max_shortening_velocity * optimal_length)
-    hill = area * p.max_stress * (
-        activation * active_force_length(x, p) * force_velocity(v_star, p) + passive_force_length(x, p)
+    hill = (
+        area
+        * p.max_stress
+        * (activation * active_force_length(x, p) * force_velocity(v_star, p) + passive_force_length(x, p))
     )
     return hill + p.passive_damping * area / relaxed_length * velocity
 
