@@ -4,6 +4,8 @@ Commands:
 
 * ``octo-arm simulate``: one reach (default: the paper's standard reach) with a summary,
   optionally writing the trajectory (``--out RUN.npz``) and a snapshot figure (``--plot FILE``).
+* ``octo-arm sweep --config SWEEP.toml``: many simulations in parallel, resumable, with a
+  summary table (see :mod:`octo_casadi.sweep`).
 * ``octo-arm curves --out FILE``: the muscle force-length and force-velocity curves (Y05 Fig. 4).
 
 Errors in the input print one line naming the parameter and exit with status 2; a solver
@@ -55,6 +57,13 @@ def _build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--out", metavar="RUN.npz", help="write the trajectory here")
     sim.add_argument("--plot", metavar="FILE.png", help="write a snapshot figure here")
     sim.add_argument("--snapshots", type=int, default=8, metavar="K", help="frames in the figure (default 8)")
+
+    swp = sub.add_parser("sweep", help="run a grid or list of simulations in parallel, resumably")
+    swp.add_argument("--config", required=True, metavar="SWEEP.toml", help="sweep file (see docs/sweeps.md)")
+    swp.add_argument("--out", metavar="DIR", help="output directory (default: from the file, or <name>_out)")
+    swp.add_argument("--workers", type=int, metavar="N", help="local processes (default: all cores)")
+    swp.add_argument("--scheduler", metavar="ADDRESS", help="run on this Dask scheduler instead")
+    swp.add_argument("--no-progress", action="store_true", help="no progress bar")
 
     cur = sub.add_parser("curves", help="plot the muscle force-length and force-velocity curves (Fig. 4)")
     cur.add_argument("--config", metavar="FILE.toml", help="TOML file with muscle parameters")
@@ -119,6 +128,25 @@ def _simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _sweep(args: argparse.Namespace) -> int:
+    from .sweep import load_sweep, run_sweep
+
+    if args.workers is not None and args.workers < 1:
+        raise ParameterError(f"--workers = {args.workers} is out of range: use an integer >= 1")
+    spec = load_sweep(args.config, args.out)
+    todo = len(spec.points)
+    result = run_sweep(spec, workers=args.workers, client=args.scheduler, progress=not args.no_progress)
+    failed = sum(1 for r in result.rows if r.get("status") != "success")
+    print(
+        f"octo-arm sweep: {len(result.rows)} of {todo} points done ({len(result.computed)} computed now, "
+        f"{len(result.rows) - len(result.computed)} found on disk), {failed} failed; summary {result.summary_path}"
+    )
+    if result.interrupted:
+        print("octo-arm: interrupted; run the same command again to resume", file=sys.stderr)
+        return 130
+    return EXIT_SOLVER_FAILURE if failed else 0
+
+
 def _curves(args: argparse.Namespace) -> int:
     from .plotting import plot_muscle_curves, save_figure
 
@@ -131,7 +159,7 @@ def _curves(args: argparse.Namespace) -> int:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``octo-arm`` console script; returns the exit status."""
     args = _build_parser().parse_args(argv)
-    handlers = {"simulate": _simulate, "curves": _curves}
+    handlers = {"simulate": _simulate, "sweep": _sweep, "curves": _curves}
     try:
         return handlers[args.command](args)
     except (ParameterError, TrajectoryFileError) as exc:

@@ -1,0 +1,343 @@
+"""Parameter sweeps: many simulations, in parallel, resumable, with a summary table.
+
+A sweep is a base run configuration plus a list of points, each a set of overrides with
+dotted names (``"activation.ac_t"``, ``"drag.c_per"``, ``"muscle.longitudinal_to_transverse"``,
+``"solver.rtol"``, ...). Points come from a grid (the Cartesian product of value lists) and/or
+an explicit list. Each point runs once: its summary (``runs/<key>.json``) and, if asked, its
+trajectory (``runs/<key>.npz``) are written atomically the moment it finishes, so an
+interrupted sweep loses nothing and the next call resumes with the points not yet done. The
+summary of all points goes to ``summary.csv``.
+
+Workers reuse one built :class:`~octo_casadi.simulate.Simulator` for every point that shares
+the arm, the command's structure and the solver options (e.g. a sweep over ac_a and ac_t
+builds one integrator per worker). Points run on a local process pool (all cores by
+default) or on a Dask cluster (``client=`` a ``dask.distributed.Client`` or a scheduler
+address; needs the ``dask`` extra).
+
+Sweep file (TOML)::
+
+    [base.geometry]          # any table of a run config, under [base]
+    n_segments = 20
+    [base.solver]
+    duration = 1.5
+
+    [grid]                   # Cartesian product
+    "activation.ac_t" = [0.6, 0.8, 1.0]
+    "activation.ac_a" = [0.5, 0.625]
+
+    [[points]]               # and/or explicit points
+    "drag.c_tan" = 0.0
+
+    [output]
+    dir = "sweep_out"
+    save_trajectories = true
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import hashlib
+import io
+import itertools
+import json
+import os
+from collections.abc import Iterable
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import dataclass, field
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import tomllib
+from tqdm import tqdm
+
+from .analysis import centreline_length, extension_time, straightness
+from .config import SECTIONS, ConfigError, RunConfig, config_from_dict
+from .trajectory import Trajectory, atomic_write
+
+__all__ = ["SweepPoint", "SweepSpec", "SweepResult", "apply_overrides", "load_sweep", "run_sweep", "summarize"]
+
+SUMMARY_FIELDS = (
+    "status",
+    "extension_time",
+    "straightness_final",
+    "final_length",
+    "max_area_drift",
+    "steps",
+    "wall_time",
+)
+
+
+@dataclass(frozen=True)
+class SweepPoint:
+    """One simulation of a sweep: overrides of the base configuration by dotted name."""
+
+    overrides: tuple[tuple[str, Any], ...]
+
+    @classmethod
+    def from_dict(cls, overrides: dict[str, Any]) -> SweepPoint:
+        return cls(tuple(sorted(overrides.items())))
+
+    @property
+    def key(self) -> str:
+        """Stable identifier of the point (file name of its results)."""
+        text = json.dumps(self.overrides, sort_keys=True, default=str)
+        return hashlib.sha1(text.encode()).hexdigest()[:16]
+
+    def as_dict(self) -> dict[str, Any]:
+        return dict(self.overrides)
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """A base configuration, the points to run, and where results go."""
+
+    base: RunConfig
+    points: tuple[SweepPoint, ...]
+    output_dir: Path
+    save_trajectories: bool = True
+
+
+@dataclass
+class SweepResult:
+    """Rows of the summary (one per finished point, in the spec's order) and bookkeeping."""
+
+    rows: list[dict[str, Any]]
+    computed: list[str] = field(default_factory=list)
+    """Keys of the points computed in this call (the others were found on disk)."""
+    summary_path: Path | None = None
+    interrupted: bool = False
+
+
+def _config_to_dict(cfg: RunConfig) -> dict[str, Any]:
+    arm = dataclasses.asdict(cfg.arm)
+    return {**arm, "activation": dataclasses.asdict(cfg.wave), "solver": dataclasses.asdict(cfg.solver)}
+
+
+def apply_overrides(base: RunConfig, overrides: dict[str, Any]) -> RunConfig:
+    """A new configuration with dotted-name overrides applied and validated."""
+    data = _config_to_dict(base)
+    for name, value in overrides.items():
+        parts = name.split(".")
+        if parts[0] not in SECTIONS or len(parts) < 2:
+            raise ConfigError(f"sweep parameter {name!r} is unknown: use <table>.<field> with a table of {SECTIONS}")
+        node = data
+        for part in parts[:-1]:
+            if not isinstance(node.get(part), dict):
+                raise ConfigError(f"sweep parameter {name!r} is unknown: {part!r} is not a table")
+            node = node[part]
+        if parts[-1] not in node:
+            raise ConfigError(f"sweep parameter {name!r} is unknown: allowed fields {', '.join(sorted(node))}")
+        node[parts[-1]] = value
+    return config_from_dict(data, where="sweep point " + json.dumps(overrides, default=str))
+
+
+def grid_points(grid: dict[str, Iterable[Any]]) -> list[SweepPoint]:
+    """The Cartesian product of value lists, as sweep points."""
+    names = list(grid)
+    values = [list(grid[n]) for n in names]
+    return [SweepPoint.from_dict(dict(zip(names, combo, strict=True))) for combo in itertools.product(*values)]
+
+
+def load_sweep(path: str | os.PathLike, output_dir: str | os.PathLike | None = None) -> SweepSpec:
+    """Read a sweep file (see the module docstring); every point is validated up front."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"sweep file {str(path)!r} does not exist")
+    try:
+        with open(path, "rb") as fh:
+            data = tomllib.load(fh)
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"sweep file {str(path)!r} is not valid TOML: {exc}") from None
+    unknown = sorted(set(data) - {"base", "grid", "points", "output"})
+    if unknown:
+        raise ConfigError(f"{path}: unknown table(s) {unknown}; allowed: base, grid, points, output")
+    base = config_from_dict(data.get("base", {}), where=f"{path} [base]")
+    grid = data.get("grid", {})
+    for name, values in grid.items():
+        if not isinstance(values, list) or not values:
+            raise ConfigError(f"{path} [grid]: {name!r} must be a non-empty list of values, got {values!r}")
+    points = grid_points(grid) if grid else []
+    for item in data.get("points", []):
+        points.append(SweepPoint.from_dict(item))
+    if not points:
+        points = [SweepPoint(())]
+    out = data.get("output", {})
+    bad = sorted(set(out) - {"dir", "save_trajectories"})
+    if bad:
+        raise ConfigError(f"{path} [output]: unknown key(s) {bad}; allowed: dir, save_trajectories")
+    for p in points:
+        apply_overrides(base, p.as_dict())  # fail now, not in a worker an hour later
+    directory = Path(output_dir) if output_dir is not None else path.parent / out.get("dir", path.stem + "_out")
+    return SweepSpec(base, tuple(points), directory, bool(out.get("save_trajectories", True)))
+
+
+def summarize(traj: Trajectory) -> dict[str, Any]:
+    """The summary metrics of one run (the columns of summary.csv)."""
+    ext = extension_time(traj)
+    return {
+        "status": traj.status,
+        "extension_time": ext,
+        "straightness_final": float(straightness(traj)[-1]),
+        "final_length": float(centreline_length(traj)[-1]),
+        "max_area_drift": traj.area_drift(),
+        "steps": traj.stats.get("steps"),
+        "wall_time": traj.stats.get("wall_time"),
+    }
+
+
+# ------------------------------------------------------------------ worker side
+_SIMULATORS: dict[Any, Any] = {}
+
+
+def _simulator_for(cfg: RunConfig):
+    from .model.activation import TravellingWave
+    from .simulate import Simulator
+
+    wave = TravellingWave(cfg.wave)
+    key = (cfg.arm, wave.structure(), cfg.solver)
+    if key not in _SIMULATORS:
+        if len(_SIMULATORS) > 32:
+            _SIMULATORS.clear()
+        _SIMULATORS[key] = Simulator(cfg.arm, wave, cfg.solver)
+    return _SIMULATORS[key], wave
+
+
+def run_point(base: dict[str, Any], overrides: dict[str, Any], directory: str, save_trajectory: bool) -> dict[str, Any]:
+    """Run one point and write its results (worker entry point; importable by Dask)."""
+    point = SweepPoint.from_dict(overrides)
+    cfg = apply_overrides(config_from_dict(base), overrides)
+    sim, wave = _simulator_for(cfg)
+    traj = sim.run(wave)
+    row = {"key": point.key, **overrides, **summarize(traj), "message": traj.message}
+    runs = Path(directory) / "runs"
+    if save_trajectory:
+        traj.save(runs / f"{point.key}.npz")
+
+    def write(tmp: str) -> None:
+        with open(tmp, "w") as fh:
+            json.dump({"overrides": overrides, "row": row}, fh, default=float)
+
+    atomic_write(runs / f"{point.key}.json", write)  # written last: marks the point done
+    return row
+
+
+# ------------------------------------------------------------------ driver side
+def _finished(directory: Path, point: SweepPoint, need_trajectory: bool) -> dict[str, Any] | None:
+    record = directory / "runs" / f"{point.key}.json"
+    if not record.is_file():
+        return None
+    try:
+        row = json.loads(record.read_text())["row"]
+    except (ValueError, KeyError):
+        return None
+    if need_trajectory and not (directory / "runs" / f"{point.key}.npz").is_file():
+        return None
+    return row
+
+
+def _write_summary(directory: Path, rows: list[dict[str, Any]], names: list[str]) -> Path:
+    columns = ["key", *names, *SUMMARY_FIELDS, "message"]
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=columns, extrasaction="ignore")
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({k: ("" if row.get(k) is None else row.get(k)) for k in columns})
+
+    def write(tmp: str) -> None:
+        Path(tmp).write_text(buf.getvalue())
+
+    return atomic_write(directory / "summary.csv", write)
+
+
+def _dask_client(client: Any):
+    try:
+        from dask.distributed import Client
+    except ImportError as exc:  # pragma: no cover - depends on the optional extra
+        raise ConfigError(
+            "a Dask scheduler was requested but dask.distributed is not installed: pip install 'octo_casadi[dask]'"
+        ) from exc
+    return (client, False) if isinstance(client, Client) else (Client(client), True)
+
+
+def run_sweep(
+    spec: SweepSpec,
+    *,
+    workers: int | None = None,
+    client: Any = None,
+    progress: bool = True,
+) -> SweepResult:
+    """Run every point not already finished in ``spec.output_dir``; return the summary.
+
+    Parameters
+    ----------
+    workers : processes of the local pool (default: all cores); 1 runs in this process.
+    client : a ``dask.distributed.Client`` or a scheduler address: run on that cluster instead.
+    progress : show a progress bar.
+
+    Ctrl-C stops the sweep: finished points stay on disk and in the summary, and the
+    next call with the same spec resumes.
+    """
+    directory = spec.output_dir
+    (directory / "runs").mkdir(parents=True, exist_ok=True)
+    names = sorted({name for p in spec.points for name, _ in p.overrides})
+    base = _config_to_dict(spec.base)
+    done: dict[str, dict[str, Any]] = {}
+    todo: list[SweepPoint] = []
+    for p in dict.fromkeys(spec.points):  # drop duplicate points, keep order
+        row = _finished(directory, p, spec.save_trajectories)
+        if row is None:
+            todo.append(p)
+        else:
+            done[p.key] = row
+    result = SweepResult(rows=[])
+    bar = tqdm(total=len(spec.points), initial=len(done), desc="sweep", unit="run", disable=not progress)
+
+    def finish(row: dict[str, Any]) -> None:
+        done[row["key"]] = row
+        result.computed.append(row["key"])
+        bar.update(1)
+
+    args = [(base, p.as_dict(), str(directory), spec.save_trajectories) for p in todo]
+    try:
+        if client is not None:
+            dask_client, owned = _dask_client(client)
+            try:
+                from dask.distributed import as_completed
+
+                futures = [dask_client.submit(run_point, *a, pure=False) for a in args]
+                for fut in as_completed(futures):
+                    finish(fut.result())
+            finally:
+                if owned:
+                    dask_client.close()
+        elif (workers or os.cpu_count() or 1) == 1 or len(args) <= 1:
+            for a in args:
+                finish(run_point(*a))
+        else:
+            n = min(workers or os.cpu_count() or 1, len(args))
+            with ProcessPoolExecutor(max_workers=n, mp_context=get_context("spawn")) as pool:
+                pending = {pool.submit(run_point, *a) for a in args}
+                try:
+                    while pending:
+                        finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+                        for fut in finished:
+                            finish(fut.result())
+                except BaseException:
+                    for fut in pending:
+                        fut.cancel()
+                    raise
+    except KeyboardInterrupt:
+        result.interrupted = True
+    finally:
+        bar.close()
+        result.rows = [done[p.key] for p in dict.fromkeys(spec.points) if p.key in done]
+        result.summary_path = _write_summary(directory, result.rows, names)
+    return result
+
+
+def rows_as_array(rows: list[dict[str, Any]], name: str) -> np.ndarray:
+    """One column of the summary as a float array (None -> NaN)."""
+    return np.array([np.nan if r.get(name) is None else float(r[name]) for r in rows])

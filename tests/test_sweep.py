@@ -1,0 +1,123 @@
+"""Sweeps: parallel runs agree with serial ones, resume without recomputing, survive a kill."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from octo_casadi.config import ConfigError, RunConfig
+from octo_casadi.parameters import GeometryParameters, SolverOptions
+from octo_casadi.sweep import SweepPoint, SweepSpec, apply_overrides, grid_points, load_sweep, rows_as_array, run_sweep
+from octo_casadi.trajectory import Trajectory
+
+BASE = RunConfig(
+    arm=RunConfig().arm.replace(geometry=GeometryParameters(n_segments=4)),
+    solver=SolverOptions(duration=0.3, output_step=0.02),
+)
+POINTS = tuple(grid_points({"activation.ac_a": [0.3, 0.9], "activation.ac_t": [0.2, 0.25]}))
+
+
+def spec(tmp_path: Path, points=POINTS, save=True) -> SweepSpec:
+    return SweepSpec(BASE, points, tmp_path / "out", save)
+
+
+def test_overrides_are_validated() -> None:
+    cfg = apply_overrides(BASE, {"drag.c_tan": 0.1, "muscle.linear.damping": 1.0, "solver.rtol": 1e-7})
+    assert (cfg.arm.drag.c_tan, cfg.arm.muscle.linear.damping, cfg.solver.rtol) == (0.1, 1.0, 1e-7)
+    with pytest.raises(ConfigError, match="drag.c_tn"):
+        apply_overrides(BASE, {"drag.c_tn": 0.1})
+    with pytest.raises(ConfigError, match="ac_a = 2"):
+        apply_overrides(BASE, {"activation.ac_a": 2.0})
+
+
+def test_serial_run_and_resume(tmp_path) -> None:
+    """Finished points are found on disk and not recomputed; a removed one is recomputed alone."""
+    first = run_sweep(spec(tmp_path), workers=1, progress=False)
+    assert len(first.rows) == 4 and len(first.computed) == 4
+    assert all(r["status"] == "success" for r in first.rows)
+    # stronger activation straightens the arm no later than weaker activation (same ac_t)
+    by = {(r["activation.ac_a"], r["activation.ac_t"]): r for r in first.rows}
+    assert by[(0.9, 0.2)]["straightness_final"] >= by[(0.3, 0.2)]["straightness_final"] - 1e-3
+    again = run_sweep(spec(tmp_path), workers=1, progress=False)
+    assert again.computed == [] and again.rows == first.rows
+    victim = POINTS[2].key
+    (tmp_path / "out" / "runs" / f"{victim}.json").unlink()
+    third = run_sweep(spec(tmp_path), workers=1, progress=False)
+    assert third.computed == [victim]
+    assert np.allclose(rows_as_array(third.rows, "final_length"), rows_as_array(first.rows, "final_length"))
+    text = (tmp_path / "out" / "summary.csv").read_text().splitlines()
+    assert len(text) == 5 and text[0].startswith("key,activation.ac_a,activation.ac_t,status")
+
+
+def test_process_pool_and_dask_agree_with_serial(tmp_path) -> None:
+    """The same points give the same numbers on 2 processes and on a local Dask cluster."""
+    distributed = pytest.importorskip("dask.distributed")
+    serial = run_sweep(spec(tmp_path / "s", save=False), workers=1, progress=False)
+    pooled = run_sweep(spec(tmp_path / "p", save=False), workers=2, progress=False)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cl:
+        with distributed.Client(cl) as client:
+            dasked = run_sweep(spec(tmp_path / "d", save=False), client=client, progress=False)
+    for other in (pooled, dasked):
+        assert [r["key"] for r in other.rows] == [r["key"] for r in serial.rows]
+        for name in ("final_length", "straightness_final", "max_area_drift"):
+            np.testing.assert_allclose(rows_as_array(other.rows, name), rows_as_array(serial.rows, name), rtol=1e-12)
+
+
+def test_sweep_file(tmp_path) -> None:
+    path = tmp_path / "s.toml"
+    path.write_text(
+        '[base.geometry]\nn_segments = 4\n[grid]\n"activation.ac_t" = [0.5, 0.6]\n'
+        '[[points]]\n"drag.c_per" = 0.0\n[output]\ndir = "res"\n'
+    )
+    s = load_sweep(path)
+    assert s.base.arm.geometry.n_segments == 4
+    assert len(s.points) == 3 and s.output_dir == tmp_path / "res"
+    path.write_text('[grid]\n"activation.ac_x" = [1]\n')
+    with pytest.raises(ConfigError, match="activation.ac_x"):
+        load_sweep(path)
+    path.write_text('[grid]\n"activation.ac_t" = 0.5\n')
+    with pytest.raises(ConfigError, match="non-empty list"):
+        load_sweep(path)
+
+
+def test_killed_sweep_resumes_without_loss(tmp_path) -> None:
+    """A sweep killed mid-run leaves only complete files; the rerun computes just the rest."""
+    cfg = tmp_path / "kill.toml"
+    cfg.write_text(
+        "[base.geometry]\nn_segments = 6\n[base.solver]\nduration = 0.5\n"
+        '[grid]\n"activation.ac_t" = [0.30, 0.32, 0.34, 0.36, 0.38, 0.40, 0.42, 0.44]\n'
+        '[output]\ndir = "out"\n'
+    )
+    runs = tmp_path / "out" / "runs"
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    cmd = [sys.executable, "-m", "octo_casadi.cli", "sweep", "--config", str(cfg), "--workers", "1", "--no-progress"]
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while time.time() < deadline and len(list(runs.glob("*.json"))) < 2:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    finished = {p.stem for p in runs.glob("*.json")}
+    assert 2 <= len(finished) < 8, "the kill should land mid-sweep"
+    for path in runs.glob("*.json"):  # every result file left behind is complete
+        record = json.loads(path.read_text())
+        assert record["row"]["status"] == "success"
+        Trajectory.load(runs / f"{path.stem}.npz")
+    spec2 = load_sweep(cfg)
+    result = run_sweep(spec2, workers=1, progress=False)
+    assert set(result.computed).isdisjoint(finished)
+    assert len(result.rows) == 8 and len(result.computed) == 8 - len(finished)
+
+
+def test_duplicate_points_run_once(tmp_path) -> None:
+    p = SweepPoint.from_dict({"activation.ac_a": 0.5})
+    result = run_sweep(spec(tmp_path, points=(p, p)), workers=1, progress=False)
+    assert len(result.rows) == 1
