@@ -254,7 +254,9 @@ def build_arm_model(params: ArmParameters | None = None) -> ArmModel:
     # --- constant-area constraints (Y05 App. A-B) ---
     areas = compartment_areas(x, y, corners)
     G = ca.jacobian(areas, q)
-    gamma = -ca.mtimes(ca.jacobian(ca.mtimes(G, v), q), v)
+    # s is a homogeneous quadratic in the coordinates (shoelace), so along q(t) with q'' = 0,
+    # s'' = 2 s(v): gamma = -(dG/dt) v = -2 s(v), with the clamped base's velocity zero.
+    gamma = -2.0 * compartment_areas(vx, vy, corners)
     area_fn = ca.Function("areas", [q], [areas])
     target = np.asarray(area_fn(q0)).ravel()
 

@@ -1,0 +1,291 @@
+"""Muscle force laws: the Hill-type model (Y05 Eq. 10) and the damped linear spring (Y05 Eq. 11)."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pytest
+from problems import as_array, random_state, small_params
+
+import octo_casadi as oc
+from octo_casadi.model import muscles as M
+
+NL = oc.NonlinearMuscleParameters()
+LIN = oc.LinearMuscleParameters()
+
+
+def fa(x):
+    return as_array(M.active_force_length(ca.DM(np.atleast_1d(x)), NL))
+
+
+def fp(x, p: oc.NonlinearMuscleParameters = NL):
+    return as_array(M.passive_force_length(ca.DM(np.atleast_1d(x)), p))
+
+
+def fv(v, p: oc.NonlinearMuscleParameters = NL):
+    return as_array(M.force_velocity(ca.DM(np.atleast_1d(v)), p))
+
+
+# --------------------------------------------------------------------- F_a
+
+
+def test_active_force_peaks_at_optimal_length():
+    """F_a(1) = 1 and no length gives more."""
+    assert fa(1.0)[0] == pytest.approx(1.0, abs=1e-15)
+    x = np.linspace(0.0, 2.0, 2001)
+    assert fa(x).max() == pytest.approx(1.0, abs=1e-15)
+    assert x[np.argmax(fa(x))] == pytest.approx(1.0, abs=1e-12)
+
+
+def test_active_force_vanishes_smoothly_at_0_4_and_1_6():
+    """F_a(0.4) = F_a(1.6) = 0 with zero slope, zero outside, positive inside."""
+    for x0 in (0.4, 1.6):
+        assert fa(x0)[0] == pytest.approx(0.0, abs=1e-15)
+        for h in (1e-3, 1e-5):
+            slope = (fa(x0 + h)[0] - fa(x0 - h)[0]) / (2 * h)
+            assert abs(slope) < 10 * h  # F_a grows quadratically away from its zero: zero slope
+    assert np.all(fa(np.array([0.0, 0.2, 0.39, 1.61, 2.5])) == 0.0)
+    assert np.all(fa(np.linspace(0.41, 1.59, 50)) > 0.0)
+    # symmetric bump around l0
+    x = np.linspace(0.0, 0.6, 13)
+    assert np.allclose(fa(1.0 - x), fa(1.0 + x), atol=1e-14)
+
+
+# --------------------------------------------------------------------- F_p
+
+
+def test_passive_force_is_zero_up_to_the_relaxed_length():
+    """F_p = 0 for l/l0 <= 0.8 (Y05 footnote 6) and strictly increasing above."""
+    assert np.all(fp(np.linspace(0.0, 0.8, 81)) == 0.0)
+    x = np.linspace(0.8001, 2.0, 200)
+    assert np.all(np.diff(fp(x)) > 0)
+    assert fp(1.5)[0] == pytest.approx(1.0, rel=1e-12)  # reaches the peak active force at 1.5 l0
+    assert fp(1.1)[0] == pytest.approx((0.3 / 0.7) ** 3, rel=1e-12)
+
+
+def test_passive_force_is_c2_at_the_slack_length():
+    """First and second derivatives of F_p are continuous (zero) at x = 0.8, estimated from both sides."""
+    x0 = 0.8
+    for h in (1e-3, 1e-4):
+        right1 = (fp(x0 + 2 * h)[0] - fp(x0 + h)[0]) / h
+        left1 = (fp(x0 - h)[0] - fp(x0 - 2 * h)[0]) / h
+        right2 = (fp(x0 + 3 * h)[0] - 2 * fp(x0 + 2 * h)[0] + fp(x0 + h)[0]) / h**2
+        left2 = (fp(x0 - h)[0] - 2 * fp(x0 - 2 * h)[0] + fp(x0 - 3 * h)[0]) / h**2
+        assert left1 == 0.0 and left2 == 0.0
+        # one-sided estimates of F_p'(0.8+) and F_p''(0.8+) vanish linearly with h
+        assert abs(right1) < 10 * h and abs(right2) < 100 * h
+    # a linear passive curve (exponent 2 is the allowed minimum) is still C1
+    p2 = NL.replace(passive_exponent=2.0)
+    h = 1e-5
+    assert abs((fp(x0 + h, p2)[0] - fp(x0, p2)[0]) / h) < 1e-3
+
+
+def test_passive_energy_derivative_is_passive_force():
+    """d/dx of passive_energy (in units of l0) equals F_p."""
+    x = np.linspace(0.5, 1.7, 25)
+    h = 1e-6
+    e = lambda z: as_array(M.passive_energy(ca.DM(z), NL))  # noqa: E731
+    dE = (e(x + h) - e(x - h)) / (2 * h)
+    assert np.allclose(dE, fp(x), rtol=1e-6, atol=1e-10)
+    assert np.all(e(np.array([0.3, 0.8])) == 0.0)
+
+
+# --------------------------------------------------------------------- F_v
+
+
+def test_force_velocity_is_y05_piecewise_linear():
+    """F_v = 0 for v* <= -1, 1 + v* between, 1.8 for v* >= 0.8 (Y05 after Zajac 1989)."""
+    v = np.array([-3.0, -1.0, -0.999, -0.5, 0.0, 0.3, 0.79, 0.8, 1.0, 5.0])
+    expected = np.clip(1.0 + v, 0.0, 1.8)
+    assert np.allclose(fv(v), expected, atol=1e-15)
+    assert fv(0.0)[0] == 1.0  # isometric
+
+
+def test_smoothed_force_velocity_is_close_and_smooth():
+    """The softplus-rounded F_v (width 0.02) stays within 0.02 of Y05's and has a continuous slope."""
+    p = NL.replace(force_velocity_smoothing=0.02)
+    v = np.linspace(-1.5, 1.3, 2801)
+    exact = np.clip(1.0 + v, 0.0, 1.8)
+    smooth = fv(v, p)
+    assert np.max(np.abs(smooth - exact)) < 0.02
+    assert np.max(np.abs(smooth - exact)) == pytest.approx(0.02 * np.log(2.0), rel=1e-3)  # at the corners
+    vs = ca.SX.sym("v")
+    dfun = ca.Function("d", [vs], [ca.jacobian(M.force_velocity(vs, p), vs)])
+    slope = as_array(dfun(ca.DM(v).T))
+    assert np.all(np.isfinite(slope))
+    assert np.max(np.abs(np.diff(slope))) < 0.05  # no jump at the corners (the exact one jumps by 1)
+    assert slope[np.argmin(np.abs(v))] == pytest.approx(1.0, abs=1e-6)
+    assert np.all(smooth >= 0) and np.all(smooth <= 1.8)
+
+
+# ------------------------------------------------------------ model tensions
+
+
+@pytest.fixture(scope="module")
+def nl_model() -> oc.ArmModel:
+    return oc.build_arm_model(small_params(5))
+
+
+def relaxed_quantities(model: oc.ArmModel):
+    """Relaxed lengths, cross-sections and optimal lengths of all muscles from Y05's definitions."""
+    g = model.geometry
+    n = model.n_segments
+    l_r = 0.24 / n
+    w_mean = 0.5 * (g.width[:-1] + g.width[1:])
+    a_long = 0.5 * w_mean**2  # A = w_r d / 2, d = w_r
+    a_trans = l_r * g.width  # A = l_r d
+    a_trans[[0, -1]] *= model.params.geometry.transverse_end_fraction
+    relaxed = np.concatenate([np.full(2 * n, l_r), g.width])
+    area = np.concatenate([a_long, a_long, a_trans])
+    return relaxed, area, relaxed / 0.8
+
+
+def numpy_kinematics(model: oc.ArmModel, q: np.ndarray, v: np.ndarray):
+    x, y = model.points(q)
+    vx, vy = model.points(v)
+    vx[:2] = vy[:2] = 0.0
+    a, b = model.layout.muscle_endpoints.T
+    d = np.stack([x[b] - x[a], y[b] - y[a]], axis=1)
+    dv = np.stack([vx[b] - vx[a], vy[b] - vy[a]], axis=1)
+    length = np.linalg.norm(d, axis=1)
+    return length, np.sum(d * dv, axis=1) / length
+
+
+def test_nonlinear_tension_matches_eq10(nl_model):
+    """Model tensions = A sigma_max [a F_a F_v + F_p] + parallel damping, recomputed in NumPy (Y05 Eq. 10)."""
+    m = nl_model
+    rng = np.random.default_rng(1)
+    q, v = random_state(m, rng, dq=2e-3, dv=0.05)
+    act = rng.uniform(0, 1, m.n_segments)
+    length, velocity, tension, mus_a = (as_array(o) for o in m.function("muscles")(q, v, act))
+    L, V = numpy_kinematics(m, q, v)
+    assert np.allclose(length, L, rtol=1e-13) and np.allclose(velocity, V, rtol=1e-10, atol=1e-14)
+    relaxed, area, l0 = relaxed_quantities(m)
+    x = L / l0
+    vstar = V / (10.0 * l0)
+    f_a = np.maximum(1 - ((x - 1) / 0.6) ** 2, 0) ** 2
+    f_p = (np.maximum(x - 0.8, 0) / 0.7) ** 3
+    f_v = np.clip(1 + vstar, 0, 1.8)
+    expected = area * 8e4 * (mus_a * f_a * f_v + f_p) + 9.0 * area / relaxed * V
+    assert np.allclose(tension, expected, rtol=1e-10)
+
+
+def test_muscle_forces_pull_endpoints_together(nl_model):
+    """The muscle force on the free masses is B^T (T e): an isolated tension pulls its two masses together."""
+    m = nl_model
+    q = m.q0
+    F = as_array(m.function("forces")(q, np.zeros(m.n_q), np.ones(m.n_segments))[1])
+    T = as_array(m.function("muscles")(q, np.zeros(m.n_q), np.ones(m.n_segments))[2])
+    assert np.all(T > 0)
+    x, y = m.points(q)
+    f = np.zeros((m.layout.n_points, 2))
+    for (a, b), t in zip(m.layout.muscle_endpoints, T):
+        e = np.array([x[b] - x[a], y[b] - y[a]])
+        e /= np.linalg.norm(e)
+        f[a] += t * e
+        f[b] -= t * e
+    assert np.allclose(F, f[2:].reshape(-1), rtol=1e-10, atol=1e-12)
+    # internal forces: with the base reaction, they sum to zero
+    assert np.allclose(f.sum(axis=0), 0.0, atol=1e-12)
+
+
+def test_linear_tension_zero_at_rest_length():
+    """Y05 Eq. 11: no force at l_rest = 0.4 l0 without velocity, for any activation."""
+    for a in (0.0, 0.5, 1.0):
+        t = float(M.linear_tension(0.4, 0.0, a, 1e-4, 0.8, 1.0, LIN))
+        assert t == pytest.approx(0.0, abs=1e-18)
+    # damping alone: alpha dl/dt
+    t = float(M.linear_tension(0.4, 0.3, 0.7, 1e-4, 0.8, 1.0, LIN))
+    assert t == pytest.approx(9.0 * 1e-4 / 0.8 * 0.3, rel=1e-12)
+
+
+@pytest.fixture(scope="module")
+def lin_model() -> oc.ArmModel:
+    return oc.build_arm_model(small_params(5, muscle_model="linear"))
+
+
+def y05_linear_coefficients(model: oc.ArmModel, stiffness: float, scale: float = 1.0) -> np.ndarray:
+    """k = stiffness x A / l_r per muscle from Y05's formulas (longitudinal 0.5 T w_r^2 / l_r, transverse T l_r)."""
+    g = model.geometry
+    n = model.n_segments
+    l_r = 0.24 / n
+    w_r = 0.5 * (g.width[:-1] + g.width[1:])
+    k_long = 0.5 * stiffness * w_r**2 / l_r
+    k_trans = np.full(n + 1, stiffness * l_r)  # T l_r d / w_r with d = w_r
+    k_trans[[0, -1]] *= model.params.geometry.transverse_end_fraction
+    return scale * np.concatenate([k_long, k_long, k_trans])
+
+
+def test_linear_coefficients_follow_y05(lin_model):
+    """k0, kmax and alpha of every muscle equal Y05's formulas with T_passive, T_active and alpha0."""
+    m = lin_model
+    rng = np.random.default_rng(2)
+    q, v = random_state(m, rng, dq=2e-3, dv=0.05)
+    act = rng.uniform(0, 1, m.n_segments)
+    length, velocity, tension, mus_a = (as_array(o) for o in m.function("muscles")(q, v, act))
+    k0 = y05_linear_coefficients(m, 2000.0)
+    kmax = y05_linear_coefficients(m, 1.32e5)
+    alpha = y05_linear_coefficients(m, 9.0)
+    relaxed = np.concatenate([np.full(2 * m.n_segments, 0.24 / m.n_segments), m.geometry.width])
+    rest = 0.4 * relaxed / 0.8
+    expected = (k0 + kmax * mus_a) * (length - rest) + alpha * velocity
+    assert np.allclose(tension, expected, rtol=1e-10)
+
+
+def test_optimal_stiffness_length_is_0_8_times_softer():
+    """stiffness_length='optimal' divides by l0 = l_r / 0.8: every coefficient is 0.8 x the 'relaxed' one."""
+    area, l_r = 3e-5, 0.012
+    rel = M.linear_coefficients(area, l_r, l_r / 0.8, LIN)
+    opt = M.linear_coefficients(area, l_r, l_r / 0.8, LIN.replace(stiffness_length="optimal"))
+    for a, b in zip(rel, opt):
+        assert float(b) == pytest.approx(0.8 * float(a), rel=1e-14)
+    assert float(rel[1]) == pytest.approx(1.32e5 * area / l_r, rel=1e-14)
+
+
+def test_linear_passive_energy_derivative_is_passive_tension():
+    """d/dl of (k0/2)(l - l_rest)^2 is the unactivated, static linear tension."""
+    area, l_r = 3e-5, 0.012
+    l0 = l_r / 0.8
+    h = 1e-7
+    for length in (0.005, 0.012, 0.02):
+        dE = (
+            float(M.linear_passive_energy(length + h, area, l_r, l0, LIN))
+            - float(M.linear_passive_energy(length - h, area, l_r, l0, LIN))
+        ) / (2 * h)
+        assert dE == pytest.approx(float(M.linear_tension(length, 0.0, 0.0, area, l_r, l0, LIN)), rel=1e-6)
+
+
+def test_elastic_energy_gradient_is_passive_muscle_force(nl_model, lin_model):
+    """-grad_q of the model's elastic energy equals the unactivated, static muscle force (both models)."""
+    rng = np.random.default_rng(4)
+    for m in (nl_model, lin_model):
+        q = m.q0 + 2e-3 * rng.standard_normal(m.n_q)  # stretch some muscles beyond slack
+        zero_v = np.zeros(m.n_q)
+        f = as_array(m.function("forces")(q, zero_v, np.zeros(m.n_segments))[1])
+        energy = m.function("energy")
+        h = 1e-7
+        grad = np.array(
+            [
+                (float(energy(q + h * e, zero_v)[2]) - float(energy(q - h * e, zero_v)[2])) / (2 * h)
+                for e in np.eye(m.n_q)
+            ]
+        )
+        assert np.allclose(-grad, f, rtol=1e-5, atol=1e-8 * np.abs(f).max())
+
+
+@pytest.mark.parametrize("ratio", [0.5, 2.0])
+def test_muscle_group_ratios_scale_cross_sections(ratio):
+    """longitudinal_to_transverse and dorsal_to_ventral change tension ratios by the given factor."""
+    base = oc.build_arm_model(small_params(4))
+    lt = oc.build_arm_model(small_params(4, muscle=oc.MuscleParameters(longitudinal_to_transverse=ratio)))
+    dv = oc.build_arm_model(small_params(4, muscle=oc.MuscleParameters(dorsal_to_ventral=ratio)))
+    args = (base.q0, np.zeros(base.n_q), np.full(4, 0.5))
+    t0 = as_array(base.function("muscles")(*args)[2])
+    t_lt = as_array(lt.function("muscles")(*args)[2])
+    t_dv = as_array(dv.function("muscles")(*args)[2])
+    lay = base.layout
+    r_long = t_lt[lay.longitudinal] / t0[lay.longitudinal]
+    r_trans = t_lt[lay.transverse] / t0[lay.transverse]
+    assert np.allclose(r_long / r_trans[0], ratio) and np.allclose(r_long * r_trans[0], 1.0)
+    assert np.allclose(t_dv[lay.dorsal] / t_dv[lay.ventral], ratio * t0[lay.dorsal] / t0[lay.ventral])
+    assert np.allclose(t_dv[lay.transverse], t0[lay.transverse])
