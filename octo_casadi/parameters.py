@@ -233,8 +233,8 @@ class NonlinearMuscleParameters(_Validated):
         "our choice: a parallel viscous element of the linear model's alpha0 = 9 N s/m^2 "
         "(Y05 Eq. 11), force alpha0 A / l_r dl/dt. Eq. 10 damps only active muscle (through "
         "F_v), so without it the unactivated distal arm flails undamped and its motion is "
-        "not reproducible between tolerances (IDAS and CVODES differ by 0.4% of the arm "
-        "length); 0 gives Eq. 10 exactly",
+        "not reproducible between tolerances (IDAS and CVODES differ by up to 6% of the arm "
+        "length, docs/modelling_choices.json); 0 gives Eq. 10 exactly",
         low=0.0,
     )
     force_velocity_smoothing: float = param(
@@ -259,8 +259,9 @@ class NonlinearMuscleParameters(_Validated):
 class LinearMuscleParameters(_Validated):
     """Damped linear spring of Y05 Eq. 11: f = (k0 + kmax a)(l - l_rest) + alpha dl/dt.
 
-    k0, kmax and alpha are stiffness (stress per strain) times the relaxed cross-section
-    over the relaxed length, with the longitudinal/transverse scalings of Y05.
+    k0, kmax and alpha are stiffness (stress per strain; alpha0 for alpha) times the relaxed
+    cross-section over a reference length: the relaxed length (Y05's text) or l0, as
+    ``stiffness_length`` says, with the longitudinal/transverse scalings of Y05.
     """
 
     passive_stiffness: float = param(2000.0, "N/m^2", "Y05 linear model: T_passive = 2,000 N/m^2", low=0.0)
@@ -348,7 +349,7 @@ class ConstraintParameters(_Validated):
     """Drift control of the index-reduced constant-area constraints (Baumgarte 1972).
 
     The constraint c(q) = s(q) - s_c is imposed as c'' + velocity_gain c' + position_gain c = 0.
-    The defaults are a critically damped correction with a time constant of 20 ms, short
+    The defaults are a critically damped correction with a time constant of 2 ms, short
     against the 1 s reach and long against the integrator's steps.
     """
 

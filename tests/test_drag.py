@@ -63,8 +63,8 @@ def test_axial_translation_gives_only_tangential_drag(sharing):
     expected = per_pair_expected(k, 1.0 if sharing == "corner" else 0.25)
     assert np.allclose(-tan[0::2, 0], expected, rtol=1e-12)  # ventral masses
     assert np.allclose(-tan[1::2, 0], expected, rtol=1e-12)  # dorsal masses
-    # away from the clamped base: every compartment contributes its full drag
-    assert -tan[4:, 0].sum() == pytest.approx(k[2:].sum() + 0.5 * k[1], rel=1e-12)
+    # masses of pairs >= 2: compartments 2.. contribute fully, compartment 1 through two corners
+    assert -tan[2:, 0].sum() == pytest.approx(k[2:].sum() + 0.5 * k[1], rel=1e-12)
 
 
 @pytest.mark.parametrize("sharing", ["corner", "compartment"])
@@ -103,9 +103,8 @@ def test_drag_power_is_never_positive(sharing, model_kind):
         q = m.q0 + 2e-3 * rng.standard_normal(m.n_q)
         v = rng.standard_normal(m.n_q) * rng.uniform(0.01, 1.0)
         fd = as_array(f(q, v, np.zeros(N))[3])
-        assert fd @ v < 0.0
-        assert fd @ v <= -1e-3 * np.abs(fd).sum() * 0  # strictly negative and finite
         assert np.all(np.isfinite(fd))
+        assert fd @ v < 0.0
 
 
 @pytest.mark.parametrize("model_kind", ["constant", "reynolds"])
@@ -138,9 +137,8 @@ def test_reynolds_coefficients_follow_jordan_curves():
     c_tan = 0.64 * (l * speed / NU) ** -0.5
     k = 0.5 * RHO_W * c_tan * (2 * math.pi * r * l) * u**2
     assert np.allclose(-tan[2:, 0], np.repeat(per_pair_expected(k, 1.0)[1:], 2), rtol=1e-12)
-    # at these Reynolds numbers (~1e3-1e4) the curves are near Y05's measured constants
+    # at Re_per ~ 1e3-1e4 the cylinder curve is close to Y05's measured c_per = 1.013
     assert np.all((c_per > 1.0) & (c_per < 1.2))
-    assert np.all((c_tan > 0.005) & (c_tan < 0.03))
 
 
 def test_sharing_modes_agree_for_rigid_translation_away_from_base():

@@ -28,7 +28,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.linalg import solveh_banded
+from scipy.linalg import LinAlgError
+from scipy.linalg.lapack import dptsv
 
 from ..geometry import build_geometry, initial_points
 from ..parameters import ArmParameters, WaveParameters
@@ -57,7 +58,8 @@ def segment_activation(
     ``a_i(t) = ac_a / 2 [1 + tanh(beta (xi(t) - i + i0))] e_i`` for segments i = 1..n
     (1 proximal), with the front position ``xi`` in segments: ``t n / ac_t`` for the
     constant-velocity front, ``n (10 u^3 - 15 u^4 + 6 u^5)``, ``u = min(t / ac_t, 1)``, for
-    the bell-shaped one. ``e_i`` falls linearly from 1 to 0 over ``termination_length``
+    the bell-shaped one (u is clamped to [0, 1]: the front rests at the base before t = 0
+    and at the tip after ac_t). ``e_i`` falls linearly from 1 to 0 over ``termination_length``
     (fraction of the arm) ending at ``termination_position`` (fraction of the arm),
     evaluated at each segment's centre ``(i - 1/2) / n``; ``e_i = 1`` without termination.
 
@@ -79,7 +81,7 @@ def segment_activation(
     if profile == "constant":
         xi = t * (n / ac_t)
     elif profile == "bell":
-        u = np.minimum(t / ac_t, 1.0)
+        u = np.clip(t / ac_t, 0.0, 1.0)
         xi = n * u**3 * (10.0 - 15.0 * u + 6.0 * u * u)
     else:
         raise ValueError(f"profile = {profile!r} is not allowed: use 'constant' or 'bell'")
@@ -111,6 +113,15 @@ def _softplus(x: np.ndarray, width: float) -> np.ndarray:
     return width * np.logaddexp(0.0, x / width)
 
 
+# Constraint Jacobian from the diagonals of a compartment. With D = (d1, d2), d1 = ventral
+# j+1 - dorsal j and d2 = dorsal j+1 - ventral j, the shoelace area is s = (d1 x d2) / 2 and
+# its gradient by the 8 coordinates of pairs j and j+1 (each (x_v, y_v, x_d, y_d)) is D @ _K.
+_K = np.zeros((4, 8))
+_K[1, 0], _K[0, 1], _K[3, 2], _K[2, 3] = 0.5, -0.5, -0.5, 0.5  # pair j: ventral j, dorsal j
+_K[3, 4], _K[2, 5], _K[1, 6], _K[0, 7] = 0.5, -0.5, -0.5, 0.5  # pair j+1: ventral j+1, dorsal j+1
+_SWAP = np.array([2, 3, 0, 1])  # (x_v, y_v, x_d, y_d) -> (x_d, y_d, x_v, y_v)
+
+
 class NumpyArm:
     """The arm of ``docs/model.md`` in NumPy: forces, areas, Jacobian, pressures, accelerations.
 
@@ -120,7 +131,7 @@ class NumpyArm:
     wave : the travelling wave used by :meth:`rhs`; default the standard reach
         (:class:`WaveParameters`: ac_a = 0.625, ac_t = 1 s, constant-velocity front).
 
-    Attributes (all NumPy arrays, read-only by convention)
+    Attributes (NumPy arrays, read-only by convention)
     ----------
     mass : diagonal of the mass matrix on the free coordinates (4n,) [kg].
     base_points : clamped base pair, rows ventral, dorsal (2, 2) [m].
@@ -140,24 +151,29 @@ class NumpyArm:
         self.geometry = geo
         n = self.n_segments = geo.n_segments
         self.n_q = 4 * n
+        self.n_muscles = 3 * n + 1
 
         points = initial_points(geo, params.initial_shape)  # (2n+2, 2), ventral/dorsal interleaved
         self.base_points = points[:2].copy()
         self._base_block = points[:2].ravel()  # (x_v, y_v, x_d, y_d) of pair 0
         self.q0 = points[2:].ravel().copy()
 
-        # Inertia and weight. Pair blocks (n+1, 4); the base entries of the inverse mass are
-        # zero so that the clamped pair takes no part in M^-1 products.
-        pm = np.asarray(geo.point_mass).reshape(n + 1, 2)
-        self.mass = np.repeat(np.asarray(geo.point_mass)[2:], 2)
-        inv = np.repeat(1.0 / pm, 2, axis=1)
-        inv[0] = 0.0
-        self._inv_mass_blocks = inv
-        pw = np.asarray(geo.point_weight).reshape(n + 1, 2)
-        self._weight_ventral = pw[:, 0].copy()  # [N], along -y
-        self._weight_dorsal = pw[:, 1].copy()
+        # Inertia and weight in pair blocks (n+1, 4). The base rows of the inverse mass are zero,
+        # so the clamped pair takes no part in M^-1 products.
+        point_mass = np.asarray(geo.point_mass)
+        self.mass = np.repeat(point_mass[2:], 2)
+        minv = np.repeat(1.0 / point_mass, 2).reshape(n + 1, 4)
+        minv[0] = 0.0
+        self._minv = minv
+        self._minv8 = np.concatenate([minv[:-1], minv[1:]], axis=1)  # (n, 8): pairs j, j+1
+        self._weight = np.asarray(geo.point_weight).reshape(n + 1, 2)  # [N] along -y: ventral, dorsal
 
-        # Muscles: dorsal longitudinal (n), ventral longitudinal (n), transverse (n+1).
+        # Muscles: dorsal longitudinal (n), ventral longitudinal (n), transverse (n+1), as
+        # (start point, end point) in the point numbering (2i ventral, 2i+1 dorsal).
+        j = np.arange(n)
+        i = np.arange(n + 1)
+        self._m_start = np.concatenate([2 * j + 1, 2 * j, 2 * i])
+        self._m_end = np.concatenate([2 * j + 3, 2 * j + 2, 2 * i + 1])
         mp = params.muscle
         r_lt = math.sqrt(mp.longitudinal_to_transverse)
         r_dv = math.sqrt(mp.dorsal_to_ventral)
@@ -168,14 +184,19 @@ class NumpyArm:
         seg = np.asarray(geo.segment_length)
         self.relaxed_length = np.concatenate([seg, seg, np.asarray(geo.width)])
         self.optimal_length = self.relaxed_length / mp.relaxed_length_ratio
-        self.n_muscles = 3 * n + 1
         self._setup_muscle_law()
 
-        # Drag and environment.
+        # Drag: d_per = k_per r l |u_n| u_n n, d_tan = k_tan r l |u_t| u_t t per compartment.
+        dp = params.drag
         env = params.environment
-        self._rho_w = env.water_density
+        self._drag_model = dp.model
+        self._drag_sharing = dp.sharing
         self._nu = env.kinematic_viscosity
-        self._drag = params.drag
+        self._floor2 = dp.reynolds_velocity_floor**2
+        share = 1.0 if dp.sharing == "compartment" else 0.25
+        self._k_per = -0.5 * env.water_density * 2.0 * share  # times c_per [kg/m^3]
+        self._k_tan = -0.5 * env.water_density * 2.0 * math.pi * share  # times c_tan [kg/m^3]
+        self._c_per, self._c_tan = dp.c_per, dp.c_tan
 
         # Constraint.
         self.velocity_gain = params.constraint.velocity_gain
@@ -183,23 +204,22 @@ class NumpyArm:
         self.target_area = self.areas(self.q0)
         self.n_rhs = 0
 
-    # ------------------------------------------------------------------ set-up helpers
-
     def _setup_muscle_law(self) -> None:
+        """Per-muscle coefficients of the tension law (docs/model.md, 'Muscles')."""
         mp = self.params.muscle
         A, lr, l0 = self.muscle_area, self.relaxed_length, self.optimal_length
-        self._model = mp.model
+        self._muscle_model = mp.model
         if mp.model == "nonlinear":
             nl = mp.nonlinear
-            self._fmax = A * nl.max_stress  # [N]
-            self._inv_l0 = 1.0 / l0  # [1/m]
-            self._inv_vmax = 1.0 / (nl.max_shortening_velocity * l0)  # [s/m]
-            self._fa_halfwidth = 1.0 - nl.active_zero_length  # [l0]
-            self._fp_slack = nl.passive_slack_length  # [l0]
-            self._fp_scale = nl.passive_unit_length - nl.passive_slack_length  # [l0]
+            half_width = 1.0 - nl.active_zero_length  # F_a is zero at 1 -/+ half_width [l0]
+            scale = nl.passive_unit_length - nl.passive_slack_length  # [l0]
+            self._fmax = A * nl.max_stress  # A sigma_max [N]
+            self._za, self._zb = 1.0 / (l0 * half_width), 1.0 / half_width  # z = (l/l0 - 1)/half_width
+            self._pa, self._pb = 1.0 / (l0 * scale), nl.passive_slack_length / scale  # (l/l0 - slack)/scale
             self._fp_exponent = nl.passive_exponent
+            self._inv_vmax = 1.0 / (nl.max_shortening_velocity * l0)  # [s/m]
             self._fv_smoothing = nl.force_velocity_smoothing  # [vmax]
-            self._damping = nl.passive_damping * A / lr  # [N s/m]
+            self._damping = nl.passive_damping * A / lr  # alpha0 A / l_r [N s/m]
         else:
             li = mp.linear
             l_ref = lr if li.stiffness_length == "relaxed" else l0
@@ -211,7 +231,7 @@ class NumpyArm:
     # ------------------------------------------------------------------ conversions
 
     def blocks(self, q: np.ndarray) -> np.ndarray:
-        """Pair blocks (n+1, 4) [m] of free positions q (4n,), the clamped base prepended."""
+        """Pair blocks (n+1, 4) [m] of the free positions q (4n,), the clamped base prepended."""
         P = np.empty((self.n_segments + 1, 4))
         P[0] = self._base_block
         P[1:] = np.reshape(q, (self.n_segments, 4))
@@ -224,12 +244,16 @@ class NumpyArm:
         return V
 
     def points(self, q: np.ndarray) -> np.ndarray:
-        """All point positions (2n+2, 2) [m], base included, point 2i ventral, 2i+1 dorsal."""
+        """All point positions (2n+2, 2) [m], base included; point 2i ventral, 2i+1 dorsal."""
         return self.blocks(q).reshape(-1, 2)
 
     def initial_state(self) -> np.ndarray:
         """The pre-reach posture at rest, x = (q0, 0) (8n,) [m, m/s]."""
         return np.concatenate([self.q0, np.zeros(self.n_q)])
+
+    def activation(self, t: float) -> np.ndarray:
+        """Segment activations (n,) [-] of the arm's travelling wave at time t [s]."""
+        return wave_activation(t, self.n_segments, self.wave)
 
     def muscle_activation(self, a: np.ndarray) -> np.ndarray:
         """Activation of each muscle (3n+1,) [-] from the segment activations a (n,).
@@ -246,226 +270,197 @@ class NumpyArm:
 
     # ------------------------------------------------------------------ muscles
 
-    def _muscle_geometry(self, P: np.ndarray, V: np.ndarray):
-        """Vector along each muscle (3n+1, 2) [m], its length [m], unit vector, dl/dt [m/s]."""
-        d = np.concatenate([P[1:, 2:4] - P[:-1, 2:4], P[1:, 0:2] - P[:-1, 0:2], P[:, 2:4] - P[:, 0:2]])
-        dv = np.concatenate([V[1:, 2:4] - V[:-1, 2:4], V[1:, 0:2] - V[:-1, 0:2], V[:, 2:4] - V[:, 0:2]])
-        length = np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2)
-        e = d / length[:, None]
-        rate = e[:, 0] * dv[:, 0] + e[:, 1] * dv[:, 1]
-        return length, e, rate
+    def _muscle_kinematics(self, P: np.ndarray, V: np.ndarray):
+        """Vector from start to end of each muscle (3n+1, 2) [m], its length [m] and dl/dt [m/s]."""
+        X, W = P.reshape(-1, 2), V.reshape(-1, 2)
+        d = X[self._m_end] - X[self._m_start]
+        dv = W[self._m_end] - W[self._m_start]
+        length = np.hypot(d[:, 0], d[:, 1])
+        rate = np.einsum("ij,ij->i", d, dv) / length
+        return d, length, rate
 
     def tension(self, length: np.ndarray, rate: np.ndarray, act: np.ndarray) -> np.ndarray:
         """Muscle tensions (3n+1,) [N], positive when pulling.
 
-        length [m], rate = dl/dt [m/s] and act [-] per muscle. Nonlinear (Y05 Eq. 10 with the
-        closed forms of docs/model.md): ``A sigma_max [a F_a(l/l0) F_v(v/vmax) + F_p(l/l0)]
-        + alpha0 A / l_r dl/dt``. Linear (Y05 Eq. 11): ``(k0 + kmax a)(l - l_rest) + alpha dl/dt``.
+        ``length`` [m], ``rate`` = dl/dt [m/s] and ``act`` [-], one per muscle. Nonlinear
+        (Y05 Eq. 10 and the closed forms of docs/model.md):
+        ``A sigma_max [a F_a(l/l0) F_v(v/vmax) + F_p(l/l0)] + alpha0 A / l_r dl/dt``.
+        Linear (Y05 Eq. 11): ``(k0 + kmax a)(l - l_rest) + alpha dl/dt``.
         """
-        if self._model == "nonlinear":
-            x = length * self._inv_l0
-            z = (x - 1.0) / self._fa_halfwidth
-            fa = np.maximum(0.0, 1.0 - z * z) ** 2
-            fp = (np.maximum(0.0, x - self._fp_slack) / self._fp_scale) ** self._fp_exponent
-            vs = rate * self._inv_vmax
-            eps = self._fv_smoothing
-            if eps > 0.0:
-                fv = _softplus(vs - _FV_MIN_VELOCITY, eps) - _softplus(vs - _FV_MIN_VELOCITY - _FV_MAX, eps)
-            else:
-                fv = np.clip(vs - _FV_MIN_VELOCITY, 0.0, _FV_MAX)
-            return self._fmax * (act * fa * fv + fp) + self._damping * rate
-        return (self._k0 + self._kmax * act) * (length - self._l_rest) + self._damping * rate
+        if self._muscle_model == "linear":
+            return (self._k0 + self._kmax * act) * (length - self._l_rest) + self._damping * rate
+        z = length * self._za - self._zb
+        fa = np.maximum(0.0, 1.0 - z * z) ** 2
+        fp = np.maximum(0.0, length * self._pa - self._pb) ** self._fp_exponent
+        vs = rate * self._inv_vmax - _FV_MIN_VELOCITY  # v/vmax + 1
+        eps = self._fv_smoothing
+        if eps > 0.0:
+            fv = _softplus(vs, eps) - _softplus(vs - _FV_MAX, eps)
+        else:
+            fv = np.clip(vs, 0.0, _FV_MAX)
+        return self._fmax * (act * fa * fv + fp) + self._damping * rate
 
     def muscles(self, q: np.ndarray, v: np.ndarray, a: np.ndarray):
-        """Length [m], dl/dt [m/s], tension [N] and activation [-] of each muscle (3n+1,)."""
-        length, _, rate = self._muscle_geometry(self.blocks(q), self._velocity_blocks(v))
+        """Length [m], dl/dt [m/s], tension [N] and activation [-] of each muscle, (3n+1,) each."""
+        _, length, rate = self._muscle_kinematics(self.blocks(q), self._velocity_blocks(v))
         act = self.muscle_activation(a)
         return length, rate, self.tension(length, rate, act), act
 
-    def _muscle_force(self, P: np.ndarray, V: np.ndarray, a: np.ndarray, F: np.ndarray) -> np.ndarray:
-        """Add the muscle forces to the pair blocks F (n+1, 4) [N]; returns the lengths."""
+    def _add_muscle_force(self, d: np.ndarray, length: np.ndarray, rate: np.ndarray, a, F: np.ndarray) -> None:
+        """Add the muscle forces to the pair blocks F (n+1, 4) [N]."""
         n = self.n_segments
-        length, e, rate = self._muscle_geometry(P, V)
-        T = self.tension(length, rate, self.muscle_activation(a))
-        te = T[:, None] * e  # force on the start point of each muscle, towards its end
-        dors, vent, trans = te[:n], te[n : 2 * n], te[2 * n :]
+        te = (self.tension(length, rate, self.muscle_activation(a)) / length)[:, None] * d
+        dors, vent, trans = te[:n], te[n : 2 * n], te[2 * n :]  # force on each start point
         F[:-1, 2:4] += dors
         F[1:, 2:4] -= dors
         F[:-1, 0:2] += vent
         F[1:, 0:2] -= vent
         F[:, 0:2] += trans
         F[:, 2:4] -= trans
-        return length
 
     # ------------------------------------------------------------------ gravity and drag
 
-    def _gravity_force(self, F: np.ndarray) -> None:
+    def _add_gravity(self, F: np.ndarray) -> None:
         """Add the weights in water, (rho_arm - rho_water) V g shared like the mass, along -y [N]."""
-        F[:, 1] -= self._weight_ventral
-        F[:, 3] -= self._weight_dorsal
+        F[:, 1] -= self._weight[:, 0]
+        F[:, 3] -= self._weight[:, 1]
 
-    def _drag_on(self, u: np.ndarray, t: np.ndarray, nrm: np.ndarray, r: np.ndarray, length: np.ndarray, share: float):
-        """Drag (n, 2) [N] on a body moving at u (n, 2) [m/s] (Y05 Eqs. 6-7).
+    def _drag(self, u: np.ndarray, t: np.ndarray, r: np.ndarray, length: np.ndarray) -> np.ndarray:
+        """Drag (..., n, 2) [N] of a cylinder piece (radius r, length l [m], unit axis t) at velocity u [m/s].
 
-        t, nrm: unit axis and normal (n, 2); r: radius [m]; length: compartment length [m];
-        share: the fraction of the compartment's areas the body represents.
+        Y05 Eqs. 6-7: ``-1/2 rho c_per (2 r l) |u_n| u_n n - 1/2 rho c_tan (2 pi r l) |u_t| u_t t``
+        (times the share of the compartment), n = t rotated by +90 degrees.
         """
-        dp = self._drag
-        un = u[:, 0] * nrm[:, 0] + u[:, 1] * nrm[:, 1]
-        ut = u[:, 0] * t[:, 0] + u[:, 1] * t[:, 1]
-        if dp.model == "reynolds":
-            floor2 = dp.reynolds_velocity_floor**2
-            re_n = 2.0 * r * np.sqrt(un * un + floor2) / self._nu
-            re_t = length * np.sqrt(ut * ut + floor2) / self._nu
+        un = t[:, 0] * u[..., 1] - t[:, 1] * u[..., 0]
+        ut = t[:, 0] * u[..., 0] + t[:, 1] * u[..., 1]
+        if self._drag_model == "reynolds":
+            re_n = (2.0 / self._nu) * r * np.sqrt(un * un + self._floor2)
+            re_t = (1.0 / self._nu) * length * np.sqrt(ut * ut + self._floor2)
             c_per = 1.0 + 10.0 * re_n ** (-2.0 / 3.0)
             c_tan = 0.64 / np.sqrt(re_t)
         else:
-            c_per, c_tan = dp.c_per, dp.c_tan
-        half_rho = 0.5 * self._rho_w * share
-        mag_n = -half_rho * c_per * (2.0 * r * length) * np.abs(un) * un
-        mag_t = -half_rho * c_tan * (2.0 * math.pi * r * length) * np.abs(ut) * ut
-        return mag_n[:, None] * nrm + mag_t[:, None] * t
+            c_per, c_tan = self._c_per, self._c_tan
+        rl = r * length
+        mag_n = (self._k_per * c_per) * rl * np.abs(un) * un
+        mag_t = (self._k_tan * c_tan) * rl * np.abs(ut) * ut
+        out = np.empty(u.shape)
+        out[..., 0] = mag_t * t[:, 0] - mag_n * t[:, 1]
+        out[..., 1] = mag_t * t[:, 1] + mag_n * t[:, 0]
+        return out
 
-    def _drag_force(self, P: np.ndarray, V: np.ndarray, trans_length: np.ndarray, F: np.ndarray) -> None:
-        """Add the water drag to the pair blocks F (n+1, 4) [N]."""
-        dp = self._drag
-        if dp.model == "off":
+    def _add_drag(self, d: np.ndarray, length: np.ndarray, V: np.ndarray, F: np.ndarray) -> None:
+        """Add the water drag to the pair blocks F (n+1, 4) [N], from the muscle vectors d and lengths."""
+        if self._drag_model == "off":
             return
-        mid = 0.5 * (P[:, 0:2] + P[:, 2:4])
-        axis = mid[1:] - mid[:-1]
-        length = np.sqrt(axis[:, 0] ** 2 + axis[:, 1] ** 2)
-        t = axis / length[:, None]
-        nrm = np.stack([-t[:, 1], t[:, 0]], axis=1)
-        r = 0.25 * (trans_length[:-1] + trans_length[1:])  # half the mean current width
-        # corners (pair block rows, column slice): ventral j, ventral j+1, dorsal j, dorsal j+1
-        corners = ((slice(None, -1), slice(0, 2)), (slice(1, None), slice(0, 2)))
-        corners += ((slice(None, -1), slice(2, 4)), (slice(1, None), slice(2, 4)))
-        if dp.sharing == "compartment":
-            u = 0.25 * sum(V[rows, cols] for rows, cols in corners)
-            quarter = 0.25 * self._drag_on(u, t, nrm, r, length, 1.0)
-            for rows, cols in corners:
-                F[rows, cols] += quarter
-        else:
-            for rows, cols in corners:
-                F[rows, cols] += self._drag_on(V[rows, cols], t, nrm, r, length, 0.25)
+        n = self.n_segments
+        axis = 0.5 * (d[:n] + d[n : 2 * n])  # midpoint of pair j+1 minus midpoint of pair j
+        l_axis = np.hypot(axis[:, 0], axis[:, 1])
+        t = axis / l_axis[:, None]
+        width = length[2 * n :]  # current widths at the pairs (transverse muscle lengths)
+        r = 0.25 * (width[:-1] + width[1:])  # half the mean width
+        if self._drag_sharing == "compartment":
+            vsum = V[:, 0:2] + V[:, 2:4]
+            u = 0.25 * (vsum[:-1] + vsum[1:])  # mean velocity of the 4 corners
+            quarter = 0.25 * self._drag(u, t, r, l_axis)
+            both = np.concatenate([quarter, quarter], axis=1)
+            F[:-1] += both
+            F[1:] += both
+        else:  # corner: ventral j, dorsal j, ventral j+1, dorsal j+1 at their own velocities
+            u = np.stack([V[:-1, 0:2], V[:-1, 2:4], V[1:, 0:2], V[1:, 2:4]])
+            D = self._drag(u, t, r, l_axis)
+            F[:-1] += np.concatenate([D[0], D[1]], axis=1)
+            F[1:] += np.concatenate([D[2], D[3]], axis=1)
 
-    def force_components(self, q: np.ndarray, v: np.ndarray, a: np.ndarray):
-        """Muscle, gravity and drag forces on the free coordinates, each (4n,) [N].
-
-        q [m], v [m/s] (4n,), a (n,) segment activations [-].
-        """
-        P, V = self.blocks(q), self._velocity_blocks(v)
-        n1 = self.n_segments + 1
-        fm, fg, fd = np.zeros((n1, 4)), np.zeros((n1, 4)), np.zeros((n1, 4))
-        length = self._muscle_force(P, V, np.asarray(a, dtype=float), fm)
-        self._gravity_force(fg)
-        self._drag_force(P, V, length[2 * self.n_segments :], fd)
-        return fm[1:].ravel(), fg[1:].ravel(), fd[1:].ravel()
-
-    def _force_blocks(self, P: np.ndarray, V: np.ndarray, a: np.ndarray) -> np.ndarray:
+    def _force_blocks(self, P: np.ndarray, V: np.ndarray, a) -> np.ndarray:
         F = np.zeros((self.n_segments + 1, 4))
-        length = self._muscle_force(P, V, a, F)
-        self._gravity_force(F)
-        self._drag_force(P, V, length[2 * self.n_segments :], F)
+        d, length, rate = self._muscle_kinematics(P, V)
+        self._add_muscle_force(d, length, rate, a, F)
+        self._add_gravity(F)
+        self._add_drag(d, length, V, F)
         return F
 
     def forces(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """Applied force f = f_muscle + f_gravity + f_drag on the free coordinates (4n,) [N].
 
-        q [m], v [m/s] (4n,); a (n,) segment activations [-].
+        q [m] and v [m/s] (4n,); a (n,) segment activations [-].
         """
-        F = self._force_blocks(self.blocks(q), self._velocity_blocks(v), np.asarray(a, dtype=float))
-        return F[1:].ravel()
+        return self._force_blocks(self.blocks(q), self._velocity_blocks(v), np.asarray(a, dtype=float))[1:].ravel()
+
+    def force_components(self, q: np.ndarray, v: np.ndarray, a: np.ndarray):
+        """Muscle, gravity and drag forces on the free coordinates, (4n,) each [N]."""
+        P, V = self.blocks(q), self._velocity_blocks(v)
+        fm, fg, fd = (np.zeros((self.n_segments + 1, 4)) for _ in range(3))
+        d, length, rate = self._muscle_kinematics(P, V)
+        self._add_muscle_force(d, length, rate, np.asarray(a, dtype=float), fm)
+        self._add_gravity(fg)
+        self._add_drag(d, length, V, fd)
+        return fm[1:].ravel(), fg[1:].ravel(), fd[1:].ravel()
 
     # ------------------------------------------------------------------ constraints
 
     @staticmethod
-    def _corners(P: np.ndarray):
-        """Shoelace corners of each compartment, order ventral j, ventral j+1, dorsal j+1, dorsal j."""
-        return P[:-1, 0:2], P[1:, 0:2], P[1:, 2:4], P[:-1, 2:4]
+    def _diagonals(P: np.ndarray) -> np.ndarray:
+        """(d1, d2) per compartment (n, 4): ventral j+1 - dorsal j, dorsal j+1 - ventral j."""
+        return P[1:] - P[:-1, _SWAP]
 
-    def _areas_blocks(self, P: np.ndarray) -> np.ndarray:
-        c = self._corners(P)
-        s = np.zeros(self.n_segments)
-        for k in range(4):
-            a, b = c[k], c[(k + 1) % 4]
-            s += a[:, 0] * b[:, 1] - b[:, 0] * a[:, 1]
-        return 0.5 * s
+    @staticmethod
+    def _cross(D: np.ndarray) -> np.ndarray:
+        return D[:, 0] * D[:, 3] - D[:, 1] * D[:, 2]
 
     def areas(self, q: np.ndarray) -> np.ndarray:
-        """Compartment areas s(q) (n,) [m^2] (shoelace, positive for the reference arm)."""
-        return self._areas_blocks(self.blocks(q))
+        """Compartment areas s(q) (n,) [m^2].
 
-    def _jacobian_blocks(self, P: np.ndarray):
-        """Nonzero blocks of G = ds/dq [m]: row j's derivatives by pair j and by pair j+1, (n, 4) each."""
-        c0, c1, c2, c3 = self._corners(P)
-
-        def grad(prev, nxt):  # d/d(x_k, y_k) of the shoelace sum, from the neighbours k-1, k+1
-            return 0.5 * (nxt[:, 1] - prev[:, 1]), 0.5 * (prev[:, 0] - nxt[:, 0])
-
-        g0, g1, g2, g3 = grad(c3, c1), grad(c0, c2), grad(c1, c3), grad(c2, c0)
-        lo = np.stack([g0[0], g0[1], g3[0], g3[1]], axis=1)  # pair j: ventral j (c0), dorsal j (c3)
-        hi = np.stack([g1[0], g1[1], g2[0], g2[1]], axis=1)  # pair j+1: ventral (c1), dorsal (c2)
-        return lo, hi
+        The shoelace sum over (ventral j, ventral j+1, dorsal j+1, dorsal j), computed as half
+        the cross product of the diagonals; positive for the reference arm.
+        """
+        return 0.5 * self._cross(self._diagonals(self.blocks(q)))
 
     def jacobian(self, q: np.ndarray) -> np.ndarray:
         """Dense constraint Jacobian G = ds/dq (n, 4n) [m]."""
         n = self.n_segments
-        lo, hi = self._jacobian_blocks(self.blocks(q))
+        G8 = self._diagonals(self.blocks(q)) @ _K
         G = np.zeros((n, 4 * n + 4))
-        rows = np.arange(n)
-        cols = 4 * rows[:, None] + np.arange(4)[None, :]
-        G[rows[:, None], cols] = lo
-        G[rows[:, None], cols + 4] = hi
+        rows = np.arange(n)[:, None]
+        G[rows, 4 * rows + np.arange(8)] = G8
         return G[:, 4:]
-
-    def _gamma_blocks(self, V: np.ndarray) -> np.ndarray:
-        c = self._corners(V)
-        g = np.zeros(self.n_segments)
-        for k in range(4):
-            a, b = c[k], c[(k + 1) % 4]
-            g -= a[:, 0] * b[:, 1] - b[:, 0] * a[:, 1]
-        return g
 
     def gamma(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """gamma = -(dG/dt) v (n,) [m^2/s^2], so that s'' = G q'' - gamma.
 
-        The areas are quadratic in the positions, so gamma does not depend on q; q is taken
-        for the interface's sake.
+        The areas are quadratic forms of the positions, so gamma = -2 s(v) does not depend
+        on q; q is taken for the interface's sake.
         """
-        return self._gamma_blocks(self._velocity_blocks(v))
+        return -self._cross(self._diagonals(self._velocity_blocks(v)))
 
     # ------------------------------------------------------------------ dynamics
 
     def _solve(self, P: np.ndarray, V: np.ndarray, F: np.ndarray):
         """Pressures p (n,) [Pa] and accelerations (4n,) [m/s^2] for pair-block state and forces."""
-        lo, hi = self._jacobian_blocks(P)
-        minv = self._inv_mass_blocks
-        # G M^-1 G^T: tridiagonal, symmetric positive definite.
-        ab = np.empty((2, self.n_segments))
-        ab[0] = np.sum(lo * lo * minv[:-1], axis=1) + np.sum(hi * hi * minv[1:], axis=1)
-        ab[1, :-1] = np.sum(hi[:-1] * lo[1:] * minv[1:-1], axis=1)
-        ab[1, -1] = 0.0
-        acc_f = F * minv  # M^-1 f (base rows zero)
-        g_minv_f = np.sum(lo * acc_f[:-1], axis=1) + np.sum(hi * acc_f[1:], axis=1)
-        g_v = np.sum(lo * V[:-1], axis=1) + np.sum(hi * V[1:], axis=1)
-        rhs = (
-            self._gamma_blocks(V)
-            - self.velocity_gain * g_v
-            - self.position_gain * (self._areas_blocks(P) - self.target_area)
-            - g_minv_f
-        )
-        p = solveh_banded(ab, rhs, lower=True, check_finite=False)
+        D = self._diagonals(P)
+        G8 = D @ _K  # row j of G on the coordinates of pairs j and j+1
+        y = F * self._minv  # M^-1 f, base rows zero
+        # G M^-1 G^T is tridiagonal, symmetric positive definite.
+        diag = np.einsum("ij,ij->i", G8 * G8, self._minv8)
+        off = np.einsum("ij,ij->i", G8[:-1, 4:] * G8[1:, :4], self._minv[1:-1])
+        w = self.velocity_gain * V + y  # k_v G v + G M^-1 f = G (k_v v + M^-1 f)
+        gw = np.einsum("ij,ij->i", G8, np.concatenate([w[:-1], w[1:]], axis=1))
+        gamma = -self._cross(self._diagonals(V))
+        area = 0.5 * self._cross(D)
+        b = gamma - self.position_gain * (area - self.target_area) - gw
+        _, _, p, info = dptsv(diag, off, b)
+        if info != 0:
+            raise LinAlgError(f"G M^-1 G^T is not positive definite (LAPACK dptsv info = {info})")
+        gp = G8 * p[:, None]
         gtp = np.zeros_like(F)
-        gtp[:-1] += lo * p[:, None]
-        gtp[1:] += hi * p[:, None]
-        acc = (acc_f + gtp * minv)[1:].ravel()
-        return p, acc
+        gtp[:-1] = gp[:, :4]
+        gtp[1:] += gp[:, 4:]
+        return p, (y + gtp * self._minv)[1:].ravel()
 
     def pressure(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
-        """Consistent pressures p (n,) [Pa] (Lagrange multipliers of the area constraints, Y05 Eq. 4).
+        """Consistent pressures p (n,) [Pa], the Lagrange multipliers of the area constraints.
 
-        Solves ``(G M^-1 G^T) p = gamma - k_v G v - k_p (s - s_c) - G M^-1 f``.
+        Solves ``(G M^-1 G^T) p = gamma - k_v G v - k_p (s - s_c) - G M^-1 f`` (Y05 Eq. 4 with
+        Baumgarte stabilisation). q [m], v [m/s] (4n,); a (n,) segment activations [-].
         """
         P, V = self.blocks(q), self._velocity_blocks(v)
         return self._solve(P, V, self._force_blocks(P, V, np.asarray(a, dtype=float)))[0]
@@ -475,22 +470,17 @@ class NumpyArm:
         P, V = self.blocks(q), self._velocity_blocks(v)
         return self._solve(P, V, self._force_blocks(P, V, np.asarray(a, dtype=float)))[1]
 
-    def activation(self, t: float) -> np.ndarray:
-        """Segment activations (n,) [-] of the arm's travelling wave at time t [s]."""
-        return wave_activation(t, self.n_segments, self.wave)
-
     def rhs(self, t: float, x: np.ndarray) -> np.ndarray:
-        """Right-hand side x' = (v, q'') (8n,) of the eliminated ODE for ``scipy.integrate.solve_ivp``.
+        """Right-hand side x' = (v, q'') (8n,) of the eliminated ODE, for ``scipy.integrate.solve_ivp``.
 
-        t [s]; x = (q [m], v [m/s]). The activation is the arm's travelling wave. Each call
-        increments :attr:`n_rhs`.
+        t [s]; x = (q [m], v [m/s]). The activation is the arm's travelling wave
+        (:attr:`wave`). Each call increments :attr:`n_rhs`.
         """
         self.n_rhs += 1
         nq = self.n_q
-        q, v = x[:nq], x[nq:]
-        P, V = self.blocks(q), self._velocity_blocks(v)
+        P, V = self.blocks(x[:nq]), self._velocity_blocks(x[nq:])
         F = self._force_blocks(P, V, self.activation(t))
         out = np.empty(2 * nq)
-        out[:nq] = v
+        out[:nq] = x[nq:]
         out[nq:] = self._solve(P, V, F)[1]
         return out

@@ -1,0 +1,498 @@
+"""Physics acceptance tests of the simulated arm: constraints, solver agreement, statics, symmetry, energy.
+
+The standard reach (20 segments, 1.5 s) is integrated once per solver and tolerance and shared
+through :func:`problems.standard_reach`; everything else runs on small arms.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from problems import (
+    ARM_LENGTH,
+    F_A_AT_RELAXED,
+    as_array,
+    energies,
+    max_dist,
+    mirror_y,
+    small_params,
+    small_reach,
+    standard_reach,
+    state_matrix,
+    straight_relaxed,
+)
+
+import octo_casadi as oc
+
+SOLVERS = ["idas", "cvodes"]
+
+
+# ------------------------------------------------------------------ constant areas
+
+
+@pytest.mark.parametrize("solver", SOLVERS)
+def test_standard_reach_keeps_compartment_areas(solver):
+    """Over the whole standard reach every compartment keeps its area to 1e-5 (measured ~4e-7)."""
+    tr = standard_reach(solver)
+    assert tr.success, tr.message
+    assert tr.t[-1] == pytest.approx(1.5)
+    assert tr.n_segments == 20
+    assert tr.area_drift() < 1e-5
+    # area_drift is measured against t = 0, which is the model's target area
+    model = oc.build_arm_model(oc.ArmParameters())
+    assert np.allclose(tr.areas()[0], model.target_area, rtol=1e-14)
+
+
+@pytest.mark.parametrize("solver", SOLVERS)
+def test_area_drift_falls_as_tolerances_tighten(solver):
+    """rtol 1e-8 / atol 1e-10 keeps the areas to 1e-7 (measured ~3e-9), far better than the default."""
+    loose = standard_reach(solver).area_drift()
+    tight = standard_reach(solver, 1e-8, 1e-10).area_drift()
+    assert tight < 1e-7
+    assert tight < loose / 10
+
+
+def test_idas_and_cvodes_agree_on_standard_reach():
+    """The DAE (IDAS) and the eliminated ODE (CVODES) give the same reach to 1e-4 L (measured ~2e-5 L)."""
+    a, b = standard_reach("idas"), standard_reach("cvodes")
+    assert np.array_equal(a.t, b.t)
+    assert max_dist(a.points, b.points) < 1e-4 * ARM_LENGTH
+    # pressures agree too (they are computed differently: algebraic state vs elimination)
+    scale = np.abs(a.pressure).max()
+    assert np.max(np.abs(a.pressure - b.pressure)) < 1e-2 * scale
+
+
+def test_standard_reach_extends_the_arm():
+    """The standard wave unrolls the curled arm into a straight one (Y05 Fig. 7)."""
+    tr = standard_reach("idas")
+    s = oc.straightness(tr)
+    assert s[0] < 0.7  # curled by half a turn (measured 0.63)
+    t_ext = oc.extension_time(tr)
+    assert t_ext is not None and 0.5 < t_ext < 1.5
+    assert s[-1] > 0.99
+    tip = tr.centreline[:, -1]
+    assert tip[0, 0] < 0 and tip[-1, 0] > 0.95 * oc.centreline_length(tr)[-1]  # from behind to ahead
+    # the activation reached ac_a everywhere by the end
+    assert np.allclose(tr.activation[-1], 0.625, rtol=1e-3)
+
+
+# ------------------------------------------------------------------ convergence
+
+
+def test_convergence_under_refinement():
+    """Errors against a tight reference fall as rtol tightens; IDAS and CVODES references agree."""
+    ref = small_reach("idas", 1e-9, 1e-11)
+    ref_cv = small_reach("cvodes", 1e-9, 1e-11)
+    assert max_dist(ref.points, ref_cv.points) < 1e-8 * ARM_LENGTH  # measured ~7e-10 L
+    errors = {}
+    for solver in SOLVERS:
+        for rtol in (1e-5, 1e-6):
+            errors[solver, rtol] = max_dist(small_reach(solver, rtol, rtol * 1e-2).points, ref.points)
+    for solver in SOLVERS:
+        assert errors[solver, 1e-5] < 1e-4 * ARM_LENGTH
+        assert errors[solver, 1e-6] < errors[solver, 1e-5] / 3
+        assert errors[solver, 1e-6] < 1e-6 * ARM_LENGTH
+
+
+# ------------------------------------------------------------------ statics
+
+
+def test_straight_relaxed_nonlinear_arm_stays_at_rest():
+    """20-segment straight relaxed arm, no gravity, no activation: (almost) no passive force, it stays put.
+
+    Not exactly: the taper makes the edge muscles 4.25e-4 longer than l_r (see the next test), so F_p ~ 1e-10
+    and the arm creeps by ~3e-8 m in 0.5 s.
+    """
+    params = straight_relaxed(20)
+    tr = oc.simulate(params, oc.TravellingWave(ac_a=0.0), oc.SolverOptions(duration=0.5, output_step=0.05))
+    assert tr.success
+    assert max_dist(tr.points, tr.points[0]) < 1e-6
+    assert np.abs(tr.pressure).max() < 1e-6  # nothing to balance
+
+
+def test_straight_relaxed_cylinder_is_an_exact_equilibrium():
+    """Without taper the relaxed straight arm is exactly force free: motion stays at rounding level."""
+    params = straight_relaxed(6, cylinder=True)
+    tr = oc.simulate(params, oc.TravellingWave(ac_a=0.0), oc.SolverOptions(duration=1.0, output_step=0.1))
+    assert max_dist(tr.points, tr.points[0]) < 1e-12
+
+
+@pytest.mark.parametrize("n", [6, 20])
+def test_taper_stretches_edge_muscles(n):
+    """In a tapered straight arm the edge muscles run along slanted sides: length sqrt(l^2 + (dw/2)^2) > l_r.
+
+    The relative stretch, sqrt(1 + ((w_base - w_tip) / 2L)^2) - 1 = 4.25e-4, does not depend on n, so the
+    nonlinear passive force is not exactly zero in the 'relaxed' posture and the arm creeps slightly.
+    """
+    params = straight_relaxed(n)
+    model = oc.build_arm_model(params)
+    length = as_array(model.function("muscles")(model.q0, np.zeros(model.n_q), np.zeros(n))[0])
+    l_r = ARM_LENGTH / n
+    dw = np.diff(model.geometry.width)
+    expected = np.sqrt(l_r**2 + (0.5 * dw) ** 2)
+    assert np.allclose(length[model.layout.dorsal], expected, rtol=1e-13)
+    assert np.allclose(length[model.layout.longitudinal] / l_r - 1, math.sqrt(1 + (0.014 / 0.48) ** 2) - 1, rtol=1e-6)
+    tr = oc.simulate(params, oc.TravellingWave(ac_a=0.0), oc.SolverOptions(duration=1.0, output_step=0.1))
+    moved = max_dist(tr.points, tr.points[0])
+    assert 1e-9 < moved < 1e-6  # measured ~8e-8 m (n = 6), 3e-8 m (n = 20; 0.5 s)
+
+
+def test_linear_cylinder_rests_with_uniform_pressure():
+    """Linear model, untapered straight arm: passive tension at the relaxed length (l - 0.4 l0 = l_r / 2)
+    is balanced exactly by a pressure p = T_passive d / 2 in every compartment."""
+    params = straight_relaxed(6, cylinder=True, muscle_model="linear")
+    tr = oc.simulate(params, oc.TravellingWave(ac_a=0.0), oc.SolverOptions(duration=1.0, output_step=0.1))
+    assert max_dist(tr.points, tr.points[0]) < 1e-12
+    assert np.allclose(tr.pressure, 0.5 * 2000.0 * 0.015, rtol=1e-10)
+
+
+def test_linear_tapered_arm_settles_near_its_relaxed_shape():
+    """Linear model, tapered straight arm: the taper unbalances the uniform-stress state a little; the arm
+    settles within 0.5% of its length (measured 0.16%) and its speed decays."""
+    params = straight_relaxed(20, muscle_model="linear")
+    tr = oc.simulate(params, oc.TravellingWave(ac_a=0.0), oc.SolverOptions(duration=3.0, output_step=0.05))
+    disp = np.linalg.norm(tr.points - tr.points[0], axis=-1).max(axis=1)
+    assert disp.max() < 5e-3 * ARM_LENGTH
+    speed = np.linalg.norm(np.concatenate([tr.ventral_velocity, tr.dorsal_velocity], axis=1), axis=-1).max(axis=1)
+    assert speed[tr.t > 2.5].max() < 0.2 * speed.max()
+    # the pressures approach the local uniform-stress value T_passive d / 2 (d: mean depth of the compartment)
+    g = oc.build_geometry(params)
+    p_uniform = 0.5 * 2000.0 * 0.5 * (g.depth[:-1] + g.depth[1:])
+    ratio = tr.pressure[-1] / p_uniform
+    assert np.allclose(ratio[:15], 1.0, atol=0.01)
+    assert np.allclose(ratio, 1.0, atol=0.15)
+
+
+ISOMETRIC_VALUES = [[0.3, 1.0, 0.5, 0.0], [0.0, 0.2, 0.9, 0.6]]
+
+
+@pytest.mark.parametrize(
+    "solver",
+    [
+        pytest.param(
+            "idas",
+            marks=pytest.mark.xfail(
+                strict=True,
+                reason="package bug: IDAS trajectories report the integrator's interpolated algebraic state zf as "
+                "the pressure; after a control switch it is stale for several output samples",
+            ),
+        ),
+        "cvodes",
+    ],
+)
+def test_isometric_activation_of_straight_cylinder(solver):
+    """Any segment-wise activation of a straight untapered arm is an isometric equilibrium: the arm stays put
+    and each compartment's pressure is d sigma_max a_j F_a(0.8) (longitudinal and transverse balance alike)."""
+    params = straight_relaxed(4, cylinder=True)
+    act = oc.PiecewiseConstantActivation([0.0, 0.105], ISOMETRIC_VALUES)
+    tr = oc.simulate(params, act, oc.SolverOptions(solver=solver, duration=0.2, output_step=0.01))
+    assert max_dist(tr.points, tr.points[0]) < 1e-12
+    expected = 0.015 * 8.0e4 * F_A_AT_RELAXED * tr.activation
+    assert np.allclose(tr.pressure, expected, rtol=1e-8, atol=1e-8 * expected.max())
+
+
+def test_isometric_activation_linear_model():
+    """Linear model, activated straight cylinder: p = d (T_passive + T_active a) / 2 and no motion."""
+    params = straight_relaxed(4, cylinder=True, muscle_model="linear")
+    act = oc.PiecewiseConstantActivation([0.0], ISOMETRIC_VALUES[:1])
+    tr = oc.simulate(params, act, oc.SolverOptions(solver="cvodes", duration=0.2, output_step=0.05))
+    assert max_dist(tr.points, tr.points[0]) < 1e-12
+    assert np.allclose(tr.pressure, 0.5 * 0.015 * (2000.0 + 1.32e5 * np.array(ISOMETRIC_VALUES[0])), rtol=1e-10)
+
+
+@pytest.mark.parametrize("water_density", [1022.0, 1042.0])
+def test_weight_in_water_makes_a_horizontal_arm_sag(water_density):
+    """A horizontal unactivated arm denser than water sinks under gravity; a neutrally buoyant one does not."""
+    params = small_params(6, curl_angle=0.0, environment=oc.EnvironmentParameters(water_density=water_density))
+    tr = oc.simulate(params, oc.TravellingWave(ac_a=0.0), oc.SolverOptions(duration=0.3, output_step=0.05))
+    tip_y = tr.centreline[:, -1, 1]
+    if water_density < 1042.0:
+        assert np.all(np.diff(tip_y) < 0) and tip_y[-1] < -1e-3
+    else:
+        assert np.abs(tip_y).max() < 1e-12
+
+
+# ------------------------------------------------------------------ symmetry
+
+
+def test_straight_arm_stays_symmetric_under_the_wave():
+    """Straight arm, no gravity, travelling wave: ventral and dorsal masses stay mirror images about x."""
+    params = straight_relaxed(6)
+    tr = oc.simulate(params, oc.TravellingWave(), oc.SolverOptions(duration=1.0, output_step=0.02))
+    assert tr.success
+    assert max_dist(tr.points, tr.points[0]) > 1e-3  # it does move (shortens)
+    assert max_dist(tr.ventral, mirror_y(tr.dorsal)) < 1e-9  # measured ~6e-12 m
+    assert np.abs(tr.centreline[..., 1]).max() < 1e-9
+
+
+@pytest.fixture(scope="module")
+def mirror_pair() -> tuple[oc.Trajectory, oc.Trajectory]:
+    opts = oc.SolverOptions(duration=1.0, output_step=0.02, rtol=1e-8, atol=1e-10)
+    runs = tuple(
+        oc.simulate(small_params(6, gravity=0.0, curl_angle=c), oc.TravellingWave(), opts) for c in (math.pi, -math.pi)
+    )
+    return runs  # type: ignore[return-value]
+
+
+def test_ventral_curl_is_the_mirror_image(mirror_pair):
+    """Without gravity, curling ventrally (curl -pi) gives the mirror image y -> -y with ventral <-> dorsal."""
+    dorsal_curl, ventral_curl = mirror_pair
+    assert max_dist(dorsal_curl.points, dorsal_curl.points[0]) > 0.05  # a real reach
+    assert max_dist(dorsal_curl.ventral, mirror_y(ventral_curl.dorsal)) < 1e-7  # measured ~3e-9 m
+    assert max_dist(dorsal_curl.dorsal, mirror_y(ventral_curl.ventral)) < 1e-7
+    assert max_dist(dorsal_curl.ventral_velocity, mirror_y(ventral_curl.dorsal_velocity)) < 1e-5
+    assert np.allclose(dorsal_curl.pressure, ventral_curl.pressure, rtol=1e-5, atol=1e-5)
+
+
+# ------------------------------------------------------------------ energy
+
+
+def energy_run(drag: str, passive_damping: float, rtol: float = 1e-6, atol: float = 1e-8, step: float = 0.01):
+    params = small_params(6, drag=oc.DragParameters(model=drag), passive_damping=passive_damping)
+    sim = oc.Simulator(params, oc.TravellingWave(ac_a=0.0), oc.SolverOptions(duration=0.5, output_step=step, rtol=rtol, atol=atol))
+    tr = sim.run()
+    assert tr.success, tr.message
+    return sim.model, tr
+
+
+@pytest.fixture(scope="module")
+def conservative_runs():
+    return {rtol: energy_run("off", 0.0, rtol, rtol * 1e-2) for rtol in (1e-6, 1e-8)}
+
+
+def test_energy_is_conserved_without_dissipation(conservative_runs):
+    """No drag, no activation, no passive damping: kinetic + gravity + elastic energy is conserved to solver
+    tolerance (relative to the initial elastic energy) while large amounts are exchanged."""
+    errors = {}
+    for rtol, (model, tr) in conservative_runs.items():
+        K, G, E = energies(model, tr)
+        total = K + G + E
+        errors[rtol] = np.max(np.abs(total - total[0])) / E[0]
+        assert K[0] == 0.0 and K.max() > 0.5 * E[0]  # the curled arm uncoils and swings
+    assert errors[1e-6] < 1e-3  # measured ~6e-5
+    assert errors[1e-8] < 2e-5  # measured ~2e-6
+    assert errors[1e-8] < errors[1e-6] / 5
+
+
+def test_drag_dissipates_exactly_its_power():
+    """With drag on (and no other dissipation) the energy never rises, and E(t) - E(0) = integral of f_drag . v."""
+    model, tr = energy_run("constant", 0.0, 1e-8, 1e-10, step=0.002)
+    K, G, E = energies(model, tr)
+    total = K + G + E
+    assert np.max(np.diff(total)) < 1e-6 * E[0]
+    assert total[-1] < total[0] - 0.2 * E[0]  # measured: 40% of the initial elastic energy gone by 0.5 s
+    X = state_matrix(tr)
+    nq = model.n_q
+    f = model.function("forces").map(len(tr.t))(X[:, :nq].T, X[:, nq:].T, np.zeros((model.n_segments, len(tr.t))))
+    power = np.sum(np.asarray(f[3]).T * X[:, nq:], axis=1)
+    assert np.all(power <= 0.0)
+    work = np.concatenate([[0.0], np.cumsum(0.5 * (power[1:] + power[:-1]) * np.diff(tr.t))])
+    assert np.max(np.abs((total - total[0]) - work)) < 1e-2 * E[0]
+
+
+def test_passive_damping_dissipates():
+    """No drag but the parallel viscous element on: energy decreases monotonically."""
+    model, tr = energy_run("off", 9.0)
+    K, G, E = energies(model, tr)
+    total = K + G + E
+    assert np.max(np.diff(total)) < 1e-4 * E[0]
+    assert total[-1] < total[0] - 0.01 * E[0]
+
+
+# ------------------------------------------------------------------ muscle models
+
+
+def test_linear_and_nonlinear_models_both_reach():
+    """Both muscle models straighten the arm under the standard wave, with similar timing and final shape."""
+    nl, lin = standard_reach("idas"), standard_reach("idas", muscle_model="linear")
+    for tr in (nl, lin):
+        assert tr.success
+        assert oc.extension_time(tr) is not None
+        assert oc.straightness(tr)[-1] > 0.95
+        assert tr.area_drift() < 1e-5
+    assert abs(oc.extension_time(nl) - oc.extension_time(lin)) < 0.15  # measured 0.83 vs 0.77 s
+    assert max_dist(nl.centreline[-1], lin.centreline[-1]) < 5e-3 * ARM_LENGTH  # measured ~7e-4 L
+
+
+# ------------------------------------------------------------------ save / load / rerun
+
+
+def test_save_load_round_trip_and_rerun(tmp_path):
+    """save/load keeps every array bit for bit and the metadata; rerun(loaded) reproduces the run."""
+    tr = small_reach("idas", 1e-6, 1e-8)
+    path = tr.save(tmp_path / "reach.npz")
+    back = oc.Trajectory.load(path)
+    for name in ("t", "ventral", "dorsal", "ventral_velocity", "dorsal_velocity", "pressure", "activation"):
+        assert np.array_equal(getattr(back, name), getattr(tr, name)), name
+    for key, value in tr.metadata.items():
+        assert back.metadata[key] == value, key
+    assert back.status == "success" and back.stats["steps"] == tr.stats["steps"]
+    again = oc.rerun(back)
+    assert again.success
+    assert max_dist(again.points, tr.points) < 1e-12
+    assert np.allclose(again.pressure, tr.pressure, rtol=1e-12, atol=1e-12)
+    # rerun with changed options uses them
+    cv = oc.rerun(back, solver="cvodes")
+    assert cv.metadata["solver"]["solver"] == "cvodes"
+    assert max_dist(cv.points, tr.points) < 1e-4 * ARM_LENGTH
+
+
+def test_metadata_records_everything_needed():
+    """The metadata holds parameters, command, solver options, versions and target areas."""
+    tr = small_reach("idas", 1e-6, 1e-8)
+    meta = tr.metadata
+    assert meta["params"]["geometry"]["n_segments"] == 8
+    assert meta["activation"]["kind"] == "travelling_wave"
+    assert meta["solver"]["rtol"] == 1e-6
+    assert meta["initial_state"] is None
+    assert set(meta["versions"]) >= {"octo_casadi", "casadi", "numpy"}
+    assert np.allclose(meta["target_area"], tr.areas()[0], rtol=1e-14)
+    assert tr.stats["steps"] > 0 and tr.stats["wall_time"] > 0
+
+
+@pytest.fixture(scope="module")
+def failed_run() -> oc.Trajectory:
+    return oc.simulate(small_params(6), options=oc.SolverOptions(duration=0.5, output_step=0.05, max_num_steps=50))
+
+
+def test_failed_simulation_reports_when_why_and_what_to_try(failed_run, tmp_path):
+    """max_num_steps too small: status 'failed', the message names the time, the SUNDIALS flag and advice."""
+    tr = failed_run
+    assert tr.status == "failed" and not tr.success
+    assert "t = 0 s" in tr.message
+    assert "IDA_TOO_MUCH_WORK" in tr.message
+    assert "max_num_steps" in tr.message
+    assert tr.stats["sundials_flag"] == "IDA_TOO_MUCH_WORK"
+    assert len(tr.t) == 1 and tr.t[0] == 0.0
+    back = oc.Trajectory.load(tr.save(tmp_path / "failed.npz"))
+    assert back.status == "failed" and back.message == tr.message
+    assert np.array_equal(back.points, tr.points)
+
+
+def test_failure_can_raise_with_partial_trajectory():
+    """raise_on_failure=True raises SimulationError carrying the partial trajectory (CVODES here)."""
+    opts = oc.SolverOptions(solver="cvodes", duration=0.5, output_step=0.05, max_num_steps=50)
+    with pytest.raises(oc.SimulationError, match="CV_TOO_MUCH_WORK") as info:
+        oc.simulate(small_params(6), options=opts, raise_on_failure=True)
+    partial = info.value.trajectory
+    assert partial.status == "failed"
+    assert np.allclose(partial.points[0], oc.simulate(small_params(6), options=opts).points[0])
+
+
+def bend_command(a0: float) -> tuple[oc.ArmParameters, oc.PiecewiseConstantActivation]:
+    """A straight cylinder with stronger dorsal muscles: gentle activation a0, then full activation at 0.2 s."""
+    params = straight_relaxed(4, cylinder=True, muscle=oc.MuscleParameters(dorsal_to_ventral=2.0))
+    return params, oc.PiecewiseConstantActivation([0.0, 0.2], [[a0] * 4, [1.0] * 4])
+
+
+def test_partial_trajectory_matches_the_successful_run():
+    """A failure after 0.2 s keeps the samples before it, equal to those of a successful run."""
+    params, act = bend_command(0.02)
+    ok = oc.simulate(params, act, oc.SolverOptions(duration=0.4, output_step=0.05))
+    tr = oc.simulate(params, act, oc.SolverOptions(duration=0.4, output_step=0.05, max_num_steps=200))
+    assert ok.success and tr.status == "failed"
+    assert "t = 0.2 s" in tr.message
+    assert tr.t[-1] == pytest.approx(0.2) and len(tr.t) == 5
+    assert max_dist(ok.points[:5], ok.points[0]) > 1e-2  # the arm bent before the failure
+    assert max_dist(tr.points, ok.points[:5]) < 1e-7
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="package bug: when the interval-by-interval recovery does not fail again, the trajectory is complete "
+    "but status is 'failed' and the message/stats name t = duration as the failure time",
+)
+def test_failure_report_names_a_time_inside_the_run():
+    """A 'failed' trajectory stops before the end and names a failure time inside the run."""
+    params, act = bend_command(0.02)
+    tr = oc.simulate(params, act, oc.SolverOptions(duration=0.4, output_step=0.05, max_num_steps=400))
+    if tr.success:  # the solver may well manage: then there is nothing to report
+        return
+    assert tr.stats["failure_time"] < 0.4
+    assert tr.t[-1] < 0.4
+
+
+# ------------------------------------------------------------------ initial states and run()
+
+
+def test_user_initial_state_is_projected_and_used():
+    """A perturbed user posture is projected onto s(q) = s_c, G v = 0, and the run starts from it."""
+    params = small_params(5)
+    sim = oc.Simulator(params, options=oc.SolverOptions(duration=0.2, output_step=0.05))
+    m = sim.model
+    rng = np.random.default_rng(11)
+    q = m.q0 + 5e-4 * rng.standard_normal(m.n_q)
+    v = 0.05 * rng.standard_normal(m.n_q)
+    x0 = sim.initial_state(q, v)
+    qc, vc = x0[: m.n_q], x0[m.n_q :]
+    assert np.max(np.abs(as_array(m.function("areas")(qc)) / m.target_area - 1)) < 1e-13
+    G = np.asarray(m.function("constraint_jacobian")(qc))
+    assert np.abs(G @ vc).max() < 1e-12 * np.abs(G).max() * np.abs(vc).max()
+    tr = oc.simulate(params, options=sim.options, initial_q=q, initial_v=v)
+    assert np.allclose(state_matrix(tr)[0], x0, rtol=0, atol=1e-15)
+    assert tr.area_drift() < 1e-5
+    assert tr.metadata["initial_state"] is not None
+    assert max_dist(oc.rerun(tr).points, tr.points) < 1e-12
+    with pytest.raises(ValueError, match="shape"):
+        sim.initial_state(q[:-1])
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="package bug: Simulator._trajectory stores initial_state only if not np.allclose(x0, default), so a "
+    "user posture within allclose's rtol=1e-5 of the default is dropped and rerun starts elsewhere",
+)
+def test_rerun_reproduces_a_slightly_moved_initial_posture():
+    """A user posture 1 um away from the default is recorded, so rerun reproduces the run."""
+    params = small_params(4)
+    sim = oc.Simulator(params, options=oc.SolverOptions(duration=0.2, output_step=0.05))
+    m = sim.model
+    q = m.q0.copy()
+    for side in ("ventral", "dorsal"):
+        q[m.layout.q_index(4, side, "x")] += 1e-6  # move the tip by 1 um along x
+    tr = sim.run(x0=sim.initial_state(q))
+    assert max_dist(tr.points[0], sim.run().points[0]) > 5e-7
+    assert max_dist(oc.rerun(tr).points, tr.points) < 1e-12
+
+
+def test_run_refuses_a_different_kind_of_command():
+    """Simulator.run only accepts commands of the kind (and size) it was built for."""
+    sim = oc.Simulator(small_params(3), oc.TravellingWave(), oc.SolverOptions(duration=0.1, output_step=0.05))
+    with pytest.raises(ValueError, match="differs"):
+        sim.run(oc.PiecewiseConstantActivation([0.0], [[0.1, 0.1, 0.1]]))
+    piecewise = oc.Simulator(
+        small_params(3), oc.PiecewiseConstantActivation([0.0, 0.05], [[0.1] * 3, [0.2] * 3]), sim.options
+    )
+    with pytest.raises(ValueError, match="differs"):  # other switch times need another grid
+        piecewise.run(oc.PiecewiseConstantActivation([0.0, 0.07], [[0.1] * 3, [0.2] * 3]))
+    # same switch times, other values: reuses the integrator
+    other = piecewise.run(oc.PiecewiseConstantActivation([0.0, 0.05], [[0.3] * 3, [0.0] * 3]))
+    assert np.allclose(other.activation[0], 0.3) and np.allclose(other.activation[-1], 0.0)
+
+
+def test_run_with_other_wave_parameters_uses_them():
+    """Simulator.run(TravellingWave(ac_a, ac_t)) reuses the integrator with the new theta = (ac_a, ac_t)."""
+    params = small_params(4)
+    opts = oc.SolverOptions(duration=0.3, output_step=0.05)
+    sim = oc.Simulator(params, oc.TravellingWave(), opts)
+    other = oc.TravellingWave(ac_a=0.3, ac_t=0.6)
+    a = sim.run(other)
+    b = oc.simulate(params, other, opts)
+    assert max_dist(a.points, b.points) < 1e-12
+    assert np.allclose(a.activation[-1, 0], 0.3 * 0.5 * (1 + np.tanh(0.3 / (0.6 / 4))), rtol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "change", [{"profile": "bell"}, {"beta": 2.0}, {"i0": 0.0}, {"termination_position": 0.8}], ids=str
+)
+def test_run_with_a_different_wave_shape_is_refused(change):
+    """A wave differing in a field that is not part of theta = (ac_a, ac_t) cannot reuse the integrator.
+
+    (Before commit b1352ba it was silently integrated with the simulator's own wave shape while the
+    metadata recorded the new one.)
+    """
+    sim = oc.Simulator(small_params(4), oc.TravellingWave(), oc.SolverOptions(duration=0.3, output_step=0.05))
+    with pytest.raises(ValueError, match="differs"):
+        sim.run(oc.TravellingWave(**change))
