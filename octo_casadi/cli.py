@@ -20,6 +20,7 @@ from collections.abc import Sequence
 from dataclasses import replace
 
 from .analysis import extension_time, straightness
+from .codegen import CompilerError, find_compiler
 from .config import RunConfig, load_config
 from .model.activation import TravellingWave
 from .parameters import ParameterError
@@ -52,6 +53,11 @@ def _build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--profile", choices=("constant", "bell"), help="front velocity profile (default constant)")
     sim.add_argument("--duration", type=float, metavar="S", help="simulated time [s] (default 1.5)")
     sim.add_argument("--solver", choices=("idas", "cvodes"), help="integrator (default idas)")
+    sim.add_argument(
+        "--backend",
+        choices=("compiled", "vm"),
+        help="compiled C (cached per model; default when a C compiler is found) or CasADi's virtual machine",
+    )
     sim.add_argument("--rtol", type=float, help="relative tolerance (default 1e-6)")
     sim.add_argument("--atol", type=float, help="absolute tolerance [m, m/s] (default 1e-8)")
     sim.add_argument("--out", metavar="RUN.npz", help="write the trajectory here")
@@ -71,6 +77,15 @@ def _build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _config_sets_backend(args: argparse.Namespace) -> bool:
+    if not getattr(args, "config", None):
+        return False
+    import tomllib
+
+    with open(args.config, "rb") as fh:
+        return "backend" in tomllib.load(fh).get("solver", {})
+
+
 def _run_config(args: argparse.Namespace) -> RunConfig:
     cfg = load_config(args.config) if args.config else RunConfig()
     arm, wave, solver = cfg.arm, cfg.wave, cfg.solver
@@ -84,8 +99,17 @@ def _run_config(args: argparse.Namespace) -> RunConfig:
         if getattr(args, a, None) is not None
     }
     solver_changes = {
-        k: getattr(args, k) for k in ("duration", "solver", "rtol", "atol") if getattr(args, k, None) is not None
+        k: getattr(args, k)
+        for k in ("duration", "solver", "rtol", "atol", "backend")
+        if getattr(args, k, None) is not None
     }
+    if (
+        getattr(args, "command", "") == "simulate"
+        and "backend" not in solver_changes
+        and not _config_sets_backend(args)
+    ):
+        # the command line's default: compiled when a C compiler is there, else the virtual machine
+        solver_changes["backend"] = "compiled" if find_compiler() else "vm"
     return RunConfig(arm=arm, wave=wave.replace(**wave_changes), solver=solver.replace(**solver_changes))
 
 
@@ -103,7 +127,11 @@ def _simulate(args: argparse.Namespace) -> int:
     print(f"  status            {traj.status}")
     print(f"  simulated         {traj.t[-1]:.3f} s of {cfg.solver.duration:g} s")
     wall, build = stats.get("wall_time", float("nan")), stats.get("build_time", 0.0)
-    print(f"  wall time         {wall:.3f} s (model build {build:.3f} s)")
+    backend = stats.get("backend", cfg.solver.backend)
+    if backend == "compiled":
+        how = "from cache" if stats.get("compiled_cached") else f"compiled in {stats.get('compile_time', 0.0):.1f} s"
+        backend = f"compiled C, {how}"
+    print(f"  wall time         {wall:.3f} s (model build {build:.3f} s; {backend})")
     if "steps" in stats:
         print(
             f"  steps             {stats['steps']} ({stats['rhs_evaluations']} rhs, "
@@ -162,7 +190,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     handlers = {"simulate": _simulate, "sweep": _sweep, "curves": _curves}
     try:
         return handlers[args.command](args)
-    except (ParameterError, TrajectoryFileError) as exc:
+    except (ParameterError, TrajectoryFileError, CompilerError) as exc:
         print(f"octo-arm: error: {exc}", file=sys.stderr)
         return EXIT_INPUT_ERROR
     except OSError as exc:

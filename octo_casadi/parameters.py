@@ -461,6 +461,14 @@ class SolverOptions(_Validated):
     )
     max_num_steps: int = param(100000, "-", "our choice", low=1, integer=True)
     max_order: int = param(5, "-", "BDF order limit of SUNDIALS", low=1, high=5, integer=True)
+    backend: Literal["vm", "compiled"] = param(
+        "vm",
+        "-",
+        "'vm': CasADi's SX virtual machine, no compiler needed; 'compiled': the equations and "
+        "their Jacobian as C, compiled once per model and cached on disk (about 3 times faster "
+        "runs, some seconds to compile a new model; the octo-arm command line's default)",
+        choices=("vm", "compiled"),
+    )
 
     def _check_relations(self) -> None:
         if self.output_step > self.duration:

@@ -22,6 +22,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from .codegen import CompiledFunction, compile_function, dynamics_function
 from .formulation import Formulation, build_formulation, consistent_state
 from .model.activation import Activation, TravellingWave, activation_from_metadata
 from .model.arm import ArmModel, build_arm_model
@@ -117,8 +118,14 @@ class Simulator:
         self.grid = np.unique(np.concatenate([self.output_times, switches]))
         self.output_index = np.searchsorted(self.grid, self.output_times)
         start = time.perf_counter()
+        self.compiled: CompiledFunction | None = None
+        self.dynamics: dict | ca.Function = self.formulation.dae
+        if self.options.backend == "compiled":
+            name = f"octo_arm_{self.formulation.kind}_{self.model.n_segments}"
+            self.compiled = compile_function(dynamics_function(self.formulation.dae, name))
+            self.dynamics = self.compiled.function
         self.integrator = ca.integrator(
-            "arm", self.options.solver, self.formulation.dae, 0.0, self.grid[1:], _integrator_options(self.options)
+            "arm", self.options.solver, self.dynamics, 0.0, self.grid[1:], _integrator_options(self.options)
         )
         self.build_time = time.perf_counter() - start
 
@@ -194,19 +201,23 @@ class Simulator:
         stats = {k: (float(v) if isinstance(v, float) else v) for k, v in stats.items()}
         stats["wall_time"] = wall
         stats["build_time"] = self.build_time
+        stats["backend"] = self.options.backend
+        if self.compiled is not None:
+            stats["compile_time"] = self.compiled.compile_time
+            stats["compiled_cached"] = self.compiled.cached
+            stats["compiled_library"] = str(self.compiled.library)
         return stats
 
     def _recover(self, activation, x0, theta, controls, failure, wall, raise_on_failure) -> Trajectory:
         """Integrate interval by interval up to the failure, keep what succeeded, explain it."""
         f = self.formulation
-        dae = dict(f.dae)
         xs = [x0]
         zs = [np.asarray(f.pressure(0.0, x0, theta, controls[:, :1] if controls.size else [])).ravel()]
         opts = _integrator_options(self.options)
         fail_time, flag, step = self.grid[-1], "", float("nan")
         for k in range(len(self.grid) - 1):
             t0, t1 = self.grid[k], self.grid[k + 1]
-            step_int = ca.integrator("arm_step", self.options.solver, dae, t0, [t1], opts)
+            step_int = ca.integrator("arm_step", self.options.solver, self.dynamics, t0, [t1], opts)
             args = {"x0": xs[-1], "p": theta, "u": controls[:, k : k + 1] if controls.size else []}
             if f.kind == "dae":
                 args["z0"] = zs[-1]

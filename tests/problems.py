@@ -1,14 +1,13 @@
 """Shared problem factories and helpers for the test suite.
 
-Expensive simulations are cached with ``functools.lru_cache`` so that every test module
+Expensive simulations are cached with ``functools.cache`` so that every test module
 that needs, e.g., the standard reach integrates it only once per session. Cached
 trajectories are shared objects: tests must not mutate them.
 """
 
 from __future__ import annotations
 
-import math
-from functools import lru_cache
+from functools import cache
 from typing import Any
 
 import casadi as ca
@@ -52,14 +51,14 @@ def straight_relaxed(n: int = 6, *, cylinder: bool = False, **overrides: Any) ->
     return small_params(n, gravity=0.0, curl_angle=0.0, **overrides)
 
 
-@lru_cache(maxsize=None)
+@cache
 def standard_reach(solver: str = "idas", rtol: float = 1e-6, atol: float = 1e-8, muscle_model: str = "nonlinear"):
     """The paper's standard reach (20 segments, 1.5 s, ac_a 0.625, ac_t 1 s), cached."""
     params = oc.ArmParameters(muscle=oc.MuscleParameters(model=muscle_model))
     return oc.simulate(params, oc.TravellingWave(), oc.SolverOptions(solver=solver, rtol=rtol, atol=atol))
 
 
-@lru_cache(maxsize=None)
+@cache
 def small_reach(solver: str = "idas", rtol: float = 1e-6, atol: float = 1e-8, n: int = 8):
     """A reach of a small arm (n segments, 1 s, outputs every 20 ms), cached."""
     opts = oc.SolverOptions(solver=solver, rtol=rtol, atol=atol, duration=1.0, output_step=0.02)
@@ -110,5 +109,3 @@ def random_state(model: oc.ArmModel, rng: np.random.Generator, dq: float = 1e-3,
 
 F_A_AT_RELAXED = (1.0 - (0.2 / 0.6) ** 2) ** 2
 """F_a(0.8) of the quartic bump with zeros at 0.4 and 1.6 l0, (8/9)^2 [-]."""
-
-TWO_PI = 2.0 * math.pi

@@ -101,10 +101,7 @@ def test_pressure_forces_are_gradient_of_pressure_work(model, seed):
     G = np.asarray(model.function("constraint_jacobian")(q))
     h = 1e-6
     grad = np.array(
-        [
-            (p @ areas_of(model, q + h * e) - p @ areas_of(model, q - h * e)) / (2 * h)
-            for e in np.eye(model.n_q)
-        ]
+        [(p @ areas_of(model, q + h * e) - p @ areas_of(model, q - h * e)) / (2 * h) for e in np.eye(model.n_q)]
     )
     assert np.allclose(G.T @ p, grad, rtol=1e-7, atol=1e-10)
 

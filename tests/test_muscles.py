@@ -179,7 +179,7 @@ def test_muscle_forces_pull_endpoints_together(nl_model):
     assert np.all(T > 0)
     x, y = m.points(q)
     f = np.zeros((m.layout.n_points, 2))
-    for (a, b), t in zip(m.layout.muscle_endpoints, T):
+    for (a, b), t in zip(m.layout.muscle_endpoints, T, strict=True):
         e = np.array([x[b] - x[a], y[b] - y[a]])
         e /= np.linalg.norm(e)
         f[a] += t * e
@@ -237,7 +237,7 @@ def test_optimal_stiffness_length_is_0_8_times_softer():
     area, l_r = 3e-5, 0.012
     rel = M.linear_coefficients(area, l_r, l_r / 0.8, LIN)
     opt = M.linear_coefficients(area, l_r, l_r / 0.8, LIN.replace(stiffness_length="optimal"))
-    for a, b in zip(rel, opt):
+    for a, b in zip(rel, opt, strict=True):
         assert float(b) == pytest.approx(0.8 * float(a), rel=1e-14)
     assert float(rel[1]) == pytest.approx(1.32e5 * area / l_r, rel=1e-14)
 

@@ -96,6 +96,18 @@ def test_convergence_under_refinement():
         assert errors[solver, 1e-6] < 1e-6 * ARM_LENGTH
 
 
+def test_standard_reach_converges_to_a_tight_reference():
+    """Standard reach: both solvers approach the same rtol 1e-9 solution as the tolerance tightens."""
+    ref = standard_reach("idas", 1e-9, 1e-11)
+    ref_cv = standard_reach("cvodes", 1e-9, 1e-11)
+    assert max_dist(ref.points, ref_cv.points) < 5e-8 * ARM_LENGTH  # measured ~5e-9 L
+    for solver in SOLVERS:
+        default = max_dist(standard_reach(solver).points, ref.points)
+        tight = max_dist(standard_reach(solver, 1e-8, 1e-10).points, ref.points)
+        assert default < 1e-5 * ARM_LENGTH  # measured 5e-7 L (IDAS), 2e-6 L (CVODES)
+        assert tight < default / 5  # measured factors 44 and 30
+
+
 # ------------------------------------------------------------------ statics
 
 
@@ -251,7 +263,8 @@ def test_ventral_curl_is_the_mirror_image(mirror_pair):
 
 def energy_run(drag: str, passive_damping: float, rtol: float = 1e-6, atol: float = 1e-8, step: float = 0.01):
     params = small_params(6, drag=oc.DragParameters(model=drag), passive_damping=passive_damping)
-    sim = oc.Simulator(params, oc.TravellingWave(ac_a=0.0), oc.SolverOptions(duration=0.5, output_step=step, rtol=rtol, atol=atol))
+    opts = oc.SolverOptions(duration=0.5, output_step=step, rtol=rtol, atol=atol)
+    sim = oc.Simulator(params, oc.TravellingWave(ac_a=0.0), opts)
     tr = sim.run()
     assert tr.success, tr.message
     return sim.model, tr
@@ -274,6 +287,24 @@ def test_energy_is_conserved_without_dissipation(conservative_runs):
     assert errors[1e-6] < 1e-3  # measured ~6e-5
     assert errors[1e-8] < 2e-5  # measured ~2e-6
     assert errors[1e-8] < errors[1e-6] / 5
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("solver", SOLVERS)
+def test_energy_is_conserved_on_the_paper_arm(solver):
+    """Paper scale (20 segments, 1.5 s, rtol 1e-9): without dissipation the energy is conserved to 2e-5 of the
+    initial elastic energy (measured 5e-7 IDAS in ~15 s, 4e-6 CVODES in ~35 s)."""
+    params = oc.ArmParameters(
+        drag=oc.DragParameters(model="off"),
+        muscle=oc.MuscleParameters(nonlinear=oc.NonlinearMuscleParameters(passive_damping=0.0)),
+    )
+    sim = oc.Simulator(params, oc.TravellingWave(ac_a=0.0), oc.SolverOptions(solver=solver, rtol=1e-9, atol=1e-11))
+    tr = sim.run()
+    assert tr.success, tr.message
+    K, G, E = energies(sim.model, tr)
+    total = K + G + E
+    assert K.max() > E[0]
+    assert np.max(np.abs(total - total[0])) < 2e-5 * E[0]
 
 
 def test_drag_dissipates_exactly_its_power():
