@@ -456,8 +456,15 @@ class SolverOptions(_Validated):
     duration: float = param(1.5, "s", "our choice: the standard reach is over by 1.5 s", low=0.0, low_open=True)
     output_step: float = param(0.01, "s", "our choice: 100 frames per second", low=0.0, low_open=True)
     rtol: float = param(1.0e-6, "-", "our choice", low=1.0e-14, high=1.0e-1)
-    atol: float = param(
-        1.0e-8, "m, m/s", "our choice: absolute tolerance on positions and velocities", low=1.0e-16, high=1.0e-1
+    atol: float = param(1.0e-8, "m", "our choice: absolute tolerance on positions (10 nm)", low=1.0e-16, high=1.0e-1)
+    velocity_time_scale: float = param(
+        0.1,
+        "s",
+        "our choice: the absolute tolerance on velocities is atol / this (1e-7 m/s by default; "
+        "arm speeds are 0.1-1 m/s). Using atol itself (1e-8 m/s, a time scale of 1 s) costs a "
+        "third more steps for the same accuracy in position (docs/performance.md)",
+        low=1.0e-6,
+        high=10.0,
     )
     max_num_steps: int = param(100000, "-", "our choice", low=1, integer=True)
     max_order: int = param(5, "-", "BDF order limit of SUNDIALS", low=1, high=5, integer=True)

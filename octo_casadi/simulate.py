@@ -55,6 +55,12 @@ _ADVICE = {
 }
 
 
+def _flag(message: str) -> str:
+    """The SUNDIALS return flag named in a CasADi integrator error, e.g. 'IDA_TOO_MUCH_WORK'."""
+    match = re.search(r'returned "?([A-Z_]+)"?', message)
+    return match.group(1) if match else "unknown"
+
+
 class SimulationError(RuntimeError):
     """The integrator failed; ``trajectory`` holds what was computed before the failure."""
 
@@ -75,7 +81,8 @@ def _output_times(options: SolverOptions) -> np.ndarray:
     return np.linspace(0.0, options.duration, n + 1)
 
 
-def _integrator_options(options: SolverOptions) -> dict[str, Any]:
+def _integrator_options(options: SolverOptions, n_q: int, n_z: int) -> dict[str, Any]:
+    """CasADi/SUNDIALS options for the integrator."""
     opts: dict[str, Any] = {
         "abstol": options.atol,
         "reltol": options.rtol,
@@ -85,7 +92,11 @@ def _integrator_options(options: SolverOptions) -> dict[str, Any]:
         "disable_internal_warnings": True,
     }
     if options.solver == "idas":
-        opts.update({"calc_ic": True, "suppress_algebraic": True})
+        # Per-component absolute tolerances: positions atol, velocities atol / time scale,
+        # pressures (outside the error test anyway). CasADi's CVODES interface takes only a
+        # scalar, so CVODES holds the velocities to atol itself.
+        abstolv = [options.atol] * n_q + [options.atol / options.velocity_time_scale] * n_q + [1.0] * n_z
+        opts.update({"calc_ic": True, "suppress_algebraic": True, "abstolv": abstolv})
     return opts
 
 
@@ -124,12 +135,15 @@ class Simulator:
             name = f"octo_arm_{self.formulation.kind}_{self.model.n_segments}"
             self.compiled = compile_function(dynamics_function(self.formulation.dae, name))
             self.dynamics = self.compiled.function
-        self.integrator = ca.integrator(
-            "arm", self.options.solver, self.dynamics, 0.0, self.grid[1:], _integrator_options(self.options)
-        )
+        self.integrator = ca.integrator("arm", self.options.solver, self.dynamics, 0.0, self.grid[1:], self._options())
         self.build_time = time.perf_counter() - start
+        self._step_integrators: dict[float, ca.Function] = {}
 
     # ------------------------------------------------------------------ helpers
+    def _options(self) -> dict[str, Any]:
+        z = self.model.n_segments if self.formulation.kind == "dae" else 0
+        return _integrator_options(self.options, self.model.n_q, z)
+
     def initial_state(self, q: np.ndarray | None = None, v: np.ndarray | None = None) -> np.ndarray:
         """A consistent initial state x0 = (q, v): the model's posture at rest by default.
 
@@ -173,27 +187,25 @@ class Simulator:
                 "Simulator.run: this activation differs from the one the simulator was built for in more "
                 "than its parameters (ac_a, ac_t) or control values; build a new Simulator for it"
             )
+        custom_start = x0 is not None
         x0 = self.initial_state() if x0 is None else np.asarray(x0, dtype=float)
         theta = activation.parameter_values()
         controls = self._controls(activation)
-        z0 = np.asarray(self.formulation.pressure(0.0, x0, theta, controls[:, :1] if controls.size else [])).ravel()
         args: dict[str, Any] = {"x0": x0, "p": theta, "u": controls}
         if self.formulation.kind == "dae":
-            args["z0"] = z0
+            args["z0"] = self._pressure(0.0, x0, theta, controls, 0)
         start = time.perf_counter()
         try:
             out = self.integrator(**args)
-            failure = None
         except RuntimeError as exc:
-            out, failure = None, str(exc)
+            return self._recover(activation, x0, str(exc), raise_on_failure, custom_start)
         wall = time.perf_counter() - start
-        if failure is None:
-            xs = np.hstack([x0[:, None], np.asarray(out["xf"])])
-            zs = np.hstack([z0[:, None], np.asarray(out["zf"])]) if self.formulation.kind == "dae" else None
-            stats = self._stats(wall)
-            traj = self._trajectory(activation, xs, zs, self.grid, controls, stats, "success", "")
-            return traj
-        return self._recover(activation, x0, theta, controls, failure, wall, raise_on_failure)
+        X = np.hstack([x0[:, None], np.asarray(out["xf"])])
+        return self._trajectory(activation, X, self._stats(wall), "success", "", custom_start)
+
+    def _pressure(self, t: float, x: np.ndarray, theta: np.ndarray, controls: np.ndarray, k: int) -> np.ndarray:
+        u = controls[:, k : k + 1] if controls.size else np.zeros((0, 1))
+        return np.asarray(self.formulation.pressure(t, x, theta, u)).ravel()
 
     def _stats(self, wall: float) -> dict[str, Any]:
         raw = self.integrator.stats()
@@ -208,29 +220,50 @@ class Simulator:
             stats["compiled_library"] = str(self.compiled.library)
         return stats
 
-    def _recover(self, activation, x0, theta, controls, failure, wall, raise_on_failure) -> Trajectory:
+    def _step_integrator(self, h: float) -> ca.Function:
+        """An integrator over [0, h] of the dynamics shifted in time: p = (theta, t_start)."""
+        if h not in self._step_integrators:
+            dyn = dynamics_function(self.formulation.dae, "arm") if isinstance(self.dynamics, dict) else self.dynamics
+            t = ca.MX.sym("t")
+            x = ca.MX.sym("x", dyn.size_in("x"))
+            z = ca.MX.sym("z", dyn.size_in("z"))
+            p = ca.MX.sym("p", dyn.size_in("p")[0] + 1)
+            u = ca.MX.sym("u", dyn.size_in("u"))
+            out = dyn(t + p[-1], x, z, p[:-1], u)
+            shifted = ca.Function("arm_shifted", [t, x, z, p, u], list(out), ca.dyn_in(), ca.dyn_out())
+            self._step_integrators[h] = ca.integrator(
+                "arm_step", self.options.solver, shifted, 0.0, [h], self._options()
+            )
+        return self._step_integrators[h]
+
+    def _recover(self, activation, x0, first_failure: str, raise_on_failure: bool, custom_start: bool) -> Trajectory:
         """Integrate interval by interval up to the failure, keep what succeeded, explain it."""
-        f = self.formulation
+        start = time.perf_counter()
+        theta = activation.parameter_values()
+        controls = self._controls(activation)
         xs = [x0]
-        zs = [np.asarray(f.pressure(0.0, x0, theta, controls[:, :1] if controls.size else [])).ravel()]
-        opts = _integrator_options(self.options)
-        fail_time, flag, step = self.grid[-1], "", float("nan")
+        fail_time, failure, step = None, "", float("nan")
         for k in range(len(self.grid) - 1):
             t0, t1 = self.grid[k], self.grid[k + 1]
-            step_int = ca.integrator("arm_step", self.options.solver, self.dynamics, t0, [t1], opts)
-            args = {"x0": xs[-1], "p": theta, "u": controls[:, k : k + 1] if controls.size else []}
-            if f.kind == "dae":
-                args["z0"] = zs[-1]
+            integ = self._step_integrator(float(t1 - t0))
+            args = {"x0": xs[-1], "p": np.append(theta, t0), "u": controls[:, k : k + 1] if controls.size else []}
+            if self.formulation.kind == "dae":
+                args["z0"] = self._pressure(t0, xs[-1], theta, controls, k)
             try:
-                res = step_int(**args)
+                res = integ(**args)
             except RuntimeError as exc:
                 fail_time, failure = t0, str(exc)
                 break
-            step = float(step_int.stats().get("hlast", float("nan")))
+            step = float(integ.stats().get("hlast", float("nan")))
             xs.append(np.asarray(res["xf"]).ravel())
-            zs.append(np.asarray(res["zf"]).ravel() if f.kind == "dae" else np.zeros(0))
-        match = re.search(r'returned "?([A-Z_]+)"?', failure)
-        flag = match.group(1) if match else "unknown"
+        X = np.stack(xs, axis=1)
+        wall = time.perf_counter() - start
+        if fail_time is None:
+            flag = _flag(first_failure)
+            stats = {"wall_time": wall, "build_time": self.build_time, "first_attempt_flag": flag}
+            note = f"integrated interval by interval after the one-shot integration failed ({flag})"
+            return self._trajectory(activation, X, stats, "success", note, custom_start)
+        flag = _flag(failure)
         advice = next(
             (text for key, text in _ADVICE.items() if key in flag), "loosen rtol/atol or try the other solver"
         )
@@ -239,30 +272,30 @@ class Simulator:
             f"({flag}); last step size {step:.3g} s. Try: {advice}. "
             f"The trajectory up to t = {self.grid[len(xs) - 1]:.6g} s is kept."
         )
-        X = np.stack(xs, axis=1)
-        Z = np.stack(zs, axis=1) if f.kind == "dae" else None
         stats = {
             "wall_time": wall,
             "build_time": self.build_time,
             "sundials_flag": flag,
             "failure_time": float(fail_time),
         }
-        traj = self._trajectory(activation, X, Z, self.grid[: len(xs)], controls, stats, "failed", message)
+        traj = self._trajectory(activation, X, stats, "failed", message, custom_start)
         if raise_on_failure:
             raise SimulationError(message, traj)
         return traj
 
-    def _trajectory(self, activation, X, Z, grid, controls, stats, status, message) -> Trajectory:
+    def _trajectory(self, activation, X, stats, status, message, custom_start) -> Trajectory:
+        """Assemble a Trajectory from states X on the first X.shape[1] points of the integration grid."""
         m, f = self.model, self.formulation
+        controls = self._controls(activation)
         keep = self.output_index[self.output_index < X.shape[1]]
-        X, t = X[:, keep], grid[keep]
+        X, t = X[:, keep], self.grid[keep]
+        # the control of the interval that starts at each output time (the last one holds at the end)
         ctrl = controls[:, np.minimum(keep, max(controls.shape[1] - 1, 0))] if controls.size else np.zeros((0, len(t)))
-        theta = activation.parameter_values()
-        if Z is not None:
-            P = Z[:, keep]
-        else:
-            P = np.asarray(f.pressure.map(len(t))(t, X, np.tile(theta[:, None], (1, len(t))), ctrl))
-        A = np.asarray(f.segment_activation.map(len(t))(t, np.tile(theta[:, None], (1, len(t))), ctrl))
+        theta = np.tile(activation.parameter_values()[:, None], (1, len(t)))
+        # Pressures from the state (the eliminated formula) for both solvers: IDAS's algebraic
+        # state at an output time where the controls switch is the one from before the switch.
+        P = np.asarray(f.pressure.map(len(t))(t, X, theta, ctrl))
+        A = np.asarray(f.segment_activation.map(len(t))(t, theta, ctrl))
         q, v = X[: m.n_q].T, X[m.n_q :].T
         px, py = m.points(q)
         vx, vy = m.points(v)
@@ -277,7 +310,7 @@ class Simulator:
             "params": asdict(m.params),
             "activation": activation.metadata(),
             "solver": asdict(self.options),
-            "initial_state": X[:, 0].tolist() if not np.allclose(X[:, 0], self.initial_state()) else None,
+            "initial_state": X[:, 0].tolist() if custom_start else None,
             "target_area": m.target_area.tolist(),
             "versions": {"octo_casadi": _package_version(), "casadi": ca.__version__, "numpy": np.__version__},
         }

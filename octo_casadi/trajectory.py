@@ -141,7 +141,10 @@ class Trajectory:
         if not path.is_file():
             raise TrajectoryFileError(f"trajectory file {str(path)!r} does not exist")
         try:
-            with np.load(path, allow_pickle=False) as data:
+            data = np.load(path, allow_pickle=False)
+            if not isinstance(data, np.lib.npyio.NpzFile):
+                raise TrajectoryFileError(f"{str(path)!r} is not an octo_casadi trajectory: not an .npz archive")
+            with data:
                 if "metadata" not in data.files:
                     raise TrajectoryFileError(
                         f"{str(path)!r} is not an octo_casadi trajectory: it has no metadata entry"
@@ -155,6 +158,10 @@ class Trajectory:
             raise TrajectoryFileError(
                 f"{str(path)!r} is not a readable trajectory file (truncated or foreign): {exc}"
             ) from None
+        if not isinstance(meta, dict):
+            raise TrajectoryFileError(
+                f"{str(path)!r} is not an octo_casadi trajectory: its metadata is not a JSON object"
+            )
         if meta.get("format") != "octo_casadi.trajectory":
             raise TrajectoryFileError(f"{str(path)!r} is not an octo_casadi trajectory (format {meta.get('format')!r})")
         version = meta.get("format_version")

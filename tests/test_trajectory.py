@@ -173,22 +173,8 @@ def test_load_file_lacking_arrays(tmp_path):
         "text",
         "pickle",
         "bad_json",
-        pytest.param(
-            "npy",
-            marks=pytest.mark.xfail(
-                strict=True,
-                reason="package bug: Trajectory.load uses np.load(...) as a context manager; for a .npy payload "
-                "np.load returns an ndarray and a raw TypeError escapes instead of TrajectoryFileError",
-            ),
-        ),
-        pytest.param(
-            "json_list",
-            marks=pytest.mark.xfail(
-                strict=True,
-                reason="package bug: Trajectory.load calls meta.get on the decoded JSON; metadata that is not a JSON "
-                "object raises AttributeError instead of TrajectoryFileError",
-            ),
-        ),
+        "npy",
+        "json_list",
     ],
 )
 def test_load_foreign_files_raise_trajectory_file_error(tmp_path, kind):
