@@ -45,7 +45,7 @@ class Formulation:
     activation: Activation
     dae: dict
     pressure: ca.Function
-    """(t, x, theta, u) -> p: the consistent pressures [Pa] of a state."""
+    """(t, x, theta, u) -> p: the consistent pressures [N/m] (2-D: pressure times depth) of a state."""
     segment_activation: ca.Function
     """(t, theta, u) -> a: the segment activations [-]."""
     acceleration: ca.Function

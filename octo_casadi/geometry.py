@@ -36,7 +36,11 @@ class ArmGeometry:
     depth: np.ndarray
     """Depth at each mass pair, equal to the relaxed width and constant in time (Y05), (n+1,) [m]."""
     segment_length: np.ndarray
-    """Relaxed longitudinal muscle length of each compartment, L / n, shape (n,) [m]."""
+    """Relaxed centre-line length of each compartment, L / n, shape (n,) [m]."""
+    longitudinal_length: np.ndarray
+    """Relaxed length of each compartment's dorsal and ventral longitudinal muscles: the slanted edge of
+    the straight tapered arm, sqrt((L/n)^2 + ((w_j - w_j+1)/2)^2), 4.25e-4 longer than L / n for the
+    paper's taper, so that the straight relaxed arm is exactly force free. Shape (n,) [m]."""
     segment_volume: np.ndarray
     """Compartment volume, integral of width x depth along it, shape (n,) [m^3]."""
     point_mass: np.ndarray
@@ -109,6 +113,7 @@ def build_geometry(params: ArmParameters) -> ArmGeometry:
         width=_frozen(width),
         depth=_frozen(depth),
         segment_length=_frozen(seg_len),
+        longitudinal_length=_frozen(np.hypot(seg_len, 0.5 * (w0 - w1))),
         segment_volume=_frozen(volume),
         point_mass=_frozen(np.repeat(pair_mass, 2)),
         point_weight=_frozen(np.repeat(pair_weight, 2)),

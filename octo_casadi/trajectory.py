@@ -59,7 +59,8 @@ class Trajectory:
     t : (T,) output times [s].
     ventral, dorsal : (T, n+1, 2) positions of the ventral and dorsal masses [m], base first.
     ventral_velocity, dorsal_velocity : (T, n+1, 2) their velocities [m/s].
-    pressure : (T, n) compartment pressures (Lagrange multipliers of the area constraints) [Pa].
+    pressure : (T, n) compartment pressures, the Lagrange multipliers of the area constraints [N/m]
+        (planar model: the physical pressure times the depth).
     activation : (T, n) segment activations [-].
     metadata : parameters, activation command, solver options, status, message and statistics.
     """

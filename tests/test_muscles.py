@@ -135,7 +135,8 @@ def relaxed_quantities(model: oc.ArmModel):
     a_long = 0.5 * w_mean**2  # A = w_r d / 2, d = w_r
     a_trans = l_r * g.width  # A = l_r d
     a_trans[[0, -1]] *= model.params.geometry.transverse_end_fraction
-    relaxed = np.concatenate([np.full(2 * n, l_r), g.width])
+    edge = np.hypot(l_r, 0.5 * np.diff(g.width))  # relaxed longitudinal length: the straight arm's slanted edge
+    relaxed = np.concatenate([edge, edge, g.width])
     area = np.concatenate([a_long, a_long, a_trans])
     return relaxed, area, relaxed / 0.8
 
@@ -210,7 +211,8 @@ def y05_linear_coefficients(model: oc.ArmModel, stiffness: float, scale: float =
     n = model.n_segments
     l_r = 0.24 / n
     w_r = 0.5 * (g.width[:-1] + g.width[1:])
-    k_long = 0.5 * stiffness * w_r**2 / l_r
+    edge = np.hypot(l_r, 0.5 * np.diff(g.width))  # the longitudinal muscle's relaxed length
+    k_long = 0.5 * stiffness * w_r**2 / edge
     k_trans = np.full(n + 1, stiffness * l_r)  # T l_r d / w_r with d = w_r
     k_trans[[0, -1]] *= model.params.geometry.transverse_end_fraction
     return scale * np.concatenate([k_long, k_long, k_trans])
@@ -226,7 +228,8 @@ def test_linear_coefficients_follow_y05(lin_model):
     k0 = y05_linear_coefficients(m, 2000.0)
     kmax = y05_linear_coefficients(m, 1.32e5)
     alpha = y05_linear_coefficients(m, 9.0)
-    relaxed = np.concatenate([np.full(2 * m.n_segments, 0.24 / m.n_segments), m.geometry.width])
+    edge = np.hypot(0.24 / m.n_segments, 0.5 * np.diff(m.geometry.width))
+    relaxed = np.concatenate([edge, edge, m.geometry.width])
     rest = 0.4 * relaxed / 0.8
     expected = (k0 + kmax * mus_a) * (length - rest) + alpha * velocity
     assert np.allclose(tension, expected, rtol=1e-10)

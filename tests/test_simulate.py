@@ -113,16 +113,13 @@ def test_standard_reach_converges_to_a_tight_reference():
 
 
 def test_straight_relaxed_nonlinear_arm_stays_at_rest():
-    """20-segment straight relaxed arm, no gravity, no activation: (almost) no passive force, it stays put.
-
-    Not exactly: the taper makes the edge muscles 4.25e-4 longer than l_r (see the next test), so F_p ~ 1e-10
-    and the arm creeps by ~3e-8 m in 0.5 s.
-    """
+    """20-segment straight relaxed (tapered) arm, no gravity, no activation: every muscle sits at its relaxed
+    length, where F_p vanishes, so there is no force at all and the arm stays exactly where it is."""
     params = straight_relaxed(20)
     tr = oc.simulate(params, oc.TravellingWave(ac_a=0.0), oc.SolverOptions(duration=0.5, output_step=0.05))
     assert tr.success
-    assert max_dist(tr.points, tr.points[0]) < 1e-6
-    assert np.abs(tr.pressure).max() < 1e-6  # nothing to balance
+    assert max_dist(tr.points, tr.points[0]) < 1e-12
+    assert np.abs(tr.pressure).max() < 1e-9  # nothing to balance
 
 
 def test_straight_relaxed_cylinder_is_an_exact_equilibrium():
@@ -133,11 +130,11 @@ def test_straight_relaxed_cylinder_is_an_exact_equilibrium():
 
 
 @pytest.mark.parametrize("n", [6, 20])
-def test_taper_stretches_edge_muscles(n):
-    """In a tapered straight arm the edge muscles run along slanted sides: length sqrt(l^2 + (dw/2)^2) > l_r.
+def test_edge_muscles_rest_at_the_slanted_edge_length(n):
+    """In a tapered straight arm the edge muscles run along slanted sides of length sqrt(l^2 + (dw/2)^2).
 
-    The relative stretch, sqrt(1 + ((w_base - w_tip) / 2L)^2) - 1 = 4.25e-4, does not depend on n, so the
-    nonlinear passive force is not exactly zero in the 'relaxed' posture and the arm creeps slightly.
+    Their relaxed length is that edge, (sqrt(1 + ((w_base - w_tip) / 2L)^2) - 1) = 4.25e-4 longer than L / n
+    whatever n, so in the straight relaxed posture every muscle is exactly at its relaxed length.
     """
     params = straight_relaxed(n)
     model = oc.build_arm_model(params)
@@ -146,10 +143,12 @@ def test_taper_stretches_edge_muscles(n):
     dw = np.diff(model.geometry.width)
     expected = np.sqrt(l_r**2 + (0.5 * dw) ** 2)
     assert np.allclose(length[model.layout.dorsal], expected, rtol=1e-13)
+    assert np.allclose(model.geometry.longitudinal_length, expected, rtol=1e-13)
     assert np.allclose(length[model.layout.longitudinal] / l_r - 1, math.sqrt(1 + (0.014 / 0.48) ** 2) - 1, rtol=1e-6)
+    tension = as_array(model.function("muscles")(model.q0, np.zeros(model.n_q), np.zeros(n))[2])
+    assert np.abs(tension).max() < 1e-30  # (rounding)^3 of F_p at its slack point
     tr = oc.simulate(params, oc.TravellingWave(ac_a=0.0), oc.SolverOptions(duration=1.0, output_step=0.1))
-    moved = max_dist(tr.points, tr.points[0])
-    assert 1e-9 < moved < 1e-6  # measured ~8e-8 m (n = 6), 3e-8 m (n = 20; 0.5 s)
+    assert max_dist(tr.points, tr.points[0]) < 1e-12
 
 
 def test_linear_cylinder_rests_with_uniform_pressure():

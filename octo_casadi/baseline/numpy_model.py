@@ -181,8 +181,8 @@ class NumpyArm:
         self.muscle_area = np.concatenate(
             [a_long * r_lt * r_dv, a_long * r_lt / r_dv, np.asarray(geo.transverse_area) / r_lt]
         )
-        seg = np.asarray(geo.segment_length)
-        self.relaxed_length = np.concatenate([seg, seg, np.asarray(geo.width)])
+        edge = np.asarray(geo.longitudinal_length)
+        self.relaxed_length = np.concatenate([edge, edge, np.asarray(geo.width)])
         self.optimal_length = self.relaxed_length / mp.relaxed_length_ratio
         self._setup_muscle_law()
 

@@ -183,7 +183,7 @@ def build_arm_model(params: ArmParameters | None = None) -> ArmModel:
     dx, dy = x[ib] - x[ia], y[ib] - y[ia]
     length = ca.sqrt(dx * dx + dy * dy)
     velocity = (dx * (vx[ib] - vx[ia]) + dy * (vy[ib] - vy[ia])) / length
-    relaxed = np.concatenate([geometry.segment_length, geometry.segment_length, geometry.width])
+    relaxed = np.concatenate([geometry.longitudinal_length, geometry.longitudinal_length, geometry.width])
     optimal = relaxed / params.muscle.relaxed_length_ratio
     area = _muscle_scale(params, layout) * np.concatenate(
         [geometry.longitudinal_area, geometry.longitudinal_area, geometry.transverse_area]
