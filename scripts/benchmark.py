@@ -1,0 +1,423 @@
+"""Benchmark the simulators against the paper's method, and find out where the time goes.
+
+One run on one machine measures, for the standard reach (nonlinear muscles, 20 segments,
+ac_a 0.625, ac_t 1.0 s, 1.5 s simulated, rtol 1e-6):
+
+* the baseline: the independent NumPy model (``octo_casadi.baseline``) integrated by
+  ``scipy.integrate.solve_ivp(method="RK23")``, the Bogacki-Shampine pair of the paper's
+  Matlab ode23;
+* our IDAS and CVODES paths, each with CasADi's SX virtual machine and with compiled C;
+* the same for the linear muscle model;
+* the default simulator at 10, 20, 40 and 80 segments (cost against resolution);
+* what each numerical choice buys: velocity tolerance, F_v smoothing, BDF order, linear
+  solver, code generation; and where in the reach the steps go.
+
+Every run reports its wall time (median of several), steps, right-hand-side and Jacobian
+evaluations and its accuracy (largest distance of any mass from a tight-tolerance reference,
+over all output times, as a fraction of the arm length). Speed-ups are ratios against the
+baseline measured in the same run. Results go to ``docs/benchmark.json`` and the tables of
+``docs/performance.md``; partial results are saved after each case, so an interrupted run
+keeps what it measured.
+
+    python scripts/benchmark.py            # the full benchmark (about 15 minutes)
+    python scripts/benchmark.py --quick    # a CI-sized run of the same (under two minutes)
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import time
+from pathlib import Path
+from typing import Any
+
+import casadi as ca
+import numpy as np
+import scipy
+from scipy.integrate import solve_ivp
+from tqdm import tqdm
+
+import octo_casadi as oc
+from octo_casadi.baseline import NumpyArm
+from octo_casadi.codegen import find_compiler
+from octo_casadi.trajectory import atomic_write
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def machine() -> dict[str, Any]:
+    """What the numbers were measured on."""
+    cpu = ""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    mem = None
+    try:
+        for line in Path("/proc/meminfo").read_text().splitlines():
+            if line.startswith("MemTotal"):
+                mem = round(int(line.split()[1]) / 2**20, 1)
+    except OSError:
+        pass
+    return {
+        "platform": platform.platform(),
+        "cpu": cpu,
+        "cores": os.cpu_count(),
+        "memory_GiB": mem,
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "scipy": scipy.__version__,
+        "casadi": ca.__version__,
+        "octo_casadi": oc.simulate.__module__ and _version(),
+        "compiler": find_compiler(),
+        "OPENBLAS_CORETYPE": os.environ.get("OPENBLAS_CORETYPE"),
+        "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
+    }
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("octo_casadi")
+    except PackageNotFoundError:
+        return "unknown"
+
+
+def arm(model: str = "nonlinear", n: int = 20, **changes: Any) -> oc.ArmParameters:
+    p = oc.ArmParameters()
+    p = p.replace(muscle=p.muscle.replace(model=model), geometry=p.geometry.replace(n_segments=n))
+    return p.replace(**changes) if changes else p
+
+
+def error_over_length(points: np.ndarray, ref: oc.Trajectory) -> float:
+    """Largest distance of any mass from the reference at any output time, over the arm length."""
+    return float(np.max(np.linalg.norm(points - ref.points, axis=-1)) / ref.metadata["params"]["geometry"]["length"])
+
+
+class Recorder:
+    """Holds the results and writes them (atomically) after every case."""
+
+    def __init__(self, path: Path | None) -> None:
+        self.path = path
+        self.data: dict[str, Any] = {"machine": machine(), "cases": {}}
+
+    def put(self, section: str, key: str, value: Any) -> None:
+        self.data["cases"].setdefault(section, {})[key] = value
+        self.save()
+
+    def save(self) -> None:
+        if self.path is None:
+            return
+
+        def write(tmp: str) -> None:
+            Path(tmp).write_text(json.dumps(self.data, indent=2, default=float))
+
+        atomic_write(self.path, write)
+
+
+def run(args: argparse.Namespace) -> dict[str, Any]:
+    quick = args.quick
+    n_std = 6 if quick else 20
+    duration = 0.6 if quick else 1.5
+    ac_t = 0.4 if quick else 1.0
+    repeats = 2 if quick else args.repeats
+    base_repeats = 1 if quick else args.baseline_repeats
+    segments = [4, 8] if quick else [10, 20, 40, 80]
+    rec = Recorder(args.out)
+    rec.data["settings"] = {
+        "quick": quick,
+        "n_segments": n_std,
+        "duration_s": duration,
+        "ac_a": 0.625,
+        "ac_t_s": ac_t,
+        "rtol": 1e-6,
+        "atol": 1e-8,
+        "repeats": repeats,
+        "baseline_repeats": base_repeats,
+        "segments": segments,
+    }
+    wave = oc.TravellingWave(ac_t=ac_t)
+    backends = ["vm", "compiled"] if find_compiler() else ["vm"]
+    jobs = []
+    for model in ("nonlinear", "linear"):
+        jobs.append(("baseline", model))
+        for solver in ("idas", "cvodes"):
+            for backend in backends:
+                jobs.append(("ours", model, solver, backend))
+    bar = tqdm(total=len(jobs) + len(segments) + 9, desc="benchmark", unit="case")
+    refs: dict[Any, oc.Trajectory] = {}
+
+    def ref_for(params):
+        key = (params, duration)
+        if key not in refs:
+            refs[key] = oc.simulate(params, wave, oc.SolverOptions(duration=duration, rtol=1e-10, atol=1e-12))
+        return refs[key]
+
+    def opts(**kw):
+        return oc.SolverOptions(duration=duration, **kw)
+
+    def ours(params, options):
+        sim = oc.Simulator(params, wave, options)
+        walls, traj = [], None
+        for _ in range(repeats):
+            traj = sim.run()
+            walls.append(traj.stats["wall_time"])
+        s = traj.stats
+        return {
+            "wall_time_s": statistics.median(walls),
+            "wall_times_s": walls,
+            "build_time_s": sim.build_time,
+            "compile_time_s": s.get("compile_time", 0.0),
+            "compiled_from_cache": s.get("compiled_cached"),
+            "steps": s.get("steps"),
+            "rhs_evaluations": s.get("rhs_evaluations"),
+            "jacobian_evaluations": s.get("jacobian_evaluations"),
+            "error_over_L": error_over_length(traj.points, ref_for(params)),
+            "max_area_drift": traj.area_drift(),
+            "status": traj.status,
+        }
+
+    # 1. the standard reach: baseline and our paths, both muscle models
+    for job in jobs:
+        model = job[1]
+        params = arm(model, n_std)
+        if job[0] == "baseline":
+            np_arm = NumpyArm(params, wave.wave)
+            walls, sol = [], None
+            for _ in range(base_repeats):
+                start = time.perf_counter()
+                sol = solve_ivp(
+                    np_arm.rhs,
+                    (0.0, duration),
+                    np_arm.initial_state(),
+                    method="RK23",
+                    rtol=1e-6,
+                    atol=1e-8,
+                    t_eval=ref_for(params).t,
+                )
+                walls.append(time.perf_counter() - start)
+            pts = ref_for(params).points.copy()
+            pts[:, 2:] = sol.y[: 4 * n_std].T.reshape(len(sol.t), 2 * n_std, 2)
+            result = {
+                "wall_time_s": statistics.median(walls),
+                "wall_times_s": walls,
+                "rhs_evaluations": int(sol.nfev),
+                "steps": None,
+                "jacobian_evaluations": 0,
+                "status": sol.message,
+                "error_over_L": error_over_length(pts, ref_for(params)),
+            }
+            rec.put("standard_reach", f"{model}/baseline_rk23", result)
+        else:
+            _, model, solver, backend = job
+            rec.put("standard_reach", f"{model}/{solver}/{backend}", ours(params, opts(solver=solver, backend=backend)))
+        bar.update()
+
+    # ratios against the baseline, and the default at matched accuracy
+    std = rec.data["cases"]["standard_reach"]
+    for model in ("nonlinear", "linear"):
+        base = std[f"{model}/baseline_rk23"]
+        for key, value in std.items():
+            if key.startswith(model + "/") and "baseline" not in key:
+                value["speedup_vs_baseline"] = base["wall_time_s"] / value["wall_time_s"]
+    default_backend = backends[-1]
+    for model in ("nonlinear", "linear"):
+        base = std[f"{model}/baseline_rk23"]
+        params = arm(model, n_std)
+        rtol = 1e-6
+        result = std[f"{model}/idas/{default_backend}"]
+        while result["error_over_L"] > base["error_over_L"] and rtol > 1e-10:
+            rtol /= 10
+            result = ours(params, opts(backend=default_backend, rtol=rtol, atol=rtol * 1e-2))
+        result = dict(result, rtol=rtol, speedup_vs_baseline=base["wall_time_s"] / result["wall_time_s"])
+        rec.put("matched_accuracy", model, result)
+        bar.update()
+
+    # 2. cost against arm resolution (the default simulator), and nonlinear against linear
+    for n in segments:
+        row = {}
+        for model in ("nonlinear", "linear"):
+            row[model] = ours(arm(model, n), opts(backend=default_backend))
+        rec.put("segments", str(n), row)
+        bar.update()
+
+    # 3. what each numerical choice buys (standard reach, IDAS)
+    p0 = arm("nonlinear", n_std)
+    nl = p0.muscle.nonlinear
+    levers = {
+        "default": (p0, opts(backend=default_backend)),
+        "velocity atol = atol (time scale 1 s)": (p0, opts(backend=default_backend, velocity_time_scale=1.0)),
+        "F_v smoothed, eps 0.01": (
+            p0.replace(muscle=p0.muscle.replace(nonlinear=nl.replace(force_velocity_smoothing=0.01))),
+            opts(backend=default_backend),
+        ),
+        "F_v smoothed, eps 0.05": (
+            p0.replace(muscle=p0.muscle.replace(nonlinear=nl.replace(force_velocity_smoothing=0.05))),
+            opts(backend=default_backend),
+        ),
+        "BDF order <= 3": (p0, opts(backend=default_backend, max_order=3)),
+        "BDF order <= 4": (p0, opts(backend=default_backend, max_order=4)),
+        "SX virtual machine": (p0, opts(backend="vm")),
+        "no passive viscosity (Eq. 10 exactly)": (
+            p0.replace(muscle=p0.muscle.replace(nonlinear=nl.replace(passive_damping=0.0))),
+            opts(backend=default_backend),
+        ),
+    }
+    for name, (params, options) in levers.items():
+        result = ours(params, options)
+        # smoothing changes the model: report its distance from the faithful model's reference too
+        result["distance_from_faithful_reference_over_L"] = (
+            error_over_length(oc.simulate(params, wave, opts(rtol=1e-10, atol=1e-12)).points, ref_for(p0))
+            if params != p0
+            else 0.0
+        )
+        rec.put("levers", name, result)
+    bar.update()
+
+    # 4. where the steps go: cumulative steps of the default simulator at increasing end times
+    sim = oc.Simulator(
+        p0, wave, oc.SolverOptions(duration=duration, output_step=duration / 15, backend=default_backend)
+    )
+    marks = np.linspace(duration / 15, duration, 15)
+    profile = []
+    for t_end in marks:
+        s = oc.Simulator(
+            p0, wave, sim.options.replace(duration=float(t_end), output_step=float(t_end)), model=sim.model
+        )
+        profile.append({"t_end_s": float(t_end), "steps": s.run().stats["steps"]})
+    rec.put("step_profile", "idas_default", profile)
+    bar.update()
+    bar.close()
+    return rec.data
+
+
+def markdown(data: dict[str, Any]) -> str:
+    """docs/performance.md from the benchmark's JSON."""
+    c = data["cases"]
+    st = data["settings"]
+    m = data["machine"]
+    std = c["standard_reach"]
+    lines = [
+        "# Performance",
+        "",
+        "Generated by `python scripts/benchmark.py` from `docs/benchmark.json`; every number below was "
+        "measured in that one run.",
+        "",
+        f"Machine: {m['cpu']} ({m['cores']} cores, {m['memory_GiB']} GiB), Python {m['python']}, "
+        f"CasADi {m['casadi']}, NumPy {m['numpy']}, SciPy {m['scipy']}, compiler {m['compiler']}; {m['date']}.",
+        "",
+        f"Standard reach: {st['n_segments']} segments, ac_a {st['ac_a']}, ac_t {st['ac_t_s']} s, "
+        f"{st['duration_s']} s simulated, rtol {st['rtol']}, atol {st['atol']}. Wall times are medians of "
+        f"{st['repeats']} runs ({st['baseline_repeats']} for the baseline), integration only; model building "
+        "and compiling are reported apart (compiled libraries are cached on disk, so a model compiles once). "
+        "Error: the largest distance of any mass from an rtol 1e-10 reference at any output time, over the arm "
+        "length. Baseline: the independent NumPy model with `scipy.integrate.solve_ivp(method='RK23')`, the "
+        "Bogacki-Shampine pair of the paper's ode23, at the same rtol/atol.",
+        "",
+        "## Standard reach",
+        "",
+        "| model | method | wall [s] | speed-up | steps | rhs evals | Jacobians | error / L | build [s] |",
+        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    for key, r in std.items():
+        model, method = key.split("/", 1)
+        steps = "-" if r["steps"] is None else r["steps"]
+        build = r.get("compile_time_s") or r.get("build_time_s", 0.0)
+        lines.append(
+            f"| {model} | {method} | {r['wall_time_s']:.3f} | {r.get('speedup_vs_baseline', 1.0):.0f}x | {steps} | "
+            f"{r['rhs_evaluations']} | {r['jacobian_evaluations']} | {r['error_over_L']:.1e} | {build:.2f} |"
+        )
+    lines += [
+        "",
+        "## At matched accuracy",
+        "",
+        "The default simulator (IDAS) at the loosest rtol whose error is at most the baseline's:",
+        "",
+        "| model | rtol | wall [s] | error / L | baseline error / L | speed-up |",
+        "| --- | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    for model, r in c["matched_accuracy"].items():
+        base = std[f"{model}/baseline_rk23"]
+        lines.append(
+            f"| {model} | {r['rtol']:.0e} | {r['wall_time_s']:.3f} | {r['error_over_L']:.1e} | "
+            f"{base['error_over_L']:.1e} | {r['speedup_vs_baseline']:.0f}x |"
+        )
+    lines += [
+        "",
+        "## Cost against arm resolution",
+        "",
+        "The default simulator (IDAS, compiled C when a compiler is present):",
+        "",
+        "| segments | nonlinear [s] | steps | linear [s] | steps | nonlinear / linear | "
+        "cost / previous row | error / L |",
+        "| ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    prev = None
+    for n, row in c["segments"].items():
+        nl_, li = row["nonlinear"], row["linear"]
+        ratio = "" if prev is None else f"{nl_['wall_time_s'] / prev:.2f}"
+        lines.append(
+            f"| {n} | {nl_['wall_time_s']:.3f} | {nl_['steps']} | {li['wall_time_s']:.3f} | {li['steps']} | "
+            f"{nl_['wall_time_s'] / li['wall_time_s']:.2f} | {ratio} | {nl_['error_over_L']:.1e} |"
+        )
+        prev = nl_["wall_time_s"]
+    lines += [
+        "",
+        "## What each choice buys",
+        "",
+        "Standard reach with the default simulator, changing one thing at a time. 'Model change' is the "
+        "distance of the changed model's own tight reference from the faithful model's.",
+        "",
+        "| variant | wall [s] | steps | rhs evals | error / L | model change / L |",
+        "| --- | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    for name, r in c["levers"].items():
+        lines.append(
+            f"| {name} | {r['wall_time_s']:.3f} | {r['steps']} | {r['rhs_evaluations']} | "
+            f"{r['error_over_L']:.1e} | {r['distance_from_faithful_reference_over_L']:.1e} |"
+        )
+    prof = c["step_profile"]["idas_default"]
+    lines += [
+        "",
+        "## Where the steps go",
+        "",
+        "Cumulative IDAS steps of the default simulator by simulated time:",
+        "",
+        "| up to t [s] | " + " | ".join(f"{p['t_end_s']:.2f}" for p in prof) + " |",
+        "| --- | " + " | ".join("---:" for _ in prof) + " |",
+        "| steps | " + " | ".join(str(p["steps"]) for p in prof) + " |",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="CI-sized run (small arm, short reach)")
+    parser.add_argument("--repeats", type=int, default=5, help="runs per measurement (median reported)")
+    parser.add_argument("--baseline-repeats", type=int, default=1, help="runs of the (slow) RK23 baseline")
+    parser.add_argument(
+        "--out", type=Path, default=None, help="JSON output (default docs/benchmark.json; none with --quick)"
+    )
+    parser.add_argument("--markdown", type=Path, default=None, help="tables (default docs/performance.md)")
+    args = parser.parse_args()
+    if args.out is None and not args.quick:
+        args.out = ROOT / "docs" / "benchmark.json"
+    if args.markdown is None and not args.quick:
+        args.markdown = ROOT / "docs" / "performance.md"
+    data = run(args)
+    text = markdown(data)
+    if args.markdown is not None:
+        atomic_write(args.markdown, lambda tmp: Path(tmp).write_text(text))
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
