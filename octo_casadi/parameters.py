@@ -468,6 +468,13 @@ class SolverOptions(_Validated):
     )
     max_num_steps: int = param(100000, "-", "our choice", low=1, integer=True)
     max_order: int = param(5, "-", "BDF order limit of SUNDIALS", low=1, high=5, integer=True)
+    linear_solver: Literal["csparse", "qr", "lapacklu"] = param(
+        "csparse",
+        "-",
+        "our choice: CasADi's sparse LU (csparse) for the Newton systems; 'qr' (sparse QR) and "
+        "'lapacklu' (dense LU) are measured against it in docs/performance.md",
+        choices=("csparse", "qr", "lapacklu"),
+    )
     backend: Literal["vm", "compiled"] = param(
         "vm",
         "-",

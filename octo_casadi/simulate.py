@@ -88,7 +88,7 @@ def _integrator_options(options: SolverOptions, n_q: int, n_z: int) -> dict[str,
         "reltol": options.rtol,
         "max_num_steps": options.max_num_steps,
         "max_order": float(options.max_order),
-        "linear_solver": "csparse",
+        "linear_solver": options.linear_solver,
         "disable_internal_warnings": True,
     }
     if options.solver == "idas":

@@ -265,6 +265,8 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         "BDF order <= 3": (p0, opts(backend=default_backend, max_order=3)),
         "BDF order <= 4": (p0, opts(backend=default_backend, max_order=4)),
         "SX virtual machine": (p0, opts(backend="vm")),
+        "sparse QR linear solver": (p0, opts(backend=default_backend, linear_solver="qr")),
+        "dense LU linear solver": (p0, opts(backend=default_backend, linear_solver="lapacklu")),
         "no passive viscosity (Eq. 10 exactly)": (
             p0.replace(muscle=p0.muscle.replace(nonlinear=nl.replace(passive_damping=0.0))),
             opts(backend=default_backend),
