@@ -10,10 +10,20 @@ Quick start::
     import octo_casadi as oc
     traj = oc.simulate()                       # the paper's standard reach
     print(oc.extension_time(traj), traj.area_drift())
+    print(oc.reach_metrics(traj))              # bend point, drag work, muscle lengths, ...
     traj.save("reach.npz")
 """
 
-from .analysis import centreline_length, extension_time, straightness
+from .analysis import (
+    bend_point,
+    centreline_length,
+    drag_work,
+    extension_time,
+    muscle_lengths,
+    psi,
+    reach_metrics,
+    straightness,
+)
 from .formulation import Formulation, build_dae, build_formulation, build_ode, consistent_state
 from .geometry import ArmGeometry, build_geometry, initial_points, straight_points
 from .model import (
@@ -69,6 +79,7 @@ __all__ = [
     "TravellingWave",
     "WaveParameters",
     "activation_from_metadata",
+    "bend_point",
     "build_arm_model",
     "build_dae",
     "build_formulation",
@@ -76,8 +87,12 @@ __all__ = [
     "build_ode",
     "centreline_length",
     "consistent_state",
+    "drag_work",
     "extension_time",
     "initial_points",
+    "muscle_lengths",
+    "psi",
+    "reach_metrics",
     "rerun",
     "simulate",
     "straight_points",

@@ -7,6 +7,11 @@ Commands:
 * ``octo-arm sweep --config SWEEP.toml``: many simulations in parallel, resumable, with a
   summary table (see :mod:`octo_casadi.sweep`).
 * ``octo-arm curves --out FILE``: the muscle force-length and force-velocity curves (Y05 Fig. 4).
+* ``octo-arm analyze RUN.npz [--json FILE]``: the reach metrics of a saved run (see
+  :func:`octo_casadi.analysis.reach_metrics` and docs/analysis.md), optionally as JSON.
+* ``octo-arm plot RUN.npz --kind KIND --out FILE``: a figure of a saved run (snapshots, bend-path,
+  velocity, activation, muscle-lengths).
+* ``octo-arm animate RUN.npz --out FILE.gif``: the movement as an animation (.mp4 with ffmpeg).
 
 Errors in the input print one line naming the parameter and exit with status 2; a solver
 failure prints its diagnosis, still writes the partial trajectory, and exits with status 1.
@@ -19,7 +24,7 @@ import sys
 from collections.abc import Sequence
 from dataclasses import replace
 
-from .analysis import extension_time, straightness
+from .analysis import AnalysisError, extension_time, straightness
 from .codegen import CompilerError, find_compiler
 from .config import RunConfig, load_config
 from .model.activation import TravellingWave
@@ -74,7 +79,44 @@ def _build_parser() -> argparse.ArgumentParser:
     cur = sub.add_parser("curves", help="plot the muscle force-length and force-velocity curves (Fig. 4)")
     cur.add_argument("--config", metavar="FILE.toml", help="TOML file with muscle parameters")
     cur.add_argument("--out", required=True, metavar="FILE.png", help="write the figure here")
+
+    ana = sub.add_parser("analyze", help="print the reach metrics of a saved run (docs/analysis.md)")
+    ana.add_argument("run", metavar="RUN.npz", help="trajectory written by 'octo-arm simulate --out'")
+    ana.add_argument("--json", metavar="FILE", help="also write the metrics here as JSON")
+    _add_bend_options(ana)
+
+    plo = sub.add_parser("plot", help="draw a figure of a saved run")
+    plo.add_argument("run", metavar="RUN.npz", help="trajectory written by 'octo-arm simulate --out'")
+    plo.add_argument("--kind", required=True, choices=PLOT_KINDS, help="which figure")
+    plo.add_argument("--out", required=True, metavar="FILE.png", help="write the figure here (.png, .pdf, .svg, ...)")
+    plo.add_argument("--snapshots", type=int, default=8, metavar="K", help="frames in the arm figures (default 8)")
+    _add_bend_options(plo)
+
+    ani = sub.add_parser("animate", help="write a saved run as an animation (.gif; .mp4 with ffmpeg)")
+    ani.add_argument("run", metavar="RUN.npz", help="trajectory written by 'octo-arm simulate --out'")
+    ani.add_argument("--out", required=True, metavar="FILE.gif", help="write the animation here (.gif or .mp4)")
+    ani.add_argument("--fps", type=float, default=20.0, help="frames per second (default 20)")
+    ani.add_argument("--every", type=int, default=1, metavar="K", help="one frame per K output times (default 1)")
+    ani.add_argument("--no-progress", action="store_true", help="no progress bar")
     return parser
+
+
+PLOT_KINDS = ("snapshots", "bend-path", "velocity", "activation", "muscle-lengths")
+
+
+def _add_bend_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--curvature-threshold",
+        type=float,
+        metavar="K",
+        help="bend gone below this curvature [1/m] (default 2 / arm length)",
+    )
+    parser.add_argument(
+        "--tip-fraction", type=float, metavar="F", help="bend also gone once this far along the arm, in (0, 1]"
+    )
+    parser.add_argument(
+        "--velocity-window", type=float, metavar="S", help="Savitzky-Golay window for V_tan [s] (default 0.1)"
+    )
 
 
 def _config_sets_backend(args: argparse.Namespace) -> bool:
@@ -116,6 +158,10 @@ def _run_config(args: argparse.Namespace) -> RunConfig:
 def _simulate(args: argparse.Namespace) -> int:
     if args.snapshots < 1:
         raise ParameterError(f"--snapshots = {args.snapshots} is out of range: use an integer >= 1")
+    if args.plot:
+        from .plotting import figure_format
+
+        figure_format(args.plot)  # refuse an unknown image type before simulating
     cfg = _run_config(args)
     traj = simulate(cfg.arm, TravellingWave(cfg.wave), cfg.solver)
     stats = traj.stats
@@ -176,21 +222,163 @@ def _sweep(args: argparse.Namespace) -> int:
 
 
 def _curves(args: argparse.Namespace) -> int:
-    from .plotting import plot_muscle_curves, save_figure
+    from .plotting import figure_format, plot_muscle_curves, save_figure
 
+    figure_format(args.out)
     cfg = load_config(args.config) if args.config else RunConfig()
     save_figure(plot_muscle_curves(cfg.arm.muscle), args.out)
     print(f"octo-arm curves: wrote {args.out}")
     return 0
 
 
+def _bend_options(args: argparse.Namespace) -> dict:
+    opts = {}
+    if args.curvature_threshold is not None:
+        if not args.curvature_threshold > 0:
+            raise ParameterError(
+                f"--curvature-threshold = {args.curvature_threshold} is out of range: use a curvature > 0 [1/m]"
+            )
+        opts["curvature_threshold"] = args.curvature_threshold
+    if args.tip_fraction is not None:
+        if not 0 < args.tip_fraction <= 1:
+            raise ParameterError(f"--tip-fraction = {args.tip_fraction} is out of range: use a number in (0, 1]")
+        opts["tip_fraction"] = args.tip_fraction
+    if args.velocity_window is not None:
+        if not args.velocity_window > 0:
+            raise ParameterError(f"--velocity-window = {args.velocity_window} is out of range: use a time > 0 [s]")
+        opts["window"] = args.velocity_window
+    return opts
+
+
+def _load_run(path: str):
+    from .trajectory import Trajectory
+
+    return Trajectory.load(path)
+
+
+def _fmt(value, spec: str, unit: str = "", none: str = "never") -> str:
+    return none if value is None else f"{value:{spec}}{unit}"
+
+
+def _analyze(args: argparse.Namespace) -> int:
+    import json
+
+    from .analysis import reach_metrics
+    from .trajectory import atomic_write
+
+    opts = _bend_options(args)
+    traj = _load_run(args.run)
+    m = reach_metrics(traj, **opts)
+    print(f"octo-arm analyze: {args.run} ({m['status']}, {m['n_segments']} segments, {m['duration']:.3f} s)")
+    print(f"  extension time      {_fmt(m['extension_time'], '.3f', ' s')} (straightness >= 0.95)")
+    print(f"  final straightness  {m['straightness_final']:.4f}")
+    print(f"  final length        {m['final_length']:.4f} m (initial {m['initial_length']:.4f} m)")
+    if m["bend_start_fraction"] is None:
+        print(f"  bend point          none (curvature never >= {m['bend_curvature_threshold']:.3g} 1/m)")
+    else:
+        print(
+            f"  bend point          from {m['bend_start_fraction']:.2f} to {m['bend_end_fraction']:.2f} of the arm, "
+            f"gone at {_fmt(m['bend_disappear_time'], '.3f', ' s')} (curvature < {m['bend_curvature_threshold']:.3g}"
+            f" 1/m); peak curvature {m['bend_peak_curvature']:.3g} 1/m"
+        )
+        print(
+            f"  bend peak V_tan     {_fmt(m['bend_peak_velocity'], '.3f', ' m/s', 'n/a')} at "
+            f"{_fmt(m['bend_peak_velocity_time'], '.3f', ' s', 'n/a')} (Savitzky-Golay, "
+            f"{m['bend_velocity_window']} samples)"
+        )
+        dev = m["bend_path_deviation"]
+        dev = _fmt(None if dev is None else 100 * dev, ".1f", "%", "n/a")
+        print(f"  bend path           at most {dev} of its chord off it")
+    per, tan = -m["drag_work_perpendicular"], -m["drag_work_tangential"]
+    print(
+        f"  drag dissipated     perpendicular {1e3 * per:.4g} mJ, tangential {1e3 * tan:.4g} mJ"
+        f"{f' (ratio {per / tan:.2f})' if tan > 0 else ''}; the work is minus this"
+    )
+    print(
+        f"  drag force integral perpendicular {m['drag_force_integral_perpendicular']:.4g} N s, "
+        f"tangential {m['drag_force_integral_tangential']:.4g} N s"
+    )
+    for group, r in m["muscle_length_range"].items():
+        print(f"  l/l0 {group:<21s}5-95% {r['p5']:.3f}-{r['p95']:.3f}, min {r['min']:.3f}, max {r['max']:.3f}")
+    print(f"  max area drift      {m['area_drift']:.2e} (relative)")
+    if args.json:
+
+        def write(tmp: str) -> None:
+            with open(tmp, "w") as fh:
+                json.dump(m, fh, indent=2)
+                fh.write("\n")
+
+        atomic_write(args.json, write)
+        print(f"  metrics             {args.json}")
+    return 0
+
+
+def _check_figure_path(path: str) -> None:
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    kinds = FigureCanvasBase.get_supported_filetypes()
+    suffix = path.rsplit(".", 1)[-1].lower() if "." in path else ""
+    if suffix not in kinds:
+        raise ParameterError(
+            f"--out = {path!r} has no figure format: end it in {', '.join('.' + k for k in sorted(kinds))}"
+        )
+
+
+def _plot(args: argparse.Namespace) -> int:
+    if args.snapshots < 1:
+        raise ParameterError(f"--snapshots = {args.snapshots} is out of range: use an integer >= 1")
+    _check_figure_path(args.out)
+    opts = _bend_options(args)
+    traj = _load_run(args.run)
+    from . import plotting
+    from .analysis import bend_point, muscle_lengths
+
+    if args.kind == "snapshots":
+        fig = plotting.plot_snapshots(traj, args.snapshots, layout="panels")
+    elif args.kind == "bend-path":
+        fig = plotting.plot_bend_path(traj, bend_point(traj, **opts), args.snapshots)
+    elif args.kind == "velocity":
+        fig = plotting.plot_bend_velocity(bend_point(traj, **opts))
+    elif args.kind == "activation":
+        fig = plotting.plot_activation(traj, bend_point(traj, **opts))
+    else:
+        fig = plotting.plot_muscle_lengths(muscle_lengths(traj))
+    plotting.save_figure(fig, args.out)
+    print(f"octo-arm plot: wrote {args.out} ({args.kind})")
+    return 0
+
+
+def _animate(args: argparse.Namespace) -> int:
+    from .plotting import animate_trajectory, animation_writer
+
+    if not args.fps > 0:
+        raise ParameterError(f"--fps = {args.fps} is out of range: use a number > 0")
+    if args.every < 1:
+        raise ParameterError(f"--every = {args.every} is out of range: use an integer >= 1")
+    try:
+        animation_writer(args.out, args.fps)
+    except ValueError as exc:
+        raise ParameterError(f"--out = {exc}") from None
+    traj = _load_run(args.run)
+    path = animate_trajectory(traj, args.out, fps=args.fps, every=args.every, progress=not args.no_progress)
+    print(f"octo-arm animate: wrote {path} ({len(range(0, len(traj.t), args.every))} frames at {args.fps:g} fps)")
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``octo-arm`` console script; returns the exit status."""
     args = _build_parser().parse_args(argv)
-    handlers = {"simulate": _simulate, "sweep": _sweep, "curves": _curves}
+    handlers = {
+        "simulate": _simulate,
+        "sweep": _sweep,
+        "curves": _curves,
+        "analyze": _analyze,
+        "plot": _plot,
+        "animate": _animate,
+    }
     try:
         return handlers[args.command](args)
-    except (ParameterError, TrajectoryFileError, CompilerError) as exc:
+    except (ParameterError, TrajectoryFileError, CompilerError, AnalysisError) as exc:
         print(f"octo-arm: error: {exc}", file=sys.stderr)
         return EXIT_INPUT_ERROR
     except OSError as exc:

@@ -2,6 +2,11 @@
 
 * :func:`plot_snapshots`: arm outlines over time coloured by activation (Y05 Figs. 6C-D, 7A).
 * :func:`plot_muscle_curves`: the force-length and force-velocity curves as implemented (Y05 Fig. 4).
+* :func:`plot_bend_path`: the bend point's path in the plane over arm snapshots (Y05 Fig. 7B).
+* :func:`plot_bend_velocity`: the bend point's tangential velocity and position along the arm (Figs. 7C, 8).
+* :func:`plot_activation`: segment activations as a segment x time image.
+* :func:`plot_muscle_lengths`: muscle lengths over time as fractions of l0, per muscle group.
+* :func:`animate_trajectory`: the movement as a GIF (or MP4 with ffmpeg), written atomically.
 """
 
 from __future__ import annotations
@@ -15,12 +20,23 @@ import numpy as np  # noqa: E402
 from matplotlib.collections import PolyCollection  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
+from .analysis import BendPoint, MuscleLengths, bend_point  # noqa: E402
 from .model.layout import ArmLayout  # noqa: E402
 from .model.muscles import active_force_length, force_velocity, passive_force_length  # noqa: E402
 from .parameters import MuscleParameters  # noqa: E402
 from .trajectory import Trajectory  # noqa: E402
 
-__all__ = ["plot_muscle_curves", "plot_snapshots", "save_figure"]
+__all__ = [
+    "animate_trajectory",
+    "animation_writer",
+    "plot_activation",
+    "plot_bend_path",
+    "plot_bend_velocity",
+    "plot_muscle_curves",
+    "plot_muscle_lengths",
+    "plot_snapshots",
+    "save_figure",
+]
 
 ACTIVATION_CMAP = "coolwarm"
 """Blue for segments not yet activated, red for fully activated ones (as in Y05 Fig. 6)."""
@@ -148,12 +164,232 @@ def plot_muscle_curves(muscle: MuscleParameters | None = None) -> Figure:
     return fig
 
 
+def figure_format(path) -> str:
+    """The image format named by a file's extension; ParameterError if matplotlib cannot write it."""
+    from .parameters import ParameterError
+
+    fmt = str(path).rsplit(".", 1)[-1].lower() if "." in str(path) else ""
+    supported = sorted(matplotlib.figure.Figure().canvas.get_supported_filetypes())
+    if fmt not in supported:
+        raise ParameterError(
+            f"figure file {str(path)!r} has no known image extension: use one of {', '.join(supported)}"
+        )
+    return fmt
+
+
 def save_figure(fig: Figure, path) -> None:
-    """Save a figure atomically and close it."""
+    """Save a figure atomically (format from the extension) and close it."""
     from .trajectory import atomic_write
 
+    try:
+        fmt = figure_format(path)
+    except Exception:
+        plt.close(fig)
+        raise
+
     def write(tmp: str) -> None:
-        fig.savefig(tmp, dpi=120, bbox_inches="tight", format=str(path).rsplit(".", 1)[-1])
+        fig.savefig(tmp, dpi=120, bbox_inches="tight", format=fmt)
 
     atomic_write(path, write)
     plt.close(fig)
+
+
+def _outline_limits(points: np.ndarray, extra: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    xy = points.reshape(-1, 2)
+    if extra is not None and np.isfinite(extra).any():
+        xy = np.vstack([xy, extra[np.all(np.isfinite(extra), axis=1)]])
+    lo, hi = xy.min(0), xy.max(0)
+    pad = 0.05 * float((hi - lo).max() or 1.0)
+    return lo - pad, hi + pad
+
+
+def plot_bend_path(trajectory: Trajectory, bend: BendPoint | None = None, n_snapshots: int = 8) -> Figure:
+    """The bend point's path in the plane drawn over arm snapshots (Y05 Figs. 7A-B).
+
+    ``bend``: the bend point of ``trajectory`` (:func:`~octo_casadi.analysis.bend_point`); computed
+    with the default settings if not given. Snapshots are spread over the time the bend exists
+    (the whole run if it never does); a dot marks the bend in each.
+    """
+    bend = bend if bend is not None else bend_point(trajectory)
+    present = np.flatnonzero(bend.present)
+    span = present if present.size else np.arange(len(trajectory.t))
+    idx = span[snapshot_indices(trajectory.t[span], n_snapshots)]
+    corners = ArmLayout(trajectory.n_segments).compartment_corners
+    pts = trajectory.points
+    cmap, norm = plt.get_cmap(ACTIVATION_CMAP), matplotlib.colors.Normalize(0.0, 1.0)
+    fig, ax = plt.subplots(figsize=(7, 5), layout="constrained")
+    for k, i in enumerate(idx):
+        ax.add_collection(
+            PolyCollection(
+                pts[i][corners],
+                facecolors=cmap(norm(trajectory.activation[i])),
+                edgecolors="k",
+                linewidths=0.3,
+                alpha=0.15 + 0.35 * (k + 1) / len(idx),
+            )
+        )
+    path = bend.position[bend.present]
+    if len(path):
+        ax.plot(path[:, 0], path[:, 1], "-", color="k", lw=1.5, label="bend point path")
+        marks = bend.position[idx][bend.present[idx]]
+        ax.plot(marks[:, 0], marks[:, 1], "o", color="gold", mec="k", ms=5, zorder=5, label="bend at snapshot")
+        ax.annotate(f"{bend.t[present[0]]:.2f} s", path[0], fontsize=8, xytext=(-4, 6), textcoords="offset points")
+        ax.annotate(f"{bend.t[present[-1]]:.2f} s", path[-1], fontsize=8, xytext=(4, 6), textcoords="offset points")
+        ax.legend(fontsize=8, loc="best")
+    lo, hi = _outline_limits(pts[idx], path)
+    ax.set(xlim=(lo[0], hi[0]), ylim=(lo[1], hi[1]), xlabel="x [m]", ylabel="y [m]", aspect="equal")
+    dev = bend.path_deviation()
+    ax.set_title(
+        "Bend point path" + ("" if dev is None else f" (largest deviation from its chord: {100 * dev:.1f}% of it)")
+    )
+    return fig
+
+
+def plot_bend_velocity(bend: BendPoint) -> Figure:
+    """Tangential velocity of the bend point over time (Y05 footnote 8, Figs. 7C, 8) and its position along the arm."""
+    fig, (ax, ax2) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True, height_ratios=(2, 1), layout="constrained")
+    ax.plot(bend.t, bend.velocity, color="C0")
+    if bend.peak_velocity is not None:
+        ax.plot([bend.peak_velocity_time], [bend.peak_velocity], "o", color="C3")
+        ax.annotate(
+            f"peak {bend.peak_velocity:.3f} m/s at {bend.peak_velocity_time:.2f} s",
+            (bend.peak_velocity_time, bend.peak_velocity),
+            fontsize=8,
+            xytext=(6, 4),
+            textcoords="offset points",
+        )
+    for a in (ax, ax2):
+        if bend.disappear_time is not None:
+            a.axvline(bend.disappear_time, color="grey", ls=":", lw=1)
+    if bend.disappear_time is not None:
+        ax.text(bend.disappear_time, 0.02, " bend gone", transform=ax.get_xaxis_transform(), fontsize=8, color="grey")
+    ax.set(ylabel="$V_{tan}$ [m/s]", title=f"Bend point tangential velocity (Savitzky-Golay, {bend.window} samples)")
+    ax.set_ylim(bottom=0.0)
+    ax2.plot(bend.t, bend.fraction, color="C1")
+    ax2.set(xlabel="t [s]", ylabel="position / arm length", ylim=(0.0, 1.0))
+    return fig
+
+
+def plot_activation(trajectory: Trajectory, bend: BendPoint | None = None) -> Figure:
+    """Segment activations as an image, segment (1 = base) against time; the bend's position drawn over it if given."""
+    n = trajectory.n_segments
+    t = trajectory.t
+    fig, ax = plt.subplots(figsize=(7, 4), layout="constrained")
+    dt = (t[-1] - t[0]) / max(len(t) - 1, 1)
+    im = ax.imshow(
+        np.asarray(trajectory.activation).T,
+        origin="lower",
+        aspect="auto",
+        extent=(t[0] - dt / 2, t[-1] + dt / 2, 0.5, n + 0.5),
+        cmap=ACTIVATION_CMAP,
+        vmin=0.0,
+        vmax=1.0,
+        interpolation="nearest",
+    )
+    if bend is not None and bend.present.any():
+        ax.plot(bend.t, 0.5 + n * bend.fraction, color="k", lw=1.2, label="bend point")
+        ax.legend(fontsize=8, loc="upper left")
+    fig.colorbar(im, ax=ax, label="activation")
+    ax.set(xlabel="t [s]", ylabel="segment (1 = base)", title="Activation")
+    return fig
+
+
+PAPER_MUSCLE_RANGE = (0.7, 1.1)
+"""Y05 DISCUSSION: muscle lengths 'usually remain between 0.7 l0 and 1.1 l0' (drawn for reference)."""
+
+
+def plot_muscle_lengths(lengths: MuscleLengths) -> Figure:
+    """Muscle lengths over time as fractions of l0, one panel per group: min-max and 5-95% bands over the
+    group's muscles at each time, and the median; the 0.7-1.1 l0 range of Y05 shaded."""
+    groups = ("longitudinal_dorsal", "longitudinal_ventral", "transverse")
+    fig, axes = plt.subplots(1, 3, figsize=(13, 4), sharey=True, layout="constrained")
+    for ax, name in zip(axes, groups, strict=True):
+        x = lengths.group(name)
+        ax.axhspan(*PAPER_MUSCLE_RANGE, color="0.9", zorder=0, label="Y05: 0.7-1.1 $l_0$")
+        ax.fill_between(lengths.t, x.min(1), x.max(1), color="C0", alpha=0.2, lw=0, label="min-max")
+        ax.fill_between(lengths.t, *np.percentile(x, (5, 95), axis=1), color="C0", alpha=0.4, lw=0, label="5-95%")
+        ax.plot(lengths.t, np.median(x, axis=1), color="C0", label="median")
+        ax.set(title=name.replace("_", " "), xlabel="t [s]")
+    axes[0].set_ylabel("$l / l_0$")
+    axes[0].legend(fontsize=8, loc="lower right")
+    return fig
+
+
+def animation_writer(path, fps: float):
+    """The matplotlib writer for an animation file: Pillow for .gif, ffmpeg for .mp4 (if on PATH)."""
+    import shutil
+
+    from matplotlib import animation
+
+    suffix = str(path).rsplit(".", 1)[-1].lower() if "." in str(path) else ""
+    if suffix == "gif":
+        return animation.PillowWriter(fps=fps)
+    if suffix == "mp4":
+        if shutil.which("ffmpeg") is None:
+            raise ValueError(f"{str(path)!r}: writing .mp4 needs ffmpeg on PATH; use a .gif")
+        return animation.FFMpegWriter(fps=fps)
+    raise ValueError(f"{str(path)!r}: an animation is written as .gif (or .mp4 with ffmpeg on PATH)")
+
+
+def animate_trajectory(
+    trajectory: Trajectory,
+    path,
+    *,
+    fps: float = 20.0,
+    every: int = 1,
+    bend: BendPoint | None = None,
+    progress: bool = True,
+    dpi: int = 80,
+):
+    """Write the movement as an animation, atomically: arm outline coloured by activation, the bend point
+    (``bend``, computed if not given) and its path so far, one frame per ``every`` output times.
+
+    ``path`` ends in .gif (matplotlib's PillowWriter) or .mp4 (ffmpeg, if on PATH); a tqdm bar counts
+    the frames unless ``progress`` is False. Returns the path.
+    """
+    from matplotlib import animation
+    from tqdm import tqdm
+
+    from .trajectory import atomic_write
+
+    if every < 1:
+        raise ValueError(f"every = {every!r} is out of range: use an integer >= 1")
+    if not fps > 0:
+        raise ValueError(f"fps = {fps!r} is out of range: use a number > 0")
+    writer = animation_writer(path, fps)
+    bend = bend if bend is not None else bend_point(trajectory)
+    frames = np.arange(0, len(trajectory.t), every)
+    corners = ArmLayout(trajectory.n_segments).compartment_corners
+    pts = trajectory.points
+    cmap, norm = plt.get_cmap(ACTIVATION_CMAP), matplotlib.colors.Normalize(0.0, 1.0)
+    lo, hi = _outline_limits(pts)
+    fig, ax = plt.subplots(figsize=(6, 6 * (hi[1] - lo[1]) / (hi[0] - lo[0]) + 0.8), dpi=dpi, layout="constrained")
+    ax.set(xlim=(lo[0], hi[0]), ylim=(lo[1], hi[1]), xlabel="x [m]", ylabel="y [m]", aspect="equal")
+    coll = PolyCollection(pts[0][corners], edgecolors="k", linewidths=0.4)
+    ax.add_collection(coll)
+    (trail,) = ax.plot([], [], "-", color="k", lw=1.0)
+    (dot,) = ax.plot([], [], "o", color="gold", mec="k", ms=6, zorder=5)
+    label = ax.text(0.02, 0.95, "", transform=ax.transAxes, va="top", fontsize=9)
+
+    def draw(i: int):
+        coll.set_verts(pts[i][corners])
+        coll.set_facecolor(cmap(norm(trajectory.activation[i])))
+        seen = bend.present[: i + 1]
+        trail.set_data(bend.position[: i + 1][seen, 0], bend.position[: i + 1][seen, 1])
+        dot.set_data(bend.position[i : i + 1, 0], bend.position[i : i + 1, 1])
+        label.set_text(f"t = {trajectory.t[i]:.2f} s")
+        return coll, trail, dot, label
+
+    anim = animation.FuncAnimation(fig, draw, frames=frames, blit=False, repeat=False)
+    bar = tqdm(total=len(frames), desc="octo-arm animate", unit="frame", disable=not progress)
+    try:
+        atomic_write(
+            path,
+            lambda tmp: anim.save(tmp, writer=writer, dpi=dpi, progress_callback=lambda _i, _n: bar.update(1)),
+        )
+    finally:
+        bar.close()
+        plt.close(fig)
+    from pathlib import Path
+
+    return Path(path)

@@ -147,7 +147,9 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     backends = ["vm", "compiled"] if find_compiler() else ["vm"]
     jobs = []
     for model in ("nonlinear", "linear"):
-        jobs.append(("baseline", model))
+        jobs.append(("baseline", model, 1e-6, 1e-8))
+        if not quick:  # RK23 is stability-bound: a looser tolerance barely lowers its cost
+            jobs.append(("baseline", model, 1e-3, 1e-5))
         for solver in ("idas", "cvodes"):
             for backend in backends:
                 jobs.append(("ours", model, solver, backend))
@@ -189,6 +191,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         model = job[1]
         params = arm(model, n_std)
         if job[0] == "baseline":
+            b_rtol, b_atol = job[2], job[3]
             np_arm = NumpyArm(params, wave.wave)
             walls, sol = [], None
             for _ in range(base_repeats):
@@ -198,8 +201,8 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
                     (0.0, duration),
                     np_arm.initial_state(),
                     method="RK23",
-                    rtol=1e-6,
-                    atol=1e-8,
+                    rtol=b_rtol,
+                    atol=b_atol,
                     t_eval=ref_for(params).t,
                 )
                 walls.append(time.perf_counter() - start)
@@ -214,7 +217,8 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
                 "status": sol.message,
                 "error_over_L": error_over_length(pts, ref_for(params)),
             }
-            rec.put("standard_reach", f"{model}/baseline_rk23", result)
+            suffix = "" if b_rtol == 1e-6 else f"_rtol{b_rtol:.0e}"
+            rec.put("standard_reach", f"{model}/baseline_rk23{suffix}", result)
         else:
             _, model, solver, backend = job
             rec.put("standard_reach", f"{model}/{solver}/{backend}", ours(params, opts(solver=solver, backend=backend)))
@@ -225,7 +229,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     for model in ("nonlinear", "linear"):
         base = std[f"{model}/baseline_rk23"]
         for key, value in std.items():
-            if key.startswith(model + "/") and "baseline" not in key:
+            if key.startswith(model + "/") and key != f"{model}/baseline_rk23":
                 value["speedup_vs_baseline"] = base["wall_time_s"] / value["wall_time_s"]
     default_backend = backends[-1]
     for model in ("nonlinear", "linear"):
@@ -295,9 +299,90 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         )
         profile.append({"t_end_s": float(t_end), "steps": s.run().stats["steps"]})
     rec.put("step_profile", "idas_default", profile)
+    rec.put("modes", "extended_arm", lightly_damped_modes(p0, sim.run(), wave.wave.ac_a))
     bar.update()
     bar.close()
     return rec.data
+
+
+def lightly_damped_modes(params: oc.ArmParameters, traj: oc.Trajectory, level: float, count: int = 6) -> list:
+    """Eigenvalues of the ODE linearised at the final (extended, nearly still) state, all segments at ``level``.
+
+    The modes with the smallest damping ratio among those faster than 100 rad/s are what keeps the
+    step size small once the arm is still: the integrator must follow them wherever they ring above
+    its tolerance.
+    """
+    model = oc.build_arm_model(params)
+    n = model.n_segments
+    act = oc.PiecewiseConstantActivation([0.0], [np.full(n, level)])
+    dae = oc.build_ode(model, act).dae
+    jac = ca.Function("jac", [dae["x"], dae["u"]], [ca.jacobian(dae["ode"], dae["x"])])
+    q = np.concatenate([traj.ventral[-1, 1:], traj.dorsal[-1, 1:]], axis=1).reshape(-1)
+    A = np.asarray(jac(np.concatenate([q, np.zeros_like(q)]), np.full(n, level)))
+    values, vectors = np.linalg.eig(A)
+    names = model.layout.q_names()
+    rows = []
+    for k in np.argsort(np.abs(values.real) / np.maximum(np.abs(values), 1e-300)):
+        lam = values[k]
+        if lam.imag <= 100.0:
+            continue
+        shape = np.abs(vectors[: model.n_q, k])
+        rows.append(
+            {
+                "frequency_Hz": float(lam.imag / (2 * np.pi)),
+                "damping_ratio": float(-lam.real / abs(lam)),
+                "largest_coordinates": [names[i] for i in np.argsort(-shape)[:4]],
+            }
+        )
+        if len(rows) == count:
+            break
+    return rows
+
+
+def targets(data: dict[str, Any]) -> list[str]:
+    """The speed targets, each with the measured value and whether it is met."""
+    c = data["cases"]
+    std = c["standard_reach"]
+    backend = "compiled" if "nonlinear/idas/compiled" in std else "vm"
+    default = std[f"nonlinear/idas/{backend}"]
+    base = std["nonlinear/baseline_rk23"]
+    matched = c["matched_accuracy"]["nonlinear"]
+    seg = c["segments"]
+    keys = list(seg)
+    out = ["| target | measured | met |", "| --- | --- | --- |"]
+
+    def row(name: str, value: str, ok: bool) -> None:
+        out.append(f"| {name} | {value} | {'yes' if ok else 'no'} |")
+
+    row(
+        "default simulator, standard reach, wall < 0.25 s",
+        f"{default['wall_time_s']:.3f} s",
+        default["wall_time_s"] < 0.25,
+    )
+    row(
+        "... at least as accurate as the RK23 baseline",
+        f"error {default['error_over_L']:.1e} L against {base['error_over_L']:.1e} L",
+        default["error_over_L"] <= base["error_over_L"],
+    )
+    row(
+        ">= 500x faster than RK23, default tolerances",
+        f"{default['speedup_vs_baseline']:.0f}x",
+        default["speedup_vs_baseline"] >= 500,
+    )
+    row(
+        ">= 500x faster than RK23 and < 0.25 s at equal or better accuracy",
+        f"{matched['speedup_vs_baseline']:.0f}x, {matched['wall_time_s']:.3f} s (rtol {matched['rtol']:.0e})",
+        matched["speedup_vs_baseline"] >= 500 and matched["wall_time_s"] < 0.25,
+    )
+    if "20" in seg and "40" in seg:
+        r = seg["40"]["nonlinear"]["wall_time_s"] / seg["20"]["nonlinear"]["wall_time_s"]
+        row("40 segments cost <= 2.2 x 20 segments", f"{r:.2f}x", r <= 2.2)
+    else:
+        r = seg[keys[-1]]["nonlinear"]["wall_time_s"] / seg[keys[0]]["nonlinear"]["wall_time_s"]
+        row(f"{keys[-1]} segments against {keys[0]} (quick run, no target)", f"{r:.2f}x", True)
+    nl_lin = default["wall_time_s"] / std[f"linear/idas/{backend}"]["wall_time_s"]
+    row("nonlinear model costs <= 3 x the linear one", f"{nl_lin:.2f}x", nl_lin <= 3)
+    return out
 
 
 def markdown(data: dict[str, Any]) -> str:
@@ -322,6 +407,10 @@ def markdown(data: dict[str, Any]) -> str:
         "Error: the largest distance of any mass from an rtol 1e-10 reference at any output time, over the arm "
         "length. Baseline: the independent NumPy model with `scipy.integrate.solve_ivp(method='RK23')`, the "
         "Bogacki-Shampine pair of the paper's ode23, at the same rtol/atol.",
+        "",
+        "## Targets",
+        "",
+        *targets(data),
         "",
         "## Standard reach",
         "",
@@ -396,7 +485,20 @@ def markdown(data: dict[str, Any]) -> str:
         "| --- | " + " | ".join("---:" for _ in prof) + " |",
         "| steps | " + " | ".join(str(p["steps"]) for p in prof) + " |",
         "",
+        "The step rate stays about the same once the arm is extended and nearly still. The linearised "
+        "model at the final state shows why: a family of lateral modes, whole mass pairs moving sideways "
+        "against the tension of the activated muscles, is almost undamped (no muscle changes length to "
+        "first order, so neither the force-velocity term nor the viscosity acts, and quadratic drag "
+        "vanishes at small amplitude). The integrator has to follow them wherever they ring above its "
+        "tolerance. Least damped modes faster than 100 rad/s:",
+        "",
+        "| frequency [Hz] | damping ratio | largest coordinates |",
+        "| ---: | ---: | --- |",
     ]
+    for mode in c.get("modes", {}).get("extended_arm", []):
+        coords = ", ".join(mode["largest_coordinates"])
+        lines.append(f"| {mode['frequency_Hz']:.0f} | {mode['damping_ratio']:.4f} | {coords} |")
+    lines.append("")
     return "\n".join(lines)
 
 

@@ -90,3 +90,133 @@ def test_curves_figure(tmp_path) -> None:
     out = tmp_path / "fig4.png"
     assert main(["curves", "--out", str(out)]) == 0
     assert out.stat().st_size > 10_000
+
+
+# --- analyze, plot, animate ------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def saved_run(tmp_path_factory):
+    """A short 6-segment reach saved as .npz (analysed by the commands below)."""
+    import octo_casadi as oc
+
+    traj = oc.simulate(
+        oc.ArmParameters(geometry=oc.GeometryParameters(n_segments=6)),
+        oc.TravellingWave(ac_t=0.3),
+        oc.SolverOptions(duration=0.5),
+    )
+    return traj.save(tmp_path_factory.mktemp("run") / "run.npz")
+
+
+def test_analyze_prints_metrics_and_writes_json(saved_run, tmp_path, capsys) -> None:
+    import json
+
+    from octo_casadi.analysis import reach_metrics
+
+    out = tmp_path / "sub" / "metrics.json"
+    assert main(["analyze", str(saved_run), "--json", str(out)]) == 0
+    text = capsys.readouterr().out
+    for label in ("extension time", "bend peak V_tan", "drag dissipated", "l/l0 all", "metrics"):
+        assert label in text
+    data = json.loads(out.read_text())
+    assert data == json.loads(json.dumps(reach_metrics(Trajectory.load(saved_run))))
+    for key in (
+        "extension_time",
+        "straightness_final",
+        "final_length",
+        "bend_peak_velocity",
+        "bend_disappear_time",
+        "drag_work_perpendicular",
+        "drag_work_tangential",
+        "muscle_length_range",
+    ):
+        assert key in data
+    assert data["drag_work_perpendicular"] < 0 and data["drag_work_tangential"] < 0
+    assert [p.name for p in out.parent.iterdir()] == ["metrics.json"]  # no temporary file left behind
+    # the bend options reach the analysis
+    assert main(["analyze", str(saved_run), "--curvature-threshold", "1e6", "--json", str(out)]) == 0
+    assert json.loads(out.read_text())["bend_disappear_time"] is None
+    assert "bend point          none" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("kind", ["snapshots", "bend-path", "velocity", "activation", "muscle-lengths"])
+def test_plot_writes_each_kind(saved_run, tmp_path, kind) -> None:
+    out = tmp_path / f"{kind}.png"
+    assert main(["plot", str(saved_run), "--kind", kind, "--out", str(out), "--snapshots", "4"]) == 0
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_animate_writes_a_gif(saved_run, tmp_path, capsys) -> None:
+    out = tmp_path / "run.gif"
+    assert main(["animate", str(saved_run), "--out", str(out), "--every", "10", "--no-progress"]) == 0
+    assert out.read_bytes()[:6] == b"GIF89a"
+    assert "6 frames" in capsys.readouterr().out
+    assert [p.name for p in tmp_path.iterdir()] == ["run.gif"]
+
+
+@pytest.mark.skipif(__import__("shutil").which("ffmpeg") is not None, reason="ffmpeg is on PATH")
+def test_animate_mp4_without_ffmpeg_exits_2(saved_run, tmp_path, capsys) -> None:
+    assert main(["animate", str(saved_run), "--out", str(tmp_path / "run.mp4")]) == 2
+    err = capsys.readouterr().err
+    assert "--out" in err and "ffmpeg" in err and len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("command", ["analyze", "plot", "animate"])
+@pytest.mark.parametrize("which", ["missing", "foreign", "text"])
+def test_analysis_commands_fail_cleanly_on_bad_runs(command, which, tmp_path, capsys) -> None:
+    path = tmp_path / "bad.npz"
+    if which == "foreign":
+        np.savez(path, a=np.arange(3))
+    elif which == "text":
+        path.write_text("not a trajectory")
+    extra = {"analyze": [], "plot": ["--kind", "velocity", "--out", str(tmp_path / "f.png")]}
+    args = [command, str(path), *extra.get(command, ["--out", str(tmp_path / "a.gif")])]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert "bad.npz" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "f.png").exists() and not (tmp_path / "a.gif").exists()
+
+
+@pytest.mark.parametrize(
+    ("args", "expected"),
+    [
+        (["plot", "RUN", "--kind", "velocity", "--out", "f.xyz"], "--out = 'f.xyz'"),
+        (["plot", "RUN", "--kind", "speed", "--out", "f.png"], "invalid choice"),
+        (["plot", "RUN", "--kind", "velocity", "--out", "f.png", "--snapshots", "0"], "--snapshots = 0"),
+        (["animate", "RUN", "--out", "a.avi"], "--out = 'a.avi'"),
+        (["animate", "RUN", "--out", "a.gif", "--every", "0"], "--every = 0"),
+        (["analyze", "RUN", "--velocity-window", "-1"], "--velocity-window = -1"),
+        (["analyze", "RUN", "--tip-fraction", "1.5"], "--tip-fraction = 1.5"),
+        (["analyze", "RUN", "--curvature-threshold", "0"], "--curvature-threshold = 0"),
+        (["analyze"], "the following arguments are required"),
+    ],
+)
+def test_analysis_commands_bad_options_exit_2(saved_run, args, expected, tmp_path, capsys, monkeypatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    args = [str(saved_run) if a == "RUN" else a for a in args]
+    with pytest.raises(SystemExit) as info:
+        raise SystemExit(main(args))
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert expected in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("command", [["simulate", "--plot"], ["curves", "--out"]])
+def test_unknown_figure_format_is_refused_before_work(tmp_path, capsys, command) -> None:
+    out = tmp_path / "figure.xyz"
+    assert main([*command, str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "figure.xyz" in err and "png" in err and "Traceback" not in err
+    assert not out.exists()
+
+
+def test_written_files_get_the_usual_permissions(tmp_path) -> None:
+    import os
+
+    from octo_casadi.trajectory import atomic_write
+
+    path = atomic_write(tmp_path / "f.txt", lambda tmp: open(tmp, "w").write("x"))
+    umask = os.umask(0)
+    os.umask(umask)
+    assert path.stat().st_mode & 0o777 == 0o666 & ~umask

@@ -1,18 +1,25 @@
-"""Reach metrics computed from any :class:`~octo_casadi.trajectory.Trajectory`.
+"""Reach metrics of the centre line: its length, straightness, extension time, final length.
 
-* centre line: midpoints of the mass pairs, and its arc length;
+* centre line: midpoints of the mass pairs (:attr:`Trajectory.centreline`), and its arc length;
 * straightness: base-to-tip distance over centre-line length (1 for a straight arm);
 * extension time: first output time at which the straightness reaches a threshold
-  (default 0.95) and stays above it for the rest of the run.
+  (default 0.95) and stays above it for the rest of the run;
+* final length: the centre-line length at the last output time.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from .trajectory import Trajectory
+from ..trajectory import Trajectory
 
-__all__ = ["centreline_length", "extension_time", "straightness", "DEFAULT_STRAIGHTNESS_THRESHOLD"]
+__all__ = [
+    "DEFAULT_STRAIGHTNESS_THRESHOLD",
+    "centreline_length",
+    "extension_time",
+    "final_length",
+    "straightness",
+]
 
 DEFAULT_STRAIGHTNESS_THRESHOLD = 0.95
 """Straightness above which the arm counts as extended (our choice, used by the reach metrics)."""
@@ -40,3 +47,8 @@ def extension_time(trajectory: Trajectory, threshold: float = DEFAULT_STRAIGHTNE
     below = np.flatnonzero(~ok)
     first = 0 if below.size == 0 else below[-1] + 1
     return float(trajectory.t[first])
+
+
+def final_length(trajectory: Trajectory) -> float:
+    """Centre-line length at the last output time [m] (the relaxed arm is 0.24 m long)."""
+    return float(centreline_length(trajectory)[-1])
