@@ -26,7 +26,7 @@ from dataclasses import replace
 
 from .analysis import AnalysisError, extension_time, straightness
 from .codegen import CompilerError, find_compiler
-from .config import RunConfig, load_config
+from .config import RunConfig, load_config, read_toml
 from .model.activation import TravellingWave
 from .parameters import ParameterError
 from .simulate import simulate
@@ -122,10 +122,8 @@ def _add_bend_options(parser: argparse.ArgumentParser) -> None:
 def _config_sets_backend(args: argparse.Namespace) -> bool:
     if not getattr(args, "config", None):
         return False
-    import tomllib
-
-    with open(args.config, "rb") as fh:
-        return "backend" in tomllib.load(fh).get("solver", {})
+    solver = read_toml(args.config).get("solver", {})
+    return isinstance(solver, dict) and "backend" in solver
 
 
 def _run_config(args: argparse.Namespace) -> RunConfig:

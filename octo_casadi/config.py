@@ -62,14 +62,18 @@ def config_from_dict(data: dict[str, Any], where: str = "config") -> RunConfig:
     return RunConfig(arm=arm, wave=wave, solver=solver)
 
 
-def load_config(path: str | os.PathLike) -> RunConfig:
-    """Read a TOML run configuration; errors name the file and the offending entry."""
+def read_toml(path: str | os.PathLike, kind: str = "config") -> dict[str, Any]:
+    """The tables of a TOML file; ConfigError naming the ``kind`` of file if missing or invalid."""
     path = Path(path)
     if not path.is_file():
-        raise ConfigError(f"config file {str(path)!r} does not exist")
+        raise ConfigError(f"{kind} file {str(path)!r} does not exist")
     try:
         with open(path, "rb") as fh:
-            data = tomllib.load(fh)
+            return tomllib.load(fh)
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"config file {str(path)!r} is not valid TOML: {exc}") from None
-    return config_from_dict(data, where=str(path))
+        raise ConfigError(f"{kind} file {str(path)!r} is not valid TOML: {exc}") from None
+
+
+def load_config(path: str | os.PathLike) -> RunConfig:
+    """Read a TOML run configuration; errors name the file and the offending entry."""
+    return config_from_dict(read_toml(path), where=str(path))

@@ -50,11 +50,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import tomllib
 from tqdm import tqdm
 
 from .analysis import centreline_length, extension_time, straightness
-from .config import SECTIONS, ConfigError, RunConfig, config_from_dict
+from .config import SECTIONS, ConfigError, RunConfig, config_from_dict, read_toml
 from .trajectory import Trajectory, atomic_write
 
 __all__ = ["SweepPoint", "SweepSpec", "SweepResult", "apply_overrides", "load_sweep", "run_sweep", "summarize"]
@@ -144,13 +143,7 @@ def grid_points(grid: dict[str, Iterable[Any]]) -> list[SweepPoint]:
 def load_sweep(path: str | os.PathLike, output_dir: str | os.PathLike | None = None) -> SweepSpec:
     """Read a sweep file (see the module docstring); every point is validated up front."""
     path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"sweep file {str(path)!r} does not exist")
-    try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"sweep file {str(path)!r} is not valid TOML: {exc}") from None
+    data = read_toml(path, "sweep")
     unknown = sorted(set(data) - {"base", "grid", "points", "output"})
     if unknown:
         raise ConfigError(f"{path}: unknown table(s) {unknown}; allowed: base, grid, points, output")
