@@ -24,6 +24,15 @@ from .analysis import (
     reach_metrics,
     straightness,
 )
+from .drag_experiment import (
+    DragCoefficients,
+    SlopeFit,
+    drag_coefficients,
+    fall_drag_force,
+    fit_drag_slope,
+    segment_radius,
+)
+from .export import ExportedSimulator, ExportResult, export, export_model, load_exported
 from .formulation import Formulation, build_dae, build_formulation, build_ode, consistent_state
 from .geometry import ArmGeometry, build_geometry, initial_points, straight_points
 from .model import (
@@ -54,6 +63,12 @@ from .simulate import SimulationError, Simulator, rerun, simulate
 from .trajectory import Trajectory, TrajectoryFileError
 
 __all__ = [
+    "DragCoefficients",
+    "SlopeFit",
+    "drag_coefficients",
+    "fall_drag_force",
+    "fit_drag_slope",
+    "segment_radius",
     "Activation",
     "ArmGeometry",
     "ArmLayout",
@@ -63,6 +78,8 @@ __all__ = [
     "DragParameters",
     "EnvironmentParameters",
     "ExpressionActivation",
+    "ExportResult",
+    "ExportedSimulator",
     "Formulation",
     "GeometryParameters",
     "InitialShapeParameters",
@@ -88,8 +105,11 @@ __all__ = [
     "centreline_length",
     "consistent_state",
     "drag_work",
+    "export",
+    "export_model",
     "extension_time",
     "initial_points",
+    "load_exported",
     "muscle_lengths",
     "psi",
     "reach_metrics",

@@ -6,6 +6,7 @@ Commands:
   optionally writing the trajectory (``--out RUN.npz``) and a snapshot figure (``--plot FILE``).
 * ``octo-arm sweep --config SWEEP.toml``: many simulations in parallel, resumable, with a
   summary table (see :mod:`octo_casadi.sweep`).
+* ``octo-arm export --format casadi|c|card|all --out DIR``: the model for other tools.
 * ``octo-arm curves --out FILE``: the muscle force-length and force-velocity curves (Y05 Fig. 4).
 * ``octo-arm analyze RUN.npz [--json FILE]``: the reach metrics of a saved run (see
   :func:`octo_casadi.analysis.reach_metrics` and docs/analysis.md), optionally as JSON.
@@ -75,6 +76,19 @@ def _build_parser() -> argparse.ArgumentParser:
     swp.add_argument("--workers", type=int, metavar="N", help="local processes (default: all cores)")
     swp.add_argument("--scheduler", metavar="ADDRESS", help="run on this Dask scheduler instead")
     swp.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+    exp = sub.add_parser("export", help="export the model: .casadi functions, C code, model card (docs/export.md)")
+    exp.add_argument(
+        "--format",
+        action="append",
+        choices=("casadi", "c", "card", "all"),
+        help="what to write (repeatable; default all)",
+    )
+    exp.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    exp.add_argument("--config", metavar="FILE.toml", help="TOML file with any parameter (see docs/model.md)")
+    exp.add_argument("--segments", type=int, metavar="N", help="number of compartments, >= 2 (default 20)")
+    exp.add_argument("--muscle", choices=("nonlinear", "linear"), help="muscle model (default nonlinear)")
+    exp.add_argument("--compile", action="store_true", help="also compile the C into shared libraries")
 
     cur = sub.add_parser("curves", help="plot the muscle force-length and force-velocity curves (Fig. 4)")
     cur.add_argument("--config", metavar="FILE.toml", help="TOML file with muscle parameters")
@@ -217,6 +231,14 @@ def _sweep(args: argparse.Namespace) -> int:
         print("octo-arm: interrupted; run the same command again to resume", file=sys.stderr)
         return 130
     return EXIT_SOLVER_FAILURE if failed else 0
+
+
+def _export(args: argparse.Namespace) -> int:
+    from .export import export_from_cli
+
+    result = export_from_cli(_run_config(args), args.format or ["all"], args.out, compile_c=args.compile)
+    print(result.summary())
+    return 0
 
 
 def _curves(args: argparse.Namespace) -> int:
@@ -369,6 +391,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     handlers = {
         "simulate": _simulate,
         "sweep": _sweep,
+        "export": _export,
         "curves": _curves,
         "analyze": _analyze,
         "plot": _plot,
