@@ -316,7 +316,7 @@ def lightly_damped_modes(params: oc.ArmParameters, traj: oc.Trajectory, level: f
     n = model.n_segments
     act = oc.PiecewiseConstantActivation([0.0], [np.full(n, level)])
     dae = oc.build_ode(model, act).dae
-    jac = ca.Function("jac", [dae["x"], dae["u"]], [ca.jacobian(dae["ode"], dae["x"])])
+    jac = ca.Function("linearised_ode", [dae["x"], dae["u"]], [ca.jacobian(dae["ode"], dae["x"])])
     q = np.concatenate([traj.ventral[-1, 1:], traj.dorsal[-1, 1:]], axis=1).reshape(-1)
     A = np.asarray(jac(np.concatenate([q, np.zeros_like(q)]), np.full(n, level)))
     values, vectors = np.linalg.eig(A)
