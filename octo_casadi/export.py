@@ -926,16 +926,7 @@ class ExportedSimulator:
                 "card_versions": self.card["versions"],
             },
         }
-        return Trajectory(
-            t=t,
-            ventral=pts[:, 0::2],
-            dorsal=pts[:, 1::2],
-            ventral_velocity=vel[:, 0::2],
-            dorsal_velocity=vel[:, 1::2],
-            pressure=P.T,
-            activation=A.T,
-            metadata=meta,
-        )
+        return Trajectory.from_points(t, pts, vel, P.T, A.T, meta)
 
 
 def load_exported(

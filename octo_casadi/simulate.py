@@ -314,16 +314,7 @@ class Simulator:
             "target_area": m.target_area.tolist(),
             "versions": {"octo_casadi": _package_version(), "casadi": ca.__version__, "numpy": np.__version__},
         }
-        return Trajectory(
-            t=t,
-            ventral=pts[:, 0::2],
-            dorsal=pts[:, 1::2],
-            ventral_velocity=vel[:, 0::2],
-            dorsal_velocity=vel[:, 1::2],
-            pressure=P.T,
-            activation=A.T,
-            metadata=meta,
-        )
+        return Trajectory.from_points(t, pts, vel, P.T, A.T, meta)
 
 
 def simulate(

@@ -77,6 +77,20 @@ class Trajectory:
     activation: np.ndarray
     metadata: dict[str, Any] = field(default_factory=dict)
 
+    @classmethod
+    def from_points(cls, t, points, velocities, pressure, activation, metadata) -> Trajectory:
+        """Build from interleaved point arrays (T, 2n+2, 2) (ventral, dorsal, ... as in the model layout)."""
+        return cls(
+            t=t,
+            ventral=points[:, 0::2],
+            dorsal=points[:, 1::2],
+            ventral_velocity=velocities[:, 0::2],
+            dorsal_velocity=velocities[:, 1::2],
+            pressure=pressure,
+            activation=activation,
+            metadata=metadata,
+        )
+
     @property
     def status(self) -> str:
         """'success', or 'failed' for a partial trajectory that stops where the solver failed."""
