@@ -208,6 +208,8 @@ def _simulate(args: argparse.Namespace) -> int:
 
         save_figure(plot_snapshots(traj, args.snapshots, layout="panels"), args.plot)
         print(f"  figure            {args.plot}")
+    for warning in traj.warnings:
+        print(f"octo-arm: warning: {warning}", file=sys.stderr)
     if not traj.success:
         print(f"octo-arm: solver failure: {traj.message}", file=sys.stderr)
         return EXIT_SOLVER_FAILURE

@@ -23,6 +23,7 @@ import casadi as ca
 import numpy as np
 
 from .codegen import CompiledFunction, compile_function, dynamics_function
+from .diagnostics import first_problem
 from .formulation import Formulation, build_formulation, consistent_state
 from .model.activation import Activation, TravellingWave, activation_from_metadata
 from .model.arm import ArmModel, build_arm_model
@@ -303,6 +304,22 @@ class Simulator:
         vy[:, :2] = 0.0
         pts = np.stack([px, py], axis=-1)
         vel = np.stack([vx, vy], axis=-1)
+        problem = first_problem(t, pts, m.layout, m.muscle_relaxed_length)
+        warnings = []
+        if problem is not None and problem.kind == "geometry":
+            # reported, not fatal: the paper's model does not forbid it (e.g. a coarse arm's long tip
+            # compartment can cross itself while it whips), but no real arm can do it
+            warnings.append(f"impossible state: {problem.message}")
+        elif problem is not None:  # non-finite numbers: keep the sound part, say where and when
+            k = problem.index
+            t, pts, vel, P, A = t[:k], pts[:k], vel[:k], P[:, :k], A[:, :k]
+            status = "failed"
+            message = (
+                f"impossible state: {problem.message}. Try: a smaller ac_a, a gentler initial posture, or a "
+                f"tighter rtol. The trajectory up to the last sound output time is kept."
+                + (f" ({message})" if message else "")
+            )
+            stats = {**stats, "impossible_state_time": float(self.grid[keep][k]) if k < len(keep) else None}
         meta = {
             "status": status,
             "message": message,
@@ -313,6 +330,7 @@ class Simulator:
             "initial_state": X[:, 0].tolist() if custom_start else None,
             "target_area": m.target_area.tolist(),
             "versions": {"octo_casadi": _package_version(), "casadi": ca.__version__, "numpy": np.__version__},
+            "warnings": warnings,
         }
         return Trajectory.from_points(t, pts, vel, P.T, A.T, meta)
 

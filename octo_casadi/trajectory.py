@@ -105,6 +105,11 @@ class Trajectory:
         return self.metadata.get("message", "")
 
     @property
+    def warnings(self) -> list[str]:
+        """Problems a run met without stopping, e.g. a compartment that crossed itself (with time and place)."""
+        return list(self.metadata.get("warnings", []))
+
+    @property
     def stats(self) -> dict[str, Any]:
         """Solver statistics: steps, right-hand-side and Jacobian evaluations, wall time [s]."""
         return self.metadata.get("stats", {})

@@ -50,6 +50,8 @@ class ArmModel:
     """Diagonal of the mass matrix M for the free coordinates (4n,) [kg] (numeric)."""
     base_points: np.ndarray
     """Clamped base pair positions (2, 2) [m] (numeric): ventral, dorsal."""
+    muscle_relaxed_length: np.ndarray
+    """Relaxed length of each muscle (3n+1,) [m] (numeric), in the layout's muscle order."""
     q0: np.ndarray
     """Initial free positions of the pre-reach posture (4n,) [m] (numeric)."""
     target_area: np.ndarray
@@ -157,6 +159,22 @@ def _muscle_scale(params: ArmParameters, layout: ArmLayout) -> np.ndarray:
     return scale
 
 
+def _check_posture(points: np.ndarray, layout: ArmLayout, params: ArmParameters) -> None:
+    """Refuse an initial posture that folds a compartment inside out (bend tighter than the arm is wide)."""
+    from ..parameters import ParameterError
+
+    # Inside out (non-positive area) is refused; a self-crossing posture of a coarse arm is
+    # reported by the trajectory check instead (diagnostics.first_problem).
+    folded = np.flatnonzero(compartment_areas(points[:, 0], points[:, 1], layout.compartment_corners) <= 0)
+    if folded.size:
+        s = params.initial_shape
+        raise ParameterError(
+            f"initial_shape: curl_angle = {s.curl_angle:g} rad with bend_width = {s.bend_width:g} and "
+            f"bend_position = {s.bend_position:g} bends the arm tighter than it is wide and folds compartment "
+            f"{int(folded[0])} inside out: use a smaller curl_angle or a larger bend_width"
+        )
+
+
 def build_arm_model(params: ArmParameters | None = None) -> ArmModel:
     """Build the symbolic arm model for a parameter set (Y05 'The model in detail')."""
     params = params or ArmParameters()
@@ -165,6 +183,7 @@ def build_arm_model(params: ArmParameters | None = None) -> ArmModel:
     n, nq = layout.n_segments, layout.n_q
 
     points0 = initial_points(geometry, params.initial_shape)
+    _check_posture(points0, layout, params)
     base_points = points0[:2].copy()
     q0 = points0[2:].reshape(-1)
 
@@ -273,6 +292,7 @@ def build_arm_model(params: ArmParameters | None = None) -> ArmModel:
         a=a,
         mass=mass,
         base_points=base_points,
+        muscle_relaxed_length=relaxed,
         q0=q0,
         target_area=target,
         force=force,
