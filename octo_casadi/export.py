@@ -38,7 +38,6 @@ import tempfile
 import time
 from collections.abc import Iterable, Sequence
 from dataclasses import asdict, dataclass, field
-from importlib import metadata as importlib_metadata
 from pathlib import Path
 from typing import Any
 
@@ -51,7 +50,7 @@ from .model.activation import Activation, TravellingWave, activation_from_metada
 from .model.arm import build_arm_model
 from .parameters import ArmParameters, ParameterError, SolverOptions, describe_parameters
 from .simulate import _STAT_KEYS, SimulationError, Simulator, _integrator_options
-from .trajectory import Trajectory, atomic_write
+from .trajectory import Trajectory, atomic_write, package_version, software_versions
 
 __all__ = [
     "CARD_NAME",
@@ -174,13 +173,6 @@ C_LIBRARIES = {
     "functions": tuple(k for k in FUNCTION_DOCS if k not in ("dae", "ode")),
 }
 """Generated C files (c/<prefix>_<key>.c) and the functions each defines; dae and ode also hold their Jacobians."""
-
-
-def _version(package: str) -> str:
-    try:
-        return importlib_metadata.version(package)
-    except importlib_metadata.PackageNotFoundError:
-        return "unknown"
 
 
 def _sha256_text(text: str) -> str:
@@ -384,7 +376,7 @@ def _build_card(model, activation, options, sim, fns, integrator, hashes, prefix
             "activation": "- (0..1)",
         },
         "versions": {
-            "octo_casadi": _version("octo_casadi"),
+            "octo_casadi": package_version(),
             "casadi": ca.__version__,
             "numpy": np.__version__,
             "python": platform.python_version(),
@@ -919,7 +911,7 @@ class ExportedSimulator:
             "solver": solver_meta,
             "initial_state": X[:, 0].tolist() if custom_start else None,
             "target_area": self.target_area.tolist(),
-            "versions": {"octo_casadi": _version("octo_casadi"), "casadi": ca.__version__, "numpy": np.__version__},
+            "versions": software_versions(),
             "export": {
                 "directory": str(self.directory),
                 "backend": self.backend,

@@ -16,7 +16,6 @@ from __future__ import annotations
 import re
 import time
 from dataclasses import asdict
-from importlib import metadata as importlib_metadata
 from typing import Any
 
 import casadi as ca
@@ -28,7 +27,7 @@ from .formulation import Formulation, build_formulation, consistent_state
 from .model.activation import Activation, TravellingWave, activation_from_metadata
 from .model.arm import ArmModel, build_arm_model
 from .parameters import ArmParameters, SolverOptions, parameters_from_dict
-from .trajectory import Trajectory
+from .trajectory import Trajectory, software_versions
 
 __all__ = ["SimulationError", "Simulator", "rerun", "simulate"]
 
@@ -68,13 +67,6 @@ class SimulationError(RuntimeError):
     def __init__(self, message: str, trajectory: Trajectory) -> None:
         super().__init__(message)
         self.trajectory = trajectory
-
-
-def _package_version() -> str:
-    try:
-        return importlib_metadata.version("octo_casadi")
-    except importlib_metadata.PackageNotFoundError:
-        return "unknown"
 
 
 def _output_times(options: SolverOptions) -> np.ndarray:
@@ -329,7 +321,7 @@ class Simulator:
             "solver": asdict(self.options),
             "initial_state": X[:, 0].tolist() if custom_start else None,
             "target_area": m.target_area.tolist(),
-            "versions": {"octo_casadi": _package_version(), "casadi": ca.__version__, "numpy": np.__version__},
+            "versions": software_versions(),
             "warnings": warnings,
         }
         return Trajectory.from_points(t, pts, vel, P.T, A.T, meta)

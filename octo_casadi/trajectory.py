@@ -13,6 +13,7 @@ import os
 import tempfile
 import zipfile
 from dataclasses import dataclass, field
+from importlib import metadata as importlib_metadata
 from pathlib import Path
 from typing import Any
 
@@ -24,6 +25,21 @@ FORMAT_VERSION = 1
 """Version of the .npz layout; bumped whenever a reader of an older version would misread it."""
 
 ARRAYS = ("t", "ventral", "dorsal", "ventral_velocity", "dorsal_velocity", "pressure", "activation")
+
+
+def package_version() -> str:
+    """The installed octo_casadi version ('unknown' when run from a source tree without installing)."""
+    try:
+        return importlib_metadata.version("octo_casadi")
+    except importlib_metadata.PackageNotFoundError:
+        return "unknown"
+
+
+def software_versions() -> dict[str, str]:
+    """Versions recorded in every trajectory's metadata."""
+    import casadi
+
+    return {"octo_casadi": package_version(), "casadi": casadi.__version__, "numpy": np.__version__}
 
 
 class TrajectoryFileError(ValueError):

@@ -43,7 +43,7 @@ from tqdm import tqdm
 import octo_casadi as oc
 from octo_casadi.baseline import NumpyArm
 from octo_casadi.codegen import find_compiler
-from octo_casadi.trajectory import atomic_write
+from octo_casadi.trajectory import atomic_write, package_version
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -74,20 +74,11 @@ def machine() -> dict[str, Any]:
         "numpy": np.__version__,
         "scipy": scipy.__version__,
         "casadi": ca.__version__,
-        "octo_casadi": oc.simulate.__module__ and _version(),
+        "octo_casadi": package_version(),
         "compiler": find_compiler(),
         "OPENBLAS_CORETYPE": os.environ.get("OPENBLAS_CORETYPE"),
         "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
     }
-
-
-def _version() -> str:
-    from importlib.metadata import PackageNotFoundError, version
-
-    try:
-        return version("octo_casadi")
-    except PackageNotFoundError:
-        return "unknown"
 
 
 def arm(model: str = "nonlinear", n: int = 20, **changes: Any) -> oc.ArmParameters:
