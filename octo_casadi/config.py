@@ -66,7 +66,7 @@ def read_toml(path: str | os.PathLike, kind: str = "config") -> dict[str, Any]:
     """The tables of a TOML file; ConfigError naming the ``kind`` of file if missing or invalid."""
     path = Path(path)
     if not path.is_file():
-        raise ConfigError(f"{kind} file {str(path)!r} does not exist")
+        raise ConfigError(f"{kind} file {str(path)!r} {'is not a file' if path.exists() else 'does not exist'}")
     try:
         with open(path, "rb") as fh:
             return tomllib.load(fh)

@@ -661,7 +661,10 @@ def _read_card(directory: Path) -> dict[str, Any]:
     path = directory / CARD_NAME
     if not path.is_file():
         raise FileNotFoundError(f"{str(directory)!r} is not an octo_casadi export: it has no {CARD_NAME}")
-    card = json.loads(path.read_text())
+    try:
+        card = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{str(path)!r} is not an octo_casadi model card: not valid JSON ({exc})") from None
     if not isinstance(card, dict) or card.get("format") != CARD_FORMAT:
         raise ValueError(f"{str(path)!r} is not an octo_casadi model card")
     version = card.get("format_version")
@@ -775,8 +778,15 @@ class ExportedSimulator:
     def _auto_backend(self) -> str:
         if self._shipped_library(self.kind) is not None:
             return "c"
-        if self._listed(self.directory / self.card["functions"][self.kind]["file"]):
+        casadi_file = self.directory / self.card["functions"][self.kind]["file"]
+        if self._listed(casadi_file):
             return "casadi"
+        source = self.directory / "c" / f"{self.prefix}_{self.kind}.c"
+        if not self._listed(source):
+            raise FileNotFoundError(
+                f"{casadi_file} and {source} are both missing or not part of this export: export again with "
+                "the 'casadi' or 'c' format"
+            )
         return "c"
 
     def function(self, key: str) -> ca.Function:
@@ -863,6 +873,8 @@ class ExportedSimulator:
         controls = self.controls if u is None else np.asarray(u, dtype=float).reshape(self.controls.shape)
         custom_start = x0 is not None
         x0 = self.x0 if x0 is None else np.asarray(x0, dtype=float)
+        if x0.shape != self.x0.shape:
+            raise ValueError(f"initial state x0 has shape {x0.shape}: use {self.x0.shape} (q, v)")
         args: dict[str, Any] = {"x0": x0, "p": theta, "u": controls}
         if self.kind == "dae":
             u0 = controls[:, :1] if controls.size else np.zeros((0, 1))

@@ -100,14 +100,14 @@ def _check_field(owner: str, name: str, value: Any, meta: dict[str, Any]) -> Any
         return value
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise ParameterError(f"{label} = {value!r} is not a number: use {_allowed(meta)}")
+    if not math.isfinite(value):  # before int(): int(inf) and int(nan) raise their own errors
+        raise ParameterError(f"{label} = {value!r} is not finite: use {_allowed(meta)}{unit}")
     if meta["integer"]:
         if float(value) != int(value):
             raise ParameterError(f"{label} = {value!r} is not an integer: use {_allowed(meta)}")
         value = int(value)
     else:
         value = float(value)
-    if not math.isfinite(value):
-        raise ParameterError(f"{label} = {value!r} is not finite: use {_allowed(meta)}")
     lo, hi = meta["low"], meta["high"]
     bad = (lo is not None and (value < lo or (meta["low_open"] and value == lo))) or (
         hi is not None and (value > hi or (meta["high_open"] and value == hi))
@@ -124,6 +124,12 @@ class _Validated:
         owner = type(self).__name__
         for f in dataclasses.fields(self):  # type: ignore[arg-type]
             if "unit" not in f.metadata:
+                group, value = f.default_factory, getattr(self, f.name)  # a nested parameter group
+                if dataclasses.is_dataclass(group) and not isinstance(value, group):
+                    raise ParameterError(
+                        f"{owner}.{f.name} = {value!r} is not allowed: use a {group.__name__} "
+                        "(parameters_from_dict builds one from a dict)"
+                    )
                 continue
             value = _check_field(owner, f.name, getattr(self, f.name), dict(f.metadata))
             object.__setattr__(self, f.name, value)
@@ -134,6 +140,12 @@ class _Validated:
 
     def replace(self, **changes: Any):
         """A copy with some fields changed (validated again)."""
+        names = sorted(f.name for f in dataclasses.fields(self))  # type: ignore[arg-type]
+        unknown = sorted(set(changes) - set(names))
+        if unknown:
+            raise ParameterError(
+                f"{type(self).__name__}: unknown parameter(s) {', '.join(unknown)}; allowed: {', '.join(names)}"
+            )
         return dataclasses.replace(self, **changes)  # type: ignore[type-var]
 
 
@@ -505,6 +517,8 @@ def parameters_from_dict(cls: type[_T], data: dict[str, Any] | None, where: str 
     where : dotted name of this table in error messages (e.g. 'geometry'); nested tables
         extend it ('muscle.linear').
     """
+    if data is not None and not isinstance(data, dict):
+        raise ParameterError(f"{where or cls.__name__} must be a table of parameters, got {data!r}")
     data = dict(data or {})
     fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
     prefix = where or cls.__name__

@@ -178,7 +178,8 @@ class Trajectory:
         """Read a trajectory written by :meth:`save`; raise :class:`TrajectoryFileError` if it is not one."""
         path = Path(path)
         if not path.is_file():
-            raise TrajectoryFileError(f"trajectory file {str(path)!r} does not exist")
+            why = "is not a file" if path.exists() else "does not exist"
+            raise TrajectoryFileError(f"trajectory file {str(path)!r} {why}")
         try:
             data = np.load(path, allow_pickle=False)
             if not isinstance(data, np.lib.npyio.NpzFile):
@@ -211,4 +212,13 @@ class Trajectory:
             )
         if missing:
             raise TrajectoryFileError(f"{str(path)!r} lacks the arrays {', '.join(missing)}")
+        ventral = arrays["ventral"]  # (T, n + 1, 2) sets the sizes the others must have
+        T, n1 = ventral.shape[:2] if ventral.ndim == 3 else (len(arrays["t"]) if arrays["t"].ndim else -1, 0)
+        shapes = {a: (T, n1, 2) for a in ARRAYS} | {"t": (T,), "pressure": (T, n1 - 1), "activation": (T, n1 - 1)}
+        bad = [f"{a} {arrays[a].shape}" for a in ARRAYS if arrays[a].shape != shapes[a]]
+        if bad:
+            raise TrajectoryFileError(
+                f"{str(path)!r} has arrays of inconsistent shapes ({', '.join(bad)}): "
+                "use t (T,), ventral, dorsal and their velocities (T, n+1, 2), pressure and activation (T, n)"
+            )
         return cls(metadata=meta, **arrays)

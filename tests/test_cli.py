@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import numpy as np
 import pytest
 
@@ -41,31 +38,6 @@ def test_flags_override_config(tmp_path) -> None:
     assert meta["activation"]["wave"]["ac_a"] == 0.3
 
 
-@pytest.mark.parametrize(
-    ("args", "expected"),
-    [
-        (["simulate", "--segments", "1"], "n_segments = 1"),
-        (["simulate", "--ac-a", "1.2"], "ac_a = 1.2"),
-        (["simulate", "--ac-t", "-1"], "ac_t = -1"),
-        (["simulate", "--rtol", "0"], "rtol = 0"),
-        (["simulate", "--duration", "0"], "duration = 0"),
-        (["simulate", "--muscle", "hill"], "invalid choice"),
-        (["simulate", "--segments", "many"], "invalid int value"),
-        (["simulate", "--config", "/nonexistent/x.toml"], "does not exist"),
-        (["simulate", "--snapshots", "0"], "--snapshots = 0"),
-    ],
-)
-def test_bad_input_exits_2_with_one_line(args, expected, capsys) -> None:
-    with pytest.raises(SystemExit) as info:
-        status = main(args)
-        raise SystemExit(status)
-    assert info.value.code == 2
-    err = capsys.readouterr().err
-    assert expected in err
-    assert "Traceback" not in err
-    assert len(err.strip().splitlines()) == 1
-
-
 def test_solver_failure_exits_1_and_keeps_partial_run(tmp_path, capsys) -> None:
     cfg = tmp_path / "c.toml"
     cfg.write_text("[geometry]\nn_segments = 4\n[solver]\nmax_num_steps = 40\nduration = 0.5\n")
@@ -75,15 +47,6 @@ def test_solver_failure_exits_1_and_keeps_partial_run(tmp_path, capsys) -> None:
     assert "failed" in err and "Try" in err
     traj = Trajectory.load(out)
     assert traj.status == "failed" and traj.t[-1] < 0.5 and np.all(np.isfinite(traj.ventral))
-
-
-def test_console_script_runs_without_traceback(tmp_path) -> None:
-    """The installed entry point behaves like main() (exit status, no traceback)."""
-    proc = subprocess.run(
-        [sys.executable, "-m", "octo_casadi.cli", "simulate", "--segments", "0"], capture_output=True, text=True
-    )
-    assert proc.returncode == 2
-    assert "n_segments" in proc.stderr and "Traceback" not in proc.stderr
 
 
 def test_curves_figure(tmp_path) -> None:
@@ -159,47 +122,6 @@ def test_animate_mp4_without_ffmpeg_exits_2(saved_run, tmp_path, capsys) -> None
     assert main(["animate", str(saved_run), "--out", str(tmp_path / "run.mp4")]) == 2
     err = capsys.readouterr().err
     assert "--out" in err and "ffmpeg" in err and len(err.strip().splitlines()) == 1
-
-
-@pytest.mark.parametrize("command", ["analyze", "plot", "animate"])
-@pytest.mark.parametrize("which", ["missing", "foreign", "text"])
-def test_analysis_commands_fail_cleanly_on_bad_runs(command, which, tmp_path, capsys) -> None:
-    path = tmp_path / "bad.npz"
-    if which == "foreign":
-        np.savez(path, a=np.arange(3))
-    elif which == "text":
-        path.write_text("not a trajectory")
-    extra = {"analyze": [], "plot": ["--kind", "velocity", "--out", str(tmp_path / "f.png")]}
-    args = [command, str(path), *extra.get(command, ["--out", str(tmp_path / "a.gif")])]
-    assert main(args) == 2
-    err = capsys.readouterr().err
-    assert "bad.npz" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
-    assert not (tmp_path / "f.png").exists() and not (tmp_path / "a.gif").exists()
-
-
-@pytest.mark.parametrize(
-    ("args", "expected"),
-    [
-        (["plot", "RUN", "--kind", "velocity", "--out", "f.xyz"], "--out = 'f.xyz'"),
-        (["plot", "RUN", "--kind", "speed", "--out", "f.png"], "invalid choice"),
-        (["plot", "RUN", "--kind", "velocity", "--out", "f.png", "--snapshots", "0"], "--snapshots = 0"),
-        (["animate", "RUN", "--out", "a.avi"], "--out = 'a.avi'"),
-        (["animate", "RUN", "--out", "a.gif", "--every", "0"], "--every = 0"),
-        (["analyze", "RUN", "--velocity-window", "-1"], "--velocity-window = -1"),
-        (["analyze", "RUN", "--tip-fraction", "1.5"], "--tip-fraction = 1.5"),
-        (["analyze", "RUN", "--curvature-threshold", "0"], "--curvature-threshold = 0"),
-        (["analyze"], "the following arguments are required"),
-    ],
-)
-def test_analysis_commands_bad_options_exit_2(saved_run, args, expected, tmp_path, capsys, monkeypatch) -> None:
-    monkeypatch.chdir(tmp_path)
-    args = [str(saved_run) if a == "RUN" else a for a in args]
-    with pytest.raises(SystemExit) as info:
-        raise SystemExit(main(args))
-    assert info.value.code == 2
-    err = capsys.readouterr().err
-    assert expected in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
-    assert list(tmp_path.iterdir()) == []
 
 
 @pytest.mark.parametrize("command", [["simulate", "--plot"], ["curves", "--out"]])

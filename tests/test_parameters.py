@@ -11,8 +11,6 @@ import pytest
 from octo_casadi.parameters import (
     ArmParameters,
     GeometryParameters,
-    MuscleParameters,
-    NonlinearMuscleParameters,
     ParameterError,
     SolverOptions,
     WaveParameters,
@@ -39,33 +37,6 @@ def test_paper_defaults() -> None:
     assert (w.ac_a, w.ac_t, w.i0) == (0.625, 1.0, 1.0)
 
 
-@pytest.mark.parametrize(
-    ("cls", "kwargs", "names"),
-    [
-        (GeometryParameters, {"n_segments": 1}, ["n_segments", "1", ">= 2"]),
-        (GeometryParameters, {"n_segments": 2.5}, ["n_segments", "2.5", "integer"]),
-        (GeometryParameters, {"length": -0.1}, ["length", "-0.1", "> 0"]),
-        (GeometryParameters, {"tip_width": 0.02}, ["tip_width", "0.02", "base_width"]),
-        (GeometryParameters, {"arm_density": float("nan")}, ["arm_density", "nan"]),
-        (WaveParameters, {"ac_a": 1.5}, ["ac_a", "1.5", "<= 1"]),
-        (WaveParameters, {"ac_t": 0.0}, ["ac_t", "0", "> 0"]),
-        (WaveParameters, {"profile": "square"}, ["profile", "square", "constant"]),
-        (SolverOptions, {"solver": "rk4"}, ["solver", "rk4", "idas"]),
-        (SolverOptions, {"rtol": 0.5}, ["rtol", "0.5"]),
-        (SolverOptions, {"output_step": 2.0, "duration": 1.0}, ["output_step", "duration"]),
-        (MuscleParameters, {"model": "hill"}, ["model", "hill", "nonlinear"]),
-        (NonlinearMuscleParameters, {"passive_unit_length": 0.7}, ["passive_unit_length", "slack"]),
-        (GeometryParameters, {"n_segments": "20"}, ["n_segments", "'20'", "not a number"]),
-    ],
-)
-def test_bad_values_name_the_parameter(cls, kwargs, names) -> None:
-    """A bad value fails on construction with a message naming parameter, value and allowed range."""
-    with pytest.raises(ParameterError) as info:
-        cls(**kwargs)
-    for text in names:
-        assert text in str(info.value)
-
-
 def test_frozen_and_replace_revalidates() -> None:
     g = GeometryParameters()
     with pytest.raises(dataclasses.FrozenInstanceError):
@@ -79,14 +50,11 @@ def test_integer_valued_float_is_normalised() -> None:
     assert isinstance(GeometryParameters(n_segments=8.0).n_segments, int)
 
 
-def test_dict_round_trip_and_unknown_keys() -> None:
+def test_dict_round_trip() -> None:
+    """A parameter set survives asdict/parameters_from_dict (bad dicts: tests/test_bad_input.py)."""
     p = ArmParameters().replace(geometry=GeometryParameters(n_segments=9))
     again = parameters_from_dict(ArmParameters, dataclasses.asdict(p))
     assert again == p
-    with pytest.raises(ParameterError, match="geometry: unknown parameter.*n_segment"):
-        parameters_from_dict(ArmParameters, {"geometry": {"n_segment": 3}})
-    with pytest.raises(ParameterError, match="muscle.linear: unknown"):
-        parameters_from_dict(ArmParameters, {"muscle": {"linear": {"k": 1}}})
 
 
 def test_every_field_has_unit_and_source() -> None:

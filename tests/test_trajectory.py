@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import zipfile
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -108,92 +107,6 @@ def test_failed_save_keeps_the_old_file(tmp_path, monkeypatch):
         synthetic(5).save(path)
     assert path.read_bytes() == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.npz"]
-
-
-def test_load_missing_file(tmp_path):
-    """A missing file raises TrajectoryFileError naming it."""
-    with pytest.raises(oc.TrajectoryFileError, match="does not exist"):
-        oc.Trajectory.load(tmp_path / "nope.npz")
-
-
-def test_load_truncated_file(tmp_path):
-    """A truncated .npz (e.g. an interrupted copy) raises TrajectoryFileError, not a zipfile error."""
-    path = synthetic().save(tmp_path / "t.npz")
-    data = path.read_bytes()
-    cut = tmp_path / "cut.npz"
-    cut.write_bytes(data[: len(data) // 2])
-    with pytest.raises(oc.TrajectoryFileError, match="truncated or foreign"):
-        oc.Trajectory.load(cut)
-
-
-def write_npz(path: Path, **arrays) -> Path:
-    with open(path, "wb") as fh:
-        np.savez(fh, **arrays)
-    return path
-
-
-def test_load_foreign_npz_without_metadata(tmp_path):
-    """An unrelated .npz is recognised as foreign."""
-    path = write_npz(tmp_path / "f.npz", x=np.arange(3))
-    with pytest.raises(oc.TrajectoryFileError, match="no metadata"):
-        oc.Trajectory.load(path)
-
-
-def test_load_npz_of_another_format(tmp_path):
-    """An .npz with JSON metadata of another format is refused, naming that format."""
-    path = write_npz(tmp_path / "f.npz", metadata=np.array(json.dumps({"format": "other", "format_version": 1})))
-    with pytest.raises(oc.TrajectoryFileError, match="other"):
-        oc.Trajectory.load(path)
-
-
-def test_load_newer_format_version(tmp_path):
-    """A file from a newer octo_casadi says so and suggests upgrading."""
-    tr = synthetic()
-    path = tr.save(tmp_path / "new.npz")
-    with np.load(path) as data:
-        arrays = {k: data[k] for k in data.files}
-    meta = json.loads(str(arrays.pop("metadata")))
-    meta["format_version"] = FORMAT_VERSION + 1
-    write_npz(path, metadata=np.array(json.dumps(meta)), **arrays)
-    with pytest.raises(oc.TrajectoryFileError, match=r"format_version 2.*upgrade"):
-        oc.Trajectory.load(path)
-
-
-def test_load_file_lacking_arrays(tmp_path):
-    """A trajectory file with an array missing names what is missing."""
-    meta = {"format": "octo_casadi.trajectory", "format_version": FORMAT_VERSION}
-    path = write_npz(tmp_path / "m.npz", metadata=np.array(json.dumps(meta)), t=np.zeros(2))
-    with pytest.raises(oc.TrajectoryFileError, match="lacks the arrays"):
-        oc.Trajectory.load(path)
-
-
-@pytest.mark.parametrize(
-    "kind",
-    [
-        "text",
-        "pickle",
-        "bad_json",
-        "npy",
-        "json_list",
-    ],
-)
-def test_load_foreign_files_raise_trajectory_file_error(tmp_path, kind):
-    """Whatever foreign content a .npz path holds, load raises TrajectoryFileError (never another exception)."""
-    path = tmp_path / "foreign.npz"
-    if kind == "text":
-        path.write_text("time,x\n0,1\n")
-    elif kind == "pickle":
-        with open(path, "wb") as fh:
-            np.savez(fh, metadata=np.array([{"a": 1}], dtype=object))
-    elif kind == "bad_json":
-        write_npz(path, metadata=np.array("{not json"))
-    elif kind == "npy":
-        with open(path, "wb") as fh:
-            np.save(fh, np.arange(5))
-    elif kind == "json_list":
-        write_npz(path, metadata=np.array(json.dumps([1, 2])))
-    with pytest.raises(oc.TrajectoryFileError):
-        oc.Trajectory.load(path)
 
 
 def test_saved_file_is_a_plain_npz(tmp_path):
