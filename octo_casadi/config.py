@@ -11,6 +11,7 @@ tables or keys are errors)::
     [drag]            # DragParameters
     [constraint]      # ConstraintParameters
     [initial_shape]   # InitialShapeParameters
+    [perturbation]    # PerturbationParameters (kind = "pulse", force_y = 0.02, start = 0.2, ...)
     [activation]      # WaveParameters (ac_a, ac_t, profile, beta, i0, termination_*)
     [solver]          # SolverOptions (solver, duration, rtol, atol, ...)
 """
@@ -28,7 +29,7 @@ from .parameters import ArmParameters, ParameterError, SolverOptions, WaveParame
 
 __all__ = ["ConfigError", "RunConfig", "load_config"]
 
-ARM_SECTIONS = ("geometry", "environment", "muscle", "drag", "constraint", "initial_shape")
+ARM_SECTIONS = ("geometry", "environment", "muscle", "drag", "constraint", "initial_shape", "perturbation")
 SECTIONS = ARM_SECTIONS + ("activation", "solver")
 
 

@@ -20,7 +20,9 @@ the card):
 * ``pressure``, ``acceleration``, ``activation``: (t, x, p, u) or (t, p, u) functions of the
   formulation, for the exported command;
 * ``constraint`` (s(q), s(q) - s_c and G = ds/dq), ``points``, ``forces``, ``drag``,
-  ``muscles``, ``energy``: functions of (q, v, a) of the arm alone, for any activation.
+  ``muscles``, ``energy``: functions of (q, v, a) of the arm alone, for any activation;
+* ``external``: the external perturbation f_ext(t, q, v) of ``params.perturbation`` (zero
+  without one), which ``dae`` and ``ode`` add to the applied force.
 
 :func:`load_exported` rebuilds a simulator from such a directory (from the ``.casadi``
 files or from the C, compiled on demand and cached) whose trajectories match
@@ -164,6 +166,14 @@ FUNCTION_DOCS: dict[str, dict[str, Any]] = {
             "elastic": ("J", "energy in the passive elastic elements of the muscles"),
         },
     },
+    "external": {
+        "description": (
+            "external perturbation (params.perturbation: a force pulse or a water current; zero for kind "
+            "'none'); the dae and ode add it to f"
+        ),
+        "inputs": {"t": _T, "q": _Q, "v": _V},
+        "outputs": {"f_ext": ("N", "external force on the free coordinates")},
+    },
 }
 """Every exported function: description, and (unit, meaning) of each input and output."""
 
@@ -246,7 +256,7 @@ def build_export_functions(model, activation: Activation, prefix: str = "octo_ar
     ode = build_ode(model, activation)
     d = dae.dae
     t, x, p, u = d["t"], d["x"], d["p"], d["u"]
-    sym = {"q": model.q, "v": model.v, "a": model.a}
+    sym = {"t": model.t, "q": model.q, "v": model.v, "a": model.a}
     a = dae.segment_activation(t, p, u)
     fns = {
         "dae": dynamics_function(dae.dae, f"{prefix}_dae"),
@@ -273,7 +283,7 @@ def build_export_functions(model, activation: Activation, prefix: str = "octo_ar
         ),
         "points": ca.Function(f"{prefix}_points", [model.q], list(model.points(model.q)), ["q"], ["px", "py"]),
     }
-    for key in ("forces", "drag", "muscles", "energy"):
+    for key in ("forces", "drag", "muscles", "energy", "external"):
         fns[key] = _named(model.function(key), f"{prefix}_{key}", sym)
     for key, fn in fns.items():  # the documentation and the functions must not drift apart
         doc = FUNCTION_DOCS[key]

@@ -16,7 +16,8 @@ control: c = s(q) - s_c is made to obey c'' + k_v c' + k_p c = 0, i.e.
   Thomas recursion, O(n) operations.
 
 Both share the state x = (q, v), the parameters theta of the activation command (the
-integrator's ``p``) and its controls u. Time enters only through the activation.
+integrator's ``p``) and its controls u. Time (the model's symbol ``model.t``) enters through
+the activation and the external perturbation; f is ``model.force + model.external_force``.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ import numpy as np
 from .model.activation import Activation
 from .model.arm import ArmModel
 
-__all__ = ["Formulation", "build_dae", "build_ode", "build_formulation", "tridiagonal_solve"]
+__all__ = ["Formulation", "applied_force", "build_dae", "build_ode", "build_formulation", "tridiagonal_solve"]
 
 
 @dataclass(frozen=True)
@@ -81,12 +82,24 @@ def tridiagonal_solve(A: ca.SX, b: ca.SX) -> ca.SX:
 
 def _symbols(model: ArmModel, activation: Activation):
     activation.check(model.n_segments)
-    t = ca.SX.sym("t")
+    t = model.t  # the model's own time symbol, so that the external force is in the same t
     theta = ca.SX.sym("theta", activation.n_parameters)
     u = ca.SX.sym("u", activation.n_controls)
     a = activation.expression(t, theta, u, model.n_segments)
-    force = ca.substitute(model.force, model.a, a)
+    force = applied_force(model)
+    force = ca.substitute(force, model.a, a)
     return t, theta, u, a, force
+
+
+def applied_force(model: ArmModel) -> ca.SX:
+    """The force the equations of motion use: model.force + model.external_force (4n,) [N].
+
+    Without a perturbation the external force has no nonzeros and ``model.force`` is returned
+    itself, so the unperturbed equations are exactly what they were.
+    """
+    if model.external_force.nnz() == 0:
+        return model.force
+    return model.force + model.external_force
 
 
 def _drift_rhs(model: ArmModel) -> ca.SX:

@@ -1,4 +1,4 @@
-"""Quantities that need the model: drag forces and their work, energies, muscle lengths.
+"""Quantities that need the model: drag forces and their work, energies, external work, muscle lengths.
 
 The model is rebuilt from the trajectory's metadata (``metadata['params']``, the parameters it
 was simulated with) by :func:`arm_model`, and its CasADi functions (``ArmModel.function``:
@@ -22,9 +22,11 @@ from .errors import AnalysisError
 __all__ = [
     "MUSCLE_GROUPS",
     "DragWork",
+    "ExternalWork",
     "MuscleLengths",
     "arm_model",
     "drag_work",
+    "external_work",
     "mechanical_energy",
     "muscle_lengths",
     "state_arrays",
@@ -148,12 +150,59 @@ def mechanical_energy(trajectory: Trajectory, model: ArmModel | None = None) -> 
     """Kinetic, gravitational (weight minus buoyancy) and elastic energy and their sum, each (T,) [J].
 
     The elastic energy is that of the muscles' passive elements (model 'energy' function). With the
-    muscles passive and undamped, its change equals the drag work (the area constraints do no work).
+    muscles passive and undamped, its change equals the drag work plus the work of an external
+    perturbation (:func:`external_work`; the area constraints do no work).
     """
     model = _model_for(trajectory, model)
     q, v = state_arrays(trajectory)
     kin, grav, el = (o.ravel() for o in _evaluate(model, "energy", q, v))
     return {"kinetic": kin, "gravity": grav, "elastic": el, "total": kin + grav + el}
+
+
+@dataclass(frozen=True)
+class ExternalWork:
+    """The external perturbation's force (``params.perturbation``) over a run, its work and impulse.
+
+    Attributes
+    ----------
+    t : output times (T,) [s].
+    force : f_ext on the free coordinates (T, 4n) [N] (model 'external' function of (t, q, v)).
+    power : sum of f_ext . v over the masses (T,) [W].
+    work : cumulative work from t[0] (T,) [J] (trapezoid over t).
+    impulse : cumulative impulse, the time integral of the summed force (T, 2) [N s] (x, y; trapezoid).
+    """
+
+    t: np.ndarray
+    force: np.ndarray
+    power: np.ndarray
+    work: np.ndarray
+    impulse: np.ndarray
+
+    @property
+    def total(self) -> float:
+        """Work of the perturbation over the whole run [J] (a current's can have either sign)."""
+        return float(self.work[-1])
+
+
+def external_work(trajectory: Trajectory, model: ArmModel | None = None) -> ExternalWork:
+    """The external perturbation's force at every output time, the work it does, ``W = int f_ext . v dt``,
+    and its impulse ``int sum_k f_ext,k dt``.
+
+    Trapezoid sums over the output times: the output step must resolve the perturbation's window
+    (its ramps in particular), or the sums miss part of it. ``model``: as for :func:`drag_work`.
+    """
+    model = _model_for(trajectory, model)
+    q, v = state_arrays(trajectory)
+    t = np.asarray(trajectory.t, dtype=float)
+    f = _evaluate(model, "external", t[:, None], q, v)[0]
+    power = np.sum(f * v, axis=1)
+    total = np.stack([f[:, 0::2].sum(axis=1), f[:, 1::2].sum(axis=1)], axis=1)
+    if len(t) > 1:
+        work = cumulative_trapezoid(power, t, initial=0.0)
+        impulse = cumulative_trapezoid(total, t, axis=0, initial=0.0)
+    else:
+        work, impulse = np.zeros(len(t)), np.zeros((len(t), 2))
+    return ExternalWork(t, f, power, work, impulse)
 
 
 MUSCLE_GROUPS = ("longitudinal_dorsal", "longitudinal_ventral", "longitudinal", "transverse", "all")

@@ -202,7 +202,30 @@ class NumpyArm:
         self.velocity_gain = params.constraint.velocity_gain
         self.position_gain = params.constraint.position_gain
         self.target_area = self.areas(self.q0)
+        self._setup_perturbation()
         self.n_rhs = 0
+
+    def _setup_perturbation(self) -> None:
+        """Which pairs the external perturbation acts on (docs/model.md, 'External perturbation').
+
+        Pair i (0 = the clamped base) sits at the fraction i/n of the arm. A pulse acts on the free
+        pairs with i/n in the region, a current on all pairs in it (the base included).
+        """
+        pert = self.params.perturbation
+        self._pert = pert
+        n = self.n_segments
+        if pert.kind == "none":
+            self._pert_pairs = np.zeros(0, dtype=int)
+            return
+        hi = pert.region_end
+        lo = pert.region_start if pert.region_start is not None else (0.0 if pert.kind == "current" else 0.5)
+        i = np.arange(n + 1)
+        inside = (i >= lo * n - 1e-9) & (i <= hi * n + 1e-9)
+        if pert.kind == "pulse":
+            inside[0] = False
+        if not inside[1:].any():
+            raise ValueError(f"perturbation region ({lo}, {hi}) holds no free mass pair of a {n}-segment arm")
+        self._pert_pairs = np.flatnonzero(inside)
 
     def _setup_muscle_law(self) -> None:
         """Per-muscle coefficients of the tension law (docs/model.md, 'Muscles')."""
@@ -348,8 +371,9 @@ class NumpyArm:
         out[..., 1] = mag_t * t[:, 1] + mag_n * t[:, 0]
         return out
 
-    def _add_drag(self, d: np.ndarray, length: np.ndarray, V: np.ndarray, F: np.ndarray) -> None:
-        """Add the water drag to the pair blocks F (n+1, 4) [N], from the muscle vectors d and lengths."""
+    def _add_drag(self, d: np.ndarray, length: np.ndarray, V: np.ndarray, F: np.ndarray, sign: float = 1.0) -> None:
+        """Add ``sign`` times the water drag to the pair blocks F (n+1, 4) [N], from the muscle vectors d
+        and lengths and the pair-block velocities V [m/s] (relative to the water)."""
         if self._drag_model == "off":
             return
         n = self.n_segments
@@ -361,13 +385,13 @@ class NumpyArm:
         if self._drag_sharing == "compartment":
             vsum = V[:, 0:2] + V[:, 2:4]
             u = 0.25 * (vsum[:-1] + vsum[1:])  # mean velocity of the 4 corners
-            quarter = 0.25 * self._drag(u, t, r, l_axis)
+            quarter = (0.25 * sign) * self._drag(u, t, r, l_axis)
             both = np.concatenate([quarter, quarter], axis=1)
             F[:-1] += both
             F[1:] += both
         else:  # corner: ventral j, dorsal j, ventral j+1, dorsal j+1 at their own velocities
             u = np.stack([V[:-1, 0:2], V[:-1, 2:4], V[1:, 0:2], V[1:, 2:4]])
-            D = self._drag(u, t, r, l_axis)
+            D = sign * self._drag(u, t, r, l_axis)
             F[:-1] += np.concatenate([D[0], D[1]], axis=1)
             F[1:] += np.concatenate([D[2], D[3]], axis=1)
 
@@ -470,16 +494,61 @@ class NumpyArm:
         P, V = self.blocks(q), self._velocity_blocks(v)
         return self._solve(P, V, self._force_blocks(P, V, np.asarray(a, dtype=float)))[1]
 
+    # ------------------------------------------------------------------ external perturbation
+
+    def perturbation_window(self, t) -> np.ndarray:
+        """Window of the perturbation at time(s) t [s] [-]: 0 outside [start, start + duration], 1 in
+        its middle, the quintic 10 x^3 - 15 x^4 + 6 x^5 over each ramp of length ``ramp``."""
+        pert = self._pert
+        t = np.asarray(t, dtype=float)
+        end = pert.start + pert.duration
+        if pert.ramp == 0.0:
+            return np.where((t >= pert.start) & (t < end), 1.0, 0.0)
+
+        def rise(x):
+            x = np.clip(x, 0.0, 1.0)
+            return ((6.0 * x - 15.0) * x + 10.0) * x**3
+
+        return rise((t - pert.start) / pert.ramp) * rise((end - t) / pert.ramp)
+
+    def _external_blocks(self, t: float, P: np.ndarray, V: np.ndarray) -> np.ndarray:
+        """External force in pair blocks (n+1, 4) [N] at time t [s] (base row included)."""
+        F = np.zeros((self.n_segments + 1, 4))
+        pert = self._pert
+        if pert.kind == "none":
+            return F
+        w = float(self.perturbation_window(t))
+        rows = self._pert_pairs
+        if pert.kind == "pulse":
+            per_mass = w * np.array([pert.force_x, pert.force_y]) / (2 * len(rows))
+            F[rows, 0:2] += per_mass
+            F[rows, 2:4] += per_mass
+            return F
+        # current: drag at the velocity relative to the water minus the drag at the own velocity
+        d, length, _ = self._muscle_kinematics(P, V)
+        Vrel = V.copy()
+        current = w * np.array([pert.velocity_x, pert.velocity_y])
+        Vrel[rows, 0:2] -= current
+        Vrel[rows, 2:4] -= current
+        self._add_drag(d, length, Vrel, F)
+        self._add_drag(d, length, V, F, sign=-1.0)
+        return F
+
+    def external_force(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """External perturbation force on the free coordinates (4n,) [N] at time t [s], q [m], v [m/s]."""
+        return self._external_blocks(t, self.blocks(q), self._velocity_blocks(v))[1:].ravel()
+
     def rhs(self, t: float, x: np.ndarray) -> np.ndarray:
         """Right-hand side x' = (v, q'') (8n,) of the eliminated ODE, for ``scipy.integrate.solve_ivp``.
 
         t [s]; x = (q [m], v [m/s]). The activation is the arm's travelling wave
-        (:attr:`wave`). Each call increments :attr:`n_rhs`.
+        (:attr:`wave`); the force includes the external perturbation (:meth:`external_force`). Each
+        call increments :attr:`n_rhs`.
         """
         self.n_rhs += 1
         nq = self.n_q
         P, V = self.blocks(x[:nq]), self._velocity_blocks(x[nq:])
-        F = self._force_blocks(P, V, self.activation(t))
+        F = self._force_blocks(P, V, self.activation(t)) + self._external_blocks(t, P, V)
         out = np.empty(2 * nq)
         out[:nq] = x[nq:]
         out[nq:] = self._solve(P, V, F)[1]

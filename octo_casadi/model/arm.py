@@ -4,7 +4,8 @@
 :class:`ArmModel` holding the symbols (free positions q, velocities v, segment
 activations a) and expressions of them: the applied force f = f_m + f_g + f_w on every
 free coordinate, the compartment areas s(q), their Jacobian G, gamma = -(dG/dt) v, the
-muscle lengths and tensions, and the energies. Formulations (DAE, ODE), the optimal
+muscle lengths and tensions, the energies, and an external perturbation f_ext(t, q, v) (a time
+symbol t; zero unless ``params.perturbation`` sets one). Formulations (DAE, ODE), the optimal
 control module and the export reuse these expressions; none writes physics again.
 """
 
@@ -27,7 +28,7 @@ from .muscles import (
     passive_energy,
 )
 
-__all__ = ["ArmModel", "build_arm_model"]
+__all__ = ["ArmModel", "build_arm_model", "perturbation_window", "perturbed_pairs", "smoothstep"]
 
 
 @dataclass(frozen=True)
@@ -46,6 +47,8 @@ class ArmModel:
     """Free velocities (4n,) [m/s]."""
     a: ca.SX
     """Segment activations (n,) [-]."""
+    t: ca.SX
+    """Time [s] (scalar symbol): :attr:`external_force` depends on it; the formulations use it as theirs."""
     mass: np.ndarray
     """Diagonal of the mass matrix M for the free coordinates (4n,) [kg] (numeric)."""
     base_points: np.ndarray
@@ -65,6 +68,9 @@ class ArmModel:
     """Perpendicular part of the drag on the free coordinates (4n,) [N]."""
     drag_tan: ca.SX
     """Tangential part of the drag (4n,) [N]."""
+    external_force: ca.SX
+    """External perturbation f_ext(t, q, v) on the free coordinates (4n,) [N] (``params.perturbation``);
+    structurally zero (no nonzeros) for kind 'none'. Not part of :attr:`force`: the formulations add it."""
     areas: ca.SX
     """Compartment areas s(q) (n,) [m^2]."""
     jacobian: ca.SX
@@ -117,11 +123,12 @@ class ArmModel:
             "gamma": (["q", "v"], ["gamma"]),
             "muscles": (["q", "v", "a"], ["length", "velocity", "tension", "activation"]),
             "energy": (["q", "v"], ["kinetic", "gravity", "elastic"]),
+            "external": (["t", "q", "v"], ["f_ext"]),
         }
         if name not in spec:
             raise ValueError(f"model function {name!r} is unknown: use one of {', '.join(spec)}")
         inputs, outputs = spec[name]
-        sym = {"q": self.q, "v": self.v, "a": self.a}
+        sym = {"t": self.t, "q": self.q, "v": self.v, "a": self.a}
         expr = {
             "f": self.force,
             "f_muscle": self.muscle_force,
@@ -139,6 +146,7 @@ class ArmModel:
             "kinetic": self.kinetic_energy,
             "gravity": self.gravity_energy,
             "elastic": self.elastic_energy,
+            "f_ext": self.external_force,
         }
         return ca.Function(name, [sym[i] for i in inputs], [expr[o] for o in outputs], inputs, outputs)
 
@@ -173,6 +181,75 @@ def _check_posture(points: np.ndarray, layout: ArmLayout, params: ArmParameters)
             f"bend_position = {s.bend_position:g} bends the arm tighter than it is wide and folds compartment "
             f"{int(folded[0])} inside out: use a smaller curl_angle or a larger bend_width"
         )
+
+
+def smoothstep(x):
+    """C2 smoothstep [-]: 0 for x <= 0, 10 x^3 - 15 x^4 + 6 x^5 on [0, 1], 1 for x >= 1 (SX or float)."""
+    x = ca.fmin(ca.fmax(x, 0.0), 1.0)
+    return x * x * x * (10.0 + x * (-15.0 + 6.0 * x))
+
+
+def perturbation_window(t, start: float, duration: float, ramp: float):
+    """The perturbation's time window [-] at time t [s] (docs/model.md, "External perturbation").
+
+    Zero before ``start`` and from ``start + duration`` on, one between ``start + ramp`` and
+    ``start + duration - ramp``, a C2 smoothstep on each ramp (its integral is ``duration - ramp``);
+    ``ramp = 0`` is the rectangular window on [start, start + duration).
+    """
+    if ramp == 0.0:
+        return ca.if_else(ca.logic_and(t >= start, t < start + duration), 1.0, 0.0)
+    return smoothstep((t - start) / ramp) * smoothstep((start + duration - t) / ramp)
+
+
+def perturbed_pairs(params: ArmParameters) -> np.ndarray:
+    """Indices i = 0..n of the mass pairs whose rest position i/n lies in the perturbation's region.
+
+    A pulse never acts on the clamped base pair 0 (it would do nothing); a current includes it when
+    the region starts at 0 (the water flows past the base too, and the base corners' relative
+    velocity enters the drag of compartment 0).
+    """
+    pert = params.perturbation
+    n = params.geometry.n_segments
+    lo, hi = pert.region
+    frac = np.arange(n + 1) / n
+    tol = 1e-12
+    pairs = np.flatnonzero((frac >= lo - tol) & (frac <= hi + tol))
+    if pert.kind == "pulse":
+        pairs = pairs[pairs > 0]
+    if not np.any(pairs > 0):
+        from ..parameters import ParameterError
+
+        raise ParameterError(
+            f"perturbation.region = {(lo, hi)!r} holds no free mass pair of a {n}-segment arm (pair i sits at "
+            f"i/n = i/{n}, pair 0 is clamped): widen the region"
+        )
+    return pairs
+
+
+def _external_force(params: ArmParameters, layout: ArmLayout, t, drag_on_points, vx, vy, drag_now) -> ca.SX:
+    """f_ext(t, q, v) on the free coordinates (4n,) [N] of ``params.perturbation``.
+
+    ``drag_on_points(ux, uy)`` is the model's drag for point velocities relative to the water and
+    ``drag_now`` its value at the points' own velocities (vx, vy), so that a current's force is the
+    change of the one drag law, drag(v - w) - drag(v).
+    """
+    pert = params.perturbation
+    if pert.kind == "none":
+        return ca.SX(layout.n_q, 1)  # structurally zero: the unperturbed model's expressions stay as they were
+    window = perturbation_window(t, pert.start, pert.duration, pert.ramp)
+    pairs = perturbed_pairs(params)
+    points = np.concatenate([2 * pairs, 2 * pairs + 1])  # ventral and dorsal mass of each pair
+    on = np.zeros(layout.n_points)
+    on[points] = 1.0
+    if pert.kind == "pulse":
+        share = on / np.count_nonzero(on)  # the total force, shared equally
+        fx, fy = pert.force
+        return _free(ca.SX(ca.DM(fx * share)) * window, ca.SX(ca.DM(fy * share)) * window)
+    # current: the water moves at w(t) = window(t) (ux, uy) around the chosen pairs
+    ux, uy = pert.velocity
+    rel = drag_on_points(vx - ca.DM(ux * on) * window, vy - ca.DM(uy * on) * window)
+    per_x, per_y, tan_x, tan_y = (r - d for r, d in zip(rel, drag_now, strict=True))
+    return _free(per_x + tan_x, per_y + tan_y)
 
 
 def build_arm_model(params: ArmParameters | None = None) -> ArmModel:
@@ -241,27 +318,33 @@ def build_arm_model(params: ArmParameters | None = None) -> ArmModel:
     for k in range(4):
         share[corners[:, k], np.arange(n)] = 0.25
     S = ca.sparsify(ca.DM(share))
-    if drag.model == "off":
-        zero = ca.SX.zeros(layout.n_points)
-        per_x = per_y = tan_x = tan_y = zero
-    elif drag.sharing == "compartment":
-        mvx = ca.mtimes(S.T, vx)  # mean velocity of the four corners
-        mvy = ca.mtimes(S.T, vy)
-        d = compartment_drag(mvx, mvy, tx, ty, radius, axis_len, drag, params.environment)
-        per_x, per_y = ca.mtimes(S, d.per_x), ca.mtimes(S, d.per_y)
-        tan_x, tan_y = ca.mtimes(S, d.tan_x), ca.mtimes(S, d.tan_y)
-    else:  # each corner: a quarter compartment moving at its own velocity
-        per_x = per_y = tan_x = tan_y = ca.SX.zeros(layout.n_points)
+
+    def drag_on_points(ux, uy) -> tuple:
+        """Perpendicular and tangential drag (x, y on every point) [N] for point velocities (ux, uy)
+        [m/s] relative to the water (the base pair included)."""
+        if drag.model == "off":
+            zero = ca.SX.zeros(layout.n_points)
+            return zero, zero, zero, zero
+        if drag.sharing == "compartment":
+            mvx = ca.mtimes(S.T, ux)  # mean velocity of the four corners
+            mvy = ca.mtimes(S.T, uy)
+            d = compartment_drag(mvx, mvy, tx, ty, radius, axis_len, drag, params.environment)
+            return ca.mtimes(S, d.per_x), ca.mtimes(S, d.per_y), ca.mtimes(S, d.tan_x), ca.mtimes(S, d.tan_y)
+        # each corner: a quarter compartment moving at its own velocity
+        px = py = qx = qy = ca.SX.zeros(layout.n_points)
         for k in range(4):
             idx = corners[:, k].tolist()
-            d = compartment_drag(vx[idx], vy[idx], tx, ty, radius, axis_len, drag, params.environment)
+            d = compartment_drag(ux[idx], uy[idx], tx, ty, radius, axis_len, drag, params.environment)
             pick = np.zeros((layout.n_points, n))
             pick[corners[:, k], np.arange(n)] = 0.25
             P = ca.sparsify(ca.DM(pick))
-            per_x += ca.mtimes(P, d.per_x)
-            per_y += ca.mtimes(P, d.per_y)
-            tan_x += ca.mtimes(P, d.tan_x)
-            tan_y += ca.mtimes(P, d.tan_y)
+            px += ca.mtimes(P, d.per_x)
+            py += ca.mtimes(P, d.per_y)
+            qx += ca.mtimes(P, d.tan_x)
+            qy += ca.mtimes(P, d.tan_y)
+        return px, py, qx, qy
+
+    per_x, per_y, tan_x, tan_y = drag_on_points(vx, vy)
 
     f_muscle = _free(fx_m, fy_m)
     f_gravity = _free(ca.SX(fx_g), ca.SX(fy_g))
@@ -269,6 +352,10 @@ def build_arm_model(params: ArmParameters | None = None) -> ArmModel:
     f_tan = _free(tan_x, tan_y)
     f_drag = f_per + f_tan
     force = f_muscle + f_gravity + f_drag
+
+    # --- external perturbation (our choice, docs/model.md "External perturbation") ---
+    t = ca.SX.sym("t")
+    f_external = _external_force(params, layout, t, drag_on_points, vx, vy, (per_x, per_y, tan_x, tan_y))
 
     # --- constant-area constraints (Y05 App. A-B) ---
     areas = compartment_areas(x, y, corners)
@@ -290,6 +377,7 @@ def build_arm_model(params: ArmParameters | None = None) -> ArmModel:
         q=q,
         v=v,
         a=a,
+        t=t,
         mass=mass,
         base_points=base_points,
         muscle_relaxed_length=relaxed,
@@ -301,6 +389,7 @@ def build_arm_model(params: ArmParameters | None = None) -> ArmModel:
         drag_force=f_drag,
         drag_per=f_per,
         drag_tan=f_tan,
+        external_force=f_external,
         areas=areas,
         jacobian=G,
         gamma=gamma,
