@@ -45,6 +45,7 @@ from .model import (
     activation_from_metadata,
     build_arm_model,
 )
+from .optimal_control import AmplitudeOptions, AmplitudeResult, amplitude_curve, minimal_amplitude
 from .parameters import (
     ArmParameters,
     ConstraintParameters,
@@ -56,6 +57,7 @@ from .parameters import (
     MuscleParameters,
     NonlinearMuscleParameters,
     ParameterError,
+    PerturbationParameters,
     SolverOptions,
     WaveParameters,
 )
@@ -87,6 +89,11 @@ __all__ = [
     "MuscleParameters",
     "NonlinearMuscleParameters",
     "ParameterError",
+    "PerturbationParameters",
+    "AmplitudeOptions",
+    "AmplitudeResult",
+    "amplitude_curve",
+    "minimal_amplitude",
     "PiecewiseConstantActivation",
     "SimulationError",
     "Simulator",

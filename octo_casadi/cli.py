@@ -13,6 +13,10 @@ Commands:
 * ``octo-arm plot RUN.npz --kind KIND --out FILE``: a figure of a saved run (snapshots, bend-path,
   velocity, activation, muscle-lengths).
 * ``octo-arm animate RUN.npz --out FILE.gif``: the movement as an animation (.mp4 with ffmpeg).
+* ``octo-arm optimize --target-time T``: the minimal amplitude that extends the arm by T (IPOPT,
+  verified on plain simulations); exit status 3 when the target is not reachable.
+* ``octo-arm amplitude-curve --from T0 --to T1 --points K --out CURVE.csv``: that amplitude over
+  a range of target times, resumable (see :mod:`octo_casadi.optimal_control`).
 
 Errors in the input print one line naming the parameter and exit with status 2; a solver
 failure prints its diagnosis, still writes the partial trajectory, and exits with status 1.
@@ -29,6 +33,7 @@ from .analysis import AnalysisError, extension_time, straightness
 from .codegen import CompilerError, find_compiler
 from .config import RunConfig, load_config, read_toml
 from .model.activation import TravellingWave
+from .optimal_control.curve import CurveFileError
 from .parameters import ParameterError
 from .simulate import simulate
 from .trajectory import TrajectoryFileError
@@ -106,6 +111,21 @@ def _build_parser() -> argparse.ArgumentParser:
     plo.add_argument("--snapshots", type=int, default=8, metavar="K", help="frames in the arm figures (default 8)")
     _add_bend_options(plo)
 
+    opt = sub.add_parser("optimize", help="the minimal activation amplitude that extends the arm by a target time")
+    _add_optimal_control_options(opt)
+    opt.add_argument("--target-time", type=float, required=True, metavar="T", help="target reach time T* [s], > 0")
+    opt.add_argument("--json", metavar="FILE", help="write the result (status, ac_a, ac_t, ...) as JSON here")
+    opt.add_argument("--out", metavar="RUN.npz", help="write the optimal trajectory here")
+
+    crv = sub.add_parser("amplitude-curve", help="minimal amplitude against target reach time, resumable")
+    _add_optimal_control_options(crv)
+    crv.add_argument("--from", dest="t_from", type=float, required=True, metavar="T", help="first target time [s]")
+    crv.add_argument("--to", dest="t_to", type=float, required=True, metavar="T", help="last target time [s]")
+    crv.add_argument("--points", type=int, default=12, metavar="K", help="number of target times, >= 1 (default 12)")
+    crv.add_argument("--out", required=True, metavar="CURVE.csv", help="table to write (and CURVE.csv.json)")
+    crv.add_argument("--plot", metavar="FILE.png", help="write a figure of the curve here")
+    crv.add_argument("--no-progress", action="store_true", help="no progress bar")
+
     ani = sub.add_parser("animate", help="write a saved run as an animation (.gif; .mp4 with ffmpeg)")
     ani.add_argument("run", metavar="RUN.npz", help="trajectory written by 'octo-arm simulate --out'")
     ani.add_argument("--out", required=True, metavar="FILE.gif", help="write the animation here (.gif or .mp4)")
@@ -116,6 +136,24 @@ def _build_parser() -> argparse.ArgumentParser:
 
 
 PLOT_KINDS = ("snapshots", "bend-path", "velocity", "activation", "muscle-lengths")
+
+
+def _add_optimal_control_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--config", metavar="FILE.toml", help="TOML file with any arm, wave or solver parameter")
+    parser.add_argument("--muscle", choices=("nonlinear", "linear"), help="muscle model (default nonlinear)")
+    parser.add_argument("--segments", type=int, metavar="N", help="number of compartments, >= 2 (default 20)")
+    parser.add_argument("--profile", choices=("constant", "bell"), help="front velocity profile (default constant)")
+    parser.add_argument(
+        "--ac-t",
+        type=float,
+        metavar="S",
+        help="fixed travelling time [s] (default: ac_t = T*, see docs/optimal_control.md)",
+    )
+    parser.add_argument("--free-ac-t", action="store_true", help="optimise ac_t too (minimal ac_a over both)")
+    parser.add_argument("--threshold", type=float, metavar="S", help="straightness counted as extended (default 0.95)")
+    parser.add_argument("--solver", choices=("idas", "cvodes"), help="integrator (default idas)")
+    parser.add_argument("--rtol", type=float, help="relative tolerance (default 1e-6)")
+    parser.add_argument("--atol", type=float, help="absolute tolerance [m, m/s] (default 1e-8)")
 
 
 def _add_bend_options(parser: argparse.ArgumentParser) -> None:
@@ -233,6 +271,99 @@ def _sweep(args: argparse.Namespace) -> int:
         print("octo-arm: interrupted; run the same command again to resume", file=sys.stderr)
         return 130
     return EXIT_SOLVER_FAILURE if failed else 0
+
+
+def _amplitude_setup(args: argparse.Namespace):
+    from .optimal_control import AmplitudeOptions
+
+    cfg = _run_config(args)
+    options = AmplitudeOptions() if args.threshold is None else AmplitudeOptions(threshold=args.threshold)
+    if args.ac_t is not None and not args.ac_t > 0:
+        raise ParameterError(f"--ac-t = {args.ac_t:g} is out of range: use a travelling time > 0 s")
+    return cfg, options
+
+
+def _optimize(args: argparse.Namespace) -> int:
+    import json
+
+    from .optimal_control import minimal_amplitude
+    from .trajectory import atomic_write
+
+    cfg, options = _amplitude_setup(args)
+    result = minimal_amplitude(
+        args.target_time,
+        cfg.arm,
+        cfg.wave,
+        ac_t=args.ac_t,
+        free_ac_t=args.free_ac_t,
+        solver_options=cfg.solver,
+        options=options,
+    )
+    print(
+        f"octo-arm optimize: {cfg.arm.muscle.model} muscles, {cfg.arm.geometry.n_segments} segments, "
+        f"target time {args.target_time:g} s, straightness >= {options.threshold:g}"
+    )
+    print(f"  status            {result.status}")
+    print(f"  ac_a              {_fmt(result.ac_a, '.5g', none='-')}")
+    print(f"  ac_t              {result.ac_t:.4g} s{' (optimised)' if args.free_ac_t else ''}")
+    print(f"  extended at       {_fmt(result.extension_time, '.3f', ' s')} (verified on a plain simulation)")
+    if result.verification.get("bisection_ac_a") is not None:
+        print(f"  bisection ac_a    {result.verification['bisection_ac_a']:.5g}")
+    print(f"  IPOPT             {result.ipopt_status or '-'}, {result.iterations} iterations")
+    print(f"  wall time         {result.wall_time:.1f} s")
+    print(f"  {result.message}")
+    if args.json:
+        body = json.dumps(result.to_dict(), indent=1)
+        atomic_write(args.json, lambda tmp: open(tmp, "w").write(body))
+        print(f"  result            {args.json}")
+    if args.out and result.trajectory is not None:
+        print(f"  trajectory        {result.trajectory.save(args.out)}")
+    if result.status in ("optimal", "passive"):
+        return 0
+    print(f"octo-arm: {result.status}: {result.message}", file=sys.stderr)
+    return 3 if result.status == "infeasible" else EXIT_SOLVER_FAILURE
+
+
+def _amplitude_curve(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from .optimal_control import amplitude_curve
+
+    if args.points < 1:
+        raise ParameterError(f"--points = {args.points} is out of range: use an integer >= 1")
+    for flag, value in (("--from", args.t_from), ("--to", args.t_to)):
+        if not 0 < value <= 60:
+            raise ParameterError(f"{flag} = {value:g} is out of range: use a target time in (0, 60] s")
+    if args.t_to < args.t_from:
+        raise ParameterError(f"--to = {args.t_to:g} is out of range: use a time >= --from = {args.t_from:g} s")
+    if args.plot:
+        from .plotting import figure_format
+
+        figure_format(args.plot)
+    cfg, options = _amplitude_setup(args)
+    times = np.linspace(args.t_from, args.t_to, args.points)
+    results = amplitude_curve(
+        times,
+        cfg.arm,
+        cfg.wave,
+        ac_t=args.ac_t,
+        free_ac_t=args.free_ac_t,
+        solver_options=cfg.solver,
+        options=options,
+        out=args.out,
+        progress=not args.no_progress,
+    )
+    rows = [r if isinstance(r, dict) else r.to_dict() for r in results]
+    print(f"octo-arm amplitude-curve: {len(rows)} points, table {args.out} (and {args.out}.json)")
+    for r in rows:
+        a = "-" if r["ac_a"] is None else f"{r['ac_a']:.4f}"
+        print(f"  T* {r['target_time']:.3f} s  {r['status']:<13} ac_a {a}  ac_t {r['ac_t']:.3f} s")
+    if args.plot:
+        from .plotting import plot_amplitude_curve, save_figure
+
+        save_figure(plot_amplitude_curve(rows), args.plot)
+        print(f"  figure {args.plot}")
+    return 0 if all(r["status"] in ("optimal", "passive", "infeasible") for r in rows) else EXIT_SOLVER_FAILURE
 
 
 def _export(args: argparse.Namespace) -> int:
@@ -398,10 +529,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         "analyze": _analyze,
         "plot": _plot,
         "animate": _animate,
+        "optimize": _optimize,
+        "amplitude-curve": _amplitude_curve,
     }
     try:
         return handlers[args.command](args)
-    except (ParameterError, TrajectoryFileError, CompilerError, AnalysisError) as exc:
+    except (ParameterError, TrajectoryFileError, CompilerError, AnalysisError, CurveFileError) as exc:
         print(f"octo-arm: error: {exc}", file=sys.stderr)
         return EXIT_INPUT_ERROR
     except OSError as exc:

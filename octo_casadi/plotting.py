@@ -315,6 +315,28 @@ def plot_muscle_lengths(lengths: MuscleLengths) -> Figure:
     return fig
 
 
+def plot_amplitude_curve(rows: list[dict], free_rows: list[dict] | None = None) -> Figure:
+    """Minimal amplitude a* against target reach time T* (one marker per solved point).
+
+    ``rows`` (and optionally ``free_rows``, the curve with ac_t optimised too) are the
+    points' result dicts; infeasible targets are drawn as crosses at the top axis.
+    """
+    fig, ax = plt.subplots(figsize=(5.0, 3.6), constrained_layout=True)
+    for data, label, style in ((rows, "ac_t = T*" if free_rows else "a*", "o-"), (free_rows, "ac_t optimised", "s--")):
+        if not data:
+            continue
+        ok = [r for r in data if r.get("status") in ("optimal", "passive") and r.get("ac_a") is not None]
+        ax.plot([r["target_time"] for r in ok], [r["ac_a"] for r in ok], style, label=label)
+        bad = [r for r in data if r.get("status") == "infeasible"]
+        if bad:
+            ax.plot([r["target_time"] for r in bad], [1.0] * len(bad), "x", color="C3", label="not reachable")
+    ax.set_xlabel("target reach time T* [s]")
+    ax.set_ylabel("minimal amplitude ac_a")
+    ax.set_ylim(bottom=0.0)
+    ax.legend()
+    return fig
+
+
 def animation_writer(path, fps: float):
     """The matplotlib writer for an animation file: Pillow for .gif, ffmpeg for .mp4 (if on PATH)."""
     import shutil

@@ -1,0 +1,21 @@
+"""Optimal control with the arm model (Y05 part II): minimal activation amplitudes, the
+amplitude-time curve and free-form activation fields, solved with IPOPT through the
+integrator's exact sensitivities. The physics is the model of :mod:`octo_casadi.model`."""
+
+from .amplitude import AmplitudeOptions, AmplitudeProblem, AmplitudeResult, minimal_amplitude
+from .curve import CurveFileError, amplitude_curve, load_curve
+from .measure import straightness_function
+from .sensitivity import reach_function, sensitivity_options
+
+__all__ = [
+    "AmplitudeOptions",
+    "AmplitudeProblem",
+    "AmplitudeResult",
+    "CurveFileError",
+    "amplitude_curve",
+    "load_curve",
+    "minimal_amplitude",
+    "reach_function",
+    "sensitivity_options",
+    "straightness_function",
+]

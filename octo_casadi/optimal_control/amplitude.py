@@ -1,0 +1,481 @@
+"""The minimal activation amplitude that extends the arm by a target reach time (Y05 part II).
+
+Given a target time T* and the shape of the travelling wave (Y05 Eqs. 12-13: profile,
+beta, i0), find the smallest amplitude ac_a such that the arm is extended by T*:
+
+    minimise ac_a   subject to   S(x(T*; ac_a, ac_t)) >= threshold,   ac_a in [ac_a_min, ac_a_max],
+
+where S is the straightness of the centre line (the reach measure of
+:mod:`octo_casadi.analysis`, smooth in the state) and x(T*) comes from the integrator, whose
+forward sensitivities give the constraint's exact gradient. IPOPT solves it
+(:func:`minimal_amplitude`); with ``free_ac_t=True`` the travelling time is a second decision
+variable (minimal ac_a over (ac_a, ac_t)).
+
+Every answer is checked on plain simulations, independently of the optimiser: the arm must
+be extended at T* with a*, not extended with a* - margin, and a bracketing bisection on ac_a
+must agree with IPOPT within ``verify_tolerance``. Targets that no amplitude in range reaches,
+or that the arm reaches at the lowest amplitude, are reported as such, with the closest
+achievable reach time, never as a number that looks like an optimum.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field
+from typing import Any, Literal
+
+import casadi as ca
+import numpy as np
+
+from ..analysis import DEFAULT_STRAIGHTNESS_THRESHOLD, extension_time, straightness
+from ..codegen import find_compiler
+from ..model.activation import TravellingWave
+from ..model.arm import ArmModel
+from ..parameters import ArmParameters, ParameterError, SolverOptions, WaveParameters, _Validated, param
+from ..simulate import Simulator
+from ..trajectory import Trajectory
+from .sensitivity import reach_function
+
+__all__ = ["AmplitudeOptions", "AmplitudeProblem", "AmplitudeResult", "minimal_amplitude"]
+
+Status = Literal["optimal", "infeasible", "passive", "solver_failed", "not_verified", "simulation_failed"]
+
+
+@dataclass(frozen=True)
+class AmplitudeOptions(_Validated):
+    """How the minimal-amplitude problem is posed, solved and verified."""
+
+    threshold: float = param(
+        DEFAULT_STRAIGHTNESS_THRESHOLD,
+        "-",
+        "our choice, as in the reach metrics: straightness (base-to-tip over centre-line length) >= 0.95",
+        low=0.0,
+        high=1.0,
+        low_open=True,
+        high_open=True,
+    )
+    ac_t_ratio: float = param(
+        1.0,
+        "-",
+        "our choice: without a given ac_t, ac_t = ratio * T*, i.e. the wave's front reaches the tip at the "
+        "target time (the kinematic plan); the arm then straightens by T* only if the amplitude suffices",
+        low=0.0,
+        low_open=True,
+        high=10.0,
+    )
+    ac_a_min: float = param(0.0, "-", "Y05 Eq. 12: activations lie in [0, 1]", low=0.0, high=1.0)
+    ac_a_max: float = param(1.0, "-", "Y05 Eq. 12: activations lie in [0, 1]", low=0.0, high=1.0, low_open=True)
+    ac_t_min: float = param(
+        0.2, "s", "our choice: bounds of ac_t when it is a decision variable", low=0.0, low_open=True
+    )
+    ac_t_max: float = param(
+        3.0, "s", "our choice: bounds of ac_t when it is a decision variable", low=0.0, low_open=True
+    )
+    constraint_margin: float = param(
+        1.0e-5,
+        "-",
+        "our choice: IPOPT asks for S >= threshold + margin, above the integration error of S (~1e-6 at "
+        "rtol 1e-6), so that the plain simulation at a* is extended",
+        low=0.0,
+        high=0.01,
+    )
+    tol: float = param(1.0e-6, "-", "our choice: IPOPT's convergence tolerance", low=1e-12, high=1e-1)
+    max_iter: int = param(60, "-", "our choice: IPOPT iteration limit", low=1, high=10000, integer=True)
+    verify_tolerance: float = param(
+        2.0e-3,
+        "-",
+        "our choice: bisection on plain simulations and IPOPT must agree on ac_a to this (absolute)",
+        low=1e-6,
+        high=0.5,
+    )
+    margin: float = param(
+        5.0e-3,
+        "-",
+        "our choice: a* - margin must not extend the arm by T* (the minimality check)",
+        low=1e-6,
+        high=0.5,
+    )
+
+    def _check_relations(self) -> None:
+        if self.ac_a_min >= self.ac_a_max:
+            raise ParameterError(
+                f"AmplitudeOptions.ac_a_min = {self.ac_a_min:g} is out of range: use a value < ac_a_max = "
+                f"{self.ac_a_max:g}"
+            )
+        if self.ac_t_min >= self.ac_t_max:
+            raise ParameterError(
+                f"AmplitudeOptions.ac_t_min = {self.ac_t_min:g} s is out of range: use a value < ac_t_max = "
+                f"{self.ac_t_max:g} s"
+            )
+
+
+@dataclass
+class AmplitudeResult:
+    """The answer to one minimal-amplitude problem.
+
+    ``status``: 'optimal' (IPOPT converged and the plain-simulation checks passed),
+    'infeasible' (not extended by T* even at ac_a_max; ``closest_reach_time`` says when it
+    is), 'passive' (extended by T* already at ac_a_min, which is then the answer),
+    'solver_failed' (IPOPT did not converge; ``ac_a`` is its best point, not an optimum),
+    'not_verified' (IPOPT converged but a check failed; see ``verification``),
+    'simulation_failed' (an integration failed; ``message`` says where).
+    """
+
+    status: Status
+    target_time: float
+    ac_a: float | None
+    ac_t: float
+    threshold: float
+    extension_time: float | None = None
+    straightness_at_target: float | None = None
+    iterations: int = 0
+    ipopt_status: str = ""
+    constraint_violation: float | None = None
+    closest_reach_time: float | None = None
+    verification: dict[str, Any] = field(default_factory=dict)
+    message: str = ""
+    wall_time: float = 0.0
+    trajectory: Trajectory | None = field(default=None, repr=False)
+
+    @property
+    def ok(self) -> bool:
+        """True when ``ac_a`` is a verified minimal amplitude (optimal, or the lower bound when passive)."""
+        return self.status in ("optimal", "passive")
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-serialisable summary (no trajectory)."""
+        data = asdict(self)
+        data.pop("trajectory")
+        return _clean(data)
+
+
+def _clean(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {k: _clean(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_clean(v) for v in value]
+    if isinstance(value, (np.floating, float)):
+        return None if not math.isfinite(float(value)) else float(value)
+    if isinstance(value, np.integer):
+        return int(value)
+    return value
+
+
+_GAP_EPS = 1.0e-9
+
+
+def _log_gap(S):
+    """-log(1 - S + eps): the reach constraint on a log scale.
+
+    S approaches 1 as the arm straightens, so 1 - S spans orders of magnitude between a
+    bent and an extended arm; on the log scale the constraint's gradient is well scaled on
+    both sides of the threshold. Monotone in S, so the feasible set is the same.
+    """
+    return -ca.log(1.0 + _GAP_EPS - S) if isinstance(S, (ca.MX, ca.SX)) else -math.log(1.0 + _GAP_EPS - S)
+
+
+class AmplitudeProblem:
+    """The minimal-amplitude problem for one arm, wave shape and target time, built once.
+
+    Parameters
+    ----------
+    target_time : T* [s], the time by which the arm must be extended.
+    params : the arm (default: the paper's).
+    wave : the wave's shape (profile, beta, i0, termination); its ac_a and ac_t are ignored.
+    ac_t : the travelling time [s]; default ``options.ac_t_ratio * target_time``. With
+        ``free_ac_t`` it is the initial guess.
+    free_ac_t : make ac_t a second decision variable in [ac_t_min, ac_t_max].
+    solver_options : integrator and tolerances (duration and output step: see below).
+    options : problem, IPOPT and verification settings.
+    backend : backend of the plain verification simulations ('compiled' if a C compiler
+        exists, else 'vm'); the optimiser always differentiates CasADi's own expressions.
+    model : a prebuilt model of ``params`` to reuse (then ``params`` is ignored).
+    """
+
+    def __init__(
+        self,
+        target_time: float,
+        params: ArmParameters | None = None,
+        wave: WaveParameters | None = None,
+        *,
+        ac_t: float | None = None,
+        free_ac_t: bool = False,
+        solver_options: SolverOptions | None = None,
+        options: AmplitudeOptions | None = None,
+        backend: str | None = None,
+        model: ArmModel | None = None,
+    ) -> None:
+        if isinstance(target_time, bool) or not isinstance(target_time, (int, float)) or not target_time > 0:
+            raise ParameterError(f"target_time = {target_time!r} is out of range: use a number > 0 s")
+        if not math.isfinite(target_time) or target_time > 60.0:
+            raise ParameterError(f"target_time = {target_time!r} is out of range: use a number in (0, 60] s")
+        self.options = options or AmplitudeOptions()
+        self.target_time = float(target_time)
+        self.free_ac_t = bool(free_ac_t)
+        ac_t = self.options.ac_t_ratio * self.target_time if ac_t is None else ac_t
+        self.wave = (wave or WaveParameters()).replace(ac_a=self.options.ac_a_max, ac_t=ac_t)  # validates ac_t
+        if free_ac_t and not self.options.ac_t_min <= self.wave.ac_t <= self.options.ac_t_max:
+            raise ParameterError(
+                f"ac_t = {self.wave.ac_t:g} s is out of range: use a value in [ac_t_min, ac_t_max] = "
+                f"[{self.options.ac_t_min:g}, {self.options.ac_t_max:g}] s"
+            )
+        base = solver_options or SolverOptions()
+        step = min(base.output_step, self.target_time)
+        self.solver_options = base.replace(duration=self.target_time, output_step=step)
+        backend = backend or ("compiled" if find_compiler() else "vm")
+        self.simulator = Simulator(
+            params, TravellingWave(self.wave), self.solver_options.replace(backend=backend), model=model
+        )
+        self.model = self.simulator.model
+        self.x0 = self.simulator.initial_state()
+        self._reach = reach_function(
+            self.simulator.formulation, self.x0, np.array([0.0, self.target_time]), self.solver_options, "forward"
+        )
+        self._cache: dict[tuple[float, float], float] = {}
+
+    # ---------------------------------------------------------------- measures
+    def command(self, ac_a: float, ac_t: float | None = None) -> TravellingWave:
+        """The wave with the given amplitude (and travelling time)."""
+        return TravellingWave(self.wave.replace(ac_a=float(ac_a), ac_t=float(ac_t or self.wave.ac_t)))
+
+    def straightness(self, ac_a: float, ac_t: float | None = None) -> float:
+        """S(T*) [-] of a plain simulation (the verification's measure); cached."""
+        key = (float(ac_a), float(ac_t or self.wave.ac_t))
+        if key not in self._cache:
+            traj = self.simulator.run(self.command(*key))
+            if traj.status != "success":
+                raise RuntimeError(f"simulation at ac_a = {key[0]:.6g}, ac_t = {key[1]:.6g} s failed: {traj.message}")
+            self._cache[key] = float(straightness(traj)[-1])
+        return self._cache[key]
+
+    def extended(self, ac_a: float, ac_t: float | None = None) -> bool:
+        """Whether the plain simulation is extended at T*."""
+        return self.straightness(ac_a, ac_t) >= self.options.threshold
+
+    def reach_time(self, ac_a: float, ac_t: float | None = None, horizon: float | None = None) -> float | None:
+        """Extension time [s] of a plain simulation over ``horizon`` (default max(2 T*, T* + 1 s))."""
+        horizon = horizon or max(2.0 * self.target_time, self.target_time + 1.0)
+        sim = Simulator(
+            self.model.params,
+            self.command(ac_a, ac_t),
+            self.simulator.options.replace(duration=horizon),
+            model=self.model,
+        )
+        traj = sim.run()
+        return extension_time(traj, self.options.threshold)
+
+    def gradient(self, ac_a: float, ac_t: float | None = None) -> tuple[float, np.ndarray]:
+        """S(T*) and its exact gradient with respect to (ac_a, ac_t), from the integrator's sensitivities."""
+        theta = ca.MX.sym("theta", 2)
+        S = self._reach(theta, ca.DM(0, 1))[0]
+        fn = ca.Function("reach_gradient", [theta], [S, ca.jacobian(S, theta)])
+        value, jac = fn(ca.DM([ac_a, ac_t or self.wave.ac_t]))
+        return float(value), np.asarray(jac).ravel()
+
+    # ------------------------------------------------------------------- solve
+    def bisect(self, lo: float | None = None, hi: float | None = None, ac_t: float | None = None) -> float:
+        """Smallest extending ac_a by bisection on plain simulations, to verify_tolerance / 2.
+
+        Requires S(lo) < threshold <= S(hi) (default: the amplitude bounds).
+        """
+        lo = self.options.ac_a_min if lo is None else lo
+        hi = self.options.ac_a_max if hi is None else hi
+        if self.extended(lo, ac_t) or not self.extended(hi, ac_t):
+            raise ValueError(f"bisection needs a bracket: ac_a = {lo:g} not extended, {hi:g} extended")
+        while hi - lo > 0.5 * self.options.verify_tolerance:
+            mid = 0.5 * (lo + hi)
+            lo, hi = (lo, mid) if self.extended(mid, ac_t) else (mid, hi)
+        return hi
+
+    def _coarse_guess(self, s_lo: float, s_hi: float, steps: int = 3) -> float:
+        """A feasible start for IPOPT: the upper end of a bracket narrowed by a few bisection steps.
+
+        S(a) saturates near 1 well above the answer, where its gradient is tiny; starting
+        there, IPOPT's first step can overshoot to the infeasible side and end in its
+        restoration phase. Three plain simulations put the start within 1/8 of the range.
+        """
+        lo, hi = self.options.ac_a_min, self.options.ac_a_max
+        if self.free_ac_t and s_hi < self.options.threshold:
+            return hi
+        for _ in range(steps):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (lo, mid) if self.extended(mid) else (mid, hi)
+        return hi
+
+    def _nlp(self):
+        o = self.options
+        if self.free_ac_t:
+            w = ca.MX.sym("w", 2)
+            theta, lbx, ubx = w, [o.ac_a_min, o.ac_t_min], [o.ac_a_max, o.ac_t_max]
+        else:
+            w = ca.MX.sym("w", 1)
+            theta, lbx, ubx = ca.vertcat(w, self.wave.ac_t), [o.ac_a_min], [o.ac_a_max]
+        S = self._reach(theta, ca.DM(0, 1))[0]
+        nlp = {"x": w, "f": w[0], "g": _log_gap(S)}
+        ipopt = {
+            "ipopt.hessian_approximation": "limited-memory",
+            "ipopt.tol": o.tol,
+            "ipopt.constr_viol_tol": 0.1 * o.constraint_margin if o.constraint_margin > 0 else 1e-8,
+            "ipopt.max_iter": o.max_iter,
+            "ipopt.print_level": 0,
+            "ipopt.sb": "yes",
+            "print_time": False,
+        }
+        solver = ca.nlpsol("minimal_amplitude", "ipopt", nlp, ipopt)
+        return solver, lbx, ubx
+
+    def solve(self, initial_guess: float | None = None, *, verify: bool = True, keep_trajectory: bool = True):
+        """Solve with IPOPT and check the answer on plain simulations; returns an :class:`AmplitudeResult`."""
+        start = time.perf_counter()
+        o, T = self.options, self.target_time
+        ac_t = self.wave.ac_t
+        result = AmplitudeResult(status="optimal", target_time=T, ac_a=None, ac_t=ac_t, threshold=o.threshold)
+        try:
+            s_hi = self.straightness(o.ac_a_max)
+            s_lo = self.straightness(o.ac_a_min)
+        except RuntimeError as exc:
+            result.status, result.message = "simulation_failed", str(exc)
+            result.wall_time = time.perf_counter() - start
+            return result
+        if s_hi < o.threshold and not self.free_ac_t:
+            result.status = "infeasible"
+            result.straightness_at_target = s_hi
+            result.closest_reach_time = self.reach_time(o.ac_a_max)
+            reach = (
+                "never within the horizon"
+                if result.closest_reach_time is None
+                else (f"at {result.closest_reach_time:.3g} s")
+            )
+            result.message = (
+                f"not reachable: even at ac_a = {o.ac_a_max:g} the straightness at T* = {T:g} s is {s_hi:.4f} "
+                f"< {o.threshold:g}; with ac_a = {o.ac_a_max:g} the arm is extended {reach}. Try a later target "
+                f"time, a faster wave (smaller ac_t) or free_ac_t"
+            )
+            result.wall_time = time.perf_counter() - start
+            return result
+        if s_lo >= o.threshold:
+            result.status = "passive"
+            result.ac_a = o.ac_a_min
+            result.straightness_at_target = s_lo
+            result.closest_reach_time = self.reach_time(o.ac_a_min)
+            result.extension_time = result.closest_reach_time
+            result.message = (
+                f"the arm is extended by T* = {T:g} s already at ac_a = {o.ac_a_min:g} (the lower bound); it is "
+                "the minimal amplitude"
+            )
+            result.wall_time = time.perf_counter() - start
+            return result
+
+        solver, lbx, ubx = self._nlp()
+        guess = self._coarse_guess(s_lo, s_hi) if initial_guess is None else float(initial_guess)
+        guess = min(max(guess, o.ac_a_min), o.ac_a_max)
+        x0 = [guess, ac_t] if self.free_ac_t else [guess]
+        try:
+            sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=_log_gap(o.threshold + o.constraint_margin), ubg=ca.inf)
+        except RuntimeError as exc:
+            result.status = "solver_failed"
+            result.message = f"IPOPT stopped with an error in the integrator: {exc}"[:2000]
+            result.wall_time = time.perf_counter() - start
+            return result
+        stats = solver.stats()
+        w = np.clip(np.asarray(sol["x"]).ravel(), lbx, ubx)  # IPOPT may relax bounds by ~1e-8
+        g = 1.0 + _GAP_EPS - math.exp(-float(sol["g"]))  # back from the log gap to S
+        result.ac_a = float(w[0])
+        result.ac_t = float(w[1]) if self.free_ac_t else ac_t
+        result.iterations = int(stats.get("iter_count", 0))
+        result.ipopt_status = str(stats.get("return_status", "unknown"))
+        result.constraint_violation = max(0.0, o.threshold + o.constraint_margin - g)
+        result.straightness_at_target = g
+        if not stats.get("success", False):
+            result.status = "solver_failed"
+            result.message = (
+                f"IPOPT did not converge ({result.ipopt_status}) after {result.iterations} iterations; best point "
+                f"ac_a = {result.ac_a:.6g}, ac_t = {result.ac_t:.6g} s, constraint violation "
+                f"{result.constraint_violation:.3g}. This is not an optimum. Try a better initial guess, a looser "
+                "AmplitudeOptions.tol or more max_iter"
+            )
+        elif verify:
+            self._verify(result)
+        if keep_trajectory and result.ac_a is not None:
+            result.trajectory = self.simulator.run(self.command(result.ac_a, result.ac_t))
+            if result.extension_time is None:
+                result.extension_time = extension_time(result.trajectory, o.threshold)
+        result.wall_time = time.perf_counter() - start
+        return result
+
+    def _verify(self, result: AmplitudeResult) -> None:
+        """The plain-simulation checks of an IPOPT answer (fills ``result.verification``)."""
+        o = self.options
+        a, ac_t = result.ac_a, result.ac_t
+        s_opt = self.straightness(a, ac_t)
+        below = max(o.ac_a_min, a - o.margin)
+        s_below = self.straightness(below, ac_t) if below < a else None
+        check: dict[str, Any] = {
+            "straightness_at_optimum": s_opt,
+            "extended_at_optimum": s_opt >= o.threshold,
+            "margin": o.margin,
+            "straightness_below": s_below,
+            "not_extended_below": True if s_below is None else s_below < o.threshold,
+        }
+        try:
+            lo = o.ac_a_min
+            if not self.extended(lo, ac_t):
+                a_bis = self.bisect(lo, o.ac_a_max, ac_t)
+                check["bisection_ac_a"] = a_bis
+                check["bisection_agrees"] = abs(a_bis - a) <= o.verify_tolerance
+            else:
+                check["bisection_ac_a"] = lo
+                check["bisection_agrees"] = abs(lo - a) <= o.verify_tolerance
+        except (RuntimeError, ValueError) as exc:
+            check["bisection_ac_a"] = None
+            check["bisection_agrees"] = False
+            check["bisection_error"] = str(exc)
+        check["tolerance"] = o.verify_tolerance
+        result.verification = check
+        result.extension_time = self._extension_within_target(a, ac_t)
+        failed = [k for k in ("extended_at_optimum", "not_extended_below", "bisection_agrees") if not check[k]]
+        if failed:
+            result.status = "not_verified"
+            result.message = (
+                f"IPOPT converged to ac_a = {a:.6g}, but the plain-simulation check(s) {', '.join(failed)} failed "
+                f"(bisection gives {check.get('bisection_ac_a')}); see verification. Try a tighter rtol"
+            )
+        else:
+            result.message = (
+                f"minimal ac_a = {a:.5g} extends the arm by T* = {result.target_time:g} s (bisection on plain "
+                f"simulations: {check['bisection_ac_a']:.5g})"
+            )
+
+    def _extension_within_target(self, ac_a: float, ac_t: float) -> float | None:
+        traj = self.simulator.run(self.command(ac_a, ac_t))
+        return extension_time(traj, self.options.threshold) if traj.status == "success" else None
+
+
+def minimal_amplitude(
+    target_time: float,
+    params: ArmParameters | None = None,
+    wave: WaveParameters | None = None,
+    *,
+    ac_t: float | None = None,
+    free_ac_t: bool = False,
+    solver_options: SolverOptions | None = None,
+    options: AmplitudeOptions | None = None,
+    initial_guess: float | None = None,
+    verify: bool = True,
+    backend: str | None = None,
+    model: ArmModel | None = None,
+) -> AmplitudeResult:
+    """The smallest ac_a that extends the arm by ``target_time`` (see :class:`AmplitudeProblem`)."""
+    problem = AmplitudeProblem(
+        target_time,
+        params,
+        wave,
+        ac_t=ac_t,
+        free_ac_t=free_ac_t,
+        solver_options=solver_options,
+        options=options,
+        backend=backend,
+        model=model,
+    )
+    return problem.solve(initial_guess, verify=verify)

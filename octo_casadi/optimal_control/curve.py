@@ -1,0 +1,193 @@
+"""The amplitude-time curve: the minimal amplitude a*(T*) over a range of target reach times.
+
+Each point is one :class:`~octo_casadi.optimal_control.amplitude.AmplitudeProblem`, solved
+in increasing T*: the previous point's a* (larger, since a faster reach needs more force)
+is a feasible warm start for the next one. The curve is written after every point, as a
+CSV table and a JSON file holding the settings and every point's full result, both
+atomically; a rerun with the same settings and file resumes where it stopped, and Ctrl-C
+loses only the point being computed.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+import json
+from collections.abc import Sequence
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from ..model.arm import build_arm_model
+from ..parameters import ArmParameters, ParameterError, SolverOptions, WaveParameters
+from ..trajectory import atomic_write, software_versions
+from .amplitude import AmplitudeOptions, AmplitudeProblem, AmplitudeResult
+
+__all__ = ["CURVE_COLUMNS", "CurveFileError", "amplitude_curve", "load_curve"]
+
+CURVE_COLUMNS = (
+    "target_time",
+    "status",
+    "ac_a",
+    "ac_t",
+    "extension_time",
+    "straightness_at_target",
+    "bisection_ac_a",
+    "closest_reach_time",
+    "iterations",
+    "ipopt_status",
+    "wall_time",
+)
+"""Columns of the CSV table, one row per target time (times in s)."""
+
+CURVE_FORMAT_VERSION = 1
+
+
+class CurveFileError(ValueError):
+    """An existing curve file cannot be resumed (other settings, foreign or corrupt)."""
+
+
+def _settings(params, wave, ac_t, free_ac_t, solver_options, options) -> dict[str, Any]:
+    return {
+        "params": asdict(params),
+        "wave": {k: v for k, v in asdict(wave).items() if k not in ("ac_a", "ac_t")},
+        "ac_t": ac_t,
+        "free_ac_t": free_ac_t,
+        "solver": asdict(solver_options),
+        "options": asdict(options),
+    }
+
+
+def _digest(settings: dict[str, Any]) -> str:
+    return hashlib.sha256(json.dumps(settings, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+def load_curve(path: str | Path) -> dict[str, Any]:
+    """Read a curve's JSON file (``<out>.json``): settings, digest and points."""
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise CurveFileError(f"curve file {path} does not exist") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise CurveFileError(f"curve file {path} is not a readable JSON curve: {exc}") from None
+    if not isinstance(data, dict) or data.get("kind") != "amplitude_curve":
+        raise CurveFileError(f"curve file {path} is not an octo_casadi amplitude curve")
+    if data.get("format_version") != CURVE_FORMAT_VERSION:
+        raise CurveFileError(
+            f"curve file {path} has format_version {data.get('format_version')!r}; this octo_casadi reads "
+            f"{CURVE_FORMAT_VERSION}"
+        )
+    return data
+
+
+def _write(csv_path: Path, json_path: Path, header: dict[str, Any], points: list[dict[str, Any]]) -> None:
+    points = sorted(points, key=lambda p: p["target_time"])
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=CURVE_COLUMNS, lineterminator="\n")
+    writer.writeheader()
+    for p in points:
+        row = {k: p.get(k) for k in CURVE_COLUMNS}
+        row["bisection_ac_a"] = p.get("verification", {}).get("bisection_ac_a")
+        writer.writerow({k: ("" if v is None else v) for k, v in row.items()})
+    atomic_write(csv_path, lambda tmp: Path(tmp).write_text(buf.getvalue()))
+    body = json.dumps({**header, "points": points}, indent=1)
+    atomic_write(json_path, lambda tmp: Path(tmp).write_text(body))
+
+
+def amplitude_curve(
+    target_times: Sequence[float],
+    params: ArmParameters | None = None,
+    wave: WaveParameters | None = None,
+    *,
+    ac_t: float | None = None,
+    free_ac_t: bool = False,
+    solver_options: SolverOptions | None = None,
+    options: AmplitudeOptions | None = None,
+    out: str | Path | None = None,
+    progress: bool = True,
+    backend: str | None = None,
+) -> list[AmplitudeResult | dict[str, Any]]:
+    """a*(T*) for each target time (increasing order), resumable through ``out``.
+
+    Parameters
+    ----------
+    target_times : the target reach times T* [s].
+    ac_t : a fixed travelling time [s] for every point; default: ``options.ac_t_ratio * T*``.
+    free_ac_t : minimise ac_a over (ac_a, ac_t) at each point.
+    out : the CSV file to write (its JSON twin ``<out>.json`` holds the settings and full
+        results); an existing pair with the same settings is resumed, one with other
+        settings raises :class:`CurveFileError` and is left untouched.
+    progress : show a tqdm bar.
+
+    Returns the points in increasing T*: :class:`AmplitudeResult` for points computed in
+    this call, their stored dicts for points resumed from ``out``.
+    """
+    params = params or ArmParameters()
+    wave = wave or WaveParameters()
+    solver_options = solver_options or SolverOptions()
+    options = options or AmplitudeOptions()
+    times = sorted({float(t) for t in np.asarray(target_times, dtype=float).ravel()})
+    if not times or any(not (0.0 < t <= 60.0) for t in times):
+        raise ParameterError(f"target_times = {list(target_times)!r} is out of range: use times in (0, 60] s")
+    settings = _settings(params, wave, ac_t, free_ac_t, solver_options, options)
+    header = {
+        "kind": "amplitude_curve",
+        "format_version": CURVE_FORMAT_VERSION,
+        "settings": settings,
+        "digest": _digest(settings),
+        "versions": software_versions(),
+    }
+    done: dict[float, dict[str, Any]] = {}
+    csv_path = json_path = None
+    if out is not None:
+        csv_path = Path(out)
+        json_path = csv_path.with_name(csv_path.name + ".json")
+        if json_path.exists():
+            stored = load_curve(json_path)
+            if stored.get("digest") != header["digest"]:
+                raise CurveFileError(
+                    f"{json_path} holds a curve computed with other settings; choose another --out or remove "
+                    f"{csv_path} and {json_path} to start afresh"
+                )
+            done = {float(p["target_time"]): p for p in stored.get("points", [])}
+    model = build_arm_model(params)
+    results: dict[float, AmplitudeResult | dict[str, Any]] = {t: done[t] for t in times if t in done}
+    todo = [t for t in times if t not in done]
+    stored_points = list(done.values())
+    guess: float | None = None
+    bar = tqdm(
+        total=len(times), initial=len(times) - len(todo), desc="amplitude curve", unit="point", disable=not progress
+    )
+    try:
+        for t_star in todo:
+            problem = AmplitudeProblem(
+                t_star,
+                params,
+                wave,
+                ac_t=ac_t,
+                free_ac_t=free_ac_t,
+                solver_options=solver_options,
+                options=options,
+                backend=backend,
+                model=model,
+            )
+            start = guess if (guess is not None and problem.extended(guess)) else None
+            result = problem.solve(start, keep_trajectory=False)
+            if result.ok and result.ac_a is not None:
+                guess = result.ac_a
+            results[t_star] = result
+            stored_points.append(result.to_dict())
+            if csv_path is not None:
+                _write(csv_path, json_path, header, stored_points)
+            bar.set_postfix_str(
+                f"T*={t_star:.3g} s: {result.status} a*={result.ac_a if result.ac_a is not None else '-'}"
+            )
+            bar.update()
+    finally:
+        bar.close()
+    return [results[t] for t in times]
