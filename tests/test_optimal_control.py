@@ -1,0 +1,265 @@
+"""Minimal activation amplitude (octo_casadi.optimal_control.amplitude, .curve, .sensitivity).
+
+CI-sized: a 4-segment arm at rtol 1e-5, the plain verification simulations on CasADi's
+virtual machine. What could be wrong and is checked:
+
+* the integrator's sensitivities of the reach measure against central finite differences;
+* the answer is feasible (extended at T*), minimal (not extended just below) and agrees with
+  an independent bisection on plain simulations;
+* a faster reach never needs less amplitude (monotone amplitude-time curve);
+* unreachable and passively reached targets are reported as such, an IPOPT stop at its
+  iteration limit is never reported as an optimum;
+* the curve file is written after every point, resumes without recomputing, refuses other
+  settings, and keeps finished points when interrupted;
+* the CLI writes the documented JSON keys and exit statuses.
+"""
+
+from __future__ import annotations
+
+import json
+from functools import cache
+
+import casadi as ca
+import numpy as np
+import pytest
+
+import octo_casadi as oc
+from octo_casadi.cli import main
+from octo_casadi.optimal_control import (
+    AmplitudeOptions,
+    AmplitudeProblem,
+    AmplitudeResult,
+    CurveFileError,
+    amplitude_curve,
+    load_curve,
+    straightness_function,
+)
+from tests.problems import small_params
+
+N = 4
+OPTIONS = oc.SolverOptions(rtol=1e-5, atol=1e-7)
+
+
+@cache
+def problem(target_time: float, free_ac_t: bool = False) -> AmplitudeProblem:
+    return AmplitudeProblem(target_time, small_params(N), solver_options=OPTIONS, backend="vm", free_ac_t=free_ac_t)
+
+
+@cache
+def solved(target_time: float) -> AmplitudeResult:
+    return problem(target_time).solve()
+
+
+def test_straightness_function_matches_the_analysis_measure():
+    traj = oc.simulate(small_params(N), oc.TravellingWave(ac_t=0.5), OPTIONS.replace(duration=0.3, backend="vm"))
+    model = oc.build_arm_model(small_params(N))
+    S = straightness_function(model)
+    n = model.n_q
+    for k in (0, len(traj.t) // 2, -1):
+        q = np.hstack([traj.ventral[k, 1:], traj.dorsal[k, 1:]]).reshape(-1)  # per pair: x_v, y_v, x_d, y_d
+        x = np.concatenate([q, np.zeros(n)])
+        assert float(S(x)) == pytest.approx(oc.straightness(traj)[k], rel=1e-12)
+
+
+def test_reach_gradient_matches_central_differences():
+    p = problem(0.5)
+    theta0 = np.array([0.04, 0.5])
+    value, grad = p.gradient(*theta0)
+    reach = p._reach
+    h = np.array([2e-4, 2e-4])
+    fd = []
+    for i in range(2):
+        e = np.zeros(2)
+        e[i] = h[i]
+        plus = float(reach(theta0 + e, ca.DM(0, 1))[0])
+        minus = float(reach(theta0 - e, ca.DM(0, 1))[0])
+        fd.append((plus - minus) / (2 * h[i]))
+    assert abs(grad[0]) > 1e-3  # a sensitive point, not the saturated plateau
+    np.testing.assert_allclose(grad, fd, rtol=2e-2, atol=1e-5)
+    assert value == pytest.approx(p.straightness(*theta0), abs=1e-4)
+
+
+def test_minimal_amplitude_is_feasible_minimal_and_agrees_with_bisection():
+    r = solved(0.5)
+    assert r.status == "optimal", r.message
+    assert r.ipopt_status == "Solve_Succeeded"
+    p = problem(0.5)
+    assert p.straightness(r.ac_a) >= p.options.threshold
+    assert p.straightness(r.ac_a - p.options.margin) < p.options.threshold
+    assert r.verification["bisection_agrees"]
+    assert abs(r.verification["bisection_ac_a"] - r.ac_a) <= p.options.verify_tolerance
+    assert r.extension_time is not None and r.extension_time <= 0.5 + 1e-12
+    assert 0.0 < r.ac_a < 1.0
+
+
+def test_faster_reach_needs_more_amplitude():
+    times = (0.35, 0.5, 0.7)
+    amps = [solved(t).ac_a for t in times]
+    assert all(solved(t).status == "optimal" for t in times)
+    assert amps[0] > amps[1] > amps[2]
+
+
+def test_unreachable_target_is_reported_infeasible_with_the_closest_reach_time():
+    r = problem(0.12).solve()
+    assert r.status == "infeasible"
+    assert r.ac_a is None and not r.ok
+    assert r.closest_reach_time is None or r.closest_reach_time > 0.12
+    assert "not reachable" in r.message and "ac_a = 1" in r.message
+    assert r.iterations == 0
+
+
+def test_target_reached_at_the_lower_bound_is_reported_passive():
+    p = AmplitudeProblem(
+        0.5, small_params(N), solver_options=OPTIONS, backend="vm", options=AmplitudeOptions(ac_a_min=0.5)
+    )
+    r = p.solve()
+    assert r.status == "passive" and r.ac_a == 0.5 and r.ok
+    assert r.extension_time is not None and r.extension_time <= 0.5
+
+
+def test_iteration_limit_is_not_reported_as_an_optimum():
+    p = AmplitudeProblem(
+        0.5, small_params(N), solver_options=OPTIONS, backend="vm", options=AmplitudeOptions(max_iter=1)
+    )
+    r = p.solve(initial_guess=0.9)
+    assert r.status == "solver_failed" and not r.ok
+    assert "Maximum_Iterations_Exceeded" in r.ipopt_status
+    assert "not an optimum" in r.message and "constraint violation" in r.message
+    assert r.ac_a is not None and r.constraint_violation is not None
+
+
+def test_free_travelling_time_does_not_need_more_amplitude():
+    fixed = solved(0.5)
+    free = problem(0.5, True).solve(initial_guess=fixed.ac_a)
+    assert free.status in ("optimal", "not_verified"), free.message
+    assert free.ac_a <= fixed.ac_a + 1e-3
+    assert problem(0.5, True).options.ac_t_min <= free.ac_t <= problem(0.5, True).options.ac_t_max
+    assert problem(0.5).straightness(free.ac_a, free.ac_t) >= 0.95 - 1e-6
+
+
+@pytest.mark.parametrize(
+    "kwargs, name",
+    [
+        ({"target_time": -1.0}, "target_time"),
+        ({"target_time": 0.5, "options": {"threshold": 1.5}}, "threshold"),
+        ({"target_time": 0.5, "options": {"ac_a_min": 0.6, "ac_a_max": 0.5}}, "ac_a_min"),
+        ({"target_time": 0.5, "ac_t": 0.0}, "ac_t"),
+        ({"target_time": 0.5, "ac_t": 5.0, "free_ac_t": True}, "ac_t"),
+    ],
+)
+def test_bad_problem_input_names_the_parameter(kwargs, name):
+    kwargs = dict(kwargs)
+    with pytest.raises(oc.ParameterError, match=name):
+        if "options" in kwargs:
+            kwargs["options"] = AmplitudeOptions(**kwargs["options"])
+        AmplitudeProblem(params=small_params(N), backend="vm", **kwargs)
+
+
+# ------------------------------------------------------------------ the curve file
+
+
+def _fake_solve(calls):
+    def solve(self, initial_guess=None, *, verify=True, keep_trajectory=True):
+        calls.append(self.target_time)
+        return AmplitudeResult("optimal", self.target_time, 1.0 / self.target_time / 10, self.wave.ac_t, 0.95)
+
+    return solve
+
+
+def test_curve_file_resumes_without_recomputing(tmp_path, monkeypatch):
+    calls: list[float] = []
+    monkeypatch.setattr(AmplitudeProblem, "solve", _fake_solve(calls))
+    out = tmp_path / "curve.csv"
+    args = dict(params=small_params(N), solver_options=OPTIONS, backend="vm", out=out, progress=False)
+    amplitude_curve([0.4, 0.6], **args)
+    assert calls == [0.4, 0.6]
+    first = load_curve(out.with_name("curve.csv.json"))
+    amplitude_curve([0.4, 0.5, 0.6], **args)
+    assert calls == [0.4, 0.6, 0.5]  # only the new point
+    data = load_curve(out.with_name("curve.csv.json"))
+    assert [p["target_time"] for p in data["points"]] == [0.4, 0.5, 0.6]
+    assert data["points"][0] == first["points"][0]
+    rows = out.read_text().strip().splitlines()
+    assert rows[0].startswith("target_time,status,ac_a,ac_t,extension_time") and len(rows) == 4
+
+
+def test_curve_file_with_other_settings_is_refused_and_kept(tmp_path, monkeypatch):
+    monkeypatch.setattr(AmplitudeProblem, "solve", _fake_solve([]))
+    out = tmp_path / "curve.csv"
+    amplitude_curve([0.4], small_params(N), solver_options=OPTIONS, backend="vm", out=out, progress=False)
+    before = out.with_name("curve.csv.json").read_text()
+    with pytest.raises(CurveFileError, match="other settings"):
+        amplitude_curve([0.4], small_params(N), ac_t=1.0, solver_options=OPTIONS, backend="vm", out=out)
+    assert out.with_name("curve.csv.json").read_text() == before
+
+
+def test_interrupted_curve_keeps_finished_points(tmp_path, monkeypatch):
+    calls: list[float] = []
+    fake = _fake_solve(calls)
+
+    def solve(self, *a, **k):
+        if len(calls) == 1:
+            calls.append(-1.0)
+            raise KeyboardInterrupt
+        return fake(self, *a, **k)
+
+    monkeypatch.setattr(AmplitudeProblem, "solve", solve)
+    out = tmp_path / "curve.csv"
+    args = dict(params=small_params(N), solver_options=OPTIONS, backend="vm", out=out, progress=False)
+    with pytest.raises(KeyboardInterrupt):
+        amplitude_curve([0.4, 0.5, 0.6], **args)
+    assert [p["target_time"] for p in load_curve(out.with_name("curve.csv.json"))["points"]] == [0.4]
+    monkeypatch.setattr(AmplitudeProblem, "solve", fake)
+    amplitude_curve([0.4, 0.5, 0.6], **args)
+    assert calls == [0.4, -1.0, 0.5, 0.6]
+
+
+def test_foreign_curve_file_is_refused(tmp_path):
+    path = tmp_path / "c.csv.json"
+    path.write_text('{"kind": "something else"}')
+    with pytest.raises(CurveFileError, match="not an octo_casadi amplitude curve"):
+        load_curve(path)
+
+
+# ------------------------------------------------------------------ command line
+
+
+def test_cli_optimize_writes_the_documented_json(tmp_path, capsys):
+    out = tmp_path / "r.json"
+    run = tmp_path / "r.npz"
+    code = main(
+        ["optimize", "--target-time", "0.5", "--segments", str(N), "--rtol", "1e-5", "--atol", "1e-7"]
+        + ["--json", str(out), "--out", str(run)]
+    )
+    assert code == 0, capsys.readouterr().err
+    data = json.loads(out.read_text())
+    for key in ("status", "ac_a", "ac_t", "target_time", "extension_time", "iterations"):
+        assert key in data
+    assert data["status"] == "optimal" and data["target_time"] == 0.5
+    assert data["ac_a"] == pytest.approx(solved(0.5).ac_a, abs=2e-3)
+    traj = oc.Trajectory.load(run)
+    assert traj.metadata["activation"]["wave"]["ac_a"] == pytest.approx(data["ac_a"])
+
+
+def test_cli_optimize_reports_an_unreachable_target(capsys):
+    code = main(["optimize", "--target-time", "0.12", "--segments", str(N), "--rtol", "1e-5", "--atol", "1e-7"])
+    captured = capsys.readouterr()
+    assert code == 3
+    assert "infeasible" in captured.out and "not reachable" in captured.err
+    assert "Traceback" not in captured.err
+
+
+@pytest.mark.parametrize(
+    "argv, name",
+    [
+        (["optimize", "--target-time", "-1"], "target_time"),
+        (["optimize", "--target-time", "0.5", "--threshold", "2"], "threshold"),
+        (["optimize", "--target-time", "0.5", "--ac-t", "0"], "ac_t"),
+        (["amplitude-curve", "--from", "0.5", "--to", "0.4", "--out", "c.csv"], "--to"),
+        (["amplitude-curve", "--from", "0.4", "--to", "0.5", "--points", "0", "--out", "c.csv"], "--points"),
+    ],
+)
+def test_cli_bad_optimal_control_input_exits_2(argv, name, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert name in err and len(err.splitlines()) == 1
