@@ -31,8 +31,12 @@ from octo_casadi.optimal_control import (
     AmplitudeResult,
     CurveFileError,
     amplitude_curve,
+    effort,
     load_curve,
+    reach_function,
+    solve_free_form,
     straightness_function,
+    wave_field,
 )
 from tests.problems import small_params
 
@@ -263,3 +267,47 @@ def test_cli_bad_optimal_control_input_exits_2(argv, name, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err.strip()
     assert name in err and len(err.splitlines()) == 1
+
+
+# ------------------------------------------------------------------ free-form activation
+
+
+def test_free_form_adjoint_gradient_matches_central_differences():
+    model = oc.build_arm_model(small_params(N))
+    K, T = 3, 0.5
+    times = np.arange(K) * T / K
+    field = wave_field(oc.WaveParameters(ac_a=0.06, ac_t=T), times, T / K, N)
+    command = oc.PiecewiseConstantActivation(times, field)
+    formulation = oc.build_formulation(model, command, "idas")
+    x0 = np.concatenate([model.q0, np.zeros(model.n_q)])
+    reach = reach_function(formulation, x0, np.append(times, T), OPTIONS.replace(duration=T), "reverse")
+    U = ca.MX.sym("U", N, K)
+    S = reach(ca.DM(0, 1), U)[0]
+    grad = np.asarray(ca.Function("g", [U], [ca.gradient(S, ca.vec(U))])(field.T)).ravel()
+    h = 1e-4
+    for j in (0, 5, 11):
+        e = np.zeros(N * K)
+        e[j] = h
+        E = e.reshape(K, N).T
+        fd = (float(reach(ca.DM(0, 1), field.T + E)[0]) - float(reach(ca.DM(0, 1), field.T - E)[0])) / (2 * h)
+        assert grad[j] == pytest.approx(fd, rel=3e-2, abs=2e-4)
+
+
+def test_free_form_lowers_the_effort_of_the_wave_and_reports_honestly():
+    wave = solved(0.5)
+    result = solve_free_form(
+        0.5,
+        small_params(N),
+        intervals=3,
+        wave=oc.WaveParameters(ac_a=wave.ac_a * 1.2, ac_t=wave.ac_t),
+        solver_options=OPTIONS,
+        options=AmplitudeOptions(max_iter=12),
+    )
+    assert result.activation.shape == (3, N)
+    assert np.all((result.activation >= 0) & (result.activation <= 1))
+    assert result.effort == pytest.approx(effort(result.activation, 0.5 / 3))
+    assert result.effort < 0.9 * result.wave_effort
+    if result.status == "optimal":
+        assert result.straightness_at_target >= 0.95
+    else:
+        assert "Not an optimum" in result.message or result.status == "not_verified"

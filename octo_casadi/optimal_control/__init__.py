@@ -4,6 +4,7 @@ integrator's exact sensitivities. The physics is the model of :mod:`octo_casadi.
 
 from .amplitude import AmplitudeOptions, AmplitudeProblem, AmplitudeResult, minimal_amplitude
 from .curve import CurveFileError, amplitude_curve, load_curve
+from .freeform import FreeFormResult, effort, front_times, solve_free_form, wave_field
 from .measure import straightness_function
 from .sensitivity import reach_function, sensitivity_options
 
@@ -12,7 +13,12 @@ __all__ = [
     "AmplitudeProblem",
     "AmplitudeResult",
     "CurveFileError",
+    "FreeFormResult",
     "amplitude_curve",
+    "effort",
+    "front_times",
+    "solve_free_form",
+    "wave_field",
     "load_curve",
     "minimal_amplitude",
     "reach_function",

@@ -47,7 +47,7 @@ def sensitivity_options(options: SolverOptions, formulation: Formulation, mode: 
     else:
         opts["ad_weight"] = 1.0
         opts["quad_err_con"] = True  # required for correct reverse-mode sensitivities
-        opts["interpolation_type"] = "polynomial"
+        pass
     return opts
 
 
@@ -72,19 +72,19 @@ def reach_function(
     dae = formulation.dae
     n_u = dae["u"].numel()
     n_int = len(grid) - 1
-    integ = ca.integrator(
-        "reach_integrator",
-        options.solver,
-        dae,
-        float(grid[0]),
-        grid[1:].tolist(),
-        sensitivity_options(options, formulation, mode),
-    )
+    opts = sensitivity_options(options, formulation, mode)
     theta = ca.MX.sym("theta", dae["p"].numel())
     u = ca.MX.sym("u", n_u, n_int)
-    args: dict[str, Any] = {"x0": ca.DM(x0), "p": theta, "u": u}
-    if formulation.kind == "dae":
-        args["z0"] = formulation.pressure(float(grid[0]), ca.DM(x0), theta, u[:, 0] if n_u else ca.DM(0, 1))
-    xf = integ(**args)["xf"][:, -1]
+    x: ca.MX = ca.MX(ca.DM(x0))
+    # One integrator per interval, chained: CasADi's adjoint of a single integrator with
+    # controls switching on its output grid crashed (segfault) for non-uniform controls.
+    for k in range(n_int):
+        integ = ca.integrator(f"reach_interval_{k}", options.solver, dae, float(grid[k]), [float(grid[k + 1])], opts)
+        uk = u[:, k] if n_u else ca.DM(0, 1)
+        args: dict[str, Any] = {"x0": x, "p": theta, "u": uk}
+        if formulation.kind == "dae":
+            args["z0"] = formulation.pressure(float(grid[k]), x, theta, uk)
+        x = integ(**args)["xf"]
+    xf = x
     S = straightness_function(formulation.model)(xf)
     return ca.Function("reach", [theta, u], [S, xf], ["theta", "u"], ["S", "xf"])

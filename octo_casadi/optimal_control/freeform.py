@@ -1,0 +1,224 @@
+"""Free-form activation: the least-effort command a_i(t) that extends the arm by T*.
+
+Beyond the paper's postulated wave: each segment's activation is a free decision variable,
+piecewise constant on K equal intervals of [0, T*], bounded to [0, 1]:
+
+    minimise   E = sum_k dt sum_i a_ik^2      (= integral of sum_i a_i(t)^2 dt [s])
+    subject to S(x(T*)) >= threshold           (straightness, as in :mod:`.amplitude`)
+
+by direct single shooting: one integration over the K intervals per evaluation, the
+gradient of S with respect to all n K controls from one adjoint (reverse) sweep of IDAS
+(``quad_err_con=True``, see :mod:`.sensitivity`), whose cost does not grow with n K.
+Multiple shooting would need forward sensitivities of the 8n states and n controls on every
+interval, about (9n) times one simulation per interval; single shooting is the cheaper
+choice here (measured cost in docs/optimal_control.md).
+
+The start is the minimal sigmoid wave of the same reach time sampled at the interval
+midpoints (:func:`wave_field`), and the answer is compared with that wave's effort and
+analysed for a proximal-to-distal front (:func:`front_times`).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from ..analysis import extension_time, straightness
+from ..formulation import build_formulation
+from ..model.activation import PiecewiseConstantActivation, TravellingWave
+from ..model.arm import ArmModel, build_arm_model
+from ..parameters import ArmParameters, ParameterError, SolverOptions, WaveParameters
+from ..simulate import Simulator
+from ..trajectory import Trajectory
+from .amplitude import AmplitudeOptions, _log_gap
+from .sensitivity import reach_function
+
+__all__ = ["FreeFormResult", "effort", "front_times", "solve_free_form", "wave_field"]
+
+
+@dataclass
+class FreeFormResult:
+    """The least-effort activation field and how it compares with the sigmoid wave."""
+
+    status: str
+    target_time: float
+    times: np.ndarray
+    """Interval start times (K,) [s]."""
+    activation: np.ndarray
+    """a_ik, shape (K, n) [-]."""
+    effort: float
+    """sum_k dt sum_i a_ik^2 [s]."""
+    straightness_at_target: float
+    iterations: int
+    ipopt_status: str
+    wave_effort: float | None = None
+    """Effort of the initial guess, the minimal sigmoid wave sampled on the same grid [s]."""
+    front_time: np.ndarray | None = None
+    """When each segment's activation first reaches half its maximum (n,) [s]."""
+    front_speed: float | None = None
+    """Slope of a line fitted to (front_time, segment) [segments/s] (positive: proximal to distal)."""
+    front_correlation: float | None = None
+    """Correlation of segment index with front time (1: a clean proximal-to-distal order)."""
+    message: str = ""
+    wall_time: float = 0.0
+    trajectory: Trajectory | None = field(default=None, repr=False)
+
+    def to_dict(self) -> dict[str, Any]:
+        keys = (
+            "status",
+            "target_time",
+            "effort",
+            "straightness_at_target",
+            "iterations",
+            "ipopt_status",
+            "wave_effort",
+            "front_speed",
+            "front_correlation",
+            "message",
+            "wall_time",
+        )
+        data: dict[str, Any] = {k: getattr(self, k) for k in keys}
+        data["times"] = self.times.tolist()
+        data["activation"] = self.activation.tolist()
+        data["front_time"] = None if self.front_time is None else self.front_time.tolist()
+        return data
+
+
+def effort(activation: np.ndarray, dt: float) -> float:
+    """sum_k dt sum_i a_ik^2 [s] of a piecewise-constant field (K, n)."""
+    return float(dt * np.sum(np.asarray(activation) ** 2))
+
+
+def wave_field(wave: WaveParameters, times: np.ndarray, dt: float, n_segments: int) -> np.ndarray:
+    """The travelling wave sampled at the interval midpoints, shape (K, n)."""
+    cmd = TravellingWave(wave)
+    t = ca.SX.sym("t")
+    fn = ca.Function("wave", [t], [cmd.expression(t, ca.DM(cmd.parameter_values()), ca.DM(0, 1), n_segments)])
+    return np.array([np.asarray(fn(tk + 0.5 * dt)).ravel() for tk in times])
+
+
+def front_times(activation: np.ndarray, times: np.ndarray, dt: float) -> np.ndarray:
+    """When each segment's activation first reaches half its own maximum (n,) [s] (NaN if never active)."""
+    out = np.full(activation.shape[1], np.nan)
+    for i in range(activation.shape[1]):
+        col = activation[:, i]
+        if col.max() > 1e-3:
+            out[i] = times[np.argmax(col >= 0.5 * col.max())] + 0.5 * dt
+    return out
+
+
+def solve_free_form(
+    target_time: float,
+    params: ArmParameters | None = None,
+    *,
+    intervals: int = 8,
+    initial: np.ndarray | None = None,
+    wave: WaveParameters | None = None,
+    solver_options: SolverOptions | None = None,
+    options: AmplitudeOptions | None = None,
+    model: ArmModel | None = None,
+) -> FreeFormResult:
+    """Least-effort piecewise-constant activation field that extends the arm by ``target_time``.
+
+    Parameters
+    ----------
+    intervals : K, the number of equal time intervals on [0, T*] (>= 1).
+    initial : start field (K, n); default: ``wave`` sampled at the interval midpoints.
+    wave : the sigmoid wave used as the start and the comparison (give the minimal one of
+        this T*, e.g. from :func:`~octo_casadi.optimal_control.minimal_amplitude`);
+        default: ac_a 0.5, ac_t = T*.
+    options : threshold, constraint margin, IPOPT tolerance and iteration limit.
+    """
+    start = time.perf_counter()
+    if isinstance(intervals, bool) or not isinstance(intervals, int) or intervals < 1:
+        raise ParameterError(f"intervals = {intervals!r} is out of range: use an integer >= 1")
+    if not (isinstance(target_time, (int, float)) and 0 < target_time <= 60):
+        raise ParameterError(f"target_time = {target_time!r} is out of range: use a number in (0, 60] s")
+    options = options or AmplitudeOptions()
+    solver_options = (solver_options or SolverOptions()).replace(duration=float(target_time))
+    model = model or build_arm_model(params)
+    n, K = model.n_segments, intervals
+    dt = target_time / K
+    times = np.arange(K) * dt
+    wave = wave or WaveParameters(ac_a=0.5, ac_t=float(target_time))
+    guess = wave_field(wave, times, dt, n) if initial is None else np.asarray(initial, dtype=float)
+    if guess.shape != (K, n):
+        raise ParameterError(f"initial has shape {guess.shape}: use (intervals, n_segments) = ({K}, {n})")
+    command = PiecewiseConstantActivation(times, np.clip(guess, 0.0, 1.0))
+    formulation = build_formulation(model, command, solver_options.solver)
+    x0 = np.concatenate([model.q0, np.zeros(model.n_q)])
+    grid = np.append(times, target_time)
+    reach = reach_function(formulation, x0, grid, solver_options, "reverse")
+
+    U = ca.MX.sym("U", n, K)
+    S = reach(ca.DM(0, 1), U)[0]
+    nlp = {"x": ca.vec(U), "f": dt * ca.sumsqr(U), "g": _log_gap(S)}
+    solver = ca.nlpsol(
+        "free_form",
+        "ipopt",
+        nlp,
+        {
+            "ipopt.hessian_approximation": "limited-memory",
+            "ipopt.tol": options.tol,
+            # the effort is ~1e-3 s; scaled to ~1 so that tol means the same as for the amplitude problem
+            "ipopt.obj_scaling_factor": 1.0 / max(effort(guess, dt), 1e-9),
+            # the gradient comes from an integrator at finite tolerance: accept a point that stalls at that noise
+            "ipopt.acceptable_tol": 1e-4,
+            "ipopt.acceptable_iter": 5,
+            "ipopt.max_iter": options.max_iter,
+            "ipopt.print_level": 0,
+            "ipopt.sb": "yes",
+            "print_time": False,
+        },
+    )
+    sol = solver(
+        x0=np.clip(guess, 0.0, 1.0).ravel(),  # vec(U) stacks U's columns, i.e. the rows of the (K, n) field
+        lbx=0.0,
+        ubx=1.0,
+        lbg=_log_gap(options.threshold + options.constraint_margin),
+        ubg=ca.inf,
+    )
+    stats = solver.stats()
+    field_ = np.clip(np.asarray(sol["x"]).reshape(K, n), 0.0, 1.0)
+    sim = Simulator(
+        model.params, PiecewiseConstantActivation(times, field_), solver_options.replace(backend="vm"), model=model
+    )
+    traj = sim.run()
+    s_final = float(straightness(traj)[-1]) if traj.status == "success" else float("nan")
+    ok = bool(stats.get("success", False)) and s_final >= options.threshold
+    status = "optimal" if ok else ("not_verified" if stats.get("success", False) else "solver_failed")
+    ft = front_times(field_, times, dt)
+    good = np.isfinite(ft)
+    speed = corr = None
+    if good.sum() >= 3 and np.ptp(ft[good]) > 0:
+        seg = np.arange(1, n + 1)[good]
+        speed = float(np.polyfit(ft[good], seg, 1)[0])
+        corr = float(np.corrcoef(ft[good], seg)[0, 1])
+    message = (
+        f"IPOPT {stats.get('return_status')}: effort {effort(field_, dt):.4g} s against {effort(guess, dt):.4g} s of "
+        f"the start wave; plain simulation straightness at T* {s_final:.4f}"
+        f" (extended at {extension_time(traj, options.threshold)})"
+    )
+    if status == "solver_failed":
+        message += ". Not an optimum: the best point found is returned"
+    return FreeFormResult(
+        status=status,
+        target_time=float(target_time),
+        times=times,
+        activation=field_,
+        effort=effort(field_, dt),
+        straightness_at_target=s_final,
+        iterations=int(stats.get("iter_count", 0)),
+        ipopt_status=str(stats.get("return_status", "unknown")),
+        wave_effort=effort(guess, dt),
+        front_time=ft,
+        front_speed=speed,
+        front_correlation=corr,
+        message=message,
+        wall_time=time.perf_counter() - start,
+        trajectory=traj,
+    )
