@@ -135,7 +135,12 @@ class Simulator:
     # ------------------------------------------------------------------ helpers
     def _options(self) -> dict[str, Any]:
         z = self.model.n_segments if self.formulation.kind == "dae" else 0
-        return _integrator_options(self.options, self.model.n_q, z)
+        opts = _integrator_options(self.options, self.model.n_q, z)
+        pert = self.model.params.perturbation
+        if pert.kind != "none":
+            # an arm at rest takes long steps and could step over a short pulse unseen
+            opts["max_step_size"] = 0.5 * (pert.ramp if pert.ramp > 0 else pert.duration)
+        return opts
 
     def initial_state(self, q: np.ndarray | None = None, v: np.ndarray | None = None) -> np.ndarray:
         """A consistent initial state x0 = (q, v): the model's posture at rest by default.
