@@ -187,6 +187,10 @@ class Simulator:
             )
         custom_start = x0 is not None
         x0 = self.initial_state() if x0 is None else np.asarray(x0, dtype=float)
+        if x0.shape != (2 * self.model.n_q,):
+            raise ValueError(f"Simulator.run: x0 has shape {x0.shape}: use ({2 * self.model.n_q},) = (q, v)")
+        if not np.all(np.isfinite(x0)):
+            raise ValueError("Simulator.run: x0 contains NaN or Inf: use a finite state (q, v)")
         theta = activation.parameter_values()
         controls = self._controls(activation)
         args: dict[str, Any] = {"x0": x0, "p": theta, "u": controls}

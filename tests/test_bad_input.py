@@ -294,9 +294,12 @@ API_CASES = [
         ValueError,
         ["x0", "(3,)"],
         id="run-x0-shape",
-        marks=pytest.mark.xfail(
-            strict=True, raises=RuntimeError, reason="known bug: Simulator.run does not check the shape of x0"
-        ),
+    ),
+    pytest.param(
+        lambda: small_simulator().run(x0=np.full(2 * small_simulator().model.n_q, np.nan)),
+        ValueError,
+        ["x0", "NaN"],
+        id="run-x0-nan",
     ),
 ]
 
