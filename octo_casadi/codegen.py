@@ -28,7 +28,10 @@ import casadi as ca
 __all__ = ["CompiledFunction", "CompilerError", "cache_dir", "compile_function", "dynamics_function", "find_compiler"]
 
 DEFAULT_FLAGS = ("-O1",)
-"""Our choice: -O1 runs as fast as -O2 on this code (measured) and compiles faster."""
+"""Our choice: -O1 compiles faster and runs about as fast. Measured on the 20-segment DAE: -O2 and -O3
+make one residual call about 6% faster (2.6 against 2.7 us), but residual calls are a fifth of an IDAS
+step (linear solves, CasADi's call wrapping and the integrator are the rest), so a run gains about 1%,
+below the noise of a 2-core machine."""
 
 
 class CompilerError(RuntimeError):

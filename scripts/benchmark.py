@@ -26,6 +26,7 @@ keeps what it measured.
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import os
 import platform
@@ -46,6 +47,14 @@ from octo_casadi.codegen import find_compiler
 from octo_casadi.trajectory import atomic_write, package_version
 
 ROOT = Path(__file__).resolve().parents[1]
+
+MATCHED_GRID = {
+    "rtol": [1e-8, 2e-8, 3e-8, 5e-8, 1e-7, 3e-7, 1e-6],
+    "atol": [1e-10, 3e-10, 1e-9, 3e-9, 1e-8],
+    "velocity_time_scale": [0.1, 0.3, 1.0],
+}
+"""Tolerances screened for the matched-accuracy row (rtol, position atol [m], velocity time scale [s])."""
+MATCHED_GRID_QUICK = {"rtol": [1e-8, 1e-7, 1e-6], "atol": [1e-10, 1e-9, 1e-8], "velocity_time_scale": [0.1, 1.0]}
 
 
 def machine() -> dict[str, Any]:
@@ -156,13 +165,18 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     def opts(**kw):
         return oc.SolverOptions(duration=duration, **kw)
 
-    def ours(params, options):
+    def ours(params, options, runs=None, keep=None):
         sim = oc.Simulator(params, wave, options)
-        walls, traj = [], None
-        for _ in range(repeats):
+        walls, split, traj = [], [], None
+        for _ in range(repeats if runs is None else runs):
             traj = sim.run()
             walls.append(traj.stats["wall_time"])
+            raw = sim.integrator.stats()  # CasADi times every residual and Jacobian call (CPU seconds)
+            split.append((raw.get("t_proc_daeF", 0.0), raw.get("t_proc_jacF", 0.0)))
+        if keep is not None:
+            keep.append(traj)
         s = traj.stats
+        k = walls.index(statistics.median(walls)) if len(walls) % 2 else 0
         return {
             "wall_time_s": statistics.median(walls),
             "wall_times_s": walls,
@@ -175,6 +189,8 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
             "error_over_L": error_over_length(traj.points, ref_for(params)),
             "max_area_drift": traj.area_drift(),
             "status": traj.status,
+            "residual_time_s": split[k][0],
+            "jacobian_time_s": split[k][1],
         }
 
     # 1. the standard reach: baseline and our paths, both muscle models
@@ -222,24 +238,58 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         for key, value in std.items():
             if key.startswith(model + "/") and key != f"{model}/baseline_rk23":
                 value["speedup_vs_baseline"] = base["wall_time_s"] / value["wall_time_s"]
+    # Matched accuracy: screen a grid of tolerances once each (steps, evaluations and error are
+    # deterministic), keep the settings at least as accurate as the baseline, take the cheapest
+    # (fewest right-hand-side evaluations: each is one residual and one linear solve, the bulk of
+    # a step's cost; then fewest steps), and time that one like every other case.
     default_backend = backends[-1]
+    grid = MATCHED_GRID_QUICK if quick else MATCHED_GRID
     for model in ("nonlinear", "linear"):
         base = std[f"{model}/baseline_rk23"]
         params = arm(model, n_std)
-        rtol = 1e-6
-        result = std[f"{model}/idas/{default_backend}"]
-        while result["error_over_L"] > base["error_over_L"] and rtol > 1e-10:
-            rtol /= 10
-            result = ours(params, opts(backend=default_backend, rtol=rtol, atol=rtol * 1e-2))
-        result = dict(result, rtol=rtol, speedup_vs_baseline=base["wall_time_s"] / result["wall_time_s"])
+        screened = []
+        for rtol, atol, vts in itertools.product(grid["rtol"], grid["atol"], grid["velocity_time_scale"]):
+            r = ours(params, opts(backend=default_backend, rtol=rtol, atol=atol, velocity_time_scale=vts), runs=1)
+            screened.append(
+                {
+                    "rtol": rtol,
+                    "atol": atol,
+                    "velocity_time_scale": vts,
+                    "steps": r["steps"],
+                    "rhs_evaluations": r["rhs_evaluations"],
+                    "jacobian_evaluations": r["jacobian_evaluations"],
+                    "error_over_L": r["error_over_L"],
+                    "status": r["status"],
+                }
+            )
+        ok = [c for c in screened if c["status"] == "success" and c["error_over_L"] <= base["error_over_L"]]
+        met = bool(ok)
+        best = (
+            min(ok, key=lambda c: (c["rhs_evaluations"], c["steps"]))
+            if ok
+            else min(screened, key=lambda c: c["error_over_L"])
+        )
+        setting = {k: best[k] for k in ("rtol", "atol", "velocity_time_scale")}
+        result = ours(params, opts(backend=default_backend, **setting))
+        result = dict(
+            result,
+            **setting,
+            accuracy_met=met,
+            settings_screened=len(screened),
+            settings_meeting_accuracy=len(ok),
+            speedup_vs_baseline=base["wall_time_s"] / result["wall_time_s"],
+        )
         rec.put("matched_accuracy", model, result)
+        rec.put("matched_accuracy_grid", model, screened)
         bar.update()
 
     # 2. cost against arm resolution (the default simulator), and nonlinear against linear
     for n in segments:
-        row = {}
+        row, kept = {}, []
         for model in ("nonlinear", "linear"):
-            row[model] = ours(arm(model, n), opts(backend=default_backend))
+            row[model] = ours(arm(model, n), opts(backend=default_backend), keep=kept)
+        # the least damped fast mode of the extended arm: what sets the step size once it is still
+        row["modes"] = lightly_damped_modes(arm("nonlinear", n), kept[0], wave.wave.ac_a, count=1)
         rec.put("segments", str(n), row)
         bar.update()
 
@@ -362,8 +412,9 @@ def targets(data: dict[str, Any]) -> list[str]:
     )
     row(
         ">= 500x faster than RK23 and < 0.25 s at equal or better accuracy",
-        f"{matched['speedup_vs_baseline']:.0f}x, {matched['wall_time_s']:.3f} s (rtol {matched['rtol']:.0e})",
-        matched["speedup_vs_baseline"] >= 500 and matched["wall_time_s"] < 0.25,
+        f"{matched['speedup_vs_baseline']:.0f}x, {matched['wall_time_s']:.3f} s (rtol {matched['rtol']:.0e}, "
+        f"atol {matched['atol']:.0e}, velocity time scale {matched['velocity_time_scale']:g} s)",
+        matched["speedup_vs_baseline"] >= 500 and matched["wall_time_s"] < 0.25 and matched["accuracy_met"],
     )
     if "20" in seg and "40" in seg:
         r = seg["40"]["nonlinear"]["wall_time_s"] / seg["20"]["nonlinear"]["wall_time_s"]
@@ -382,6 +433,7 @@ def markdown(data: dict[str, Any]) -> str:
     st = data["settings"]
     m = data["machine"]
     std = c["standard_reach"]
+    grid = MATCHED_GRID_QUICK if st["quick"] else MATCHED_GRID
     lines = [
         "# Performance",
         "",
@@ -420,36 +472,82 @@ def markdown(data: dict[str, Any]) -> str:
         "",
         "## At matched accuracy",
         "",
-        "The default simulator (IDAS) at the loosest rtol whose error is at most the baseline's:",
+        "The default simulator (IDAS) at the cheapest tolerances whose error is at most the baseline's. "
+        f"Screened once each: every combination of rtol {', '.join(f'{v:.0e}' for v in grid['rtol'])}; "
+        f"atol {', '.join(f'{v:.0e}' for v in grid['atol'])} m; velocity time scale "
+        f"{', '.join(f'{v:g}' for v in grid['velocity_time_scale'])} s. Of those at least as accurate as "
+        "the baseline, the one with the fewest right-hand-side evaluations (each a residual and a linear "
+        "solve) is timed like every other case:",
         "",
-        "| model | rtol | wall [s] | error / L | baseline error / L | speed-up |",
-        "| --- | ---: | ---: | ---: | ---: | ---: |",
+        "| model | rtol | atol [m] | velocity time scale [s] | wall [s] | steps | error / L | "
+        "baseline error / L | speed-up | settings accurate enough |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
     for model, r in c["matched_accuracy"].items():
         base = std[f"{model}/baseline_rk23"]
         lines.append(
-            f"| {model} | {r['rtol']:.0e} | {r['wall_time_s']:.3f} | {r['error_over_L']:.1e} | "
-            f"{base['error_over_L']:.1e} | {r['speedup_vs_baseline']:.0f}x |"
+            f"| {model} | {r['rtol']:.0e} | {r['atol']:.0e} | {r['velocity_time_scale']:g} | "
+            f"{r['wall_time_s']:.3f} | {r['steps']} | {r['error_over_L']:.1e} | {base['error_over_L']:.1e} | "
+            f"{r['speedup_vs_baseline']:.0f}x | {r['settings_meeting_accuracy']} of {r['settings_screened']} |"
+        )
+    front = sorted(
+        (g for g in c.get("matched_accuracy_grid", {}).get("nonlinear", []) if g["status"] == "success"),
+        key=lambda g: g["rhs_evaluations"],
+    )
+    base_err = std["nonlinear/baseline_rk23"]["error_over_L"]
+    pareto, best_err = [], float("inf")
+    for g in front:  # cheapest first: keep each setting more accurate than every cheaper one
+        if g["error_over_L"] < best_err:
+            pareto.append(g)
+            best_err = g["error_over_L"]
+    lines += [
+        "",
+        "Nonlinear model, the screened settings on the cost-accuracy front (each more accurate than every "
+        "cheaper one):",
+        "",
+        "| rtol | atol [m] | velocity time scale [s] | steps | rhs evals | error / L | <= baseline |",
+        "| ---: | ---: | ---: | ---: | ---: | ---: | --- |",
+    ]
+    for g in pareto:
+        lines.append(
+            f"| {g['rtol']:.0e} | {g['atol']:.0e} | {g['velocity_time_scale']:g} | {g['steps']} | "
+            f"{g['rhs_evaluations']} | {g['error_over_L']:.1e} | {'yes' if g['error_over_L'] <= base_err else 'no'} |"
         )
     lines += [
         "",
         "## Cost against arm resolution",
         "",
-        "The default simulator (IDAS, compiled C when a compiler is present):",
+        "The default simulator (IDAS, compiled C when a compiler is present). Mode: the least damped "
+        "lateral mode faster than 100 rad/s of the extended nonlinear arm at its final state (see 'Where the "
+        "steps go'); steps per period: the nonlinear run's steps over the number of its periods in the reach. "
+        "Per step: the nonlinear run's wall time over its steps; residual and Jacobian: the share of "
+        "that wall time CasADi spent in those calls (the rest is linear solves and the integrator itself):",
         "",
         "| segments | nonlinear [s] | steps | linear [s] | steps | nonlinear / linear | "
-        "cost / previous row | error / L |",
-        "| ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
+        "cost / previous row | error / L | mode [Hz] | damping ratio | steps per period | per step [us] | "
+        "residual | Jacobian |",
+        "| ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
     prev = None
     for n, row in c["segments"].items():
         nl_, li = row["nonlinear"], row["linear"]
         ratio = "" if prev is None else f"{nl_['wall_time_s'] / prev:.2f}"
+        mode = (row.get("modes") or [None])[0]
+        if mode:
+            mode_cells = (
+                f"{mode['frequency_Hz']:.0f} | {mode['damping_ratio']:.4f} | "
+                f"{nl_['steps'] / (mode['frequency_Hz'] * st['duration_s']):.0f}"
+            )
+        else:
+            mode_cells = "- | - | -"
+        wall = nl_["wall_time_s"]
         lines.append(
-            f"| {n} | {nl_['wall_time_s']:.3f} | {nl_['steps']} | {li['wall_time_s']:.3f} | {li['steps']} | "
-            f"{nl_['wall_time_s'] / li['wall_time_s']:.2f} | {ratio} | {nl_['error_over_L']:.1e} |"
+            f"| {n} | {wall:.3f} | {nl_['steps']} | {li['wall_time_s']:.3f} | {li['steps']} | "
+            f"{wall / li['wall_time_s']:.2f} | {ratio} | {nl_['error_over_L']:.1e} | {mode_cells} | "
+            f"{1e6 * wall / nl_['steps']:.1f} | {nl_.get('residual_time_s', 0.0) / wall:.0%} | "
+            f"{nl_.get('jacobian_time_s', 0.0) / wall:.0%} |"
         )
-        prev = nl_["wall_time_s"]
+        prev = wall
     lines += [
         "",
         "## What each choice buys",
@@ -481,7 +579,11 @@ def markdown(data: dict[str, Any]) -> str:
         "against the tension of the activated muscles, is almost undamped (no muscle changes length to "
         "first order, so neither the force-velocity term nor the viscosity acts, and quadratic drag "
         "vanishes at small amplitude). The integrator has to follow them wherever they ring above its "
-        "tolerance. Least damped modes faster than 100 rad/s:",
+        "tolerance. The table 'Cost against arm resolution' shows the same mode at every resolution: its "
+        "frequency grows in proportion to the number of segments (shorter, lighter segments under the same "
+        "tension), its damping ratio falls, and the steps per period stay about the same, so the step count "
+        "doubling with the number of segments is the physics of the discretised arm rather than a solver "
+        "setting. Least damped modes faster than 100 rad/s:",
         "",
         "| frequency [Hz] | damping ratio | largest coordinates |",
         "| ---: | ---: | --- |",
