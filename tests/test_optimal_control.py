@@ -307,7 +307,11 @@ def test_free_form_lowers_the_effort_of_the_wave_and_reports_honestly():
     assert np.all((result.activation >= 0) & (result.activation <= 1))
     assert result.effort == pytest.approx(effort(result.activation, 0.5 / 3))
     assert result.effort < 0.9 * result.wave_effort
-    if result.status == "optimal":
-        assert result.straightness_at_target >= 0.95
-    else:
-        assert "Not an optimum" in result.message or result.status == "not_verified"
+    assert result.status in ("optimal", "feasible"), result.message
+    # what is returned is extended, checked on an independent plain simulation of the field
+    check = oc.simulate(
+        small_params(N), oc.PiecewiseConstantActivation(result.times, result.activation), OPTIONS.replace(duration=0.5)
+    )
+    assert oc.straightness(check)[-1] >= 0.95
+    if result.status == "feasible":
+        assert "Not certified optimal" in result.message

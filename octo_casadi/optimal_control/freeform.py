@@ -45,6 +45,9 @@ class FreeFormResult:
     """The least-effort activation field and how it compares with the sigmoid wave."""
 
     status: str
+    """'optimal' (IPOPT converged, plain simulation extended), 'feasible' (IPOPT did not certify
+    optimality, but the returned field is extended: an upper bound on the least effort), or
+    'solver_failed' (no extended field found)."""
     target_time: float
     times: np.ndarray
     """Interval start times (K,) [s]."""
@@ -63,6 +66,8 @@ class FreeFormResult:
     """Slope of a line fitted to (front_time, segment) [segments/s] (positive: proximal to distal)."""
     front_correlation: float | None = None
     """Correlation of segment index with front time (1: a clean proximal-to-distal order)."""
+    scale: float = 1.0
+    """Factor applied to IPOPT's last point to make it reach the threshold (1: not needed)."""
     message: str = ""
     wall_time: float = 0.0
     trajectory: Trajectory | None = field(default=None, repr=False)
@@ -78,6 +83,7 @@ class FreeFormResult:
             "wave_effort",
             "front_speed",
             "front_correlation",
+            "scale",
             "message",
             "wall_time",
         )
@@ -121,6 +127,7 @@ def solve_free_form(
     solver_options: SolverOptions | None = None,
     options: AmplitudeOptions | None = None,
     model: ArmModel | None = None,
+    ipopt_options: dict[str, Any] | None = None,
 ) -> FreeFormResult:
     """Least-effort piecewise-constant activation field that extends the arm by ``target_time``.
 
@@ -132,6 +139,7 @@ def solve_free_form(
         this T*, e.g. from :func:`~octo_casadi.optimal_control.minimal_amplitude`);
         default: ac_a 0.5, ac_t = T*.
     options : threshold, constraint margin, IPOPT tolerance and iteration limit.
+    ipopt_options : further IPOPT options (without the 'ipopt.' prefix), e.g. {'print_level': 5}.
     """
     start = time.perf_counter()
     if isinstance(intervals, bool) or not isinstance(intervals, int) or intervals < 1:
@@ -167,12 +175,13 @@ def solve_free_form(
             # the effort is ~1e-3 s; scaled to ~1 so that tol means the same as for the amplitude problem
             "ipopt.obj_scaling_factor": 1.0 / max(effort(guess, dt), 1e-9),
             # the gradient comes from an integrator at finite tolerance: accept a point that stalls at that noise
-            "ipopt.acceptable_tol": 1e-4,
-            "ipopt.acceptable_iter": 5,
+            "ipopt.acceptable_tol": 1e-2,
+            "ipopt.acceptable_iter": 10,
             "ipopt.max_iter": options.max_iter,
             "ipopt.print_level": 0,
             "ipopt.sb": "yes",
             "print_time": False,
+            **{f"ipopt.{k}": v for k, v in (ipopt_options or {}).items()},
         },
     )
     sol = solver(
@@ -187,10 +196,28 @@ def solve_free_form(
     sim = Simulator(
         model.params, PiecewiseConstantActivation(times, field_), solver_options.replace(backend="vm"), model=model
     )
-    traj = sim.run()
-    s_final = float(straightness(traj)[-1]) if traj.status == "success" else float("nan")
-    ok = bool(stats.get("success", False)) and s_final >= options.threshold
-    status = "optimal" if ok else ("not_verified" if stats.get("success", False) else "solver_failed")
+
+    def final_straightness(values: np.ndarray) -> tuple[float, Trajectory]:
+        run = sim.run(PiecewiseConstantActivation(times, values))
+        return (float(straightness(run)[-1]) if run.status == "success" else float("nan")), run
+
+    s_final, traj = final_straightness(field_)
+    converged = bool(stats.get("success", False))
+    scale = 1.0
+    if not s_final >= options.threshold and field_.max() > 0:
+        # IPOPT's last point misses the reach: scale the whole field up until a plain simulation is
+        # extended (bisection on the factor), so that what is returned is always a verified
+        # feasible command, with an effort that bounds the optimum from above.
+        lo, hi = 1.0, 1.0 / field_.max()
+        if final_straightness(field_ * hi)[0] >= options.threshold:
+            while hi / lo > 1.0 + 1e-3:
+                mid = np.sqrt(lo * hi)
+                lo, hi = (lo, mid) if final_straightness(field_ * mid)[0] >= options.threshold else (mid, hi)
+            scale = hi
+            field_ = field_ * scale
+            s_final, traj = final_straightness(field_)
+    feasible = s_final >= options.threshold
+    status = "optimal" if (converged and feasible) else ("feasible" if feasible else "solver_failed")
     ft = front_times(field_, times, dt)
     good = np.isfinite(ft)
     speed = corr = None
@@ -199,12 +226,16 @@ def solve_free_form(
         speed = float(np.polyfit(ft[good], seg, 1)[0])
         corr = float(np.corrcoef(ft[good], seg)[0, 1])
     message = (
-        f"IPOPT {stats.get('return_status')}: effort {effort(field_, dt):.4g} s against {effort(guess, dt):.4g} s of "
-        f"the start wave; plain simulation straightness at T* {s_final:.4f}"
-        f" (extended at {extension_time(traj, options.threshold)})"
+        f"IPOPT {stats.get('return_status')} after {stats.get('iter_count')} iterations: effort "
+        f"{effort(field_, dt):.4g} s against {effort(guess, dt):.4g} s of the start wave; plain simulation "
+        f"straightness at T* {s_final:.4f} (extended at {extension_time(traj, options.threshold)})"
     )
-    if status == "solver_failed":
-        message += ". Not an optimum: the best point found is returned"
+    if scale != 1.0:
+        message += f"; IPOPT's last point scaled by {scale:.4f} to reach the threshold"
+    if status == "feasible":
+        message += ". Not certified optimal: a verified feasible command whose effort bounds the optimum from above"
+    elif status == "solver_failed":
+        message += ". Not an optimum and not extended: the best point found is returned"
     return FreeFormResult(
         status=status,
         target_time=float(target_time),
@@ -218,6 +249,7 @@ def solve_free_form(
         front_time=ft,
         front_speed=speed,
         front_correlation=corr,
+        scale=scale,
         message=message,
         wall_time=time.perf_counter() - start,
         trajectory=traj,
