@@ -63,6 +63,7 @@ def _build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--ac-t", type=float, metavar="S", help="activation travelling time [s], > 0 (default 1.0)")
     sim.add_argument("--profile", choices=("constant", "bell"), help="front velocity profile (default constant)")
     sim.add_argument("--duration", type=float, metavar="S", help="simulated time [s] (default 1.5)")
+    sim.add_argument("--output-step", type=float, metavar="S", help="time between saved frames [s] (default 0.01)")
     sim.add_argument("--solver", choices=("idas", "cvodes"), help="integrator (default idas)")
     sim.add_argument(
         "--backend",
@@ -192,7 +193,7 @@ def _run_config(args: argparse.Namespace) -> RunConfig:
     }
     solver_changes = {
         k: getattr(args, k)
-        for k in ("duration", "solver", "rtol", "atol", "backend")
+        for k in ("duration", "output_step", "solver", "rtol", "atol", "backend")
         if getattr(args, k, None) is not None
     }
     if (
@@ -403,10 +404,16 @@ def _bend_options(args: argparse.Namespace) -> dict:
     return opts
 
 
-def _load_run(path: str):
+def _load_run(path: str, *, need_params: bool = False):
     from .trajectory import Trajectory
 
-    return Trajectory.load(path)
+    traj = Trajectory.load(path)
+    if need_params and not isinstance(traj.metadata.get("params"), dict):
+        raise AnalysisError(
+            f"{path!r} has no 'params' in its metadata: the measures need the arm it was simulated with; "
+            "rerun the simulation with octo-arm simulate --out to get a complete file"
+        )
+    return traj
 
 
 def _fmt(value, spec: str, unit: str = "", none: str = "never") -> str:
@@ -420,7 +427,7 @@ def _analyze(args: argparse.Namespace) -> int:
     from .trajectory import atomic_write
 
     opts = _bend_options(args)
-    traj = _load_run(args.run)
+    traj = _load_run(args.run, need_params=True)
     m = reach_metrics(traj, **opts)
     print(f"octo-arm analyze: {args.run} ({m['status']}, {m['n_segments']} segments, {m['duration']:.3f} s)")
     print(f"  extension time      {_fmt(m['extension_time'], '.3f', ' s')} (straightness >= 0.95)")

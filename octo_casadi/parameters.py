@@ -597,8 +597,8 @@ class SolverOptions(_Validated):
     def _check_relations(self) -> None:
         if self.output_step > self.duration:
             raise ParameterError(
-                f"SolverOptions.output_step = {self.output_step:g} s is out of range: use a "
-                f"value <= duration = {self.duration:g} s"
+                f"SolverOptions.duration = {self.duration:g} s is out of range for output_step = "
+                f"{self.output_step:g} s: use a duration >= output_step, or a smaller output_step"
             )
 
 

@@ -205,7 +205,12 @@ class Trajectory:
         if meta.get("format") != "octo_casadi.trajectory":
             raise TrajectoryFileError(f"{str(path)!r} is not an octo_casadi trajectory (format {meta.get('format')!r})")
         version = meta.get("format_version")
-        if not isinstance(version, int) or version > FORMAT_VERSION:
+        if isinstance(version, bool) or not isinstance(version, int) or version < 1:
+            raise TrajectoryFileError(
+                f"{str(path)!r} has format_version {version!r}, which is not a version number (an integer >= 1): "
+                "the file is corrupt or was not written by octo_casadi"
+            )
+        if version > FORMAT_VERSION:
             raise TrajectoryFileError(
                 f"{str(path)!r} has format_version {version!r}; this octo_casadi reads versions up to "
                 f"{FORMAT_VERSION}: upgrade octo_casadi"

@@ -254,6 +254,18 @@ API_CASES = [
         id="pw-rows",
     ),
     pytest.param(
+        lambda: PiecewiseConstantActivation(["a"], [[0.5] * 4]),
+        ParameterError,
+        ["PiecewiseConstantActivation.times", "'a'"],
+        id="pw-times-not-numbers",
+    ),
+    pytest.param(
+        lambda: PiecewiseConstantActivation([0.0], [["x"] * 4]),
+        ParameterError,
+        ["PiecewiseConstantActivation.values", "'x'"],
+        id="pw-values-not-numbers",
+    ),
+    pytest.param(
         lambda: PiecewiseConstantActivation([1.0, 0.0], [[0.5] * 4] * 2),
         ParameterError,
         ["times", "increasing"],
@@ -514,6 +526,16 @@ NPZ_CASES = [
         id="newer-version",
     ),
     pytest.param(
+        lambda p: savez(p, {**OURS, "format_version": "1"}, **good_arrays()),
+        ["format_version '1'", "not a version number"],
+        id="version-string",
+    ),
+    pytest.param(
+        lambda p: savez(p, {**OURS, "format_version": True}, **good_arrays()),
+        ["format_version True", "not a version number"],
+        id="version-bool",
+    ),
+    pytest.param(
         lambda p: savez(p, OURS, t=np.zeros(2)), ["lacks the arrays", "ventral", "activation"], id="lacking-arrays"
     ),
     pytest.param(
@@ -723,3 +745,12 @@ def test_bad_export(
         load_exported(directory)
     for text in fragments:
         assert text in str(info.value), f"{text!r} not in {str(info.value)!r}"
+
+
+def test_analyze_a_run_without_parameters_names_the_file(tmp_path, capsys):
+    """A sound trajectory file whose metadata lacks the arm: analyze says which file and what to do."""
+    path = tmp_path / "bare.npz"
+    savez(path, OURS, **good_arrays())
+    assert cli.main(["analyze", str(path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "bare.npz" in err and "params" in err and len(err.splitlines()) == 1 and "Traceback" not in err

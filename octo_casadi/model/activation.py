@@ -147,8 +147,18 @@ class PiecewiseConstantActivation(Activation):
     """
 
     def __init__(self, times, values) -> None:
-        self.times = np.asarray(times, dtype=float).ravel()
-        self.values = np.atleast_2d(np.asarray(values, dtype=float))
+        try:
+            self.times = np.asarray(times, dtype=float).ravel()
+        except (TypeError, ValueError):
+            raise ParameterError(
+                f"PiecewiseConstantActivation.times = {times!r} is not a sequence of numbers [s]"
+            ) from None
+        try:
+            self.values = np.atleast_2d(np.asarray(values, dtype=float))
+        except (TypeError, ValueError):
+            raise ParameterError(
+                f"PiecewiseConstantActivation.values = {values!r} is not an array of numbers in [0, 1]"
+            ) from None
         if self.values.shape[0] != self.times.size:
             raise ParameterError(
                 f"PiecewiseConstantActivation.values has {self.values.shape[0]} rows: use one per "
