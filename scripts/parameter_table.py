@@ -7,13 +7,14 @@ The README's parameter table is this script's output (a test checks it is curren
 
 from __future__ import annotations
 
+from octo_casadi.optimal_control import AmplitudeOptions
 from octo_casadi.parameters import ArmParameters, SolverOptions, WaveParameters, describe_parameters
 
 
 def markdown_table() -> str:
-    """All parameters of the arm, the command and the solver as one Markdown table."""
+    """All parameters of the arm, the command, the solver and the optimal-control problem as one Markdown table."""
     rows = ["| parameter | default | unit | source |", "| --- | --- | --- | --- |"]
-    groups = [("", ArmParameters()), ("activation.", WaveParameters()), ("solver.", SolverOptions())]
+    groups = [("", ArmParameters()), ("activation.", WaveParameters()), ("solver.", SolverOptions()), ("optimize.", AmplitudeOptions())]
     for prefix, obj in groups:
         for row in describe_parameters(obj, prefix):
             value = row["value"]
