@@ -125,6 +125,9 @@ def _build_parser() -> argparse.ArgumentParser:
     crv.add_argument("--points", type=int, default=12, metavar="K", help="number of target times, >= 1 (default 12)")
     crv.add_argument("--out", required=True, metavar="CURVE.csv", help="table to write (and CURVE.csv.json)")
     crv.add_argument("--plot", metavar="FILE.png", help="write a figure of the curve here")
+    crv.add_argument(
+        "--compare", metavar="OTHER.csv", help="draw another curve file (e.g. one with --free-ac-t) in the figure too"
+    )
     crv.add_argument("--no-progress", action="store_true", help="no progress bar")
 
     ani = sub.add_parser("animate", help="write a saved run as an animation (.gif; .mp4 with ffmpeg)")
@@ -341,6 +344,8 @@ def _amplitude_curve(args: argparse.Namespace) -> int:
         from .plotting import figure_format
 
         figure_format(args.plot)
+    if args.compare and not args.plot:
+        raise ParameterError("--compare needs --plot FILE.png (it adds a curve to the figure)")
     cfg, options = _amplitude_setup(args)
     times = np.linspace(args.t_from, args.t_to, args.points)
     results = amplitude_curve(
@@ -362,7 +367,17 @@ def _amplitude_curve(args: argparse.Namespace) -> int:
     if args.plot:
         from .plotting import plot_amplitude_curve, save_figure
 
-        save_figure(plot_amplitude_curve(rows), args.plot)
+        other = None
+        if args.compare:
+            from pathlib import Path
+
+            from .optimal_control import load_curve
+
+            stored = load_curve(Path(args.compare).with_name(Path(args.compare).name + ".json"))
+            other = stored["points"]
+            if not stored["settings"].get("free_ac_t") and args.free_ac_t:
+                rows, other = other, rows
+        save_figure(plot_amplitude_curve(rows, other), args.plot)
         print(f"  figure {args.plot}")
     return 0 if all(r["status"] in ("optimal", "passive", "infeasible") for r in rows) else EXIT_SOLVER_FAILURE
 

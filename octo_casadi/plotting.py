@@ -322,7 +322,7 @@ def plot_amplitude_curve(rows: list[dict], free_rows: list[dict] | None = None) 
     points' result dicts; infeasible targets are drawn as crosses at the top axis.
     """
     fig, ax = plt.subplots(figsize=(5.0, 3.6), constrained_layout=True)
-    for data, label, style in ((rows, "ac_t = T*" if free_rows else "a*", "o-"), (free_rows, "ac_t optimised", "s--")):
+    for data, label, style in ((rows, "ac_t fixed" if free_rows else "a*", "o-"), (free_rows, "ac_t optimised", "s--")):
         if not data:
             continue
         ok = [r for r in data if r.get("status") in ("optimal", "passive") and r.get("ac_a") is not None]

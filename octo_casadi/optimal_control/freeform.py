@@ -94,6 +94,41 @@ class FreeFormResult:
         return data
 
 
+class _IterateRecorder(ca.Callback):
+    """IPOPT iteration callback keeping (f, x, g) of every iterate."""
+
+    def __init__(self, n_x: int, n_g: int) -> None:
+        ca.Callback.__init__(self)
+        self.n_x, self.n_g = n_x, n_g
+        self.iterates: list[tuple[float, np.ndarray, np.ndarray]] = []
+        self.construct("iterate_recorder", {})
+
+    def get_n_in(self) -> int:
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def get_name_in(self, i: int) -> str:
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i: int) -> str:
+        return "ret"
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        name = ca.nlpsol_out(i)
+        size = {"f": 1, "x": self.n_x, "lam_x": self.n_x, "g": self.n_g, "lam_g": self.n_g}.get(name, 0)
+        return ca.Sparsity.dense(size, 1) if size else ca.Sparsity(0, 0)
+
+    def eval(self, arg):
+        names = [ca.nlpsol_out(i) for i in range(ca.nlpsol_n_out())]
+        value = dict(zip(names, arg, strict=True))
+        self.iterates.append(
+            (float(value["f"]), np.asarray(value["x"]).ravel().copy(), np.asarray(value["g"]).ravel().copy())
+        )
+        return [0]
+
+
 def effort(activation: np.ndarray, dt: float) -> float:
     """sum_k dt sum_i a_ik^2 [s] of a piecewise-constant field (K, n)."""
     return float(dt * np.sum(np.asarray(activation) ** 2))
@@ -165,6 +200,7 @@ def solve_free_form(
     U = ca.MX.sym("U", n, K)
     S = reach(ca.DM(0, 1), U)[0]
     nlp = {"x": ca.vec(U), "f": dt * ca.sumsqr(U), "g": _log_gap(S)}
+    recorder = _IterateRecorder(n * K, 1)
     solver = ca.nlpsol(
         "free_form",
         "ipopt",
@@ -181,18 +217,30 @@ def solve_free_form(
             "ipopt.print_level": 0,
             "ipopt.sb": "yes",
             "print_time": False,
+            "iteration_callback": recorder,
             **{f"ipopt.{k}": v for k, v in (ipopt_options or {}).items()},
         },
     )
+    lbg = _log_gap(options.threshold + options.constraint_margin)
     sol = solver(
         x0=np.clip(guess, 0.0, 1.0).ravel(),  # vec(U) stacks U's columns, i.e. the rows of the (K, n) field
         lbx=0.0,
         ubx=1.0,
-        lbg=_log_gap(options.threshold + options.constraint_margin),
+        lbg=lbg,
         ubg=ca.inf,
     )
     stats = solver.stats()
+    converged = bool(stats.get("success", False))
     field_ = np.clip(np.asarray(sol["x"]).reshape(K, n), 0.0, 1.0)
+    picked = ""
+    if not converged:
+        # IPOPT's iterates wander on this problem (one very nonlinear constraint, L-BFGS): when it
+        # does not converge, its best feasible iterate beats its last one
+        feasible = [(f, x) for f, x, g in recorder.iterates if g[0] >= lbg]
+        if feasible:
+            best = min(range(len(feasible)), key=lambda k: feasible[k][0])
+            field_ = np.clip(feasible[best][1].reshape(K, n), 0.0, 1.0)
+            picked = f"; IPOPT's best feasible iterate ({len(feasible)} of {len(recorder.iterates)} were feasible)"
     sim = Simulator(
         model.params, PiecewiseConstantActivation(times, field_), solver_options.replace(backend="vm"), model=model
     )
@@ -202,7 +250,6 @@ def solve_free_form(
         return (float(straightness(run)[-1]) if run.status == "success" else float("nan")), run
 
     s_final, traj = final_straightness(field_)
-    converged = bool(stats.get("success", False))
     scale = 1.0
     if not s_final >= options.threshold and field_.max() > 0:
         # IPOPT's last point misses the reach: scale the whole field up until a plain simulation is
@@ -230,6 +277,7 @@ def solve_free_form(
         f"{effort(field_, dt):.4g} s against {effort(guess, dt):.4g} s of the start wave; plain simulation "
         f"straightness at T* {s_final:.4f} (extended at {extension_time(traj, options.threshold)})"
     )
+    message += picked
     if scale != 1.0:
         message += f"; IPOPT's last point scaled by {scale:.4f} to reach the threshold"
     if status == "feasible":
