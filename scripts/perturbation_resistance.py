@@ -50,6 +50,8 @@ def main() -> None:
     p.add_argument("--segments", type=int, help="override the number of segments")
     p.add_argument("--target-time", type=float, default=0.8, help="T* = ac_t of the kinematic plan [s]")
     p.add_argument("--force", type=float, default=0.01, help="lateral pulse force [N] (distal half)")
+    p.add_argument("--pulse-start", type=float, default=0.4, help="pulse start as a fraction of T* (default 0.4)")
+    p.add_argument("--name", help="output file stem (default perturbation[_quick])")
     p.add_argument("--out", type=Path, default=OUT, help=f"output directory (default {OUT})")
     args = p.parse_args()
     n = args.segments or (4 if args.quick else 10)
@@ -61,7 +63,9 @@ def main() -> None:
     best = oc.minimal_amplitude(T, base, solver_options=solver)
     if not best.ok:
         raise SystemExit(f"perturbation_resistance: no minimal amplitude for T* = {T} s: {best.message}")
-    pulse = PerturbationParameters(kind="pulse", force_y=args.force, start=0.4 * T, duration=0.05, ramp=0.005)
+    pulse = PerturbationParameters(
+        kind="pulse", force_y=args.force, start=args.pulse_start * T, duration=0.05, ramp=0.005
+    )
     perturbed = base.replace(perturbation=pulse)
     run_opts = solver.replace(duration=T + 0.5, backend="compiled" if oc.codegen.find_compiler() else "vm")
     rows, reference = [], None
@@ -97,9 +101,11 @@ def main() -> None:
         "rows": rows,
         "wall_time": time.perf_counter() - start,
         "versions": software_versions(),
-        "command": "python scripts/perturbation_resistance.py" + (" --quick" if args.quick else ""),
+        "command": "python scripts/perturbation_resistance.py"
+        + (" --quick" if args.quick else "")
+        + (f" --pulse-start {args.pulse_start:g}" if args.pulse_start != 0.4 else ""),
     }
-    name = "perturbation_quick" if args.quick else "perturbation"
+    name = args.name or ("perturbation_quick" if args.quick else "perturbation")
     body = json.dumps(data, indent=1)
     atomic_write(args.out / f"{name}.json", lambda tmp: Path(tmp).write_text(body))
     fig, ax = plt.subplots(figsize=(5, 3.5), constrained_layout=True)
