@@ -348,17 +348,25 @@ def _amplitude_curve(args: argparse.Namespace) -> int:
         raise ParameterError("--compare needs --plot FILE.png (it adds a curve to the figure)")
     cfg, options = _amplitude_setup(args)
     times = np.linspace(args.t_from, args.t_to, args.points)
-    results = amplitude_curve(
-        times,
-        cfg.arm,
-        cfg.wave,
-        ac_t=args.ac_t,
-        free_ac_t=args.free_ac_t,
-        solver_options=cfg.solver,
-        options=options,
-        out=args.out,
-        progress=not args.no_progress,
-    )
+    try:
+        results = amplitude_curve(
+            times,
+            cfg.arm,
+            cfg.wave,
+            ac_t=args.ac_t,
+            free_ac_t=args.free_ac_t,
+            solver_options=cfg.solver,
+            options=options,
+            out=args.out,
+            progress=not args.no_progress,
+        )
+    except KeyboardInterrupt:
+        print(
+            f"octo-arm: interrupted; every finished point is kept in {args.out} (and {args.out}.json); run the "
+            "same command again to resume",
+            file=sys.stderr,
+        )
+        return 130
     rows = [r if isinstance(r, dict) else r.to_dict() for r in results]
     print(f"octo-arm amplitude-curve: {len(rows)} points, table {args.out} (and {args.out}.json)")
     for r in rows:

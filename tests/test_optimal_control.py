@@ -315,3 +315,35 @@ def test_free_form_lowers_the_effort_of_the_wave_and_reports_honestly():
     assert oc.straightness(check)[-1] >= 0.95
     if result.status == "feasible":
         assert "Not certified optimal" in result.message
+
+
+@pytest.mark.slow
+def test_interrupted_amplitude_curve_process_resumes(tmp_path):
+    """Ctrl-C (SIGINT) to a real `octo-arm amplitude-curve` keeps the finished points; the rerun completes them."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "c.csv"
+    argv = [sys.executable, "-m", "octo_casadi.cli", "amplitude-curve", "--from", "0.4", "--to", "0.6"]
+    argv += ["--points", "3", "--segments", str(N), "--rtol", "1e-5", "--atol", "1e-7", "--out", str(out)]
+    argv += ["--no-progress"]
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    json_path = out.with_name("c.csv.json")
+    deadline = time.time() + 300
+    while time.time() < deadline and proc.poll() is None:
+        if json_path.exists() and len(load_curve(json_path)["points"]) >= 1:
+            break
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    kept = load_curve(json_path)["points"]
+    if proc.returncode == 130:
+        assert "run the same command again to resume" in err and "Traceback" not in err
+    assert 1 <= len(kept) <= 3
+    done = subprocess.run(argv, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    final = load_curve(json_path)["points"]
+    assert [p["target_time"] for p in final] == [0.4, 0.5, 0.6]
+    assert final[0] == kept[0]  # not recomputed
