@@ -85,8 +85,12 @@ def compile_function(
     with_jacobian: bool = True,
     flags: tuple[str, ...] = DEFAULT_FLAGS,
     directory: Path | None = None,
+    jacobian: ca.Function | None = None,
 ) -> CompiledFunction:
     """Compile ``fn`` (and its Jacobian, which CasADi then finds as ``jac_<name>``), cached.
+
+    ``jacobian`` replaces CasADi's exact Jacobian by another function of the same signature
+    (e.g. an approximation that an integrator's Newton iteration may use).
 
     Raises :class:`CompilerError` if there is no C compiler or compilation fails.
     """
@@ -96,14 +100,18 @@ def compile_function(
             "no C compiler found (looked for $CC, cc, gcc, clang): install one, or use SolverOptions(backend='vm')"
         )
     start = time.perf_counter()
+    if jacobian is not None and jacobian.name() != f"jac_{fn.name()}":
+        raise ValueError(f"jacobian is named {jacobian.name()!r}: CasADi finds it only as 'jac_{fn.name()}'")
     key = [fn.serialize(), str(with_jacobian), compiler, *flags, ca.__version__]
+    if jacobian is not None:
+        key.append(jacobian.serialize())
     digest = hashlib.sha256("\n".join(key).encode()).hexdigest()[:20]
     directory = directory or cache_dir()
     directory.mkdir(parents=True, exist_ok=True)
     library = directory / f"{fn.name()}_{digest}.so"
     cached = library.is_file()
     if not cached:
-        functions = [fn, fn.jacobian()] if with_jacobian else [fn]
+        functions = [fn, jacobian or fn.jacobian()] if with_jacobian else [fn]
         source = generate_source(functions, fn.name())
         with tempfile.TemporaryDirectory(dir=directory) as tmp:
             src = Path(tmp) / f"{fn.name()}.c"

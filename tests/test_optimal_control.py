@@ -30,6 +30,7 @@ from octo_casadi.optimal_control import (
     AmplitudeProblem,
     AmplitudeResult,
     CurveFileError,
+    ForwardReach,
     amplitude_curve,
     effort,
     load_curve,
@@ -69,18 +70,36 @@ def test_reach_gradient_matches_central_differences():
     p = problem(0.5)
     theta0 = np.array([0.04, 0.5])
     value, grad = p.gradient(*theta0)
-    reach = p._reach
-    h = np.array([2e-4, 2e-4])
+    h = 2e-4
     fd = []
     for i in range(2):
         e = np.zeros(2)
-        e[i] = h[i]
-        plus = float(reach(theta0 + e, ca.DM(0, 1))[0])
-        minus = float(reach(theta0 - e, ca.DM(0, 1))[0])
-        fd.append((plus - minus) / (2 * h[i]))
+        e[i] = h
+        fd.append((p.gradient(*(theta0 + e))[0] - p.gradient(*(theta0 - e))[0]) / (2 * h))
     assert abs(grad[0]) > 1e-3  # a sensitive point, not the saturated plateau
     np.testing.assert_allclose(grad, fd, rtol=2e-2, atol=1e-5)
     assert value == pytest.approx(p.straightness(*theta0), abs=1e-4)
+
+
+@pytest.mark.parametrize("solver", ["idas", "cvodes"])
+def test_compiled_variational_equations_match_casadi_sensitivities(solver):
+    """The compiled augmented system (simplified Newton Jacobian) gives CasADi's own forward sensitivities."""
+    if oc.codegen.find_compiler() is None:
+        pytest.skip("no C compiler")
+    p = problem(0.5)
+    options = OPTIONS.replace(solver=solver)
+    formulation = oc.build_formulation(p.model, oc.TravellingWave(ac_t=0.5), solver)
+    theta = np.array([0.04, 0.5])
+    compiled = ForwardReach(formulation, p.x0, 0.5, options, [0, 1], "compiled")(theta)
+    vm = ForwardReach(formulation, p.x0, 0.5, options, [0, 1], "vm")(theta)
+    reach = reach_function(formulation, p.x0, np.array([0.0, 0.5]), options, "forward")
+    th = ca.MX.sym("th", 2)
+    S = reach(th, ca.DM(0, 1))[0]
+    ref = ca.Function("ref", [th], [S, ca.jacobian(S, th)])(theta)
+    ref_grad = np.asarray(ref[1]).ravel()
+    for value, grad in (compiled, vm):
+        assert value == pytest.approx(float(ref[0]), abs=1e-6)
+        np.testing.assert_allclose(grad, ref_grad, rtol=1e-4)
 
 
 def test_minimal_amplitude_is_feasible_minimal_and_agrees_with_bisection():

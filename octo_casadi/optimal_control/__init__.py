@@ -6,13 +6,14 @@ from .amplitude import AmplitudeOptions, AmplitudeProblem, AmplitudeResult, mini
 from .curve import CurveFileError, amplitude_curve, load_curve
 from .freeform import FreeFormResult, effort, front_times, solve_free_form, wave_field
 from .measure import straightness_function
-from .sensitivity import reach_function, sensitivity_options
+from .sensitivity import ForwardReach, reach_function, sensitivity_options
 
 __all__ = [
     "AmplitudeOptions",
     "AmplitudeProblem",
     "AmplitudeResult",
     "CurveFileError",
+    "ForwardReach",
     "FreeFormResult",
     "amplitude_curve",
     "effort",

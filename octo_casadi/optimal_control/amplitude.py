@@ -7,7 +7,9 @@ beta, i0), find the smallest amplitude ac_a such that the arm is extended by T*:
 
 where S is the straightness of the centre line (the reach measure of
 :mod:`octo_casadi.analysis`, smooth in the state) and x(T*) comes from the integrator, whose
-forward sensitivities give the constraint's exact gradient. IPOPT solves it
+forward variational equations, integrated with the state (compiled to C when a compiler
+exists, :class:`~octo_casadi.optimal_control.sensitivity.ForwardReach`), give the
+constraint's exact gradient. IPOPT solves it
 (:func:`minimal_amplitude`); with ``free_ac_t=True`` the travelling time is a second decision
 variable (minimal ac_a over (ac_a, ac_t)).
 
@@ -35,7 +37,7 @@ from ..model.arm import ArmModel
 from ..parameters import ArmParameters, ParameterError, SolverOptions, WaveParameters, _Validated, param
 from ..simulate import Simulator
 from ..trajectory import Trajectory
-from .sensitivity import reach_function
+from .sensitivity import ForwardReach
 
 __all__ = ["AmplitudeOptions", "AmplitudeProblem", "AmplitudeResult", "minimal_amplitude"]
 
@@ -175,6 +177,76 @@ def _log_gap(S):
     return -ca.log(1.0 + _GAP_EPS - S) if isinstance(S, (ca.MX, ca.SX)) else -math.log(1.0 + _GAP_EPS - S)
 
 
+class _ReachConstraint(ca.Callback):
+    """w -> log gap of S(T*; theta(w)), with the exact gradient from a :class:`ForwardReach`, for IPOPT.
+
+    One augmented integration gives the value and the gradient; it is cached per w, since
+    IPOPT asks for the Jacobian at points whose value it has just evaluated.
+    """
+
+    def __init__(self, reach: ForwardReach, theta_of, n_w: int) -> None:
+        ca.Callback.__init__(self)
+        self.reach, self.theta_of, self.n_w = reach, theta_of, n_w
+        self._last: tuple[tuple[float, ...], float, np.ndarray] | None = None
+        self._jacobian = None
+        self.construct("reach_constraint", {"enable_fd": False})
+
+    def get_n_in(self) -> int:
+        return 1
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        return ca.Sparsity.dense(self.n_w, 1)
+
+    def get_sparsity_out(self, i: int) -> ca.Sparsity:
+        return ca.Sparsity.dense(1, 1)
+
+    def value(self, w: np.ndarray) -> tuple[float, np.ndarray]:
+        """(log gap, its gradient with respect to w)."""
+        key = tuple(float(v) for v in w)
+        if self._last is None or self._last[0] != key:
+            S, dS = self.reach(self.theta_of(np.asarray(key)))
+            self._last = (key, S, dS)
+        _, S, dS = self._last
+        return _log_gap(S), dS / (1.0 + _GAP_EPS - S)
+
+    def eval(self, arg):
+        return [self.value(np.asarray(arg[0]).ravel())[0]]
+
+    def has_jacobian(self) -> bool:
+        return True
+
+    def get_jacobian(self, name, inames, onames, opts):
+        self._jacobian = _ReachConstraintJacobian(name, self, opts)
+        return self._jacobian
+
+
+class _ReachConstraintJacobian(ca.Callback):
+    """(w, g) -> dg/dw of a :class:`_ReachConstraint`."""
+
+    def __init__(self, name: str, parent: _ReachConstraint, opts: dict) -> None:
+        ca.Callback.__init__(self)
+        self.parent = parent
+        self.construct(name, {**opts, "enable_fd": False})
+
+    def get_n_in(self) -> int:
+        return 2
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        return ca.Sparsity.dense(self.parent.n_w, 1) if i == 0 else ca.Sparsity.dense(1, 1)
+
+    def get_sparsity_out(self, i: int) -> ca.Sparsity:
+        return ca.Sparsity.dense(1, self.parent.n_w)
+
+    def eval(self, arg):
+        return [ca.DM(self.parent.value(np.asarray(arg[0]).ravel())[1]).T]
+
+
 class AmplitudeProblem:
     """The minimal-amplitude problem for one arm, wave shape and target time, built once.
 
@@ -229,9 +301,8 @@ class AmplitudeProblem:
         )
         self.model = self.simulator.model
         self.x0 = self.simulator.initial_state()
-        self._reach = reach_function(
-            self.simulator.formulation, self.x0, np.array([0.0, self.target_time]), self.solver_options, "forward"
-        )
+        self.backend = backend
+        self._sensitivities: dict[tuple[int, ...], ForwardReach] = {}
         self._cache: dict[tuple[float, float], float] = {}
 
     # ---------------------------------------------------------------- measures
@@ -265,13 +336,17 @@ class AmplitudeProblem:
         traj = sim.run()
         return extension_time(traj, self.options.threshold)
 
+    def sensitivity(self, directions: tuple[int, ...] = (0, 1)) -> ForwardReach:
+        """The forward-sensitivity integrator of S(T*) for theta[directions] (built once, compiled if possible)."""
+        if directions not in self._sensitivities:
+            self._sensitivities[directions] = ForwardReach(
+                self.simulator.formulation, self.x0, self.target_time, self.solver_options, directions, self.backend
+            )
+        return self._sensitivities[directions]
+
     def gradient(self, ac_a: float, ac_t: float | None = None) -> tuple[float, np.ndarray]:
-        """S(T*) and its exact gradient with respect to (ac_a, ac_t), from the integrator's sensitivities."""
-        theta = ca.MX.sym("theta", 2)
-        S = self._reach(theta, ca.DM(0, 1))[0]
-        fn = ca.Function("reach_gradient", [theta], [S, ca.jacobian(S, theta)])
-        value, jac = fn(ca.DM([ac_a, ac_t or self.wave.ac_t]))
-        return float(value), np.asarray(jac).ravel()
+        """S(T*) and its exact gradient with respect to (ac_a, ac_t), from the forward variational equations."""
+        return self.sensitivity((0, 1))([ac_a, ac_t or self.wave.ac_t])
 
     # ------------------------------------------------------------------- solve
     def bisect(self, lo: float | None = None, hi: float | None = None, ac_t: float | None = None) -> float:
@@ -307,12 +382,21 @@ class AmplitudeProblem:
         o = self.options
         if self.free_ac_t:
             w = ca.MX.sym("w", 2)
-            theta, lbx, ubx = w, [o.ac_a_min, o.ac_t_min], [o.ac_a_max, o.ac_t_max]
+            lbx, ubx = [o.ac_a_min, o.ac_t_min], [o.ac_a_max, o.ac_t_max]
+            reach = self.sensitivity((0, 1))
+
+            def theta_of(v: np.ndarray) -> np.ndarray:
+                return v
         else:
             w = ca.MX.sym("w", 1)
-            theta, lbx, ubx = ca.vertcat(w, self.wave.ac_t), [o.ac_a_min], [o.ac_a_max]
-        S = self._reach(theta, ca.DM(0, 1))[0]
-        nlp = {"x": w, "f": w[0], "g": _log_gap(S)}
+            lbx, ubx = [o.ac_a_min], [o.ac_a_max]
+            reach = self.sensitivity((0,))
+
+            def theta_of(v: np.ndarray) -> np.ndarray:
+                return np.array([v[0], self.wave.ac_t])
+
+        self._constraint = _ReachConstraint(reach, theta_of, w.numel())
+        nlp = {"x": w, "f": w[0], "g": self._constraint(w)}
         ipopt = {
             "ipopt.hessian_approximation": "limited-memory",
             "ipopt.tol": o.tol,

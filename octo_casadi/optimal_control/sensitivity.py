@@ -18,17 +18,19 @@ through the activation at t = 0), so IDAS starts consistently for every theta.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
+from ..codegen import compile_function, dynamics_function
 from ..formulation import Formulation
 from ..parameters import SolverOptions
 from ..simulate import _integrator_options
 from .measure import straightness_function
 
-__all__ = ["reach_function", "sensitivity_options"]
+__all__ = ["ForwardReach", "reach_function", "sensitivity_options"]
 
 
 def sensitivity_options(options: SolverOptions, formulation: Formulation, mode: str) -> dict[str, Any]:
@@ -88,3 +90,146 @@ def reach_function(
     xf = x
     S = straightness_function(formulation.model)(xf)
     return ca.Function("reach", [theta, u], [S, xf], ["theta", "u"], ["S", "xf"])
+
+
+def _variational_dae(formulation: Formulation, directions: Sequence[int]) -> dict:
+    """The DAE augmented with its forward variational equations for theta[directions].
+
+    With S_x = dx/dtheta_j and S_z = dz/dtheta_j (j in directions):
+
+        S_x' = f_x S_x + f_z S_z + f_theta_j,     0 = g_x S_x + g_z S_z + g_theta_j.
+
+    Returns the augmented equations in CasADi's integrator dict form.
+    """
+    d = formulation.dae
+    x, p = d["x"], d["p"]
+    z = d.get("z", ca.SX(0, 1))
+    k = len(directions)
+    Sx = ca.SX.sym("Sx", x.numel(), k)
+    Sz = ca.SX.sym("Sz", z.numel(), k)
+    sel = list(directions)
+
+    def variational(expr):
+        return ca.mtimes(ca.jacobian(expr, x), Sx) + ca.mtimes(ca.jacobian(expr, z), Sz) + ca.jacobian(expr, p)[:, sel]
+
+    aug = {
+        "x": ca.vertcat(x, ca.vec(Sx)),
+        "p": p,
+        "u": d["u"],
+        "t": d["t"],
+        "ode": ca.vertcat(d["ode"], ca.vec(variational(d["ode"]))),
+    }
+    if formulation.kind == "dae":
+        aug["z"] = ca.vertcat(z, ca.vec(Sz))
+        aug["alg"] = ca.vertcat(d["alg"], ca.vec(variational(d["alg"])))
+    return aug
+
+
+def _newton_jacobian(fn: ca.Function, aug: dict, formulation: Formulation, k: int) -> ca.Function:
+    """jac_<fn>: a block-diagonal Jacobian of the augmented DAE for the integrator's Newton iteration.
+
+    It keeps the diagonal blocks (the model's own Jacobian, once per direction) and drops the
+    second-derivative coupling of S into the state: a simplified Newton matrix, like the one
+    SUNDIALS' staggered sensitivity corrector uses. It changes how the corrector converges,
+    not the equations solved, so the sensitivities stay exact to the integration tolerance;
+    and it compiles in a fraction of the time of the exact one.
+    """
+    d = formulation.dae
+    z = d.get("z", ca.SX(0, 1))
+    eye = ca.DM.eye(k)
+    blocks = {("ode", "x"): ca.jacobian(d["ode"], d["x"]), ("ode", "z"): ca.jacobian(d["ode"], z)}
+    if formulation.kind == "dae":
+        blocks[("alg", "x")] = ca.jacobian(d["alg"], d["x"])
+        blocks[("alg", "z")] = ca.jacobian(d["alg"], z)
+    inputs = [aug["t"], aug["x"], aug.get("z", ca.SX(0, 1)), aug["p"], aug["u"]]
+    outs_sym = [ca.SX.sym("out_" + name, fn.sparsity_out(i)) for i, name in enumerate(fn.name_out())]
+    outputs, names = [], []
+    for i_out, o in enumerate(fn.name_out()):
+        for i_in, name in enumerate(fn.name_in()):
+            block = blocks.get((o, name))
+            if block is not None and block.numel() > 0:
+                outputs.append(ca.diagcat(block, ca.kron(eye, block)))
+            else:
+                outputs.append(ca.SX(fn.size1_out(i_out), fn.numel_in(i_in)))
+            names.append(f"jac_{o}_{name}")
+    return ca.Function(
+        f"jac_{fn.name()}", inputs + outs_sym, outputs, fn.name_in() + ["out_" + o for o in fn.name_out()], names
+    )
+
+
+class ForwardReach:
+    """S(x(T)) [-] and its exact gradient with respect to chosen entries of theta.
+
+    The forward variational equations are integrated with the state, under the same error
+    control, by one IDAS/CVODES run; with ``backend='compiled'`` the augmented equations and
+    a simplified (block-diagonal) Newton Jacobian are compiled to C and cached, which on the
+    20-segment arm makes a gradient about ten times cheaper than CasADi's own forward
+    sensitivities through the virtual machine (docs/optimal_control.md). ``backend='vm'``
+    integrates the same augmented equations with CasADi's exact Jacobian.
+
+    Parameters
+    ----------
+    formulation : the model's DAE or ODE with the command's theta (no controls).
+    x0 : consistent initial state (8n,).
+    t_end : the time T [s] at which S is measured.
+    options : solver and tolerances.
+    directions : which entries of theta to differentiate with respect to.
+    backend : 'compiled' or 'vm'.
+    """
+
+    def __init__(
+        self,
+        formulation: Formulation,
+        x0: np.ndarray,
+        t_end: float,
+        options: SolverOptions,
+        directions: Sequence[int],
+        backend: str = "vm",
+    ) -> None:
+        if formulation.dae["u"].numel():
+            raise ValueError("ForwardReach: the command has controls; use reach_function(..., mode='reverse')")
+        self.formulation = formulation
+        self.directions = list(directions)
+        self.x0 = np.asarray(x0, dtype=float)
+        k = len(self.directions)
+        aug = _variational_dae(formulation, self.directions)
+        model = formulation.model
+        n_z = model.n_segments if formulation.kind == "dae" else 0
+        opts = _integrator_options(options, model.n_q, n_z)
+        if "abstolv" in opts:  # sensitivities per unit parameter get the tolerance of their state
+            tol = opts["abstolv"]
+            n_x = 2 * model.n_q
+            opts["abstolv"] = tol[:n_x] * (1 + k) + tol[n_x:] * (1 + k)
+        self.compiled = None
+        dynamics: Any = aug
+        if backend == "compiled":
+            name = f"octo_arm_sens{k}_{formulation.kind}_{model.n_segments}"
+            fn = dynamics_function(aug, name)
+            self.compiled = compile_function(fn, jacobian=_newton_jacobian(fn, aug, formulation, k))
+            dynamics = self.compiled.function
+        elif backend != "vm":
+            raise ValueError(f"backend = {backend!r} is not allowed: use 'compiled' or 'vm'")
+        self.integrator = ca.integrator("reach_sensitivity", options.solver, dynamics, 0.0, [float(t_end)], opts)
+        n_x = 2 * model.n_q
+        xs = ca.SX.sym("x", n_x)
+        S = straightness_function(model)(xs)
+        self._measure = ca.Function("measure", [xs], [S, ca.jacobian(S, xs)])
+        theta = ca.SX.sym("theta", formulation.dae["p"].numel())
+        p0 = formulation.pressure(0.0, ca.DM(self.x0), theta, ca.DM(0, 1))
+        self._z0 = ca.Function("z0", [theta], [p0, ca.jacobian(p0, theta)[:, self.directions]])
+        self.evaluations = 0
+
+    def __call__(self, theta: Sequence[float]) -> tuple[float, np.ndarray]:
+        """(S, dS/dtheta[directions]) at theta."""
+        theta = np.asarray(theta, dtype=float)
+        k = len(self.directions)
+        n_x = self.x0.size
+        args: dict[str, Any] = {"x0": np.concatenate([self.x0, np.zeros(n_x * k)]), "p": theta}
+        if self.formulation.kind == "dae":
+            z0, dz0 = self._z0(theta)
+            args["z0"] = np.concatenate([np.asarray(z0).ravel(), np.asarray(dz0).ravel(order="F")])
+        xf = np.asarray(self.integrator(**args)["xf"]).ravel()
+        self.evaluations += 1
+        S, dS = self._measure(xf[:n_x])
+        sens = xf[n_x:].reshape(k, n_x).T  # column j: dx/dtheta_j (vec stacks columns)
+        return float(S), (np.asarray(dS) @ sens).ravel()
