@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 from pathlib import Path
 
@@ -41,6 +42,7 @@ def main() -> None:
     p.add_argument("--intervals", type=int, help="time intervals K (default 8; 4 with --quick)")
     p.add_argument("--target-time", type=float, default=0.6, help="T* [s] (default 0.6)")
     p.add_argument("--max-iter", type=int, default=150, help="IPOPT iteration limit (default 150)")
+    p.add_argument("--name", help="output file stem (default free_form[_quick])")
     p.add_argument("--out", type=Path, default=OUT, help=f"output directory (default {OUT})")
     args = p.parse_args()
     n = args.segments or (4 if args.quick else 8)
@@ -71,9 +73,9 @@ def main() -> None:
         "free_form": result.to_dict(),
         "effort_ratio": result.effort / result.wave_effort,
         "versions": software_versions(),
-        "command": "python scripts/free_form.py" + (" --quick" if args.quick else ""),
+        "command": " ".join(["python", "scripts/free_form.py", *sys.argv[1:]]),
     }
-    name = "free_form_quick" if args.quick else "free_form"
+    name = args.name or ("free_form_quick" if args.quick else "free_form")
     body = json.dumps(data, indent=1)
     atomic_write(args.out / f"{name}.json", lambda tmp: Path(tmp).write_text(body))
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.6), constrained_layout=True, sharey=True)

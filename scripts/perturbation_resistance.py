@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 from pathlib import Path
 
@@ -101,9 +102,7 @@ def main() -> None:
         "rows": rows,
         "wall_time": time.perf_counter() - start,
         "versions": software_versions(),
-        "command": "python scripts/perturbation_resistance.py"
-        + (" --quick" if args.quick else "")
-        + (f" --pulse-start {args.pulse_start:g}" if args.pulse_start != 0.4 else ""),
+        "command": " ".join(["python", "scripts/perturbation_resistance.py", *sys.argv[1:]]),
     }
     name = args.name or ("perturbation_quick" if args.quick else "perturbation")
     body = json.dumps(data, indent=1)
