@@ -14,7 +14,12 @@ from octo_casadi.parameters import ArmParameters, SolverOptions, WaveParameters,
 def markdown_table() -> str:
     """All parameters of the arm, the command, the solver and the optimal-control problem as one Markdown table."""
     rows = ["| parameter | default | unit | source |", "| --- | --- | --- | --- |"]
-    groups = [("", ArmParameters()), ("activation.", WaveParameters()), ("solver.", SolverOptions()), ("optimize.", AmplitudeOptions())]
+    groups = [
+        ("", ArmParameters()),
+        ("activation.", WaveParameters()),
+        ("solver.", SolverOptions()),
+        ("optimize.", AmplitudeOptions()),
+    ]
     for prefix, obj in groups:
         for row in describe_parameters(obj, prefix):
             value = row["value"]
