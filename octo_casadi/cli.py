@@ -206,7 +206,9 @@ def _run_config(args: argparse.Namespace) -> RunConfig:
     ):
         # the command line's default: compiled when a C compiler is there, else the virtual machine
         solver_changes["backend"] = "compiled" if find_compiler() else "vm"
-    return RunConfig(arm=arm, wave=wave.replace(**wave_changes), solver=solver.replace(**solver_changes))
+    return RunConfig(
+        arm=arm, wave=wave.replace(**wave_changes), solver=solver.replace(**solver_changes), optimize=cfg.optimize
+    )
 
 
 def _simulate(args: argparse.Namespace) -> int:
@@ -278,10 +280,8 @@ def _sweep(args: argparse.Namespace) -> int:
 
 
 def _amplitude_setup(args: argparse.Namespace):
-    from .optimal_control import AmplitudeOptions
-
     cfg = _run_config(args)
-    options = AmplitudeOptions() if args.threshold is None else AmplitudeOptions(threshold=args.threshold)
+    options = cfg.optimize if args.threshold is None else cfg.optimize.replace(threshold=args.threshold)
     if args.ac_t is not None and not args.ac_t > 0:
         raise ParameterError(f"--ac-t = {args.ac_t:g} is out of range: use a travelling time > 0 s")
     return cfg, options

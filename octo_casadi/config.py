@@ -14,6 +14,7 @@ tables or keys are errors)::
     [perturbation]    # PerturbationParameters (kind = "pulse", force_y = 0.02, start = 0.2, ...)
     [activation]      # WaveParameters (ac_a, ac_t, profile, beta, i0, termination_*)
     [solver]          # SolverOptions (solver, duration, rtol, atol, ...)
+    [optimize]        # AmplitudeOptions (threshold, ac_t_ratio, bounds, IPOPT tol, ...), for octo-arm optimize
 """
 
 from __future__ import annotations
@@ -25,12 +26,19 @@ from typing import Any
 
 import tomllib
 
-from .parameters import ArmParameters, ParameterError, SolverOptions, WaveParameters, parameters_from_dict
+from .parameters import (
+    AmplitudeOptions,
+    ArmParameters,
+    ParameterError,
+    SolverOptions,
+    WaveParameters,
+    parameters_from_dict,
+)
 
 __all__ = ["ConfigError", "RunConfig", "load_config"]
 
 ARM_SECTIONS = ("geometry", "environment", "muscle", "drag", "constraint", "initial_shape", "perturbation")
-SECTIONS = ARM_SECTIONS + ("activation", "solver")
+SECTIONS = ARM_SECTIONS + ("activation", "solver", "optimize")
 
 
 class ConfigError(ParameterError):
@@ -44,6 +52,7 @@ class RunConfig:
     arm: ArmParameters = field(default_factory=ArmParameters)
     wave: WaveParameters = field(default_factory=WaveParameters)
     solver: SolverOptions = field(default_factory=SolverOptions)
+    optimize: AmplitudeOptions = field(default_factory=AmplitudeOptions)
 
 
 def config_from_dict(data: dict[str, Any], where: str = "config") -> RunConfig:
@@ -58,9 +67,10 @@ def config_from_dict(data: dict[str, Any], where: str = "config") -> RunConfig:
         arm = parameters_from_dict(ArmParameters, {k: data[k] for k in ARM_SECTIONS if k in data})
         wave = parameters_from_dict(WaveParameters, data.get("activation"), "activation")
         solver = parameters_from_dict(SolverOptions, data.get("solver"), "solver")
+        optimize = parameters_from_dict(AmplitudeOptions, data.get("optimize"), "optimize")
     except ParameterError as exc:
         raise ConfigError(f"{where}: {exc}") from None
-    return RunConfig(arm=arm, wave=wave, solver=solver)
+    return RunConfig(arm=arm, wave=wave, solver=solver, optimize=optimize)
 
 
 def read_toml(path: str | os.PathLike, kind: str = "config") -> dict[str, Any]:

@@ -1,4 +1,4 @@
-"""Physical constants, kept in one place.
+"""Physical constants and shared definitions, kept in one place.
 
 Only quantities that are not properties of the arm or of its surroundings live here;
 everything a user may want to vary is a field of a parameter dataclass
@@ -9,3 +9,7 @@ from __future__ import annotations
 
 STANDARD_GRAVITY = 9.81
 """Gravitational acceleration at the Earth's surface [m/s^2] (paper Eq. 2 uses g)."""
+
+DEFAULT_STRAIGHTNESS_THRESHOLD = 0.95
+"""Straightness above which the arm counts as extended (our choice, used by the reach metrics and the
+optimal-control problems)."""

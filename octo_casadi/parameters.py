@@ -20,9 +20,10 @@ import numbers
 from dataclasses import dataclass, field
 from typing import Any, Literal, TypeVar
 
-from .constants import STANDARD_GRAVITY
+from .constants import DEFAULT_STRAIGHTNESS_THRESHOLD, STANDARD_GRAVITY
 
 __all__ = [
+    "AmplitudeOptions",
     "ArmParameters",
     "ConstraintParameters",
     "DragParameters",
@@ -599,6 +600,74 @@ class SolverOptions(_Validated):
             raise ParameterError(
                 f"SolverOptions.duration = {self.duration:g} s is out of range for output_step = "
                 f"{self.output_step:g} s: use a duration >= output_step, or a smaller output_step"
+            )
+
+
+@dataclass(frozen=True)
+class AmplitudeOptions(_Validated):
+    """How the optimal-control problems (minimal amplitude, free form) are posed, solved and verified."""
+
+    threshold: float = param(
+        DEFAULT_STRAIGHTNESS_THRESHOLD,
+        "-",
+        "our choice, as the reach metrics' default: straightness (base-to-tip over centre-line length) >= 0.95",
+        low=0.0,
+        high=1.0,
+        low_open=True,
+        high_open=True,
+    )
+    ac_t_ratio: float = param(
+        1.0,
+        "-",
+        "our choice: without a given ac_t, ac_t = ratio * T*, i.e. the wave's front reaches the tip at the "
+        "target time (the kinematic plan); the arm then straightens by T* only if the amplitude suffices",
+        low=0.0,
+        low_open=True,
+        high=10.0,
+    )
+    ac_a_min: float = param(0.0, "-", "Y05 Eq. 12: activations lie in [0, 1]", low=0.0, high=1.0)
+    ac_a_max: float = param(1.0, "-", "Y05 Eq. 12: activations lie in [0, 1]", low=0.0, high=1.0, low_open=True)
+    ac_t_min: float = param(
+        0.2, "s", "our choice: bounds of ac_t when it is a decision variable", low=0.0, low_open=True
+    )
+    ac_t_max: float = param(
+        3.0, "s", "our choice: bounds of ac_t when it is a decision variable", low=0.0, low_open=True
+    )
+    constraint_margin: float = param(
+        1.0e-5,
+        "-",
+        "our choice: IPOPT asks for S >= threshold + margin, above the integration error of S (~1e-6 at "
+        "rtol 1e-6), so that the plain simulation at a* is extended",
+        low=0.0,
+        high=0.01,
+    )
+    tol: float = param(1.0e-6, "-", "our choice: IPOPT's convergence tolerance", low=1e-12, high=1e-1)
+    max_iter: int = param(60, "-", "our choice: IPOPT iteration limit", low=1, high=10000, integer=True)
+    verify_tolerance: float = param(
+        2.0e-3,
+        "-",
+        "our choice: bisection on plain simulations and IPOPT must agree on ac_a to this (absolute)",
+        low=1e-6,
+        high=0.5,
+    )
+    margin: float = param(
+        5.0e-3,
+        "-",
+        "our choice: a* - margin must not extend the arm by T* (the minimality check)",
+        low=1e-6,
+        high=0.5,
+    )
+
+    def _check_relations(self) -> None:
+        if self.ac_a_min >= self.ac_a_max:
+            raise ParameterError(
+                f"AmplitudeOptions.ac_a_min = {self.ac_a_min:g} is out of range: use a value < ac_a_max = "
+                f"{self.ac_a_max:g}"
+            )
+        if self.ac_t_min >= self.ac_t_max:
+            raise ParameterError(
+                f"AmplitudeOptions.ac_t_min = {self.ac_t_min:g} s is out of range: use a value < ac_t_max = "
+                f"{self.ac_t_max:g} s"
             )
 
 

@@ -7,8 +7,13 @@ The README's parameter table is this script's output (a test checks it is curren
 
 from __future__ import annotations
 
-from octo_casadi.optimal_control import AmplitudeOptions
-from octo_casadi.parameters import ArmParameters, SolverOptions, WaveParameters, describe_parameters
+from octo_casadi.parameters import (
+    AmplitudeOptions,
+    ArmParameters,
+    SolverOptions,
+    WaveParameters,
+    describe_parameters,
+)
 
 
 def markdown_table() -> str:

@@ -366,3 +366,18 @@ def test_interrupted_amplitude_curve_process_resumes(tmp_path):
     final = load_curve(json_path)["points"]
     assert [p["target_time"] for p in final] == [0.4, 0.5, 0.6]
     assert final[0] == kept[0]  # not recomputed
+
+
+def test_config_file_sets_the_optimal_control_options(tmp_path):
+    from octo_casadi.config import ConfigError, load_config
+
+    path = tmp_path / "opt.toml"
+    path.write_text("[optimize]\nthreshold = 0.9\nac_t_ratio = 0.8\n[geometry]\nn_segments = 4\n")
+    cfg = load_config(path)
+    assert cfg.optimize == AmplitudeOptions(threshold=0.9, ac_t_ratio=0.8)
+    path.write_text("[optimize]\nthreshhold = 0.9\n")
+    with pytest.raises(ConfigError, match="threshhold"):
+        load_config(path)
+    path.write_text("[optimize]\nthreshold = 1.5\n")
+    with pytest.raises(ConfigError, match="threshold = 1.5"):
+        load_config(path)

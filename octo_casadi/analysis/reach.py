@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..constants import DEFAULT_STRAIGHTNESS_THRESHOLD
 from ..trajectory import Trajectory
 
 __all__ = [
@@ -20,9 +21,6 @@ __all__ = [
     "final_length",
     "straightness",
 ]
-
-DEFAULT_STRAIGHTNESS_THRESHOLD = 0.95
-"""Straightness above which the arm counts as extended (our choice, used by the reach metrics)."""
 
 
 def centreline_length(trajectory: Trajectory) -> np.ndarray:

@@ -30,11 +30,11 @@ from typing import Any, Literal
 import casadi as ca
 import numpy as np
 
-from ..analysis import DEFAULT_STRAIGHTNESS_THRESHOLD, extension_time, straightness
+from ..analysis import extension_time, straightness
 from ..codegen import find_compiler
 from ..model.activation import TravellingWave
 from ..model.arm import ArmModel
-from ..parameters import ArmParameters, ParameterError, SolverOptions, WaveParameters, _Validated, param
+from ..parameters import AmplitudeOptions, ArmParameters, ParameterError, SolverOptions, WaveParameters
 from ..simulate import Simulator
 from ..trajectory import Trajectory
 from .sensitivity import ForwardReach
@@ -42,74 +42,6 @@ from .sensitivity import ForwardReach
 __all__ = ["AmplitudeOptions", "AmplitudeProblem", "AmplitudeResult", "minimal_amplitude"]
 
 Status = Literal["optimal", "infeasible", "passive", "solver_failed", "not_verified", "simulation_failed"]
-
-
-@dataclass(frozen=True)
-class AmplitudeOptions(_Validated):
-    """How the minimal-amplitude problem is posed, solved and verified."""
-
-    threshold: float = param(
-        DEFAULT_STRAIGHTNESS_THRESHOLD,
-        "-",
-        "our choice, as in the reach metrics: straightness (base-to-tip over centre-line length) >= 0.95",
-        low=0.0,
-        high=1.0,
-        low_open=True,
-        high_open=True,
-    )
-    ac_t_ratio: float = param(
-        1.0,
-        "-",
-        "our choice: without a given ac_t, ac_t = ratio * T*, i.e. the wave's front reaches the tip at the "
-        "target time (the kinematic plan); the arm then straightens by T* only if the amplitude suffices",
-        low=0.0,
-        low_open=True,
-        high=10.0,
-    )
-    ac_a_min: float = param(0.0, "-", "Y05 Eq. 12: activations lie in [0, 1]", low=0.0, high=1.0)
-    ac_a_max: float = param(1.0, "-", "Y05 Eq. 12: activations lie in [0, 1]", low=0.0, high=1.0, low_open=True)
-    ac_t_min: float = param(
-        0.2, "s", "our choice: bounds of ac_t when it is a decision variable", low=0.0, low_open=True
-    )
-    ac_t_max: float = param(
-        3.0, "s", "our choice: bounds of ac_t when it is a decision variable", low=0.0, low_open=True
-    )
-    constraint_margin: float = param(
-        1.0e-5,
-        "-",
-        "our choice: IPOPT asks for S >= threshold + margin, above the integration error of S (~1e-6 at "
-        "rtol 1e-6), so that the plain simulation at a* is extended",
-        low=0.0,
-        high=0.01,
-    )
-    tol: float = param(1.0e-6, "-", "our choice: IPOPT's convergence tolerance", low=1e-12, high=1e-1)
-    max_iter: int = param(60, "-", "our choice: IPOPT iteration limit", low=1, high=10000, integer=True)
-    verify_tolerance: float = param(
-        2.0e-3,
-        "-",
-        "our choice: bisection on plain simulations and IPOPT must agree on ac_a to this (absolute)",
-        low=1e-6,
-        high=0.5,
-    )
-    margin: float = param(
-        5.0e-3,
-        "-",
-        "our choice: a* - margin must not extend the arm by T* (the minimality check)",
-        low=1e-6,
-        high=0.5,
-    )
-
-    def _check_relations(self) -> None:
-        if self.ac_a_min >= self.ac_a_max:
-            raise ParameterError(
-                f"AmplitudeOptions.ac_a_min = {self.ac_a_min:g} is out of range: use a value < ac_a_max = "
-                f"{self.ac_a_max:g}"
-            )
-        if self.ac_t_min >= self.ac_t_max:
-            raise ParameterError(
-                f"AmplitudeOptions.ac_t_min = {self.ac_t_min:g} s is out of range: use a value < ac_t_max = "
-                f"{self.ac_t_max:g} s"
-            )
 
 
 @dataclass
