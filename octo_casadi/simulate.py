@@ -26,7 +26,7 @@ from .diagnostics import first_problem
 from .formulation import Formulation, build_formulation, consistent_state
 from .model.activation import Activation, TravellingWave, activation_from_metadata
 from .model.arm import ArmModel, build_arm_model
-from .parameters import ArmParameters, SolverOptions, parameters_from_dict
+from .parameters import ArmParameters, ParameterError, SolverOptions, parameters_from_dict
 from .trajectory import Trajectory, software_versions
 
 __all__ = ["SimulationError", "Simulator", "rerun", "simulate"]
@@ -112,6 +112,14 @@ class Simulator:
         *,
         model: ArmModel | None = None,
     ) -> None:
+        for name, value, kind in (
+            ("params", params, ArmParameters),
+            ("options", options, SolverOptions),
+            ("activation", activation, Activation),
+            ("model", model, ArmModel),
+        ):
+            if value is not None and not isinstance(value, kind):
+                raise ParameterError(f"Simulator: {name} = {value!r} is not allowed: use a {kind.__name__} (or None)")
         self.model = model or build_arm_model(params)
         self.activation = activation or TravellingWave()
         self.options = options or SolverOptions()

@@ -308,6 +308,15 @@ API_CASES = [
         id="run-x0-shape",
     ),
     pytest.param(
+        lambda: oc.simulate(params={"n_segments": 4}), ParameterError, ["params", "ArmParameters"], id="params-dict"
+    ),
+    pytest.param(
+        lambda: oc.simulate(options="idas"), ParameterError, ["options = 'idas'", "SolverOptions"], id="options-str"
+    ),
+    pytest.param(
+        lambda: oc.Simulator(activation=0.5), ParameterError, ["activation = 0.5", "Activation"], id="activation-float"
+    ),
+    pytest.param(
         lambda: small_simulator().run(x0=np.full(2 * small_simulator().model.n_q, np.nan)),
         ValueError,
         ["x0", "NaN"],
