@@ -680,7 +680,14 @@ def _read_card(directory: Path) -> dict[str, Any]:
     version = card.get("format_version")
     if not isinstance(version, int) or version > CARD_VERSION:
         raise ValueError(f"{str(path)!r} has format_version {version!r}; this octo_casadi reads up to {CARD_VERSION}")
+    missing = [k for k in _CARD_KEYS if k not in card]
+    if missing:
+        raise ValueError(f"{str(path)!r} is an incomplete model card: it lacks {', '.join(missing)}; export again")
     return card
+
+
+_CARD_KEYS = ("prefix", "integrator", "layout", "numeric", "simulation", "activation", "functions")
+"""Top-level entries of the model card that :class:`ExportedSimulator` reads."""
 
 
 class ExportedSimulator:

@@ -704,6 +704,12 @@ EXPORT_CASES = [
         id="card-truncated",
     ),
     pytest.param(
+        lambda d: edit_card(d, lambda c: {k: v for k, v in c.items() if k != "numeric"}),
+        ValueError,
+        ["model_card.json", "incomplete", "numeric"],
+        id="card-missing-key",
+    ),
+    pytest.param(
         lambda d: (d / "model_card.json").write_bytes(b"\xff\xfe"),
         ValueError,
         ["model_card.json", "not valid JSON"],
