@@ -143,7 +143,9 @@ PLOT_KINDS = ("snapshots", "bend-path", "velocity", "activation", "muscle-length
 
 
 def _add_optimal_control_options(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--config", metavar="FILE.toml", help="TOML file with any arm, wave or solver parameter")
+    parser.add_argument(
+        "--config", metavar="FILE.toml", help="TOML file with any arm, wave, solver or [optimize] parameter"
+    )
     parser.add_argument("--muscle", choices=("nonlinear", "linear"), help="muscle model (default nonlinear)")
     parser.add_argument("--segments", type=int, metavar="N", help="number of compartments, >= 2 (default 20)")
     parser.add_argument("--profile", choices=("constant", "bell"), help="front velocity profile (default constant)")
