@@ -284,8 +284,6 @@ def _sweep(args: argparse.Namespace) -> int:
 def _amplitude_setup(args: argparse.Namespace):
     cfg = _run_config(args)
     options = cfg.optimize if args.threshold is None else cfg.optimize.replace(threshold=args.threshold)
-    if args.ac_t is not None and not args.ac_t > 0:
-        raise ParameterError(f"--ac-t = {args.ac_t:g} is out of range: use a travelling time > 0 s")
     return cfg, options
 
 

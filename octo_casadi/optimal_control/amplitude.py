@@ -37,6 +37,7 @@ from ..model.arm import ArmModel
 from ..parameters import AmplitudeOptions, ArmParameters, ParameterError, SolverOptions, WaveParameters
 from ..simulate import Simulator
 from ..trajectory import Trajectory
+from .measure import GAP_EPS, log_gap
 from .sensitivity import ForwardReach
 
 __all__ = ["AmplitudeOptions", "AmplitudeProblem", "AmplitudeResult", "minimal_amplitude"]
@@ -96,19 +97,6 @@ def _clean(value: Any) -> Any:
     return value
 
 
-_GAP_EPS = 1.0e-9
-
-
-def _log_gap(S):
-    """-log(1 - S + eps): the reach constraint on a log scale.
-
-    S approaches 1 as the arm straightens, so 1 - S spans orders of magnitude between a
-    bent and an extended arm; on the log scale the constraint's gradient is well scaled on
-    both sides of the threshold. Monotone in S, so the feasible set is the same.
-    """
-    return -ca.log(1.0 + _GAP_EPS - S) if isinstance(S, (ca.MX, ca.SX)) else -math.log(1.0 + _GAP_EPS - S)
-
-
 class _ReachConstraint(ca.Callback):
     """w -> log gap of S(T*; theta(w)), with the exact gradient from a :class:`ForwardReach`, for IPOPT.
 
@@ -142,7 +130,7 @@ class _ReachConstraint(ca.Callback):
             S, dS = self.reach(self.theta_of(np.asarray(key)))
             self._last = (key, S, dS)
         _, S, dS = self._last
-        return _log_gap(S), dS / (1.0 + _GAP_EPS - S)
+        return log_gap(S), dS / (1.0 + GAP_EPS - S)
 
     def eval(self, arg):
         return [self.value(np.asarray(arg[0]).ravel())[0]]
@@ -192,8 +180,8 @@ class AmplitudeProblem:
     free_ac_t : make ac_t a second decision variable in [ac_t_min, ac_t_max].
     solver_options : integrator and tolerances (duration and output step: see below).
     options : problem, IPOPT and verification settings.
-    backend : backend of the plain verification simulations ('compiled' if a C compiler
-        exists, else 'vm'); the optimiser always differentiates CasADi's own expressions.
+    backend : 'compiled' (default when a C compiler exists) or 'vm', for the plain
+        verification simulations and the variational equations of the gradient.
     model : a prebuilt model of ``params`` to reuse (then ``params`` is ignored).
     """
 
@@ -210,9 +198,7 @@ class AmplitudeProblem:
         backend: str | None = None,
         model: ArmModel | None = None,
     ) -> None:
-        if isinstance(target_time, bool) or not isinstance(target_time, (int, float)) or not target_time > 0:
-            raise ParameterError(f"target_time = {target_time!r} is out of range: use a number > 0 s")
-        if not math.isfinite(target_time) or target_time > 60.0:
+        if isinstance(target_time, bool) or not isinstance(target_time, (int, float)) or not 0 < target_time <= 60:
             raise ParameterError(f"target_time = {target_time!r} is out of range: use a number in (0, 60] s")
         self.options = options or AmplitudeOptions()
         self.target_time = float(target_time)
@@ -235,22 +221,28 @@ class AmplitudeProblem:
         self.x0 = self.simulator.initial_state()
         self.backend = backend
         self._sensitivities: dict[tuple[int, ...], ForwardReach] = {}
-        self._cache: dict[tuple[float, float], float] = {}
+        self._runs: dict[tuple[float, float], Trajectory] = {}
 
     # ---------------------------------------------------------------- measures
     def command(self, ac_a: float, ac_t: float | None = None) -> TravellingWave:
         """The wave with the given amplitude (and travelling time)."""
         return TravellingWave(self.wave.replace(ac_a=float(ac_a), ac_t=float(ac_t or self.wave.ac_t)))
 
-    def straightness(self, ac_a: float, ac_t: float | None = None) -> float:
-        """S(T*) [-] of a plain simulation (the verification's measure); cached."""
+    def run(self, ac_a: float, ac_t: float | None = None) -> Trajectory:
+        """The plain simulation over [0, T*] of a command; cached, so every check reuses it."""
         key = (float(ac_a), float(ac_t or self.wave.ac_t))
-        if key not in self._cache:
-            traj = self.simulator.run(self.command(*key))
-            if traj.status != "success":
-                raise RuntimeError(f"simulation at ac_a = {key[0]:.6g}, ac_t = {key[1]:.6g} s failed: {traj.message}")
-            self._cache[key] = float(straightness(traj)[-1])
-        return self._cache[key]
+        if key not in self._runs:
+            self._runs[key] = self.simulator.run(self.command(*key))
+        return self._runs[key]
+
+    def straightness(self, ac_a: float, ac_t: float | None = None) -> float:
+        """S(T*) [-] of the plain simulation (the verification's measure)."""
+        traj = self.run(ac_a, ac_t)
+        if traj.status != "success":
+            raise RuntimeError(
+                f"simulation at ac_a = {ac_a:.6g}, ac_t = {ac_t or self.wave.ac_t:.6g} s failed: {traj.message}"
+            )
+        return float(straightness(traj)[-1])
 
     def extended(self, ac_a: float, ac_t: float | None = None) -> bool:
         """Whether the plain simulation is extended at T*."""
@@ -388,7 +380,7 @@ class AmplitudeProblem:
         guess = min(max(guess, o.ac_a_min), o.ac_a_max)
         x0 = [guess, ac_t] if self.free_ac_t else [guess]
         try:
-            sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=_log_gap(o.threshold + o.constraint_margin), ubg=ca.inf)
+            sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=log_gap(o.threshold + o.constraint_margin), ubg=ca.inf)
         except RuntimeError as exc:
             result.status = "solver_failed"
             result.message = f"IPOPT stopped with an error in the integrator: {exc}"[:2000]
@@ -396,7 +388,7 @@ class AmplitudeProblem:
             return result
         stats = solver.stats()
         w = np.clip(np.asarray(sol["x"]).ravel(), lbx, ubx)  # IPOPT may relax bounds by ~1e-8
-        g = 1.0 + _GAP_EPS - math.exp(-float(sol["g"]))  # back from the log gap to S
+        g = 1.0 + GAP_EPS - math.exp(-float(sol["g"]))  # back from the log gap to S
         result.ac_a = float(w[0])
         result.ac_t = float(w[1]) if self.free_ac_t else ac_t
         result.iterations = int(stats.get("iter_count", 0))
@@ -414,7 +406,7 @@ class AmplitudeProblem:
         elif verify:
             self._verify(result)
         if keep_trajectory and result.ac_a is not None:
-            result.trajectory = self.simulator.run(self.command(result.ac_a, result.ac_t))
+            result.trajectory = self.run(result.ac_a, result.ac_t)
             if result.extension_time is None:
                 result.extension_time = extension_time(result.trajectory, o.threshold)
         result.wall_time = time.perf_counter() - start
@@ -449,7 +441,7 @@ class AmplitudeProblem:
             check["bisection_error"] = str(exc)
         check["tolerance"] = o.verify_tolerance
         result.verification = check
-        result.extension_time = self._extension_within_target(a, ac_t)
+        result.extension_time = extension_time(self.run(a, ac_t), o.threshold)
         failed = [k for k in ("extended_at_optimum", "not_extended_below", "bisection_agrees") if not check[k]]
         if failed:
             result.status = "not_verified"
@@ -462,10 +454,6 @@ class AmplitudeProblem:
                 f"minimal ac_a = {a:.5g} extends the arm by T* = {result.target_time:g} s (bisection on plain "
                 f"simulations: {check['bisection_ac_a']:.5g})"
             )
-
-    def _extension_within_target(self, ac_a: float, ac_t: float) -> float | None:
-        traj = self.simulator.run(self.command(ac_a, ac_t))
-        return extension_time(traj, self.options.threshold) if traj.status == "success" else None
 
 
 def minimal_amplitude(

@@ -31,10 +31,10 @@ from ..analysis import extension_time, straightness
 from ..formulation import build_formulation
 from ..model.activation import PiecewiseConstantActivation, TravellingWave
 from ..model.arm import ArmModel, build_arm_model
-from ..parameters import ArmParameters, ParameterError, SolverOptions, WaveParameters
+from ..parameters import AmplitudeOptions, ArmParameters, ParameterError, SolverOptions, WaveParameters
 from ..simulate import Simulator
 from ..trajectory import Trajectory
-from .amplitude import AmplitudeOptions, _log_gap
+from .measure import log_gap
 from .sensitivity import reach_function
 
 __all__ = ["FreeFormResult", "effort", "front_times", "solve_free_form", "wave_field"]
@@ -199,7 +199,7 @@ def solve_free_form(
 
     U = ca.MX.sym("U", n, K)
     S = reach(ca.DM(0, 1), U)[0]
-    nlp = {"x": ca.vec(U), "f": dt * ca.sumsqr(U), "g": _log_gap(S)}
+    nlp = {"x": ca.vec(U), "f": dt * ca.sumsqr(U), "g": log_gap(S)}
     recorder = _IterateRecorder(n * K, 1)
     solver = ca.nlpsol(
         "free_form",
@@ -221,7 +221,7 @@ def solve_free_form(
             **{f"ipopt.{k}": v for k, v in (ipopt_options or {}).items()},
         },
     )
-    lbg = _log_gap(options.threshold + options.constraint_margin)
+    lbg = log_gap(options.threshold + options.constraint_margin)
     sol = solver(
         x0=np.clip(guess, 0.0, 1.0).ravel(),  # vec(U) stacks U's columns, i.e. the rows of the (K, n) field
         lbx=0.0,

@@ -8,15 +8,31 @@ a constraint through the integrator's sensitivities.
   mass pairs (base pair k = 0): 1 for a straight arm, the same definition as
   :func:`octo_casadi.analysis.straightness`. It is smooth wherever no two consecutive
   centre-line nodes coincide (they never do in a sound arm).
+* the log gap -log(1 - S): the same constraint, well scaled for IPOPT.
 """
 
 from __future__ import annotations
+
+import math
 
 import casadi as ca
 
 from ..model.arm import ArmModel
 
-__all__ = ["straightness_function"]
+__all__ = ["GAP_EPS", "log_gap", "straightness_function"]
+
+GAP_EPS = 1.0e-9
+"""Keeps log_gap finite for a perfectly straight arm (S = 1)."""
+
+
+def log_gap(S):
+    """-log(1 - S + eps): the reach constraint on a log scale (SX/MX or float).
+
+    S approaches 1 as the arm straightens, so 1 - S spans orders of magnitude between a
+    bent and an extended arm; on the log scale the constraint's gradient is well scaled on
+    both sides of the threshold. Monotone in S, so the feasible set is the same.
+    """
+    return -ca.log(1.0 + GAP_EPS - S) if isinstance(S, (ca.MX, ca.SX)) else -math.log(1.0 + GAP_EPS - S)
 
 
 def straightness_function(model: ArmModel) -> ca.Function:

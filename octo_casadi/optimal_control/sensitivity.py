@@ -6,11 +6,13 @@ the integrator with SUNDIALS' own sensitivity equations, integrated with the sta
 error control (``fsens_err_con``), so the derivatives are those of the integrated model,
 not finite differences.
 
-* Few parameters (the wave's ac_a and ac_t): forward sensitivities (``ad_weight = 0`` makes
-  CasADi choose forward mode even for a scalar output).
+* Few parameters (the wave's ac_a and ac_t): :class:`ForwardReach` integrates the forward
+  variational equations with the state itself, compiled to C; ``reach_function(...,
+  'forward')`` is CasADi's own forward mode (``ad_weight = 0``), kept as the reference the
+  tests compare it with.
 * Many controls (free-form activation): adjoint (reverse) sensitivities, which need
   ``quad_err_con = True`` to be correct (the adjoint's quadratures must be under error
-  control), and a checkpointing interpolation.
+  control).
 
 The initial pressures are the consistent ones of the initial state (which depend on theta
 through the activation at t = 0), so IDAS starts consistently for every theta.
@@ -49,7 +51,6 @@ def sensitivity_options(options: SolverOptions, formulation: Formulation, mode: 
     else:
         opts["ad_weight"] = 1.0
         opts["quad_err_con"] = True  # required for correct reverse-mode sensitivities
-        pass
     return opts
 
 
