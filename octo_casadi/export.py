@@ -136,10 +136,11 @@ FUNCTION_DOCS: dict[str, dict[str, Any]] = {
         "description": "applied forces on the free coordinates (without the pressure forces G^T p)",
         "inputs": {"q": _Q, "v": _V, "a": _A},
         "outputs": {
-            "f": ("N", "total applied force f_muscle + f_gravity + f_drag"),
+            "f": ("N", "total applied force f_muscle + f_gravity + f_drag + f_shear"),
             "f_muscle": ("N", "muscle forces"),
             "f_gravity": ("N", "weight minus buoyancy"),
             "f_drag": ("N", "water drag"),
+            "f_shear": ("N", "shear viscosity on the compartment diagonals (zero unless muscle.shear_viscosity > 0)"),
         },
     },
     "drag": {

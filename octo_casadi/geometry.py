@@ -51,6 +51,9 @@ class ArmGeometry:
     """Relaxed cross-section of each longitudinal muscle, w_r d / 2 (Y05), shape (n,) [m^2]."""
     transverse_area: np.ndarray
     """Relaxed cross-section of each transverse muscle, l_r d (Y05), shape (n+1,) [m^2]."""
+    diagonal_length: np.ndarray
+    """Relaxed length of both diagonals of each compartment of the straight arm,
+    sqrt((L/n)^2 + ((w_j + w_j+1)/2)^2), shape (n,) [m] (the shear viscosity's l_d)."""
 
     @property
     def n_pairs(self) -> int:
@@ -119,6 +122,7 @@ def build_geometry(params: ArmParameters) -> ArmGeometry:
         point_weight=_frozen(np.repeat(pair_weight, 2)),
         longitudinal_area=_frozen(long_area),
         transverse_area=_frozen(trans_area),
+        diagonal_length=_frozen(np.hypot(seg_len, 0.5 * (w0 + w1))),
     )
 
 

@@ -325,6 +325,19 @@ class MuscleParameters(_Validated):
         low=0.0,
         low_open=True,
     )
+    shear_viscosity: float = param(
+        0.0,
+        "N s/m^2",
+        "our choice, off by default (Y05 has no such element): a viscous element along both "
+        "diagonals of every compartment, force alpha_s A / l_d dl_d/dt (the form of Y05 Eq. 11; A "
+        "the compartment's longitudinal cross-section, l_d its relaxed diagonal), standing for the "
+        "passive viscosity of connective tissue and oblique muscles. It damps the lateral (shear) "
+        "modes that no muscle damps to first order and that set the default simulator's step "
+        "count: 9 (= alpha0) cuts the standard reach's IDAS steps about fourfold but moves the arm "
+        "by up to 4% of its length mid-reach (docs/performance.md)",
+        low=0.0,
+        high=1.0e4,
+    )
 
 
 @dataclass(frozen=True)

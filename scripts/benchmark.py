@@ -54,6 +54,11 @@ MATCHED_GRID = {
     "velocity_time_scale": [0.1, 0.3, 1.0],
 }
 """Tolerances screened for the matched-accuracy row (rtol, position atol [m], velocity time scale [s])."""
+SHEAR_VALUES = [3.0, 9.0]
+"""Shear viscosities alpha_s [N s/m^2] whose cost against resolution is measured (opt-in model change)."""
+SHEAR_VALUES_QUICK = [9.0]
+SHEAR_STANDARD = 9.0
+"""alpha_s of the standard reach's own baseline and matched-accuracy run (= alpha0 of Y05 Eq. 11)."""
 MATCHED_GRID_QUICK = {"rtol": [1e-8, 1e-7, 1e-6], "atol": [1e-10, 1e-9, 1e-8], "velocity_time_scale": [0.1, 1.0]}
 
 
@@ -94,6 +99,10 @@ def arm(model: str = "nonlinear", n: int = 20, **changes: Any) -> oc.ArmParamete
     p = oc.ArmParameters()
     p = p.replace(muscle=p.muscle.replace(model=model), geometry=p.geometry.replace(n_segments=n))
     return p.replace(**changes) if changes else p
+
+
+def with_shear(params: oc.ArmParameters, alpha_s: float) -> oc.ArmParameters:
+    return params.replace(muscle=params.muscle.replace(shear_viscosity=alpha_s))
 
 
 def error_over_length(points: np.ndarray, ref: oc.Trajectory) -> float:
@@ -153,7 +162,8 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         for solver in ("idas", "cvodes"):
             for backend in backends:
                 jobs.append(("ours", model, solver, backend))
-    bar = tqdm(total=len(jobs) + len(segments) + 9, desc="benchmark", unit="case")
+    n_shear = len(SHEAR_VALUES_QUICK if quick else SHEAR_VALUES)
+    bar = tqdm(total=len(jobs) + len(segments) + 4 + n_shear + 1, desc="benchmark", unit="case")
     refs: dict[Any, oc.Trajectory] = {}
 
     def ref_for(params):
@@ -193,39 +203,42 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
             "jacobian_time_s": split[k][1],
         }
 
+    def baseline(params: oc.ArmParameters, b_rtol: float = 1e-6, b_atol: float = 1e-8) -> dict[str, Any]:
+        """The NumPy model with RK23 (the paper's ode23 pair), timed and compared with the reference."""
+        n = params.geometry.n_segments
+        np_arm = NumpyArm(params, wave.wave)
+        walls, sol = [], None
+        for _ in range(base_repeats):
+            start = time.perf_counter()
+            sol = solve_ivp(
+                np_arm.rhs,
+                (0.0, duration),
+                np_arm.initial_state(),
+                method="RK23",
+                rtol=b_rtol,
+                atol=b_atol,
+                t_eval=ref_for(params).t,
+            )
+            walls.append(time.perf_counter() - start)
+        pts = ref_for(params).points.copy()
+        pts[:, 2:] = sol.y[: 4 * n].T.reshape(len(sol.t), 2 * n, 2)
+        return {
+            "wall_time_s": statistics.median(walls),
+            "wall_times_s": walls,
+            "rhs_evaluations": int(sol.nfev),
+            "steps": None,
+            "jacobian_evaluations": 0,
+            "status": sol.message,
+            "error_over_L": error_over_length(pts, ref_for(params)),
+        }
+
     # 1. the standard reach: baseline and our paths, both muscle models
     for job in jobs:
         model = job[1]
         params = arm(model, n_std)
         if job[0] == "baseline":
-            b_rtol, b_atol = job[2], job[3]
-            np_arm = NumpyArm(params, wave.wave)
-            walls, sol = [], None
-            for _ in range(base_repeats):
-                start = time.perf_counter()
-                sol = solve_ivp(
-                    np_arm.rhs,
-                    (0.0, duration),
-                    np_arm.initial_state(),
-                    method="RK23",
-                    rtol=b_rtol,
-                    atol=b_atol,
-                    t_eval=ref_for(params).t,
-                )
-                walls.append(time.perf_counter() - start)
-            pts = ref_for(params).points.copy()
-            pts[:, 2:] = sol.y[: 4 * n_std].T.reshape(len(sol.t), 2 * n_std, 2)
-            result = {
-                "wall_time_s": statistics.median(walls),
-                "wall_times_s": walls,
-                "rhs_evaluations": int(sol.nfev),
-                "steps": None,
-                "jacobian_evaluations": 0,
-                "status": sol.message,
-                "error_over_L": error_over_length(pts, ref_for(params)),
-            }
-            suffix = "" if b_rtol == 1e-6 else f"_rtol{b_rtol:.0e}"
-            rec.put("standard_reach", f"{model}/baseline_rk23{suffix}", result)
+            suffix = "" if job[2] == 1e-6 else f"_rtol{job[2]:.0e}"
+            rec.put("standard_reach", f"{model}/baseline_rk23{suffix}", baseline(params, job[2], job[3]))
         else:
             _, model, solver, backend = job
             rec.put("standard_reach", f"{model}/{solver}/{backend}", ours(params, opts(solver=solver, backend=backend)))
@@ -244,9 +257,9 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     # a step's cost; then fewest steps), and time that one like every other case.
     default_backend = backends[-1]
     grid = MATCHED_GRID_QUICK if quick else MATCHED_GRID
-    for model in ("nonlinear", "linear"):
-        base = std[f"{model}/baseline_rk23"]
-        params = arm(model, n_std)
+
+    def matched(params: oc.ArmParameters, base: dict[str, Any]) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+        """The cheapest screened tolerances at least as accurate as ``base``, timed; and the screen."""
         screened = []
         for rtol, atol, vts in itertools.product(grid["rtol"], grid["atol"], grid["velocity_time_scale"]):
             r = ours(params, opts(backend=default_backend, rtol=rtol, atol=atol, velocity_time_scale=vts), runs=1)
@@ -263,7 +276,6 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
                 }
             )
         ok = [c for c in screened if c["status"] == "success" and c["error_over_L"] <= base["error_over_L"]]
-        met = bool(ok)
         best = (
             min(ok, key=lambda c: (c["rhs_evaluations"], c["steps"]))
             if ok
@@ -274,11 +286,15 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         result = dict(
             result,
             **setting,
-            accuracy_met=met,
+            accuracy_met=bool(ok),
             settings_screened=len(screened),
             settings_meeting_accuracy=len(ok),
             speedup_vs_baseline=base["wall_time_s"] / result["wall_time_s"],
         )
+        return result, screened
+
+    for model in ("nonlinear", "linear"):
+        result, screened = matched(arm(model, n_std), std[f"{model}/baseline_rk23"])
         rec.put("matched_accuracy", model, result)
         rec.put("matched_accuracy_grid", model, screened)
         bar.update()
@@ -341,6 +357,27 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         profile.append({"t_end_s": float(t_end), "steps": s.run().stats["steps"]})
     rec.put("step_profile", "idas_default", profile)
     rec.put("modes", "extended_arm", lightly_damped_modes(p0, sim.run(), wave.wave.ac_a))
+    bar.update()
+
+    # 5. the opt-in shear viscosity (a model change): what it buys and how far it moves the arm
+    for alpha_s in SHEAR_VALUES_QUICK if quick else SHEAR_VALUES:
+        for n in segments:
+            faithful = ref_for(arm("nonlinear", n))
+            params = with_shear(arm("nonlinear", n), alpha_s)
+            result = ours(params, opts(backend=default_backend))
+            own = ref_for(params)
+            result["model_change_max_over_L"] = error_over_length(own.points, faithful)
+            result["model_change_final_over_L"] = float(
+                np.max(np.linalg.norm(own.points[-1] - faithful.points[-1], axis=-1)) / params.geometry.length
+            )
+            rec.put("shear_viscosity", f"{alpha_s:g}/{n}", result)
+        bar.update()
+    params = with_shear(p0, SHEAR_STANDARD)
+    base = baseline(params)
+    rec.put("shear_viscosity_standard", "baseline_rk23", base)
+    result, screened = matched(params, base)
+    rec.put("shear_viscosity_standard", "matched_accuracy", result)
+    rec.put("shear_viscosity_standard", "matched_accuracy_grid", screened)
     bar.update()
     bar.close()
     return rec.data
@@ -424,6 +461,21 @@ def targets(data: dict[str, Any]) -> list[str]:
         row(f"{keys[-1]} segments against {keys[0]} (quick run, no target)", f"{r:.2f}x", True)
     nl_lin = default["wall_time_s"] / std[f"linear/idas/{backend}"]["wall_time_s"]
     row("nonlinear model costs <= 3 x the linear one", f"{nl_lin:.2f}x", nl_lin <= 3)
+    shear = c.get("shear_viscosity", {})
+    tag = f"opt-in shear viscosity {SHEAR_STANDARD:g} N s/m^2 (a model change):"
+    if f"{SHEAR_STANDARD:g}/20" in shear and f"{SHEAR_STANDARD:g}/40" in shear:
+        r = shear[f"{SHEAR_STANDARD:g}/40"]["wall_time_s"] / shear[f"{SHEAR_STANDARD:g}/20"]["wall_time_s"]
+        row(f"{tag} 40 segments cost <= 2.2 x 20 segments", f"{r:.2f}x", r <= 2.2)
+    standard = c.get("shear_viscosity_standard", {})
+    if "matched_accuracy" in standard:
+        m, b = standard["matched_accuracy"], standard["baseline_rk23"]
+        row(
+            f"{tag} >= 500x faster than its RK23 baseline and < 0.25 s at equal or better accuracy",
+            f"{m['speedup_vs_baseline']:.0f}x, {m['wall_time_s']:.3f} s (error {m['error_over_L']:.1e} L against "
+            f"{b['error_over_L']:.1e} L; rtol {m['rtol']:.0e}, atol {m['atol']:.0e}, velocity time scale "
+            f"{m['velocity_time_scale']:g} s)",
+            m["speedup_vs_baseline"] >= 500 and m["wall_time_s"] < 0.25 and m["accuracy_met"],
+        )
     return out
 
 
@@ -591,8 +643,62 @@ def markdown(data: dict[str, Any]) -> str:
     for mode in c.get("modes", {}).get("extended_arm", []):
         coords = ", ".join(mode["largest_coordinates"])
         lines.append(f"| {mode['frequency_Hz']:.0f} | {mode['damping_ratio']:.4f} | {coords} |")
+    lines += shear_section(data)
     lines.append("")
     return "\n".join(lines)
+
+
+def shear_section(data: dict[str, Any]) -> list[str]:
+    """The opt-in shear viscosity's tables (``MuscleParameters.shear_viscosity``)."""
+    c = data["cases"]
+    shear = c.get("shear_viscosity")
+    if not shear:
+        return []
+    seg = c["segments"]
+    lines = [
+        "",
+        "## Opt-in: shear viscosity",
+        "",
+        "`muscle.shear_viscosity = alpha_s` adds a dashpot along both diagonals of every compartment "
+        "(docs/model.md, 'Shear viscosity'): it damps the lateral modes above at first order. It is a model "
+        "change, off by default. The default simulator at default tolerances; error against the changed "
+        "model's own reference; model change: distance of its reference from the faithful model's, the "
+        "largest over the reach and at the end:",
+        "",
+        "| alpha_s [N s/m^2] | segments | wall [s] | steps | cost / previous row | faithful model [s] | "
+        "speed-up over faithful | error / L | model change, largest / L | model change, at the end / L |",
+        "| ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    prev: dict[str, float] = {}
+    for key, r in shear.items():
+        alpha_s, n = key.split("/")
+        faithful = seg[n]["nonlinear"]["wall_time_s"]
+        ratio = f"{r['wall_time_s'] / prev[alpha_s]:.2f}" if alpha_s in prev else ""
+        lines.append(
+            f"| {alpha_s} | {n} | {r['wall_time_s']:.3f} | {r['steps']} | {ratio} | {faithful:.3f} | "
+            f"{faithful / r['wall_time_s']:.1f}x | {r['error_over_L']:.1e} | {r['model_change_max_over_L']:.1e} | "
+            f"{r['model_change_final_over_L']:.1e} |"
+        )
+        prev[alpha_s] = r["wall_time_s"]
+    standard = c.get("shear_viscosity_standard", {})
+    if "matched_accuracy" in standard:
+        m, b = standard["matched_accuracy"], standard["baseline_rk23"]
+        lines += [
+            "",
+            f"Standard reach with alpha_s = {SHEAR_STANDARD:g} N s/m^2 against its own RK23 baseline (the NumPy "
+            "oracle has the same element), at the cheapest screened tolerances at least as accurate as that "
+            "baseline (same screen as 'At matched accuracy'):",
+            "",
+            "| method | rtol | atol [m] | velocity time scale [s] | wall [s] | steps | rhs evals | error / L | "
+            "speed-up |",
+            "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
+            f"| baseline_rk23 | 1e-06 | 1e-08 | - | {b['wall_time_s']:.3f} | - | {b['rhs_evaluations']} | "
+            f"{b['error_over_L']:.1e} | 1x |",
+            f"| idas ({m['settings_meeting_accuracy']} of {m['settings_screened']} settings accurate enough) | "
+            f"{m['rtol']:.0e} | {m['atol']:.0e} | {m['velocity_time_scale']:g} | {m['wall_time_s']:.3f} | "
+            f"{m['steps']} | {m['rhs_evaluations']} | {m['error_over_L']:.1e} | {m['speedup_vs_baseline']:.0f}x |",
+        ]
+    return lines
 
 
 def main() -> None:

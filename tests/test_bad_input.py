@@ -129,6 +129,12 @@ API_CASES = [
         lambda: MuscleParameters(model="hill"), ParameterError, ["model", "'hill'", "'nonlinear'"], id="muscle-model"
     ),
     pytest.param(
+        lambda: MuscleParameters(shear_viscosity=-1.0),
+        ParameterError,
+        ["shear_viscosity", "-1", ">= 0"],
+        id="shear-viscosity-neg",
+    ),
+    pytest.param(
         lambda: MuscleParameters(relaxed_length_ratio=1.5),
         ParameterError,
         ["relaxed_length_ratio", "1.5", "<= 1"],

@@ -80,6 +80,11 @@ CASES = {
         _params(20, drag={"sharing": "corner", "model": "reynolds"}),
         _params(20, drag={"model": "reynolds"}),
     ),
+    "shear-viscosity": (_params(8, muscle={"shear_viscosity": 9.0}), _params(8)),
+    "shear-viscosity-linear-n3": (
+        _params(3, muscle={"model": "linear", "shear_viscosity": 30.0}),
+        _params(3, muscle={"model": "linear"}),
+    ),
     "ratios": (_params(8, muscle={"longitudinal_to_transverse": 1.7, "dorsal_to_ventral": 0.6}), _params(8)),
     "ratios-linear-n3": (
         _params(3, muscle={"model": "linear", "longitudinal_to_transverse": 0.5, "dorsal_to_ventral": 2.0}),
@@ -90,7 +95,7 @@ CASES = {
     "everything-n20": (
         _params(
             20,
-            muscle={"longitudinal_to_transverse": 1.3, "dorsal_to_ventral": 0.8},
+            muscle={"longitudinal_to_transverse": 1.3, "dorsal_to_ventral": 0.8, "shear_viscosity": 5.0},
             nonlinear={"force_velocity_smoothing": 0.1},
             drag={"model": "reynolds", "sharing": "corner"},
             geometry={"transverse_end_fraction": 0.7},
@@ -171,10 +176,10 @@ def test_forces_and_constraints_agree(case):
     jacobian = model.function("constraint_jacobian")
     gamma = model.function("gamma")
     for q, v, a in _states(case):
-        f, fm, fg, fd = (np.asarray(x).ravel() for x in forces(q, v, a))
+        f, fm, fg, fd, fs = (np.asarray(x).ravel() for x in forces(q, v, a))
         _assert_agree(arm.forces(q, v, a), f, "force")
         for mine, ref, what in zip(
-            arm.force_components(q, v, a), (fm, fg, fd), ("muscle", "gravity", "drag"), strict=True
+            arm.force_components(q, v, a), (fm, fg, fd, fs), ("muscle", "gravity", "drag", "shear"), strict=True
         ):
             _assert_agree(mine, ref, f"{what} force")
         names = ("length", "velocity", "tension", "activation")

@@ -176,3 +176,13 @@ def test_initial_compartments_are_not_inverted():
     assert np.all(a_c > 0)
     # bending a segment by a small angle changes its area only at second order
     assert np.allclose(a_c, a_s, rtol=0.05)
+
+
+def test_diagonal_length_is_the_relaxed_distance_between_opposite_corners(geom):
+    _, g = geom
+    pts = oc.straight_points(g)
+    diag = ArmLayout(g.n_segments).diagonal_endpoints
+    d = np.linalg.norm(pts[diag[:, 1]] - pts[diag[:, 0]], axis=1)
+    np.testing.assert_allclose(d[: g.n_segments], g.diagonal_length, rtol=1e-13)
+    np.testing.assert_allclose(d[g.n_segments :], g.diagonal_length, rtol=1e-13)
+    assert np.all(g.diagonal_length > g.segment_length)

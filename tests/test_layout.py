@@ -111,3 +111,23 @@ def test_compartment_corners_are_counter_clockwise(model):
             e2 = p[(k + 2) % 4] - p[(k + 1) % 4]
             assert e1[0] * e2[1] - e1[1] * e2[0] > 0
     assert np.all(model.target_area > 0)
+
+
+def test_diagonals_join_opposite_corners_of_each_compartment(model):
+    """Each compartment has two diagonals (the shear viscosity's elements), ventral j - dorsal j+1 and
+    ventral j+1 - dorsal j: opposite corners, crossing inside the convex relaxed compartment."""
+    lay = model.layout
+    diag = lay.diagonal_endpoints
+    n = lay.n_segments
+    assert diag.shape == (2 * n, 2)
+    c = lay.compartment_corners
+    straight = oc.straight_points(model.geometry)
+
+    def side(p, q, r) -> float:
+        return np.sign((q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0]))
+
+    for j in range(n):
+        assert {tuple(diag[j]), tuple(diag[n + j])} == {(c[j, 0], c[j, 2]), (c[j, 1], c[j, 3])}
+        (a, b), (e, f) = straight[diag[j]], straight[diag[n + j]]
+        # the segments a-b and e-f cross: e and f lie on opposite sides of a-b, and a and b of e-f
+        assert side(a, b, e) * side(a, b, f) < 0 and side(e, f, a) * side(e, f, b) < 0

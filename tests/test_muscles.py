@@ -6,8 +6,10 @@ import casadi as ca
 import numpy as np
 import pytest
 from problems import as_array, random_state, small_params
+from scipy.integrate import cumulative_trapezoid
 
 import octo_casadi as oc
+from octo_casadi.analysis.dynamics import mechanical_energy, state_arrays
 from octo_casadi.model import muscles as M
 
 NL = oc.NonlinearMuscleParameters()
@@ -292,3 +294,92 @@ def test_muscle_group_ratios_scale_cross_sections(ratio):
     assert np.allclose(r_long / r_trans[0], ratio) and np.allclose(r_long * r_trans[0], 1.0)
     assert np.allclose(t_dv[lay.dorsal] / t_dv[lay.ventral], ratio * t0[lay.dorsal] / t0[lay.ventral])
     assert np.allclose(t_dv[lay.transverse], t0[lay.transverse])
+
+
+# ------------------------------------------------------------ shear viscosity
+
+SHEAR = 9.0
+"""alpha_s of the tests [N s/m^2] (MuscleParameters.shear_viscosity)."""
+
+
+@pytest.fixture(scope="module")
+def shear_model() -> oc.ArmModel:
+    return oc.build_arm_model(small_params(5, muscle=oc.MuscleParameters(shear_viscosity=SHEAR)))
+
+
+def _shear_force(model: oc.ArmModel, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    return as_array(model.function("forces")(q, v, np.full(model.n_segments, 0.5))[4])
+
+
+def test_shear_viscosity_is_a_dashpot_on_both_diagonals(shear_model):
+    """f_s: along each compartment diagonal, c dl/dt pulls the two ends together, c = alpha_s A_long / l_d."""
+    m = shear_model
+    rng = np.random.default_rng(4)
+    q, v = random_state(m, rng, dq=2e-3, dv=0.05)
+    x, y = m.points(q)
+    vx, vy = m.points(v)
+    vx[:2] = vy[:2] = 0.0
+    n, g = m.n_segments, m.geometry
+    l_r = 0.24 / n
+    w_mean = 0.5 * (g.width[:-1] + g.width[1:])
+    c = SHEAR * 0.5 * w_mean**2 / np.hypot(l_r, w_mean)  # relaxed diagonal of the straight trapezoid
+    f = np.zeros((m.layout.n_points, 2))
+    power = 0.0
+    for j in range(n):
+        for a, b in ((2 * j, 2 * j + 3), (2 * j + 2, 2 * j + 1)):  # ventral j - dorsal j+1, ventral j+1 - dorsal j
+            d = np.array([x[b] - x[a], y[b] - y[a]])
+            e = d / np.linalg.norm(d)
+            rate = e @ np.array([vx[b] - vx[a], vy[b] - vy[a]])
+            f[a] += c[j] * rate * e
+            f[b] -= c[j] * rate * e
+            power -= c[j] * rate**2
+    fs = _shear_force(m, q, v)
+    assert np.allclose(fs, f[2:].reshape(-1), rtol=1e-10, atol=1e-14)
+    assert fs @ v == pytest.approx(power, rel=1e-10) and power < 0  # it only dissipates
+    assert np.all(_shear_force(m, q, np.zeros(m.n_q)) == 0.0)
+
+
+def test_shear_viscosity_is_off_by_default_and_leaves_other_forces_alone(nl_model, shear_model):
+    rng = np.random.default_rng(5)
+    q, v = random_state(nl_model, rng)
+    a = np.full(nl_model.n_segments, 0.5)
+    plain = [as_array(o) for o in nl_model.function("forces")(q, v, a)]
+    shear = [as_array(o) for o in shear_model.function("forces")(q, v, a)]
+    assert np.all(plain[4] == 0.0) and np.abs(shear[4]).max() > 1e-4
+    for k in (1, 2, 3):  # muscle, gravity and drag forces do not change
+        np.testing.assert_allclose(shear[k], plain[k], rtol=1e-14, atol=1e-18)
+    np.testing.assert_allclose(shear[0], plain[0] + shear[4], rtol=1e-12, atol=1e-15)
+
+
+def test_shear_viscosity_resists_shear_but_not_a_common_translation(shear_model):
+    """Moving every free pair alike shears only the compartment at the clamped base; moving one pair
+    sideways is resisted."""
+    m = shear_model
+    v = np.tile([0.0, 0.1], 2 * m.n_segments)  # all free points at 0.1 m/s along y
+    fs = _shear_force(m, m.q0, v).reshape(m.n_segments, 4)  # rows: pairs 1..n
+    assert np.abs(fs[0]).max() > 1e-4
+    np.testing.assert_allclose(fs[1:], 0.0, atol=1e-15)
+    one = np.zeros(m.n_q)
+    one[m.layout.q_index(3, "ventral", "y")] = one[m.layout.q_index(3, "dorsal", "y")] = 0.1
+    fs = _shear_force(m, m.q0, one).reshape(m.n_segments, 4)
+    assert fs[2, 1] < 0 and fs[2, 3] < 0  # the moving pair is held back along y
+
+
+def test_shear_viscosity_dissipation_closes_the_energy_balance():
+    """Passive undamped muscles, no drag: the mechanical energy falls by exactly the shear viscosity's work."""
+    params = small_params(
+        5,
+        passive_damping=0.0,
+        muscle=oc.MuscleParameters(shear_viscosity=SHEAR),
+        drag=oc.DragParameters(model="off"),
+    )
+    opts = oc.SolverOptions(duration=0.3, output_step=0.002, rtol=1e-8, atol=1e-10)
+    traj = oc.simulate(params, oc.TravellingWave(ac_a=0.0), opts)
+    model = oc.build_arm_model(params)
+    q, v = state_arrays(traj)
+    forces = model.function("forces").map(len(traj.t))
+    fs = np.asarray(forces(q.T, v.T, np.zeros((model.n_segments, len(traj.t))))[4]).T
+    work = cumulative_trapezoid(np.sum(fs * v, axis=1), traj.t, initial=0.0)
+    energy = mechanical_energy(traj, model)["total"]
+    assert work[-1] < -1e-6  # it dissipates
+    assert np.max(np.abs(energy - energy[0] - work)) < 5e-3 * abs(work[-1])

@@ -185,6 +185,8 @@ class NumpyArm:
         self.relaxed_length = np.concatenate([edge, edge, np.asarray(geo.width)])
         self.optimal_length = self.relaxed_length / mp.relaxed_length_ratio
         self._setup_muscle_law()
+        # Shear viscosity: alpha_s A_long / l_diagonal per diagonal (both diagonals of a compartment alike).
+        self._shear = mp.shear_viscosity * a_long / np.asarray(geo.diagonal_length)
 
         # Drag: d_per = k_per r l |u_n| u_n n, d_tan = k_tan r l |u_t| u_t t per compartment.
         dp = params.drag
@@ -341,6 +343,24 @@ class NumpyArm:
         F[:, 0:2] += trans
         F[:, 2:4] -= trans
 
+    def _add_shear_force(self, P: np.ndarray, V: np.ndarray, F: np.ndarray) -> None:
+        """Add the shear viscosity's forces to the pair blocks F (n+1, 4) [N].
+
+        Along each diagonal d (d1 = ventral j+1 - dorsal j, d2 = dorsal j+1 - ventral j), a
+        dashpot of tension c dl/dt pulls its ends together.
+        """
+        if not np.any(self._shear):
+            return
+        D, W = self._diagonals(P), self._diagonals(V)
+        for cols in (slice(0, 2), slice(2, 4)):
+            d, w = D[:, cols], W[:, cols]
+            length = np.hypot(d[:, 0], d[:, 1])
+            rate = np.einsum("ij,ij->i", d, w) / length
+            pull = (self._shear * rate / length)[:, None] * d  # on the start point, towards the end
+            other = slice(2, 4) if cols.start == 0 else slice(0, 2)
+            F[:-1, other] += pull  # start: dorsal j for d1, ventral j for d2
+            F[1:, cols] -= pull  # end: ventral j+1 for d1, dorsal j+1 for d2
+
     # ------------------------------------------------------------------ gravity and drag
 
     def _add_gravity(self, F: np.ndarray) -> None:
@@ -399,26 +419,28 @@ class NumpyArm:
         F = np.zeros((self.n_segments + 1, 4))
         d, length, rate = self._muscle_kinematics(P, V)
         self._add_muscle_force(d, length, rate, a, F)
+        self._add_shear_force(P, V, F)
         self._add_gravity(F)
         self._add_drag(d, length, V, F)
         return F
 
     def forces(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
-        """Applied force f = f_muscle + f_gravity + f_drag on the free coordinates (4n,) [N].
+        """Applied force f = f_muscle + f_gravity + f_drag + f_shear on the free coordinates (4n,) [N].
 
         q [m] and v [m/s] (4n,); a (n,) segment activations [-].
         """
         return self._force_blocks(self.blocks(q), self._velocity_blocks(v), np.asarray(a, dtype=float))[1:].ravel()
 
     def force_components(self, q: np.ndarray, v: np.ndarray, a: np.ndarray):
-        """Muscle, gravity and drag forces on the free coordinates, (4n,) each [N]."""
+        """Muscle, gravity, drag and shear-viscosity forces on the free coordinates, (4n,) each [N]."""
         P, V = self.blocks(q), self._velocity_blocks(v)
-        fm, fg, fd = (np.zeros((self.n_segments + 1, 4)) for _ in range(3))
+        fm, fg, fd, fs = (np.zeros((self.n_segments + 1, 4)) for _ in range(4))
         d, length, rate = self._muscle_kinematics(P, V)
         self._add_muscle_force(d, length, rate, np.asarray(a, dtype=float), fm)
         self._add_gravity(fg)
         self._add_drag(d, length, V, fd)
-        return fm[1:].ravel(), fg[1:].ravel(), fd[1:].ravel()
+        self._add_shear_force(P, V, fs)
+        return fm[1:].ravel(), fg[1:].ravel(), fd[1:].ravel(), fs[1:].ravel()
 
     # ------------------------------------------------------------------ constraints
 

@@ -2,8 +2,8 @@
 
 ``build_arm_model(params)`` is the one place where the physics is written. It returns an
 :class:`ArmModel` holding the symbols (free positions q, velocities v, segment
-activations a) and expressions of them: the applied force f = f_m + f_g + f_w on every
-free coordinate, the compartment areas s(q), their Jacobian G, gamma = -(dG/dt) v, the
+activations a) and expressions of them: the applied force f = f_m + f_g + f_w (+ f_s, the optional shear
+viscosity) on every free coordinate, the compartment areas s(q), their Jacobian G, gamma = -(dG/dt) v, the
 muscle lengths and tensions, the energies, and an external perturbation f_ext(t, q, v) (a time
 symbol t; zero unless ``params.perturbation`` sets one). Formulations (DAE, ODE), the optimal
 control module and the export reuse these expressions; none writes physics again.
@@ -60,10 +60,12 @@ class ArmModel:
     target_area: np.ndarray
     """Constant compartment areas s_c = s(q0) (n,) [m^2] (numeric)."""
     force: ca.SX
-    """Applied force f_m + f_g + f_w on the free coordinates (4n,) [N]."""
+    """Applied force f_m + f_g + f_w + f_s on the free coordinates (4n,) [N]."""
     muscle_force: ca.SX
     gravity_force: ca.SX
     drag_force: ca.SX
+    shear_force: ca.SX
+    """Force of the shear viscosity f_s (4n,) [N]; zero unless ``params.muscle.shear_viscosity`` > 0."""
     drag_per: ca.SX
     """Perpendicular part of the drag on the free coordinates (4n,) [N]."""
     drag_tan: ca.SX
@@ -116,7 +118,7 @@ class ArmModel:
     def function(self, name: str) -> ca.Function:
         """A named CasADi Function of the model (see :data:`MODEL_FUNCTIONS`)."""
         spec = {
-            "forces": (["q", "v", "a"], ["f", "f_muscle", "f_gravity", "f_drag"]),
+            "forces": (["q", "v", "a"], ["f", "f_muscle", "f_gravity", "f_drag", "f_shear"]),
             "drag": (["q", "v"], ["f_drag_per", "f_drag_tan"]),
             "areas": (["q"], ["s"]),
             "constraint_jacobian": (["q"], ["G"]),
@@ -134,6 +136,7 @@ class ArmModel:
             "f_muscle": self.muscle_force,
             "f_gravity": self.gravity_force,
             "f_drag": self.drag_force,
+            "f_shear": self.shear_force,
             "f_drag_per": self.drag_per,
             "f_drag_tan": self.drag_tan,
             "s": self.areas,
@@ -154,6 +157,24 @@ class ArmModel:
 def _free(points_x, points_y) -> ca.SX:
     """Interleave per-point x and y components and drop the clamped base pair."""
     return ca.vec(ca.horzcat(points_x, points_y).T)[4:]
+
+
+def _element_kinematics(ends: np.ndarray, x, y, vx, vy) -> tuple:
+    """Vector (dx, dy) from end a to end b of each two-point element, its length [m] and dl/dt [m/s]."""
+    ia, ib = ends[:, 0].tolist(), ends[:, 1].tolist()
+    dx, dy = x[ib] - x[ia], y[ib] - y[ia]
+    length = ca.sqrt(dx * dx + dy * dy)
+    velocity = (dx * (vx[ib] - vx[ia]) + dy * (vy[ib] - vy[ia])) / length
+    return dx, dy, length, velocity
+
+
+def _element_forces(ends: np.ndarray, n_points: int, tension, dx, dy, length) -> ca.SX:
+    """Forces on the free coordinates of two-point elements pulling their ends together with ``tension`` [N]."""
+    incidence = np.zeros((len(ends), n_points))
+    incidence[np.arange(len(ends)), ends[:, 0]] = 1.0
+    incidence[np.arange(len(ends)), ends[:, 1]] = -1.0
+    B = ca.sparsify(ca.DM(incidence))
+    return _free(ca.mtimes(B.T, tension * dx / length), ca.mtimes(B.T, tension * dy / length))
 
 
 def _muscle_scale(params: ArmParameters, layout: ArmLayout) -> np.ndarray:
@@ -275,10 +296,7 @@ def build_arm_model(params: ArmParameters | None = None) -> ArmModel:
 
     # --- muscles (Y05 Eqs. 10-11) ---
     ends = layout.muscle_endpoints
-    ia, ib = ends[:, 0].tolist(), ends[:, 1].tolist()
-    dx, dy = x[ib] - x[ia], y[ib] - y[ia]
-    length = ca.sqrt(dx * dx + dy * dy)
-    velocity = (dx * (vx[ib] - vx[ia]) + dy * (vy[ib] - vy[ia])) / length
+    dx, dy, length, velocity = _element_kinematics(ends, x, y, vx, vy)
     relaxed = np.concatenate([geometry.longitudinal_length, geometry.longitudinal_length, geometry.width])
     optimal = relaxed / params.muscle.relaxed_length_ratio
     area = _muscle_scale(params, layout) * np.concatenate(
@@ -293,12 +311,16 @@ def build_arm_model(params: ArmParameters | None = None) -> ArmModel:
         p_l = params.muscle.linear
         tension = linear_tension(length, velocity, muscle_a, ca.DM(area), ca.DM(relaxed), ca.DM(optimal), p_l)
         elastic = ca.sum1(linear_passive_energy(length, ca.DM(area), ca.DM(relaxed), ca.DM(optimal), p_l))
-    incidence = np.zeros((layout.n_muscles, layout.n_points))
-    incidence[np.arange(layout.n_muscles), ends[:, 0]] = 1.0
-    incidence[np.arange(layout.n_muscles), ends[:, 1]] = -1.0
-    B = ca.sparsify(ca.DM(incidence))
-    fx_m = ca.mtimes(B.T, tension * dx / length)
-    fy_m = ca.mtimes(B.T, tension * dy / length)
+    f_muscle = _element_forces(ends, layout.n_points, tension, dx, dy, length)
+
+    # --- shear viscosity (our choice, off by default: MuscleParameters.shear_viscosity) ---
+    f_shear = ca.SX.zeros(nq)
+    alpha_s = params.muscle.shear_viscosity
+    if alpha_s > 0.0:
+        diag = layout.diagonal_endpoints
+        ddx, ddy, d_length, d_velocity = _element_kinematics(diag, x, y, vx, vy)
+        coefficient = np.tile(alpha_s * geometry.longitudinal_area / geometry.diagonal_length, 2)
+        f_shear = _element_forces(diag, layout.n_points, ca.DM(coefficient) * d_velocity, ddx, ddy, d_length)
 
     # --- gravity and buoyancy (Y05 Eq. 2), along -y ---
     fx_g = ca.DM.zeros(layout.n_points)
@@ -346,12 +368,11 @@ def build_arm_model(params: ArmParameters | None = None) -> ArmModel:
 
     per_x, per_y, tan_x, tan_y = drag_on_points(vx, vy)
 
-    f_muscle = _free(fx_m, fy_m)
     f_gravity = _free(ca.SX(fx_g), ca.SX(fy_g))
     f_per = _free(per_x, per_y)
     f_tan = _free(tan_x, tan_y)
     f_drag = f_per + f_tan
-    force = f_muscle + f_gravity + f_drag
+    force = f_muscle + f_gravity + f_drag + f_shear
 
     # --- external perturbation (our choice, docs/model.md "External perturbation") ---
     t = ca.SX.sym("t")
@@ -387,6 +408,7 @@ def build_arm_model(params: ArmParameters | None = None) -> ArmModel:
         muscle_force=f_muscle,
         gravity_force=f_gravity,
         drag_force=f_drag,
+        shear_force=f_shear,
         drag_per=f_per,
         drag_tan=f_tan,
         external_force=f_external,

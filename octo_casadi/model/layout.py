@@ -95,6 +95,18 @@ class ArmLayout:
         return _ro(np.vstack([dorsal, ventral, transverse]))
 
     @property
+    def diagonal_endpoints(self) -> np.ndarray:
+        """Point indices (a, b) of the two diagonals of each compartment, shape (2n, 2).
+
+        Rows 0..n-1: ventral j to dorsal j+1; rows n..2n-1: ventral j+1 to dorsal j (the
+        shear viscosity's elements, ``MuscleParameters.shear_viscosity``).
+        """
+        j = np.arange(self.n_segments)
+        rising = np.stack([2 * j, 2 * j + 3], axis=1)
+        falling = np.stack([2 * j + 2, 2 * j + 1], axis=1)
+        return _ro(np.vstack([rising, falling]))
+
+    @property
     def longitudinal(self) -> slice:
         """Muscles that run along the arm (dorsal then ventral)."""
         return slice(0, 2 * self.n_segments)
