@@ -59,6 +59,7 @@ def _build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--config", metavar="FILE.toml", help="TOML file with any parameter (see docs/model.md)")
     sim.add_argument("--muscle", choices=("nonlinear", "linear"), help="muscle model (default nonlinear)")
     sim.add_argument("--segments", type=int, metavar="N", help="number of compartments, >= 2 (default 20)")
+    _add_shear_option(sim)
     sim.add_argument("--ac-a", type=float, metavar="A", help="activation amplitude in [0, 1] (default 0.625)")
     sim.add_argument("--ac-t", type=float, metavar="S", help="activation travelling time [s], > 0 (default 1.0)")
     sim.add_argument("--profile", choices=("constant", "bell"), help="front velocity profile (default constant)")
@@ -94,6 +95,7 @@ def _build_parser() -> argparse.ArgumentParser:
     exp.add_argument("--config", metavar="FILE.toml", help="TOML file with any parameter (see docs/model.md)")
     exp.add_argument("--segments", type=int, metavar="N", help="number of compartments, >= 2 (default 20)")
     exp.add_argument("--muscle", choices=("nonlinear", "linear"), help="muscle model (default nonlinear)")
+    _add_shear_option(exp)
     exp.add_argument("--compile", action="store_true", help="also compile the C into shared libraries")
 
     cur = sub.add_parser("curves", help="plot the muscle force-length and force-velocity curves (Fig. 4)")
@@ -142,12 +144,23 @@ def _build_parser() -> argparse.ArgumentParser:
 PLOT_KINDS = ("snapshots", "bend-path", "velocity", "activation", "muscle-lengths")
 
 
+def _add_shear_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--shear-viscosity",
+        type=float,
+        metavar="ALPHA",
+        help="viscosity on the compartment diagonals [N s/m^2], >= 0 (default 0, the paper's model; 9 runs the "
+        "standard reach about 3 times faster but is a model change: docs/model.md)",
+    )
+
+
 def _add_optimal_control_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--config", metavar="FILE.toml", help="TOML file with any arm, wave, solver or [optimize] parameter"
     )
     parser.add_argument("--muscle", choices=("nonlinear", "linear"), help="muscle model (default nonlinear)")
     parser.add_argument("--segments", type=int, metavar="N", help="number of compartments, >= 2 (default 20)")
+    _add_shear_option(parser)
     parser.add_argument("--profile", choices=("constant", "bell"), help="front velocity profile (default constant)")
     parser.add_argument(
         "--ac-t",
@@ -191,6 +204,8 @@ def _run_config(args: argparse.Namespace) -> RunConfig:
         arm = replace(arm, muscle=arm.muscle.replace(model=args.muscle))
     if getattr(args, "segments", None) is not None:
         arm = replace(arm, geometry=arm.geometry.replace(n_segments=args.segments))
+    if getattr(args, "shear_viscosity", None) is not None:
+        arm = replace(arm, muscle=arm.muscle.replace(shear_viscosity=args.shear_viscosity))
     wave_changes = {
         k: getattr(args, a)
         for k, a in (("ac_a", "ac_a"), ("ac_t", "ac_t"), ("profile", "profile"))
@@ -227,6 +242,11 @@ def _simulate(args: argparse.Namespace) -> int:
     print(
         f"octo-arm simulate: {cfg.arm.muscle.model} muscles, {cfg.arm.geometry.n_segments} segments, "
         f"{cfg.solver.solver.upper()}, ac_a {cfg.wave.ac_a:g}, ac_t {cfg.wave.ac_t:g} s, {cfg.wave.profile} front"
+        + (
+            f", shear viscosity {cfg.arm.muscle.shear_viscosity:g} N s/m^2 (not the paper's model)"
+            if cfg.arm.muscle.shear_viscosity > 0
+            else ""
+        )
     )
     print(f"  status            {traj.status}")
     print(f"  simulated         {traj.t[-1]:.3f} s of {cfg.solver.duration:g} s")

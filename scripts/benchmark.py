@@ -19,8 +19,9 @@ baseline measured in the same run. Results go to ``docs/benchmark.json`` and the
 ``docs/performance.md``; partial results are saved after each case, so an interrupted run
 keeps what it measured.
 
-    python scripts/benchmark.py            # the full benchmark (about 15 minutes)
+    python scripts/benchmark.py            # the full benchmark (about 20 minutes)
     python scripts/benchmark.py --quick    # a CI-sized run of the same (under two minutes)
+    python scripts/benchmark.py --render docs/benchmark.json   # only rewrite docs/performance.md
 """
 
 from __future__ import annotations
@@ -635,7 +636,9 @@ def markdown(data: dict[str, Any]) -> str:
         "frequency grows in proportion to the number of segments (shorter, lighter segments under the same "
         "tension), its damping ratio falls, and the steps per period stay about the same, so the step count "
         "doubling with the number of segments is the physics of the discretised arm rather than a solver "
-        "setting. Least damped modes faster than 100 rad/s:",
+        "setting; damping these modes (the opt-in shear viscosity below) takes the step count down three- to "
+        "eightfold and nearly removes its growth with the number of segments. Least damped modes faster than "
+        "100 rad/s:",
         "",
         "| frequency [Hz] | damping ratio | largest coordinates |",
         "| ---: | ---: | --- |",
@@ -710,7 +713,16 @@ def main() -> None:
         "--out", type=Path, default=None, help="JSON output (default docs/benchmark.json; none with --quick)"
     )
     parser.add_argument("--markdown", type=Path, default=None, help="tables (default docs/performance.md)")
+    parser.add_argument(
+        "--render", type=Path, default=None, metavar="JSON", help="only rewrite the tables from a saved JSON"
+    )
     args = parser.parse_args()
+    if args.render is not None:
+        text = markdown(json.loads(args.render.read_text()))
+        out = args.markdown or ROOT / "docs" / "performance.md"
+        atomic_write(out, lambda tmp: Path(tmp).write_text(text))
+        print(f"wrote {out}")
+        return
     if args.out is None and not args.quick:
         args.out = ROOT / "docs" / "benchmark.json"
     if args.markdown is None and not args.quick:

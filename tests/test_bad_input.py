@@ -345,6 +345,8 @@ def test_api_rejects_bad_input(call: Callable[[], Any], error: type[Exception], 
 CLI_CASES = [
     # simulate: the model's parameters (named by our own validation)
     pytest.param(["simulate", "--segments", "1"], ["n_segments = 1", ">= 2"], id="segments-1"),
+    pytest.param(["simulate", "--shear-viscosity", "-1"], ["shear_viscosity = -1", ">= 0"], id="shear-viscosity-neg"),
+    pytest.param(["optimize", "--target-time", "0.8", "--shear-viscosity", "x"], ["--shear-viscosity"], id="opt-shear"),
     pytest.param(["simulate", "--segments", "2.5"], ["--segments", "'2.5'"], id="segments-2.5"),
     pytest.param(["simulate", "--segments", "many"], ["--segments", "'many'"], id="segments-word"),
     pytest.param(["simulate", "--ac-a", "2"], ["ac_a = 2", "<= 1"], id="ac-a-2"),

@@ -38,6 +38,17 @@ def test_flags_override_config(tmp_path) -> None:
     assert meta["activation"]["wave"]["ac_a"] == 0.3
 
 
+def test_shear_viscosity_flag_overrides_config_and_is_announced(tmp_path, capsys) -> None:
+    cfg = tmp_path / "c.toml"
+    cfg.write_text("[geometry]\nn_segments = 4\n[muscle]\nshear_viscosity = 2.0\n[solver]\nduration = 0.2\n")
+    out = tmp_path / "r.npz"
+    assert main(["simulate", "--config", str(cfg), "--shear-viscosity", "9", "--out", str(out)]) == 0
+    assert Trajectory.load(out).metadata["params"]["muscle"]["shear_viscosity"] == 9.0
+    assert "shear viscosity 9 N s/m^2 (not the paper's model)" in capsys.readouterr().out
+    assert main(["simulate", "--config", str(cfg), "--out", str(out)]) == 0
+    assert Trajectory.load(out).metadata["params"]["muscle"]["shear_viscosity"] == 2.0
+
+
 def test_solver_failure_exits_1_and_keeps_partial_run(tmp_path, capsys) -> None:
     cfg = tmp_path / "c.toml"
     cfg.write_text("[geometry]\nn_segments = 4\n[solver]\nmax_num_steps = 40\nduration = 0.5\n")
