@@ -43,6 +43,7 @@ from scipy.integrate import solve_ivp
 from tqdm import tqdm
 
 import octo_casadi as oc
+from octo_casadi.analysis import reach_metrics
 from octo_casadi.baseline import NumpyArm
 from octo_casadi.codegen import find_compiler
 from octo_casadi.trajectory import atomic_write, package_version
@@ -104,6 +105,24 @@ def arm(model: str = "nonlinear", n: int = 20, **changes: Any) -> oc.ArmParamete
 
 def with_shear(params: oc.ArmParameters, alpha_s: float) -> oc.ArmParameters:
     return params.replace(muscle=params.muscle.replace(shear_viscosity=alpha_s))
+
+
+METRICS = {
+    "extension_time": ("extension time", "s", "{:.2f}"),
+    "bend_peak_velocity": ("bend point's peak velocity", "m/s", "{:.3f}"),
+    "bend_peak_velocity_time": ("... reached at", "s", "{:.2f}"),
+    "bend_disappear_time": ("bend gone at", "s", "{:.2f}"),
+    "bend_path_deviation": ("bend path's deviation from its chord", "chord", "{:.3f}"),
+    "bend_peak_curvature": ("bend's peak curvature", "1/m", "{:.1f}"),
+    "drag_work_perpendicular": ("perpendicular drag work", "mJ", "{:.2f}"),
+    "drag_work_tangential": ("tangential drag work", "mJ", "{:.2f}"),
+}
+"""Reach measures (octo_casadi.analysis.reach_metrics) compared with and without the shear viscosity."""
+
+
+def metric_subset(traj: oc.Trajectory) -> dict[str, Any]:
+    m = reach_metrics(traj)
+    return {k: m.get(k) for k in METRICS}
 
 
 def error_over_length(points: np.ndarray, ref: oc.Trajectory) -> float:
@@ -372,7 +391,10 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
                 np.max(np.linalg.norm(own.points[-1] - faithful.points[-1], axis=-1)) / params.geometry.length
             )
             rec.put("shear_viscosity", f"{alpha_s:g}/{n}", result)
+        # what the model change does to the paper's measures of the standard reach
+        rec.put("shear_viscosity_metrics", f"{alpha_s:g}", metric_subset(ref_for(with_shear(p0, alpha_s))))
         bar.update()
+    rec.put("shear_viscosity_metrics", "0", metric_subset(ref_for(p0)))
     params = with_shear(p0, SHEAR_STANDARD)
     base = baseline(params)
     rec.put("shear_viscosity_standard", "baseline_rk23", base)
@@ -683,6 +705,21 @@ def shear_section(data: dict[str, Any]) -> list[str]:
             f"{r['model_change_final_over_L']:.1e} |"
         )
         prev[alpha_s] = r["wall_time_s"]
+    metrics = c.get("shear_viscosity_metrics", {})
+    if metrics:
+        values = sorted(metrics, key=float)
+        lines += [
+            "",
+            "The paper's measures of the standard reach (`octo_casadi.analysis.reach_metrics`, on each model's "
+            "reference run):",
+            "",
+            "| measure | unit | " + " | ".join("faithful" if v == "0" else f"alpha_s = {v}" for v in values) + " |",
+            "| --- | --- | " + " | ".join("---:" for _ in values) + " |",
+        ]
+        for key, (label, unit, fmt) in METRICS.items():
+            scale = 1e3 if unit == "mJ" else 1.0
+            cells = ["-" if metrics[v].get(key) is None else fmt.format(scale * metrics[v][key]) for v in values]
+            lines.append(f"| {label} | {unit} | " + " | ".join(cells) + " |")
     standard = c.get("shear_viscosity_standard", {})
     if "matched_accuracy" in standard:
         m, b = standard["matched_accuracy"], standard["baseline_rk23"]
