@@ -195,33 +195,49 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     def opts(**kw):
         return oc.SolverOptions(duration=duration, **kw)
 
-    def ours(params, options, runs=None, keep=None):
-        sim = oc.Simulator(params, wave, options)
-        walls, split, traj = [], [], None
+    def ours_interleaved(param_sets, options, runs=None) -> list[dict[str, Any]]:
+        """Time several arms with the same options, their runs interleaved, so that a change in the
+        machine's load (it is shared) hits them alike and their ratios stay meaningful."""
+        sims = [oc.Simulator(params, wave, options) for params in param_sets]
+        walls: list[list[float]] = [[] for _ in sims]
+        split: list[list[tuple]] = [[] for _ in sims]
+        trajs: list[Any] = [None] * len(sims)
         for _ in range(repeats if runs is None else runs):
-            traj = sim.run()
-            walls.append(traj.stats["wall_time"])
-            raw = sim.integrator.stats()  # CasADi times every residual and Jacobian call (CPU seconds)
-            split.append((raw.get("t_proc_daeF", 0.0), raw.get("t_proc_jacF", 0.0)))
+            for k, sim in enumerate(sims):
+                trajs[k] = sim.run()
+                walls[k].append(trajs[k].stats["wall_time"])
+                raw = sim.integrator.stats()  # CasADi times every residual and Jacobian call (CPU seconds)
+                split[k].append((raw.get("t_proc_daeF", 0.0), raw.get("t_proc_jacF", 0.0)))
+        results = []
+        for params, sim, w, sp, traj in zip(param_sets, sims, walls, split, trajs, strict=True):
+            s = traj.stats
+            k = w.index(statistics.median(w)) if len(w) % 2 else 0
+            results.append(
+                {
+                    "wall_time_s": statistics.median(w),
+                    "wall_times_s": w,
+                    "build_time_s": sim.build_time,
+                    "compile_time_s": s.get("compile_time", 0.0),
+                    "compiled_from_cache": s.get("compiled_cached"),
+                    "steps": s.get("steps"),
+                    "rhs_evaluations": s.get("rhs_evaluations"),
+                    "jacobian_evaluations": s.get("jacobian_evaluations"),
+                    "error_over_L": error_over_length(traj.points, ref_for(params)),
+                    "max_area_drift": traj.area_drift(),
+                    "status": traj.status,
+                    "residual_time_s": sp[k][0],
+                    "jacobian_time_s": sp[k][1],
+                    "trajectory": traj,
+                }
+            )
+        return results
+
+    def ours(params, options, runs=None, keep=None) -> dict[str, Any]:
+        result = ours_interleaved([params], options, runs)[0]
+        traj = result.pop("trajectory")
         if keep is not None:
             keep.append(traj)
-        s = traj.stats
-        k = walls.index(statistics.median(walls)) if len(walls) % 2 else 0
-        return {
-            "wall_time_s": statistics.median(walls),
-            "wall_times_s": walls,
-            "build_time_s": sim.build_time,
-            "compile_time_s": s.get("compile_time", 0.0),
-            "compiled_from_cache": s.get("compiled_cached"),
-            "steps": s.get("steps"),
-            "rhs_evaluations": s.get("rhs_evaluations"),
-            "jacobian_evaluations": s.get("jacobian_evaluations"),
-            "error_over_L": error_over_length(traj.points, ref_for(params)),
-            "max_area_drift": traj.area_drift(),
-            "status": traj.status,
-            "residual_time_s": split[k][0],
-            "jacobian_time_s": split[k][1],
-        }
+        return result
 
     def baseline(params: oc.ArmParameters, b_rtol: float = 1e-6, b_atol: float = 1e-8) -> dict[str, Any]:
         """The NumPy model with RK23 (the paper's ode23 pair), timed and compared with the reference."""
@@ -384,7 +400,10 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         for n in segments:
             faithful = ref_for(arm("nonlinear", n))
             params = with_shear(arm("nonlinear", n), alpha_s)
-            result = ours(params, opts(backend=default_backend))
+            plain, result = ours_interleaved([arm("nonlinear", n), params], opts(backend=default_backend))
+            del plain["trajectory"], result["trajectory"]
+            result["faithful_wall_time_s"] = plain["wall_time_s"]
+            result["faithful_steps"] = plain["steps"]
             own = ref_for(params)
             result["model_change_max_over_L"] = error_over_length(own.points, faithful)
             result["model_change_final_over_L"] = float(
@@ -686,9 +705,10 @@ def shear_section(data: dict[str, Any]) -> list[str]:
         "",
         "`muscle.shear_viscosity = alpha_s` adds a dashpot along both diagonals of every compartment "
         "(docs/model.md, 'Shear viscosity'): it damps the lateral modes above at first order. It is a model "
-        "change, off by default. The default simulator at default tolerances; error against the changed "
-        "model's own reference; model change: distance of its reference from the faithful model's, the "
-        "largest over the reach and at the end:",
+        "change, off by default. The default simulator at default tolerances, each row timed with its runs "
+        "interleaved with the faithful model's at the same resolution (so that both see the same machine "
+        "load); error against the changed model's own reference; model change: distance of its reference "
+        "from the faithful model's, the largest over the reach and at the end:",
         "",
         "| alpha_s [N s/m^2] | segments | wall [s] | steps | cost / previous row | faithful model [s] | "
         "speed-up over faithful | error / L | model change, largest / L | model change, at the end / L |",
@@ -697,7 +717,7 @@ def shear_section(data: dict[str, Any]) -> list[str]:
     prev: dict[str, float] = {}
     for key, r in shear.items():
         alpha_s, n = key.split("/")
-        faithful = seg[n]["nonlinear"]["wall_time_s"]
+        faithful = r.get("faithful_wall_time_s", seg[n]["nonlinear"]["wall_time_s"])
         ratio = f"{r['wall_time_s'] / prev[alpha_s]:.2f}" if alpha_s in prev else ""
         lines.append(
             f"| {alpha_s} | {n} | {r['wall_time_s']:.3f} | {r['steps']} | {ratio} | {faithful:.3f} | "
