@@ -10,7 +10,10 @@ ac_a 0.625, ac_t 1.0 s, 1.5 s simulated, rtol 1e-6):
 * the same for the linear muscle model;
 * the default simulator at 10, 20, 40 and 80 segments (cost against resolution);
 * what each numerical choice buys: velocity tolerance, F_v smoothing, BDF order, linear
-  solver, code generation; and where in the reach the steps go.
+  solver, code generation; and where in the reach the steps go;
+* the opt-in shear viscosity (a model change): its cost at every resolution, timed side by
+  side with the faithful model, how far it moves the arm, the paper's reach measures with and
+  without it, and its own RK23 baseline and matched-accuracy run.
 
 Every run reports its wall time (median of several), steps, right-hand-side and Jacobian
 evaluations and its accuracy (largest distance of any mass from a tight-tolerance reference,

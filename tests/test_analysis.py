@@ -27,6 +27,7 @@ from octo_casadi.analysis import (
     muscle_lengths,
     psi,
     reach_metrics,
+    shear_work,
     straightness,
     tangential_velocity,
 )
@@ -210,6 +211,12 @@ def test_drag_work_is_dissipative_and_closes_the_energy_balance() -> None:
     assert abs(work[-1]) > 1e-5  # something happens
     assert np.max(np.abs(change - work)) < 5e-3 * abs(work[-1])
     assert drag.force_integral("perpendicular") > 0 and drag.force_integral("tangential") > 0
+
+
+def test_shear_work_is_zero_for_the_paper_model() -> None:
+    shear = shear_work(ci_reach())
+    assert shear.force.shape == (len(ci_reach().t), 4 * ci_reach().n_segments)
+    assert not np.any(shear.force) and shear.dissipated == 0.0
 
 
 def test_muscle_lengths_of_the_relaxed_arm_are_its_relaxed_ratio() -> None:

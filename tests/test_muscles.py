@@ -6,10 +6,9 @@ import casadi as ca
 import numpy as np
 import pytest
 from problems import as_array, random_state, small_params
-from scipy.integrate import cumulative_trapezoid
 
 import octo_casadi as oc
-from octo_casadi.analysis.dynamics import mechanical_energy, state_arrays
+from octo_casadi.analysis.dynamics import mechanical_energy, shear_work, state_arrays
 from octo_casadi.model import muscles as M
 
 NL = oc.NonlinearMuscleParameters()
@@ -376,10 +375,11 @@ def test_shear_viscosity_dissipation_closes_the_energy_balance():
     opts = oc.SolverOptions(duration=0.3, output_step=0.002, rtol=1e-8, atol=1e-10)
     traj = oc.simulate(params, oc.TravellingWave(ac_a=0.0), opts)
     model = oc.build_arm_model(params)
+    shear = shear_work(traj, model)
     q, v = state_arrays(traj)
     forces = model.function("forces").map(len(traj.t))
     fs = np.asarray(forces(q.T, v.T, np.zeros((model.n_segments, len(traj.t))))[4]).T
-    work = cumulative_trapezoid(np.sum(fs * v, axis=1), traj.t, initial=0.0)
+    np.testing.assert_array_equal(shear.force, fs)  # the 'shear' function is the shear part of 'forces'
+    assert np.all(shear.power <= 1e-15) and shear.dissipated > 1e-6
     energy = mechanical_energy(traj, model)["total"]
-    assert work[-1] < -1e-6  # it dissipates
-    assert np.max(np.abs(energy - energy[0] - work)) < 5e-3 * abs(work[-1])
+    assert np.max(np.abs(energy - energy[0] - shear.work)) < 5e-3 * shear.dissipated

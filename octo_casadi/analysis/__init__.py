@@ -4,7 +4,7 @@
 * :mod:`.bend`: curvature of the centre line, the bend point (position along the arm, path in
   the plane, tangential velocity, disappearance; Y05 Figs. 7-8);
 * :mod:`.dynamics`: what needs the model, rebuilt from the trajectory's metadata: drag forces
-  and their work, energies, muscle lengths as fractions of l0;
+  and their work, energies, the shear viscosity's work, muscle lengths as fractions of l0;
 * :mod:`.metrics`: everything as one dict (:func:`reach_metrics`) and Y05's difference measure
   Psi between two runs (:func:`psi`).
 
@@ -28,10 +28,12 @@ from .dynamics import (
     MUSCLE_GROUPS,
     DragWork,
     MuscleLengths,
+    ShearWork,
     arm_model,
     drag_work,
     mechanical_energy,
     muscle_lengths,
+    shear_work,
     state_arrays,
 )
 from .errors import AnalysisError
@@ -50,6 +52,7 @@ __all__ = [
     "BendPoint",
     "DragWork",
     "MuscleLengths",
+    "ShearWork",
     "arc_length",
     "arm_model",
     "bend_point",
@@ -63,6 +66,7 @@ __all__ = [
     "muscle_lengths",
     "psi",
     "reach_metrics",
+    "shear_work",
     "state_arrays",
     "straightness",
     "tangential_velocity",

@@ -1,4 +1,5 @@
-"""Quantities that need the model: drag forces and their work, energies, external work, muscle lengths.
+"""Quantities that need the model: drag forces and their work, energies, external and shear-viscosity
+work, muscle lengths.
 
 The model is rebuilt from the trajectory's metadata (``metadata['params']``, the parameters it
 was simulated with) by :func:`arm_model`, and its CasADi functions (``ArmModel.function``:
@@ -24,11 +25,13 @@ __all__ = [
     "DragWork",
     "ExternalWork",
     "MuscleLengths",
+    "ShearWork",
     "arm_model",
     "drag_work",
     "external_work",
     "mechanical_energy",
     "muscle_lengths",
+    "shear_work",
     "state_arrays",
 ]
 
@@ -203,6 +206,44 @@ def external_work(trajectory: Trajectory, model: ArmModel | None = None) -> Exte
     else:
         work, impulse = np.zeros(len(t)), np.zeros((len(t), 2))
     return ExternalWork(t, f, power, work, impulse)
+
+
+@dataclass(frozen=True)
+class ShearWork:
+    """The shear viscosity's force (``params.muscle.shear_viscosity``, zero by default) over a run and its work.
+
+    Attributes
+    ----------
+    t : output times (T,) [s].
+    force : f_shear on the free coordinates (T, 4n) [N] (model 'shear' function of (q, v)).
+    power : sum of f_shear . v over the masses (T,) [W], <= 0: the element only dissipates.
+    work : cumulative work from t[0] (T,) [J] (trapezoid over t).
+    """
+
+    t: np.ndarray
+    force: np.ndarray
+    power: np.ndarray
+    work: np.ndarray
+
+    @property
+    def dissipated(self) -> float:
+        """Energy the shear viscosity dissipates over the run [J] (>= 0)."""
+        return -float(self.work[-1])
+
+
+def shear_work(trajectory: Trajectory, model: ArmModel | None = None) -> ShearWork:
+    """The shear viscosity's force at every output time and its work ``W = int f_shear . v dt``.
+
+    With the muscles passive and undamped and no drag, the mechanical energy changes by exactly this
+    work (``tests/test_muscles.py``). ``model``: as for :func:`drag_work`.
+    """
+    model = _model_for(trajectory, model)
+    q, v = state_arrays(trajectory)
+    t = np.asarray(trajectory.t, dtype=float)
+    f = _evaluate(model, "shear", q, v)[0]
+    power = np.sum(f * v, axis=1)
+    work = cumulative_trapezoid(power, t, initial=0.0) if len(t) > 1 else np.zeros(len(t))
+    return ShearWork(t, f, power, work)
 
 
 MUSCLE_GROUPS = ("longitudinal_dorsal", "longitudinal_ventral", "longitudinal", "transverse", "all")

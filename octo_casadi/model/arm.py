@@ -116,10 +116,12 @@ class ArmModel:
         )
 
     def function(self, name: str) -> ca.Function:
-        """A named CasADi Function of the model (see :data:`MODEL_FUNCTIONS`)."""
+        """A named CasADi Function of the model: forces, drag, shear, areas, constraint_jacobian, gamma,
+        muscles, energy or external (inputs and outputs below)."""
         spec = {
             "forces": (["q", "v", "a"], ["f", "f_muscle", "f_gravity", "f_drag", "f_shear"]),
             "drag": (["q", "v"], ["f_drag_per", "f_drag_tan"]),
+            "shear": (["q", "v"], ["f_shear"]),
             "areas": (["q"], ["s"]),
             "constraint_jacobian": (["q"], ["G"]),
             "gamma": (["q", "v"], ["gamma"]),
