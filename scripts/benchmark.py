@@ -36,6 +36,7 @@ import os
 import platform
 import statistics
 import time
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -46,7 +47,7 @@ from scipy.integrate import solve_ivp
 from tqdm import tqdm
 
 import octo_casadi as oc
-from octo_casadi.analysis import reach_metrics
+from octo_casadi.analysis import modes, reach_metrics
 from octo_casadi.baseline import NumpyArm
 from octo_casadi.codegen import find_compiler
 from octo_casadi.trajectory import atomic_write, package_version
@@ -344,7 +345,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         for model in ("nonlinear", "linear"):
             row[model] = ours(arm(model, n), opts(backend=default_backend), keep=kept)
         # the least damped fast mode of the extended arm: what sets the step size once it is still
-        row["modes"] = lightly_damped_modes(arm("nonlinear", n), kept[0], wave.wave.ac_a, count=1)
+        row["modes"] = lightly_damped_modes(kept[0], wave.wave.ac_a, count=1)
         rec.put("segments", str(n), row)
         bar.update()
 
@@ -395,7 +396,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         )
         profile.append({"t_end_s": float(t_end), "steps": s.run().stats["steps"]})
     rec.put("step_profile", "idas_default", profile)
-    rec.put("modes", "extended_arm", lightly_damped_modes(p0, sim.run(), wave.wave.ac_a))
+    rec.put("modes", "extended_arm", lightly_damped_modes(sim.run(), wave.wave.ac_a))
     bar.update()
 
     # 5. the opt-in shear viscosity (a model change): what it buys and how far it moves the arm
@@ -428,38 +429,9 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     return rec.data
 
 
-def lightly_damped_modes(params: oc.ArmParameters, traj: oc.Trajectory, level: float, count: int = 6) -> list:
-    """Eigenvalues of the ODE linearised at the final (extended, nearly still) state, all segments at ``level``.
-
-    The modes with the smallest damping ratio among those faster than 100 rad/s are what keeps the
-    step size small once the arm is still: the integrator must follow them wherever they ring above
-    its tolerance.
-    """
-    model = oc.build_arm_model(params)
-    n = model.n_segments
-    act = oc.PiecewiseConstantActivation([0.0], [np.full(n, level)])
-    dae = oc.build_ode(model, act).dae
-    jac = ca.Function("linearised_ode", [dae["x"], dae["u"]], [ca.jacobian(dae["ode"], dae["x"])])
-    q = np.concatenate([traj.ventral[-1, 1:], traj.dorsal[-1, 1:]], axis=1).reshape(-1)
-    A = np.asarray(jac(np.concatenate([q, np.zeros_like(q)]), np.full(n, level)))
-    values, vectors = np.linalg.eig(A)
-    names = model.layout.q_names()
-    rows = []
-    for k in np.argsort(np.abs(values.real) / np.maximum(np.abs(values), 1e-300)):
-        lam = values[k]
-        if lam.imag <= 100.0:
-            continue
-        shape = np.abs(vectors[: model.n_q, k])
-        rows.append(
-            {
-                "frequency_Hz": float(lam.imag / (2 * np.pi)),
-                "damping_ratio": float(-lam.real / abs(lam)),
-                "largest_coordinates": [names[i] for i in np.argsort(-shape)[:4]],
-            }
-        )
-        if len(rows) == count:
-            break
-    return rows
+def lightly_damped_modes(traj: oc.Trajectory, level: float, count: int = 6) -> list[dict[str, Any]]:
+    """The least damped fast modes of the arm at a run's final state (``octo_casadi.analysis.modes``)."""
+    return [asdict(mode) for mode in modes.lightly_damped_modes(traj, level, count=count)]
 
 
 def targets(data: dict[str, Any]) -> list[str]:

@@ -5,6 +5,8 @@
   the plane, tangential velocity, disappearance; Y05 Figs. 7-8);
 * :mod:`.dynamics`: what needs the model, rebuilt from the trajectory's metadata: drag forces
   and their work, energies, the shear viscosity's work, muscle lengths as fractions of l0;
+* :mod:`.modes`: the linearised arm's oscillatory modes at a state of a run (what sets the
+  integrator's step size);
 * :mod:`.metrics`: everything as one dict (:func:`reach_metrics`) and Y05's difference measure
   Psi between two runs (:func:`psi`).
 
