@@ -199,9 +199,10 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     def opts(**kw):
         return oc.SolverOptions(duration=duration, **kw)
 
-    def ours_interleaved(param_sets, options, runs=None) -> list[dict[str, Any]]:
+    def ours_interleaved(param_sets, options, runs=None, keep=None) -> list[dict[str, Any]]:
         """Time several arms with the same options, their runs interleaved, so that a change in the
-        machine's load (it is shared) hits them alike and their ratios stay meaningful."""
+        machine's load (it is shared) hits them alike and their ratios stay meaningful. ``keep``: a
+        list to which each arm's last trajectory is appended."""
         sims = [oc.Simulator(params, wave, options) for params in param_sets]
         walls: list[list[float]] = [[] for _ in sims]
         split: list[list[tuple]] = [[] for _ in sims]
@@ -231,17 +232,14 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
                     "status": traj.status,
                     "residual_time_s": sp[k][0],
                     "jacobian_time_s": sp[k][1],
-                    "trajectory": traj,
                 }
             )
+        if keep is not None:
+            keep.extend(trajs)
         return results
 
     def ours(params, options, runs=None, keep=None) -> dict[str, Any]:
-        result = ours_interleaved([params], options, runs)[0]
-        traj = result.pop("trajectory")
-        if keep is not None:
-            keep.append(traj)
-        return result
+        return ours_interleaved([params], options, runs, keep)[0]
 
     def baseline(params: oc.ArmParameters, b_rtol: float = 1e-6, b_atol: float = 1e-8) -> dict[str, Any]:
         """The NumPy model with RK23 (the paper's ode23 pair), timed and compared with the reference."""
@@ -405,7 +403,6 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
             faithful = ref_for(arm("nonlinear", n))
             params = with_shear(arm("nonlinear", n), alpha_s)
             plain, result = ours_interleaved([arm("nonlinear", n), params], opts(backend=default_backend))
-            del plain["trajectory"], result["trajectory"]
             result["faithful_wall_time_s"] = plain["wall_time_s"]
             result["faithful_steps"] = plain["steps"]
             own = ref_for(params)

@@ -67,6 +67,11 @@ def state_arrays(trajectory: Trajectory) -> tuple[np.ndarray, np.ndarray]:
     return q, vel[:, 2:].reshape(T, -1)
 
 
+def _cumulative(y: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Cumulative trapezoid integral of y (T, ...) over the output times t from t[0]; zeros for one frame."""
+    return cumulative_trapezoid(y, t, axis=0, initial=0.0) if len(t) > 1 else np.zeros(np.shape(y))
+
+
 def _evaluate(model: ArmModel, name: str, *args: np.ndarray) -> list[np.ndarray]:
     """Evaluate a model function at every output time: inputs (T, k), outputs (T, m)."""
     T = args[0].shape[0]
@@ -144,9 +149,7 @@ def drag_work(trajectory: Trajectory, model: ArmModel | None = None) -> DragWork
     per, tan = _evaluate(model, "drag", q, v)
     p_per, p_tan = np.sum(per * v, axis=1), np.sum(tan * v, axis=1)
     t = trajectory.t
-    w_per = cumulative_trapezoid(p_per, t, initial=0.0) if len(t) > 1 else np.zeros(len(t))
-    w_tan = cumulative_trapezoid(p_tan, t, initial=0.0) if len(t) > 1 else np.zeros(len(t))
-    return DragWork(t, per, tan, p_per, p_tan, w_per, w_tan)
+    return DragWork(t, per, tan, p_per, p_tan, _cumulative(p_per, t), _cumulative(p_tan, t))
 
 
 def mechanical_energy(trajectory: Trajectory, model: ArmModel | None = None) -> dict[str, np.ndarray]:
@@ -200,12 +203,7 @@ def external_work(trajectory: Trajectory, model: ArmModel | None = None) -> Exte
     f = _evaluate(model, "external", t[:, None], q, v)[0]
     power = np.sum(f * v, axis=1)
     total = np.stack([f[:, 0::2].sum(axis=1), f[:, 1::2].sum(axis=1)], axis=1)
-    if len(t) > 1:
-        work = cumulative_trapezoid(power, t, initial=0.0)
-        impulse = cumulative_trapezoid(total, t, axis=0, initial=0.0)
-    else:
-        work, impulse = np.zeros(len(t)), np.zeros((len(t), 2))
-    return ExternalWork(t, f, power, work, impulse)
+    return ExternalWork(t, f, power, _cumulative(power, t), _cumulative(total, t))
 
 
 @dataclass(frozen=True)
@@ -242,8 +240,7 @@ def shear_work(trajectory: Trajectory, model: ArmModel | None = None) -> ShearWo
     t = np.asarray(trajectory.t, dtype=float)
     f = _evaluate(model, "shear", q, v)[0]
     power = np.sum(f * v, axis=1)
-    work = cumulative_trapezoid(power, t, initial=0.0) if len(t) > 1 else np.zeros(len(t))
-    return ShearWork(t, f, power, work)
+    return ShearWork(t, f, power, _cumulative(power, t))
 
 
 MUSCLE_GROUPS = ("longitudinal_dorsal", "longitudinal_ventral", "longitudinal", "transverse", "all")

@@ -17,6 +17,7 @@ import numpy as np
 
 from ..formulation import build_ode
 from ..model.activation import PiecewiseConstantActivation
+from ..model.arm import ArmModel
 from ..trajectory import Trajectory
 from .dynamics import arm_model, state_arrays
 
@@ -33,10 +34,13 @@ class Mode:
     """The free coordinates (``ArmLayout.q_names``) with the largest position amplitude, largest first."""
 
 
-def linearised_matrix(trajectory: Trajectory, level: float, index: int = -1) -> np.ndarray:
+def linearised_matrix(
+    trajectory: Trajectory, level: float, index: int = -1, model: ArmModel | None = None
+) -> np.ndarray:
     """A = d(x')/dx (8n x 8n) of the eliminated ODE at output frame ``index``, velocities set to zero
-    and every segment at activation ``level``."""
-    model = arm_model(trajectory)
+    and every segment at activation ``level``. ``model``: the run's :class:`ArmModel`; by default
+    rebuilt from the trajectory's metadata."""
+    model = model or arm_model(trajectory)
     n = model.n_segments
     ode = build_ode(model, PiecewiseConstantActivation([0.0], [np.full(n, level)])).dae
     jac = ca.Function("linearised_ode", [ode["x"], ode["u"]], [ca.jacobian(ode["ode"], ode["x"])])
@@ -52,9 +56,10 @@ def lightly_damped_modes(
     Linearised at output frame ``index`` (default the last) with velocities zero and every segment
     at activation ``level`` [-] (see :func:`linearised_matrix`).
     """
-    A = linearised_matrix(trajectory, level, index)
+    model = arm_model(trajectory)
+    A = linearised_matrix(trajectory, level, index, model)
     values, vectors = np.linalg.eig(A)
-    names = arm_model(trajectory).layout.q_names()
+    names = model.layout.q_names()
     n_q = len(names)
     modes = []
     for k in np.argsort(np.abs(values.real) / np.maximum(np.abs(values), 1e-300)):

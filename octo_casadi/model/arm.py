@@ -316,7 +316,7 @@ def build_arm_model(params: ArmParameters | None = None) -> ArmModel:
     f_muscle = _element_forces(ends, layout.n_points, tension, dx, dy, length)
 
     # --- shear viscosity (our choice, off by default: MuscleParameters.shear_viscosity) ---
-    f_shear = ca.SX.zeros(nq)
+    f_shear = ca.SX(nq, 1)  # structurally zero when off: the paper's model's expressions stay as they were
     alpha_s = params.muscle.shear_viscosity
     if alpha_s > 0.0:
         diag = layout.diagonal_endpoints
