@@ -110,6 +110,9 @@ class SweepResult:
     interrupted: bool = False
 
 
+SWEEP_SECTIONS = tuple(s for s in SECTIONS if s != "optimize")
+
+
 def _config_to_dict(cfg: RunConfig) -> dict[str, Any]:
     arm = dataclasses.asdict(cfg.arm)
     return {**arm, "activation": dataclasses.asdict(cfg.wave), "solver": dataclasses.asdict(cfg.solver)}
@@ -120,8 +123,12 @@ def apply_overrides(base: RunConfig, overrides: dict[str, Any]) -> RunConfig:
     data = _config_to_dict(base)
     for name, value in overrides.items():
         parts = name.split(".")
-        if parts[0] not in SECTIONS or len(parts) < 2:
-            raise ConfigError(f"sweep parameter {name!r} is unknown: use <table>.<field> with a table of {SECTIONS}")
+        if parts[0] == "optimize":
+            raise ConfigError(f"sweep parameter {name!r}: a sweep runs simulations and does not use [optimize]")
+        if parts[0] not in SWEEP_SECTIONS or len(parts) < 2:
+            raise ConfigError(
+                f"sweep parameter {name!r} is unknown: use <table>.<field> with a table of {SWEEP_SECTIONS}"
+            )
         node = data
         for part in parts[:-1]:
             if not isinstance(node.get(part), dict):
@@ -147,6 +154,8 @@ def load_sweep(path: str | os.PathLike, output_dir: str | os.PathLike | None = N
     unknown = sorted(set(data) - {"base", "grid", "points", "output"})
     if unknown:
         raise ConfigError(f"{path}: unknown table(s) {unknown}; allowed: base, grid, points, output")
+    if "optimize" in data.get("base", {}):
+        raise ConfigError(f"{path}: [base.optimize] is not used by a sweep, which runs simulations; remove it")
     base = config_from_dict(data.get("base", {}), where=f"{path} [base]")
     grid = data.get("grid", {})
     for name, values in grid.items():

@@ -86,6 +86,13 @@ def test_sweep_file(tmp_path) -> None:
     path.write_text('[grid]\n"activation.ac_t" = 0.5\n')
     with pytest.raises(ConfigError, match="non-empty list"):
         load_sweep(path)
+    # a sweep runs simulations: optimizer settings would be silently ignored, so they are refused
+    path.write_text('[grid]\n"optimize.threshold" = [0.9]\n')
+    with pytest.raises(ConfigError, match="optimize.threshold.*does not use"):
+        load_sweep(path)
+    path.write_text("[base.optimize]\nthreshold = 0.9\n")
+    with pytest.raises(ConfigError, match="base.optimize"):
+        load_sweep(path)
 
 
 def test_killed_sweep_resumes_without_loss(tmp_path) -> None:
