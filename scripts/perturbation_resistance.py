@@ -5,7 +5,8 @@ minimal amplitude a* (octo_casadi.optimal_control), then run the reach at six am
 spaced geometrically from a* to 1, with and without a lateral force pulse on the distal half.
 Reports, per amplitude: the extension time and the largest distance of any mass from the a*
 run without perturbation (how much the kinematics change), and the largest distance between
-the perturbed and unperturbed runs of that amplitude (how much the pulse deviates the arm).
+the perturbed and unperturbed runs of that amplitude (how much the pulse deviates the arm),
+when it is largest, and what is left of it at T* and at the end of the run (T* + 0.5 s).
 
     python scripts/perturbation_resistance.py            # 10 segments (a few minutes)
     python scripts/perturbation_resistance.py --quick    # 4 segments, CI-sized
@@ -76,22 +77,24 @@ def main() -> None:
         free = oc.simulate(base, wave, run_opts)
         pushed = oc.simulate(perturbed, wave, run_opts)
         reference = reference or free
+        gap = deviation(pushed, free)
         rows.append(
             {
                 "factor": f,
                 "ac_a": a,
                 "extension_time": oc.extension_time(free),
                 "kinematic_change": float(deviation(free, reference).max() / base.geometry.length),
-                "deviation": float(deviation(pushed, free).max() / base.geometry.length),
-                "deviation_at_target": float(
-                    deviation(pushed, free)[np.searchsorted(free.t, T)] / base.geometry.length
-                ),
+                "deviation": float(gap.max() / base.geometry.length),
+                "deviation_time": float(free.t[int(np.argmax(gap))]),
+                "deviation_at_target": float(gap[np.searchsorted(free.t, T)] / base.geometry.length),
+                "deviation_at_end": float(gap[-1] / base.geometry.length),
                 "status": [free.status, pushed.status],
             }
         )
         print(
             f"a = {a:.4f} ({f:g} a*): extended at {rows[-1]['extension_time']}, kinematics change "
-            f"{rows[-1]['kinematic_change']:.3g} L, pulse deviation {rows[-1]['deviation']:.3g} L",
+            f"{rows[-1]['kinematic_change']:.3g} L, pulse deviation {rows[-1]['deviation']:.3g} L "
+            f"(largest at {rows[-1]['deviation_time']:.3f} s; {rows[-1]['deviation_at_target']:.3g} L at T*)",
             flush=True,
         )
     data = {
