@@ -346,3 +346,25 @@ def test_cli_simulate_with_perturbation_table(tmp_path, capsys) -> None:
     assert max_dist(again.points, traj.points) < 1e-9
     plain = oc.simulate(small_params(5), oc.TravellingWave(ac_t=0.3), oc.SolverOptions(duration=0.2, backend="vm"))
     assert max_dist(plain.points, traj.points) > 1e-4
+
+
+def test_higher_amplitude_resists_a_pulse_on_the_extended_arm() -> None:
+    """Y05 part II: once extended, a stronger stiffening wave is deviated less by the same push.
+
+    6 segments, ac_t = 0.8 s, a 10 mN lateral pulse on the distal half at 0.8 s, when both arms
+    are extended. Measured: 0.085 L at ac_a = 0.115 against 0.033 L at ac_a = 1
+    (docs/optimal_control.md, 'Resolution').
+    """
+    arm = oc.ArmParameters()
+    arm = arm.replace(geometry=arm.geometry.replace(n_segments=6))
+    pulse = PerturbationParameters(kind="pulse", force_y=0.01, start=0.8, duration=0.05, ramp=0.005)
+    opts = oc.SolverOptions(duration=1.3, rtol=1e-6, atol=1e-8, backend="vm")
+    deviations = []
+    for ac_a in (0.115, 1.0):
+        wave = oc.TravellingWave(ac_a=ac_a, ac_t=0.8)
+        free = oc.simulate(arm, wave, opts)
+        pushed = oc.simulate(arm.replace(perturbation=pulse), wave, opts)
+        assert free.success and pushed.success and oc.extension_time(free) < pulse.start
+        deviations.append(max(max_dist(a, b) for a, b in zip(pushed.points, free.points, strict=True)))
+    weak, strong = np.array(deviations) / arm.geometry.length
+    assert strong < 0.6 * weak, (weak, strong)
