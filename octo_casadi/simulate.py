@@ -24,6 +24,7 @@ import numpy as np
 from .codegen import CompiledFunction, compile_function, dynamics_function
 from .diagnostics import first_problem
 from .formulation import Formulation, build_formulation, consistent_state
+from .interrupt import check_interrupt, watch_interrupts
 from .model.activation import Activation, TravellingWave, activation_from_metadata
 from .model.arm import ArmModel, build_arm_model
 from .parameters import ArmParameters, ParameterError, SolverOptions, parameters_from_dict
@@ -205,10 +206,12 @@ class Simulator:
         if self.formulation.kind == "dae":
             args["z0"] = self._pressure(0.0, x0, theta, controls, 0)
         start = time.perf_counter()
-        try:
-            out = self.integrator(**args)
-        except RuntimeError as exc:
-            return self._recover(activation, x0, str(exc), raise_on_failure, custom_start)
+        with watch_interrupts():
+            try:
+                out = self.integrator(**args)
+            except RuntimeError as exc:
+                check_interrupt()  # Ctrl-C, which CasADi reports as a failed residual, is not a failure
+                return self._recover(activation, x0, str(exc), raise_on_failure, custom_start)
         wall = time.perf_counter() - start
         X = np.hstack([x0[:, None], np.asarray(out["xf"])])
         return self._trajectory(activation, X, self._stats(wall), "success", "", custom_start)
@@ -254,6 +257,7 @@ class Simulator:
         xs = [x0]
         fail_time, failure, step = None, "", float("nan")
         for k in range(len(self.grid) - 1):
+            check_interrupt()
             t0, t1 = self.grid[k], self.grid[k + 1]
             integ = self._step_integrator(float(t1 - t0))
             args = {"x0": xs[-1], "p": np.append(theta, t0), "u": controls[:, k : k + 1] if controls.size else []}

@@ -42,9 +42,10 @@ import io
 import itertools
 import json
 import os
+import signal
 from collections.abc import Iterable
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
+from multiprocessing import TimeoutError as WaitTimeout
 from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
@@ -162,7 +163,10 @@ def load_sweep(path: str | os.PathLike, output_dir: str | os.PathLike | None = N
         if not isinstance(values, list) or not values:
             raise ConfigError(f"{path} [grid]: {name!r} must be a non-empty list of values, got {values!r}")
     points = grid_points(grid) if grid else []
-    for item in data.get("points", []):
+    listed = data.get("points", [])
+    if not isinstance(listed, list) or not all(isinstance(item, dict) for item in listed):
+        raise ConfigError(f"{path}: 'points' must be an array of tables, each written [[points]]; got {listed!r}")
+    for item in listed:
         points.append(SweepPoint.from_dict(item))
     if not points:
         points = [SweepPoint(())]
@@ -170,10 +174,16 @@ def load_sweep(path: str | os.PathLike, output_dir: str | os.PathLike | None = N
     bad = sorted(set(out) - {"dir", "save_trajectories"})
     if bad:
         raise ConfigError(f"{path} [output]: unknown key(s) {bad}; allowed: dir, save_trajectories")
+    if "dir" in out and not (isinstance(out["dir"], str) and out["dir"]):
+        raise ConfigError(f"{path} [output]: dir = {out['dir']!r} is not allowed: use a directory path (a string)")
+    if not isinstance(out.get("save_trajectories", True), bool):
+        raise ConfigError(
+            f"{path} [output]: save_trajectories = {out['save_trajectories']!r} is not allowed: use true or false"
+        )
     for p in points:
         apply_overrides(base, p.as_dict())  # fail now, not in a worker an hour later
     directory = Path(output_dir) if output_dir is not None else path.parent / out.get("dir", path.stem + "_out")
-    return SweepSpec(base, tuple(points), directory, bool(out.get("save_trajectories", True)))
+    return SweepSpec(base, tuple(points), directory, out.get("save_trajectories", True))
 
 
 def summarize(traj: Trajectory) -> dict[str, Any]:
@@ -240,6 +250,47 @@ def _finished(directory: Path, point: SweepPoint, need_trajectory: bool) -> dict
     return row
 
 
+def _claim_directory(directory: Path, base: dict[str, Any]) -> None:
+    """Record the base configuration the runs in ``directory`` belong to; refuse another one.
+
+    A point's key hashes only its overrides, so the runs of a sweep with a different base
+    would otherwise be taken as finished.
+    """
+    manifest = directory / "sweep.json"
+    wanted = json.loads(json.dumps({"base": base}, sort_keys=True, default=str))
+    if manifest.is_file():
+        try:
+            held = json.loads(manifest.read_text())
+        except ValueError as exc:
+            raise ConfigError(f"{manifest} is not a sweep manifest ({exc}); use another output directory") from exc
+        if held.get("base") != wanted["base"]:
+            changed = sorted(_differences(held.get("base", {}), wanted["base"]))
+            raise ConfigError(
+                f"{directory} holds the runs of a sweep with another base configuration (differs in "
+                f"{', '.join(changed[:6])}{', ...' if len(changed) > 6 else ''}); its results are kept: "
+                "give this sweep another output directory ([output] dir or --out)"
+            )
+        return
+    if (directory / "runs").is_dir() and any((directory / "runs").glob("*.json")):
+        raise ConfigError(
+            f"{directory} holds sweep runs without a record of their base configuration ({manifest.name}); "
+            "its results are kept: give this sweep another output directory ([output] dir or --out)"
+        )
+    (directory / "runs").mkdir(parents=True, exist_ok=True)
+    body = json.dumps(wanted, indent=1, sort_keys=True)
+    atomic_write(manifest, lambda tmp: Path(tmp).write_text(body))
+
+
+def _differences(a: Any, b: Any, prefix: str = "") -> list[str]:
+    """Dotted names at which two nested dicts differ."""
+    if not (isinstance(a, dict) and isinstance(b, dict)):
+        return [prefix or "(everything)"] if a != b else []
+    out: list[str] = []
+    for k in sorted(set(a) | set(b)):
+        out += _differences(a.get(k), b.get(k), f"{prefix}.{k}" if prefix else k)
+    return out
+
+
 def _write_summary(directory: Path, rows: list[dict[str, Any]], names: list[str]) -> Path:
     columns = ["key", *names, *SUMMARY_FIELDS, "message"]
     buf = io.StringIO()
@@ -283,9 +334,9 @@ def run_sweep(
     next call with the same spec resumes.
     """
     directory = spec.output_dir
-    (directory / "runs").mkdir(parents=True, exist_ok=True)
-    names = sorted({name for p in spec.points for name, _ in p.overrides})
     base = _config_to_dict(spec.base)
+    _claim_directory(directory, base)
+    names = sorted({name for p in spec.points for name, _ in p.overrides})
     done: dict[str, dict[str, Any]] = {}
     todo: list[SweepPoint] = []
     for p in dict.fromkeys(spec.points):  # drop duplicate points, keep order
@@ -310,8 +361,12 @@ def run_sweep(
                 from dask.distributed import as_completed
 
                 futures = [dask_client.submit(run_point, *a, pure=False) for a in args]
-                for fut in as_completed(futures):
-                    finish(fut.result())
+                try:
+                    for fut in as_completed(futures):
+                        finish(fut.result())
+                except KeyboardInterrupt:
+                    dask_client.cancel(futures)
+                    raise
             finally:
                 if owned:
                     dask_client.close()
@@ -320,24 +375,37 @@ def run_sweep(
                 finish(run_point(*a))
         else:
             n = min(workers or os.cpu_count() or 1, len(args))
-            with ProcessPoolExecutor(max_workers=n, mp_context=get_context("spawn")) as pool:
-                pending = {pool.submit(run_point, *a) for a in args}
-                try:
-                    while pending:
-                        finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-                        for fut in finished:
-                            finish(fut.result())
-                except BaseException:
-                    for fut in pending:
-                        fut.cancel()
-                    raise
+            # Workers ignore Ctrl-C: the driver alone handles it, and leaving this block
+            # terminates them, so an interrupted sweep stops at once (what they finished is on disk).
+            with get_context("spawn").Pool(n, initializer=_ignore_interrupts) as pool:
+                rows = pool.imap_unordered(_run_point_args, args)
+                for _ in range(len(args)):
+                    while True:
+                        try:
+                            row = rows.next(timeout=0.2)  # a short wait keeps Ctrl-C responsive
+                            break
+                        except WaitTimeout:
+                            continue
+                    finish(row)
     except KeyboardInterrupt:
         result.interrupted = True
     finally:
         bar.close()
+        for p in todo:  # points a worker finished after the interrupt, or the client did not hear of
+            if p.key not in done and (row := _finished(directory, p, spec.save_trajectories)) is not None:
+                done[p.key] = row
+                result.computed.append(p.key)
         result.rows = [done[p.key] for p in dict.fromkeys(spec.points) if p.key in done]
         result.summary_path = _write_summary(directory, result.rows, names)
     return result
+
+
+def _ignore_interrupts() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _run_point_args(args: tuple) -> dict[str, Any]:
+    return run_point(*args)
 
 
 def rows_as_array(rows: list[dict[str, Any]], name: str) -> np.ndarray:

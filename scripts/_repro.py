@@ -185,8 +185,8 @@ def sweep(
     """Run ``points`` over ``base`` with :func:`octo_casadi.sweep.run_sweep` (resumable) under the sweep dir.
 
     Returns (overrides, summary row, trajectory or None if missing) in the order of ``points``.
-    The directory name carries ``_quick`` so quick and full results never mix (a point's key
-    depends only on its overrides, not on the base).
+    The directory name carries ``_quick`` so quick and full results sit side by side (a sweep
+    directory refuses a second base configuration).
     """
     from octo_casadi.sweep import SweepPoint, SweepSpec, run_sweep
 

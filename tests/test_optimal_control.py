@@ -358,9 +358,11 @@ def test_interrupted_amplitude_curve_process_resumes(tmp_path):
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     kept = load_curve(json_path)["points"]
-    if proc.returncode == 130:
-        assert "run the same command again to resume" in err and "Traceback" not in err
-    assert 1 <= len(kept) <= 3
+    # Ctrl-C must stop the curve (CasADi reports it to IPOPT as a failed evaluation, which
+    # IPOPT alone would answer by going on)
+    assert proc.returncode == 130, err[-2000:]
+    assert "run the same command again to resume" in err and "Traceback" not in err
+    assert 1 <= len(kept) < 3
     done = subprocess.run(argv, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
     final = load_curve(json_path)["points"]

@@ -7,6 +7,9 @@ through :func:`problems.standard_reach`; everything else runs on small arms.
 from __future__ import annotations
 
 import math
+import os
+import signal
+import threading
 
 import numpy as np
 import pytest
@@ -510,3 +513,20 @@ def test_run_with_a_different_wave_shape_is_refused(change):
     sim = oc.Simulator(small_params(4), oc.TravellingWave(), oc.SolverOptions(duration=0.3, output_step=0.05))
     with pytest.raises(ValueError, match="differs"):
         sim.run(oc.TravellingWave(**change))
+
+
+def test_ctrl_c_during_a_run_interrupts_instead_of_failing_over() -> None:
+    """CasADi reports Ctrl-C inside the residual as IDA_RES_FAIL; the run must stop, not recover.
+
+    Without the interrupt watch the simulator took the failure for a solver problem, integrated
+    interval by interval to the end and returned status 'success'.
+    """
+    sim = oc.Simulator(options=oc.SolverOptions(duration=6.0, backend="vm"))
+    timer = threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGINT))
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            sim.run()
+    finally:
+        timer.cancel()
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # the watch restored the handler

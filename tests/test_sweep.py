@@ -128,3 +128,65 @@ def test_duplicate_points_run_once(tmp_path) -> None:
     p = SweepPoint.from_dict({"activation.ac_a": 0.5})
     result = run_sweep(spec(tmp_path, points=(p, p)), workers=1, progress=False)
     assert len(result.rows) == 1
+
+
+def test_ctrl_c_stops_a_parallel_sweep_promptly_and_it_resumes(tmp_path) -> None:
+    """Ctrl-C (SIGINT to the whole process group, as a terminal sends it) during a process-pool
+    sweep: exit 130 within seconds, every finished point complete on disk and in the summary,
+    and the rerun computes only the rest."""
+    cfg = tmp_path / "int.toml"
+    cfg.write_text(
+        '[base.geometry]\nn_segments = 6\n[base.solver]\nduration = 1.0\nbackend = "vm"\n'
+        '[grid]\n"activation.ac_t" = [0.30, 0.32, 0.34, 0.36, 0.38, 0.40, 0.42, 0.44, 0.46, 0.48]\n'
+        '[output]\ndir = "out"\n'
+    )
+    runs = tmp_path / "out" / "runs"
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    cmd = [sys.executable, "-m", "octo_casadi.cli", "sweep", "--config", str(cfg), "--workers", "2", "--no-progress"]
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+    deadline = time.time() + 180
+    while time.time() < deadline and len(list(runs.glob("*.json"))) < 2:
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGINT)
+    sent = time.time()
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err.decode()[-2000:]
+    assert time.time() - sent < 20, "the interrupted sweep should stop within seconds"
+    assert b"Traceback" not in err
+    finished = {p.stem for p in runs.glob("*.json")}
+    assert 2 <= len(finished) < 10, "the interrupt should land mid-sweep"
+    summary = (tmp_path / "out" / "summary.csv").read_text().splitlines()
+    assert len(summary) - 1 == len(finished)  # the summary counts what is on disk
+    for path in runs.glob("*.json"):
+        assert json.loads(path.read_text())["row"]["status"] == "success"
+        Trajectory.load(runs / f"{path.stem}.npz")
+    result = run_sweep(load_sweep(cfg), workers=1, progress=False)
+    assert set(result.computed).isdisjoint(finished)
+    assert len(result.rows) == 10 and len(result.computed) == 10 - len(finished)
+
+
+def test_output_directory_of_another_base_is_refused_and_kept(tmp_path) -> None:
+    """Keys hash only the overrides: a changed [base] must not pick up the old runs."""
+    point = (SweepPoint.from_dict({"activation.ac_a": 0.5}),)
+    first = run_sweep(spec(tmp_path, points=point), workers=1, progress=False)
+    assert first.computed
+    other = RunConfig(arm=BASE.arm.replace(geometry=GeometryParameters(n_segments=5)), solver=BASE.solver)
+    with pytest.raises(ConfigError, match="another base configuration.*geometry.n_segments"):
+        run_sweep(SweepSpec(other, point, tmp_path / "out", True), workers=1, progress=False)
+    again = run_sweep(spec(tmp_path, points=point), workers=1, progress=False)  # the same base resumes
+    assert not again.computed and again.rows == first.rows
+
+
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        ('[points]\n"activation.ac_a" = 0.5\n', "array of tables"),
+        ("[output]\ndir = 3\n", "dir = 3"),
+        ('[output]\nsave_trajectories = "false"\n', "save_trajectories = 'false'"),
+    ],
+)
+def test_malformed_sweep_files_name_the_entry(tmp_path, text, match) -> None:
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(ConfigError, match=match):
+        load_sweep(path)

@@ -32,11 +32,13 @@ import numpy as np
 
 from ..analysis import extension_time, straightness
 from ..codegen import find_compiler
+from ..interrupt import interrupt_requested, interruptible
 from ..model.activation import TravellingWave
 from ..model.arm import ArmModel
 from ..parameters import AmplitudeOptions, ArmParameters, ParameterError, SolverOptions, WaveParameters
 from ..simulate import Simulator
 from ..trajectory import Trajectory
+from .iterates import IterateRecorder
 from .measure import GAP_EPS, log_gap
 from .sensitivity import ForwardReach
 
@@ -126,7 +128,8 @@ class _ReachConstraint(ca.Callback):
     def value(self, w: np.ndarray) -> tuple[float, np.ndarray]:
         """(log gap, its gradient with respect to w)."""
         key = tuple(float(v) for v in w)
-        if self._last is None or self._last[0] != key:
+        # after Ctrl-C: no more integrations (the last value stands in); IPOPT stops at its next iteration
+        if self._last is None or (self._last[0] != key and not interrupt_requested()):
             S, dS = self.reach(self.theta_of(np.asarray(key)))
             self._last = (key, S, dS)
         _, S, dS = self._last
@@ -320,6 +323,7 @@ class AmplitudeProblem:
                 return np.array([v[0], self.wave.ac_t])
 
         self._constraint = _ReachConstraint(reach, theta_of, w.numel())
+        self._iterates = IterateRecorder(w.numel(), 1)  # kept alive with the solver; stops IPOPT on Ctrl-C
         nlp = {"x": w, "f": w[0], "g": self._constraint(w)}
         ipopt = {
             "ipopt.hessian_approximation": "limited-memory",
@@ -329,10 +333,12 @@ class AmplitudeProblem:
             "ipopt.print_level": 0,
             "ipopt.sb": "yes",
             "print_time": False,
+            "iteration_callback": self._iterates,
         }
         solver = ca.nlpsol("minimal_amplitude", "ipopt", nlp, ipopt)
         return solver, lbx, ubx
 
+    @interruptible
     def solve(self, initial_guess: float | None = None, *, verify: bool = True, keep_trajectory: bool = True):
         """Solve with IPOPT and check the answer on plain simulations; returns an :class:`AmplitudeResult`."""
         start = time.perf_counter()

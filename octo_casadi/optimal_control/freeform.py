@@ -29,11 +29,13 @@ import numpy as np
 
 from ..analysis import extension_time, straightness
 from ..formulation import build_formulation
+from ..interrupt import interruptible
 from ..model.activation import PiecewiseConstantActivation, TravellingWave
 from ..model.arm import ArmModel, build_arm_model
 from ..parameters import AmplitudeOptions, ArmParameters, ParameterError, SolverOptions, WaveParameters
 from ..simulate import Simulator
 from ..trajectory import Trajectory
+from .iterates import IterateRecorder
 from .measure import log_gap
 from .sensitivity import reach_function
 
@@ -94,41 +96,6 @@ class FreeFormResult:
         return data
 
 
-class _IterateRecorder(ca.Callback):
-    """IPOPT iteration callback keeping (f, x, g) of every iterate."""
-
-    def __init__(self, n_x: int, n_g: int) -> None:
-        ca.Callback.__init__(self)
-        self.n_x, self.n_g = n_x, n_g
-        self.iterates: list[tuple[float, np.ndarray, np.ndarray]] = []
-        self.construct("iterate_recorder", {})
-
-    def get_n_in(self) -> int:
-        return ca.nlpsol_n_out()
-
-    def get_n_out(self) -> int:
-        return 1
-
-    def get_name_in(self, i: int) -> str:
-        return ca.nlpsol_out(i)
-
-    def get_name_out(self, i: int) -> str:
-        return "ret"
-
-    def get_sparsity_in(self, i: int) -> ca.Sparsity:
-        name = ca.nlpsol_out(i)
-        size = {"f": 1, "x": self.n_x, "lam_x": self.n_x, "g": self.n_g, "lam_g": self.n_g}.get(name, 0)
-        return ca.Sparsity.dense(size, 1) if size else ca.Sparsity(0, 0)
-
-    def eval(self, arg):
-        names = [ca.nlpsol_out(i) for i in range(ca.nlpsol_n_out())]
-        value = dict(zip(names, arg, strict=True))
-        self.iterates.append(
-            (float(value["f"]), np.asarray(value["x"]).ravel().copy(), np.asarray(value["g"]).ravel().copy())
-        )
-        return [0]
-
-
 def effort(activation: np.ndarray, dt: float) -> float:
     """sum_k dt sum_i a_ik^2 [s] of a piecewise-constant field (K, n)."""
     return float(dt * np.sum(np.asarray(activation) ** 2))
@@ -152,6 +119,7 @@ def front_times(activation: np.ndarray, times: np.ndarray, dt: float) -> np.ndar
     return out
 
 
+@interruptible
 def solve_free_form(
     target_time: float,
     params: ArmParameters | None = None,
@@ -200,7 +168,7 @@ def solve_free_form(
     U = ca.MX.sym("U", n, K)
     S = reach(ca.DM(0, 1), U)[0]
     nlp = {"x": ca.vec(U), "f": dt * ca.sumsqr(U), "g": log_gap(S)}
-    recorder = _IterateRecorder(n * K, 1)
+    recorder = IterateRecorder(n * K, 1)
     solver = ca.nlpsol(
         "free_form",
         "ipopt",
