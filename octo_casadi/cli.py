@@ -36,7 +36,7 @@ from .model.activation import TravellingWave
 from .optimal_control.curve import CurveFileError
 from .parameters import ParameterError
 from .simulate import simulate
-from .trajectory import TrajectoryFileError
+from .trajectory import TrajectoryFileError, check_output_directory, check_output_file
 
 __all__ = ["main"]
 
@@ -366,6 +366,7 @@ def _amplitude_curve(args: argparse.Namespace) -> int:
         figure_format(args.plot)
     if args.compare and not args.plot:
         raise ParameterError("--compare needs --plot FILE.png (it adds a curve to the figure)")
+    compared = _compared_curve(args.compare) if args.compare else None  # read it before computing
     cfg, options = _amplitude_setup(args)
     times = np.linspace(args.t_from, args.t_to, args.points)
     try:
@@ -396,14 +397,9 @@ def _amplitude_curve(args: argparse.Namespace) -> int:
         from .plotting import plot_amplitude_curve, save_figure
 
         other = None
-        if args.compare:
-            from pathlib import Path
-
-            from .optimal_control import load_curve
-
-            stored = load_curve(Path(args.compare).with_name(Path(args.compare).name + ".json"))
-            other = stored["points"]
-            if not stored["settings"].get("free_ac_t") and args.free_ac_t:
+        if compared is not None:
+            other = compared["points"]
+            if not compared["settings"].get("free_ac_t") and args.free_ac_t:
                 rows, other = other, rows
         save_figure(plot_amplitude_curve(rows, other), args.plot)
         print(f"  figure {args.plot}")
@@ -568,6 +564,31 @@ def _animate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _compared_curve(path: str) -> dict:
+    from pathlib import Path
+
+    from .optimal_control import load_curve
+
+    try:
+        return load_curve(Path(path).with_name(Path(path).name + ".json"))
+    except CurveFileError as exc:
+        raise ParameterError(f"--compare = {path!r}: {exc}") from None
+
+
+def _check_outputs(args: argparse.Namespace) -> None:
+    """Refuse output paths that cannot be written before any work (a run may take minutes)."""
+    for name in ("out", "plot", "json"):
+        value = getattr(args, name, None)
+        if value is None:
+            continue
+        if name == "out" and args.command in ("sweep", "export"):
+            check_output_directory(value, "--out")
+            continue
+        check_output_file(value, f"--{name}")
+        if name == "out" and args.command == "amplitude-curve":
+            check_output_file(value + ".json", "--out")  # the curve's JSON companion
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``octo-arm`` console script; returns the exit status."""
     args = _build_parser().parse_args(argv)
@@ -583,6 +604,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "amplitude-curve": _amplitude_curve,
     }
     try:
+        _check_outputs(args)
         return handlers[args.command](args)
     except (ParameterError, TrajectoryFileError, CompilerError, AnalysisError, CurveFileError) as exc:
         print(f"octo-arm: error: {exc}", file=sys.stderr)

@@ -24,7 +24,9 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import shutil
+import stat
 import subprocess
 import sys
 from collections.abc import Callable, Sequence
@@ -777,3 +779,66 @@ def test_analyze_a_run_without_parameters_names_the_file(tmp_path, capsys):
     assert cli.main(["analyze", str(path)]) == 2
     err = capsys.readouterr().err.strip()
     assert "bare.npz" in err and "params" in err and len(err.splitlines()) == 1 and "Traceback" not in err
+
+
+# ------------------------------------------------------------------ output paths, checked before any work
+OUTPUT_CASES = [
+    pytest.param(["simulate", "--out", "adir"], ["--out = 'adir'", "is a directory"], id="simulate-out-directory"),
+    pytest.param(["simulate", "--out", "new/"], ["--out = 'new/'", "is a directory"], id="simulate-out-slash"),
+    pytest.param(["simulate", "--out", "afile/x.npz"], ["--out = 'afile/x.npz'", "cannot be written"], id="under-file"),
+    pytest.param(["simulate", "--plot", "fifo.png"], ["--plot = 'fifo.png'", "not a regular file"], id="plot-fifo"),
+    pytest.param(["optimize", "--target-time", "0.8", "--json", "adir"], ["--json = 'adir'"], id="optimize-json"),
+    pytest.param(
+        ["amplitude-curve", "--from", "0.5", "--to", "0.6", "--out", "adir"], ["--out = 'adir'"], id="curve-out"
+    ),
+    pytest.param(
+        ["amplitude-curve", "--from", "0.5", "--to", "0.6", "--out", "c.csv", "--plot", "c.png", "--compare", "no.csv"],
+        ["--compare = 'no.csv'", "does not exist"],
+        id="curve-compare-missing",
+    ),
+    pytest.param(["sweep", "--config", "s.toml", "--out", "afile"], ["--out = 'afile'", "not a directory"], id="sweep"),
+    pytest.param(["export", "--format", "card", "--out", "afile"], ["--out = 'afile'", "not a directory"], id="export"),
+]
+
+
+@pytest.mark.parametrize(("argv", "fragments"), OUTPUT_CASES)
+def test_cli_refuses_an_unwritable_output_before_any_work(
+    argv: list[str], fragments: list[str], no_work: Path, monkeypatch: pytest.MonkeyPatch, capsys
+) -> None:
+    """Exit 2 and one line naming the flag and the user's own path (not a temporary file), before
+    simulating or optimising; nothing existing is replaced, a pipe is not turned into a file."""
+    import octo_casadi.optimal_control as ocp
+
+    def must_not_run(*args: Any, **kwargs: Any) -> None:
+        raise AssertionError("the work started before the output path was checked")
+
+    monkeypatch.setattr(ocp, "minimal_amplitude", must_not_run)
+    monkeypatch.setattr(ocp, "amplitude_curve", must_not_run)
+    (no_work / "adir").mkdir()
+    (no_work / "afile").write_text("keep me")
+    os.mkfifo(no_work / "fifo.png")
+    (no_work / "s.toml").write_text('[grid]\n"activation.ac_a" = [0.5]\n')
+    assert exit_status(argv) == 2
+    line = one_error_line(capsys.readouterr().err)
+    for text in fragments:
+        assert text in line, f"{text!r} not in {line!r}"
+    assert ".tmp" not in line
+    assert (no_work / "afile").read_text() == "keep me"
+    assert stat.S_ISFIFO((no_work / "fifo.png").stat().st_mode)
+    assert not (no_work / "new").exists() and list((no_work / "adir").iterdir()) == []
+
+
+def test_atomic_write_follows_a_link_and_refuses_devices(tmp_path: Path) -> None:
+    from octo_casadi.trajectory import atomic_write
+
+    target = tmp_path / "data.txt"
+    link = tmp_path / "link.txt"
+    link.symlink_to(target)
+    atomic_write(link, lambda tmp: Path(tmp).write_text("new"))
+    assert link.is_symlink() and target.read_text() == "new"  # the link kept, its target written
+    with pytest.raises(OSError, match="not a regular file"):
+        atomic_write("/dev/null", lambda tmp: Path(tmp).write_text("x"))
+    assert stat.S_ISCHR(os.stat("/dev/null").st_mode)
+    with pytest.raises(IsADirectoryError) as info:
+        atomic_write(tmp_path, lambda tmp: Path(tmp).write_text("x"))
+    assert info.value.filename == str(tmp_path)
