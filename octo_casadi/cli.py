@@ -250,6 +250,12 @@ def _simulate(args: argparse.Namespace) -> int:
     )
     print(f"  status            {traj.status}")
     print(f"  simulated         {traj.t[-1]:.3f} s of {cfg.solver.duration:g} s")
+    frame = traj.t[1] - traj.t[0] if len(traj.t) > 1 else cfg.solver.output_step
+    if abs(frame - cfg.solver.output_step) > 1e-9 * cfg.solver.output_step:
+        print(
+            f"  output step       {frame:.6g} s ({cfg.solver.output_step:g} s does not divide the duration; "
+            "frames are equally spaced)"
+        )
     wall, build = stats.get("wall_time", float("nan")), stats.get("build_time", 0.0)
     backend = stats.get("backend", cfg.solver.backend)
     if backend == "compiled":
@@ -459,6 +465,16 @@ def _fmt(value, spec: str, unit: str = "", none: str = "never") -> str:
     return none if value is None else f"{value:{spec}}{unit}"
 
 
+def _check_window_fits(opts: dict, traj) -> None:
+    """A velocity window longer than the run would be cut to the run without a word: refuse it."""
+    span = float(traj.t[-1] - traj.t[0]) if len(traj.t) > 1 else 0.0
+    if "window" in opts and opts["window"] > span:
+        raise ParameterError(
+            f"--velocity-window = {opts['window']:g} s is out of range for this run: use a time in (0, {span:g}] s "
+            "(the run's length; the default is 0.1 s)"
+        )
+
+
 def _analyze(args: argparse.Namespace) -> int:
     import json
 
@@ -467,6 +483,7 @@ def _analyze(args: argparse.Namespace) -> int:
 
     opts = _bend_options(args)
     traj = _load_run(args.run, need_params=True)
+    _check_window_fits(opts, traj)
     m = reach_metrics(traj, **opts)
     print(f"octo-arm analyze: {args.run} ({m['status']}, {m['n_segments']} segments, {m['duration']:.3f} s)")
     print(f"  extension time      {_fmt(m['extension_time'], '.3f', ' s')} (straightness >= 0.95)")
@@ -529,6 +546,7 @@ def _plot(args: argparse.Namespace) -> int:
     _check_figure_path(args.out)
     opts = _bend_options(args)
     traj = _load_run(args.run)
+    _check_window_fits(opts, traj)
     from . import plotting
     from .analysis import bend_point, muscle_lengths
 

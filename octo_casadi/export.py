@@ -48,6 +48,7 @@ import numpy as np
 
 from .codegen import CompilerError, cache_dir, dynamics_function, find_compiler
 from .formulation import build_dae, build_ode
+from .interrupt import check_interrupt, watch_interrupts
 from .model.activation import Activation, TravellingWave, activation_from_metadata
 from .model.arm import build_arm_model
 from .parameters import ArmParameters, ParameterError, SolverOptions, describe_parameters
@@ -888,6 +889,7 @@ class ExportedSimulator:
             raise ValueError(f"p has {theta.size} entries: use {self.p_default.size} ({self.layout['p_names']})")
         if p is not None and activation is None and meta_activation.get("kind") == "travelling_wave":
             meta_activation["wave"].update(dict(zip(self.layout["p_names"], theta.tolist(), strict=True)))
+            activation_from_metadata(meta_activation)  # the wave's own checks: ParameterError naming ac_a or ac_t
         controls = self.controls if u is None else np.asarray(u, dtype=float).reshape(self.controls.shape)
         custom_start = x0 is not None
         x0 = self.x0 if x0 is None else np.asarray(x0, dtype=float)
@@ -899,12 +901,14 @@ class ExportedSimulator:
             args["z0"] = np.asarray(self.pressure(0.0, x0, theta, u0)).ravel()
         start = time.perf_counter()
         status, message = "success", ""
-        try:
-            out = self.integrator(**args)
-            X = np.hstack([x0[:, None], np.asarray(out["xf"])])
-        except RuntimeError as exc:
-            status, message = "failed", f"{self.solver.upper()} failed: {exc}"
-            X = x0[:, None]
+        with watch_interrupts():
+            try:
+                out = self.integrator(**args)
+                X = np.hstack([x0[:, None], np.asarray(out["xf"])])
+            except RuntimeError as exc:
+                check_interrupt()  # Ctrl-C, which CasADi reports as a failed residual
+                status, message = "failed", f"{self.solver.upper()} failed: {exc}"
+                X = x0[:, None]
         wall = time.perf_counter() - start
         traj = self._trajectory(X, theta, controls, wall, status, message, meta_activation, custom_start)
         if status != "success" and raise_on_failure:

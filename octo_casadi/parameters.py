@@ -158,7 +158,16 @@ class GeometryParameters(_Validated):
     length: float = param(0.240, "m", "Y05 Arm properties: 240 mm", low=0.0, low_open=True)
     base_width: float = param(0.015, "m", "Y05 Arm properties: 15 mm", low=0.0, low_open=True)
     tip_width: float = param(0.001, "m", "Y05 Arm properties: 1 mm", low=0.0, low_open=True)
-    n_segments: int = param(20, "-", "Y05 model assumption 2: 20 segments", low=2, high=400, integer=True)
+    n_segments: int = param(
+        20,
+        "-",
+        "Y05 model assumption 2: 20 segments. Below 6 the long, thin tip compartment of the "
+        "default reach folds for some 30 ms at its start (4 and 5 segments; the simulator "
+        "warns): coarse arms serve quick checks, not results",
+        low=2,
+        high=400,
+        integer=True,
+    )
     arm_density: float = param(1042.0, "kg/m^3", "Y05 Eq. 2: 1,042 kg/m^3", low=0.0, low_open=True)
     transverse_end_fraction: float = param(
         0.5,
@@ -578,7 +587,15 @@ class SolverOptions(_Validated):
         choices=("idas", "cvodes"),
     )
     duration: float = param(1.5, "s", "our choice: the standard reach is over by 1.5 s", low=0.0, low_open=True)
-    output_step: float = param(0.01, "s", "our choice: 100 frames per second", low=0.0, low_open=True)
+    output_step: float = param(
+        0.01,
+        "s",
+        "our choice: 100 frames per second. The frames are equally spaced (the bend's velocity "
+        "filter needs that) and end at duration: a step that does not divide the duration is "
+        "shortened to duration / ceil(duration / output_step), and the simulate summary says so",
+        low=0.0,
+        low_open=True,
+    )
     rtol: float = param(1.0e-6, "-", "our choice", low=1.0e-14, high=1.0e-1)
     atol: float = param(1.0e-8, "m", "our choice: absolute tolerance on positions (10 nm)", low=1.0e-16, high=1.0e-1)
     velocity_time_scale: float = param(

@@ -166,3 +166,22 @@ def test_export_command_writes_card_and_functions(tmp_path, capsys) -> None:
     with pytest.raises(SystemExit) as info:
         main(["export", "--format", "pdf", "--out", str(out)])
     assert info.value.code == 2 and "invalid choice" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("command", ["analyze", "plot"])
+def test_velocity_window_longer_than_the_run_is_refused(saved_run, tmp_path, capsys, command) -> None:
+    """It used to be cut to the run's samples without a word (and the peak V_tan then sat at t = 0)."""
+    extra = ["--out", str(tmp_path / "f.png"), "--kind", "velocity"] if command == "plot" else []
+    assert main([command, str(saved_run), "--velocity-window", "100", *extra]) == 2
+    err = capsys.readouterr().err
+    assert "--velocity-window = 100 s" in err and "out of range" in err
+
+
+def test_a_step_that_does_not_divide_the_duration_is_reported(tmp_path, capsys) -> None:
+    argv = ["simulate", "--segments", "4", "--duration", "0.01", "--output-step", "0.003", "--backend", "vm"]
+    assert main(argv + ["--out", str(tmp_path / "r.npz")]) == 0
+    assert "output step       0.0025 s (0.003 s does not divide the duration" in capsys.readouterr().out
+    t = Trajectory.load(tmp_path / "r.npz").t
+    assert np.allclose(np.diff(t), 0.0025)
+    assert main(argv[:-4] + ["--output-step", "0.0025", "--backend", "vm"]) == 0
+    assert "does not divide" not in capsys.readouterr().out
