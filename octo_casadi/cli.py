@@ -166,7 +166,8 @@ def _add_optimal_control_options(parser: argparse.ArgumentParser) -> None:
         "--ac-t",
         type=float,
         metavar="S",
-        help="fixed travelling time [s] (default: ac_t = T*, see docs/optimal_control.md)",
+        help="travelling time [s] (default: ac_t = T*, see docs/optimal_control.md); with --free-ac-t the "
+        "starting guess",
     )
     parser.add_argument("--free-ac-t", action="store_true", help="optimise ac_t too (minimal ac_a over both)")
     parser.add_argument("--threshold", type=float, metavar="S", help="straightness counted as extended (default 0.95)")
