@@ -506,7 +506,7 @@ def _analyze(args: argparse.Namespace) -> int:
         dev = m["bend_path_deviation"]
         dev = _fmt(None if dev is None else 100 * dev, ".1f", "%", "n/a")
         print(f"  bend path           at most {dev} of its chord off it")
-    per, tan = -m["drag_work_perpendicular"], -m["drag_work_tangential"]
+    per, tan = 0.0 - m["drag_work_perpendicular"], 0.0 - m["drag_work_tangential"]  # no "-0" for a still arm
     print(
         f"  drag dissipated     perpendicular {1e3 * per:.4g} mJ, tangential {1e3 * tan:.4g} mJ"
         f"{f' (ratio {per / tan:.2f})' if tan > 0 else ''}; the work is minus this"
