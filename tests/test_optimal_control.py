@@ -303,13 +303,17 @@ def test_free_form_adjoint_gradient_matches_central_differences():
     U = ca.MX.sym("U", N, K)
     S = reach(ca.DM(0, 1), U)[0]
     grad = np.asarray(ca.Function("g", [U], [ca.gradient(S, ca.vec(U))])(field.T)).ravel()
-    h = 1e-4
-    for j in (0, 5, 11):
+    # the reference: central differences of a far tighter integration, so that the comparison
+    # measures the adjoint's error rather than the differences' (measured: 1.4e-5 relative)
+    tight = reach_function(formulation, x0, np.append(times, T), oc.SolverOptions(rtol=1e-11, atol=1e-13, duration=T))
+    h = 1e-5
+    fd = np.zeros(N * K)
+    for j in range(N * K):
         e = np.zeros(N * K)
         e[j] = h
         E = e.reshape(K, N).T
-        fd = (float(reach(ca.DM(0, 1), field.T + E)[0]) - float(reach(ca.DM(0, 1), field.T - E)[0])) / (2 * h)
-        assert grad[j] == pytest.approx(fd, rel=3e-2, abs=2e-4)
+        fd[j] = (float(tight(ca.DM(0, 1), field.T + E)[0]) - float(tight(ca.DM(0, 1), field.T - E)[0])) / (2 * h)
+    assert np.linalg.norm(grad - fd) <= 2e-4 * np.linalg.norm(fd)
 
 
 def test_free_form_lowers_the_effort_of_the_wave_and_reports_honestly():
