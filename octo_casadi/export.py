@@ -49,7 +49,7 @@ import numpy as np
 from .codegen import CompilerError, cache_dir, dynamics_function, find_compiler
 from .formulation import build_dae, build_ode
 from .interrupt import check_interrupt, watch_interrupts
-from .model.activation import Activation, TravellingWave, activation_from_metadata
+from .model.activation import Activation, PiecewiseConstantActivation, TravellingWave, activation_from_metadata
 from .model.arm import build_arm_model
 from .parameters import ArmParameters, ParameterError, SolverOptions, describe_parameters
 from .simulate import _STAT_KEYS, SimulationError, Simulator, _integrator_options
@@ -890,7 +890,10 @@ class ExportedSimulator:
         if p is not None and activation is None and meta_activation.get("kind") == "travelling_wave":
             meta_activation["wave"].update(dict(zip(self.layout["p_names"], theta.tolist(), strict=True)))
             activation_from_metadata(meta_activation)  # the wave's own checks: ParameterError naming ac_a or ac_t
-        controls = self.controls if u is None else np.asarray(u, dtype=float).reshape(self.controls.shape)
+        controls = self.controls if u is None else self._check_controls(u)
+        if u is not None and activation is None and meta_activation.get("kind") == "piecewise_constant":
+            # record the controls actually used, one piece per grid interval, so that rerun() repeats this run
+            meta_activation = PiecewiseConstantActivation(self.grid[:-1], controls.T).metadata()
         custom_start = x0 is not None
         x0 = self.x0 if x0 is None else np.asarray(x0, dtype=float)
         if x0.shape != self.x0.shape:
@@ -914,6 +917,19 @@ class ExportedSimulator:
         if status != "success" and raise_on_failure:
             raise SimulationError(message, traj)
         return traj
+
+    def _check_controls(self, u) -> np.ndarray:
+        controls = np.asarray(u, dtype=float)
+        if controls.shape != self.controls.shape:
+            raise ParameterError(
+                f"u has shape {controls.shape}: use {self.controls.shape} (one activation per segment and column per "
+                "integration interval)"
+            )
+        if controls.size and not (np.all(np.isfinite(controls)) and controls.min() >= 0.0 and controls.max() <= 1.0):
+            raise ParameterError(
+                f"u has values in [{controls.min():g}, {controls.max():g}], out of range: activations lie in [0, 1]"
+            )
+        return controls
 
     def _trajectory(self, X, theta, controls, wall, status, message, meta_activation, custom_start) -> Trajectory:
         raw = self.integrator.stats()

@@ -130,6 +130,9 @@ class Simulator:
         switches = switches[(switches > 0.0) & (switches < self.options.duration)]
         self.grid = np.unique(np.concatenate([self.output_times, switches]))
         self.output_index = np.searchsorted(self.grid, self.output_times)
+        # four samples per integration interval: an expression's values are not checked when it is made
+        fine = (self.grid[:-1, None] + np.diff(self.grid)[:, None] * np.arange(4) / 4).ravel()
+        self.activation.check_range(np.append(fine, self.grid[-1]))
         start = time.perf_counter()
         self.compiled: CompiledFunction | None = None
         self.dynamics: dict | ca.Function = self.formulation.dae

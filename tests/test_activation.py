@@ -220,3 +220,16 @@ def test_unknown_activation_kind_is_rejected():
     """activation_from_metadata names the allowed kinds."""
     with pytest.raises(oc.ParameterError, match="travelling_wave"):
         oc.activation_from_metadata({"kind": "sawtooth"})
+
+
+def test_expression_values_outside_0_1_are_refused_and_lists_are_accepted() -> None:
+    """Activations of an expression are checked on the integration grid (muscles cannot push)."""
+    arm = small_params(4)
+    opts = oc.SolverOptions(duration=0.1, backend="vm")
+    ramp = oc.simulate(arm, oc.ExpressionActivation(lambda t: [0.5 * t] * 4), opts)  # a plain list of 4
+    assert ramp.success and ramp.activation.max() == pytest.approx(0.05)
+    for f, value in ((lambda t: [0.2 + 0 * t, 0.2, 0.2, 2.0 * (t > 0.05)], "2"), (lambda t: [0.1 - 2 * t] * 4, "-")):
+        with pytest.raises(oc.ParameterError, match=f"is {value}.*out of range"):
+            oc.Simulator(arm, oc.ExpressionActivation(f), opts)
+    with pytest.raises(oc.ParameterError, match="ExpressionActivation.function = 3"):
+        oc.ExpressionActivation(3)

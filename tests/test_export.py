@@ -271,6 +271,19 @@ def test_loader_piecewise_constant_controls(tmp_path) -> None:
     assert traj.success and max_distance(traj, ref) < 1e-10 * LENGTH
     np.testing.assert_allclose(traj.activation, ref.activation)
 
+    # controls given to run(u=...) are the ones recorded, so rerun() repeats that run (it used to
+    # record the exported command and rerun a different one, 0.1 m away)
+    sim = load_exported(res.directory)
+    u = np.linspace(0.1, 0.9, sim.controls.size).reshape(sim.controls.shape)
+    mine = sim.run(u=u)
+    again = oc.rerun(mine)
+    assert mine.success and max_distance(mine, again) < 1e-10 * LENGTH
+    assert max_distance(mine, traj) > 1e-3 * LENGTH
+    with pytest.raises(oc.ParameterError, match=r"u has values in \[0.5, 4.5\], out of range"):
+        sim.run(u=5 * u)
+    with pytest.raises(oc.ParameterError, match=r"u has shape \(4, 3\)"):
+        sim.run(u=np.zeros((4, 3)))
+
 
 def test_export_from_cli_and_bad_input(tmp_path) -> None:
     cfg = RunConfig(arm=ARM.replace(geometry=ARM.geometry.replace(n_segments=3)))

@@ -74,6 +74,12 @@ class Activation(ABC):
     def check(self, n_segments: int) -> None:  # noqa: B027 (optional hook, no-op by default)
         """Raise :class:`ParameterError` if the command does not fit an arm of n segments."""
 
+    def check_range(self, times: np.ndarray) -> None:  # noqa: B027 (optional hook, no-op by default)
+        """Raise :class:`ParameterError` if an activation leaves [0, 1] at one of ``times`` [s].
+
+        For commands whose values are not checked when they are made (expressions).
+        """
+
 
 def minimum_jerk_position(u):
     """Fraction of the path covered by a minimum-jerk movement at normalised time u in [0, 1].
@@ -208,8 +214,16 @@ class ExpressionActivation(Activation):
 
     def __init__(self, function: ca.Function | Callable[[ca.SX], Any], n_segments: int | None = None) -> None:
         if not isinstance(function, ca.Function):
+            if not callable(function):
+                raise ParameterError(
+                    f"ExpressionActivation.function = {function!r} is not allowed: use a casadi.Function of t or a "
+                    "callable t -> n activations"
+                )
             t = ca.SX.sym("t")
-            function = ca.Function("activation", [t], [ca.vec(ca.SX(function(t)))], ["t"], ["a"])
+            value = function(t)
+            if isinstance(value, (list, tuple)):  # a plain list of n expressions
+                value = ca.vertcat(*value)
+            function = ca.Function("activation", [t], [ca.vec(ca.SX(value))], ["t"], ["a"])
         if function.n_in() != 1 or function.size1_in(0) * function.size2_in(0) != 1:
             raise ParameterError("ExpressionActivation.function must take exactly one scalar input t [s]")
         self.function = function
@@ -219,6 +233,17 @@ class ExpressionActivation(Activation):
         if n_out != n_segments:
             raise ParameterError(
                 f"ExpressionActivation.function returns {n_out} activations: use one per segment ({n_segments})"
+            )
+
+    def check_range(self, times: np.ndarray) -> None:
+        times = np.asarray(times, dtype=float)
+        values = np.asarray(self.function.map(len(times))(times[None, :]))  # (n, len(times))
+        bad = (values < -1e-12) | (values > 1.0 + 1e-12) | ~np.isfinite(values)
+        if bad.any():
+            seg, k = np.argwhere(bad)[0]
+            raise ParameterError(
+                f"ExpressionActivation: the activation of segment {seg + 1} is {values[seg, k]:.6g} at t = "
+                f"{times[k]:.6g} s, out of range: activations must lie in [0, 1] at all times"
             )
 
     def expression(self, t, theta, u, n_segments):
