@@ -37,10 +37,13 @@ def main(argv=None) -> int:
     if unknown:
         print(f"unknown experiment(s) {sorted(unknown)}; choose from {', '.join(EXPERIMENTS)}", file=sys.stderr)
         return 2
-    passthrough = [a for a in (argv if argv is not None else sys.argv[1:]) if not a.startswith("--only")]
-    if "--only" in passthrough:  # "--only X" as two words
-        i = passthrough.index("--only")
-        del passthrough[i : i + 2]
+    passthrough, words = [], list(argv if argv is not None else sys.argv[1:])
+    while words:  # everything but "--only X" / "--only=X" goes on to each experiment
+        word = words.pop(0)
+        if word == "--only":
+            words = words[1:]
+        elif not word.startswith("--only="):
+            passthrough.append(word)
     timings = {}
     for name in chosen:
         start = time.perf_counter()
