@@ -30,6 +30,7 @@ import numpy as np
 
 from .model.activation import Activation
 from .model.arm import ArmModel
+from .parameters import ParameterError
 
 __all__ = ["Formulation", "applied_force", "build_dae", "build_ode", "build_formulation", "tridiagonal_solve"]
 
@@ -179,14 +180,25 @@ def consistent_state(
     area = model.function("areas")
     jac = model.function("constraint_jacobian")
     w = 1.0 / model.mass
-    q = np.array(q, dtype=float)
-    for _ in range(iterations):
-        r = np.asarray(area(q)).ravel() - model.target_area
-        if np.max(np.abs(r) / model.target_area) < 1e-14:
-            break
+    q, v = np.array(q, dtype=float), np.array(v, dtype=float)
+    for name, value in (("q", q), ("v", v)):
+        if value.shape != (model.n_q,) or not np.all(np.isfinite(value)):
+            raise ParameterError(
+                f"initial {name} has shape {value.shape}{'' if np.all(np.isfinite(value)) else ' with NaN or Inf'}: "
+                f"use ({model.n_q},) finite numbers, x and y of each free mass (ArmLayout order)"
+            )
+    try:
+        for _ in range(iterations):
+            r = np.asarray(area(q)).ravel() - model.target_area
+            if np.max(np.abs(r) / model.target_area) < 1e-14:
+                break
+            G = np.asarray(jac(q))
+            q -= w * (G.T @ np.linalg.solve((G * w) @ G.T, r))
         G = np.asarray(jac(q))
-        q -= w * (G.T @ np.linalg.solve((G * w) @ G.T, r))
-    G = np.asarray(jac(q))
-    v = np.array(v, dtype=float)
-    v -= w * (G.T @ np.linalg.solve((G * w) @ G.T, G @ v))
+        v -= w * (G.T @ np.linalg.solve((G * w) @ G.T, G @ v))
+    except np.linalg.LinAlgError:
+        raise ParameterError(
+            "initial q: the area constraints cannot be satisfied from these positions (their Jacobian is singular, "
+            "e.g. masses that coincide): start from positions of a sound arm, such as the model's posture q0"
+        ) from None
     return q, v

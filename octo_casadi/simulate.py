@@ -13,6 +13,7 @@ partial trajectory).
 
 from __future__ import annotations
 
+import contextlib
 import re
 import time
 from dataclasses import asdict
@@ -165,10 +166,7 @@ class Simulator:
             return np.concatenate([m.q0, np.zeros(m.n_q)])
         q = m.q0 if q is None else np.asarray(q, dtype=float)
         v = np.zeros(m.n_q) if v is None else np.asarray(v, dtype=float)
-        for name, arr in (("q", q), ("v", v)):
-            if arr.shape != (m.n_q,):
-                raise ValueError(f"initial {name} has shape {arr.shape}: use ({m.n_q},)")
-        q, v = consistent_state(m, q, v)
+        q, v = consistent_state(m, q, v)  # checks shapes and values
         return np.concatenate([q, v])
 
     def _controls(self, activation: Activation) -> np.ndarray:
@@ -192,6 +190,10 @@ class Simulator:
         raise_on_failure : raise :class:`SimulationError` instead of returning a partial run.
         """
         activation = activation or self.activation
+        if not isinstance(activation, Activation):
+            raise ParameterError(
+                f"Simulator.run: activation = {activation!r} is not allowed: use an Activation (or None)"
+            )
         if activation.structure() != self.activation.structure():
             raise ValueError(
                 "Simulator.run: this activation differs from the one the simulator was built for in more "
@@ -270,6 +272,8 @@ class Simulator:
                 res = integ(**args)
             except RuntimeError as exc:
                 fail_time, failure = t0, str(exc)
+                with contextlib.suppress(Exception):  # the failed call's own last step, when CasADi kept it
+                    step = float(integ.stats().get("hlast", step))
                 break
             step = float(integ.stats().get("hlast", float("nan")))
             xs.append(np.asarray(res["xf"]).ravel())
@@ -286,7 +290,7 @@ class Simulator:
         )
         message = (
             f"{self.options.solver.upper()} failed in the interval from t = {fail_time:.6g} s "
-            f"({flag}); last step size {step:.3g} s. Try: {advice}. "
+            f"({flag}){f'; last step size {step:.3g} s' if np.isfinite(step) else ''}. Try: {advice}. "
             f"The trajectory up to t = {self.grid[len(xs) - 1]:.6g} s is kept."
         )
         stats = {

@@ -288,4 +288,6 @@ class Trajectory:
                 f"{str(path)!r} has arrays of inconsistent shapes ({', '.join(bad)}): "
                 "use t (T,), ventral, dorsal and their velocities (T, n+1, 2), pressure and activation (T, n)"
             )
+        if T < 1:
+            raise TrajectoryFileError(f"{str(path)!r} holds no frames (T = 0): there is nothing to analyse")
         return cls(metadata=meta, **arrays)

@@ -35,6 +35,10 @@ from octo_casadi.trajectory import atomic_write, software_versions  # noqa: E402
 OUT = Path(__file__).resolve().parents[1] / "docs" / "optimal_control"
 
 
+def _g(value: float | None) -> str:
+    return "n/a" if value is None else f"{value:.3g}"
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="CI-sized: 4 segments, 4 intervals, rtol 1e-5")
@@ -101,7 +105,7 @@ def main() -> None:
     print(
         f"wave a* = {wave.ac_a:.4g}: effort {result.wave_effort:.4g} s; free form: effort {result.effort:.4g} s "
         f"({data['effort_ratio']:.2f} of the wave), {result.status}, {result.iterations} iterations, front speed "
-        f"{result.front_speed} segments/s (correlation {result.front_correlation}); {result.wall_time:.0f} s"
+        f"{_g(result.front_speed)} segments/s (correlation {_g(result.front_correlation)}); {result.wall_time:.0f} s"
     )
 
 

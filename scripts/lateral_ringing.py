@@ -6,7 +6,11 @@ the frequency and damping ratio of the least damped fast mode of the extended ar
 in a band around that frequency (0.6-1.5 times it; 4th-order Butterworth, forward and
 backward) in an rtol 1e-10 reference sampled every 0.2 ms, after the first 50 ms.
 
-Usage: python scripts/lateral_ringing.py [--segments 10 20 40] [--out docs/lateral_ringing.json]
+Usage: python scripts/lateral_ringing.py [--segments 10 20 40] [--out FILE.json]
+
+The default resolutions write docs/lateral_ringing.json (the committed result); other
+resolutions write lateral_ringing_<segments>.json in the current directory unless --out says
+otherwise, so a reduced run never replaces the committed one.
 """
 
 from __future__ import annotations
@@ -27,6 +31,7 @@ ROOT = Path(__file__).resolve().parents[1]
 SHEAR = (0.0, 9.0)
 """Shear viscosities alpha_s [N s/m^2] compared (0: the paper's model)."""
 OUTPUT_STEP = 2e-4
+DEFAULT_SEGMENTS = [10, 20, 40]
 """Sampling of the references [s]: 5 kHz resolves the 650 Hz mode of 80 segments."""
 
 
@@ -40,9 +45,13 @@ def band_amplitude(traj: oc.Trajectory, frequency: float, start: float = 0.05) -
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--segments", type=int, nargs="+", default=[10, 20, 40])
-    parser.add_argument("--out", type=Path, default=ROOT / "docs" / "lateral_ringing.json")
+    parser.add_argument("--segments", type=int, nargs="+", default=DEFAULT_SEGMENTS)
+    parser.add_argument("--out", type=Path, help="output JSON (default: see above)")
     args = parser.parse_args()
+    if args.out is None:
+        reduced = args.segments != DEFAULT_SEGMENTS
+        name = "lateral_ringing_" + "_".join(map(str, args.segments)) + ".json"
+        args.out = Path(name) if reduced else ROOT / "docs" / "lateral_ringing.json"
     wave = oc.TravellingWave()
     options = oc.SolverOptions(rtol=1e-10, atol=1e-12, output_step=OUTPUT_STEP, backend="compiled")
     rows = []

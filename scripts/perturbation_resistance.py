@@ -8,10 +8,11 @@ run without perturbation (how much the kinematics change), and the largest dista
 the perturbed and unperturbed runs of that amplitude (how much the pulse deviates the arm),
 when it is largest, and what is left of it at T* and at the end of the run (T* + 0.5 s).
 
-    python scripts/perturbation_resistance.py            # 10 segments (a few minutes)
-    python scripts/perturbation_resistance.py --quick    # 4 segments, CI-sized
+    python scripts/perturbation_resistance.py            # 10 segments (about 20 s with compilation)
+    python scripts/perturbation_resistance.py --quick    # 4 segments, CI-sized (a few seconds)
 
-Writes docs/optimal_control/perturbation.json and docs/optimal_control/perturbation.png.
+Writes docs/optimal_control/<name>.json and <name>.png: name perturbation (10 segments),
+perturbation_quick (--quick) or --name; --out changes the directory.
 """
 
 from __future__ import annotations
@@ -44,6 +45,10 @@ def deviation(a: oc.Trajectory, b: oc.Trajectory) -> np.ndarray:
     d = np.hypot(*(a.ventral[:k] - b.ventral[:k]).transpose(2, 0, 1))
     e = np.hypot(*(a.dorsal[:k] - b.dorsal[:k]).transpose(2, 0, 1))
     return np.maximum(d.max(axis=1), e.max(axis=1))
+
+
+def _fmt(t: float | None) -> str:
+    return "never" if t is None else f"{t:.3f} s"
 
 
 def main() -> None:
@@ -92,7 +97,7 @@ def main() -> None:
             }
         )
         print(
-            f"a = {a:.4f} ({f:g} a*): extended at {rows[-1]['extension_time']}, kinematics change "
+            f"a = {a:.4f} ({f:.3g} a*): extended at {_fmt(rows[-1]['extension_time'])}, kinematics change "
             f"{rows[-1]['kinematic_change']:.3g} L, pulse deviation {rows[-1]['deviation']:.3g} L "
             f"(largest at {rows[-1]['deviation_time']:.3f} s; {rows[-1]['deviation_at_target']:.3g} L at T*)",
             flush=True,

@@ -171,7 +171,8 @@ def main(argv=None) -> dict:
     data["ours"] = ours
     path = _repro.write_json(args.json_dir, "fig9_drag_sensitivity", data, args.quick)
     print(
-        f"sensitivity c_tan/c_per: gradient {sens['gradient_ratio']:.2f}, valley {sens['valley_extent_ratio']}; "
+        f"sensitivity c_tan/c_per: gradient {sens['gradient_ratio']:.2f}, valley "
+        f"{'n/a' if sens['valley_extent_ratio'] is None else format(sens['valley_extent_ratio'], '.3g')}; "
         f"-> {path}"
     )
     return data

@@ -330,6 +330,21 @@ API_CASES = [
         ["x0", "NaN"],
         id="run-x0-nan",
     ),
+    pytest.param(
+        lambda: small_simulator().run("wave"), ParameterError, ["activation = 'wave'", "Activation"], id="run-str"
+    ),
+    pytest.param(
+        lambda: oc.simulate(small_simulator().model.params, initial_q=np.zeros(small_simulator().model.n_q)),
+        ParameterError,
+        ["initial q", "Jacobian is singular"],
+        id="initial-q-degenerate",
+    ),
+    pytest.param(
+        lambda: oc.minimal_amplitude(0.5, options={"threshold": 0.9}),
+        ParameterError,
+        ["options = {'threshold': 0.9}", "AmplitudeOptions"],
+        id="amplitude-options-dict",
+    ),
 ]
 
 
@@ -566,6 +581,11 @@ NPZ_CASES = [
         lambda p: savez(p, OURS, **{**good_arrays(), "t": np.zeros(5)}),
         ["inconsistent shapes", "t (5,)"],
         id="too-many-times",
+    ),
+    pytest.param(
+        lambda p: savez(p, OURS, **{k: v[:0] for k, v in good_arrays().items()}),
+        ["holds no frames"],
+        id="no-frames",
     ),
 ]
 

@@ -177,7 +177,8 @@ class AmplitudeProblem:
     ----------
     target_time : T* [s], the time by which the arm must be extended.
     params : the arm (default: the paper's).
-    wave : the wave's shape (profile, beta, i0, termination); its ac_a and ac_t are ignored.
+    wave : the wave's shape (profile, beta, i0, termination), as :class:`WaveParameters` or a
+        :class:`TravellingWave`; its ac_a and ac_t are ignored.
     ac_t : the travelling time [s]; default ``options.ac_t_ratio * target_time``. With
         ``free_ac_t`` it is the initial guess.
     free_ac_t : make ac_t a second decision variable in [ac_t_min, ac_t_max].
@@ -203,6 +204,18 @@ class AmplitudeProblem:
     ) -> None:
         if isinstance(target_time, bool) or not isinstance(target_time, (int, float)) or not 0 < target_time <= 60:
             raise ParameterError(f"target_time = {target_time!r} is out of range: use a number in (0, 60] s")
+        if isinstance(wave, TravellingWave):  # the command simulate() takes: its shape is what matters here
+            wave = wave.wave
+        for name, value, kind in (
+            ("params", params, ArmParameters),
+            ("wave", wave, WaveParameters),
+            ("solver_options", solver_options, SolverOptions),
+            ("options", options, AmplitudeOptions),
+        ):
+            if value is not None and not isinstance(value, kind):
+                raise ParameterError(
+                    f"minimal amplitude: {name} = {value!r} is not allowed: use a {kind.__name__} (or None)"
+                )
         self.options = options or AmplitudeOptions()
         self.target_time = float(target_time)
         self.free_ac_t = bool(free_ac_t)

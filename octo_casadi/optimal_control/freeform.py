@@ -96,6 +96,10 @@ class FreeFormResult:
         return data
 
 
+def _when(t: float | None) -> str:
+    return "never" if t is None else f"{t:.3f} s"
+
+
 def effort(activation: np.ndarray, dt: float) -> float:
     """sum_k dt sum_i a_ik^2 [s] of a piecewise-constant field (K, n)."""
     return float(dt * np.sum(np.asarray(activation) ** 2))
@@ -243,7 +247,7 @@ def solve_free_form(
     message = (
         f"IPOPT {stats.get('return_status')} after {stats.get('iter_count')} iterations: effort "
         f"{effort(field_, dt):.4g} s against {effort(guess, dt):.4g} s of the start wave; plain simulation "
-        f"straightness at T* {s_final:.4f} (extended at {extension_time(traj, options.threshold)})"
+        f"straightness at T* {s_final:.4f} (extended at {_when(extension_time(traj, options.threshold))})"
     )
     message += picked
     if scale != 1.0:
