@@ -107,6 +107,9 @@ def drag_coefficients(
     """
     if length <= 0 or water_density <= 0:
         raise ValueError(f"length and water density must be positive, got {length:g} m and {water_density:g} kg/m^3")
+    for name, value in (("slope_per", slope_per), ("slope_tan", slope_tan)):
+        if not value >= 0:
+            raise ValueError(f"{name} = {value:g} N s^2/m^2 is out of range: drag slopes are >= 0")
     r = segment_radius(radius_distal, radius_proximal, radius)
     p_a = 2.0 * r * length
     s_a = 2.0 * math.pi * r * length
@@ -191,6 +194,10 @@ def fit_drag_slope(
         raise ValueError(f"{v.size} terminal velocities but {m.size} loads: give one load per velocity")
     if v.size < 2:
         raise ValueError("at least two falls are needed to fit a slope")
+    if not np.all(np.isfinite(v)) or not np.any(v != 0):
+        raise ValueError("terminal_velocity must be finite and not all zero (the slope is drag over v^2)")
+    if load_volume is not None and load_density is not None:
+        raise ValueError("give load_volume or load_density, not both (they may disagree)")
     if load_volume is None:
         if load_density is None or load_density <= 0:
             raise ValueError("give load_volume or a positive load_density")

@@ -240,3 +240,14 @@ def test_fig9_quick_surface(tmp_path):
     zero = combos["c_per=0, c_tan=0"]
     assert zero["psi"] == max(c["psi"] for c in combos.values())
     assert zero["overshoot_deg"] > 10 * combos["standard"]["overshoot_deg"]
+
+
+def test_drag_fit_refuses_ambiguous_or_empty_data() -> None:
+    """Two ways to give the loads' volume that disagree, all-zero velocities, a negative slope."""
+    data = {"segment_mass": 0.01, "segment_volume": 9e-6}
+    with pytest.raises(ValueError, match="not both"):
+        de.fit_drag_slope([0.1, 0.2], [0.01, 0.02], load_volume=[1e-6, 2e-6], load_density=8000.0, **data)
+    with pytest.raises(ValueError, match="not all zero"):
+        de.fit_drag_slope([0.0, 0.0], [0.01, 0.02], load_density=8000.0, **data)
+    with pytest.raises(ValueError, match="slope_per = -0.41"):
+        de.drag_coefficients(-0.41)
