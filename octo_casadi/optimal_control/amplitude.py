@@ -128,9 +128,15 @@ class _ReachConstraint(ca.Callback):
     def value(self, w: np.ndarray) -> tuple[float, np.ndarray]:
         """(log gap, its gradient with respect to w)."""
         key = tuple(float(v) for v in w)
-        # after Ctrl-C: no more integrations (the last value stands in); IPOPT stops at its next iteration
+        # After Ctrl-C: no more integrations, and no traceback from this callback; the last value
+        # stands in (NaN before any) and IPOPT stops at its next iteration.
         if self._last is None or (self._last[0] != key and not interrupt_requested()):
-            S, dS = self.reach(self.theta_of(np.asarray(key)))
+            try:
+                S, dS = self.reach(self.theta_of(np.asarray(key)))
+            except BaseException:
+                if not interrupt_requested():
+                    raise
+                S, dS = (math.nan, np.full(len(key), math.nan)) if self._last is None else self._last[1:]
             self._last = (key, S, dS)
         _, S, dS = self._last
         return log_gap(S), dS / (1.0 + GAP_EPS - S)
