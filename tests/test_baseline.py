@@ -159,11 +159,13 @@ def _assert_agree(mine, ref, what: str, rtol: float = RTOL) -> None:
 
 
 @pytest.mark.parametrize("case", list(CASES))
-def test_numeric_inputs_agree(case):
+def test_target_areas_agree(case):
+    """The oracle's own shoelace areas of the initial posture are the model's target areas.
+
+    (Geometry and posture, q0, masses and base points, are the oracle's inputs, taken from
+    octo_casadi.geometry like the model's; tests/test_geometry checks them independently.)
+    """
     model, arm = _setup(case)
-    np.testing.assert_allclose(arm.q0, model.q0, rtol=0, atol=1e-15)
-    np.testing.assert_allclose(arm.mass, model.mass, rtol=1e-14)
-    np.testing.assert_allclose(arm.base_points, model.base_points, rtol=0, atol=1e-15)
     _assert_agree(arm.target_area, model.target_area, "target areas")
 
 

@@ -77,7 +77,7 @@ def test_reach_gradient_matches_central_differences():
         e[i] = h
         fd.append((p.gradient(*(theta0 + e))[0] - p.gradient(*(theta0 - e))[0]) / (2 * h))
     assert abs(grad[0]) > 1e-3  # a sensitive point, not the saturated plateau
-    np.testing.assert_allclose(grad, fd, rtol=2e-2, atol=1e-5)
+    np.testing.assert_allclose(grad, fd, rtol=1e-3, atol=1e-6)  # measured 4.8e-5 and 1.0e-4 relative
     assert value == pytest.approx(p.straightness(*theta0), abs=1e-4)
 
 

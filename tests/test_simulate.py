@@ -37,12 +37,13 @@ SOLVERS = ["idas", "cvodes"]
 
 @pytest.mark.parametrize("solver", SOLVERS)
 def test_standard_reach_keeps_compartment_areas(solver):
-    """Over the whole standard reach every compartment keeps its area to 1e-5 (measured ~4e-7)."""
+    """Over the whole standard reach every compartment keeps its area: to 1e-5 with IDAS (measured
+    4.4e-6 in the virtual machine, 2.7e-6 compiled), to 1e-6 with CVODES (measured 1.6e-7)."""
     tr = standard_reach(solver)
     assert tr.success, tr.message
     assert tr.t[-1] == pytest.approx(1.5)
     assert tr.n_segments == 20
-    assert tr.area_drift() < 1e-5
+    assert tr.area_drift() < {"idas": 1e-5, "cvodes": 1e-6}[solver]
     # area_drift is measured against t = 0, which is the model's target area
     model = oc.build_arm_model(oc.ArmParameters())
     assert np.allclose(tr.areas()[0], model.target_area, rtol=1e-14)
@@ -50,21 +51,36 @@ def test_standard_reach_keeps_compartment_areas(solver):
 
 @pytest.mark.parametrize("solver", SOLVERS)
 def test_area_drift_falls_as_tolerances_tighten(solver):
-    """rtol 1e-8 / atol 1e-10 keeps the areas to 1e-7 (measured ~3e-9), far better than the default."""
+    """rtol 1e-8 / atol 1e-10 keeps the areas 100 times better than the default: to 1e-7 with IDAS
+    (measured 3.7e-8), to 1e-8 with CVODES (measured 1.7e-9)."""
     loose = standard_reach(solver).area_drift()
     tight = standard_reach(solver, 1e-8, 1e-10).area_drift()
-    assert tight < 1e-7
-    assert tight < loose / 10
+    assert tight < {"idas": 1e-7, "cvodes": 1e-8}[solver]
+    assert tight < loose / 30  # measured 119 and 94 times
 
 
 def test_idas_and_cvodes_agree_on_standard_reach():
-    """The DAE (IDAS) and the eliminated ODE (CVODES) give the same reach to 1e-4 L (measured ~2e-5 L)."""
+    """The DAE (IDAS) and the eliminated ODE (CVODES) give the same reach to 2e-5 L (measured 3.9e-6 L)."""
     a, b = standard_reach("idas"), standard_reach("cvodes")
     assert np.array_equal(a.t, b.t)
-    assert max_dist(a.points, b.points) < 1e-4 * ARM_LENGTH
-    # pressures agree too (they are computed differently: algebraic state vs elimination)
+    assert max_dist(a.points, b.points) < 2e-5 * ARM_LENGTH
+    # the trajectories' pressures (both from the eliminated formula at their own states; measured 2.8e-6)
     scale = np.abs(a.pressure).max()
-    assert np.max(np.abs(a.pressure - b.pressure)) < 1e-2 * scale
+    assert np.max(np.abs(a.pressure - b.pressure)) < 1e-4 * scale
+
+
+def test_idas_pressure_states_are_the_lagrange_multipliers():
+    """IDAS's algebraic states, integrated as unknowns of the DAE, equal the multipliers that the
+    eliminated formula gives at the same states (the trajectory's pressures)."""
+    sim = oc.Simulator(small_params(6), oc.TravellingWave(ac_t=0.4), oc.SolverOptions(duration=0.5, backend="vm"))
+    x0 = sim.initial_state()
+    theta = sim.activation.parameter_values()
+    out = sim.integrator(x0=x0, z0=sim._pressure(0.0, x0, theta, np.zeros((0, 1)), 0), p=theta)
+    traj = sim.run()
+    z = np.asarray(out["zf"])[:, sim.output_index[1:] - 1].T  # at the output times after t = 0
+    scale = np.abs(traj.pressure).max()
+    # measured 1.0e-6 (rtol 1e-6; the pressures are outside IDAS's error test); one frame off: 0.18
+    assert np.max(np.abs(z - traj.pressure[1:])) < 1e-5 * scale
 
 
 def test_standard_reach_extends_the_arm():
@@ -218,6 +234,12 @@ def test_weight_in_water_makes_a_horizontal_arm_sag(water_density):
     tip_y = tr.centreline[:, -1, 1]
     if water_density < 1042.0:
         assert np.all(np.diff(tip_y) < 0) and tip_y[-1] < -1e-3
+        # At first every mass falls freely with the weight in water, g (rho_arm - rho_w) / rho_arm
+        # (Y05 Eq. 2): nothing is stretched yet and drag ~ v^2 is negligible (measured ratio 0.9993).
+        g = params.environment.gravity * (1.0 - water_density / params.geometry.arm_density)
+        early = oc.simulate(params, oc.TravellingWave(ac_a=0.0), oc.SolverOptions(duration=0.01, rtol=1e-8, atol=1e-10))
+        fall = early.points[0, 2:, 1] - early.points[-1, 2:, 1]  # every free mass (the base pair is clamped)
+        assert np.allclose(fall, 0.5 * g * 0.01**2, rtol=1e-2)
     else:
         assert np.abs(tip_y).max() < 1e-12
 
@@ -316,16 +338,35 @@ def test_drag_dissipates_exactly_its_power():
     power = np.sum(np.asarray(f[3]).T * X[:, nq:], axis=1)
     assert np.all(power <= 0.0)
     work = np.concatenate([[0.0], np.cumsum(0.5 * (power[1:] + power[:-1]) * np.diff(tr.t))])
-    assert np.max(np.abs((total - total[0]) - work)) < 1e-2 * E[0]
+    # measured 3.7e-4 E0, 1e-3 of the energy dissipated
+    assert np.max(np.abs((total - total[0]) - work)) < 5e-3 * abs(work[-1])
 
 
-def test_passive_damping_dissipates():
-    """No drag but the parallel viscous element on: energy decreases monotonically."""
-    model, tr = energy_run("off", 9.0)
+def test_passive_damping_dissipates_exactly_its_power():
+    """No drag, no activation, the parallel viscous element on: the energy falls, and by exactly
+    the work of the viscous tensions, -integral of sum (T(q, v) - T(q, 0)) V dt (measured 6e-4)."""
+    model, tr = energy_run("off", 9.0, 1e-8, 1e-10, step=0.002)
     K, G, E = energies(model, tr)
     total = K + G + E
-    assert np.max(np.diff(total)) < 1e-4 * E[0]
-    assert total[-1] < total[0] - 0.01 * E[0]
+    assert np.max(np.diff(total)) < 1e-6 * E[0]
+    X = state_matrix(tr)
+    nq, n_t = model.n_q, len(tr.t)
+    muscles = model.function("muscles").map(n_t)
+    zero_a = np.zeros((model.n_segments, n_t))
+    _, V, T, _ = muscles(X[:, :nq].T, X[:, nq:].T, zero_a)
+    T_still = muscles(X[:, :nq].T, np.zeros((nq, n_t)), zero_a)[2]  # the same lengths at rest: elastic part only
+    viscous, V = np.asarray(T) - np.asarray(T_still), np.asarray(V)
+    # the element is alpha0 A / l_r dl/dt (docs/model.md), A and l_r from the geometry
+    g = model.geometry
+    coefficient = 9.0 * np.concatenate([g.longitudinal_area] * 2 + [g.transverse_area])
+    coefficient /= np.concatenate([g.longitudinal_length] * 2 + [g.width])
+    moving = np.abs(V) > 1e-6
+    assert np.allclose(viscous[moving], (coefficient[:, None] * V)[moving], rtol=1e-9)
+    power = -np.sum(viscous * V, axis=0)
+    assert np.all(power <= 1e-15)
+    work = np.concatenate([[0.0], np.cumsum(0.5 * (power[1:] + power[:-1]) * np.diff(tr.t))])
+    assert -work[-1] > 0.2 * E[0]  # a real loss, not a rounding error
+    assert np.max(np.abs((total - total[0]) - work)) < 5e-3 * abs(work[-1])
 
 
 # ------------------------------------------------------------------ muscle models
@@ -429,11 +470,11 @@ def test_partial_trajectory_matches_the_successful_run():
 def test_failure_report_names_a_time_inside_the_run():
     """A 'failed' trajectory stops before the end and names a failure time inside the run."""
     params, act = bend_command(0.02)
-    tr = oc.simulate(params, act, oc.SolverOptions(duration=0.4, output_step=0.05, max_num_steps=400))
-    if tr.success:  # the solver may well manage: then there is nothing to report
-        return
-    assert tr.stats["failure_time"] < 0.4
-    assert tr.t[-1] < 0.4
+    tr = oc.simulate(params, act, oc.SolverOptions(duration=0.4, output_step=0.05, max_num_steps=200))
+    assert not tr.success  # 200 steps per interval are too few once full activation starts at 0.2 s
+    assert 0.0 <= tr.stats["failure_time"] < 0.4
+    assert tr.t[-1] == pytest.approx(tr.stats["failure_time"])  # kept up to where the failing interval starts
+    assert f"t = {tr.stats['failure_time']:.6g} s" in tr.message
 
 
 # ------------------------------------------------------------------ initial states and run()
