@@ -814,6 +814,10 @@ class ExportedSimulator:
         With the 'c' backend the right-hand sides come from the C; the helper functions come
         from their ``.casadi`` file when there is one (no compile), else from the C too.
         """
+        if key not in self.card["functions"]:
+            raise ParameterError(
+                f"exported function {key!r} is unknown: use one of {', '.join(sorted(self.card['functions']))}"
+            )
         casadi_file = self.directory / self.card["functions"][key]["file"]
         if self.backend == "casadi" or (key not in ("dae", "ode") and self._listed(casadi_file)):
             if not self._listed(casadi_file):

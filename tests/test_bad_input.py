@@ -773,6 +773,9 @@ EXPORT_CASES = [
         lambda d: load_exported(d).run(p=[0.5, 1.0, 2.0]), ValueError, ["p has 3 entries", "ac_a"], id="run-p-size"
     ),
     pytest.param(lambda d: load_exported(d).run(p=[5.0, 1.0]), ParameterError, ["ac_a = 5"], id="run-p-ac_a-5"),
+    pytest.param(
+        lambda d: load_exported(d).function("nope"), ParameterError, ["'nope' is unknown", "pressure"], id="fn-unknown"
+    ),
     pytest.param(lambda d: load_exported(d).run(p=[0.5, -1.0]), ParameterError, ["ac_t = -1"], id="run-p-ac_t-neg"),
 ]
 
