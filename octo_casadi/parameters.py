@@ -609,12 +609,15 @@ class SolverOptions(_Validated):
     )
     max_num_steps: int = param(100000, "-", "our choice", low=1, integer=True)
     max_order: int = param(5, "-", "BDF order limit of SUNDIALS", low=1, high=5, integer=True)
-    linear_solver: Literal["csparse", "qr", "lapacklu"] = param(
-        "csparse",
+    linear_solver: Literal["auto", "csparse", "qr", "lapacklu"] = param(
+        "auto",
         "-",
-        "our choice: CasADi's sparse LU (csparse) for the Newton systems; 'qr' (sparse QR) and "
-        "'lapacklu' (dense LU) are measured against it in docs/performance.md",
-        choices=("csparse", "qr", "lapacklu"),
+        "our choice: 'auto' takes CasADi's sparse LU (csparse) below 60 segments and its sparse QR "
+        "(qr) from 60 on. csparse keeps the unknowns in CasADi's order, pressures last, which "
+        "leaves a dense block in its factors; qr orders the columns to avoid it. Measured with the "
+        "two timed alternately: qr/csparse 1.03-1.05 at 10-40 segments, 0.69 at 80 "
+        "(docs/performance.md). 'lapacklu' is the dense LU",
+        choices=("auto", "csparse", "qr", "lapacklu"),
     )
     backend: Literal["vm", "compiled"] = param(
         "vm",

@@ -76,6 +76,18 @@ def _output_times(options: SolverOptions) -> np.ndarray:
     return np.linspace(0.0, options.duration, n + 1)
 
 
+QR_FROM_SEGMENTS = 60
+"""'auto' linear solver: CasADi's sparse QR from this many segments on, its sparse LU below
+(SolverOptions.linear_solver; measured in docs/performance.md)."""
+
+
+def resolved_linear_solver(options: SolverOptions, n_segments: int) -> str:
+    """The linear solver the integrator uses: ``options.linear_solver`` with 'auto' resolved."""
+    if options.linear_solver != "auto":
+        return options.linear_solver
+    return "qr" if n_segments >= QR_FROM_SEGMENTS else "csparse"
+
+
 def _integrator_options(options: SolverOptions, n_q: int, n_z: int) -> dict[str, Any]:
     """CasADi/SUNDIALS options for the integrator."""
     opts: dict[str, Any] = {
@@ -83,7 +95,7 @@ def _integrator_options(options: SolverOptions, n_q: int, n_z: int) -> dict[str,
         "reltol": options.rtol,
         "max_num_steps": options.max_num_steps,
         "max_order": float(options.max_order),
-        "linear_solver": options.linear_solver,
+        "linear_solver": resolved_linear_solver(options, n_q // 4),
         "disable_internal_warnings": True,
     }
     if options.solver == "idas":

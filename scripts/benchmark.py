@@ -50,6 +50,7 @@ import octo_casadi as oc
 from octo_casadi.analysis import modes, reach_metrics
 from octo_casadi.baseline import NumpyArm
 from octo_casadi.codegen import find_compiler
+from octo_casadi.simulate import resolved_linear_solver
 from octo_casadi.trajectory import atomic_write, package_version
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -187,7 +188,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
             for backend in backends:
                 jobs.append(("ours", model, solver, backend))
     n_shear = len(SHEAR_VALUES_QUICK if quick else SHEAR_VALUES)
-    bar = tqdm(total=len(jobs) + len(segments) + 4 + n_shear + 1, desc="benchmark", unit="case")
+    bar = tqdm(total=len(jobs) + len(segments) + 5 + n_shear + 1, desc="benchmark", unit="case")
     refs: dict[Any, oc.Trajectory] = {}
 
     def ref_for(params):
@@ -200,10 +201,11 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         return oc.SolverOptions(duration=duration, **kw)
 
     def ours_interleaved(param_sets, options, runs=None, keep=None) -> list[dict[str, Any]]:
-        """Time several arms with the same options, their runs interleaved, so that a change in the
-        machine's load (it is shared) hits them alike and their ratios stay meaningful. ``keep``: a
-        list to which each arm's last trajectory is appended."""
-        sims = [oc.Simulator(params, wave, options) for params in param_sets]
+        """Time several arms, their runs interleaved, so that a change in the machine's load (it is
+        shared) hits them alike and their ratios stay meaningful. ``options``: one SolverOptions for
+        all, or a list with one per arm. ``keep``: a list to which each arm's last trajectory is appended."""
+        per_arm = options if isinstance(options, list) else [options] * len(param_sets)
+        sims = [oc.Simulator(params, wave, o) for params, o in zip(param_sets, per_arm, strict=True)]
         walls: list[list[float]] = [[] for _ in sims]
         split: list[list[tuple]] = [[] for _ in sims]
         trajs: list[Any] = [None] * len(sims)
@@ -346,6 +348,18 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         row["modes"] = lightly_damped_modes(kept[0], wave.wave.ac_a, count=1)
         rec.put("segments", str(n), row)
         bar.update()
+
+    # 2b. the linear solver against arm resolution: csparse (pressures last, a dense block in
+    # its factors) and qr (columns ordered to avoid it), timed alternately; 'auto' picks between them
+    for n in segments:
+        params = arm("nonlinear", n)
+        lu, qr = ours_interleaved(
+            [params, params],
+            [opts(backend=default_backend, linear_solver=ls) for ls in ("csparse", "qr")],
+            runs=2 if n >= 80 else None,
+        )
+        rec.put("linear_solver", str(n), {"csparse": lu, "qr": qr, "auto": resolved_linear_solver(opts(), n)})
+    bar.update()
 
     # 3. what each numerical choice buys (standard reach, IDAS)
     p0 = arm("nonlinear", n_std)
@@ -620,6 +634,24 @@ def markdown(data: dict[str, Any], source: str = "docs/benchmark.json") -> str:
             f"{nl_.get('jacobian_time_s', 0.0) / wall:.0%} |"
         )
         prev = wall
+    if c.get("linear_solver"):
+        lines += [
+            "",
+            "### The linear solver against resolution",
+            "",
+            "Nonlinear standard reach, CasADi's sparse LU (`csparse`, which keeps the pressures last in the "
+            "unknowns and so leaves a dense block in its factors) and sparse QR (`qr`, which orders the columns "
+            "to avoid it), their runs alternated; `auto`, the default, takes the one in the last column:",
+            "",
+            "| segments | csparse [s] | steps | qr [s] | steps | qr / csparse | auto |",
+            "| ---: | ---: | ---: | ---: | ---: | ---: | --- |",
+        ]
+        for n, row in c["linear_solver"].items():
+            lu, qr = row["csparse"], row["qr"]
+            lines.append(
+                f"| {n} | {lu['wall_time_s']:.3f} | {lu['steps']} | {qr['wall_time_s']:.3f} | {qr['steps']} | "
+                f"{qr['wall_time_s'] / lu['wall_time_s']:.2f} | {row['auto']} |"
+            )
     lines += [
         "",
         "## What each choice buys",
