@@ -37,6 +37,7 @@ __all__ = [
     "PerturbationParameters",
     "SolverOptions",
     "WaveParameters",
+    "check_optional_types",
     "describe_parameters",
     "parameters_from_dict",
 ]
@@ -44,6 +45,13 @@ __all__ = [
 
 class ParameterError(ValueError):
     """A parameter has a value outside its allowed range or of the wrong type."""
+
+
+def check_optional_types(where: str, *checks: tuple[str, Any, type]) -> None:
+    """Raise :class:`ParameterError` for the first (name, value, type) whose value is neither None nor of that type."""
+    for name, value, kind in checks:
+        if value is not None and not isinstance(value, kind):
+            raise ParameterError(f"{where}: {name} = {value!r} is not allowed: use a {kind.__name__} (or None)")
 
 
 def param(

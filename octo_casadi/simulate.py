@@ -28,7 +28,7 @@ from .formulation import Formulation, build_formulation, consistent_state
 from .interrupt import check_interrupt, watch_interrupts
 from .model.activation import Activation, TravellingWave, activation_from_metadata
 from .model.arm import ArmModel, build_arm_model
-from .parameters import ArmParameters, ParameterError, SolverOptions, parameters_from_dict
+from .parameters import ArmParameters, SolverOptions, check_optional_types, parameters_from_dict
 from .trajectory import Trajectory, software_versions
 
 __all__ = ["SimulationError", "Simulator", "rerun", "simulate"]
@@ -126,14 +126,13 @@ class Simulator:
         *,
         model: ArmModel | None = None,
     ) -> None:
-        for name, value, kind in (
+        check_optional_types(
+            "Simulator",
             ("params", params, ArmParameters),
             ("options", options, SolverOptions),
             ("activation", activation, Activation),
             ("model", model, ArmModel),
-        ):
-            if value is not None and not isinstance(value, kind):
-                raise ParameterError(f"Simulator: {name} = {value!r} is not allowed: use a {kind.__name__} (or None)")
+        )
         self.model = model or build_arm_model(params)
         self.activation = activation or TravellingWave()
         self.options = options or SolverOptions()
@@ -202,10 +201,7 @@ class Simulator:
         raise_on_failure : raise :class:`SimulationError` instead of returning a partial run.
         """
         activation = activation or self.activation
-        if not isinstance(activation, Activation):
-            raise ParameterError(
-                f"Simulator.run: activation = {activation!r} is not allowed: use an Activation (or None)"
-            )
+        check_optional_types("Simulator.run", ("activation", activation, Activation))
         if activation.structure() != self.activation.structure():
             raise ValueError(
                 "Simulator.run: this activation differs from the one the simulator was built for in more "

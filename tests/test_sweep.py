@@ -103,25 +103,38 @@ def test_killed_sweep_resumes_without_loss(tmp_path) -> None:
         '[grid]\n"activation.ac_t" = [0.30, 0.32, 0.34, 0.36, 0.38, 0.40, 0.42, 0.44]\n'
         '[output]\ndir = "out"\n'
     )
-    runs = tmp_path / "out" / "runs"
-    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
-    cmd = [sys.executable, "-m", "octo_casadi.cli", "sweep", "--config", str(cfg), "--workers", "1", "--no-progress"]
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.time() + 120
-    while time.time() < deadline and len(list(runs.glob("*.json"))) < 2:
-        time.sleep(0.05)
+    proc, runs = _start_sweep(cfg, 1, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
-    finished = {p.stem for p in runs.glob("*.json")}
+    finished = _complete_points(runs)
     assert 2 <= len(finished) < 8, "the kill should land mid-sweep"
-    for path in runs.glob("*.json"):  # every result file left behind is complete
-        record = json.loads(path.read_text())
-        assert record["row"]["status"] == "success"
+    _resume_computes_only_the_rest(cfg, finished, 8)
+
+
+def _start_sweep(cfg: Path, workers: int, **popen) -> tuple[subprocess.Popen, Path]:
+    """`octo-arm sweep` on ``cfg`` (output dir "out") in a subprocess, returned once 2 points are on disk."""
+    runs = cfg.parent / "out" / "runs"
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    cmd = [sys.executable, "-m", "octo_casadi.cli", "sweep", "--config", str(cfg), "--workers", str(workers)]
+    proc = subprocess.Popen([*cmd, "--no-progress"], env=env, **popen)
+    deadline = time.time() + 180
+    while time.time() < deadline and len(list(runs.glob("*.json"))) < 2:
+        time.sleep(0.05)
+    return proc, runs
+
+
+def _complete_points(runs: Path) -> set[str]:
+    """Keys of the points on disk, each checked complete (a successful row and a loadable trajectory)."""
+    for path in runs.glob("*.json"):
+        assert json.loads(path.read_text())["row"]["status"] == "success"
         Trajectory.load(runs / f"{path.stem}.npz")
-    spec2 = load_sweep(cfg)
-    result = run_sweep(spec2, workers=1, progress=False)
+    return {p.stem for p in runs.glob("*.json")}
+
+
+def _resume_computes_only_the_rest(cfg: Path, finished: set[str], total: int) -> None:
+    result = run_sweep(load_sweep(cfg), workers=1, progress=False)
     assert set(result.computed).isdisjoint(finished)
-    assert len(result.rows) == 8 and len(result.computed) == 8 - len(finished)
+    assert len(result.rows) == total and len(result.computed) == total - len(finished)
 
 
 def test_duplicate_points_run_once(tmp_path) -> None:
@@ -140,29 +153,18 @@ def test_ctrl_c_stops_a_parallel_sweep_promptly_and_it_resumes(tmp_path) -> None
         '[grid]\n"activation.ac_t" = [0.30, 0.32, 0.34, 0.36, 0.38, 0.40, 0.42, 0.44, 0.46, 0.48]\n'
         '[output]\ndir = "out"\n'
     )
-    runs = tmp_path / "out" / "runs"
-    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
-    cmd = [sys.executable, "-m", "octo_casadi.cli", "sweep", "--config", str(cfg), "--workers", "2", "--no-progress"]
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
-    deadline = time.time() + 180
-    while time.time() < deadline and len(list(runs.glob("*.json"))) < 2:
-        time.sleep(0.05)
+    proc, runs = _start_sweep(cfg, 2, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
     os.killpg(proc.pid, signal.SIGINT)
     sent = time.time()
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err.decode()[-2000:]
     assert time.time() - sent < 20, "the interrupted sweep should stop within seconds"
     assert b"Traceback" not in err
-    finished = {p.stem for p in runs.glob("*.json")}
+    finished = _complete_points(runs)
     assert 2 <= len(finished) < 10, "the interrupt should land mid-sweep"
     summary = (tmp_path / "out" / "summary.csv").read_text().splitlines()
     assert len(summary) - 1 == len(finished)  # the summary counts what is on disk
-    for path in runs.glob("*.json"):
-        assert json.loads(path.read_text())["row"]["status"] == "success"
-        Trajectory.load(runs / f"{path.stem}.npz")
-    result = run_sweep(load_sweep(cfg), workers=1, progress=False)
-    assert set(result.computed).isdisjoint(finished)
-    assert len(result.rows) == 10 and len(result.computed) == 10 - len(finished)
+    _resume_computes_only_the_rest(cfg, finished, 10)
 
 
 def test_output_directory_of_another_base_is_refused_and_kept(tmp_path) -> None:

@@ -35,7 +35,14 @@ from ..codegen import find_compiler
 from ..interrupt import interrupt_requested, interruptible
 from ..model.activation import TravellingWave
 from ..model.arm import ArmModel
-from ..parameters import AmplitudeOptions, ArmParameters, ParameterError, SolverOptions, WaveParameters
+from ..parameters import (
+    AmplitudeOptions,
+    ArmParameters,
+    ParameterError,
+    SolverOptions,
+    WaveParameters,
+    check_optional_types,
+)
 from ..simulate import Simulator
 from ..trajectory import Trajectory
 from .iterates import IterateRecorder
@@ -212,16 +219,13 @@ class AmplitudeProblem:
             raise ParameterError(f"target_time = {target_time!r} is out of range: use a number in (0, 60] s")
         if isinstance(wave, TravellingWave):  # the command simulate() takes: its shape is what matters here
             wave = wave.wave
-        for name, value, kind in (
+        check_optional_types(
+            "minimal amplitude",
             ("params", params, ArmParameters),
             ("wave", wave, WaveParameters),
             ("solver_options", solver_options, SolverOptions),
             ("options", options, AmplitudeOptions),
-        ):
-            if value is not None and not isinstance(value, kind):
-                raise ParameterError(
-                    f"minimal amplitude: {name} = {value!r} is not allowed: use a {kind.__name__} (or None)"
-                )
+        )
         self.options = options or AmplitudeOptions()
         self.target_time = float(target_time)
         self.free_ac_t = bool(free_ac_t)
