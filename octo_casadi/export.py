@@ -51,6 +51,7 @@ from .formulation import build_dae, build_ode
 from .interrupt import check_interrupt, watch_interrupts
 from .model.activation import Activation, PiecewiseConstantActivation, TravellingWave, activation_from_metadata
 from .model.arm import build_arm_model
+from .ordering import ordered_integrator, reorder_function
 from .parameters import ArmParameters, ParameterError, SolverOptions, describe_parameters
 from .simulate import _STAT_KEYS, SimulationError, Simulator, _integrator_options
 from .trajectory import Trajectory, atomic_write, package_version, software_versions
@@ -444,6 +445,13 @@ def _build_card(model, activation, options, sim, fns, integrator, hashes, prefix
                 s: _integrator_options(options.replace(solver=s), lay.n_q, n_z if s == "idas" else 0)
                 for s in ("idas", "cvodes")
             },
+            "state_order": sim.state_order.tolist(),
+            "state_order_notes": (
+                f"solver.state_order = {options.state_order!r}: the integrator sees x[state_order] (the saved "
+                "integrator does this inside and takes and returns x in the model's order). An integrator built "
+                "from the DAE runs in any order; this one makes the sparse LU's factors sparser "
+                "(octo_casadi.ordering)"
+            ),
         },
         "c": {
             "files": {
@@ -588,7 +596,7 @@ def export_model(
     model = build_arm_model(params)
     sim = Simulator(activation=activation, options=options, model=model)
     fns = build_export_functions(model, activation, prefix)
-    integrator = sim.integrator
+    integrator = sim.integrator.function()
     hashes = {fn.name(): function_hash(fn) for fn in fns.values()}
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -749,7 +757,17 @@ class ExportedSimulator:
         self.pressure = self.function("pressure")
         self.activation = self.function("activation")
         opts = dict(sim["integrator_options"][self.solver])
-        self.integrator = ca.integrator("arm", self.solver, self.dynamics, 0.0, self.grid[1:], opts)
+        n_x = 2 * self.layout["n_q"]
+        self.state_order = np.asarray(sim.get("state_order", range(n_x)), dtype=int)  # exports before it: the model's
+        self.integrator = ordered_integrator(
+            "arm",
+            self.solver,
+            reorder_function(self.dynamics, self.state_order),
+            0.0,
+            self.grid[1:],
+            opts,
+            self.state_order,
+        )
         self.build_time = time.perf_counter() - start
 
     @classmethod

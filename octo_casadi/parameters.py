@@ -627,6 +627,16 @@ class SolverOptions(_Validated):
         "(docs/performance.md). 'lapacklu' is the dense LU",
         choices=("auto", "csparse", "qr", "lapacklu"),
     )
+    state_order: Literal["nested_dissection", "model"] = param(
+        "nested_dissection",
+        "-",
+        "our choice: the order in which the integrator sees the state (octo_casadi.ordering). The "
+        "sparse LU factors in the order given; nested dissection of the mass pairs (each half of the "
+        "arm before the pair between them) cuts the fill-in of its factors by 15% at 20 segments and "
+        "47% at 80, and makes an IDAS step 11-25% cheaper (docs/performance.md). 'model': base to tip, "
+        "as x = (q, v) is stored. Only the roundoff differs",
+        choices=("nested_dissection", "model"),
+    )
     backend: Literal["vm", "compiled"] = param(
         "vm",
         "-",

@@ -28,6 +28,7 @@ from .formulation import Formulation, build_formulation, consistent_state
 from .interrupt import check_interrupt, watch_interrupts
 from .model.activation import Activation, TravellingWave, activation_from_metadata
 from .model.arm import ArmModel, build_arm_model
+from .ordering import OrderedIntegrator, ordered_integrator, reorder, state_order
 from .parameters import ArmParameters, SolverOptions, check_optional_types, parameters_from_dict
 from .trajectory import Trajectory, software_versions
 
@@ -147,14 +148,23 @@ class Simulator:
         self.activation.check_range(np.append(fine, self.grid[-1]))
         start = time.perf_counter()
         self.compiled: CompiledFunction | None = None
-        self.dynamics: dict | ca.Function = self.formulation.dae
+        self.state_order = state_order(self.options.state_order, self.model.n_segments)
+        """x_solver = x[state_order]: the order in which the integrator sees the state (octo_casadi.ordering)."""
+        solver_dae = reorder(self.formulation.dae, self.state_order)
+        self.dynamics: dict | ca.Function = solver_dae
+        """The equations the integrator solves, in its state order (compiled, with the compiled backend)."""
         if self.options.backend == "compiled":
             name = f"octo_arm_{self.formulation.kind}_{self.model.n_segments}"
-            self.compiled = compile_function(dynamics_function(self.formulation.dae, name))
+            if self.options.state_order != "model":
+                name += "_" + self.options.state_order
+            self.compiled = compile_function(dynamics_function(solver_dae, name))
             self.dynamics = self.compiled.function
-        self.integrator = ca.integrator("arm", self.options.solver, self.dynamics, 0.0, self.grid[1:], self._options())
+        self.integrator = ordered_integrator(
+            "arm", self.options.solver, self.dynamics, 0.0, self.grid[1:], self._options(), self.state_order
+        )
+        """Called like a CasADi integrator, in the model's state order; ``.function()`` is it as a CasADi function."""
         self.build_time = time.perf_counter() - start
-        self._step_integrators: dict[float, ca.Function] = {}
+        self._step_integrators: dict[float, OrderedIntegrator] = {}
 
     # ------------------------------------------------------------------ helpers
     def _options(self) -> dict[str, Any]:
@@ -246,10 +256,10 @@ class Simulator:
             stats["compiled_library"] = str(self.compiled.library)
         return stats
 
-    def _step_integrator(self, h: float) -> ca.Function:
+    def _step_integrator(self, h: float) -> OrderedIntegrator:
         """An integrator over [0, h] of the dynamics shifted in time: p = (theta, t_start)."""
         if h not in self._step_integrators:
-            dyn = dynamics_function(self.formulation.dae, "arm") if isinstance(self.dynamics, dict) else self.dynamics
+            dyn = dynamics_function(self.dynamics, "arm") if isinstance(self.dynamics, dict) else self.dynamics
             t = ca.MX.sym("t")
             x = ca.MX.sym("x", dyn.size_in("x"))
             z = ca.MX.sym("z", dyn.size_in("z"))
@@ -257,8 +267,8 @@ class Simulator:
             u = ca.MX.sym("u", dyn.size_in("u"))
             out = dyn(t + p[-1], x, z, p[:-1], u)
             shifted = ca.Function("arm_shifted", [t, x, z, p, u], list(out), ca.dyn_in(), ca.dyn_out())
-            self._step_integrators[h] = ca.integrator(
-                "arm_step", self.options.solver, shifted, 0.0, [h], self._options()
+            self._step_integrators[h] = ordered_integrator(
+                "arm_step", self.options.solver, shifted, 0.0, [h], self._options(), self.state_order
             )
         return self._step_integrators[h]
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import shutil
 import subprocess
 import sys
 import textwrap
@@ -241,6 +242,24 @@ def test_loader_matches_simulate(exported, reference) -> None:
     np.testing.assert_allclose(traj.t, reference.t)
     np.testing.assert_allclose(traj.pressure, reference.pressure, rtol=1e-8, atol=1e-10)
     np.testing.assert_allclose(traj.activation, reference.activation, rtol=1e-12, atol=1e-15)
+
+
+def test_loader_integrates_in_the_cards_state_order(exported, reference, tmp_path) -> None:
+    """The card records the integrator's state order; the loader uses it, and an export from before
+    the card had it (no 'state_order') integrates in the model's order, to the same trajectory."""
+    card = exported.card
+    order = oc.Simulator(ARM, oc.TravellingWave(), TIGHT).state_order
+    assert card["simulation"]["state_order"] == order.tolist()
+    assert card["octo_casadi"]["solver"]["state_order"] == "nested_dissection"
+    assert np.array_equal(load_exported(exported.directory, backend="casadi").state_order, order)
+    old = tmp_path / "old"
+    shutil.copytree(exported.directory, old)
+    old_card = json.loads((old / "model_card.json").read_text())
+    del old_card["simulation"]["state_order"]
+    (old / "model_card.json").write_text(json.dumps(old_card))
+    sim = load_exported(old, backend="casadi")
+    assert np.array_equal(sim.state_order, np.arange(order.size))
+    assert max_distance(sim.run(), reference) < 1e-8 * LENGTH
 
 
 def test_loader_other_solver_and_parameters(tmp_path) -> None:

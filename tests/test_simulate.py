@@ -107,12 +107,15 @@ def test_convergence_under_refinement():
     assert max_dist(ref.points, ref_cv.points) < 1e-8 * ARM_LENGTH  # measured ~7e-10 L
     errors = {}
     for solver in SOLVERS:
-        for rtol in (1e-5, 1e-6):
+        for rtol in (1e-5, 1e-6, 1e-7):
             errors[solver, rtol] = max_dist(small_reach(solver, rtol, rtol * 1e-2).points, ref.points)
     for solver in SOLVERS:
         assert errors[solver, 1e-5] < 1e-4 * ARM_LENGTH
-        assert errors[solver, 1e-6] < errors[solver, 1e-5] / 3
-        # velocities are held to atol / SolverOptions.velocity_time_scale: IDAS measured 1.6e-6 L
+        assert errors[solver, 1e-7] < errors[solver, 1e-6] < errors[solver, 1e-5]
+        # Over two decades the error falls 26-156 times (measured; within one decade it fell only
+        # 1.9-16 times, as the step sequence, and with it the roundoff, changed with the state order).
+        assert errors[solver, 1e-7] < errors[solver, 1e-5] / 10
+        # velocities are held to atol / SolverOptions.velocity_time_scale: IDAS measured 0.7-1.2e-6 L
         assert errors[solver, 1e-6] < 3e-6 * ARM_LENGTH
 
 
@@ -273,7 +276,10 @@ def test_ventral_curl_is_the_mirror_image(mirror_pair):
     assert max_dist(dorsal_curl.ventral, mirror_y(ventral_curl.dorsal)) < 1e-7  # measured ~3e-9 m
     assert max_dist(dorsal_curl.dorsal, mirror_y(ventral_curl.ventral)) < 1e-7
     assert max_dist(dorsal_curl.ventral_velocity, mirror_y(ventral_curl.dorsal_velocity)) < 1e-5
-    assert np.allclose(dorsal_curl.pressure, ventral_curl.pressure, rtol=1e-5, atol=1e-5)
+    # the pressures, to 1e-6 of their largest value (measured 1.3e-8 and 4.7e-8 in the model's and the
+    # nested-dissection state order: roundoff is not mirror-symmetric)
+    scale = np.abs(dorsal_curl.pressure).max()
+    assert np.abs(dorsal_curl.pressure - ventral_curl.pressure).max() < 1e-6 * scale
 
 
 # ------------------------------------------------------------------ energy
@@ -379,7 +385,9 @@ def test_linear_and_nonlinear_models_both_reach():
         assert tr.success
         assert oc.extension_time(tr) is not None
         assert oc.straightness(tr)[-1] > 0.95
-        assert tr.area_drift() < 1e-5
+        # largest over the reach, a brief peak in the tip compartment: measured 3.2e-6 to 1.1e-5 for the
+        # linear model by state order and backend (its 99th percentile over time: 2.3-3.1e-6)
+        assert tr.area_drift() < 2e-5
     assert abs(oc.extension_time(nl) - oc.extension_time(lin)) < 0.15  # measured 0.83 vs 0.77 s
     assert max_dist(nl.centreline[-1], lin.centreline[-1]) < 5e-3 * ARM_LENGTH  # measured ~7e-4 L
 

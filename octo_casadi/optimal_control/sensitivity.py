@@ -28,6 +28,7 @@ import numpy as np
 
 from ..codegen import compile_function, dynamics_function
 from ..formulation import Formulation
+from ..ordering import reorder, state_order
 from ..parameters import SolverOptions
 from ..simulate import _integrator_options
 from .measure import straightness_function
@@ -72,13 +73,15 @@ def reach_function(
     mode : 'forward' or 'reverse' sensitivities (see the module docstring).
     """
     grid = np.asarray(grid, dtype=float)
-    dae = formulation.dae
+    order = state_order(options.state_order, formulation.model.n_segments)
+    inverse = np.argsort(order).tolist()
+    dae = reorder(formulation.dae, order)  # x below is in the integrator's order
     n_u = dae["u"].numel()
     n_int = len(grid) - 1
     opts = sensitivity_options(options, formulation, mode)
     theta = ca.MX.sym("theta", dae["p"].numel())
     u = ca.MX.sym("u", n_u, n_int)
-    x: ca.MX = ca.MX(ca.DM(x0))
+    x: ca.MX = ca.MX(ca.DM(np.asarray(x0, dtype=float)[order]))
     # One integrator per interval, chained: CasADi's adjoint of a single integrator with
     # controls switching on its output grid crashed (segfault) for non-uniform controls.
     for k in range(n_int):
@@ -86,23 +89,23 @@ def reach_function(
         uk = u[:, k] if n_u else ca.DM(0, 1)
         args: dict[str, Any] = {"x0": x, "p": theta, "u": uk}
         if formulation.kind == "dae":
-            args["z0"] = formulation.pressure(float(grid[k]), x, theta, uk)
+            args["z0"] = formulation.pressure(float(grid[k]), x[inverse], theta, uk)
         x = integ(**args)["xf"]
-    xf = x
+    xf = x[inverse]
     S = straightness_function(formulation.model)(xf)
     return ca.Function("reach", [theta, u], [S, xf], ["theta", "u"], ["S", "xf"])
 
 
-def _variational_dae(formulation: Formulation, directions: Sequence[int]) -> dict:
+def _variational_dae(d: dict, directions: Sequence[int]) -> dict:
     """The DAE augmented with its forward variational equations for theta[directions].
 
     With S_x = dx/dtheta_j and S_z = dz/dtheta_j (j in directions):
 
         S_x' = f_x S_x + f_z S_z + f_theta_j,     0 = g_x S_x + g_z S_z + g_theta_j.
 
-    Returns the augmented equations in CasADi's integrator dict form.
+    ``d`` is a formulation's equations (CasADi's integrator dict form), in the order the
+    integrator sees its state; returns the augmented equations in the same form.
     """
-    d = formulation.dae
     x, p = d["x"], d["p"]
     z = d.get("z", ca.SX(0, 1))
     k = len(directions)
@@ -120,26 +123,26 @@ def _variational_dae(formulation: Formulation, directions: Sequence[int]) -> dic
         "t": d["t"],
         "ode": ca.vertcat(d["ode"], ca.vec(variational(d["ode"]))),
     }
-    if formulation.kind == "dae":
+    if "alg" in d:
         aug["z"] = ca.vertcat(z, ca.vec(Sz))
         aug["alg"] = ca.vertcat(d["alg"], ca.vec(variational(d["alg"])))
     return aug
 
 
-def _newton_jacobian(fn: ca.Function, aug: dict, formulation: Formulation, k: int) -> ca.Function:
+def _newton_jacobian(fn: ca.Function, aug: dict, d: dict, k: int) -> ca.Function:
     """jac_<fn>: a block-diagonal Jacobian of the augmented DAE for the integrator's Newton iteration.
 
     It keeps the diagonal blocks (the model's own Jacobian, once per direction) and drops the
     second-derivative coupling of S into the state: a simplified Newton matrix, like the one
     SUNDIALS' staggered sensitivity corrector uses. It changes how the corrector converges,
     not the equations solved, so the sensitivities stay exact to the integration tolerance;
-    and it compiles in a fraction of the time of the exact one.
+    and it compiles in a fraction of the time of the exact one. ``d``: the equations that ``aug``
+    augments, in the same state order.
     """
-    d = formulation.dae
     z = d.get("z", ca.SX(0, 1))
     eye = ca.DM.eye(k)
     blocks = {("ode", "x"): ca.jacobian(d["ode"], d["x"]), ("ode", "z"): ca.jacobian(d["ode"], z)}
-    if formulation.kind == "dae":
+    if "alg" in d:
         blocks[("alg", "x")] = ca.jacobian(d["alg"], d["x"])
         blocks[("alg", "z")] = ca.jacobian(d["alg"], z)
     inputs = [aug["t"], aug["x"], aug.get("z", ca.SX(0, 1)), aug["p"], aug["u"]]
@@ -193,27 +196,32 @@ class ForwardReach:
         self.directions = list(directions)
         self.x0 = np.asarray(x0, dtype=float)
         k = len(self.directions)
-        aug = _variational_dae(formulation, self.directions)
         model = formulation.model
+        n_x = 2 * model.n_q
+        # The integrator sees the state, and each sensitivity, in the solver's order (octo_casadi.ordering).
+        self.order = state_order(options.state_order, model.n_segments)
+        dae = reorder(formulation.dae, self.order)
+        aug = _variational_dae(dae, self.directions)
         n_z = model.n_segments if formulation.kind == "dae" else 0
         opts = _integrator_options(options, model.n_q, n_z)
         if "abstolv" in opts:  # sensitivities per unit parameter get the tolerance of their state
-            tol = opts["abstolv"]
-            n_x = 2 * model.n_q
-            opts["abstolv"] = tol[:n_x] * (1 + k) + tol[n_x:] * (1 + k)
+            tol = np.asarray(opts["abstolv"])
+            per_state = [np.tile(tol[:n_x][self.order], 1 + k), np.tile(tol[n_x:], 1 + k)]
+            opts["abstolv"] = np.concatenate(per_state).tolist()
         self.compiled = None
         dynamics: Any = aug
         if backend == "compiled":
             name = f"octo_arm_sens{k}_{formulation.kind}_{model.n_segments}"
+            if options.state_order != "model":
+                name += "_" + options.state_order
             fn = dynamics_function(aug, name)
-            self.compiled = compile_function(fn, jacobian=_newton_jacobian(fn, aug, formulation, k))
+            self.compiled = compile_function(fn, jacobian=_newton_jacobian(fn, aug, dae, k))
             dynamics = self.compiled.function
         elif backend != "vm":
             raise ValueError(f"backend = {backend!r} is not allowed: use 'compiled' or 'vm'")
         self.integrator = ca.integrator("reach_sensitivity", options.solver, dynamics, 0.0, [float(t_end)], opts)
-        n_x = 2 * model.n_q
-        xs = ca.SX.sym("x", n_x)
-        S = straightness_function(model)(xs)
+        xs = ca.SX.sym("x", n_x)  # in the solver's order, like the sensitivities
+        S = straightness_function(model)(xs[np.argsort(self.order).tolist()])
         self._measure = ca.Function("measure", [xs], [S, ca.jacobian(S, xs)])
         theta = ca.SX.sym("theta", formulation.dae["p"].numel())
         p0 = formulation.pressure(0.0, ca.DM(self.x0), theta, ca.DM(0, 1))
@@ -225,12 +233,12 @@ class ForwardReach:
         theta = np.asarray(theta, dtype=float)
         k = len(self.directions)
         n_x = self.x0.size
-        args: dict[str, Any] = {"x0": np.concatenate([self.x0, np.zeros(n_x * k)]), "p": theta}
+        args: dict[str, Any] = {"x0": np.concatenate([self.x0[self.order], np.zeros(n_x * k)]), "p": theta}
         if self.formulation.kind == "dae":
             z0, dz0 = self._z0(theta)
             args["z0"] = np.concatenate([np.asarray(z0).ravel(), np.asarray(dz0).ravel(order="F")])
         xf = np.asarray(self.integrator(**args)["xf"]).ravel()
         self.evaluations += 1
         S, dS = self._measure(xf[:n_x])
-        sens = xf[n_x:].reshape(k, n_x).T  # column j: dx/dtheta_j (vec stacks columns)
+        sens = xf[n_x:].reshape(k, n_x).T  # column j: dx/dtheta_j (vec stacks columns), solver's order
         return float(S), (np.asarray(dS) @ sens).ravel()
