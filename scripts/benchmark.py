@@ -9,8 +9,10 @@ ac_a 0.625, ac_t 1.0 s, 1.5 s simulated, rtol 1e-6):
 * our IDAS and CVODES paths, each with CasADi's SX virtual machine and with compiled C;
 * the same for the linear muscle model;
 * the default simulator at 10, 20, 40 and 80 segments (cost against resolution);
+* the linear solver and the integrator's state order (``octo_casadi.ordering``) against
+  resolution;
 * what each numerical choice buys: velocity tolerance, F_v smoothing, BDF order, linear
-  solver, code generation; and where in the reach the steps go;
+  solver, state order, code generation; and where in the reach the steps go;
 * the opt-in shear viscosity (a model change): its cost at every resolution, timed side by
   side with the faithful model, how far it moves the arm, the paper's reach measures with and
   without it, and its own RK23 baseline and matched-accuracy run.
@@ -50,6 +52,7 @@ import octo_casadi as oc
 from octo_casadi.analysis import modes, reach_metrics
 from octo_casadi.baseline import NumpyArm
 from octo_casadi.codegen import find_compiler
+from octo_casadi.ordering import factor_fill, state_order
 from octo_casadi.simulate import resolved_linear_solver
 from octo_casadi.trajectory import atomic_write, package_version
 
@@ -61,6 +64,8 @@ MATCHED_GRID = {
     "velocity_time_scale": [0.1, 0.3, 1.0],
 }
 """Tolerances screened for the matched-accuracy row (rtol, position atol [m], velocity time scale [s])."""
+STATE_ORDERS = ("model", "nested_dissection")
+"""SolverOptions.state_order values compared against resolution."""
 SHEAR_VALUES = [3.0, 9.0]
 """Shear viscosities alpha_s [N s/m^2] whose cost against resolution is measured (opt-in model change)."""
 SHEAR_VALUES_QUICK = [9.0]
@@ -188,7 +193,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
             for backend in backends:
                 jobs.append(("ours", model, solver, backend))
     n_shear = len(SHEAR_VALUES_QUICK if quick else SHEAR_VALUES)
-    bar = tqdm(total=len(jobs) + len(segments) + 5 + n_shear + 1, desc="benchmark", unit="case")
+    bar = tqdm(total=len(jobs) + len(segments) + 6 + n_shear + 1, desc="benchmark", unit="case")
     refs: dict[Any, oc.Trajectory] = {}
 
     def ref_for(params):
@@ -361,6 +366,22 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         rec.put("linear_solver", str(n), {"csparse": lu, "qr": qr, "auto": resolved_linear_solver(opts(), n)})
     bar.update()
 
+    # 2c. the state order against arm resolution: the model's (base to tip) and nested dissection,
+    # timed alternately, with the nonzeros of the sparse LU's factors of the Newton matrix in each
+    for n in segments:
+        params = arm("nonlinear", n)
+        dae = oc.build_dae(oc.build_arm_model(params), wave).dae
+        row = {}
+        timed = ours_interleaved(
+            [params, params],
+            [opts(backend=default_backend, state_order=k) for k in STATE_ORDERS],
+            runs=3 if n >= 80 else None,
+        )
+        for kind, result in zip(STATE_ORDERS, timed, strict=True):
+            row[kind] = dict(result, factor_nonzeros=factor_fill(dae, state_order(kind, n)))
+        rec.put("state_order", str(n), row)
+    bar.update()
+
     # 3. what each numerical choice buys (standard reach, IDAS)
     p0 = arm("nonlinear", n_std)
     nl = p0.muscle.nonlinear
@@ -380,6 +401,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         "SX virtual machine": (p0, opts(backend="vm")),
         "sparse QR linear solver": (p0, opts(backend=default_backend, linear_solver="qr")),
         "dense LU linear solver": (p0, opts(backend=default_backend, linear_solver="lapacklu")),
+        "state order of the model (base to tip)": (p0, opts(backend=default_backend, state_order="model")),
         "no passive viscosity (Eq. 10 exactly)": (
             p0.replace(muscle=p0.muscle.replace(nonlinear=nl.replace(passive_damping=0.0))),
             opts(backend=default_backend),
@@ -651,6 +673,29 @@ def markdown(data: dict[str, Any], source: str = "docs/benchmark.json") -> str:
             lines.append(
                 f"| {n} | {lu['wall_time_s']:.3f} | {lu['steps']} | {qr['wall_time_s']:.3f} | {qr['steps']} | "
                 f"{qr['wall_time_s'] / lu['wall_time_s']:.2f} | {row['auto']} |"
+            )
+    if c.get("state_order"):
+        lines += [
+            "",
+            "### The state order against resolution",
+            "",
+            "Nonlinear standard reach with the default linear solver, the integrator's state in the model's "
+            "order (base to tip) and in nested-dissection order of the mass pairs (`SolverOptions.state_order`, "
+            "`octo_casadi.ordering`; the default), their runs alternated. Factor nonzeros: L + U of the "
+            "sparse LU of the Newton matrix in that order, pressures last (`ordering.factor_fill`). Per step: "
+            "wall time over steps (the step counts differ by roundoff only):",
+            "",
+            "| segments | model order [s] | per step [us] | factor nonzeros | nested dissection [s] | per step [us] | "
+            "factor nonzeros | time per step, nested / model | nonzeros, nested / model |",
+            "| ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
+        ]
+        for n, row in c["state_order"].items():
+            mo, nd = row["model"], row["nested_dissection"]
+            per_m, per_n = mo["wall_time_s"] / mo["steps"], nd["wall_time_s"] / nd["steps"]
+            lines.append(
+                f"| {n} | {mo['wall_time_s']:.3f} | {1e6 * per_m:.1f} | {mo['factor_nonzeros']} | "
+                f"{nd['wall_time_s']:.3f} | {1e6 * per_n:.1f} | {nd['factor_nonzeros']} | {per_n / per_m:.2f} | "
+                f"{nd['factor_nonzeros'] / mo['factor_nonzeros']:.2f} |"
             )
     lines += [
         "",
