@@ -13,8 +13,8 @@ faster (docs/performance.md). The permutation changes only the roundoff, so a tr
 by no more than the integration error.
 
 Only the integrator sees the permuted state: :func:`ordered_integrator` wraps it in an
-:class:`OrderedIntegrator` called in the model's order, so simulations, trajectories, sensitivities and exports keep
-x = (q, v) as :mod:`octo_casadi.model.layout` defines it.
+:class:`OrderedIntegrator` called in the model's order, so simulations, trajectories,
+sensitivities and exports keep x = (q, v) as :mod:`octo_casadi.model.layout` defines it.
 """
 
 from __future__ import annotations
@@ -66,12 +66,6 @@ def state_order(kind: str, n_segments: int) -> np.ndarray:
     pairs = nested_dissection(n_segments)
     q = np.concatenate([COORDINATES_PER_PAIR * j + np.arange(COORDINATES_PER_PAIR) for j in pairs])
     return np.concatenate([q, n_q + q]) if n_q else np.arange(0)
-
-
-def block_order(order: np.ndarray, blocks: int) -> np.ndarray:
-    """``order`` applied to each of ``blocks`` consecutive copies of the state (e.g. x and its sensitivities)."""
-    n = order.size
-    return np.concatenate([order + k * n for k in range(blocks)]) if blocks else np.arange(0)
 
 
 def is_identity(order: np.ndarray) -> bool:
