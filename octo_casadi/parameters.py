@@ -620,10 +620,9 @@ class SolverOptions(_Validated):
     linear_solver: Literal["auto", "csparse", "qr", "lapacklu"] = param(
         "auto",
         "-",
-        "our choice: 'auto' takes CasADi's sparse LU (csparse) below 60 segments and its sparse QR "
-        "(qr) from 60 on. csparse keeps the unknowns in CasADi's order, pressures last, which "
-        "leaves a dense block in its factors; qr orders the columns to avoid it. Measured with the "
-        "two timed alternately: qr/csparse 1.03-1.05 at 10-40 segments, 0.69 at 80 "
+        "our choice: 'auto' takes CasADi's sparse LU (csparse) with the nested-dissection state_order "
+        "at every resolution (at 80 segments 0.82 of the sparse QR's instructions per step), and, in the "
+        "model's state order, the sparse QR (qr) from 60 segments on, where the LU's factors fill in "
         "(docs/performance.md). 'lapacklu' is the dense LU",
         choices=("auto", "csparse", "qr", "lapacklu"),
     )

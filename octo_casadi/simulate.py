@@ -78,15 +78,22 @@ def _output_times(options: SolverOptions) -> np.ndarray:
 
 
 QR_FROM_SEGMENTS = 60
-"""'auto' linear solver: CasADi's sparse QR from this many segments on, its sparse LU below
-(SolverOptions.linear_solver; measured in docs/performance.md)."""
+"""'auto' linear solver in the model's state order: CasADi's sparse QR from this many segments on,
+its sparse LU below (SolverOptions.linear_solver; measured in docs/performance.md)."""
 
 
 def resolved_linear_solver(options: SolverOptions, n_segments: int) -> str:
-    """The linear solver the integrator uses: ``options.linear_solver`` with 'auto' resolved."""
+    """The linear solver the integrator uses: ``options.linear_solver`` with 'auto' resolved.
+
+    In nested-dissection order the sparse LU stays the cheaper at every resolution (at 80
+    segments 0.82 of the QR's instructions per step); in the model's order its factors fill
+    in, and the QR, which orders its columns itself, is the cheaper from 60 segments on.
+    """
     if options.linear_solver != "auto":
         return options.linear_solver
-    return "qr" if n_segments >= QR_FROM_SEGMENTS else "csparse"
+    if options.state_order == "model" and n_segments >= QR_FROM_SEGMENTS:
+        return "qr"
+    return "csparse"
 
 
 def _integrator_options(options: SolverOptions, n_q: int, n_z: int) -> dict[str, Any]:

@@ -940,7 +940,14 @@ def main() -> None:
         args.out = ROOT / "docs" / "benchmark.json"
     if args.markdown is None and not args.quick:
         args.markdown = ROOT / "docs" / "performance.md"
+    # instruction counts (--instructions) are a separate, slow measurement: a new run keeps them
+    counted = None
+    if args.out is not None and args.out.is_file():
+        counted = json.loads(args.out.read_text()).get("cases", {}).get("instructions")
     data = run(args)
+    if counted:
+        data["cases"]["instructions"] = counted
+        atomic_write(args.out, lambda tmp: Path(tmp).write_text(json.dumps(data, indent=2, default=float)))
     text = markdown(data, f"`{_shown(args.out)}`" if args.out is not None else "its own measurements (no JSON saved)")
     if args.markdown is not None:
         atomic_write(args.markdown, lambda tmp: Path(tmp).write_text(text))

@@ -156,3 +156,15 @@ def test_forward_sensitivities_agree_in_both_orders():
     (s_m, g_m), (s_n, g_n) = results["model"], results["nested_dissection"]
     assert abs(s_m - s_n) < 1e-8
     assert np.allclose(g_m, g_n, rtol=1e-5, atol=1e-7)
+
+
+def test_auto_linear_solver_follows_the_state_order():
+    """The sparse LU in nested-dissection order at every resolution; in the model's order, whose LU
+    factors fill in, the sparse QR from QR_FROM_SEGMENTS on (docs/performance.md, instructions per step)."""
+    from octo_casadi.simulate import QR_FROM_SEGMENTS, resolved_linear_solver
+
+    nested, model = oc.SolverOptions(), oc.SolverOptions(state_order="model")
+    assert {resolved_linear_solver(nested, n) for n in (4, 20, QR_FROM_SEGMENTS, 200)} == {"csparse"}
+    assert resolved_linear_solver(model, QR_FROM_SEGMENTS - 1) == "csparse"
+    assert resolved_linear_solver(model, QR_FROM_SEGMENTS) == "qr"
+    assert resolved_linear_solver(nested.replace(linear_solver="qr"), 4) == "qr"
