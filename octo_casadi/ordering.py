@@ -7,10 +7,10 @@ so that matrix is a chain plus a border (the pressures). In the model's own orde
 tip, eliminating the chain from the base fills every pressure's row and column from its
 compartment to the tip. Nested dissection (:func:`nested_dissection`: each half of the arm
 first, the pair between them last, recursively) confines that fill to a few separators.
-Measured on the standard reach's Newton matrix (fill-in of L + U with CSparse's near-diagonal
-pivoting): 15 % less at 20 segments, 30 % at 40, 47 % at 80; per IDAS step 11 %, 15 % and 25 %
-faster (docs/performance.md). The permutation changes only the roundoff, so a trajectory moves
-by no more than the integration error.
+On the standard reach's Newton matrix (:func:`factor_fill`) the factors hold 15 % fewer
+nonzeros at 20 segments, 30 % at 40, 47 % at 80, and an IDAS step executes 10 %, 23 % and 40 %
+fewer instructions (counted with valgrind, docs/performance.md). The permutation changes only
+the roundoff, so a trajectory moves by no more than the integration error.
 
 Only the integrator sees the permuted state: :func:`ordered_integrator` wraps it in an
 :class:`OrderedIntegrator` called in the model's order, so simulations, trajectories,

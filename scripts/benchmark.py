@@ -355,8 +355,8 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         rec.put("segments", str(n), row)
         bar.update()
 
-    # 2b. the linear solver against arm resolution: csparse (pressures last, a dense block in
-    # its factors) and qr (columns ordered to avoid it), timed alternately; 'auto' picks between them
+    # 2b. the linear solver against arm resolution: csparse (factors in the order given, pressures
+    # last) and qr (orders its columns itself), timed alternately; 'auto' picks between them
     for n in segments:
         params = arm("nonlinear", n)
         lu, qr = ours_interleaved(
@@ -752,9 +752,10 @@ def markdown(data: dict[str, Any], source: str = "docs/benchmark.json") -> str:
             "",
             "### The linear solver against resolution",
             "",
-            "Nonlinear standard reach, CasADi's sparse LU (`csparse`, which keeps the pressures last in the "
-            "unknowns and so leaves a dense block in its factors) and sparse QR (`qr`, which orders the columns "
-            "to avoid it), their runs alternated; `auto`, the default, takes the one in the last column:",
+            "Nonlinear standard reach in the default (nested-dissection) state order, CasADi's sparse LU "
+            "(`csparse`, which factors in the order given, pressures last) and sparse QR (`qr`, which orders "
+            "the columns itself), their runs alternated; `auto`, the default, takes the one in the last column "
+            "(in the model's state order it takes `qr` from 60 segments on, see 'Instructions per step'):",
             "",
             "| segments | csparse [s] | steps | qr [s] | steps | qr / csparse | auto |",
             "| ---: | ---: | ---: | ---: | ---: | ---: | --- |",

@@ -38,7 +38,7 @@ SOLVERS = ["idas", "cvodes"]
 @pytest.mark.parametrize("solver", SOLVERS)
 def test_standard_reach_keeps_compartment_areas(solver):
     """Over the whole standard reach every compartment keeps its area: to 1e-5 with IDAS (measured
-    4.4e-6 in the virtual machine, 2.7e-6 compiled), to 1e-6 with CVODES (measured 1.6e-7)."""
+    4.0e-6 in the virtual machine, 2.8e-6 compiled), to 1e-6 with CVODES (measured 1.6e-7)."""
     tr = standard_reach(solver)
     assert tr.success, tr.message
     assert tr.t[-1] == pytest.approx(1.5)
