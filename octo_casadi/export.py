@@ -51,7 +51,7 @@ from .formulation import build_dae, build_ode
 from .interrupt import check_interrupt, watch_interrupts
 from .model.activation import Activation, PiecewiseConstantActivation, TravellingWave, activation_from_metadata
 from .model.arm import build_arm_model
-from .ordering import ordered_integrator, reorder_function
+from .ordering import check_order, ordered_integrator, reorder_function
 from .parameters import ArmParameters, ParameterError, SolverOptions, describe_parameters
 from .simulate import _STAT_KEYS, SimulationError, Simulator, _integrator_options
 from .trajectory import Trajectory, atomic_write, package_version, software_versions
@@ -211,7 +211,9 @@ class ExportResult:
     functions: dict[str, ca.Function]
     """Live functions by short key ('dae', 'ode', 'pressure', ...); their names are '<prefix>_<key>'."""
     integrator: ca.Function
-    """The configured integrator (the one :class:`octo_casadi.Simulator` builds)."""
+    """The configured integrator, ``(x0, z0, p, u) -> (xf, zf)`` in the model's state order
+    (``Simulator.integrator.function()``: a CasADi MX function around the SUNDIALS integrator,
+    which sees x[state_order])."""
     hashes: dict[str, str]
     """sha256 of each function's ``serialize()``, by function name (the card's ``functions.*.sha256``)."""
     files: dict[str, Path] = field(default_factory=dict)
@@ -758,7 +760,10 @@ class ExportedSimulator:
         self.activation = self.function("activation")
         opts = dict(sim["integrator_options"][self.solver])
         n_x = 2 * self.layout["n_q"]
-        self.state_order = np.asarray(sim.get("state_order", range(n_x)), dtype=int)  # exports before it: the model's
+        try:  # exports from before the card recorded it: the model's order
+            self.state_order = check_order(sim.get("state_order", range(n_x)), n_x)
+        except ValueError as exc:
+            raise ParameterError(f"model card: simulation.state_order: {exc}") from exc
         self.integrator = ordered_integrator(
             "arm",
             self.solver,

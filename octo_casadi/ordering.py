@@ -1,6 +1,6 @@
 """The order in which the integrator sees the state: a permutation of x = (q, v).
 
-CasADi's sparse LU (``csparse``, the default linear solver below 60 segments) factors the
+CasADi's sparse LU (``csparse``, the default linear solver) factors the
 Newton matrix of IDAS in the order of the unknowns it is given, the states first and the
 pressures last. The equations couple each mass pair only with its neighbours along the arm,
 so that matrix is a chain plus a border (the pressures). In the model's own order, base to
@@ -10,11 +10,14 @@ first, the pair between them last, recursively) confines that fill to a few sepa
 On the standard reach's Newton matrix (:func:`factor_fill`) the factors hold 15 % fewer
 nonzeros at 20 segments, 30 % at 40, 47 % at 80, and an IDAS step executes 10 %, 23 % and 40 %
 fewer instructions (counted with valgrind, docs/performance.md). The permutation changes only
-the roundoff, so a trajectory moves by no more than the integration error.
+the roundoff, and with it the step sequence, so a trajectory moves by no more than the
+integration error.
 
-Only the integrator sees the permuted state: :func:`ordered_integrator` wraps it in an
-:class:`OrderedIntegrator` called in the model's order, so simulations, trajectories,
-sensitivities and exports keep x = (q, v) as :mod:`octo_casadi.model.layout` defines it.
+Only the integrator and the equations handed to it (``Simulator.dynamics``,
+``ForwardReach.integrator``) see the permuted state: :func:`ordered_integrator` wraps the
+integrator in an :class:`OrderedIntegrator` called in the model's order, so simulations,
+trajectories, sensitivities and exports keep x = (q, v) as :mod:`octo_casadi.model.layout`
+defines it.
 """
 
 from __future__ import annotations
@@ -72,11 +75,17 @@ def is_identity(order: np.ndarray) -> bool:
     return bool(np.array_equal(order, np.arange(order.size)))
 
 
+def check_order(order: Any, n_x: int) -> np.ndarray:
+    """``order`` as an integer array, checked to be a permutation of 0..n_x-1 (ValueError otherwise)."""
+    arr = np.asarray(order)
+    if arr.shape != (n_x,) or not np.array_equal(np.sort(arr), np.arange(n_x)):
+        raise ValueError(f"state order {arr.tolist()[:8]}... is not a permutation of the {n_x} differential states")
+    return arr.astype(int)
+
+
 def reorder(dae: dict, order: np.ndarray) -> dict:
     """The same equations (CasADi integrator dict form) with the differential state x permuted: x[order], ode[order]."""
-    order = np.asarray(order, dtype=int)
-    if order.size != dae["x"].numel() or not np.array_equal(np.sort(order), np.arange(order.size)):
-        raise ValueError(f"order is not a permutation of the {dae['x'].numel()} differential states")
+    order = check_order(order, dae["x"].numel())
     if is_identity(order):
         return dae
     idx = order.tolist()
@@ -87,7 +96,7 @@ def reorder_function(fn: ca.Function, order: np.ndarray) -> ca.Function:
     """A function of CasADi's integrator signature (t, x, z, p, u) -> (ode, alg, ...) with x and ode
     permuted like :func:`reorder`: rebuilt as SX if ``fn`` is SX (no extra cost per call), else
     wrapped in MX (e.g. around compiled C)."""
-    order = np.asarray(order, dtype=int)
+    order = check_order(order, fn.numel_in("x"))
     if is_identity(order):
         return fn
     sym = ca.SX.sym if fn.is_a("SXFunction") else ca.MX.sym
@@ -153,20 +162,17 @@ class OrderedIntegrator:
         return self.core.stats()
 
     def function(self) -> ca.Function:
-        """``(x0, z0, p, u) -> (xf, zf)`` with the states in the model's order (with the identity order: the core)."""
+        """``(x0, z0, p, u) -> (xf, zf)`` with the states in the model's order, whatever the order."""
         if self._function is None:
             core = self.core
-            if is_identity(self.order):
-                self._function = core
-            else:
-                x0 = ca.MX.sym("x0", self.order.size)
-                z0 = ca.MX.sym("z0", core.sparsity_in("z0"))
-                p = ca.MX.sym("p", core.sparsity_in("p"))
-                u = ca.MX.sym("u", core.sparsity_in("u"))
-                out = core(x0=x0[self.order.tolist()], z0=z0, p=p, u=u)
-                xf = out["xf"][self.inverse.tolist(), :]
-                names = ["x0", "z0", "p", "u"], ["xf", "zf"]
-                self._function = ca.Function(core.name(), [x0, z0, p, u], [xf, out["zf"]], *names)
+            x0 = ca.MX.sym("x0", self.order.size)
+            z0 = ca.MX.sym("z0", core.sparsity_in("z0"))
+            p = ca.MX.sym("p", core.sparsity_in("p"))
+            u = ca.MX.sym("u", core.sparsity_in("u"))
+            out = core(x0=x0[self.order.tolist()], z0=z0, p=p, u=u)
+            xf = out["xf"][self.inverse.tolist(), :]
+            names = ["x0", "z0", "p", "u"], ["xf", "zf"]
+            self._function = ca.Function(core.name(), [x0, z0, p, u], [xf, out["zf"]], *names)
         return self._function
 
 
@@ -183,7 +189,7 @@ def ordered_integrator(
     called in the model's order. Per-state tolerances (``abstolv``) are given in the model's
     order and permuted here.
     """
-    order = np.asarray(order, dtype=int)
+    order = check_order(order, dynamics["x"].numel() if isinstance(dynamics, dict) else dynamics.numel_in("x"))
     opts = dict(options)
     n_x = order.size
     if "abstolv" in opts:

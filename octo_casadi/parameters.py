@@ -631,10 +631,10 @@ class SolverOptions(_Validated):
         "-",
         "our choice: the order in which the integrator sees the state (octo_casadi.ordering). The "
         "sparse LU factors in the order given; nested dissection of the mass pairs (each half of the "
-        "arm before the pair between them) cuts the fill-in of its factors by 15% at 20 segments and "
-        "47% at 80, and an IDAS step executes 10%, 23% and 40% fewer instructions at 20, 40 and 80 "
-        "segments (docs/performance.md). 'model': base to tip, "
-        "as x = (q, v) is stored. Only the roundoff differs",
+        "arm before the pair between them) leaves 15% fewer nonzeros in its factors at 20 segments and "
+        "47% fewer at 80, and an IDAS step executes 10%, 23% and 40% fewer instructions at 20, 40 and 80 "
+        "segments (docs/performance.md). 'model': base to tip, as x = (q, v) is stored. Only the "
+        "roundoff differs, and with it the step sequence: results agree to the integration error",
         choices=("nested_dissection", "model"),
     )
     backend: Literal["vm", "compiled"] = param(

@@ -260,6 +260,10 @@ def test_loader_integrates_in_the_cards_state_order(exported, reference, tmp_pat
     sim = load_exported(old, backend="casadi")
     assert np.array_equal(sim.state_order, np.arange(order.size))
     assert max_distance(sim.run(), reference) < 1e-8 * LENGTH
+    old_card["simulation"]["state_order"] = [0] * order.size  # an edited card: not a permutation
+    (old / "model_card.json").write_text(json.dumps(old_card))
+    with pytest.raises(oc.ParameterError, match="state_order.*not a permutation"):
+        load_exported(old, backend="casadi")
 
 
 def test_loader_other_solver_and_parameters(tmp_path) -> None:

@@ -120,7 +120,7 @@ def test_ordered_integrator_is_called_and_differentiated_in_the_models_order():
     plain = ordered_integrator(
         "plain", "idas", sim.formulation.dae, 0.0, sim.grid[1:], sim._options(), np.arange(x0.size)
     )
-    assert plain.function() is plain.core
+    assert plain.function().name_out() == sim.integrator.function().name_out() == ["xf", "zf"]
     n_q = x0.size // 2
     difference = np.abs(plain(x0=x0, z0=z0, p=theta)["xf"] - numeric)
     # m and m/s (velocities reach 2 m/s); measured 1.0e-11 and 1.1e-8
