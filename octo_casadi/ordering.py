@@ -131,7 +131,7 @@ def factor_fill(dae: dict, order: np.ndarray) -> int:
     values = np.random.default_rng(0).uniform(-1.0, 1.0, len(rows))
     values[np.asarray(rows) == np.asarray(cols)] = 1.0e3  # diagonally dominant: every pivot is diagonal
     matrix = sp.csc_matrix((values, (rows, cols)), shape=(n_x + n_z, n_x + n_z))
-    perm = np.concatenate([np.asarray(order, dtype=int), n_x + np.arange(n_z)])
+    perm = np.concatenate([check_order(order, n_x), n_x + np.arange(n_z)])
     lu = splu(sp.csc_matrix(matrix[perm][:, perm]), permc_spec="NATURAL", diag_pivot_thresh=0.0)
     return int(lu.L.nnz + lu.U.nnz - (n_x + n_z))
 

@@ -28,7 +28,7 @@ import numpy as np
 
 from ..codegen import compile_function, dynamics_function
 from ..formulation import Formulation
-from ..ordering import reorder, state_order
+from ..ordering import ordered_integrator, reorder, state_order
 from ..parameters import SolverOptions
 from ..simulate import _integrator_options
 from .measure import straightness_function
@@ -74,24 +74,24 @@ def reach_function(
     """
     grid = np.asarray(grid, dtype=float)
     order = state_order(options.state_order, formulation.model.n_segments)
-    inverse = np.argsort(order).tolist()
-    dae = reorder(formulation.dae, order)  # x below is in the integrator's order
+    dae = reorder(formulation.dae, order)  # the integrators see x[order]; x below is in the model's order
     n_u = dae["u"].numel()
     n_int = len(grid) - 1
     opts = sensitivity_options(options, formulation, mode)
     theta = ca.MX.sym("theta", dae["p"].numel())
     u = ca.MX.sym("u", n_u, n_int)
-    x: ca.MX = ca.MX(ca.DM(np.asarray(x0, dtype=float)[order]))
+    x: ca.MX = ca.MX(ca.DM(x0))
     # One integrator per interval, chained: CasADi's adjoint of a single integrator with
     # controls switching on its output grid crashed (segfault) for non-uniform controls.
     for k in range(n_int):
-        integ = ca.integrator(f"reach_interval_{k}", options.solver, dae, float(grid[k]), [float(grid[k + 1])], opts)
+        span = (float(grid[k]), [float(grid[k + 1])])
+        integ = ordered_integrator(f"reach_interval_{k}", options.solver, dae, *span, opts, order).function()
         uk = u[:, k] if n_u else ca.DM(0, 1)
         args: dict[str, Any] = {"x0": x, "p": theta, "u": uk}
         if formulation.kind == "dae":
-            args["z0"] = formulation.pressure(float(grid[k]), x[inverse], theta, uk)
+            args["z0"] = formulation.pressure(float(grid[k]), x, theta, uk)
         x = integ(**args)["xf"]
-    xf = x[inverse]
+    xf = x
     S = straightness_function(formulation.model)(xf)
     return ca.Function("reach", [theta, u], [S, xf], ["theta", "u"], ["S", "xf"])
 
@@ -199,15 +199,14 @@ class ForwardReach:
         model = formulation.model
         n_x = 2 * model.n_q
         # The integrator sees the state, and each sensitivity, in the solver's order (octo_casadi.ordering).
-        self.order = state_order(options.state_order, model.n_segments)
-        dae = reorder(formulation.dae, self.order)
+        order = state_order(options.state_order, model.n_segments)
+        dae = reorder(formulation.dae, order)
         aug = _variational_dae(dae, self.directions)
         n_z = model.n_segments if formulation.kind == "dae" else 0
         opts = _integrator_options(options, model.n_q, n_z)
         if "abstolv" in opts:  # sensitivities per unit parameter get the tolerance of their state
-            tol = np.asarray(opts["abstolv"])
-            per_state = [np.tile(tol[:n_x][self.order], 1 + k), np.tile(tol[n_x:], 1 + k)]
-            opts["abstolv"] = np.concatenate(per_state).tolist()
+            tol = opts["abstolv"]
+            opts["abstolv"] = tol[:n_x] * (1 + k) + tol[n_x:] * (1 + k)
         self.compiled = None
         dynamics: Any = aug
         if backend == "compiled":
@@ -219,9 +218,12 @@ class ForwardReach:
             dynamics = self.compiled.function
         elif backend != "vm":
             raise ValueError(f"backend = {backend!r} is not allowed: use 'compiled' or 'vm'")
-        self.integrator = ca.integrator("reach_sensitivity", options.solver, dynamics, 0.0, [float(t_end)], opts)
-        xs = ca.SX.sym("x", n_x)  # in the solver's order, like the sensitivities
-        S = straightness_function(model)(xs[np.argsort(self.order).tolist()])
+        aug_order = np.concatenate([order + j * n_x for j in range(1 + k)])  # x and each column of S_x
+        self.integrator = ordered_integrator(
+            "reach_sensitivity", options.solver, dynamics, 0.0, [float(t_end)], opts, aug_order
+        )
+        xs = ca.SX.sym("x", n_x)
+        S = straightness_function(model)(xs)
         self._measure = ca.Function("measure", [xs], [S, ca.jacobian(S, xs)])
         theta = ca.SX.sym("theta", formulation.dae["p"].numel())
         p0 = formulation.pressure(0.0, ca.DM(self.x0), theta, ca.DM(0, 1))
@@ -233,12 +235,12 @@ class ForwardReach:
         theta = np.asarray(theta, dtype=float)
         k = len(self.directions)
         n_x = self.x0.size
-        args: dict[str, Any] = {"x0": np.concatenate([self.x0[self.order], np.zeros(n_x * k)]), "p": theta}
+        args: dict[str, Any] = {"x0": np.concatenate([self.x0, np.zeros(n_x * k)]), "p": theta}
         if self.formulation.kind == "dae":
             z0, dz0 = self._z0(theta)
             args["z0"] = np.concatenate([np.asarray(z0).ravel(), np.asarray(dz0).ravel(order="F")])
         xf = np.asarray(self.integrator(**args)["xf"]).ravel()
         self.evaluations += 1
         S, dS = self._measure(xf[:n_x])
-        sens = xf[n_x:].reshape(k, n_x).T  # column j: dx/dtheta_j (vec stacks columns), solver's order
+        sens = xf[n_x:].reshape(k, n_x).T  # column j: dx/dtheta_j (vec stacks columns)
         return float(S), (np.asarray(dS) @ sens).ravel()
