@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import replace
 
 from .analysis import AnalysisError, extension_time, straightness
@@ -38,10 +38,12 @@ from .parameters import ParameterError
 from .simulate import simulate
 from .trajectory import TrajectoryFileError, check_output_directory, check_output_file
 
-__all__ = ["main"]
+__all__ = ["INPUT_ERRORS", "main", "run_guarded"]
 
 EXIT_INPUT_ERROR = 2
 EXIT_SOLVER_FAILURE = 1
+EXIT_INTERRUPTED = 130
+"""Ctrl-C, as a shell reports a process killed by SIGINT."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -304,7 +306,7 @@ def _sweep(args: argparse.Namespace) -> int:
     )
     if result.interrupted:
         print("octo-arm: interrupted; run the same command again to resume", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
     return EXIT_SOLVER_FAILURE if failed else 0
 
 
@@ -394,7 +396,7 @@ def _amplitude_curve(args: argparse.Namespace) -> int:
             "same command again to resume",
             file=sys.stderr,
         )
-        return 130
+        return EXIT_INTERRUPTED
     rows = [r if isinstance(r, dict) else r.to_dict() for r in results]
     print(f"octo-arm amplitude-curve: {len(rows)} points, table {args.out} (and {args.out}.json)")
     for r in rows:
@@ -608,6 +610,32 @@ def _check_outputs(args: argparse.Namespace) -> None:
             check_output_file(value + ".json", "--out")  # the curve's JSON companion
 
 
+INPUT_ERRORS = (ParameterError, TrajectoryFileError, CompilerError, AnalysisError, CurveFileError)
+"""Errors in what the user gave: one line on stderr and status 2, no traceback."""
+
+
+def run_guarded(prog: str, body: Callable[[], object]) -> int:
+    """Run ``body`` (a command, or a script's main) and return its exit status.
+
+    Input errors (:data:`INPUT_ERRORS` and OSError, e.g. an unwritable output) print one line
+    prefixed with ``prog`` and return 2; Ctrl-C prints the interrupt's message (what was kept
+    and how to resume, when the code that stopped says so) and returns 130. Any other
+    exception is a bug and keeps its traceback. Anything but an int from ``body`` means success.
+    """
+    try:
+        status = body()
+    except INPUT_ERRORS as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return EXIT_INPUT_ERROR
+    except OSError as exc:
+        print(f"{prog}: error: {exc.strerror or exc}: {exc.filename or ''}".rstrip(": "), file=sys.stderr)
+        return EXIT_INPUT_ERROR
+    except KeyboardInterrupt as exc:
+        print(f"{prog}: interrupted" + (f": {exc}" if str(exc) else ""), file=sys.stderr)
+        return EXIT_INTERRUPTED
+    return status if isinstance(status, int) else 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``octo-arm`` console script; returns the exit status."""
     args = _build_parser().parse_args(argv)
@@ -622,18 +650,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         "optimize": _optimize,
         "amplitude-curve": _amplitude_curve,
     }
-    try:
+
+    def body() -> int:
         _check_outputs(args)
         return handlers[args.command](args)
-    except (ParameterError, TrajectoryFileError, CompilerError, AnalysisError, CurveFileError) as exc:
-        print(f"octo-arm: error: {exc}", file=sys.stderr)
-        return EXIT_INPUT_ERROR
-    except OSError as exc:
-        print(f"octo-arm: error: {exc.strerror or exc}: {exc.filename or ''}".rstrip(": "), file=sys.stderr)
-        return EXIT_INPUT_ERROR
-    except KeyboardInterrupt:
-        print("octo-arm: interrupted", file=sys.stderr)
-        return 130
+
+    return run_guarded("octo-arm", body)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -55,6 +55,7 @@ from tqdm import tqdm
 
 from .analysis import centreline_length, extension_time, straightness
 from .config import SECTIONS, ConfigError, RunConfig, config_from_dict, read_toml
+from .parameters import ParameterError
 from .trajectory import Trajectory, atomic_write
 
 __all__ = ["SweepPoint", "SweepSpec", "SweepResult", "apply_overrides", "load_sweep", "run_sweep", "summarize"]
@@ -333,6 +334,8 @@ def run_sweep(
     Ctrl-C stops the sweep: finished points stay on disk and in the summary, and the
     next call with the same spec resumes.
     """
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise ParameterError(f"workers = {workers!r} is out of range: use an integer >= 1, or None for all cores")
     directory = spec.output_dir
     base = _config_to_dict(spec.base)
     _claim_directory(directory, base)

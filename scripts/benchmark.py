@@ -38,6 +38,7 @@ import json
 import os
 import platform
 import statistics
+import sys
 import time
 from dataclasses import asdict
 from pathlib import Path
@@ -52,6 +53,7 @@ from tqdm import tqdm
 import octo_casadi as oc
 from octo_casadi.analysis import modes, reach_metrics
 from octo_casadi.baseline import NumpyArm
+from octo_casadi.cli import run_guarded
 from octo_casadi.codegen import find_compiler
 from octo_casadi.ordering import factor_fill, state_order
 from octo_casadi.simulate import resolved_linear_solver
@@ -956,4 +958,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_guarded("benchmark", main))

@@ -35,6 +35,7 @@ import casadi as ca
 import numpy as np
 
 import octo_casadi as oc
+from octo_casadi.cli import run_guarded
 from octo_casadi.codegen import find_compiler
 from octo_casadi.export import load_exported
 
@@ -169,4 +170,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run_guarded("export_benchmark", main))

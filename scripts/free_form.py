@@ -28,6 +28,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 import octo_casadi as oc  # noqa: E402
+from octo_casadi.cli import run_guarded  # noqa: E402
 from octo_casadi.optimal_control import AmplitudeOptions, solve_free_form  # noqa: E402
 from octo_casadi.plotting import save_figure  # noqa: E402
 from octo_casadi.trajectory import atomic_write, software_versions  # noqa: E402
@@ -110,4 +111,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_guarded("free_form", main))

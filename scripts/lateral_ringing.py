@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +26,7 @@ from tqdm import tqdm
 
 import octo_casadi as oc
 from octo_casadi.analysis.modes import lightly_damped_modes
+from octo_casadi.cli import run_guarded
 from octo_casadi.trajectory import atomic_write
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -89,4 +91,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_guarded("lateral_ringing", main))

@@ -15,11 +15,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 
 import numpy as np
 from tqdm import tqdm
 
 from octo_casadi import ArmParameters, SolverOptions, simulate
+from octo_casadi.cli import run_guarded
 from octo_casadi.trajectory import atomic_write
 
 
@@ -85,4 +87,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_guarded("modelling_choices", main))

@@ -17,6 +17,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import _repro  # noqa: E402
 
+from octo_casadi.cli import run_guarded  # noqa: E402
+
 EXPERIMENTS = (
     "fig3_drag",
     "fig4_curves",
@@ -56,4 +58,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run_guarded("reproduce_all", main))

@@ -19,6 +19,7 @@ from scipy.integrate import trapezoid
 
 import octo_casadi as oc
 from octo_casadi.analysis import bend_point, drag_work
+from octo_casadi.cli import run_guarded
 
 
 def balance(traj: oc.Trajectory) -> dict:
@@ -85,4 +86,4 @@ def main(argv=None) -> dict:
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    sys.exit(run_guarded("reproduce_drag_balance", lambda: main(sys.argv[1:])))

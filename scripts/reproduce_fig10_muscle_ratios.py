@@ -18,6 +18,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.ticker import NullFormatter
 
+from octo_casadi.cli import run_guarded
+
 RATIOS = [0.5, 0.67, 0.8, 1.0, 1.25, 1.5, 2.0]
 QUICK_RATIOS = [0.5, 1.0, 2.0]
 PAPER = {
@@ -102,4 +104,4 @@ def main(argv=None) -> dict:
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    sys.exit(run_guarded("reproduce_fig10_muscle_ratios", lambda: main(sys.argv[1:])))

@@ -18,6 +18,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from octo_casadi import drag_experiment as de
+from octo_casadi.cli import run_guarded
 
 PAPER = {"c_per": 1.013, "c_per_error": 0.055, "c_tan": 0.0256, "c_tan_error": 0.0017}
 SEGMENT_MASS = 5.29e-3  # kg, Y05 (with the 0.2 g rod)
@@ -110,4 +111,4 @@ def main(argv=None) -> dict:
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    sys.exit(run_guarded("reproduce_fig3_drag", lambda: main(sys.argv[1:])))

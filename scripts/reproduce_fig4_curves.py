@@ -14,6 +14,7 @@ import _repro
 import casadi as ca
 import numpy as np
 
+from octo_casadi.cli import run_guarded
 from octo_casadi.model.muscles import FV_MAX, active_force_length, force_velocity, passive_force_length
 from octo_casadi.parameters import MuscleParameters
 from octo_casadi.plotting import plot_muscle_curves
@@ -72,4 +73,4 @@ def main(argv=None) -> dict:
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    sys.exit(run_guarded("reproduce_fig4_curves", lambda: main(sys.argv[1:])))

@@ -16,6 +16,7 @@ import numpy as np
 
 import octo_casadi as oc
 from octo_casadi.analysis import bend_point, psi
+from octo_casadi.cli import run_guarded
 from octo_casadi.plotting import plot_bend_path, plot_bend_velocity, plot_snapshots
 
 PAPER = {
@@ -94,4 +95,4 @@ def main(argv=None) -> dict:
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    sys.exit(run_guarded("reproduce_fig7_standard_reach", lambda: main(sys.argv[1:])))

@@ -18,6 +18,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from octo_casadi.analysis import bend_point
+from octo_casadi.cli import run_guarded
 
 AC_T = [0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.2]
 QUICK_AC_T = [0.6, 0.9, 1.2]
@@ -166,4 +167,4 @@ def main(argv=None) -> dict:
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    sys.exit(run_guarded("reproduce_fig8_velocity_profiles", lambda: main(sys.argv[1:])))

@@ -27,6 +27,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from octo_casadi.analysis import psi
+from octo_casadi.cli import run_guarded
 
 C_PER, C_TAN = 1.013, 0.0256
 FACTORS = [0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0]
@@ -179,4 +180,4 @@ def main(argv=None) -> dict:
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    sys.exit(run_guarded("reproduce_fig9_drag_sensitivity", lambda: main(sys.argv[1:])))

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from octo_casadi.config import ConfigError, RunConfig
-from octo_casadi.parameters import GeometryParameters, SolverOptions
+from octo_casadi.parameters import GeometryParameters, ParameterError, SolverOptions
 from octo_casadi.sweep import SweepPoint, SweepSpec, apply_overrides, grid_points, load_sweep, rows_as_array, run_sweep
 from octo_casadi.trajectory import Trajectory
 
@@ -192,3 +192,10 @@ def test_malformed_sweep_files_name_the_entry(tmp_path, text, match) -> None:
     path.write_text(text)
     with pytest.raises(ConfigError, match=match):
         load_sweep(path)
+
+
+@pytest.mark.parametrize("workers", [0, -2, 1.5, True])
+def test_bad_worker_count_is_refused_by_name_before_anything_runs(tmp_path, workers) -> None:
+    with pytest.raises(ParameterError, match=rf"workers = {workers!r} is out of range: use an integer >= 1"):
+        run_sweep(spec(tmp_path), workers=workers, progress=False)
+    assert not (tmp_path / "out").exists()  # refused before the directory is claimed
