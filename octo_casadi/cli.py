@@ -28,6 +28,7 @@ import argparse
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import replace
+from pathlib import Path
 
 from .analysis import AnalysisError, extension_time, straightness
 from .codegen import CompilerError, find_compiler
@@ -38,12 +39,23 @@ from .parameters import ParameterError
 from .simulate import simulate
 from .trajectory import TrajectoryFileError, check_output_directory, check_output_file
 
-__all__ = ["INPUT_ERRORS", "main", "run_guarded"]
+__all__ = ["INPUT_ERRORS", "main", "positive_int", "run_guarded"]
 
 EXIT_INPUT_ERROR = 2
 EXIT_SOLVER_FAILURE = 1
 EXIT_INTERRUPTED = 130
 """Ctrl-C, as a shell reports a process killed by SIGINT."""
+
+
+def positive_int(text: str) -> int:
+    """argparse type of a count (runs, intervals, iterations, workers): an integer >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer: use an integer >= 1") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{value} is out of range: use an integer >= 1")
+    return value
 
 
 class _Parser(argparse.ArgumentParser):
@@ -351,6 +363,8 @@ def _optimize(args: argparse.Namespace) -> int:
         print(f"  result            {args.json}")
     if args.out and result.trajectory is not None:
         print(f"  trajectory        {result.trajectory.save(args.out)}")
+    elif args.out:
+        print(f"  trajectory        none ({result.status}: no verified optimum), {args.out} not written")
     if result.status in ("optimal", "passive"):
         return 0
     print(f"octo-arm: {result.status}: {result.message}", file=sys.stderr)
@@ -597,11 +611,23 @@ def _compared_curve(path: str) -> dict:
 
 
 def _check_outputs(args: argparse.Namespace) -> None:
-    """Refuse output paths that cannot be written before any work (a run may take minutes)."""
+    """Refuse output paths that cannot be written, or that would replace an input or another
+    output, before any work (a run may take minutes)."""
+    claimed: dict[Path, str] = {}
+    for name in ("run", "config"):
+        value = getattr(args, name, None)
+        if value is not None:
+            claimed[Path(value).resolve()] = name if name == "run" else f"--{name}"
     for name in ("out", "plot", "json"):
         value = getattr(args, name, None)
         if value is None:
             continue
+        other = claimed.setdefault(Path(value).resolve(), f"--{name}")
+        if other != f"--{name}":
+            what = "the input" if other in ("run", "--config") else "the output"
+            raise ParameterError(
+                f"--{name} = {value!r} is {what} {other}: use another path, or one would overwrite the other"
+            )
         if name == "out" and args.command in ("sweep", "export"):
             check_output_directory(value, "--out")
             continue

@@ -20,11 +20,10 @@ tables or keys are errors)::
 from __future__ import annotations
 
 import os
+import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
-
-import tomllib
 
 from .parameters import (
     AmplitudeOptions,

@@ -94,7 +94,7 @@ def _allowed(meta: dict[str, Any]) -> str:
         parts.append(("< " if meta["high_open"] else "<= ") + f"{hi:g}")
     text = kind + (" " + " and ".join(parts) if parts else "")
     if meta["optional"]:
-        text += " (or None)"
+        text += " (or None, the default: in a config file, leave the key out)"
     return text
 
 

@@ -56,7 +56,7 @@ from tqdm import tqdm
 from .analysis import centreline_length, extension_time, straightness
 from .config import SECTIONS, ConfigError, RunConfig, config_from_dict, read_toml
 from .parameters import ParameterError
-from .trajectory import Trajectory, atomic_write
+from .trajectory import Trajectory, atomic_write, check_output_directory
 
 __all__ = ["SweepPoint", "SweepSpec", "SweepResult", "apply_overrides", "load_sweep", "run_sweep", "summarize"]
 
@@ -183,7 +183,11 @@ def load_sweep(path: str | os.PathLike, output_dir: str | os.PathLike | None = N
         )
     for p in points:
         apply_overrides(base, p.as_dict())  # fail now, not in a worker an hour later
-    directory = Path(output_dir) if output_dir is not None else path.parent / out.get("dir", path.stem + "_out")
+    if output_dir is None:
+        directory = path.parent / out.get("dir", path.stem + "_out")
+        check_output_directory(directory, f"{path} [output] dir")  # --out is checked by the CLI
+    else:
+        directory = Path(output_dir)
     return SweepSpec(base, tuple(points), directory, out.get("save_trajectories", True))
 
 
@@ -306,6 +310,10 @@ def _write_summary(directory: Path, rows: list[dict[str, Any]], names: list[str]
     return atomic_write(directory / "summary.csv", write)
 
 
+SCHEDULER_TIMEOUT = "20s"
+"""How long to wait for a Dask scheduler to answer before giving up (our choice)."""
+
+
 def _dask_client(client: Any):
     try:
         from dask.distributed import Client
@@ -313,7 +321,15 @@ def _dask_client(client: Any):
         raise ConfigError(
             "a Dask scheduler was requested but dask.distributed is not installed: pip install 'octo_casadi[dask]'"
         ) from exc
-    return (client, False) if isinstance(client, Client) else (Client(client), True)
+    if isinstance(client, Client):
+        return client, False
+    try:
+        return Client(client, timeout=SCHEDULER_TIMEOUT), True
+    except (ValueError, TypeError, OSError) as exc:  # a malformed address, or no scheduler answering there
+        raise ConfigError(
+            f"scheduler = {client!r} cannot be reached: {exc}; use a running Dask scheduler's address "
+            "such as 'tcp://host:8786', or a dask.distributed.Client"
+        ) from None
 
 
 def run_sweep(

@@ -6,10 +6,13 @@ Not part of the package: the scripts import it from their own directory.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
+import os
 import platform
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -21,9 +24,10 @@ import numpy as np  # noqa: E402
 
 import octo_casadi as oc  # noqa: E402
 from octo_casadi.analysis import bend_point, centreline_length, straightness, turning_angles  # noqa: E402
+from octo_casadi.cli import positive_int  # noqa: E402
 from octo_casadi.config import RunConfig  # noqa: E402
 from octo_casadi.plotting import save_figure  # noqa: E402
-from octo_casadi.trajectory import atomic_write  # noqa: E402
+from octo_casadi.trajectory import atomic_write, check_output_directory  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 FIG_DIR = ROOT / "docs" / "figures" / "reproduction"
@@ -31,15 +35,52 @@ JSON_DIR = ROOT / "docs" / "reproduction"
 SWEEP_DIR = ROOT / "out" / "reproduction"
 
 
+class _Parser(argparse.ArgumentParser):
+    """Refuses output directories that cannot be written as soon as it parses, before any work."""
+
+    def parse_known_args(self, args=None, namespace=None):
+        parsed, rest = super().parse_known_args(args, namespace)
+        for name in ("fig_dir", "json_dir", "sweep_dir"):
+            check_output_directory(getattr(parsed, name), "--" + name.replace("_", "-"))
+        return parsed, rest
+
+
 def parser(description: str) -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(description=description)
+    p = _Parser(description=description)
     p.add_argument("--quick", action="store_true", help="CI-sized variant: fewer segments, points and seconds")
-    p.add_argument("--workers", type=int, default=2, help="sweep processes (default 2)")
+    p.add_argument("--workers", type=positive_int, default=2, help="sweep processes (default 2)")
     p.add_argument("--fig-dir", type=Path, default=FIG_DIR, help=f"where figures go (default {FIG_DIR})")
     p.add_argument("--json-dir", type=Path, default=JSON_DIR, help=f"where the numbers go (default {JSON_DIR})")
     p.add_argument("--sweep-dir", type=Path, default=SWEEP_DIR, help=f"sweep results (default {SWEEP_DIR})")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     return p
+
+
+def check_output_file(path: str | os.PathLike, option: str) -> Path:
+    """The output file ``path`` of a script, refused (ParameterError) before any work if it cannot be written."""
+    from octo_casadi.trajectory import check_output_file as check
+
+    check(path, option)
+    return Path(path)
+
+
+@contextlib.contextmanager
+def kept_on_interrupt(path: Path, finished: Any, what: str) -> Iterator[None]:
+    """On Ctrl-C inside the block, write ``finished`` (the results so far, JSON-able) to
+    ``<path stem>.partial.json`` next to ``path`` and stop with a message naming it.
+
+    ``path`` itself is only ever written complete, so an interrupted rerun of a committed
+    result never replaces it with part of one.
+    """
+    try:
+        yield
+    except KeyboardInterrupt:
+        if not finished:
+            raise
+        partial = path.with_name(path.stem + ".partial.json")
+        text = json.dumps(_clean(finished), indent=2)
+        atomic_write(partial, lambda tmp: Path(tmp).write_text(text))
+        raise KeyboardInterrupt(f"the finished {what} are in {partial}; {path} is unchanged") from None
 
 
 def _clean(value: Any) -> Any:

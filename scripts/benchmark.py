@@ -53,11 +53,11 @@ from tqdm import tqdm
 import octo_casadi as oc
 from octo_casadi.analysis import modes, reach_metrics
 from octo_casadi.baseline import NumpyArm
-from octo_casadi.cli import run_guarded
+from octo_casadi.cli import positive_int, run_guarded
 from octo_casadi.codegen import find_compiler
 from octo_casadi.ordering import factor_fill, state_order
 from octo_casadi.simulate import resolved_linear_solver
-from octo_casadi.trajectory import atomic_write, package_version
+from octo_casadi.trajectory import atomic_write, check_output_file, package_version
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -914,8 +914,8 @@ def shear_section(data: dict[str, Any]) -> list[str]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="CI-sized run (small arm, short reach)")
-    parser.add_argument("--repeats", type=int, default=5, help="runs per measurement (median reported)")
-    parser.add_argument("--baseline-repeats", type=int, default=1, help="runs of the (slow) RK23 baseline")
+    parser.add_argument("--repeats", type=positive_int, default=5, help="runs per measurement (median reported)")
+    parser.add_argument("--baseline-repeats", type=positive_int, default=1, help="runs of the (slow) RK23 baseline")
     parser.add_argument(
         "--out", type=Path, default=None, help="JSON output (default docs/benchmark.json; none with --quick)"
     )
@@ -929,12 +929,19 @@ def main() -> None:
         help="count instructions with valgrind (state order, linear solver) into the JSON and re-render",
     )
     args = parser.parse_args()
+    for option, path in (("--out", args.out), ("--markdown", args.markdown)):
+        if path is not None:
+            check_output_file(path, option)
     if args.instructions:
         path = args.out or ROOT / "docs" / "benchmark.json"
         instructions(path)
         args.render = path
     if args.render is not None:
-        text = markdown(json.loads(args.render.read_text()), f"`{_shown(args.render)}`")
+        try:
+            saved = json.loads(args.render.read_text())
+        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise oc.ParameterError(f"--render = '{args.render}' is not a benchmark JSON: {exc}") from None
+        text = markdown(saved, f"`{_shown(args.render)}`")
         out = args.markdown or ROOT / "docs" / "performance.md"
         atomic_write(out, lambda tmp: Path(tmp).write_text(text))
         print(f"wrote {out}")

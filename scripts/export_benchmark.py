@@ -21,6 +21,7 @@ medians of ``--repeats`` runs of the integration alone. Single process; prints a
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import platform
@@ -31,13 +32,15 @@ import time
 from functools import partial
 from pathlib import Path
 
+import _repro
 import casadi as ca
 import numpy as np
 
 import octo_casadi as oc
-from octo_casadi.cli import run_guarded
+from octo_casadi.cli import positive_int, run_guarded
 from octo_casadi.codegen import find_compiler
 from octo_casadi.export import load_exported
+from octo_casadi.trajectory import atomic_write
 
 JIT = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"]}}
 
@@ -58,10 +61,12 @@ def _distance(a: np.ndarray, b: np.ndarray) -> float:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--segments", type=int, default=20)
-    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--repeats", type=positive_int, default=5)
     ap.add_argument("--solver", choices=("idas", "cvodes"), default="idas")
     ap.add_argument("--json", metavar="FILE", help="also write the numbers here")
     args = ap.parse_args(argv)
+    if args.json:
+        _repro.check_output_file(args.json, "--json")
     if find_compiler() is None:
         print("export_benchmark: no C compiler found", file=sys.stderr)
         return 1
@@ -71,7 +76,8 @@ def main(argv: list[str] | None = None) -> int:
     wave = oc.TravellingWave()
     length = params.geometry.length
     rows = []
-    with tempfile.TemporaryDirectory() as tmp:
+    kept = _repro.kept_on_interrupt(Path(args.json), rows, "variants' rows") if args.json else contextlib.nullcontext()
+    with kept, tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         os.environ["OCTO_CASADI_CACHE"] = str(tmp / "cache")
 
@@ -163,9 +169,9 @@ def main(argv: list[str] | None = None) -> int:
             f"{base / r['wall']:.2f}x | {r['steps']} | {r['distance']:.1e} |"
         )
     if args.json:
-        Path(args.json).write_text(
-            json.dumps({"segments": args.segments, "solver": args.solver, "machine": machine, "rows": rows}, indent=1)
-        )
+        data = {"segments": args.segments, "solver": args.solver, "machine": machine, "rows": rows}
+        text = json.dumps(data, indent=1)
+        atomic_write(args.json, lambda tmp: Path(tmp).write_text(text))
     return 0
 
 

@@ -24,14 +24,15 @@ import matplotlib
 
 matplotlib.use("Agg")
 
+import _repro  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 import octo_casadi as oc  # noqa: E402
-from octo_casadi.cli import run_guarded  # noqa: E402
+from octo_casadi.cli import positive_int, run_guarded  # noqa: E402
 from octo_casadi.optimal_control import AmplitudeOptions, solve_free_form  # noqa: E402
 from octo_casadi.plotting import save_figure  # noqa: E402
-from octo_casadi.trajectory import atomic_write, software_versions  # noqa: E402
+from octo_casadi.trajectory import atomic_write, check_output_directory, software_versions  # noqa: E402
 
 OUT = Path(__file__).resolve().parents[1] / "docs" / "optimal_control"
 
@@ -44,14 +45,15 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="CI-sized: 4 segments, 4 intervals, rtol 1e-5")
     p.add_argument("--segments", type=int, help="number of segments (default 8; 4 with --quick)")
-    p.add_argument("--intervals", type=int, help="time intervals K (default 8; 4 with --quick)")
+    p.add_argument("--intervals", type=positive_int, help="time intervals K (default 8; 4 with --quick)")
     p.add_argument("--target-time", type=float, default=0.6, help="T* [s] (default 0.6)")
-    p.add_argument("--max-iter", type=int, default=150, help="IPOPT iteration limit (default 150)")
+    p.add_argument("--max-iter", type=positive_int, default=150, help="IPOPT iteration limit (default 150)")
     p.add_argument("--name", help="output file stem (default free_form[_quick])")
     p.add_argument("--out", type=Path, default=OUT, help=f"output directory (default {OUT})")
     args = p.parse_args()
-    n = args.segments or (4 if args.quick else 8)
-    K = args.intervals or (4 if args.quick else 8)
+    check_output_directory(args.out, "--out")
+    n = args.segments if args.segments is not None else (4 if args.quick else 8)
+    K = args.intervals if args.intervals is not None else (4 if args.quick else 8)
     T = args.target_time
     solver = oc.SolverOptions(rtol=1e-5 if args.quick else 1e-6, atol=1e-7 if args.quick else 1e-8)
     arm = oc.ArmParameters()
@@ -61,14 +63,17 @@ def main() -> None:
     if not wave.ok:
         raise SystemExit(f"free_form: no minimal wave for T* = {T} s: {wave.message}")
     t_wave = time.perf_counter() - start
-    result = solve_free_form(
-        T,
-        arm,
-        intervals=K,
-        wave=oc.WaveParameters(ac_a=wave.ac_a, ac_t=wave.ac_t),
-        solver_options=solver,
-        options=AmplitudeOptions(max_iter=args.max_iter),
-    )
+    name = args.name or ("free_form_quick" if args.quick else "free_form")
+    print(f"minimal wave a* = {wave.ac_a:.4g} ({t_wave:.0f} s); IPOPT on the free-form field ...", flush=True)
+    with _repro.kept_on_interrupt(args.out / f"{name}.json", {"wave": wave.to_dict()}, "minimal wave's numbers"):
+        result = solve_free_form(
+            T,
+            arm,
+            intervals=K,
+            wave=oc.WaveParameters(ac_a=wave.ac_a, ac_t=wave.ac_t),
+            solver_options=solver,
+            options=AmplitudeOptions(max_iter=args.max_iter),
+        )
     data = {
         "segments": n,
         "intervals": K,
@@ -80,7 +85,6 @@ def main() -> None:
         "versions": software_versions(),
         "command": " ".join(["python", "scripts/free_form.py", *sys.argv[1:]]),
     }
-    name = args.name or ("free_form_quick" if args.quick else "free_form")
     body = json.dumps(data, indent=1)
     atomic_write(args.out / f"{name}.json", lambda tmp: Path(tmp).write_text(body))
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.6), constrained_layout=True, sharey=True)

@@ -20,6 +20,7 @@ import json
 import sys
 from pathlib import Path
 
+import _repro
 import numpy as np
 from scipy.signal import butter, sosfiltfilt
 from tqdm import tqdm
@@ -45,6 +46,33 @@ def band_amplitude(traj: oc.Trajectory, frequency: float, start: float = 0.05) -
     return float(np.abs(band).max()), float(np.sqrt(np.mean(band**2)))
 
 
+def _rows(n: int, wave: oc.TravellingWave, options: oc.SolverOptions) -> list[dict]:
+    """The faithful and the shear-viscous arm of ``n`` segments: mode and band amplitude of each."""
+    base = oc.ArmParameters()
+    base = base.replace(geometry=base.geometry.replace(n_segments=n))
+    frequency = None
+    rows = []
+    for alpha_s in SHEAR:
+        params = base.replace(muscle=base.muscle.replace(shear_viscosity=alpha_s))
+        traj = oc.simulate(params, wave, options)
+        mode = lightly_damped_modes(traj, wave.wave.ac_a, count=1)[0]
+        frequency = frequency or mode.frequency_Hz  # the faithful model's mode sets the band
+        largest, rms = band_amplitude(traj, frequency)
+        rows.append(
+            {
+                "n_segments": n,
+                "shear_viscosity": alpha_s,
+                "mode_frequency_Hz": mode.frequency_Hz,
+                "mode_damping_ratio": mode.damping_ratio,
+                "band_Hz": [0.6 * frequency, 1.5 * frequency],
+                "largest_m": largest,
+                "rms_m": rms,
+                "length_m": params.geometry.length,
+            }
+        )
+    return rows
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--segments", type=int, nargs="+", default=DEFAULT_SEGMENTS)
@@ -54,32 +82,14 @@ def main() -> None:
         reduced = args.segments != DEFAULT_SEGMENTS
         name = "lateral_ringing_" + "_".join(map(str, args.segments)) + ".json"
         args.out = Path(name) if reduced else ROOT / "docs" / "lateral_ringing.json"
+    _repro.check_output_file(args.out, "--out")
     wave = oc.TravellingWave()
     options = oc.SolverOptions(rtol=1e-10, atol=1e-12, output_step=OUTPUT_STEP, backend="compiled")
     rows = []
-    for n in tqdm(args.segments, desc="resolutions", unit="arm"):
-        base = oc.ArmParameters()
-        base = base.replace(geometry=base.geometry.replace(n_segments=n))
-        frequency = None
-        for alpha_s in SHEAR:
-            params = base.replace(muscle=base.muscle.replace(shear_viscosity=alpha_s))
-            traj = oc.simulate(params, wave, options)
-            mode = lightly_damped_modes(traj, wave.wave.ac_a, count=1)[0]
-            frequency = frequency or mode.frequency_Hz  # the faithful model's mode sets the band
-            largest, rms = band_amplitude(traj, frequency)
-            rows.append(
-                {
-                    "n_segments": n,
-                    "shear_viscosity": alpha_s,
-                    "mode_frequency_Hz": mode.frequency_Hz,
-                    "mode_damping_ratio": mode.damping_ratio,
-                    "band_Hz": [0.6 * frequency, 1.5 * frequency],
-                    "largest_m": largest,
-                    "rms_m": rms,
-                    "length_m": params.geometry.length,
-                }
-            )
-            atomic_write(args.out, lambda tmp: Path(tmp).write_text(json.dumps({"rows": rows}, indent=2)))
+    with _repro.kept_on_interrupt(args.out, {"rows": rows}, "resolutions' rows"):
+        for n in tqdm(args.segments, desc="resolutions", unit="arm"):
+            rows.extend(_rows(n, wave, options))
+    atomic_write(args.out, lambda tmp: Path(tmp).write_text(json.dumps({"rows": rows}, indent=2)))
     print("| segments | alpha_s [N s/m^2] | mode [Hz] | damping ratio | band [Hz] | largest [m] | rms [m] |")
     print("| ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
     for r in rows:

@@ -16,13 +16,17 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 
+import _repro
 import numpy as np
 from tqdm import tqdm
 
 from octo_casadi import ArmParameters, SolverOptions, simulate
 from octo_casadi.cli import run_guarded
 from octo_casadi.trajectory import atomic_write
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def _max_distance(a, b, length: float) -> float:
@@ -31,8 +35,9 @@ def _max_distance(a, b, length: float) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", default="docs/modelling_choices.json")
+    parser.add_argument("--out", type=Path, default=ROOT / "docs" / "modelling_choices.json", help="output JSON")
     args = parser.parse_args()
+    _repro.check_output_file(args.out, "--out")
     base = ArmParameters()
     L = base.geometry.length
     results: dict = {"passive_damping_and_drag_sharing": [], "baumgarte_omega": [], "convergence": []}
@@ -48,35 +53,36 @@ def main() -> None:
     for omega in (50.0, 500.0):
         gains = base.constraint.replace(velocity_gain=2 * omega, position_gain=omega**2)
         jobs.append(("baumgarte_omega", {"omega": omega}, base.replace(constraint=gains)))
-    for kind, value, params in tqdm(jobs, desc="choices"):
-        runs = {s: simulate(params, options=SolverOptions(solver=s)) for s in ("idas", "cvodes")}
-        width = np.linalg.norm(runs["idas"].dorsal[:, -1] - runs["idas"].ventral[:, -1], axis=-1)
-        results[kind].append(
-            {
-                **value,
-                "idas_cvodes_max_distance_over_L": _max_distance(runs["idas"], runs["cvodes"], L),
-                "idas_steps": runs["idas"].stats["steps"],
-                "cvodes_steps": runs["cvodes"].stats["steps"],
-                "idas_wall_time_s": runs["idas"].stats["wall_time"],
-                "tip_width_std_over_relaxed": float(np.std(width[10:]) / width[0]),
-                "max_area_drift": runs["idas"].area_drift(),
-            }
-        )
-    tolerances = [(1e-4, 1e-6), (1e-5, 1e-7), (1e-6, 1e-8), (1e-7, 1e-9), (1e-8, 1e-10)]
-    ref = simulate(base, options=SolverOptions(rtol=1e-10, atol=1e-12))
-    for rtol, atol in tqdm(tolerances, desc="convergence"):
-        run = simulate(base, options=SolverOptions(rtol=rtol, atol=atol))
-        results["convergence"].append(
-            {
-                "rtol": rtol,
-                "atol": atol,
-                "max_distance_to_reference_over_L": _max_distance(run, ref, L),
-                "max_area_drift": run.area_drift(),
-                "steps": run.stats["steps"],
-                "wall_time_s": run.stats["wall_time"],
-            }
-        )
-    results["reference"] = {"rtol": 1e-10, "atol": 1e-12, "steps": ref.stats["steps"]}
+    with _repro.kept_on_interrupt(args.out, results, "choices' results"):
+        for kind, value, params in tqdm(jobs, desc="choices"):
+            runs = {s: simulate(params, options=SolverOptions(solver=s)) for s in ("idas", "cvodes")}
+            width = np.linalg.norm(runs["idas"].dorsal[:, -1] - runs["idas"].ventral[:, -1], axis=-1)
+            results[kind].append(
+                {
+                    **value,
+                    "idas_cvodes_max_distance_over_L": _max_distance(runs["idas"], runs["cvodes"], L),
+                    "idas_steps": runs["idas"].stats["steps"],
+                    "cvodes_steps": runs["cvodes"].stats["steps"],
+                    "idas_wall_time_s": runs["idas"].stats["wall_time"],
+                    "tip_width_std_over_relaxed": float(np.std(width[10:]) / width[0]),
+                    "max_area_drift": runs["idas"].area_drift(),
+                }
+            )
+        tolerances = [(1e-4, 1e-6), (1e-5, 1e-7), (1e-6, 1e-8), (1e-7, 1e-9), (1e-8, 1e-10)]
+        ref = simulate(base, options=SolverOptions(rtol=1e-10, atol=1e-12))
+        for rtol, atol in tqdm(tolerances, desc="convergence"):
+            run = simulate(base, options=SolverOptions(rtol=rtol, atol=atol))
+            results["convergence"].append(
+                {
+                    "rtol": rtol,
+                    "atol": atol,
+                    "max_distance_to_reference_over_L": _max_distance(run, ref, L),
+                    "max_area_drift": run.area_drift(),
+                    "steps": run.stats["steps"],
+                    "wall_time_s": run.stats["wall_time"],
+                }
+            )
+        results["reference"] = {"rtol": 1e-10, "atol": 1e-12, "steps": ref.stats["steps"]}
 
     def write(tmp: str) -> None:
         with open(tmp, "w") as fh:

@@ -7,6 +7,8 @@ The README's parameter table is this script's output (a test checks it is curren
 
 from __future__ import annotations
 
+import argparse
+
 from octo_casadi.parameters import (
     AmplitudeOptions,
     ArmParameters,
@@ -35,4 +37,5 @@ def markdown_table() -> str:
 
 
 if __name__ == "__main__":
+    argparse.ArgumentParser(description=__doc__.splitlines()[0]).parse_args()
     print(markdown_table(), end="")

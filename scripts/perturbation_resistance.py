@@ -27,14 +27,16 @@ import matplotlib
 
 matplotlib.use("Agg")
 
+import _repro  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from tqdm import tqdm  # noqa: E402
 
 import octo_casadi as oc  # noqa: E402
 from octo_casadi.cli import run_guarded  # noqa: E402
 from octo_casadi.parameters import PerturbationParameters  # noqa: E402
 from octo_casadi.plotting import save_figure  # noqa: E402
-from octo_casadi.trajectory import atomic_write, software_versions  # noqa: E402
+from octo_casadi.trajectory import atomic_write, check_output_directory, software_versions  # noqa: E402
 
 OUT = Path(__file__).resolve().parents[1] / "docs" / "optimal_control"
 POINTS = 6
@@ -62,7 +64,9 @@ def main() -> None:
     p.add_argument("--name", help="output file stem (default perturbation[_quick])")
     p.add_argument("--out", type=Path, default=OUT, help=f"output directory (default {OUT})")
     args = p.parse_args()
-    n = args.segments or (4 if args.quick else 10)
+    check_output_directory(args.out, "--out")
+    name = args.name or ("perturbation_quick" if args.quick else "perturbation")
+    n = args.segments if args.segments is not None else (4 if args.quick else 10)
     T = args.target_time
     solver = oc.SolverOptions(rtol=1e-5 if args.quick else 1e-6, atol=1e-7 if args.quick else 1e-8)
     base = oc.ArmParameters()
@@ -77,32 +81,33 @@ def main() -> None:
     perturbed = base.replace(perturbation=pulse)
     run_opts = solver.replace(duration=T + 0.5, backend="compiled" if oc.codegen.find_compiler() else "vm")
     rows, reference = [], None
-    for a in np.geomspace(max(best.ac_a, 1e-3), 1.0, POINTS):
-        a, f = float(a), float(a / best.ac_a)
-        wave = oc.TravellingWave(ac_a=a, ac_t=best.ac_t)
-        free = oc.simulate(base, wave, run_opts)
-        pushed = oc.simulate(perturbed, wave, run_opts)
-        reference = reference or free
-        gap = deviation(pushed, free)
-        rows.append(
-            {
-                "factor": f,
-                "ac_a": a,
-                "extension_time": oc.extension_time(free),
-                "kinematic_change": float(deviation(free, reference).max() / base.geometry.length),
-                "deviation": float(gap.max() / base.geometry.length),
-                "deviation_time": float(free.t[int(np.argmax(gap))]),
-                "deviation_at_target": float(gap[np.searchsorted(free.t, T)] / base.geometry.length),
-                "deviation_at_end": float(gap[-1] / base.geometry.length),
-                "status": [free.status, pushed.status],
-            }
-        )
-        print(
-            f"a = {a:.4f} ({f:.3g} a*): extended at {_fmt(rows[-1]['extension_time'])}, kinematics change "
-            f"{rows[-1]['kinematic_change']:.3g} L, pulse deviation {rows[-1]['deviation']:.3g} L "
-            f"(largest at {rows[-1]['deviation_time']:.3f} s; {rows[-1]['deviation_at_target']:.3g} L at T*)",
-            flush=True,
-        )
+    amplitudes = np.geomspace(max(best.ac_a, 1e-3), 1.0, POINTS)
+    with _repro.kept_on_interrupt(args.out / f"{name}.json", rows, "amplitudes' rows"):
+        for a in tqdm(amplitudes, desc="amplitudes", unit="point"):
+            a, f = float(a), float(a / best.ac_a)
+            wave = oc.TravellingWave(ac_a=a, ac_t=best.ac_t)
+            free = oc.simulate(base, wave, run_opts)
+            pushed = oc.simulate(perturbed, wave, run_opts)
+            reference = reference or free
+            gap = deviation(pushed, free)
+            rows.append(
+                {
+                    "factor": f,
+                    "ac_a": a,
+                    "extension_time": oc.extension_time(free),
+                    "kinematic_change": float(deviation(free, reference).max() / base.geometry.length),
+                    "deviation": float(gap.max() / base.geometry.length),
+                    "deviation_time": float(free.t[int(np.argmax(gap))]),
+                    "deviation_at_target": float(gap[np.searchsorted(free.t, T)] / base.geometry.length),
+                    "deviation_at_end": float(gap[-1] / base.geometry.length),
+                    "status": [free.status, pushed.status],
+                }
+            )
+            tqdm.write(
+                f"a = {a:.4f} ({f:.3g} a*): extended at {_fmt(rows[-1]['extension_time'])}, kinematics change "
+                f"{rows[-1]['kinematic_change']:.3g} L, pulse deviation {rows[-1]['deviation']:.3g} L "
+                f"(largest at {rows[-1]['deviation_time']:.3f} s; {rows[-1]['deviation_at_target']:.3g} L at T*)"
+            )
     data = {
         "segments": n,
         "target_time": T,
@@ -113,7 +118,6 @@ def main() -> None:
         "versions": software_versions(),
         "command": " ".join(["python", "scripts/perturbation_resistance.py", *sys.argv[1:]]),
     }
-    name = args.name or ("perturbation_quick" if args.quick else "perturbation")
     body = json.dumps(data, indent=1)
     atomic_write(args.out / f"{name}.json", lambda tmp: Path(tmp).write_text(body))
     fig, ax = plt.subplots(figsize=(5, 3.5), constrained_layout=True)

@@ -268,3 +268,18 @@ def test_script_ctrl_c_keeps_the_finished_runs_and_says_how_to_resume(tmp_path) 
         assert json.loads(path.read_text())["row"]["status"] == "success"
         Trajectory.load(path.with_suffix(".npz"))
     assert not list(tmp_path.glob("fig8_velocity_profiles_quick.json"))  # stopped before the figure's numbers
+
+
+def test_an_output_may_not_replace_an_input_or_another_output(tmp_path, capsys) -> None:
+    run = tmp_path / "r.npz"
+    assert main(["simulate", "--segments", "4", "--duration", "0.05", "--out", str(run)]) == 0
+    kept = run.read_bytes()
+    assert main(["analyze", str(run), "--json", str(run)]) == 2
+    assert "--json" in capsys.readouterr().err
+    same = tmp_path / "x.png"
+    assert main(["simulate", "--segments", "4", "--duration", "0.05", "--out", str(same), "--plot", str(same)]) == 2
+    assert "--plot" in capsys.readouterr().err and not same.exists()
+    cfg = tmp_path / "c.toml"
+    cfg.write_text("[geometry]\nn_segments = 4\n")
+    assert main(["simulate", "--config", str(cfg), "--out", str(cfg)]) == 2
+    assert run.read_bytes() == kept and cfg.read_text() == "[geometry]\nn_segments = 4\n"

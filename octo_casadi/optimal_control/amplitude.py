@@ -387,7 +387,8 @@ class AmplitudeProblem:
             result.message = (
                 f"not reachable: even at ac_a = {o.ac_a_max:g} the straightness at T* = {T:g} s is {s_hi:.4f} "
                 f"< {o.threshold:g}; with ac_a = {o.ac_a_max:g} the arm is extended {reach}. Try a later target "
-                f"time, a faster wave (smaller ac_t) or a free travelling time (free_ac_t=True; octo-arm --free-ac-t)"
+                "time, a faster wave (smaller ac_t) or a free travelling time "
+                "(free_ac_t=True; octo-arm optimize --free-ac-t)"
             )
             result.wall_time = time.perf_counter() - start
             return result
