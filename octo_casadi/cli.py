@@ -212,6 +212,13 @@ def _config_sets_backend(args: argparse.Namespace) -> bool:
     return isinstance(solver, dict) and "backend" in solver
 
 
+def _chosen_backend(args: argparse.Namespace, cfg: RunConfig) -> str | None:
+    """The backend the user asked for (--backend or [solver] backend), None if they did not."""
+    if getattr(args, "backend", None) is not None or _config_sets_backend(args):
+        return cfg.solver.backend
+    return None
+
+
 def _run_config(args: argparse.Namespace) -> RunConfig:
     cfg = load_config(args.config) if args.config else RunConfig()
     arm, wave, solver = cfg.arm, cfg.wave, cfg.solver
@@ -343,6 +350,7 @@ def _optimize(args: argparse.Namespace) -> int:
         free_ac_t=args.free_ac_t,
         solver_options=cfg.solver,
         options=options,
+        backend=_chosen_backend(args, cfg),
     )
     print(
         f"octo-arm optimize: {cfg.arm.muscle.model} muscles, {cfg.arm.geometry.n_segments} segments, "
@@ -401,6 +409,7 @@ def _amplitude_curve(args: argparse.Namespace) -> int:
             free_ac_t=args.free_ac_t,
             solver_options=cfg.solver,
             options=options,
+            backend=_chosen_backend(args, cfg),
             out=args.out,
             progress=not args.no_progress,
         )

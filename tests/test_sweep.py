@@ -199,3 +199,18 @@ def test_bad_worker_count_is_refused_by_name_before_anything_runs(tmp_path, work
     with pytest.raises(ParameterError, match=rf"workers = {workers!r} is out of range: use an integer >= 1"):
         run_sweep(spec(tmp_path), workers=workers, progress=False)
     assert not (tmp_path / "out").exists()  # refused before the directory is claimed
+
+
+def test_unreachable_scheduler_is_an_input_error_naming_it(tmp_path) -> None:
+    pytest.importorskip("dask.distributed")
+    with pytest.raises(ConfigError, match="scheduler = 'notanaddress' cannot be reached"):
+        run_sweep(spec(tmp_path), client="notanaddress", progress=False)
+
+
+def test_unwritable_output_dir_of_a_sweep_file_is_named(tmp_path) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("not a directory")
+    cfg = tmp_path / "s.toml"
+    cfg.write_text(f'[grid]\n"activation.ac_a" = [0.5]\n[output]\ndir = "{blocker / "out"}"\n')
+    with pytest.raises(ParameterError, match=r"\[output\] dir = .* cannot be written"):
+        load_sweep(cfg)
