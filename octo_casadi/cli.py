@@ -414,11 +414,12 @@ def _amplitude_curve(args: argparse.Namespace) -> int:
             progress=not args.no_progress,
         )
     except KeyboardInterrupt:
-        print(
-            f"octo-arm: interrupted; every finished point is kept in {args.out} (and {args.out}.json); run the "
-            "same command again to resume",
-            file=sys.stderr,
+        kept = (
+            f"every finished point is kept in {args.out} (and {args.out}.json)"
+            if Path(args.out).exists()
+            else "no point had finished"
         )
+        print(f"octo-arm: interrupted; {kept}; run the same command again to resume", file=sys.stderr)
         return EXIT_INTERRUPTED
     rows = [r if isinstance(r, dict) else r.to_dict() for r in results]
     print(f"octo-arm amplitude-curve: {len(rows)} points, table {args.out} (and {args.out}.json)")
