@@ -157,6 +157,19 @@ def ci_reach() -> oc.Trajectory:
     return oc.simulate(small_params(8), oc.TravellingWave(ac_t=0.5), oc.SolverOptions(duration=0.8))
 
 
+@pytest.mark.parametrize("threshold", [0.9, 0.95, 0.99])
+def test_extension_time_is_the_first_frame_from_which_the_arm_stays_straight(threshold: float) -> None:
+    """Its definition (docs/analysis.md): S >= threshold at that frame and at every later one, and
+    S < threshold at the frame before."""
+    traj = ci_reach()
+    s = straightness(traj)
+    t = extension_time(traj, threshold)
+    assert t is not None
+    i = int(np.searchsorted(traj.t, t))
+    assert traj.t[i] == t and i > 0
+    assert np.all(s[i:] >= threshold) and s[i - 1] < threshold
+
+
 def test_ci_reach_bend_moves_from_base_to_tip_and_vanishes_as_the_arm_straightens() -> None:
     traj = ci_reach()
     m = reach_metrics(traj)

@@ -164,3 +164,23 @@ def test_segment_activation_function_uses_controls():
     act = oc.PiecewiseConstantActivation([0.0], [[0.1, 0.2, 0.3]])
     form = oc.build_ode(model, act)
     assert np.allclose(as_array(form.segment_activation(0.5, [], [0.3, 0.2, 0.1])), [0.3, 0.2, 0.1])
+
+
+def test_consistent_state_moves_the_arm_like_impulsive_pressures(setup):
+    """The corrections are mass-weighted projections (Y05 App. B: the pressures act through G^T):
+    M (v_c - v) and, to first order, M (q_c - q) lie in the range of G^T, i.e. they are
+    orthogonal to every motion that keeps the areas (G n = 0). An unweighted projection would
+    not be: the masses differ by two orders of magnitude from base to tip."""
+    from scipy.linalg import null_space
+
+    model, _, _, _ = setup
+    rng = np.random.default_rng(21)
+    q, v = random_state(model, rng, dq=1e-7, dv=0.3)
+    qc, vc = oc.consistent_state(model, q, v)
+    jac = model.function("constraint_jacobian")
+    M = model.mass
+    N = null_space(np.asarray(jac(qc)))
+    dv = M * (vc - v)
+    assert np.abs(N.T @ dv).max() < 1e-10 * np.abs(dv).max()
+    dq = M * (qc - q)
+    assert np.abs(null_space(np.asarray(jac(q))).T @ dq).max() < 1e-5 * np.abs(dq).max()

@@ -186,3 +186,20 @@ def test_diagonal_length_is_the_relaxed_distance_between_opposite_corners(geom):
     np.testing.assert_allclose(d[: g.n_segments], g.diagonal_length, rtol=1e-13)
     np.testing.assert_allclose(d[g.n_segments :], g.diagonal_length, rtol=1e-13)
     assert np.all(g.diagonal_length > g.segment_length)
+
+
+@pytest.mark.parametrize("position", [None, 0.35, 0.6])
+def test_initial_bend_peaks_at_bend_position(position):
+    """The curled posture's curvature peaks at bend_position L (our choice of initial shape,
+    default 0.2: the bend starts near the base, Y05 Fig. 6), to half a segment."""
+    from octo_casadi.analysis import curvature, curvature_arc_length
+
+    params = oc.ArmParameters()
+    shape = params.initial_shape if position is None else params.initial_shape.replace(bend_position=position)
+    expected = 0.2 if position is None else position
+    g = oc.build_geometry(params)
+    pts = oc.initial_points(g, shape)
+    centre = 0.5 * (pts[0::2] + pts[1::2])
+    k, s = curvature(centre), curvature_arc_length(centre)
+    peak = s[np.argmax(np.abs(k))]
+    assert abs(peak - expected * params.geometry.length) <= 0.5 * g.segment_length.max()

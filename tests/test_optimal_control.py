@@ -113,6 +113,9 @@ def test_minimal_amplitude_is_feasible_minimal_and_agrees_with_bisection():
     assert abs(r.verification["bisection_ac_a"] - r.ac_a) <= p.options.verify_tolerance
     assert r.extension_time is not None and r.extension_time <= 0.5 + 1e-12
     assert 0.0 < r.ac_a < 1.0
+    # bisection itself returns an extending amplitude with a non-extending one within its tolerance below
+    b = p.bisect()
+    assert p.extended(b) and not p.extended(b - p.options.verify_tolerance)
 
 
 def test_faster_reach_needs_more_amplitude():
@@ -158,6 +161,12 @@ def test_free_travelling_time_does_not_need_more_amplitude():
     assert free.ac_a <= fixed.ac_a + 1e-3
     assert problem(0.5, True).options.ac_t_min <= free.ac_t <= problem(0.5, True).options.ac_t_max
     assert problem(0.5).straightness(free.ac_a, free.ac_t) >= 0.95 - 1e-6
+    # at its optimal ac_t, the free problem's amplitude is the fixed problem's minimum for that ac_t
+    at_optimum = AmplitudeProblem(0.5, small_params(N), solver_options=OPTIONS, backend="vm", ac_t=free.ac_t).solve(
+        initial_guess=free.ac_a
+    )
+    assert at_optimum.status == "optimal", at_optimum.message
+    assert free.ac_a == pytest.approx(at_optimum.ac_a, abs=2e-3)
 
 
 @pytest.mark.parametrize(

@@ -35,6 +35,8 @@ def test_paper_defaults() -> None:
     assert (p.drag.c_per, p.drag.c_tan) == (1.013, 0.0256)
     w = WaveParameters()
     assert (w.ac_a, w.ac_t, w.i0) == (0.625, 1.0, 1.0)
+    assert w.termination_length == 0.4  # Fig. 8F: the amplitude falls to zero over about 0.4 of the arm
+    assert p.environment.gravity == 9.81  # Y05 Eq. 2: the weight in water of each mass [m/s^2]
 
 
 def test_frozen_and_replace_revalidates() -> None:

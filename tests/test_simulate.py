@@ -579,3 +579,37 @@ def test_ctrl_c_during_a_run_interrupts_instead_of_failing_over() -> None:
     finally:
         timer.cancel()
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # the watch restored the handler
+
+
+def test_area_drift_decays_critically_damped_at_the_baumgarte_rate() -> None:
+    """Started off the constraints at rest, every compartment's area error obeys c'' + k_v c' + k_p c = 0
+    (the index-reduced constraint, docs/model.md): with the defaults k_v = 2 omega, k_p = omega^2,
+    omega = 500 1/s (our choice, critically damped), c(t) = c(0) (1 + omega t) exp(-omega t)."""
+    params = small_params(6)
+    k = params.constraint
+    omega = 500.0
+    assert (k.velocity_gain, k.position_gain) == (2 * omega, omega**2)
+    sim = oc.Simulator(
+        params, oc.TravellingWave(), oc.SolverOptions(duration=0.012, output_step=5e-4, rtol=1e-10, atol=1e-13)
+    )
+    m = sim.model
+    q = m.q0 + 2e-5 * np.random.default_rng(4).standard_normal(m.n_q)
+    traj = sim.run(x0=np.concatenate([q, np.zeros(m.n_q)]))  # v = 0: c'(0) = G v = 0
+    assert traj.status == "success", traj.message
+    area = m.function("areas")
+    c = np.array([np.asarray(area(x[: m.n_q])).ravel() for x in state_matrix(traj)]) - m.target_area
+    expected = np.outer((1.0 + omega * traj.t) * np.exp(-omega * traj.t), c[0])
+    assert np.abs(c[0]).min() > 1e-3 * np.abs(c[0]).max()  # every compartment starts off its area
+    assert np.abs(c - expected).max() < 1e-6 * np.abs(c[0]).max()  # measured 2.5e-9; k_v = 1100: 4e-2
+
+
+def test_velocity_tolerance_is_atol_over_the_velocity_time_scale() -> None:
+    """IDAS holds positions to atol [m], velocities to atol / velocity_time_scale [m/s]; the
+    pressures are outside the error test (their entries are placeholders)."""
+    from octo_casadi.simulate import _integrator_options
+
+    opts = _integrator_options(oc.SolverOptions(atol=1e-8, velocity_time_scale=0.1), n_q=12, n_z=3)
+    assert opts["suppress_algebraic"] is True
+    np.testing.assert_allclose(opts["abstolv"][:12], 1e-8, rtol=0)
+    np.testing.assert_allclose(opts["abstolv"][12:24], 1e-7, rtol=1e-15)
+    assert len(opts["abstolv"]) == 27
