@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import json
 from functools import cache
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -396,3 +397,25 @@ def test_config_file_sets_the_optimal_control_options(tmp_path):
     path.write_text("[optimize]\nthreshold = 1.5\n")
     with pytest.raises(ConfigError, match="threshold = 1.5"):
         load_config(path)
+
+
+def test_documented_curve_commands_resume_the_committed_curves():
+    """Every `octo-arm amplitude-curve ... --out docs/optimal_control/X.csv` in docs/optimal_control.md
+    has the settings of the committed X.csv.json, so that command resumes it instead of refusing it
+    (a changed solver default must come with rerun curves)."""
+    import re
+    import shlex
+
+    from octo_casadi.cli import _amplitude_setup, _build_parser
+    from octo_casadi.optimal_control.curve import _digest, _settings
+
+    root = Path(__file__).resolve().parents[1]
+    text = (root / "docs" / "optimal_control.md").read_text().replace("\\\n", " ")
+    commands = re.findall(r"octo-arm amplitude-curve [^\n`]*--out docs/optimal_control/[^\n`]*", text)
+    assert len(commands) == 4
+    for command in commands:
+        args = _build_parser().parse_args(shlex.split(command)[1:])
+        cfg, options = _amplitude_setup(args)
+        digest = _digest(_settings(cfg.arm, cfg.wave, args.ac_t, args.free_ac_t, cfg.solver, options))
+        stored = load_curve(root / f"{args.out}.json")
+        assert stored["digest"] == digest, f"{args.out} was computed with other settings than: {command}"
