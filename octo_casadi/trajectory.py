@@ -74,6 +74,9 @@ def atomic_write(path: str | os.PathLike, write) -> Path:
     """
     target = _target(path)
     try:
+        blocker = next((d for d in (target.parent, *target.parent.parents) if d.exists() and not d.is_dir()), None)
+        if blocker is not None:  # mkdir would say "File exists", which hides what is wrong
+            raise NotADirectoryError(errno.ENOTDIR, f"{blocker} is not a directory", os.fspath(path))
         target.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp" + target.suffix, dir=target.parent)
     except OSError as exc:

@@ -35,6 +35,7 @@ from pathlib import Path
 import _repro
 import casadi as ca
 import numpy as np
+from tqdm import tqdm
 
 import octo_casadi as oc
 from octo_casadi.cli import positive_int, run_guarded
@@ -76,6 +77,12 @@ def main(argv: list[str] | None = None) -> int:
     wave = oc.TravellingWave()
     length = params.geometry.length
     rows = []
+    bar = tqdm(total=5, desc="variants", unit="variant")
+
+    def add(row: dict) -> None:
+        rows.append(row)
+        bar.update()
+
     kept = _repro.kept_on_interrupt(Path(args.json), rows, "variants' rows") if args.json else contextlib.nullcontext()
     with kept, tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
@@ -85,7 +92,7 @@ def main(argv: list[str] | None = None) -> int:
         sim = oc.Simulator(params, wave, options)
         build = time.perf_counter() - start
         wall, ref = _median_run(sim.run, args.repeats)
-        rows.append(
+        add(
             {"variant": "vm (live SX model)", "build": build, "compile": 0.0, "reload": None, "wall": wall,
              "steps": ref.stats["steps"], "distance": 0.0}
         )  # fmt: skip
@@ -98,7 +105,7 @@ def main(argv: list[str] | None = None) -> int:
         loaded = load_exported(result.directory, backend="casadi")
         build = time.perf_counter() - start
         wall, traj = _median_run(loaded.run, args.repeats)
-        rows.append(
+        add(
             {"variant": "export .casadi (VM)", "build": build, "compile": 0.0, "reload": None, "wall": wall,
              "steps": traj.stats["steps"], "distance": _distance(traj.points, ref.points) / length}
         )  # fmt: skip
@@ -113,7 +120,7 @@ def main(argv: list[str] | None = None) -> int:
             reload = time.perf_counter() - start
             assert again.compile_time == 0.0
             wall, traj = _median_run(loaded.run, args.repeats)
-            rows.append(
+            add(
                 {"variant": f"export C {' '.join(flags)}", "build": build, "compile": compile_time,
                  "reload": reload, "wall": wall, "steps": traj.stats["steps"],
                  "distance": _distance(traj.points, ref.points) / length}
@@ -142,12 +149,13 @@ def main(argv: list[str] | None = None) -> int:
         X = np.hstack([x0[:, None], np.asarray(out["xf"])])[:, sim.output_index]
         q = X[: 4 * args.segments].T
         px, py = sim.model.points(q)
-        rows.append(
+        add(
             {"variant": "casadi jit (-O1)", "build": build, "compile": build, "reload": rebuild, "wall": wall,
              "steps": int(integ.stats()["nsteps"]),
              "distance": _distance(np.stack([px, py], axis=-1), ref.points) / length}
         )  # fmt: skip
         del integ, loaded, again  # release the compiled code before its scratch directory goes
+    bar.close()
 
     base = rows[0]["wall"]
     machine = (

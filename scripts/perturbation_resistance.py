@@ -71,14 +71,15 @@ def main() -> None:
     solver = oc.SolverOptions(rtol=1e-5 if args.quick else 1e-6, atol=1e-7 if args.quick else 1e-8)
     base = oc.ArmParameters()
     base = base.replace(geometry=base.geometry.replace(n_segments=n))
-    start = time.perf_counter()
-    best = oc.minimal_amplitude(T, base, solver_options=solver)
-    if not best.ok:
-        raise SystemExit(f"perturbation_resistance: no minimal amplitude for T* = {T} s: {best.message}")
+    # the pulse is checked before the minimal amplitude is sought (that takes a while)
     pulse = PerturbationParameters(
         kind="pulse", force_y=args.force, start=args.pulse_start * T, duration=0.05, ramp=0.005
     )
     perturbed = base.replace(perturbation=pulse)
+    start = time.perf_counter()
+    best = oc.minimal_amplitude(T, base, solver_options=solver)
+    if not best.ok:
+        raise SystemExit(f"perturbation_resistance: no minimal amplitude for T* = {T} s: {best.message}")
     run_opts = solver.replace(duration=T + 0.5, backend="compiled" if oc.codegen.find_compiler() else "vm")
     rows, reference = [], None
     amplitudes = np.geomspace(max(best.ac_a, 1e-3), 1.0, POINTS)

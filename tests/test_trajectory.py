@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,7 +12,7 @@ from problems import small_params
 
 import octo_casadi as oc
 from octo_casadi import trajectory as trajectory_module
-from octo_casadi.trajectory import FORMAT_VERSION
+from octo_casadi.trajectory import FORMAT_VERSION, atomic_write
 
 N = 4
 
@@ -116,3 +117,11 @@ def test_saved_file_is_a_plain_npz(tmp_path):
     with np.load(path, allow_pickle=False) as data:
         assert set(data.files) == {"metadata", *trajectory_module.ARRAYS}
         assert json.loads(str(data["metadata"]))["stats"] == {"steps": 7}
+
+
+def test_atomic_write_under_a_file_names_the_file_that_is_in_the_way(tmp_path):
+    blocker = tmp_path / "results"
+    blocker.write_text("a file, not a directory")
+    with pytest.raises(NotADirectoryError, match=f"{blocker} is not a directory"):
+        atomic_write(blocker / "deeper" / "run.json", lambda tmp: Path(tmp).write_text("{}"))
+    assert blocker.read_text() == "a file, not a directory"
