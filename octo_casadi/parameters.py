@@ -374,9 +374,18 @@ class DragParameters(_Validated):
         "compartment",
         "-",
         "our choice: 'compartment' computes each compartment's drag from the mean velocity of "
-        "its 4 masses and gives each a quarter (Y05: drag per segment, then decomposed); "
+        "its 4 masses and gives each a quarter, like the weight (Y05 gives the drag per segment only); "
         "'corner' gives each mass the drag of a quarter compartment at its own velocity",
         choices=("compartment", "corner"),
+    )
+    radius: Literal["current", "relaxed"] = param(
+        "current",
+        "-",
+        "our choice: the radius r of the cylinder in P_a = 2 r l and S_a = 2 pi r l (Eqs. 6-7) is half "
+        "the compartment's current width (the mean of its transverse muscles), kept for comparable "
+        "published results; 'relaxed': half its relaxed width, the depth Y05 keeps constant ('Arm "
+        "properties'), the literal and better-founded reading (docs/model.md gives the difference)",
+        choices=("current", "relaxed"),
     )
     reynolds_velocity_floor: float = param(
         1.0e-4,
@@ -723,6 +732,26 @@ class AmplitudeOptions(_Validated):
 
 
 _T = TypeVar("_T")
+
+
+ADDED_LATER: dict[str, Any] = {
+    "drag.radius": "current",
+    "solver.state_order": "model",
+}
+"""Parameters added after result files were first written, each with the value that reproduces
+what files written before it computed: a stored configuration without the key means that value
+(which may differ from today's default, as for the state order)."""
+
+
+def with_added_later(sections: dict[str, Any]) -> dict[str, Any]:
+    """A copy of a stored configuration (a mapping of sections such as 'drag' or 'solver' to their
+    parameters) in which every :data:`ADDED_LATER` key it lacks holds its earlier value."""
+    out = {name: dict(value) if isinstance(value, dict) else value for name, value in sections.items()}
+    for dotted, value in ADDED_LATER.items():
+        section, key = dotted.split(".")
+        if isinstance(out.get(section), dict):
+            out[section].setdefault(key, value)
+    return out
 
 
 def parameters_from_dict(cls: type[_T], data: dict[str, Any] | None, where: str = "") -> _T:

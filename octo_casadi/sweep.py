@@ -55,7 +55,7 @@ from tqdm import tqdm
 
 from .analysis import centreline_length, extension_time, straightness
 from .config import SECTIONS, ConfigError, RunConfig, config_from_dict, read_toml
-from .parameters import ParameterError
+from .parameters import ParameterError, with_added_later
 from .trajectory import Trajectory, atomic_write, check_output_directory
 
 __all__ = ["SweepPoint", "SweepSpec", "SweepResult", "apply_overrides", "load_sweep", "run_sweep", "summarize"]
@@ -268,7 +268,7 @@ def _claim_directory(directory: Path, base: dict[str, Any]) -> None:
             held = json.loads(manifest.read_text())
         except ValueError as exc:
             raise ConfigError(f"{manifest} is not a sweep manifest ({exc}); use another output directory") from exc
-        if held.get("base") != wanted["base"]:
+        if with_added_later(held.get("base", {})) != wanted["base"]:
             changed = sorted(_differences(held.get("base", {}), wanted["base"]))
             raise ConfigError(
                 f"{directory} holds the runs of a sweep with another base configuration (differs in "

@@ -76,6 +76,11 @@ CASES = {
     "drag-reynolds": (_params(8, drag={"model": "reynolds"}), _params(8)),
     "drag-off": (_params(8, drag={"model": "off"}), _params(8)),
     "drag-corner": (_params(8, drag={"sharing": "corner"}), _params(8)),
+    "drag-relaxed-radius": (_params(8, drag={"radius": "relaxed"}), _params(8)),
+    "drag-relaxed-radius-corner-reynolds": (
+        _params(8, drag={"radius": "relaxed", "sharing": "corner", "model": "reynolds"}),
+        _params(8, drag={"sharing": "corner", "model": "reynolds"}),
+    ),
     "drag-corner-reynolds-n20": (
         _params(20, drag={"sharing": "corner", "model": "reynolds"}),
         _params(20, drag={"model": "reynolds"}),

@@ -172,3 +172,20 @@ def test_drag_is_quadratic_in_speed():
     f1 = as_array(m.function("forces")(m.q0, v, np.zeros(N))[3])
     f2 = as_array(m.function("forces")(m.q0, 2 * v, np.zeros(N))[3])
     assert np.allclose(f2, 4 * f1, rtol=1e-12, atol=1e-18)
+
+
+@pytest.mark.parametrize("radius", ["current", "relaxed"])
+def test_drag_radius_follows_the_current_or_the_relaxed_width(radius):
+    """A straight arm moving sideways with every compartment widened by 10% (the pairs spread
+    apart, the axis unchanged): with radius 'current' the perpendicular drag grows by 10% (P_a =
+    2 r l, r half the current width), with 'relaxed' (Y05's constant depth) it does not change."""
+    m = straight_model(radius=radius)
+    q = m.q0.copy()
+    y = q[1::2].reshape(-1, 2)  # y of (ventral, dorsal) of pairs 1..n
+    mid = y.mean(axis=1, keepdims=True)
+    q[1::2] = (mid + 1.1 * (y - mid)).ravel()
+    v = np.tile([0.0, -0.2], 2 * N)
+    per_rest, _ = drag_parts(m, m.q0, v)
+    per_wide, _ = drag_parts(m, q, v)
+    ratio = per_wide[2:, 1].sum() / per_rest[2:, 1].sum()
+    assert ratio == pytest.approx(1.1 if radius == "current" else 1.0, rel=1e-12)

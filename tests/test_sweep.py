@@ -214,3 +214,21 @@ def test_unwritable_output_dir_of_a_sweep_file_is_named(tmp_path) -> None:
     cfg.write_text(f'[grid]\n"activation.ac_a" = [0.5]\n[output]\ndir = "{blocker / "out"}"\n')
     with pytest.raises(ParameterError, match=r"\[output\] dir = .* cannot be written"):
         load_sweep(cfg)
+
+
+def test_manifest_without_a_later_parameter_resumes_only_at_its_earlier_value(tmp_path) -> None:
+    """A sweep directory written before drag.radius existed ran with 'current', today's default: it
+    resumes without recomputing. Without solver.state_order it ran in the model's order: refused."""
+    point = (SweepPoint.from_dict({"activation.ac_a": 0.5}),)
+    first = run_sweep(spec(tmp_path, points=point), workers=1, progress=False)
+    assert first.computed
+    manifest = tmp_path / "out" / "sweep.json"
+    held = json.loads(manifest.read_text())
+    del held["base"]["drag"]["radius"]
+    manifest.write_text(json.dumps(held))
+    again = run_sweep(spec(tmp_path, points=point), workers=1, progress=False)
+    assert again.computed == [] and len(again.rows) == 1
+    del held["base"]["solver"]["state_order"]
+    manifest.write_text(json.dumps(held))
+    with pytest.raises(ConfigError, match="another base configuration"):
+        run_sweep(spec(tmp_path, points=point), workers=1, progress=False)

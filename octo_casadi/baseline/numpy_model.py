@@ -193,6 +193,7 @@ class NumpyArm:
         env = params.environment
         self._drag_model = dp.model
         self._drag_sharing = dp.sharing
+        self._drag_radius = dp.radius
         self._nu = env.kinematic_viscosity
         self._floor2 = dp.reynolds_velocity_floor**2
         share = 1.0 if dp.sharing == "compartment" else 0.25
@@ -400,7 +401,8 @@ class NumpyArm:
         axis = 0.5 * (d[:n] + d[n : 2 * n])  # midpoint of pair j+1 minus midpoint of pair j
         l_axis = np.hypot(axis[:, 0], axis[:, 1])
         t = axis / l_axis[:, None]
-        width = length[2 * n :]  # current widths at the pairs (transverse muscle lengths)
+        # current widths at the pairs (transverse muscle lengths), or the relaxed ones
+        width = length[2 * n :] if self._drag_radius == "current" else self.relaxed_length[2 * n :]
         r = 0.25 * (width[:-1] + width[1:])  # half the mean width
         if self._drag_sharing == "compartment":
             vsum = V[:, 0:2] + V[:, 2:4]

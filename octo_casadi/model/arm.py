@@ -335,9 +335,9 @@ def build_arm_model(params: ArmParameters | None = None) -> ArmModel:
     ax, ay = cx[1:] - cx[:-1], cy[1:] - cy[:-1]
     axis_len = ca.sqrt(ax * ax + ay * ay)
     tx, ty = ax / axis_len, ay / axis_len
-    width_now = length[layout.transverse]
-    radius = 0.25 * (width_now[:-1] + width_now[1:])
     drag = params.drag
+    width = length[layout.transverse] if drag.radius == "current" else ca.DM(geometry.width)
+    radius = 0.25 * (width[:-1] + width[1:])  # half the mean width of the compartment's two pairs
     share = np.zeros((layout.n_points, n))
     for k in range(4):
         share[corners[:, k], np.arange(n)] = 0.25

@@ -23,7 +23,7 @@ import numpy as np
 from tqdm import tqdm
 
 from ..model.arm import build_arm_model
-from ..parameters import ArmParameters, ParameterError, SolverOptions, WaveParameters
+from ..parameters import ArmParameters, ParameterError, SolverOptions, WaveParameters, with_added_later
 from ..trajectory import atomic_write, software_versions
 from .amplitude import AmplitudeOptions, AmplitudeProblem, AmplitudeResult
 
@@ -64,6 +64,21 @@ def _settings(params, wave, ac_t, free_ac_t, solver_options, options) -> dict[st
 
 def _digest(settings: dict[str, Any]) -> str:
     return hashlib.sha256(json.dumps(settings, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+def settings_match(stored: dict[str, Any], settings: dict[str, Any]) -> bool:
+    """Whether a curve file (``load_curve``) was computed with ``settings``; parameters added since
+    it was written count with the value that reproduces it (``parameters.ADDED_LATER``)."""
+    held = stored.get("settings")
+    if not isinstance(held, dict):
+        return False
+    held = dict(held)
+    if isinstance(held.get("params"), dict):
+        held["params"] = with_added_later(held["params"])
+    if isinstance(held.get("solver"), dict):
+        held["solver"] = with_added_later({"solver": held["solver"]})["solver"]
+    wanted = json.loads(json.dumps(settings, default=str))
+    return _digest(held) == _digest(wanted)
 
 
 def load_curve(path: str | Path) -> dict[str, Any]:
@@ -149,7 +164,7 @@ def amplitude_curve(
         json_path = csv_path.with_name(csv_path.name + ".json")
         if json_path.exists():
             stored = load_curve(json_path)
-            if stored.get("digest") != header["digest"]:
+            if not settings_match(stored, settings):
                 raise CurveFileError(
                     f"{json_path} holds a curve computed with other settings; choose another --out or remove "
                     f"{csv_path} and {json_path} to start afresh"
