@@ -276,7 +276,7 @@ def _claim_directory(directory: Path, base: dict[str, Any]) -> None:
                 "give this sweep another output directory ([output] dir or --out)"
             )
         return
-    if (directory / "runs").is_dir() and any((directory / "runs").glob("*.json")):
+    if (directory / "runs").is_dir() and any((directory / "runs").glob("[!.]*.json")):
         raise ConfigError(
             f"{directory} holds sweep runs without a record of their base configuration ({manifest.name}); "
             "its results are kept: give this sweep another output directory ([output] dir or --out)"

@@ -255,14 +255,14 @@ def test_script_ctrl_c_keeps_the_finished_runs_and_says_how_to_resume(tmp_path) 
         cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True, env=os.environ
     )
     deadline = time.time() + 120
-    while time.time() < deadline and not list(tmp_path.glob("*/runs/*.json")):
+    while time.time() < deadline and not list(tmp_path.glob("*/runs/[!.]*.json")):
         time.sleep(0.05)
     os.killpg(proc.pid, signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err[-2000:]
     assert "Traceback" not in err
     assert "interrupted" in err and "run again to resume" in err and str(tmp_path) in err
-    runs = list(tmp_path.glob("*/runs/*.json"))
+    runs = list(tmp_path.glob("*/runs/[!.]*.json"))
     assert runs
     for path in runs:
         assert json.loads(path.read_text())["row"]["status"] == "success"

@@ -58,17 +58,22 @@ def test_non_finite_position_is_named(model) -> None:
     pts[2, 5, 1] = np.nan  # dorsal mass of pair 2
     problem = first_problem(t, pts, model.layout, model.muscle_relaxed_length)
     assert problem.index == 2 and "dorsal mass of pair 2" in problem.message
+    assert problem.kind == "non-finite"  # the simulator cuts a trajectory there (see below)
 
 
 def test_collapsed_muscle_is_named(model) -> None:
     t, pts = frames(model)
-    # move the dorsal masses of pairs 3 and 4 almost onto each other, keeping the compartment convex
+    # move the dorsal masses of pairs 3 and 4 almost onto each other along their own edge, so that
+    # the compartment stays convex (not folded) while its dorsal muscle collapses
     mid = 0.5 * (pts[1:, 7] + pts[1:, 9])
-    pts[1:, 7] = mid - np.array([1e-5, 0.0])
-    pts[1:, 9] = mid + np.array([1e-5, 0.0])
+    edge = pts[1:, 9] - pts[1:, 7]
+    unit = edge / np.linalg.norm(edge, axis=-1, keepdims=True)
+    pts[1:, 7] = mid - 1e-5 * unit
+    pts[1:, 9] = mid + 1e-5 * unit
+    assert not folded_compartments(pts[1, :, 0], pts[1, :, 1], model.layout.compartment_corners).any()
     problem = first_problem(t, pts, model.layout, model.muscle_relaxed_length)
     assert problem.index == 1
-    assert "longitudinal_dorsal_3" in problem.message or "compartment 3" in problem.message
+    assert "longitudinal_dorsal_3" in problem.message and "compartment" not in problem.message
 
 
 def test_folding_initial_posture_is_refused() -> None:
@@ -139,3 +144,17 @@ def test_random_arms_are_sound_or_refused(arm) -> None:
         assert traj.area_drift() < 1e-3
     else:
         assert traj.message and ("Try" in traj.message)
+
+
+def test_non_finite_state_cuts_the_trajectory_at_the_last_sound_frame(model) -> None:
+    """A run whose state turns NaN from some output time on is kept up to the frame before,
+    marked failed, and says when and what to try."""
+    sim = oc.Simulator(model=model, options=oc.SolverOptions(duration=0.05, output_step=0.01))
+    X = np.tile(sim.initial_state()[:, None], (1, len(sim.grid)))
+    X[5, 3:] = np.nan  # y of the dorsal mass of pair 2, from the fourth output time on
+    traj = sim._trajectory(sim.activation, X, {"wall_time": 0.0}, "success", "", False)
+    assert traj.status == "failed"
+    assert np.array_equal(traj.t, sim.grid[:3])
+    assert traj.metadata["stats"]["impossible_state_time"] == pytest.approx(sim.grid[3])
+    assert "non-finite" in traj.message and "last sound output time is kept" in traj.message
+    assert np.all(np.isfinite(traj.points))

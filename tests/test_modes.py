@@ -51,6 +51,12 @@ def test_modes_are_fast_lightly_damped_and_sorted() -> None:
     assert ratios == sorted(ratios) and 0.0 < ratios[0] < 0.1
     # the least damped ones are lateral: pairs moving across the arm, near the tip
     assert modes[0].largest_coordinates[0].startswith("y_")
+    # each is an eigenvalue lambda of the linearised matrix: f = Im(lambda) / 2 pi, zeta = -Re(lambda) / |lambda|
+    lam = np.linalg.eigvals(np.asarray(linearised_matrix(extended_run(), LEVEL)))
+    for m in modes:
+        omega = 2 * np.pi * m.frequency_Hz
+        wanted = omega * (-m.damping_ratio / np.sqrt(1 - m.damping_ratio**2) + 1j)
+        assert np.min(np.abs(lam - wanted)) < 1e-6 * abs(wanted)
 
 
 def test_shear_viscosity_damps_the_least_damped_modes() -> None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import json
 import os
 import signal
@@ -118,17 +119,17 @@ def _start_sweep(cfg: Path, workers: int, **popen) -> tuple[subprocess.Popen, Pa
     cmd = [sys.executable, "-m", "octo_casadi.cli", "sweep", "--config", str(cfg), "--workers", str(workers)]
     proc = subprocess.Popen([*cmd, "--no-progress"], env=env, **popen)
     deadline = time.time() + 180
-    while time.time() < deadline and len(list(runs.glob("*.json"))) < 2:
+    while time.time() < deadline and len(list(runs.glob("[!.]*.json"))) < 2:
         time.sleep(0.05)
     return proc, runs
 
 
 def _complete_points(runs: Path) -> set[str]:
     """Keys of the points on disk, each checked complete (a successful row and a loadable trajectory)."""
-    for path in runs.glob("*.json"):
+    for path in runs.glob("[!.]*.json"):
         assert json.loads(path.read_text())["row"]["status"] == "success"
         Trajectory.load(runs / f"{path.stem}.npz")
-    return {p.stem for p in runs.glob("*.json")}
+    return {p.stem for p in runs.glob("[!.]*.json")}
 
 
 def _resume_computes_only_the_rest(cfg: Path, finished: set[str], total: int) -> None:
@@ -232,3 +233,27 @@ def test_manifest_without_a_later_parameter_resumes_only_at_its_earlier_value(tm
     manifest.write_text(json.dumps(held))
     with pytest.raises(ConfigError, match="another base configuration"):
         run_sweep(spec(tmp_path, points=point), workers=1, progress=False)
+
+
+def test_cli_sweep_exits_1_when_a_point_fails_and_keeps_its_row(tmp_path, capsys) -> None:
+    """`octo-arm sweep`: status 0 when every point succeeds, 1 when one failed; the failed point's
+    row (status, the solver's message) is on disk and in the summary, and a rerun does not retry it
+    (the same settings would fail the same way; docs/sweeps.md)."""
+    from octo_casadi.cli import main
+
+    cfg = tmp_path / "f.toml"
+    cfg.write_text(
+        '[base.geometry]\nn_segments = 4\n[base.solver]\nduration = 0.2\nbackend = "vm"\n'
+        '[grid]\n"solver.max_num_steps" = [20, 100000]\n[output]\ndir = "out"\n'
+    )
+    args = ["sweep", "--config", str(cfg), "--workers", "1", "--no-progress"]
+    assert main(args) == 1
+    rows = {r["solver.max_num_steps"]: r for r in csv.DictReader((tmp_path / "out" / "summary.csv").open())}
+    assert rows["20"]["status"] == "failed" and rows["20"]["message"]
+    assert rows["100000"]["status"] == "success"
+    assert "2 of 2 points done (2 computed now" in capsys.readouterr().out
+    assert main(args) == 1
+    assert "(0 computed now, 2 found on disk), 1 failed" in capsys.readouterr().out
+    ok = tmp_path / "ok.toml"
+    ok.write_text(cfg.read_text().replace("[20, 100000]", "[100000]").replace('"out"', '"out_ok"'))
+    assert main(["sweep", "--config", str(ok), "--workers", "1", "--no-progress"]) == 0
