@@ -264,7 +264,7 @@ class NonlinearMuscleParameters(_Validated):
         "our choice: a parallel viscous element of the linear model's alpha0 = 9 N s/m^2 "
         "(Y05 Eq. 11), force alpha0 A / l_r dl/dt. Eq. 10 damps only active muscle (through "
         "F_v), so without it the unactivated distal arm flails undamped and its motion is "
-        "not reproducible between tolerances (IDAS and CVODES differ by up to 6% of the arm "
+        "not reproducible between tolerances (IDAS and CVODES differ by up to 9% of the arm "
         "length, docs/modelling_choices.json); 0 gives Eq. 10 exactly",
         low=0.0,
     )
@@ -365,7 +365,8 @@ class DragParameters(_Validated):
         "constant",
         "-",
         "Y05 uses the measured constant coefficients; 'reynolds' uses the Jordan (1992) "
-        "curves c_per = 1 + 10 Re^-2/3, c_tan = 0.64 Re^-1/2 that Y05 quotes",
+        "curves c_per = 1 + 10 Re^-2/3, c_tan = 0.64 Re^-1/2 that Y05 quotes, with Re_tan on the "
+        "compartment's length (our reading of Y05's 'cumulative cylinder's length')",
         choices=("constant", "reynolds", "off"),
     )
     c_per: float = param(1.013, "-", "Y05 drag experiment: 1.013 +/- 0.055", low=0.0)

@@ -11,7 +11,9 @@ into the components along the axis (u_t) and normal to it (u_n):
 |u| u is written with fabs, which CasADi differentiates to 2 |u|: the model stays
 continuously differentiable at u = 0. The Reynolds-dependent option uses
 c_per = 1 + 10 Re_n^-2/3 (Re_n = 2 r |u_n| / nu) and c_tan = 0.64 Re_t^-1/2
-(Re_t = l |u_t| / nu), with |u| floored smoothly in the Reynolds numbers only.
+(Re_t = l |u_t| / nu, l the compartment's length: our reading of Y05's 'cumulative
+cylinder's length'), with |u| floored smoothly in the Reynolds numbers only. The radius r
+is the current width's half by default; ``drag.radius = 'relaxed'`` uses the relaxed width.
 """
 
 from __future__ import annotations
