@@ -15,7 +15,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 import octo_casadi as oc
-from octo_casadi.analysis import bend_point, psi
+from octo_casadi.analysis import bend_point, muscle_lengths, psi
 from octo_casadi.cli import run_guarded
 from octo_casadi.plotting import plot_bend_path, plot_bend_velocity, plot_snapshots
 
@@ -34,6 +34,26 @@ def run_models(n_segments: int, duration: float) -> dict[str, oc.Trajectory]:
     return runs
 
 
+def muscle_length_summary(traj, bend_gone: float | None) -> dict:
+    """Where the muscle lengths l / l0 lie (Y05: 'usually' 0.7-1.1 l0): per group the 5 and 95
+    percentiles and the extremes over the run, and the fraction of samples in 0.7-1.1, over the run
+    and until the bend is gone (the reach itself)."""
+    lengths = muscle_lengths(traj)
+    reach = traj.t <= (bend_gone if bend_gone is not None else traj.t[-1])
+    out = {}
+    for group, cols in lengths.groups.items():
+        r = lengths.ratio[:, cols]
+        out[group] = {
+            "min": float(r.min()),
+            "p5": float(np.percentile(r, 5)),
+            "p95": float(np.percentile(r, 95)),
+            "max": float(r.max()),
+            "fraction_in_0.7_1.1": float(np.mean((r >= 0.7) & (r <= 1.1))),
+            "fraction_in_0.7_1.1_during_reach": float(np.mean((r[reach] >= 0.7) & (r[reach] <= 1.1))),
+        }
+    return out
+
+
 def main(argv=None) -> dict:
     args = _repro.parser(__doc__.splitlines()[0]).parse_args(argv)
     n, duration = (16, 1.2) if args.quick else (20, 1.5)
@@ -43,6 +63,7 @@ def main(argv=None) -> dict:
         bend = bend_point(traj)
         bends[model] = bend
         results[model] = _repro.reach_summary(traj)
+        results[model]["muscle_lengths"] = muscle_length_summary(traj, bend.disappear_time)
         figures[f"snapshots_{model}"] = _repro.save(
             plot_snapshots(traj, 8, layout="panels"), args.fig_dir, f"fig6_snapshots_{model}", args.quick
         )

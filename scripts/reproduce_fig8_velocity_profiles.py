@@ -25,7 +25,7 @@ QUICK_AC_T = [0.6, 0.9, 1.2]
 TERMINATIONS = [0.5, 0.6, 0.7, 0.8, 0.9, 1.0, None]
 QUICK_TERMINATIONS = [0.5, 0.75, 1.0, None]
 PAPER = {
-    "C": "3-phase profiles; peak velocity falls and time to peak grows with ac_t (top curve 0.6 s)",
+    "C": "3-phase profiles; the maximal velocity and the time to peak differ with ac_t (top curve 0.6 s)",
     "D_vs_C": "maximal velocities almost identical; 40-segment profiles shifted right by ~0.05 s, slightly lower "
     "minima, third phase 0.05-0.1 s longer; ~2x computing time",
     "E": "higher maximal velocities, large shift of the time to peak; often the arm not fully straightened",

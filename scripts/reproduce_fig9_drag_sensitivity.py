@@ -26,7 +26,7 @@ import _repro
 import matplotlib.pyplot as plt
 import numpy as np
 
-from octo_casadi.analysis import psi
+from octo_casadi.analysis import psi, reach_metrics, straightness
 from octo_casadi.cli import run_guarded
 
 C_PER, C_TAN = 1.013, 0.0256
@@ -73,6 +73,12 @@ def sensitivity(factors: list[float], surface: np.ndarray) -> dict:
     f = np.asarray(factors)
     d_per, d_tan = np.gradient(surface, f, f)  # axis 0: c_per factor, axis 1: c_tan factor
     grad = float(np.mean(np.abs(d_tan)) / np.mean(np.abs(d_per)))
+
+    def grad_where(keep: np.ndarray) -> float | None:
+        """The gradient ratio over the grid points whose two factors both pass ``keep``."""
+        both = np.outer(keep, keep)
+        return float(np.mean(np.abs(d_tan[both])) / np.mean(np.abs(d_per[both]))) if both.any() else None
+
     low = surface <= np.median(surface)
     xp, xt = np.meshgrid(f, f, indexing="ij")
     m_per = float(np.mean((xp[low] - 1.0) ** 2))
@@ -84,6 +90,9 @@ def sensitivity(factors: list[float], surface: np.ndarray) -> dict:
     angle = float(np.degrees(np.arctan2(abs(major[1]), abs(major[0]))))
     return {
         "gradient_ratio": grad,
+        # the edges where a coefficient is zero dominate the mean: the ratio without them, and near the standard
+        "gradient_ratio_without_zero_factors": grad_where(f > 0.0),
+        "gradient_ratio_factors_ge_1": grad_where(f >= 1.0),
         "valley_extent_ratio": valley,
         "valley_major_axis_angle_deg_from_c_per_axis": angle,
         "mean_abs_dpsi_dcper_factor": float(np.mean(np.abs(d_per))),
@@ -121,8 +130,11 @@ def main(argv=None) -> dict:
                 }
             )
     combos = {}
+    t_ext = by_factor[(1.0, 1.0)][0].get("extension_time")
     for name, (a, b) in COMBOS.items():
         row, tr = by_factor[(float(a), float(b))]
+        metrics = reach_metrics(tr)
+        s = straightness(tr)
         combos[name] = {
             "c_per_factor": a,
             "c_tan_factor": b,
@@ -131,6 +143,11 @@ def main(argv=None) -> dict:
             "extension_time": row.get("extension_time"),
             "overshoot_deg": overshoot_deg(tr),
             "tip_reversals": tip_reversals(tr),
+            # the bend's radius (Y05: smaller without c_per) and the shape during the reach (more curved with 4x c_tan)
+            "bend_peak_curvature": metrics.get("bend_peak_curvature"),
+            "bend_disappear_time": metrics.get("bend_disappear_time"),
+            "straightness_at_0.6s": float(np.interp(0.6, tr.t, s)),
+            "straightness_at_standard_extension": None if t_ext is None else float(np.interp(t_ext, tr.t, s)),
         }
     # Psi surface
     fig, ax = plt.subplots(figsize=(6.5, 5), layout="constrained")
