@@ -43,6 +43,7 @@ import itertools
 import json
 import os
 import signal
+import threading
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from multiprocessing import TimeoutError as WaitTimeout
@@ -396,7 +397,7 @@ def run_sweep(
             n = min(workers or os.cpu_count() or 1, len(args))
             # Workers ignore Ctrl-C: the driver alone handles it, and leaving this block
             # terminates them, so an interrupted sweep stops at once (what they finished is on disk).
-            with get_context("spawn").Pool(n, initializer=_ignore_interrupts) as pool:
+            with _worker_pool(n) as pool:
                 rows = pool.imap_unordered(_run_point_args, args)
                 for _ in range(len(args)):
                     while True:
@@ -421,6 +422,23 @@ def run_sweep(
 
 def _ignore_interrupts() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _worker_pool(n: int):
+    """A spawn pool of ``n`` workers that ignore Ctrl-C from their first instruction on.
+
+    The initializer alone leaves a window: a Ctrl-C to the process group while a worker is
+    still starting (importing) ends it with a traceback. An ignored SIGINT survives the exec,
+    and Python then installs no handler of its own, so the driver ignores it while it spawns
+    them (a Ctrl-C in that instant is lost; the next one stops the sweep).
+    """
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+    try:
+        return get_context("spawn").Pool(n, initializer=_ignore_interrupts)
+    finally:
+        if main:
+            signal.signal(signal.SIGINT, previous)
 
 
 def _run_point_args(args: tuple) -> dict[str, Any]:
