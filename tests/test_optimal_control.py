@@ -168,6 +168,14 @@ def test_free_travelling_time_does_not_need_more_amplitude():
     )
     assert at_optimum.status == "optimal", at_optimum.message
     assert free.ac_a == pytest.approx(at_optimum.ac_a, abs=2e-3)
+    # and no neighbouring travelling time needs less amplitude (the optimum is one along a*(ac_t))
+    opts = problem(0.5, True).options
+    for step in (-0.1, 0.1):
+        ac_t = free.ac_t + step
+        if opts.ac_t_min <= ac_t <= opts.ac_t_max:
+            near = AmplitudeProblem(0.5, small_params(N), solver_options=OPTIONS, backend="vm", ac_t=ac_t).solve()
+            assert near.status == "optimal", near.message
+            assert near.ac_a >= free.ac_a - 1e-3, (ac_t, near.ac_a, free.ac_a)
 
 
 @pytest.mark.parametrize(
