@@ -25,6 +25,7 @@ failure prints its diagnosis, still writes the partial trajectory, and exits wit
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import replace
@@ -624,7 +625,7 @@ def _check_outputs(args: argparse.Namespace) -> None:
     """Refuse output paths that cannot be written, or that would replace an input or another
     output, before any work (a run may take minutes)."""
     claimed: dict[Path, str] = {}
-    for name in ("run", "config"):
+    for name in ("run", "config", "compare"):
         value = getattr(args, name, None)
         if value is not None:
             claimed[Path(value).resolve()] = name if name == "run" else f"--{name}"
@@ -634,7 +635,7 @@ def _check_outputs(args: argparse.Namespace) -> None:
             continue
         other = claimed.setdefault(Path(value).resolve(), f"--{name}")
         if other != f"--{name}":
-            what = "the input" if other in ("run", "--config") else "the output"
+            what = "the input" if other in ("run", "--config", "--compare") else "the output"
             raise ParameterError(
                 f"--{name} = {value!r} is {what} {other}: use another path, or one would overwrite the other"
             )
@@ -657,7 +658,12 @@ def run_guarded(prog: str, body: Callable[[], object]) -> int:
     prefixed with ``prog`` and return 2; Ctrl-C prints the interrupt's message (what was kept
     and how to resume, when the code that stopped says so) and returns 130. Any other
     exception is a bug and keeps its traceback. Anything but an int from ``body`` means success.
+    With the environment variable ``OCTO_CASADI_TRACEBACK=1`` every error keeps its traceback
+    (for a bug that surfaces as an input error, e.g. inside a script).
     """
+    if os.environ.get("OCTO_CASADI_TRACEBACK") == "1":
+        status = body()
+        return status if isinstance(status, int) else 0
     try:
         status = body()
     except INPUT_ERRORS as exc:

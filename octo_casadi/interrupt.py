@@ -22,7 +22,7 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import Any, TypeVar
 
-__all__ = ["check_interrupt", "interrupt_requested", "interruptible", "watch_interrupts"]
+__all__ = ["check_interrupt", "interrupt_requested", "interruptible", "kept_on_interrupt", "watch_interrupts"]
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -80,3 +80,40 @@ def interruptible(fn: F) -> F:
             return fn(*args, **kwargs)
 
     return wrapper  # type: ignore[return-value]
+
+
+def _holds_something(value: Any) -> bool:
+    """True unless ``value`` is an empty container or made only of empty containers."""
+    if isinstance(value, dict):
+        return any(_holds_something(v) for v in value.values())
+    if isinstance(value, list | tuple):
+        return len(value) > 0
+    return value is not None
+
+
+@contextmanager
+def kept_on_interrupt(path: Any, finished: Any, what: str) -> Iterator[None]:
+    """On Ctrl-C inside the block, write ``finished`` (the results so far, JSON-able: a list or a
+    dict of lists, filled as the work goes) to ``<stem>.partial-<UTC time>.json`` beside ``path``
+    and stop with a message naming it; nothing is written if nothing had finished.
+
+    ``path`` itself is only ever written complete, so an interrupted rerun of a committed result
+    never replaces it with part of one, and each interruption keeps its own partial file.
+    """
+    import datetime
+    import json
+    from pathlib import Path
+
+    from .trajectory import atomic_write, json_clean
+
+    try:
+        yield
+    except KeyboardInterrupt:
+        if not _holds_something(finished):
+            raise
+        path = Path(path)
+        stamp = datetime.datetime.now(datetime.UTC).strftime("%Y%m%dT%H%M%SZ")
+        partial = path.with_name(f"{path.stem}.partial-{stamp}.json")
+        text = json.dumps(json_clean(finished), indent=2)
+        atomic_write(partial, lambda tmp: Path(tmp).write_text(text))
+        raise KeyboardInterrupt(f"the finished {what} are in {partial}; {path} is unchanged") from None

@@ -269,8 +269,9 @@ def _claim_directory(directory: Path, base: dict[str, Any]) -> None:
             held = json.loads(manifest.read_text())
         except ValueError as exc:
             raise ConfigError(f"{manifest} is not a sweep manifest ({exc}); use another output directory") from exc
-        if with_added_later(held.get("base", {})) != wanted["base"]:
-            changed = sorted(_differences(held.get("base", {}), wanted["base"]))
+        held_base = with_added_later(held.get("base", {}))
+        if held_base != wanted["base"]:
+            changed = sorted(_differences(held_base, wanted["base"]))
             raise ConfigError(
                 f"{directory} holds the runs of a sweep with another base configuration (differs in "
                 f"{', '.join(changed[:6])}{', ...' if len(changed) > 6 else ''}); its results are kept: "
@@ -428,9 +429,10 @@ def _worker_pool(n: int):
     """A spawn pool of ``n`` workers that ignore Ctrl-C from their first instruction on.
 
     The initializer alone leaves a window: a Ctrl-C to the process group while a worker is
-    still starting (importing) ends it with a traceback. An ignored SIGINT survives the exec,
-    and Python then installs no handler of its own, so the driver ignores it while it spawns
-    them (a Ctrl-C in that instant is lost; the next one stops the sweep).
+    still starting (importing) ends it with a traceback. On POSIX an ignored SIGINT survives
+    the exec, and Python then installs no handler of its own, so the driver ignores it while
+    it spawns them (a Ctrl-C in that instant is lost; the next one stops the sweep). Elsewhere,
+    and for a worker the pool replaces later, the initializer is what there is.
     """
     main = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
@@ -438,7 +440,8 @@ def _worker_pool(n: int):
         return get_context("spawn").Pool(n, initializer=_ignore_interrupts)
     finally:
         if main:
-            signal.signal(signal.SIGINT, previous)
+            # None: a handler installed from C, which Python cannot reinstall; the default is the nearest
+            signal.signal(signal.SIGINT, previous if previous is not None else signal.default_int_handler)
 
 
 def _run_point_args(args: tuple) -> dict[str, Any]:

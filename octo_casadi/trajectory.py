@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import errno
 import json
+import math
 import os
 import tempfile
 import zipfile
@@ -21,6 +22,7 @@ from typing import Any
 import numpy as np
 
 __all__ = [
+    "json_clean",
     "FORMAT_VERSION",
     "Trajectory",
     "TrajectoryFileError",
@@ -63,6 +65,23 @@ def _target(path: str | os.PathLike) -> Path:
     if target.exists() and not target.is_file():
         raise OSError(errno.EINVAL, "is not a regular file (a device or a pipe); give a file path", text)
     return target
+
+
+def json_clean(value: Any) -> Any:
+    """``value`` with NumPy scalars and arrays as plain numbers and lists, non-finite floats as
+    None (JSON has no NaN) and mapping keys as strings, ready for ``json.dumps``."""
+    if isinstance(value, dict):
+        return {str(k): json_clean(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [json_clean(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return json_clean(value.tolist())
+    if isinstance(value, np.integer | np.bool_):
+        return value.item()
+    if isinstance(value, float | np.floating):
+        v = float(value)
+        return None if not math.isfinite(v) else v
+    return value
 
 
 def atomic_write(path: str | os.PathLike, write) -> Path:

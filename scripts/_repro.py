@@ -6,13 +6,9 @@ Not part of the package: the scripts import it from their own directory.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
-import math
-import os
 import platform
 import time
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -27,7 +23,7 @@ from octo_casadi.analysis import bend_point, centreline_length, straightness, tu
 from octo_casadi.cli import positive_int  # noqa: E402
 from octo_casadi.config import RunConfig  # noqa: E402
 from octo_casadi.plotting import save_figure  # noqa: E402
-from octo_casadi.trajectory import atomic_write, check_output_directory  # noqa: E402
+from octo_casadi.trajectory import atomic_write, check_output_directory, json_clean  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 FIG_DIR = ROOT / "docs" / "figures" / "reproduction"
@@ -56,48 +52,6 @@ def parser(description: str) -> argparse.ArgumentParser:
     return p
 
 
-def check_output_file(path: str | os.PathLike, option: str) -> Path:
-    """The output file ``path`` of a script, refused (ParameterError) before any work if it cannot be written."""
-    from octo_casadi.trajectory import check_output_file as check
-
-    check(path, option)
-    return Path(path)
-
-
-@contextlib.contextmanager
-def kept_on_interrupt(path: Path, finished: Any, what: str) -> Iterator[None]:
-    """On Ctrl-C inside the block, write ``finished`` (the results so far, JSON-able) to
-    ``<path stem>.partial.json`` next to ``path`` and stop with a message naming it.
-
-    ``path`` itself is only ever written complete, so an interrupted rerun of a committed
-    result never replaces it with part of one.
-    """
-    try:
-        yield
-    except KeyboardInterrupt:
-        if not finished:
-            raise
-        partial = path.with_name(path.stem + ".partial.json")
-        text = json.dumps(_clean(finished), indent=2)
-        atomic_write(partial, lambda tmp: Path(tmp).write_text(text))
-        raise KeyboardInterrupt(f"the finished {what} are in {partial}; {path} is unchanged") from None
-
-
-def _clean(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {str(k): _clean(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_clean(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return _clean(value.tolist())
-    if isinstance(value, np.integer | np.bool_):
-        return value.item()
-    if isinstance(value, float | np.floating):
-        v = float(value)
-        return None if not math.isfinite(v) else v
-    return value
-
-
 def write_json(directory: Path, name: str, data: dict[str, Any], quick: bool) -> Path:
     """Write ``data`` (plus provenance) atomically to ``directory/name[_quick].json``."""
     stem = name + ("_quick" if quick else "")
@@ -112,7 +66,7 @@ def write_json(directory: Path, name: str, data: dict[str, Any], quick: bool) ->
     path.parent.mkdir(parents=True, exist_ok=True)
 
     def write(tmp: str) -> None:
-        Path(tmp).write_text(json.dumps(_clean(payload), indent=2) + "\n")
+        Path(tmp).write_text(json.dumps(json_clean(payload), indent=2) + "\n")
 
     return atomic_write(path, write)
 

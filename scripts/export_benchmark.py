@@ -32,7 +32,6 @@ import time
 from functools import partial
 from pathlib import Path
 
-import _repro
 import casadi as ca
 import numpy as np
 from tqdm import tqdm
@@ -41,7 +40,8 @@ import octo_casadi as oc
 from octo_casadi.cli import positive_int, run_guarded
 from octo_casadi.codegen import find_compiler
 from octo_casadi.export import load_exported
-from octo_casadi.trajectory import atomic_write
+from octo_casadi.interrupt import kept_on_interrupt
+from octo_casadi.trajectory import atomic_write, check_output_file
 
 JIT = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"]}}
 
@@ -67,7 +67,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", metavar="FILE", help="also write the numbers here")
     args = ap.parse_args(argv)
     if args.json:
-        _repro.check_output_file(args.json, "--json")
+        check_output_file(args.json, "--json")
     if find_compiler() is None:
         print("export_benchmark: no C compiler found", file=sys.stderr)
         return 1
@@ -83,7 +83,7 @@ def main(argv: list[str] | None = None) -> int:
         rows.append(row)
         bar.update()
 
-    kept = _repro.kept_on_interrupt(Path(args.json), rows, "variants' rows") if args.json else contextlib.nullcontext()
+    kept = kept_on_interrupt(Path(args.json), rows, "variants' rows") if args.json else contextlib.nullcontext()
     with kept, tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         os.environ["OCTO_CASADI_CACHE"] = str(tmp / "cache")

@@ -24,12 +24,12 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-import _repro  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 import octo_casadi as oc  # noqa: E402
 from octo_casadi.cli import positive_int, run_guarded  # noqa: E402
+from octo_casadi.interrupt import kept_on_interrupt  # noqa: E402
 from octo_casadi.optimal_control import AmplitudeOptions, solve_free_form  # noqa: E402
 from octo_casadi.plotting import save_figure  # noqa: E402
 from octo_casadi.trajectory import atomic_write, check_output_directory, software_versions  # noqa: E402
@@ -65,7 +65,7 @@ def main() -> None:
     t_wave = time.perf_counter() - start
     name = args.name or ("free_form_quick" if args.quick else "free_form")
     print(f"minimal wave a* = {wave.ac_a:.4g} ({t_wave:.0f} s); IPOPT on the free-form field ...", flush=True)
-    with _repro.kept_on_interrupt(args.out / f"{name}.json", {"wave": wave.to_dict()}, "minimal wave's numbers"):
+    with kept_on_interrupt(args.out / f"{name}.json", {"wave": wave.to_dict()}, "minimal wave's numbers"):
         result = solve_free_form(
             T,
             arm,

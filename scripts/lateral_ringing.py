@@ -20,7 +20,6 @@ import json
 import sys
 from pathlib import Path
 
-import _repro
 import numpy as np
 from scipy.signal import butter, sosfiltfilt
 from tqdm import tqdm
@@ -28,7 +27,8 @@ from tqdm import tqdm
 import octo_casadi as oc
 from octo_casadi.analysis.modes import lightly_damped_modes
 from octo_casadi.cli import run_guarded
-from octo_casadi.trajectory import atomic_write
+from octo_casadi.interrupt import kept_on_interrupt
+from octo_casadi.trajectory import atomic_write, check_output_file
 
 ROOT = Path(__file__).resolve().parents[1]
 SHEAR = (0.0, 9.0)
@@ -46,12 +46,12 @@ def band_amplitude(traj: oc.Trajectory, frequency: float, start: float = 0.05) -
     return float(np.abs(band).max()), float(np.sqrt(np.mean(band**2)))
 
 
-def _rows(n: int, wave: oc.TravellingWave, options: oc.SolverOptions) -> list[dict]:
-    """The faithful and the shear-viscous arm of ``n`` segments: mode and band amplitude of each."""
+def _rows(n: int, wave: oc.TravellingWave, options: oc.SolverOptions, rows: list[dict]) -> None:
+    """Append to ``rows``, one as each run finishes, the faithful and the shear-viscous arm of
+    ``n`` segments: mode and band amplitude of each."""
     base = oc.ArmParameters()
     base = base.replace(geometry=base.geometry.replace(n_segments=n))
     frequency = None
-    rows = []
     for alpha_s in SHEAR:
         params = base.replace(muscle=base.muscle.replace(shear_viscosity=alpha_s))
         traj = oc.simulate(params, wave, options)
@@ -70,7 +70,6 @@ def _rows(n: int, wave: oc.TravellingWave, options: oc.SolverOptions) -> list[di
                 "length_m": params.geometry.length,
             }
         )
-    return rows
 
 
 def main() -> None:
@@ -82,13 +81,13 @@ def main() -> None:
         reduced = args.segments != DEFAULT_SEGMENTS
         name = "lateral_ringing_" + "_".join(map(str, args.segments)) + ".json"
         args.out = Path(name) if reduced else ROOT / "docs" / "lateral_ringing.json"
-    _repro.check_output_file(args.out, "--out")
+    check_output_file(args.out, "--out")
     wave = oc.TravellingWave()
     options = oc.SolverOptions(rtol=1e-10, atol=1e-12, output_step=OUTPUT_STEP, backend="compiled")
     rows = []
-    with _repro.kept_on_interrupt(args.out, {"rows": rows}, "resolutions' rows"):
+    with kept_on_interrupt(args.out, rows, "runs' rows"):
         for n in tqdm(args.segments, desc="resolutions", unit="arm"):
-            rows.extend(_rows(n, wave, options))
+            _rows(n, wave, options, rows)
     atomic_write(args.out, lambda tmp: Path(tmp).write_text(json.dumps({"rows": rows}, indent=2)))
     print("| segments | alpha_s [N s/m^2] | mode [Hz] | damping ratio | band [Hz] | largest [m] | rms [m] |")
     print("| ---: | ---: | ---: | ---: | ---: | ---: | ---: |")

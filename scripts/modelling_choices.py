@@ -18,13 +18,13 @@ import json
 import sys
 from pathlib import Path
 
-import _repro
 import numpy as np
 from tqdm import tqdm
 
 from octo_casadi import ArmParameters, SolverOptions, simulate
 from octo_casadi.cli import run_guarded
-from octo_casadi.trajectory import atomic_write
+from octo_casadi.interrupt import kept_on_interrupt
+from octo_casadi.trajectory import atomic_write, check_output_file
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -37,7 +37,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=ROOT / "docs" / "modelling_choices.json", help="output JSON")
     args = parser.parse_args()
-    _repro.check_output_file(args.out, "--out")
+    check_output_file(args.out, "--out")
     base = ArmParameters()
     L = base.geometry.length
     results: dict = {"passive_damping_and_drag_sharing": [], "baumgarte_omega": [], "convergence": []}
@@ -53,7 +53,7 @@ def main() -> None:
     for omega in (50.0, 500.0):
         gains = base.constraint.replace(velocity_gain=2 * omega, position_gain=omega**2)
         jobs.append(("baumgarte_omega", {"omega": omega}, base.replace(constraint=gains)))
-    with _repro.kept_on_interrupt(args.out, results, "choices' results"):
+    with kept_on_interrupt(args.out, results, "choices' results"):
         for kind, value, params in tqdm(jobs, desc="choices"):
             runs = {s: simulate(params, options=SolverOptions(solver=s)) for s in ("idas", "cvodes")}
             width = np.linalg.norm(runs["idas"].dorsal[:, -1] - runs["idas"].ventral[:, -1], axis=-1)

@@ -27,13 +27,13 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-import _repro  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
 import octo_casadi as oc  # noqa: E402
 from octo_casadi.cli import run_guarded  # noqa: E402
+from octo_casadi.interrupt import kept_on_interrupt  # noqa: E402
 from octo_casadi.parameters import PerturbationParameters  # noqa: E402
 from octo_casadi.plotting import save_figure  # noqa: E402
 from octo_casadi.trajectory import atomic_write, check_output_directory, software_versions  # noqa: E402
@@ -83,7 +83,7 @@ def main() -> None:
     run_opts = solver.replace(duration=T + 0.5, backend="compiled" if oc.codegen.find_compiler() else "vm")
     rows, reference = [], None
     amplitudes = np.geomspace(max(best.ac_a, 1e-3), 1.0, POINTS)
-    with _repro.kept_on_interrupt(args.out / f"{name}.json", rows, "amplitudes' rows"):
+    with kept_on_interrupt(args.out / f"{name}.json", rows, "amplitudes' rows"):
         for a in tqdm(amplitudes, desc="amplitudes", unit="point"):
             a, f = float(a), float(a / best.ac_a)
             wave = oc.TravellingWave(ac_a=a, ac_t=best.ac_t)

@@ -39,18 +39,12 @@ def muscle_length_summary(traj, bend_gone: float | None) -> dict:
     percentiles and the extremes over the run, and the fraction of samples in 0.7-1.1, over the run
     and until the bend is gone (the reach itself)."""
     lengths = muscle_lengths(traj)
+    out = lengths.ranges()
     reach = traj.t <= (bend_gone if bend_gone is not None else traj.t[-1])
-    out = {}
-    for group, cols in lengths.groups.items():
-        r = lengths.ratio[:, cols]
-        out[group] = {
-            "min": float(r.min()),
-            "p5": float(np.percentile(r, 5)),
-            "p95": float(np.percentile(r, 95)),
-            "max": float(r.max()),
-            "fraction_in_0.7_1.1": float(np.mean((r >= 0.7) & (r <= 1.1))),
-            "fraction_in_0.7_1.1_during_reach": float(np.mean((r[reach] >= 0.7) & (r[reach] <= 1.1))),
-        }
+    for group, summary in out.items():
+        r = lengths.group(group)
+        summary["fraction_in_0.7_1.1"] = float(np.mean((r >= 0.7) & (r <= 1.1)))
+        summary["fraction_in_0.7_1.1_during_reach"] = float(np.mean((r[reach] >= 0.7) & (r[reach] <= 1.1)))
     return out
 
 

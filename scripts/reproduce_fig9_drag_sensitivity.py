@@ -75,9 +75,12 @@ def sensitivity(factors: list[float], surface: np.ndarray) -> dict:
     grad = float(np.mean(np.abs(d_tan)) / np.mean(np.abs(d_per)))
 
     def grad_where(keep: np.ndarray) -> float | None:
-        """The gradient ratio over the grid points whose two factors both pass ``keep``."""
-        both = np.outer(keep, keep)
-        return float(np.mean(np.abs(d_tan[both])) / np.mean(np.abs(d_per[both]))) if both.any() else None
+        """The gradient ratio on the sub-grid of the factors that pass ``keep`` (differences
+        taken within it, so that no difference reaches across to a left-out edge)."""
+        if keep.sum() < 2:
+            return None
+        sub_per, sub_tan = np.gradient(surface[np.ix_(keep, keep)], f[keep], f[keep])
+        return float(np.mean(np.abs(sub_tan)) / np.mean(np.abs(sub_per)))
 
     low = surface <= np.median(surface)
     xp, xt = np.meshgrid(f, f, indexing="ij")

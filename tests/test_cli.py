@@ -221,6 +221,16 @@ def test_run_guarded_turns_input_errors_and_interrupts_into_statuses(capsys) -> 
         run_guarded("prog", lambda: 1 / 0)
 
 
+def test_run_guarded_keeps_every_traceback_when_asked(monkeypatch) -> None:
+    def body():
+        raise ParameterError("raised by a script's own call, not by the user's input")
+
+    monkeypatch.setenv("OCTO_CASADI_TRACEBACK", "1")
+    with pytest.raises(ParameterError):
+        run_guarded("prog", body)
+    assert run_guarded("prog", lambda: 3) == 3
+
+
 def test_every_script_runs_under_the_guard() -> None:
     """A script's entry point goes through run_guarded, so bad input and Ctrl-C never end in a traceback."""
     unguarded = [
@@ -246,6 +256,7 @@ def test_script_bad_input_is_one_line_and_status_2(tmp_path) -> None:
     assert not (tmp_path / "r.json").exists()
 
 
+@pytest.mark.skipif(not hasattr(os, "killpg"), reason="process groups and SIGINT are POSIX")
 def test_script_ctrl_c_keeps_the_finished_runs_and_says_how_to_resume(tmp_path) -> None:
     """Ctrl-C to a reproduction script mid-sweep: status 130, a message naming the sweep directory,
     no traceback; every run already on disk is complete."""
@@ -255,8 +266,11 @@ def test_script_ctrl_c_keeps_the_finished_runs_and_says_how_to_resume(tmp_path) 
         cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True, env=os.environ
     )
     deadline = time.time() + 120
-    while time.time() < deadline and not list(tmp_path.glob("*/runs/[!.]*.json")):
+    while time.time() < deadline and not list(tmp_path.glob("*/runs/[!.]*.json")) and proc.poll() is None:
         time.sleep(0.05)
+    if not list(tmp_path.glob("*/runs/[!.]*.json")):
+        proc.kill()
+        pytest.fail(f"no sweep point finished within 120 s (status {proc.poll()}): {proc.communicate()[1][-2000:]}")
     os.killpg(proc.pid, signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err[-2000:]
@@ -282,6 +296,11 @@ def test_an_output_may_not_replace_an_input_or_another_output(tmp_path, capsys) 
     cfg = tmp_path / "c.toml"
     cfg.write_text("[geometry]\nn_segments = 4\n")
     assert main(["simulate", "--config", str(cfg), "--out", str(cfg)]) == 2
+    curve = tmp_path / "curve.csv"
+    curve.write_text("target_time\n")
+    assert main(["amplitude-curve", "--from", "0.5", "--to", "0.6", "--points", "2", "--segments", "4",
+                 "--out", str(tmp_path / "new.csv"), "--plot", str(curve), "--compare", str(curve)]) == 2  # fmt: skip
+    assert "--plot" in capsys.readouterr().err and curve.read_text() == "target_time\n"
     assert run.read_bytes() == kept and cfg.read_text() == "[geometry]\nn_segments = 4\n"
 
 

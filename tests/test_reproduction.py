@@ -251,20 +251,3 @@ def test_drag_fit_refuses_ambiguous_or_empty_data() -> None:
         de.fit_drag_slope([0.0, 0.0], [0.01, 0.02], load_density=8000.0, **data)
     with pytest.raises(ValueError, match="slope_per = -0.41"):
         de.drag_coefficients(-0.41)
-
-
-def test_an_interrupted_script_keeps_its_finished_rows_beside_the_untouched_result(tmp_path) -> None:
-    """_repro.kept_on_interrupt: Ctrl-C writes what is finished to <name>.partial.json and leaves the
-    (committed) result file as it was; nothing finished: nothing written."""
-    out = tmp_path / "result.json"
-    out.write_text('{"rows": ["the committed, complete result"]}')
-    rows = [{"n_segments": 10, "value": np.float64(1.5)}]
-    with pytest.raises(KeyboardInterrupt, match=r"result\.partial\.json; .*result\.json is unchanged"):
-        with _repro.kept_on_interrupt(out, {"rows": rows}, "rows"):
-            raise KeyboardInterrupt
-    assert json.loads((tmp_path / "result.partial.json").read_text()) == {"rows": [{"n_segments": 10, "value": 1.5}]}
-    assert out.read_text() == '{"rows": ["the committed, complete result"]}'
-    with pytest.raises(KeyboardInterrupt):
-        with _repro.kept_on_interrupt(tmp_path / "other.json", [], "rows"):
-            raise KeyboardInterrupt
-    assert not (tmp_path / "other.partial.json").exists()

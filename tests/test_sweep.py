@@ -231,8 +231,9 @@ def test_manifest_without_a_later_parameter_resumes_only_at_its_earlier_value(tm
     assert again.computed == [] and len(again.rows) == 1
     del held["base"]["solver"]["state_order"]
     manifest.write_text(json.dumps(held))
-    with pytest.raises(ConfigError, match="another base configuration"):
+    with pytest.raises(ConfigError, match="another base configuration") as refused:
         run_sweep(spec(tmp_path, points=point), workers=1, progress=False)
+    assert "solver.state_order" in str(refused.value) and "drag.radius" not in str(refused.value)
 
 
 def test_cli_sweep_exits_1_when_a_point_fails_and_keeps_its_row(tmp_path, capsys) -> None:

@@ -44,7 +44,7 @@ from ..parameters import (
     check_optional_types,
 )
 from ..simulate import Simulator
-from ..trajectory import Trajectory
+from ..trajectory import Trajectory, json_clean
 from .iterates import IterateRecorder
 from .measure import GAP_EPS, log_gap
 from .sensitivity import ForwardReach
@@ -91,19 +91,7 @@ class AmplitudeResult:
         """JSON-serialisable summary (no trajectory)."""
         data = asdict(self)
         data.pop("trajectory")
-        return _clean(data)
-
-
-def _clean(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {k: _clean(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_clean(v) for v in value]
-    if isinstance(value, (np.floating, float)):
-        return None if not math.isfinite(float(value)) else float(value)
-    if isinstance(value, np.integer):
-        return int(value)
-    return value
+        return json_clean(data)
 
 
 class _ReachConstraint(ca.Callback):

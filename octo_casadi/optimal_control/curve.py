@@ -57,7 +57,8 @@ def _settings(params, wave, ac_t, free_ac_t, solver_options, options) -> dict[st
         "wave": {k: v for k, v in asdict(wave).items() if k not in ("ac_a", "ac_t")},
         "ac_t": ac_t,
         "free_ac_t": free_ac_t,
-        "solver": asdict(solver_options),
+        # the backend (VM or compiled C) computes the same numbers; the problem may also choose it itself
+        "solver": {k: v for k, v in asdict(solver_options).items() if k != "backend"},
         "options": asdict(options),
     }
 
@@ -76,7 +77,8 @@ def settings_match(stored: dict[str, Any], settings: dict[str, Any]) -> bool:
     if isinstance(held.get("params"), dict):
         held["params"] = with_added_later(held["params"])
     if isinstance(held.get("solver"), dict):
-        held["solver"] = with_added_later({"solver": held["solver"]})["solver"]
+        solver = {k: v for k, v in held["solver"].items() if k != "backend"}  # files before it was left out
+        held["solver"] = with_added_later({"solver": solver})["solver"]
     wanted = json.loads(json.dumps(settings, default=str))
     return _digest(held) == _digest(wanted)
 
