@@ -15,12 +15,17 @@ the main thread, or where SIGINT is ignored (sweep workers), they do nothing.
 
 from __future__ import annotations
 
+import datetime
 import functools
+import json
 import signal
 import threading
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from pathlib import Path
 from typing import Any, TypeVar
+
+from .trajectory import atomic_write, json_clean
 
 __all__ = ["check_interrupt", "interrupt_requested", "interruptible", "kept_on_interrupt", "watch_interrupts"]
 
@@ -100,12 +105,6 @@ def kept_on_interrupt(path: Any, finished: Any, what: str) -> Iterator[None]:
     ``path`` itself is only ever written complete, so an interrupted rerun of a committed result
     never replaces it with part of one, and each interruption keeps its own partial file.
     """
-    import datetime
-    import json
-    from pathlib import Path
-
-    from .trajectory import atomic_write, json_clean
-
     try:
         yield
     except KeyboardInterrupt:

@@ -22,13 +22,13 @@ from typing import Any
 import numpy as np
 
 __all__ = [
-    "json_clean",
     "FORMAT_VERSION",
     "Trajectory",
     "TrajectoryFileError",
     "atomic_write",
     "check_output_directory",
     "check_output_file",
+    "json_clean",
 ]
 
 FORMAT_VERSION = 1
