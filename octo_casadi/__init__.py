@@ -61,7 +61,7 @@ from .parameters import (
     SolverOptions,
     WaveParameters,
 )
-from .simulate import SimulationError, Simulator, rerun, simulate
+from .simulate import SimulationError, SimulationInterrupted, Simulator, rerun, simulate
 from .trajectory import Trajectory, TrajectoryFileError
 
 __all__ = [
@@ -96,6 +96,7 @@ __all__ = [
     "minimal_amplitude",
     "PiecewiseConstantActivation",
     "SimulationError",
+    "SimulationInterrupted",
     "Simulator",
     "SolverOptions",
     "Trajectory",

@@ -25,6 +25,7 @@ failure prints its diagnosis, still writes the partial trajectory, and exits wit
 from __future__ import annotations
 
 import argparse
+import datetime
 import os
 import sys
 from collections.abc import Callable, Sequence
@@ -37,7 +38,7 @@ from .config import RunConfig, load_config, read_toml
 from .model.activation import TravellingWave
 from .optimal_control.curve import CurveFileError
 from .parameters import ParameterError
-from .simulate import simulate
+from .simulate import SimulationInterrupted, simulate
 from .trajectory import TrajectoryFileError, check_output_directory, check_output_file
 
 __all__ = ["INPUT_ERRORS", "main", "positive_int", "run_guarded"]
@@ -66,6 +67,11 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_INPUT_ERROR, f"{self.prog}: error: {message}\n")
 
 
+CLI_RESTART_EVERY = 0.5
+"""``octo-arm simulate``'s SolverOptions.restart_every [s]: progress, and Ctrl-C keeps the finished
+pieces, for some 4% more right-hand-side evaluations on the standard reach."""
+
+
 def _build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="octo-arm", description="Dynamic model of the octopus arm (Yekutieli et al. 2005).")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -88,6 +94,14 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     sim.add_argument("--rtol", type=float, help="relative tolerance (default 1e-6)")
     sim.add_argument("--atol", type=float, help="absolute tolerance [m, m/s] (default 1e-8)")
+    sim.add_argument(
+        "--restart-every",
+        type=float,
+        metavar="S",
+        help=f"integrate in pieces of this simulated time [s], for progress and so that Ctrl-C keeps the "
+        f"finished ones (default {CLI_RESTART_EVERY:g}; 0: one piece, as the Python API's default)",
+    )
+    sim.add_argument("--no-progress", action="store_true", help="no progress bar")
     sim.add_argument("--out", metavar="RUN.npz", help="write the trajectory here")
     sim.add_argument("--plot", metavar="FILE.png", help="write a snapshot figure here")
     sim.add_argument("--snapshots", type=int, default=8, metavar="K", help="frames in the figure (default 8)")
@@ -206,11 +220,16 @@ def _add_bend_options(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _config_sets_backend(args: argparse.Namespace) -> bool:
+def _config_sets(args: argparse.Namespace, key: str) -> bool:
+    """True if the --config file's [solver] table sets ``key``."""
     if not getattr(args, "config", None):
         return False
     solver = read_toml(args.config).get("solver", {})
-    return isinstance(solver, dict) and "backend" in solver
+    return isinstance(solver, dict) and key in solver
+
+
+def _config_sets_backend(args: argparse.Namespace) -> bool:
+    return _config_sets(args, "backend")
 
 
 def _chosen_backend(args: argparse.Namespace, cfg: RunConfig) -> str | None:
@@ -236,9 +255,15 @@ def _run_config(args: argparse.Namespace) -> RunConfig:
     }
     solver_changes = {
         k: getattr(args, k)
-        for k in ("duration", "output_step", "solver", "rtol", "atol", "backend")
+        for k in ("duration", "output_step", "solver", "rtol", "atol", "backend", "restart_every")
         if getattr(args, k, None) is not None
     }
+    if (
+        getattr(args, "command", "") == "simulate"
+        and "restart_every" not in solver_changes
+        and not _config_sets(args, "restart_every")
+    ):
+        solver_changes["restart_every"] = CLI_RESTART_EVERY
     if (
         getattr(args, "command", "") == "simulate"
         and "backend" not in solver_changes
@@ -259,7 +284,10 @@ def _simulate(args: argparse.Namespace) -> int:
 
         figure_format(args.plot)  # refuse an unknown image type before simulating
     cfg = _run_config(args)
-    traj = simulate(cfg.arm, TravellingWave(cfg.wave), cfg.solver)
+    try:
+        traj = simulate(cfg.arm, TravellingWave(cfg.wave), cfg.solver, progress=not args.no_progress)
+    except SimulationInterrupted as interrupted:
+        raise KeyboardInterrupt(_keep_interrupted(interrupted, args.out)) from None
     stats = traj.stats
     ext = extension_time(traj)
     print(
@@ -309,6 +337,17 @@ def _simulate(args: argparse.Namespace) -> int:
         print(f"octo-arm: solver failure: {traj.message}", file=sys.stderr)
         return EXIT_SOLVER_FAILURE
     return 0
+
+
+def _keep_interrupted(interrupted: SimulationInterrupted, out: str | None) -> str:
+    """Write an interrupted run's finished pieces beside ``out`` (never over it); say where."""
+    traj = interrupted.trajectory
+    if out is None or len(traj.t) < 2:
+        return f"{interrupted} (nothing written: {'no --out' if out is None else 'no piece had finished'})"
+    stamp = datetime.datetime.now(datetime.UTC).strftime("%Y%m%dT%H%M%SZ")
+    path = Path(out)
+    partial = traj.save(path.with_name(f"{path.stem}.partial-{stamp}{path.suffix or '.npz'}"))
+    return f"the trajectory up to t = {traj.t[-1]:.6g} s is in {partial}; {out} is unchanged"
 
 
 def _sweep(args: argparse.Namespace) -> int:

@@ -625,6 +625,17 @@ class SolverOptions(_Validated):
         low=1.0e-6,
         high=10.0,
     )
+    restart_every: float = param(
+        0.0,
+        "s",
+        "our choice: 0 integrates the whole run in one piece (the fastest). A positive value integrates "
+        "it in pieces of about this much simulated time, each a fresh start of the integrator, so that "
+        "a run can show its progress and a Ctrl-C keeps the finished pieces. Each restart costs some "
+        "100-300 right-hand-side evaluations (standard reach: 4% more in 3 pieces of 0.5 s, 8% in 6 of "
+        "0.25 s) and changes the step sequence, so results agree with one piece's to the integration "
+        "error. The octo-arm command line's default is 0.5 s",
+        low=0.0,
+    )
     max_num_steps: int = param(100000, "-", "our choice", low=1, integer=True)
     max_order: int = param(5, "-", "BDF order limit of SUNDIALS", low=1, high=5, integer=True)
     linear_solver: Literal["auto", "csparse", "qr", "lapacklu"] = param(
@@ -738,6 +749,7 @@ _T = TypeVar("_T")
 ADDED_LATER: dict[str, Any] = {
     "drag.radius": "current",
     "solver.state_order": "model",
+    "solver.restart_every": 0.0,
 }
 """Parameters added after result files were first written, each with the value that reproduces
 what files written before it computed: a stored configuration without the key means that value

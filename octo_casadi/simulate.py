@@ -14,6 +14,7 @@ partial trajectory).
 from __future__ import annotations
 
 import contextlib
+import itertools
 import re
 import time
 from dataclasses import asdict
@@ -21,6 +22,7 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
+from tqdm import tqdm
 
 from .codegen import CompiledFunction, compile_function, dynamics_function
 from .diagnostics import first_problem
@@ -29,10 +31,16 @@ from .interrupt import check_interrupt, watch_interrupts
 from .model.activation import Activation, TravellingWave, activation_from_metadata
 from .model.arm import ArmModel, build_arm_model
 from .ordering import OrderedIntegrator, ordered_integrator, reorder, state_order
-from .parameters import ArmParameters, SolverOptions, check_optional_types, parameters_from_dict
+from .parameters import (
+    ArmParameters,
+    SolverOptions,
+    check_optional_types,
+    parameters_from_dict,
+    with_added_later,
+)
 from .trajectory import Trajectory, software_versions
 
-__all__ = ["SimulationError", "Simulator", "rerun", "simulate"]
+__all__ = ["SimulationError", "SimulationInterrupted", "Simulator", "rerun", "simulate"]
 
 _STAT_KEYS = {
     "nsteps": "steps",
@@ -70,6 +78,34 @@ class SimulationError(RuntimeError):
     def __init__(self, message: str, trajectory: Trajectory) -> None:
         super().__init__(message)
         self.trajectory = trajectory
+
+
+class SimulationInterrupted(KeyboardInterrupt):
+    """Ctrl-C during a run in pieces (``SolverOptions.restart_every > 0``); ``trajectory`` holds the
+    finished pieces (status 'interrupted'). A ``KeyboardInterrupt``, so it stops whatever called the run."""
+
+    def __init__(self, message: str, trajectory: Trajectory) -> None:
+        super().__init__(message)
+        self.trajectory = trajectory
+
+
+_SUMMED_STATS = ("nsteps", "nfevals", "n_call_jacF", "nlinsetups", "netfails", "nncfails", "nniters")
+"""Integrator counters that add up over the pieces of a run (the others are those of the last piece)."""
+
+
+def _pieces(grid: np.ndarray, every: float) -> list[tuple[int, int]]:
+    """Index ranges (start, end) of the integration grid, each about ``every`` [s] long (one piece if 0).
+
+    A piece ends at the first grid time at or after each multiple of ``every``, so the pieces depend
+    on the options alone and a rerun splits the run the same way.
+    """
+    last = len(grid) - 1
+    if every <= 0.0:
+        return [(0, last)]
+    marks = np.arange(1, int(np.ceil(grid[-1] / every)) + 1) * every
+    ends = np.searchsorted(grid, marks * (1.0 - 1e-12))
+    bounds = [0, *sorted({int(i) for i in ends if 0 < i < last}), last]
+    return list(itertools.pairwise(bounds))
 
 
 def _output_times(options: SolverOptions) -> np.ndarray:
@@ -171,7 +207,9 @@ class Simulator:
         )
         """Called like a CasADi integrator, in the model's state order; ``.function()`` is it as a CasADi function."""
         self.build_time = time.perf_counter() - start
-        self._step_integrators: dict[float, OrderedIntegrator] = {}
+        self.pieces = _pieces(self.grid, self.options.restart_every)
+        """Index ranges of the integration grid integrated one after the other (SolverOptions.restart_every)."""
+        self._shifted_integrators: dict[tuple[float, ...], OrderedIntegrator] = {}
 
     # ------------------------------------------------------------------ helpers
     def _options(self) -> dict[str, Any]:
@@ -207,6 +245,7 @@ class Simulator:
         x0: np.ndarray | None = None,
         *,
         raise_on_failure: bool = False,
+        progress: bool = False,
     ) -> Trajectory:
         """Integrate over the output grid.
 
@@ -216,6 +255,11 @@ class Simulator:
             parameters and controls are used); default: the simulator's own.
         x0 : consistent initial state (see :meth:`initial_state`); default: posture at rest.
         raise_on_failure : raise :class:`SimulationError` instead of returning a partial run.
+        progress : show a progress bar over simulated time; it moves once per piece
+            (``SolverOptions.restart_every``).
+
+        A Ctrl-C during a run in pieces raises :class:`SimulationInterrupted`, which holds the
+        finished pieces; a run in one piece keeps nothing.
         """
         activation = activation or self.activation
         check_optional_types("Simulator.run", ("activation", activation, Activation))
@@ -232,26 +276,71 @@ class Simulator:
             raise ValueError("Simulator.run: x0 contains NaN or Inf: use a finite state (q, v)")
         theta = activation.parameter_values()
         controls = self._controls(activation)
+        if len(self.pieces) > 1:
+            return self._run_in_pieces(activation, x0, theta, controls, raise_on_failure, progress, custom_start)
         args: dict[str, Any] = {"x0": x0, "p": theta, "u": controls}
         if self.formulation.kind == "dae":
             args["z0"] = self._pressure(0.0, x0, theta, controls, 0)
         start = time.perf_counter()
-        with watch_interrupts():
+        with watch_interrupts(), tqdm(total=1, desc="simulate", unit="piece", disable=not progress) as bar:
             try:
                 out = self.integrator(**args)
             except RuntimeError as exc:
                 check_interrupt()  # Ctrl-C, which CasADi reports as a failed residual, is not a failure
-                return self._recover(activation, x0, str(exc), raise_on_failure, custom_start)
+                return self._recover(activation, x0[:, None], str(exc), raise_on_failure, custom_start)
+            bar.update()
         wall = time.perf_counter() - start
         X = np.hstack([x0[:, None], np.asarray(out["xf"])])
-        return self._trajectory(activation, X, self._stats(wall), "success", "", custom_start)
+        return self._trajectory(activation, X, self._stats(wall, self.integrator.stats()), "success", "", custom_start)
+
+    def _run_in_pieces(self, activation, x0, theta, controls, raise_on_failure, progress, custom_start) -> Trajectory:
+        """:meth:`run` piece by piece, each piece a fresh integrator start from where the last one ended."""
+        start = time.perf_counter()
+        X = x0[:, None]
+        raw: dict[str, Any] = {}
+        bar = tqdm(
+            total=float(self.grid[-1]),
+            desc="simulate",
+            unit="s",
+            disable=not progress,
+            bar_format="{l_bar}{bar}| {n:.3g}/{total:.3g} s simulated [{elapsed}<{remaining}]",
+        )
+        try:
+            with watch_interrupts(), bar:
+                for i0, i1 in self.pieces:
+                    t0 = float(self.grid[i0])
+                    integ = self._shifted_integrator(self.grid[i0 + 1 : i1 + 1] - t0)
+                    x = X[:, -1]
+                    args: dict[str, Any] = {"x0": x, "p": np.append(theta, t0), "u": controls[:, i0:i1]}
+                    if self.formulation.kind == "dae":
+                        args["z0"] = self._pressure(t0, x, theta, controls, i0)
+                    try:
+                        out = integ(**args)
+                    except RuntimeError as exc:
+                        check_interrupt()
+                        return self._recover(activation, X, str(exc), raise_on_failure, custom_start)
+                    X = np.hstack([X, np.asarray(out["xf"])])
+                    piece = integ.stats()
+                    raw = {**piece, **{k: raw.get(k, 0) + piece.get(k, 0) for k in _SUMMED_STATS}}
+                    bar.update(float(self.grid[i1]) - t0)
+        except KeyboardInterrupt:
+            t_kept = float(self.grid[X.shape[1] - 1])
+            message = (
+                f"interrupted (Ctrl-C) at t = {t_kept:.6g} s of {self.grid[-1]:g} s; the finished pieces, "
+                f"up to t = {t_kept:.6g} s, are kept"
+            )
+            stats = {**self._stats(time.perf_counter() - start, raw), "pieces": len(self.pieces)}
+            traj = self._trajectory(activation, X, stats, "interrupted", message, custom_start)
+            raise SimulationInterrupted(message, traj) from None
+        stats = {**self._stats(time.perf_counter() - start, raw), "pieces": len(self.pieces)}
+        return self._trajectory(activation, X, stats, "success", "", custom_start)
 
     def _pressure(self, t: float, x: np.ndarray, theta: np.ndarray, controls: np.ndarray, k: int) -> np.ndarray:
         u = controls[:, k : k + 1] if controls.size else np.zeros((0, 1))
         return np.asarray(self.formulation.pressure(t, x, theta, u)).ravel()
 
-    def _stats(self, wall: float) -> dict[str, Any]:
-        raw = self.integrator.stats()
+    def _stats(self, wall: float, raw: dict[str, Any]) -> dict[str, Any]:
+        """The run's statistics from the integrator's (``raw``)."""
         stats = {new: raw.get(old) for old, new in _STAT_KEYS.items() if old in raw}
         stats = {k: (float(v) if isinstance(v, float) else v) for k, v in stats.items()}
         stats["wall_time"] = wall
@@ -263,9 +352,11 @@ class Simulator:
             stats["compiled_library"] = str(self.compiled.library)
         return stats
 
-    def _step_integrator(self, h: float) -> OrderedIntegrator:
-        """An integrator over [0, h] of the dynamics shifted in time: p = (theta, t_start)."""
-        if h not in self._step_integrators:
+    def _shifted_integrator(self, offsets: np.ndarray) -> OrderedIntegrator:
+        """An integrator with outputs at ``offsets`` [s] after its start, of the dynamics shifted in
+        time: p = (theta, t_start). Built once per distinct offsets (to 12 digits)."""
+        key = tuple(float(f"{h:.12g}") for h in offsets)
+        if key not in self._shifted_integrators:
             dyn = dynamics_function(self.dynamics, "arm") if isinstance(self.dynamics, dict) else self.dynamics
             t = ca.MX.sym("t")
             x = ca.MX.sym("x", dyn.size_in("x"))
@@ -274,22 +365,23 @@ class Simulator:
             u = ca.MX.sym("u", dyn.size_in("u"))
             out = dyn(t + p[-1], x, z, p[:-1], u)
             shifted = ca.Function("arm_shifted", [t, x, z, p, u], list(out), ca.dyn_in(), ca.dyn_out())
-            self._step_integrators[h] = ordered_integrator(
-                "arm_step", self.options.solver, shifted, 0.0, [h], self._options(), self.state_order
+            self._shifted_integrators[key] = ordered_integrator(
+                "arm_piece", self.options.solver, shifted, 0.0, list(key), self._options(), self.state_order
             )
-        return self._step_integrators[h]
+        return self._shifted_integrators[key]
 
-    def _recover(self, activation, x0, first_failure: str, raise_on_failure: bool, custom_start: bool) -> Trajectory:
-        """Integrate interval by interval up to the failure, keep what succeeded, explain it."""
+    def _recover(self, activation, done: np.ndarray, first_failure: str, raise_on_failure: bool, custom_start: bool):
+        """Integrate interval by interval from the last of the states ``done`` (one column per grid
+        time from the start) up to the failure, keep what succeeded, explain it."""
         start = time.perf_counter()
         theta = activation.parameter_values()
         controls = self._controls(activation)
-        xs = [x0]
+        xs = list(done.T)
         fail_time, failure, step = None, "", float("nan")
-        for k in range(len(self.grid) - 1):
+        for k in range(len(xs) - 1, len(self.grid) - 1):
             check_interrupt()
             t0, t1 = self.grid[k], self.grid[k + 1]
-            integ = self._step_integrator(float(t1 - t0))
+            integ = self._shifted_integrator(np.array([t1 - t0]))
             args = {"x0": xs[-1], "p": np.append(theta, t0), "u": controls[:, k : k + 1] if controls.size else []}
             if self.formulation.kind == "dae":
                 args["z0"] = self._pressure(t0, xs[-1], theta, controls, k)
@@ -389,6 +481,7 @@ def simulate(
     initial_q: np.ndarray | None = None,
     initial_v: np.ndarray | None = None,
     raise_on_failure: bool = False,
+    progress: bool = False,
 ) -> Trajectory:
     """Simulate the arm once.
 
@@ -401,17 +494,20 @@ def simulate(
     initial_q, initial_v : initial free positions [m] and velocities [m/s] (4n,); they
         are projected onto the constraints. Default: the model's posture at rest.
     raise_on_failure : raise :class:`SimulationError` rather than return a partial run.
+    progress : show a progress bar (it moves once per piece: ``SolverOptions.restart_every``).
     """
     sim = Simulator(params, activation, options, model=model)
     x0 = sim.initial_state(initial_q, initial_v) if (initial_q is not None or initial_v is not None) else None
-    return sim.run(x0=x0, raise_on_failure=raise_on_failure)
+    return sim.run(x0=x0, raise_on_failure=raise_on_failure, progress=progress)
 
 
 def rerun(trajectory_or_metadata: Trajectory | dict[str, Any], **option_changes: Any) -> Trajectory:
     """Run again the simulation a trajectory's metadata describes (optionally with changed solver options)."""
     meta = trajectory_or_metadata.metadata if isinstance(trajectory_or_metadata, Trajectory) else trajectory_or_metadata
-    params = parameters_from_dict(ArmParameters, meta["params"], "params")
-    options = parameters_from_dict(SolverOptions, meta["solver"], "solver")
+    stored = with_added_later({**meta["params"], "solver": meta["solver"]})  # older files: see ADDED_LATER
+    solver = stored.pop("solver")
+    params = parameters_from_dict(ArmParameters, stored, "params")
+    options = parameters_from_dict(SolverOptions, solver, "solver")
     if option_changes:
         options = options.replace(**option_changes)
     activation = activation_from_metadata(meta["activation"])

@@ -28,6 +28,7 @@ keeps what it measured.
     python scripts/benchmark.py --quick    # a CI-sized run of the same (under two minutes)
     python scripts/benchmark.py --render docs/benchmark.json   # only rewrite docs/performance.md
     python scripts/benchmark.py --instructions   # add instruction counts (valgrind), about 15 minutes
+    python scripts/benchmark.py --baseline-segments   # add RK23 against resolution, about 40 minutes
 """
 
 from __future__ import annotations
@@ -143,6 +144,44 @@ def error_over_length(points: np.ndarray, ref: oc.Trajectory) -> float:
     return float(np.max(np.linalg.norm(points - ref.points, axis=-1)) / ref.metadata["params"]["geometry"]["length"])
 
 
+def rk23_baseline(
+    params: oc.ArmParameters,
+    wave: oc.TravellingWave,
+    ref: oc.Trajectory,
+    rtol: float = 1e-6,
+    atol: float = 1e-8,
+    repeats: int = 1,
+) -> dict[str, Any]:
+    """The NumPy model with RK23 (the paper's ode23 pair), timed and compared with ``ref``
+    (a tight run of the same arm, whose output times it samples)."""
+    n = params.geometry.n_segments
+    np_arm = NumpyArm(params, wave.wave)
+    walls, sol = [], None
+    for _ in range(repeats):
+        start = time.perf_counter()
+        sol = solve_ivp(
+            np_arm.rhs,
+            (0.0, float(ref.t[-1])),
+            np_arm.initial_state(),
+            method="RK23",
+            rtol=rtol,
+            atol=atol,
+            t_eval=ref.t,
+        )
+        walls.append(time.perf_counter() - start)
+    pts = ref.points.copy()
+    pts[:, 2:] = sol.y[: 4 * n].T.reshape(len(sol.t), 2 * n, 2)
+    return {
+        "wall_time_s": statistics.median(walls),
+        "wall_times_s": walls,
+        "rhs_evaluations": int(sol.nfev),
+        "steps": None,
+        "jacobian_evaluations": 0,
+        "status": sol.message,
+        "error_over_L": error_over_length(pts, ref),
+    }
+
+
 class Recorder:
     """Holds the results and writes them (atomically) after every case."""
 
@@ -252,33 +291,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         return ours_interleaved([params], options, runs, keep)[0]
 
     def baseline(params: oc.ArmParameters, b_rtol: float = 1e-6, b_atol: float = 1e-8) -> dict[str, Any]:
-        """The NumPy model with RK23 (the paper's ode23 pair), timed and compared with the reference."""
-        n = params.geometry.n_segments
-        np_arm = NumpyArm(params, wave.wave)
-        walls, sol = [], None
-        for _ in range(base_repeats):
-            start = time.perf_counter()
-            sol = solve_ivp(
-                np_arm.rhs,
-                (0.0, duration),
-                np_arm.initial_state(),
-                method="RK23",
-                rtol=b_rtol,
-                atol=b_atol,
-                t_eval=ref_for(params).t,
-            )
-            walls.append(time.perf_counter() - start)
-        pts = ref_for(params).points.copy()
-        pts[:, 2:] = sol.y[: 4 * n].T.reshape(len(sol.t), 2 * n, 2)
-        return {
-            "wall_time_s": statistics.median(walls),
-            "wall_times_s": walls,
-            "rhs_evaluations": int(sol.nfev),
-            "steps": None,
-            "jacobian_evaluations": 0,
-            "status": sol.message,
-            "error_over_L": error_over_length(pts, ref_for(params)),
-        }
+        return rk23_baseline(params, wave, ref_for(params), b_rtol, b_atol, base_repeats)
 
     # 1. the standard reach: baseline and our paths, both muscle models
     for job in jobs:
@@ -523,6 +536,83 @@ def instructions(path: Path) -> None:
     atomic_write(path, lambda tmp: Path(tmp).write_text(json.dumps(data, indent=2, default=float)))
 
 
+SEPARATE_CASES = ("instructions", "baseline_segments")
+"""Cases measured only by their own option, kept by a new run of the full benchmark."""
+BASELINE_SEGMENTS = {"nonlinear": (10, 20, 40), "linear": (10, 20, 40, 80)}
+"""Resolutions at which ``--baseline-segments`` times the RK23 baseline. Not the nonlinear arm at 80
+segments: its RK23 run would take hours (the cost grows about 2.5-fold per doubling, from 3.5 min at 20)."""
+
+
+def baseline_segments(
+    path: Path, repeats: int, cases: list[tuple[str, int]] | None = None, duration: float = 1.5
+) -> None:
+    """``--baseline-segments``: the paper's method (RK23 on the NumPy model) and the default simulator
+    at each (muscle model, segments) of ``cases`` (default BASELINE_SEGMENTS), the standard reach
+    (``duration`` [s] simulated) at default tolerances, into ``path``. Saved after every case, so an
+    interrupted run keeps what it measured; a new run of the full benchmark keeps it."""
+    data = json.loads(path.read_text())
+    section = data["cases"].setdefault("baseline_segments", {})
+    section["machine"] = machine()
+    runs = section.setdefault("runs", {})
+    wave = oc.TravellingWave(ac_t=1.0)
+    backend = "compiled" if find_compiler() else "vm"
+    if cases is None:
+        cases = [(model, n) for model, ns in BASELINE_SEGMENTS.items() for n in ns]
+    for model, n in tqdm(cases, desc="RK23 against resolution", unit="case"):
+        params = arm(model, n)
+        ref = oc.simulate(params, wave, oc.SolverOptions(duration=duration, rtol=1e-10, atol=1e-12))
+        sim = oc.Simulator(params, wave, oc.SolverOptions(duration=duration, backend=backend))
+        walls = []
+        for _ in range(repeats):
+            traj = sim.run()
+            walls.append(traj.stats["wall_time"])
+        ours = {
+            "wall_time_s": statistics.median(walls),
+            "wall_times_s": walls,
+            "steps": traj.stats["steps"],
+            "rhs_evaluations": traj.stats["rhs_evaluations"],
+            "error_over_L": error_over_length(traj.points, ref),
+            "backend": backend,
+        }
+        runs[f"{model}/{n}"] = {"model": model, "segments": n, "rk23": rk23_baseline(params, wave, ref), "ours": ours}
+        atomic_write(path, lambda tmp: Path(tmp).write_text(json.dumps(data, indent=2, default=float)))
+
+
+def baseline_segments_section(data: dict[str, Any]) -> list[str]:
+    """The table of ``--baseline-segments``, if it was run."""
+    section = data["cases"].get("baseline_segments", {})
+    runs = section.get("runs")
+    if not runs:
+        return []
+    lines = [
+        "",
+        "### The paper's method against resolution",
+        "",
+        "`python scripts/benchmark.py --baseline-segments` times the RK23 baseline (the NumPy model, the "
+        "paper's ode23 pair) and the default simulator at each resolution in one run, standard reach, rtol "
+        f"1e-6, atol 1e-8; measured {section['machine']['date']}. Cost / previous row: the ratio of wall "
+        "times to the row above. The paper's 'approximately twice as long' for 40 against 20 segments "
+        "(Y05, 'Number of segments') is the one resolution figure it gives:",
+        "",
+        "| model | segments | RK23 [s] | rhs evals | cost / previous row | error / L | ours [s] | steps | "
+        "cost / previous row | error / L | speed-up |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    prev: dict[str, tuple[float, float]] = {}
+    for run in runs.values():
+        model, b, o = run["model"], run["rk23"], run["ours"]
+        last = prev.get(model)
+        b_ratio = "" if last is None else f"{b['wall_time_s'] / last[0]:.2f}"
+        o_ratio = "" if last is None else f"{o['wall_time_s'] / last[1]:.2f}"
+        lines.append(
+            f"| {model} | {run['segments']} | {b['wall_time_s']:.1f} | {b['rhs_evaluations']} | {b_ratio} | "
+            f"{b['error_over_L']:.1e} | {o['wall_time_s']:.3f} | {o['steps']} | {o_ratio} | "
+            f"{o['error_over_L']:.1e} | {b['wall_time_s'] / o['wall_time_s']:.0f}x |"
+        )
+        prev[model] = (b["wall_time_s"], o["wall_time_s"])
+    return lines
+
+
 def instruction_section(data: dict[str, Any]) -> list[str]:
     """The table of ``--instructions`` (the state order and the linear solver), if it was run."""
     counted = data["cases"].get("instructions")
@@ -598,7 +688,12 @@ def targets(data: dict[str, Any]) -> list[str]:
     )
     if "20" in seg and "40" in seg:
         r = seg["40"]["nonlinear"]["wall_time_s"] / seg["20"]["nonlinear"]["wall_time_s"]
-        row("40 segments cost <= 2.2 x 20 segments", f"{r:.2f}x", r <= 2.2)
+        rk23 = c.get("baseline_segments", {}).get("runs", {})
+        paper = ""
+        if "nonlinear/20" in rk23 and "nonlinear/40" in rk23:
+            b = rk23["nonlinear/40"]["rk23"]["wall_time_s"] / rk23["nonlinear/20"]["rk23"]["wall_time_s"]
+            paper = f" (the RK23 baseline on the same equations: {b:.2f}x, 'The paper's method against resolution')"
+        row("40 segments cost <= 2.2 x 20 segments", f"{r:.2f}x{paper}", r <= 2.2)
     else:
         r = seg[keys[-1]]["nonlinear"]["wall_time_s"] / seg[keys[0]]["nonlinear"]["wall_time_s"]
         row(f"{keys[-1]} segments against {keys[0]} (quick run, no target)", f"{r:.2f}x", True)
@@ -749,6 +844,7 @@ def markdown(data: dict[str, Any], source: str = "docs/benchmark.json") -> str:
             f"{nl_.get('jacobian_time_s', 0.0) / wall:.0%} |"
         )
         prev = wall
+    lines += baseline_segments_section(data)
     if c.get("linear_solver"):
         lines += [
             "",
@@ -924,6 +1020,12 @@ def main() -> None:
         "--render", type=Path, default=None, metavar="JSON", help="only rewrite the tables from a saved JSON"
     )
     parser.add_argument(
+        "--baseline-segments",
+        action="store_true",
+        help="time the RK23 baseline and the default simulator at 10-80 segments into the JSON and re-render "
+        "(about 40 minutes)",
+    )
+    parser.add_argument(
         "--instructions",
         action="store_true",
         help="count instructions with valgrind (state order, linear solver) into the JSON and re-render",
@@ -932,9 +1034,12 @@ def main() -> None:
     for option, path in (("--out", args.out), ("--markdown", args.markdown)):
         if path is not None:
             check_output_file(path, option)
-    if args.instructions:
+    if args.instructions or args.baseline_segments:
         path = args.out or ROOT / "docs" / "benchmark.json"
-        instructions(path)
+        if args.baseline_segments:
+            baseline_segments(path, args.repeats)
+        if args.instructions:
+            instructions(path)
         args.render = path
     if args.render is not None:
         try:
@@ -950,13 +1055,14 @@ def main() -> None:
         args.out = ROOT / "docs" / "benchmark.json"
     if args.markdown is None and not args.quick:
         args.markdown = ROOT / "docs" / "performance.md"
-    # instruction counts (--instructions) are a separate, slow measurement: a new run keeps them
-    counted = None
+    # --instructions and --baseline-segments are separate, slow measurements: a new run keeps them
+    kept = {}
     if args.out is not None and args.out.is_file():
-        counted = json.loads(args.out.read_text()).get("cases", {}).get("instructions")
+        saved_cases = json.loads(args.out.read_text()).get("cases", {})
+        kept = {k: saved_cases[k] for k in SEPARATE_CASES if k in saved_cases}
     data = run(args)
-    if counted:
-        data["cases"]["instructions"] = counted
+    if kept:
+        data["cases"].update(kept)
         atomic_write(args.out, lambda tmp: Path(tmp).write_text(json.dumps(data, indent=2, default=float)))
     text = markdown(data, f"`{_shown(args.out)}`" if args.out is not None else "its own measurements (no JSON saved)")
     if args.markdown is not None:

@@ -319,3 +319,36 @@ def test_optimize_uses_the_backend_of_the_config(tmp_path, monkeypatch, capsys) 
     cfg.write_text('[geometry]\nn_segments = 4\n[solver]\nbackend = "vm"\n')
     assert main(["optimize", "--target-time", "0.5", "--config", str(cfg)]) == 0
     assert seen == [("vm", "vm")]
+
+
+@pytest.mark.skipif(not hasattr(os, "killpg"), reason="process groups and SIGINT are POSIX")
+def test_simulate_ctrl_c_keeps_the_finished_pieces_beside_the_untouched_output(tmp_path) -> None:
+    """Ctrl-C to ``octo-arm simulate`` once a piece has finished: status 130, no traceback, the
+    trajectory so far in ``<out>.partial-<UTC>.npz`` (loadable, status 'interrupted'), ``--out`` not written."""
+    import re
+
+    out = tmp_path / "reach.npz"
+    cmd = [sys.executable, "-m", "octo_casadi.cli", "simulate", "--duration", "60", "--output-step", "0.1"]
+    cmd += ["--backend", "vm", "--restart-every", "0.5", "--out", str(out)]
+    proc = subprocess.Popen(
+        cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True, env=os.environ
+    )
+    seen, done = "", 0.0
+    deadline = time.time() + 120
+    while time.time() < deadline and proc.poll() is None and done < 0.5:
+        seen += proc.stderr.read(1)  # the progress bar, redrawn as pieces finish
+        done = max([float(x) for x in re.findall(r"([\d.]+)/60 s simulated", seen)] or [0.0])
+    if done < 0.5:
+        proc.kill()
+        pytest.fail(f"no piece finished within 120 s (status {proc.poll()}): {seen[-2000:]}")
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err[-2000:]
+    assert "Traceback" not in err
+    (partial,) = tmp_path.glob("reach.partial-*.npz")
+    assert f"is in {partial}; {out} is unchanged" in err
+    assert not out.exists()
+    kept = Trajectory.load(partial)
+    assert kept.status == "interrupted" and "interrupted (Ctrl-C)" in kept.message
+    assert done <= kept.t[-1] < 60.0
+    assert kept.t[-1] == pytest.approx(0.5 * round(kept.t[-1] / 0.5))  # whole pieces only

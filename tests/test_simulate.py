@@ -6,6 +6,7 @@ through :func:`problems.standard_reach`; everything else runs on small arms.
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 import signal
@@ -613,3 +614,79 @@ def test_velocity_tolerance_is_atol_over_the_velocity_time_scale() -> None:
     np.testing.assert_allclose(opts["abstolv"][:12], 1e-8, rtol=0)
     np.testing.assert_allclose(opts["abstolv"][12:24], 1e-7, rtol=1e-15)
     assert len(opts["abstolv"]) == 27
+
+
+# ------------------------------------------------------------------ runs in pieces (SolverOptions.restart_every)
+
+
+@pytest.mark.parametrize(
+    "every, ends",
+    [(0.5, [50, 100, 150]), (0.4, [40, 80, 120, 150]), (0.0, [150]), (1.5, [150]), (2.0, [150]), (1.49, [149, 150])],
+)
+def test_pieces_end_at_the_first_grid_time_past_each_multiple(every, ends) -> None:
+    from octo_casadi.simulate import _pieces
+
+    grid = np.linspace(0.0, 1.5, 151)
+    pieces = _pieces(grid, every)
+    assert [end for _, end in pieces] == ends
+    assert pieces[0][0] == 0 and all(a[1] == b[0] for a, b in itertools.pairwise(pieces))
+
+
+def test_a_run_in_pieces_agrees_with_one_piece_and_counts_every_piece() -> None:
+    """Each piece restarts the integrator where the last one ended: the same trajectory to the
+    integration error, with the pressures and activations of the whole run."""
+    params, wave = small_params(6), oc.TravellingWave(ac_t=0.4)
+    options = oc.SolverOptions(duration=0.6, output_step=0.02)
+    whole = oc.simulate(params, wave, options)
+    pieces = oc.simulate(params, wave, options.replace(restart_every=0.2))
+    assert pieces.success and pieces.stats["pieces"] == 3 and "pieces" not in whole.stats
+    assert np.array_equal(pieces.t, whole.t)
+    assert max_dist(pieces.points, whole.points) < 2e-5 * ARM_LENGTH
+    assert max_dist(pieces.points[-1], whole.points[0]) > 0.05 * ARM_LENGTH  # the arm moved meanwhile
+    assert np.allclose(pieces.pressure, whole.pressure, rtol=1e-4, atol=1e-4 * np.abs(whole.pressure).max())
+    assert np.allclose(pieces.activation, whole.activation, atol=1e-12)
+    # every piece's steps are counted: at least a few dozen per piece to start up again
+    assert pieces.stats["steps"] > 0.5 * whole.stats["steps"] + 3 * 20
+    assert pieces.area_drift() < 1e-5
+    again = oc.rerun(pieces)  # the metadata splits the rerun the same way
+    assert again.stats["pieces"] == 3 and max_dist(again.points, pieces.points) < 1e-12 * ARM_LENGTH
+
+
+def test_a_failure_inside_a_piece_keeps_the_finished_pieces_and_names_its_time() -> None:
+    params, act = bend_command(0.02)
+    ok = oc.simulate(params, act, oc.SolverOptions(duration=0.4, output_step=0.05, restart_every=0.1))
+    tr = oc.simulate(
+        params, act, oc.SolverOptions(duration=0.4, output_step=0.05, max_num_steps=200, restart_every=0.1)
+    )
+    assert ok.success and tr.status == "failed"
+    assert "t = 0.2 s" in tr.message and tr.t[-1] == pytest.approx(0.2)
+    assert max_dist(tr.points, ok.points[:5]) < 1e-7
+
+
+def test_ctrl_c_between_pieces_keeps_the_finished_ones(monkeypatch) -> None:
+    """SimulationInterrupted carries the pieces finished before the Ctrl-C, equal to those of the
+    uninterrupted run; status 'interrupted', and the message says up to when."""
+    options = oc.SolverOptions(duration=0.6, output_step=0.05, restart_every=0.2)
+    sim = oc.Simulator(small_params(4), oc.TravellingWave(ac_t=0.4), options)
+    full = sim.run()
+    real, calls = sim._shifted_integrator, []
+
+    def third_piece_interrupted(offsets):
+        integ = real(offsets)
+
+        def call(**args):
+            calls.append(args)
+            if len(calls) == 3:
+                raise KeyboardInterrupt
+            return integ(**args)
+
+        return type("Interrupted", (), {"__call__": staticmethod(call), "stats": integ.stats})()
+
+    monkeypatch.setattr(sim, "_shifted_integrator", third_piece_interrupted)
+    with pytest.raises(oc.SimulationInterrupted, match=r"t = 0\.4 s of 0\.6 s") as info:
+        sim.run()
+    kept = info.value.trajectory
+    assert isinstance(info.value, KeyboardInterrupt)
+    assert kept.status == "interrupted" and not kept.success
+    assert kept.t[-1] == pytest.approx(0.4) and len(kept.t) == 9
+    assert np.array_equal(kept.points, full.points[:9])
