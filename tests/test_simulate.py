@@ -6,6 +6,7 @@ through :func:`problems.standard_reach`; everything else runs on small arms.
 
 from __future__ import annotations
 
+import copy
 import itertools
 import math
 import os
@@ -690,3 +691,18 @@ def test_ctrl_c_between_pieces_keeps_the_finished_ones(monkeypatch) -> None:
     assert kept.status == "interrupted" and not kept.success
     assert kept.t[-1] == pytest.approx(0.4) and len(kept.t) == 9
     assert np.array_equal(kept.points, full.points[:9])
+
+
+def test_rerun_of_a_file_older_than_a_parameter_uses_the_value_it_was_computed_with() -> None:
+    """A file written before SolverOptions.state_order existed was integrated in the model's order
+    (parameters.ADDED_LATER), not in today's default; its rerun must do the same."""
+    tr = oc.simulate(small_params(4), options=oc.SolverOptions(duration=0.1, output_step=0.05, state_order="model"))
+    meta = copy.deepcopy(tr.metadata)
+    for key in ("state_order", "restart_every"):
+        del meta["solver"][key]
+    del meta["params"]["drag"]["radius"]
+    again = oc.rerun(meta)
+    assert again.metadata["solver"]["state_order"] == "model"
+    assert again.metadata["solver"]["restart_every"] == 0.0
+    assert again.metadata["params"]["drag"]["radius"] == "current"
+    assert max_dist(again.points, tr.points) < 1e-14
