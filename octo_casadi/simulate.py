@@ -303,7 +303,7 @@ class Simulator:
             desc="simulate",
             unit="s",
             disable=not progress,
-            bar_format="{l_bar}{bar}| {n:.3g}/{total:.3g} s simulated [{elapsed}<{remaining}]",
+            bar_format="{l_bar}{bar}| {n:.5g}/{total:.5g} s simulated [{elapsed}<{remaining}]",
         )
         try:
             with watch_interrupts(), bar:

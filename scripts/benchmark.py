@@ -418,6 +418,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         "sparse QR linear solver": (p0, opts(backend=default_backend, linear_solver="qr")),
         "dense LU linear solver": (p0, opts(backend=default_backend, linear_solver="lapacklu")),
         "state order of the model (base to tip)": (p0, opts(backend=default_backend, state_order="model")),
+        "in pieces of 0.5 s (octo-arm simulate's default)": (p0, opts(backend=default_backend, restart_every=0.5)),
         "no passive viscosity (Eq. 10 exactly)": (
             p0.replace(muscle=p0.muscle.replace(nonlinear=nl.replace(passive_damping=0.0))),
             opts(backend=default_backend),
@@ -538,9 +539,8 @@ def instructions(path: Path) -> None:
 
 SEPARATE_CASES = ("instructions", "baseline_segments")
 """Cases measured only by their own option, kept by a new run of the full benchmark."""
-BASELINE_SEGMENTS = {"nonlinear": (10, 20, 40), "linear": (10, 20, 40, 80)}
-"""Resolutions at which ``--baseline-segments`` times the RK23 baseline. Not the nonlinear arm at 80
-segments: its RK23 run would take hours (the cost grows about 2.5-fold per doubling, from 3.5 min at 20)."""
+BASELINE_SEGMENTS = {"nonlinear": (10, 20, 40, 80), "linear": (10, 20, 40, 80)}
+"""Resolutions at which ``--baseline-segments`` times the RK23 baseline and the default simulator."""
 
 
 def baseline_segments(
@@ -599,7 +599,7 @@ def baseline_segments_section(data: dict[str, Any]) -> list[str]:
         "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
     prev: dict[str, tuple[float, float]] = {}
-    for run in runs.values():
+    for run in sorted(runs.values(), key=lambda r: (list(BASELINE_SEGMENTS).index(r["model"]), r["segments"])):
         model, b, o = run["model"], run["rk23"], run["ours"]
         last = prev.get(model)
         b_ratio = "" if last is None else f"{b['wall_time_s'] / last[0]:.2f}"
@@ -610,6 +610,21 @@ def baseline_segments_section(data: dict[str, Any]) -> list[str]:
             f"{o['error_over_L']:.1e} | {b['wall_time_s'] / o['wall_time_s']:.0f}x |"
         )
         prev[model] = (b["wall_time_s"], o["wall_time_s"])
+    if "nonlinear/20" in runs and "nonlinear/40" in runs:
+        b20, b40 = runs["nonlinear/20"]["rk23"], runs["nonlinear/40"]["rk23"]
+        o20, o40 = runs["nonlinear/20"]["ours"], runs["nonlinear/40"]["ours"]
+        lines += [
+            "",
+            f"On the same equations the paper's method costs {b40['wall_time_s'] / b20['wall_time_s']:.2f} times "
+            f"as much at 40 segments as at 20 ({b40['rhs_evaluations'] / b20['rhs_evaluations']:.2f} times the "
+            "evaluations), near the paper's 'approximately twice': its step is held by stability (at rtol "
+            "1e-3 it needs as many evaluations as at 1e-6, 'Standard reach'), and its accuracy improves as the "
+            "arm is refined "
+            f"({b20['error_over_L']:.1e} to {b40['error_over_L']:.1e} L). The default simulator's cost grows "
+            f"{o40['wall_time_s'] / o20['wall_time_s']:.2f}-fold ({o40['steps'] / o20['steps']:.2f} times the "
+            "steps, each dearer): its step follows the lateral modes, whose frequency doubles (see 'Where the "
+            "steps go'). It stays the faster by far at every resolution.",
+        ]
     return lines
 
 
