@@ -342,8 +342,11 @@ def _simulate(args: argparse.Namespace) -> int:
 def _keep_interrupted(interrupted: SimulationInterrupted, out: str | None) -> str:
     """Write an interrupted run's finished pieces beside ``out`` (never over it); say where."""
     traj = interrupted.trajectory
-    if out is None or len(traj.t) < 2:
-        return f"{interrupted} (nothing written: {'no --out' if out is None else 'no piece had finished'})"
+    if len(traj.t) < 2:
+        at = traj.metadata["stats"].get("interrupted_at", 0.0)
+        return f"at t = {at:.6g} s, before the first output time; nothing written"
+    if out is None:
+        return f"the trajectory up to t = {traj.t[-1]:.6g} s is not written (no --out)"
     stamp = datetime.datetime.now(datetime.UTC).strftime("%Y%m%dT%H%M%SZ")
     path = Path(out)
     partial = traj.save(path.with_name(f"{path.stem}.partial-{stamp}{path.suffix or '.npz'}"))

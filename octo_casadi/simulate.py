@@ -102,10 +102,17 @@ def _pieces(grid: np.ndarray, every: float) -> list[tuple[int, int]]:
     last = len(grid) - 1
     if every <= 0.0:
         return [(0, last)]
-    marks = np.arange(1, int(np.ceil(grid[-1] / every)) + 1) * every
-    ends = np.searchsorted(grid, marks * (1.0 - 1e-12))
-    bounds = [0, *sorted({int(i) for i in ends if 0 < i < last}), last]
+    multiple = np.floor(grid / every * (1.0 + 1e-12))  # the multiples of ``every`` a grid time has reached
+    ends = np.flatnonzero(np.diff(multiple) > 0) + 1
+    bounds = [0, *(int(i) for i in ends if i < last), last]
     return list(itertools.pairwise(bounds))
+
+
+def _add_stats(total: dict[str, Any], piece: dict[str, Any]) -> None:
+    """Add one integrator call's statistics to a run's: counters add up, the rest is the latest."""
+    summed = {k: total.get(k, 0) + piece.get(k, 0) for k in _SUMMED_STATS}
+    total.update(piece)
+    total.update(summed)
 
 
 def _output_times(options: SolverOptions) -> np.ndarray:
@@ -206,10 +213,14 @@ class Simulator:
             "arm", self.options.solver, self.dynamics, 0.0, self.grid[1:], self._options(), self.state_order
         )
         """Called like a CasADi integrator, in the model's state order; ``.function()`` is it as a CasADi function."""
-        self.build_time = time.perf_counter() - start
         self.pieces = _pieces(self.grid, self.options.restart_every)
         """Index ranges of the integration grid integrated one after the other (SolverOptions.restart_every)."""
         self._shifted_integrators: dict[tuple[float, ...], OrderedIntegrator] = {}
+        if len(self.pieces) > 1:
+            for i0, i1 in self.pieces:
+                self._shifted_integrator(self.grid[i0 + 1 : i1 + 1] - self.grid[i0])
+        self.build_time = time.perf_counter() - start
+        """Seconds spent building the formulation, compiling (or finding) the library and the integrators."""
 
     # ------------------------------------------------------------------ helpers
     def _options(self) -> dict[str, Any]:
@@ -287,17 +298,19 @@ class Simulator:
                 out = self.integrator(**args)
             except RuntimeError as exc:
                 check_interrupt()  # Ctrl-C, which CasADi reports as a failed residual, is not a failure
-                return self._recover(activation, x0[:, None], str(exc), raise_on_failure, custom_start)
+                return self._recover(activation, x0, str(exc), raise_on_failure, custom_start)
             bar.update()
         wall = time.perf_counter() - start
         X = np.hstack([x0[:, None], np.asarray(out["xf"])])
         return self._trajectory(activation, X, self._stats(wall, self.integrator.stats()), "success", "", custom_start)
 
     def _run_in_pieces(self, activation, x0, theta, controls, raise_on_failure, progress, custom_start) -> Trajectory:
-        """:meth:`run` piece by piece, each piece a fresh integrator start from where the last one ended."""
+        """:meth:`run` piece by piece, each piece a fresh integrator start from where the last one ended.
+        A piece that fails is integrated again interval by interval (as a run in one piece is)."""
         start = time.perf_counter()
-        X = x0[:, None]
+        cols = [x0]  # the state at each grid time reached
         raw: dict[str, Any] = {}
+        finished, recovered = 0, []
         bar = tqdm(
             total=float(self.grid[-1]),
             desc="simulate",
@@ -305,35 +318,52 @@ class Simulator:
             disable=not progress,
             bar_format="{l_bar}{bar}| {n:.5g}/{total:.5g} s simulated [{elapsed}<{remaining}]",
         )
+
+        def stats() -> dict[str, Any]:
+            return {
+                **self._stats(time.perf_counter() - start, raw),
+                "pieces": len(self.pieces),
+                "pieces_finished": finished,
+            }
+
         try:
             with watch_interrupts(), bar:
                 for i0, i1 in self.pieces:
                     t0 = float(self.grid[i0])
                     integ = self._shifted_integrator(self.grid[i0 + 1 : i1 + 1] - t0)
-                    x = X[:, -1]
-                    args: dict[str, Any] = {"x0": x, "p": np.append(theta, t0), "u": controls[:, i0:i1]}
+                    args: dict[str, Any] = {"x0": cols[-1], "p": np.append(theta, t0), "u": controls[:, i0:i1]}
                     if self.formulation.kind == "dae":
-                        args["z0"] = self._pressure(t0, x, theta, controls, i0)
+                        args["z0"] = self._pressure(t0, cols[-1], theta, controls, i0)
                     try:
                         out = integ(**args)
                     except RuntimeError as exc:
-                        check_interrupt()
-                        return self._recover(activation, X, str(exc), raise_on_failure, custom_start)
-                    X = np.hstack([X, np.asarray(out["xf"])])
-                    piece = integ.stats()
-                    raw = {**piece, **{k: raw.get(k, 0) + piece.get(k, 0) for k in _SUMMED_STATS}}
+                        check_interrupt()  # Ctrl-C, which CasADi reports as a failed residual, is not a failure
+                        failure = self._intervals(activation, cols, i1, raw)
+                        if failure is not None:
+                            return self._failed(activation, cols, failure, stats(), raise_on_failure, custom_start)
+                        recovered.append(f"{t0:.6g} s ({_flag(str(exc))})")
+                    else:
+                        cols.extend(np.asarray(out["xf"]).T)
+                        _add_stats(raw, integ.stats())
+                    finished += 1
                     bar.update(float(self.grid[i1]) - t0)
         except KeyboardInterrupt:
-            t_kept = float(self.grid[X.shape[1] - 1])
-            message = (
-                f"interrupted (Ctrl-C) at t = {t_kept:.6g} s of {self.grid[-1]:g} s; the finished pieces, "
-                f"up to t = {t_kept:.6g} s, are kept"
+            kept = self.output_index[self.output_index < len(cols)]
+            t_out = float(self.grid[kept[-1]])
+            message = f"interrupted (Ctrl-C) at t = {self.grid[len(cols) - 1]:.6g} s of {self.grid[-1]:g} s; " + (
+                f"the trajectory up to t = {t_out:.6g} s is kept" if t_out > 0 else "nothing after t = 0 is kept"
             )
-            stats = {**self._stats(time.perf_counter() - start, raw), "pieces": len(self.pieces)}
-            traj = self._trajectory(activation, X, stats, "interrupted", message, custom_start)
+            at = {"interrupted_at": float(self.grid[len(cols) - 1])}
+            traj = self._trajectory(
+                activation, np.stack(cols, axis=1), {**stats(), **at}, "interrupted", message, custom_start
+            )
             raise SimulationInterrupted(message, traj) from None
-        stats = {**self._stats(time.perf_counter() - start, raw), "pieces": len(self.pieces)}
-        return self._trajectory(activation, X, stats, "success", "", custom_start)
+        note = ""
+        if recovered:
+            note = "integrated interval by interval after a first attempt failed: the pieces from " + ", ".join(
+                recovered
+            )
+        return self._trajectory(activation, np.stack(cols, axis=1), stats(), "success", note, custom_start)
 
     def _pressure(self, t: float, x: np.ndarray, theta: np.ndarray, controls: np.ndarray, k: int) -> np.ndarray:
         u = controls[:, k : k + 1] if controls.size else np.zeros((0, 1))
@@ -357,66 +387,83 @@ class Simulator:
         time: p = (theta, t_start). Built once per distinct offsets (to 12 digits)."""
         key = tuple(float(f"{h:.12g}") for h in offsets)
         if key not in self._shifted_integrators:
-            dyn = dynamics_function(self.dynamics, "arm") if isinstance(self.dynamics, dict) else self.dynamics
-            t = ca.MX.sym("t")
-            x = ca.MX.sym("x", dyn.size_in("x"))
-            z = ca.MX.sym("z", dyn.size_in("z"))
-            p = ca.MX.sym("p", dyn.size_in("p")[0] + 1)
-            u = ca.MX.sym("u", dyn.size_in("u"))
-            out = dyn(t + p[-1], x, z, p[:-1], u)
-            shifted = ca.Function("arm_shifted", [t, x, z, p, u], list(out), ca.dyn_in(), ca.dyn_out())
+            shifted: dict | ca.Function
+            if isinstance(self.dynamics, dict):  # SX, for the virtual machine: shift t by substitution
+                d, t_start = self.dynamics, ca.SX.sym("t_start")
+                shifted = {**d, "p": ca.vertcat(d["p"], t_start)}
+                for k in ("ode", "alg"):
+                    if k in d:
+                        shifted[k] = ca.substitute(d[k], d["t"], d["t"] + t_start)
+            else:  # compiled: call the library at the shifted time
+                dyn = self.dynamics
+                t = ca.MX.sym("t")
+                x = ca.MX.sym("x", dyn.size_in("x"))
+                z = ca.MX.sym("z", dyn.size_in("z"))
+                p = ca.MX.sym("p", dyn.size_in("p")[0] + 1)
+                u = ca.MX.sym("u", dyn.size_in("u"))
+                out = dyn(t + p[-1], x, z, p[:-1], u)
+                shifted = ca.Function("arm_shifted", [t, x, z, p, u], list(out), ca.dyn_in(), ca.dyn_out())
             self._shifted_integrators[key] = ordered_integrator(
                 "arm_piece", self.options.solver, shifted, 0.0, list(key), self._options(), self.state_order
             )
         return self._shifted_integrators[key]
 
-    def _recover(self, activation, done: np.ndarray, first_failure: str, raise_on_failure: bool, custom_start: bool):
-        """Integrate interval by interval from the last of the states ``done`` (one column per grid
-        time from the start) up to the failure, keep what succeeded, explain it."""
-        start = time.perf_counter()
+    def _intervals(
+        self, activation, cols: list[np.ndarray], end: int, raw: dict[str, Any]
+    ) -> tuple[float, str, float] | None:
+        """Integrate interval by interval from the last state of ``cols`` (one per grid time from the
+        start) up to grid index ``end``, appending each new state to ``cols`` and adding the counters
+        to ``raw``; the failure (its interval's start [s], CasADi's message, the last step size [s]),
+        or None if every interval succeeded."""
         theta = activation.parameter_values()
         controls = self._controls(activation)
-        xs = list(done.T)
-        fail_time, failure, step = None, "", float("nan")
-        for k in range(len(xs) - 1, len(self.grid) - 1):
+        step = float("nan")
+        for k in range(len(cols) - 1, end):
             check_interrupt()
             t0, t1 = self.grid[k], self.grid[k + 1]
             integ = self._shifted_integrator(np.array([t1 - t0]))
-            args = {"x0": xs[-1], "p": np.append(theta, t0), "u": controls[:, k : k + 1] if controls.size else []}
+            args = {"x0": cols[-1], "p": np.append(theta, t0), "u": controls[:, k : k + 1] if controls.size else []}
             if self.formulation.kind == "dae":
-                args["z0"] = self._pressure(t0, xs[-1], theta, controls, k)
+                args["z0"] = self._pressure(t0, cols[-1], theta, controls, k)
             try:
                 res = integ(**args)
             except RuntimeError as exc:
-                fail_time, failure = t0, str(exc)
                 with contextlib.suppress(Exception):  # the failed call's own last step, when CasADi kept it
                     step = float(integ.stats().get("hlast", step))
-                break
-            step = float(integ.stats().get("hlast", float("nan")))
-            xs.append(np.asarray(res["xf"]).ravel())
-        X = np.stack(xs, axis=1)
-        wall = time.perf_counter() - start
-        if fail_time is None:
+                return float(t0), str(exc), step
+            _add_stats(raw, integ.stats())
+            step = float(raw.get("hlast", float("nan")))
+            cols.append(np.asarray(res["xf"]).ravel())
+        return None
+
+    def _recover(self, activation, x0, first_failure: str, raise_on_failure: bool, custom_start: bool) -> Trajectory:
+        """After a run in one piece failed: integrate interval by interval up to the failure, keep what
+        succeeded, explain it."""
+        start = time.perf_counter()
+        cols, raw = [x0], {}
+        failure = self._intervals(activation, cols, len(self.grid) - 1, raw)
+        stats = self._stats(time.perf_counter() - start, raw)
+        if failure is None:
             flag = _flag(first_failure)
-            stats = {"wall_time": wall, "build_time": self.build_time, "first_attempt_flag": flag}
             note = f"integrated interval by interval after the one-shot integration failed ({flag})"
-            return self._trajectory(activation, X, stats, "success", note, custom_start)
-        flag = _flag(failure)
+            stats["first_attempt_flag"] = flag
+            return self._trajectory(activation, np.stack(cols, axis=1), stats, "success", note, custom_start)
+        return self._failed(activation, cols, failure, stats, raise_on_failure, custom_start)
+
+    def _failed(self, activation, cols, failure, stats, raise_on_failure: bool, custom_start: bool) -> Trajectory:
+        """The trajectory up to a failure (see :meth:`_intervals`), with when, why and what to try."""
+        fail_time, text, step = failure
+        flag = _flag(text)
         advice = next(
-            (text for key, text in _ADVICE.items() if key in flag), "loosen rtol/atol or try the other solver"
+            (advice for key, advice in _ADVICE.items() if key in flag), "loosen rtol/atol or try the other solver"
         )
         message = (
             f"{self.options.solver.upper()} failed in the interval from t = {fail_time:.6g} s "
             f"({flag}){f'; last step size {step:.3g} s' if np.isfinite(step) else ''}. Try: {advice}. "
-            f"The trajectory up to t = {self.grid[len(xs) - 1]:.6g} s is kept."
+            f"The trajectory up to t = {self.grid[len(cols) - 1]:.6g} s is kept."
         )
-        stats = {
-            "wall_time": wall,
-            "build_time": self.build_time,
-            "sundials_flag": flag,
-            "failure_time": float(fail_time),
-        }
-        traj = self._trajectory(activation, X, stats, "failed", message, custom_start)
+        stats = {**stats, "sundials_flag": flag, "failure_time": fail_time}
+        traj = self._trajectory(activation, np.stack(cols, axis=1), stats, "failed", message, custom_start)
         if raise_on_failure:
             raise SimulationError(message, traj)
         return traj

@@ -185,9 +185,10 @@ def rk23_baseline(
 class Recorder:
     """Holds the results and writes them (atomically) after every case."""
 
-    def __init__(self, path: Path | None) -> None:
+    def __init__(self, path: Path | None, kept: dict[str, Any] | None = None) -> None:
+        """``kept``: cases measured apart (SEPARATE_CASES) that every write carries along."""
         self.path = path
-        self.data: dict[str, Any] = {"machine": machine(), "cases": {}}
+        self.data: dict[str, Any] = {"machine": machine(), "cases": dict(kept or {})}
 
     def put(self, section: str, key: str, value: Any) -> None:
         self.data["cases"].setdefault(section, {})[key] = value
@@ -203,7 +204,8 @@ class Recorder:
         atomic_write(self.path, write)
 
 
-def run(args: argparse.Namespace) -> dict[str, Any]:
+def run(args: argparse.Namespace, kept: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The benchmark; ``kept``: the cases measured apart, carried along in every write of the JSON."""
     quick = args.quick
     n_std = 6 if quick else 20
     duration = 0.6 if quick else 1.5
@@ -211,7 +213,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     repeats = 2 if quick else args.repeats
     base_repeats = 1 if quick else args.baseline_repeats
     segments = [4, 8] if quick else [10, 20, 40, 80]
-    rec = Recorder(args.out)
+    rec = Recorder(args.out, kept)
     rec.data["settings"] = {
         "quick": quick,
         "n_segments": n_std,
@@ -551,6 +553,8 @@ def baseline_segments(
     (``duration`` [s] simulated) at default tolerances, into ``path``. Saved after every case, so an
     interrupted run keeps what it measured; a new run of the full benchmark keeps it."""
     data = json.loads(path.read_text())
+    if cases is None:  # the whole measurement: start the section afresh
+        data["cases"].pop("baseline_segments", None)
     section = data["cases"].setdefault("baseline_segments", {})
     section["machine"] = machine()
     runs = section.setdefault("runs", {})
@@ -574,8 +578,19 @@ def baseline_segments(
             "error_over_L": error_over_length(traj.points, ref),
             "backend": backend,
         }
-        runs[f"{model}/{n}"] = {"model": model, "segments": n, "rk23": rk23_baseline(params, wave, ref), "ours": ours}
+        runs[f"{model}/{n}"] = {
+            "model": model,
+            "segments": n,
+            "rk23": rk23_baseline(params, wave, ref),
+            "ours": ours,
+            "date": machine()["date"],
+        }
         atomic_write(path, lambda tmp: Path(tmp).write_text(json.dumps(data, indent=2, default=float)))
+
+
+def _date_range(runs: dict[str, Any], section: dict[str, Any]) -> str:
+    dates = sorted({run.get("date", section["machine"]["date"]) for run in runs.values()})
+    return dates[0] if len(dates) == 1 else f"{dates[0]} to {dates[-1]}"
 
 
 def baseline_segments_section(data: dict[str, Any]) -> list[str]:
@@ -590,7 +605,7 @@ def baseline_segments_section(data: dict[str, Any]) -> list[str]:
         "",
         "`python scripts/benchmark.py --baseline-segments` times the RK23 baseline (the NumPy model, the "
         "paper's ode23 pair) and the default simulator at each resolution in one run, standard reach, rtol "
-        f"1e-6, atol 1e-8; measured {section['machine']['date']}. Cost / previous row: the ratio of wall "
+        f"1e-6, atol 1e-8; measured {_date_range(runs, section)}. Cost / previous row: the ratio of wall "
         "times to the row above. The paper's 'approximately twice as long' for 40 against 20 segments "
         "(Y05, 'Number of segments') is the one resolution figure it gives:",
         "",
@@ -613,17 +628,22 @@ def baseline_segments_section(data: dict[str, Any]) -> list[str]:
     if "nonlinear/20" in runs and "nonlinear/40" in runs:
         b20, b40 = runs["nonlinear/20"]["rk23"], runs["nonlinear/40"]["rk23"]
         o20, o40 = runs["nonlinear/20"]["ours"], runs["nonlinear/40"]["ours"]
+        rk23_ratio, ours_ratio = b40["wall_time_s"] / b20["wall_time_s"], o40["wall_time_s"] / o20["wall_time_s"]
+        speedups = {
+            model: [r["rk23"]["wall_time_s"] / r["ours"]["wall_time_s"] for r in runs.values() if r["model"] == model]
+            for model in BASELINE_SEGMENTS
+        }
+        faster = "; ".join(
+            f"{min(v):.0f} to {max(v):.0f} times with the {model} muscles" for model, v in speedups.items() if v
+        )
         lines += [
             "",
-            f"On the same equations the paper's method costs {b40['wall_time_s'] / b20['wall_time_s']:.2f} times "
-            f"as much at 40 segments as at 20 ({b40['rhs_evaluations'] / b20['rhs_evaluations']:.2f} times the "
-            "evaluations), near the paper's 'approximately twice': its step is held by stability (at rtol "
-            "1e-3 it needs as many evaluations as at 1e-6, 'Standard reach'), and its accuracy improves as the "
-            "arm is refined "
-            f"({b20['error_over_L']:.1e} to {b40['error_over_L']:.1e} L). The default simulator's cost grows "
-            f"{o40['wall_time_s'] / o20['wall_time_s']:.2f}-fold ({o40['steps'] / o20['steps']:.2f} times the "
-            "steps, each dearer): its step follows the lateral modes, whose frequency doubles (see 'Where the "
-            "steps go'). It stays the faster by far at every resolution.",
+            f"On the same equations the paper's method costs {rk23_ratio:.2f} times as much at 40 segments as "
+            f"at 20 ({b40['rhs_evaluations'] / b20['rhs_evaluations']:.2f} times the evaluations; the paper: "
+            f"'approximately twice'), with an error that goes from {b20['error_over_L']:.1e} to "
+            f"{b40['error_over_L']:.1e} L. The default simulator's cost grows {ours_ratio:.2f}-fold "
+            f"({o40['steps'] / o20['steps']:.2f} times the steps, {ours_ratio * o20['steps'] / o40['steps']:.2f} "
+            f"times the cost per step). It is faster than RK23 at every resolution above: {faster}.",
         ]
     return lines
 
@@ -1075,10 +1095,7 @@ def main() -> None:
     if args.out is not None and args.out.is_file():
         saved_cases = json.loads(args.out.read_text()).get("cases", {})
         kept = {k: saved_cases[k] for k in SEPARATE_CASES if k in saved_cases}
-    data = run(args)
-    if kept:
-        data["cases"].update(kept)
-        atomic_write(args.out, lambda tmp: Path(tmp).write_text(json.dumps(data, indent=2, default=float)))
+    data = run(args, kept)  # every write carries them, so an interrupted run loses none of them
     text = markdown(data, f"`{_shown(args.out)}`" if args.out is not None else "its own measurements (no JSON saved)")
     if args.markdown is not None:
         atomic_write(args.markdown, lambda tmp: Path(tmp).write_text(text))

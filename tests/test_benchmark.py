@@ -31,3 +31,15 @@ def test_baseline_segments_adds_rk23_and_ours_that_agree_with_the_reference(tmp_
     rows = [line for line in lines if line.startswith("| linear | 4 |") or line.startswith("| nonlinear | 4 |")]
     assert len(rows) == 2
     assert benchmark.baseline_segments_section({"cases": {}}) == []
+
+
+def test_every_write_of_a_new_run_carries_the_cases_measured_apart(tmp_path):
+    """An interrupted full run must not lose --instructions or --baseline-segments: the recorder writes
+    them with its first case already."""
+    path = tmp_path / "bench.json"
+    kept = {"instructions": {"runs": [1]}, "baseline_segments": {"runs": {"linear/4": {}}}}
+    benchmark.Recorder(path, kept).put("standard_reach", "nonlinear/idas/vm", {"wall_time_s": 1.0})
+    cases = json.loads(path.read_text())["cases"]
+    assert cases["instructions"] == kept["instructions"]
+    assert cases["baseline_segments"] == kept["baseline_segments"]
+    assert set(cases) == {"instructions", "baseline_segments", "standard_reach"}

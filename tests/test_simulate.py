@@ -30,6 +30,7 @@ from problems import (
 )
 
 import octo_casadi as oc
+from octo_casadi.parameters import ADDED_LATER
 
 SOLVERS = ["idas", "cvodes"]
 
@@ -622,7 +623,15 @@ def test_velocity_tolerance_is_atol_over_the_velocity_time_scale() -> None:
 
 @pytest.mark.parametrize(
     "every, ends",
-    [(0.5, [50, 100, 150]), (0.4, [40, 80, 120, 150]), (0.0, [150]), (1.5, [150]), (2.0, [150]), (1.49, [149, 150])],
+    [
+        (0.5, [50, 100, 150]),
+        (0.4, [40, 80, 120, 150]),
+        (0.0, [150]),
+        (1.5, [150]),
+        (2.0, [150]),
+        (1.49, [149, 150]),
+        (1e-11, list(range(1, 151))),  # one piece per interval, without an array of 1e11 multiples
+    ],
 )
 def test_pieces_end_at_the_first_grid_time_past_each_multiple(every, ends) -> None:
     from octo_casadi.simulate import _pieces
@@ -653,15 +662,56 @@ def test_a_run_in_pieces_agrees_with_one_piece_and_counts_every_piece() -> None:
     assert again.stats["pieces"] == 3 and max_dist(again.points, pieces.points) < 1e-12 * ARM_LENGTH
 
 
+def _count_interval_calls(sim: oc.Simulator, fail_first_try_of: float | None = None) -> list[float]:
+    """Record the start time of every one-interval integration (the recovery path); optionally make the
+    first attempt at the piece starting at ``fail_first_try_of`` [s] fail as IDAS would."""
+    real, starts, failed = sim._shifted_integrator, [], []
+
+    def wrapped(offsets):
+        integ = real(offsets)
+
+        def call(**args):
+            t0 = float(np.asarray(args["p"]).ravel()[-1])
+            if len(offsets) == 1:
+                starts.append(t0)
+            elif fail_first_try_of is not None and abs(t0 - fail_first_try_of) < 1e-12 and not failed:
+                failed.append(t0)
+                raise RuntimeError('.../idas_interface.cpp: IDASolve returned "IDA_CONV_FAIL". Consult IDAS docs.')
+            return integ(**args)
+
+        return type("Counted", (), {"__call__": staticmethod(call), "stats": integ.stats})()
+
+    sim._shifted_integrator = wrapped
+    return starts
+
+
 def test_a_failure_inside_a_piece_keeps_the_finished_pieces_and_names_its_time() -> None:
+    """Full activation from 0.2 s needs more than 200 steps per interval: the piece from 0.2 s fails,
+    only it is tried again interval by interval (the finished pieces are not recomputed)."""
     params, act = bend_command(0.02)
     ok = oc.simulate(params, act, oc.SolverOptions(duration=0.4, output_step=0.05, restart_every=0.1))
-    tr = oc.simulate(
+    sim = oc.Simulator(
         params, act, oc.SolverOptions(duration=0.4, output_step=0.05, max_num_steps=200, restart_every=0.1)
     )
+    starts = _count_interval_calls(sim)
+    tr = sim.run()
     assert ok.success and tr.status == "failed"
+    assert starts == [pytest.approx(0.2)]
     assert "t = 0.2 s" in tr.message and tr.t[-1] == pytest.approx(0.2)
+    assert tr.stats["pieces_finished"] == 2 and tr.stats["steps"] > 0
     assert max_dist(tr.points, ok.points[:5]) < 1e-7
+
+
+def test_a_piece_whose_first_attempt_fails_is_recovered_and_the_run_goes_on() -> None:
+    options = oc.SolverOptions(duration=0.6, output_step=0.05, restart_every=0.2)
+    sim = oc.Simulator(small_params(4), oc.TravellingWave(ac_t=0.4), options)
+    plain = sim.run()
+    starts = _count_interval_calls(sim, fail_first_try_of=0.2)
+    tr = sim.run()
+    assert tr.success and "pieces from 0.2 s (IDA_CONV_FAIL)" in tr.message
+    assert starts == pytest.approx([0.2, 0.25, 0.3, 0.35])  # that piece's intervals, and only those
+    assert tr.stats["pieces_finished"] == 3 and tr.stats["steps"] > plain.stats["steps"] / 3
+    assert max_dist(tr.points, plain.points) < 1e-5 * ARM_LENGTH
 
 
 def test_ctrl_c_between_pieces_keeps_the_finished_ones(monkeypatch) -> None:
@@ -690,7 +740,12 @@ def test_ctrl_c_between_pieces_keeps_the_finished_ones(monkeypatch) -> None:
     assert isinstance(info.value, KeyboardInterrupt)
     assert kept.status == "interrupted" and not kept.success
     assert kept.t[-1] == pytest.approx(0.4) and len(kept.t) == 9
+    assert kept.stats["pieces_finished"] == 2 and kept.stats["interrupted_at"] == pytest.approx(0.4)
     assert np.array_equal(kept.points, full.points[:9])
+    calls[:] = [None, None]  # the next piece call is the third: the first piece is interrupted
+    with pytest.raises(oc.SimulationInterrupted, match="nothing after t = 0 is kept") as info:
+        sim.run()
+    assert len(info.value.trajectory.t) == 1
 
 
 def test_rerun_of_a_file_older_than_a_parameter_uses_the_value_it_was_computed_with() -> None:
@@ -702,7 +757,8 @@ def test_rerun_of_a_file_older_than_a_parameter_uses_the_value_it_was_computed_w
         del meta["solver"][key]
     del meta["params"]["drag"]["radius"]
     again = oc.rerun(meta)
-    assert again.metadata["solver"]["state_order"] == "model"
-    assert again.metadata["solver"]["restart_every"] == 0.0
-    assert again.metadata["params"]["drag"]["radius"] == "current"
+    for dotted, value in ADDED_LATER.items():
+        section, key = dotted.split(".")
+        stored = again.metadata["solver"] if section == "solver" else again.metadata["params"][section]
+        assert stored[key] == value, dotted  # state_order: not today's default
     assert max_dist(again.points, tr.points) < 1e-14
