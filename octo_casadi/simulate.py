@@ -52,6 +52,8 @@ _STAT_KEYS = {
     "nniters": "newton_iterations",
     "hlast": "last_step_size",
     "qlast": "last_order",
+    "t_proc_daeF": "residual_cpu_time",
+    "t_proc_jacF": "jacobian_cpu_time",
 }
 
 _ADVICE = {
@@ -89,7 +91,17 @@ class SimulationInterrupted(KeyboardInterrupt):
         self.trajectory = trajectory
 
 
-_SUMMED_STATS = ("nsteps", "nfevals", "n_call_jacF", "nlinsetups", "netfails", "nncfails", "nniters")
+_SUMMED_STATS = (
+    "nsteps",
+    "nfevals",
+    "n_call_jacF",
+    "nlinsetups",
+    "netfails",
+    "nncfails",
+    "nniters",
+    "t_proc_daeF",
+    "t_proc_jacF",
+)
 """Integrator counters that add up over the pieces of a run (the others are those of the last piece)."""
 
 

@@ -262,8 +262,8 @@ def run(args: argparse.Namespace, kept: dict[str, Any] | None = None) -> dict[st
             for k, sim in enumerate(sims):
                 trajs[k] = sim.run()
                 walls[k].append(trajs[k].stats["wall_time"])
-                raw = sim.integrator.stats()  # CasADi times every residual and Jacobian call (CPU seconds)
-                split[k].append((raw.get("t_proc_daeF", 0.0), raw.get("t_proc_jacF", 0.0)))
+                stats = trajs[k].stats  # CasADi times every residual and Jacobian call (CPU seconds)
+                split[k].append((stats.get("residual_cpu_time", 0.0), stats.get("jacobian_cpu_time", 0.0)))
         results = []
         for params, sim, w, sp, traj in zip(param_sets, sims, walls, split, trajs, strict=True):
             s = traj.stats

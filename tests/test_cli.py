@@ -328,7 +328,8 @@ def test_simulate_ctrl_c_keeps_the_finished_pieces_beside_the_untouched_output(t
     import re
 
     out = tmp_path / "reach.npz"
-    cmd = [sys.executable, "-m", "octo_casadi.cli", "simulate", "--duration", "60", "--output-step", "0.1"]
+    # long enough (some 30 s of wall time) for the Ctrl-C to land mid-run however late this reads the bar
+    cmd = [sys.executable, "-m", "octo_casadi.cli", "simulate", "--duration", "2000", "--output-step", "1"]
     cmd += ["--backend", "vm", "--restart-every", "0.5", "--out", str(out)]
     proc = subprocess.Popen(
         cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True, env=os.environ
@@ -337,7 +338,7 @@ def test_simulate_ctrl_c_keeps_the_finished_pieces_beside_the_untouched_output(t
     deadline = time.time() + 120
     while time.time() < deadline and proc.poll() is None and done < 0.5:
         seen += proc.stderr.read(1)  # the progress bar, redrawn as pieces finish
-        done = max([float(x) for x in re.findall(r"([\d.]+)/60 s simulated", seen)] or [0.0])
+        done = max([float(x) for x in re.findall(r"([\d.]+)/2000 s simulated", seen)] or [0.0])
     if done < 0.5:
         proc.kill()
         pytest.fail(f"no piece finished within 120 s (status {proc.poll()}): {seen[-2000:]}")
@@ -350,5 +351,5 @@ def test_simulate_ctrl_c_keeps_the_finished_pieces_beside_the_untouched_output(t
     assert not out.exists()
     kept = Trajectory.load(partial)
     assert kept.status == "interrupted" and "interrupted (Ctrl-C)" in kept.message
-    assert done <= kept.t[-1] < 60.0
+    assert done <= kept.t[-1] < 2000.0
     assert kept.t[-1] == pytest.approx(0.5 * round(kept.t[-1] / 0.5))  # whole pieces only

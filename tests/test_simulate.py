@@ -657,6 +657,7 @@ def test_a_run_in_pieces_agrees_with_one_piece_and_counts_every_piece() -> None:
     assert np.allclose(pieces.activation, whole.activation, atol=1e-12)
     # every piece's steps are counted: at least a few dozen per piece to start up again
     assert pieces.stats["steps"] > 0.5 * whole.stats["steps"] + 3 * 20
+    assert pieces.stats["residual_cpu_time"] > 0 and whole.stats["residual_cpu_time"] > 0
     assert pieces.area_drift() < 1e-5
     again = oc.rerun(pieces)  # the metadata splits the rerun the same way
     assert again.stats["pieces"] == 3 and max_dist(again.points, pieces.points) < 1e-12 * ARM_LENGTH
