@@ -355,6 +355,9 @@ class Simulator:
                             return self._failed(activation, cols, failure, stats(), raise_on_failure, custom_start)
                         recovered.append(f"{t0:.6g} s ({_flag(str(exc))})")
                     else:
+                        # a Ctrl-C right at a piece's start can be swallowed inside CasADi, which then
+                        # finishes the piece (seen about 1 time in 5): keep only pieces it did not touch
+                        check_interrupt()
                         cols.extend(np.asarray(out["xf"]).T)
                         _add_stats(raw, integ.stats())
                     finished += 1

@@ -6,6 +6,7 @@ through :func:`problems.standard_reach`; everything else runs on small arms.
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import itertools
 import math
@@ -763,3 +764,29 @@ def test_rerun_of_a_file_older_than_a_parameter_uses_the_value_it_was_computed_w
         stored = again.metadata["solver"] if section == "solver" else again.metadata["params"][section]
         assert stored[key] == value, dotted  # state_order: not today's default
     assert max_dist(again.points, tr.points) < 1e-14
+
+
+def test_a_ctrl_c_swallowed_inside_a_piece_still_stops_the_run_after_it(monkeypatch) -> None:
+    """CasADi can swallow a Ctrl-C (seen about 1 time in 5 right at a piece's start) and finish the
+    piece: the run must stop there, keeping only the pieces before it, not run on to the end."""
+    options = oc.SolverOptions(duration=0.6, output_step=0.05, restart_every=0.2)
+    sim = oc.Simulator(small_params(4), oc.TravellingWave(ac_t=0.4), options)
+    real, calls = sim._shifted_integrator, []
+
+    def second_piece_swallows_ctrl_c(offsets):
+        integ = real(offsets)
+
+        def call(**args):
+            calls.append(args)
+            if len(calls) == 2:
+                with contextlib.suppress(KeyboardInterrupt):  # what CasADi does with it
+                    signal.raise_signal(signal.SIGINT)
+            return integ(**args)
+
+        return type("Swallowing", (), {"__call__": staticmethod(call), "stats": integ.stats})()
+
+    monkeypatch.setattr(sim, "_shifted_integrator", second_piece_swallows_ctrl_c)
+    with pytest.raises(oc.SimulationInterrupted) as info:
+        sim.run()
+    assert len(calls) == 2  # the third piece never started
+    assert info.value.trajectory.t[-1] == pytest.approx(0.2)  # the touched second piece is not kept
