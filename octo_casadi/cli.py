@@ -25,7 +25,6 @@ failure prints its diagnosis, still writes the partial trajectory, and exits wit
 from __future__ import annotations
 
 import argparse
-import datetime
 import os
 import sys
 from collections.abc import Callable, Sequence
@@ -35,6 +34,7 @@ from pathlib import Path
 from .analysis import AnalysisError, extension_time, straightness
 from .codegen import CompilerError, find_compiler
 from .config import RunConfig, load_config, read_toml
+from .interrupt import partial_path
 from .model.activation import TravellingWave
 from .optimal_control.curve import CurveFileError
 from .parameters import ParameterError
@@ -228,13 +228,9 @@ def _config_sets(args: argparse.Namespace, key: str) -> bool:
     return isinstance(solver, dict) and key in solver
 
 
-def _config_sets_backend(args: argparse.Namespace) -> bool:
-    return _config_sets(args, "backend")
-
-
 def _chosen_backend(args: argparse.Namespace, cfg: RunConfig) -> str | None:
     """The backend the user asked for (--backend or [solver] backend), None if they did not."""
-    if getattr(args, "backend", None) is not None or _config_sets_backend(args):
+    if getattr(args, "backend", None) is not None or _config_sets(args, "backend"):
         return cfg.solver.backend
     return None
 
@@ -258,19 +254,16 @@ def _run_config(args: argparse.Namespace) -> RunConfig:
         for k in ("duration", "output_step", "solver", "rtol", "atol", "backend", "restart_every")
         if getattr(args, k, None) is not None
     }
-    if (
-        getattr(args, "command", "") == "simulate"
-        and "restart_every" not in solver_changes
-        and not _config_sets(args, "restart_every")
-    ):
-        solver_changes["restart_every"] = CLI_RESTART_EVERY
-    if (
-        getattr(args, "command", "") == "simulate"
-        and "backend" not in solver_changes
-        and not _config_sets_backend(args)
-    ):
-        # the command line's default: compiled when a C compiler is there, else the virtual machine
-        solver_changes["backend"] = "compiled" if find_compiler() else "vm"
+    if getattr(args, "command", "") == "simulate":
+        # the command line's own defaults, where neither an option nor the config file sets them:
+        # compiled when a C compiler is there (else the virtual machine), and runs in pieces
+        cli_defaults = {
+            "backend": lambda: "compiled" if find_compiler() else "vm",
+            "restart_every": lambda: CLI_RESTART_EVERY,
+        }
+        for key, default in cli_defaults.items():
+            if key not in solver_changes and not _config_sets(args, key):
+                solver_changes[key] = default()
     return RunConfig(
         arm=arm, wave=wave.replace(**wave_changes), solver=solver.replace(**solver_changes), optimize=cfg.optimize
     )
@@ -347,9 +340,7 @@ def _keep_interrupted(interrupted: SimulationInterrupted, out: str | None) -> st
         return f"at t = {at:.6g} s, before the first output time; nothing written"
     if out is None:
         return f"the trajectory up to t = {traj.t[-1]:.6g} s is not written (no --out)"
-    stamp = datetime.datetime.now(datetime.UTC).strftime("%Y%m%dT%H%M%SZ")
-    path = Path(out)
-    partial = traj.save(path.with_name(f"{path.stem}.partial-{stamp}{path.suffix or '.npz'}"))
+    partial = traj.save(partial_path(out, Path(out).suffix or ".npz"))
     return f"the trajectory up to t = {traj.t[-1]:.6g} s is in {partial}; {out} is unchanged"
 
 

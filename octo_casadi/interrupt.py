@@ -27,7 +27,14 @@ from typing import Any, TypeVar
 
 from .trajectory import atomic_write, json_clean
 
-__all__ = ["check_interrupt", "interrupt_requested", "interruptible", "kept_on_interrupt", "watch_interrupts"]
+__all__ = [
+    "check_interrupt",
+    "interrupt_requested",
+    "interruptible",
+    "kept_on_interrupt",
+    "partial_path",
+    "watch_interrupts",
+]
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -96,6 +103,14 @@ def _holds_something(value: Any) -> bool:
     return value is not None
 
 
+def partial_path(path: Any, suffix: str) -> Path:
+    """Where the finished part of an interrupted result meant for ``path`` goes:
+    ``<stem>.partial-<UTC time><suffix>`` beside it, so that each interruption keeps its own."""
+    path = Path(path)
+    stamp = datetime.datetime.now(datetime.UTC).strftime("%Y%m%dT%H%M%SZ")
+    return path.with_name(f"{path.stem}.partial-{stamp}{suffix}")
+
+
 @contextmanager
 def kept_on_interrupt(path: Any, finished: Any, what: str) -> Iterator[None]:
     """On Ctrl-C inside the block, write ``finished`` (the results so far, JSON-able: a list or a
@@ -111,8 +126,7 @@ def kept_on_interrupt(path: Any, finished: Any, what: str) -> Iterator[None]:
         if not _holds_something(finished):
             raise
         path = Path(path)
-        stamp = datetime.datetime.now(datetime.UTC).strftime("%Y%m%dT%H%M%SZ")
-        partial = path.with_name(f"{path.stem}.partial-{stamp}.json")
+        partial = partial_path(path, ".json")
         text = json.dumps(json_clean(finished), indent=2)
         atomic_write(partial, lambda tmp: Path(tmp).write_text(text))
         raise KeyboardInterrupt(f"the finished {what} are in {partial}; {path} is unchanged") from None

@@ -343,11 +343,8 @@ class Simulator:
                 for i0, i1 in self.pieces:
                     t0 = float(self.grid[i0])
                     integ = self._shifted_integrator(self.grid[i0 + 1 : i1 + 1] - t0)
-                    args: dict[str, Any] = {"x0": cols[-1], "p": np.append(theta, t0), "u": controls[:, i0:i1]}
-                    if self.formulation.kind == "dae":
-                        args["z0"] = self._pressure(t0, cols[-1], theta, controls, i0)
                     try:
-                        out = integ(**args)
+                        out = integ(**self._shifted_args(cols[-1], theta, controls, i0, i1))
                     except RuntimeError as exc:
                         check_interrupt()  # Ctrl-C, which CasADi reports as a failed residual, is not a failure
                         failure = self._intervals(activation, cols, i1, raw)
@@ -363,15 +360,13 @@ class Simulator:
                     finished += 1
                     bar.update(float(self.grid[i1]) - t0)
         except KeyboardInterrupt:
-            kept = self.output_index[self.output_index < len(cols)]
-            t_out = float(self.grid[kept[-1]])
-            message = f"interrupted (Ctrl-C) at t = {self.grid[len(cols) - 1]:.6g} s of {self.grid[-1]:g} s; " + (
+            at = float(self.grid[len(cols) - 1])
+            t_out = float(self.grid[self.output_index[self.output_index < len(cols)][-1]])
+            message = f"interrupted (Ctrl-C) at t = {at:.6g} s of {self.grid[-1]:g} s; " + (
                 f"the trajectory up to t = {t_out:.6g} s is kept" if t_out > 0 else "nothing after t = 0 is kept"
             )
-            at = {"interrupted_at": float(self.grid[len(cols) - 1])}
-            traj = self._trajectory(
-                activation, np.stack(cols, axis=1), {**stats(), **at}, "interrupted", message, custom_start
-            )
+            stats_at = {**stats(), "interrupted_at": at}
+            traj = self._trajectory(activation, np.stack(cols, axis=1), stats_at, "interrupted", message, custom_start)
             raise SimulationInterrupted(message, traj) from None
         note = ""
         if recovered:
@@ -379,6 +374,14 @@ class Simulator:
                 recovered
             )
         return self._trajectory(activation, np.stack(cols, axis=1), stats(), "success", note, custom_start)
+
+    def _shifted_args(self, x: np.ndarray, theta: np.ndarray, controls: np.ndarray, i0: int, i1: int) -> dict:
+        """Inputs of a :meth:`_shifted_integrator` from state ``x`` at grid index ``i0`` to ``i1``."""
+        t0 = float(self.grid[i0])
+        args: dict[str, Any] = {"x0": x, "p": np.append(theta, t0), "u": controls[:, i0:i1]}
+        if self.formulation.kind == "dae":
+            args["z0"] = self._pressure(t0, x, theta, controls, i0)
+        return args
 
     def _pressure(self, t: float, x: np.ndarray, theta: np.ndarray, controls: np.ndarray, k: int) -> np.ndarray:
         u = controls[:, k : k + 1] if controls.size else np.zeros((0, 1))
@@ -437,11 +440,8 @@ class Simulator:
             check_interrupt()
             t0, t1 = self.grid[k], self.grid[k + 1]
             integ = self._shifted_integrator(np.array([t1 - t0]))
-            args = {"x0": cols[-1], "p": np.append(theta, t0), "u": controls[:, k : k + 1] if controls.size else []}
-            if self.formulation.kind == "dae":
-                args["z0"] = self._pressure(t0, cols[-1], theta, controls, k)
             try:
-                res = integ(**args)
+                res = integ(**self._shifted_args(cols[-1], theta, controls, k, k + 1))
             except RuntimeError as exc:
                 with contextlib.suppress(Exception):  # the failed call's own last step, when CasADi kept it
                     step = float(integ.stats().get("hlast", step))

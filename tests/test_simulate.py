@@ -664,26 +664,39 @@ def test_a_run_in_pieces_agrees_with_one_piece_and_counts_every_piece() -> None:
     assert again.stats["pieces"] == 3 and max_dist(again.points, pieces.points) < 1e-12 * ARM_LENGTH
 
 
-def _count_interval_calls(sim: oc.Simulator, fail_first_try_of: float | None = None) -> list[float]:
-    """Record the start time of every one-interval integration (the recovery path); optionally make the
-    first attempt at the piece starting at ``fail_first_try_of`` [s] fail as IDAS would."""
-    real, starts, failed = sim._shifted_integrator, [], []
+def _wrap_piece_calls(sim: oc.Simulator, before) -> list[dict]:
+    """Route every call of ``sim``'s piece and interval integrators through ``before(n, offsets, args)``
+    (n: the call's number, from 1) before the real call; returns the list of the calls' arguments."""
+    real, calls = sim._shifted_integrator, []
 
     def wrapped(offsets):
         integ = real(offsets)
 
         def call(**args):
-            t0 = float(np.asarray(args["p"]).ravel()[-1])
-            if len(offsets) == 1:
-                starts.append(t0)
-            elif fail_first_try_of is not None and abs(t0 - fail_first_try_of) < 1e-12 and not failed:
-                failed.append(t0)
-                raise RuntimeError('.../idas_interface.cpp: IDASolve returned "IDA_CONV_FAIL". Consult IDAS docs.')
+            calls.append(args)
+            before(len(calls), offsets, args)
             return integ(**args)
 
-        return type("Counted", (), {"__call__": staticmethod(call), "stats": integ.stats})()
+        return type("Wrapped", (), {"__call__": staticmethod(call), "stats": integ.stats})()
 
     sim._shifted_integrator = wrapped
+    return calls
+
+
+def _count_interval_calls(sim: oc.Simulator, fail_first_try_of: float | None = None) -> list[float]:
+    """Record the start time of every one-interval integration (the recovery path); optionally make the
+    first attempt at the piece starting at ``fail_first_try_of`` [s] fail as IDAS would."""
+    starts, failed = [], []
+
+    def before(n, offsets, args):
+        t0 = float(np.asarray(args["p"]).ravel()[-1])
+        if len(offsets) == 1:
+            starts.append(t0)
+        elif fail_first_try_of is not None and abs(t0 - fail_first_try_of) < 1e-12 and not failed:
+            failed.append(t0)
+            raise RuntimeError('.../idas_interface.cpp: IDASolve returned "IDA_CONV_FAIL". Consult IDAS docs.')
+
+    _wrap_piece_calls(sim, before)
     return starts
 
 
@@ -716,26 +729,18 @@ def test_a_piece_whose_first_attempt_fails_is_recovered_and_the_run_goes_on() ->
     assert max_dist(tr.points, plain.points) < 1e-5 * ARM_LENGTH
 
 
-def test_ctrl_c_between_pieces_keeps_the_finished_ones(monkeypatch) -> None:
+def test_ctrl_c_between_pieces_keeps_the_finished_ones() -> None:
     """SimulationInterrupted carries the pieces finished before the Ctrl-C, equal to those of the
     uninterrupted run; status 'interrupted', and the message says up to when."""
     options = oc.SolverOptions(duration=0.6, output_step=0.05, restart_every=0.2)
     sim = oc.Simulator(small_params(4), oc.TravellingWave(ac_t=0.4), options)
     full = sim.run()
-    real, calls = sim._shifted_integrator, []
 
-    def third_piece_interrupted(offsets):
-        integ = real(offsets)
+    def third_piece_interrupted(n, offsets, args):
+        if n == 3:
+            raise KeyboardInterrupt
 
-        def call(**args):
-            calls.append(args)
-            if len(calls) == 3:
-                raise KeyboardInterrupt
-            return integ(**args)
-
-        return type("Interrupted", (), {"__call__": staticmethod(call), "stats": integ.stats})()
-
-    monkeypatch.setattr(sim, "_shifted_integrator", third_piece_interrupted)
+    calls = _wrap_piece_calls(sim, third_piece_interrupted)
     with pytest.raises(oc.SimulationInterrupted, match=r"t = 0\.4 s of 0\.6 s") as info:
         sim.run()
     kept = info.value.trajectory
@@ -766,26 +771,18 @@ def test_rerun_of_a_file_older_than_a_parameter_uses_the_value_it_was_computed_w
     assert max_dist(again.points, tr.points) < 1e-14
 
 
-def test_a_ctrl_c_swallowed_inside_a_piece_still_stops_the_run_after_it(monkeypatch) -> None:
+def test_a_ctrl_c_swallowed_inside_a_piece_still_stops_the_run_after_it() -> None:
     """CasADi can swallow a Ctrl-C (seen about 1 time in 5 right at a piece's start) and finish the
     piece: the run must stop there, keeping only the pieces before it, not run on to the end."""
     options = oc.SolverOptions(duration=0.6, output_step=0.05, restart_every=0.2)
     sim = oc.Simulator(small_params(4), oc.TravellingWave(ac_t=0.4), options)
-    real, calls = sim._shifted_integrator, []
 
-    def second_piece_swallows_ctrl_c(offsets):
-        integ = real(offsets)
+    def second_piece_swallows_ctrl_c(n, offsets, args):
+        if n == 2:
+            with contextlib.suppress(KeyboardInterrupt):  # what CasADi does with it
+                signal.raise_signal(signal.SIGINT)
 
-        def call(**args):
-            calls.append(args)
-            if len(calls) == 2:
-                with contextlib.suppress(KeyboardInterrupt):  # what CasADi does with it
-                    signal.raise_signal(signal.SIGINT)
-            return integ(**args)
-
-        return type("Swallowing", (), {"__call__": staticmethod(call), "stats": integ.stats})()
-
-    monkeypatch.setattr(sim, "_shifted_integrator", second_piece_swallows_ctrl_c)
+    calls = _wrap_piece_calls(sim, second_piece_swallows_ctrl_c)
     with pytest.raises(oc.SimulationInterrupted) as info:
         sim.run()
     assert len(calls) == 2  # the third piece never started
