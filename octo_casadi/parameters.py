@@ -258,6 +258,57 @@ class NonlinearMuscleParameters(_Validated):
         low=2.0,
         high=8.0,
     )
+    active_curve: Literal["quartic", "parabola", "gaussian"] = param(
+        "quartic",
+        "-",
+        "our choice among shapes that peak at l0 and vanish at the ends of Y05 Fig. 4A's range (0.4 "
+        "and 1.6 l0): 'quartic' (1 - z^2)^2 (ours, zero slope at the ends), 'parabola' 1 - z^2 (the "
+        "quadratic curve of sarcomere-based Hill models, Zajac 1989), 'gaussian' (Thelen 2003's "
+        "Gaussian, shifted to vanish at the ends); z = (l/l0 - 1) / (1 - active_zero_length)",
+        choices=("quartic", "parabola", "gaussian"),
+    )
+    active_gaussian_width: float = param(
+        0.3,
+        "l0",
+        "our choice: width b of the 'gaussian' F_a, exp(-((l/l0 - 1)/b)^2); 0.3 puts the ends at 2 b, "
+        "where the bell has fallen to exp(-4) = 0.018 before the shift (Thelen 2003's 0.45 l0^2 "
+        "variance is b = 0.67, which leaves 0.45 at 0.4 l0, against Y05 Fig. 4A)",
+        low=0.05,
+        high=1.0,
+    )
+    passive_curve: Literal["cubic", "exponential", "toe_linear"] = param(
+        "cubic",
+        "-",
+        "our choice among shapes that are zero up to the relaxed length 0.8 l0 (Y05 footnote 6) and "
+        "rise with zero slope from it: 'cubic' ((l/l0 - slack)/(unit - slack))^k (ours), "
+        "'exponential' (Thelen 2003's exponential less its tangent at the slack length), "
+        "'toe_linear' (quadratic toe then linear, the form of Zajac 1989's tendon); all equal "
+        "passive_scale at passive_unit_length",
+        choices=("cubic", "exponential", "toe_linear"),
+    )
+    passive_exponential_shape: float = param(
+        4.0,
+        "-",
+        "Thelen (2003): k_PE = 4, the exponential shape factor of the 'exponential' F_p",
+        low=0.5,
+        high=20.0,
+    )
+    passive_toe_fraction: float = param(
+        0.5,
+        "-",
+        "our choice: the 'toe_linear' F_p is quadratic over this fraction of [slack, unit] and "
+        "linear beyond (Zajac 1989's tendon toe ends near a third of its strain at peak force)",
+        low=0.05,
+        high=1.0,
+    )
+    passive_scale: float = param(
+        1.0,
+        "-",
+        "our choice: F_p is multiplied by this (1: F_p(passive_unit_length) = 1, the peak active "
+        "force); scripts/calibrate_passive.py fits it by Y05's T_passive procedure in reverse "
+        "(docs/model.md gives the fit for each curve)",
+        low=0.0,
+    )
     passive_damping: float = param(
         9.0,
         "N s/m^2",

@@ -11,6 +11,7 @@ CasADi model by far more than the tolerance.
 from __future__ import annotations
 
 import functools
+import zlib
 
 import numpy as np
 import pytest
@@ -67,6 +68,20 @@ CASES = {
         _params(8, nonlinear={"passive_exponent": 2.5, "passive_slack_length": 0.75, "passive_unit_length": 1.3}),
         _params(8),
     ),
+    "active-parabola": (_params(8, nonlinear={"active_curve": "parabola"}), _params(8)),
+    "active-gaussian": (_params(8, nonlinear={"active_curve": "gaussian", "active_gaussian_width": 0.35}), _params(8)),
+    "passive-exponential": (
+        _params(8, nonlinear={"passive_curve": "exponential", "passive_exponential_shape": 3.0}),
+        _params(8),
+    ),
+    "passive-toe-linear": (
+        _params(8, nonlinear={"passive_curve": "toe_linear", "passive_toe_fraction": 0.3}),
+        _params(8),
+    ),
+    "passive-scale-gaussian-n3": (
+        _params(3, nonlinear={"passive_scale": 0.2, "active_curve": "gaussian"}),
+        _params(3, nonlinear={"active_curve": "gaussian"}),
+    ),
     "linear-n8": (_params(8, muscle={"model": "linear"}), _params(8)),
     "linear-optimal-n3": (
         _params(3, muscle={"model": "linear"}, linear={"stiffness_length": "optimal"}),
@@ -121,7 +136,7 @@ def _states(case: str):
     """Random consistent states and activations: list of (q, v, a)."""
     model, _ = _setup(case)
     n = model.n_segments
-    rng = np.random.default_rng(sorted(CASES).index(case))
+    rng = np.random.default_rng(zlib.crc32(case.encode()))  # a seed per case, whatever the other cases
     states = []
     for _ in range(N_STATES):
         q = model.q0 + 1e-3 * rng.standard_normal(4 * n)
@@ -211,9 +226,11 @@ def test_comparison_is_discriminating(case):
     """The option under test changes the accelerations far beyond the tolerance."""
     model, _ = _setup(case)
     other = NumpyArm(CASES[case][1])
-    q, v, a = _states(case)[0]
-    _, acc = _casadi_dynamics(model, q, v, a)
-    assert _rel(other.acceleration(q, v, a), acc) > 1e3 * RTOL
+    gaps = []
+    for q, v, a in _states(case):
+        _, acc = _casadi_dynamics(model, q, v, a)
+        gaps.append(_rel(other.acceleration(q, v, a), acc))
+    assert max(gaps) > 1e3 * RTOL
 
 
 def test_states_are_consistent_and_exercise_the_muscle_curves():

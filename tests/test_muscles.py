@@ -91,6 +91,72 @@ def test_passive_energy_derivative_is_passive_force():
     assert np.all(e(np.array([0.3, 0.8])) == 0.0)
 
 
+# ------------------------------------------------------- the family of curves
+
+ACTIVE_CURVES = ("quartic", "parabola", "gaussian")
+PASSIVE_CURVES = ("cubic", "exponential", "toe_linear")
+
+
+@pytest.mark.parametrize("curve", ACTIVE_CURVES)
+def test_every_active_curve_peaks_at_l0_and_vanishes_at_0_4_and_1_6(curve):
+    """Y05 Fig. 4A: F_a peaks (= 1) at l0 only, is zero at 0.4 and 1.6 l0 and outside, positive inside,
+    rises on [0.4, 1] and falls on [1, 1.6]."""
+    p = NL.replace(active_curve=curve)
+    f = lambda x: as_array(M.active_force_length(ca.DM(np.atleast_1d(x)), p))  # noqa: E731
+    assert f(1.0)[0] == pytest.approx(1.0, abs=1e-14)
+    x = np.linspace(0.0, 2.0, 4001)
+    assert x[np.argmax(f(x))] == pytest.approx(1.0, abs=1e-12) and f(x).max() <= 1.0 + 1e-14
+    assert np.all(f(np.array([0.4, 1.6, 0.0, 0.3, 1.7, 2.5])) == pytest.approx(0.0, abs=1e-14))
+    inside = np.linspace(0.41, 1.59, 60)
+    assert np.all(f(inside) > 0.0)
+    rising, falling = np.linspace(0.401, 1.0, 50), np.linspace(1.0, 1.599, 50)
+    assert np.all(np.diff(f(rising)) > 0) and np.all(np.diff(f(falling)) < 0)
+
+
+def test_active_curves_differ():
+    """The members are different shapes (the sensitivity study would otherwise compare a curve with itself)."""
+    x = np.linspace(0.5, 0.9, 5)
+    values = [as_array(M.active_force_length(ca.DM(x), NL.replace(active_curve=c))) for c in ACTIVE_CURVES]
+    for i in range(3):
+        for j in range(i):
+            assert np.max(np.abs(values[i] - values[j])) > 0.05
+
+
+@pytest.mark.parametrize("curve", PASSIVE_CURVES)
+@pytest.mark.parametrize("scale", [1.0, 0.3])
+def test_every_passive_curve_starts_at_the_relaxed_length_with_zero_slope(curve, scale):
+    """Y05 footnote 6: F_p = 0 up to 0.8 l0, then increasing from zero slope (C1); F_p(1.5) = the scale;
+    its energy's derivative is F_p."""
+    p = NL.replace(passive_curve=curve, passive_scale=scale)
+    f = lambda x: as_array(M.passive_force_length(ca.DM(np.atleast_1d(x)), p))  # noqa: E731
+    assert np.all(f(np.linspace(0.0, 0.8, 81)) == 0.0)
+    assert np.all(np.diff(f(np.linspace(0.8001, 2.0, 300))) > 0)
+    assert f(1.5)[0] == pytest.approx(scale, rel=1e-12)
+    for h in (1e-3, 1e-4):
+        assert (f(0.8 + h)[0] - f(0.8)[0]) / h < 2 * h * scale * 50  # slope -> 0 linearly with h
+    x = np.linspace(0.5, 1.8, 27)
+    e = lambda z: as_array(M.passive_energy(ca.DM(z), p))  # noqa: E731
+    dE = (e(x + 1e-6) - e(x - 1e-6)) / 2e-6
+    assert np.allclose(dE, f(x), rtol=1e-6, atol=1e-10)
+
+
+def test_passive_curves_differ_and_the_scale_multiplies():
+    """Different shapes at the same anchor, and passive_scale scales F_p exactly."""
+    x = np.array([1.0, 1.2, 1.8])
+    values = [as_array(M.passive_force_length(ca.DM(x), NL.replace(passive_curve=c))) for c in PASSIVE_CURVES]
+    for i in range(3):
+        for j in range(i):
+            assert np.max(np.abs(values[i] - values[j])) > 0.02
+    half = as_array(M.passive_force_length(ca.DM(x), NL.replace(passive_scale=0.5)))
+    assert np.allclose(half, 0.5 * values[0], rtol=1e-14)
+
+
+@pytest.mark.parametrize("field", ["active_curve", "passive_curve"])
+def test_unknown_curve_is_refused_by_name(field):
+    with pytest.raises(oc.ParameterError, match=f"{field} = 'spline'.*one of"):
+        NL.replace(**{field: "spline"})
+
+
 # --------------------------------------------------------------------- F_v
 
 

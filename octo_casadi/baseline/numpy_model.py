@@ -243,6 +243,7 @@ class NumpyArm:
             self._za, self._zb = 1.0 / (l0 * half_width), 1.0 / half_width  # z = (l/l0 - 1)/half_width
             self._pa, self._pb = 1.0 / (l0 * scale), nl.passive_slack_length / scale  # (l/l0 - slack)/scale
             self._fp_exponent = nl.passive_exponent
+            self._nl = nl  # the curve choices and their shape constants
             self._inv_vmax = 1.0 / (nl.max_shortening_velocity * l0)  # [s/m]
             self._fv_smoothing = nl.force_velocity_smoothing  # [vmax]
             self._damping = nl.passive_damping * A / lr  # alpha0 A / l_r [N s/m]
@@ -316,8 +317,8 @@ class NumpyArm:
         if self._muscle_model == "linear":
             return (self._k0 + self._kmax * act) * (length - self._l_rest) + self._damping * rate
         z = length * self._za - self._zb
-        fa = np.maximum(0.0, 1.0 - z * z) ** 2
-        fp = np.maximum(0.0, length * self._pa - self._pb) ** self._fp_exponent
+        fa = self._active_curve(z, length)
+        fp = self._passive_curve(np.maximum(0.0, length * self._pa - self._pb))
         vs = rate * self._inv_vmax - _FV_MIN_VELOCITY  # v/vmax + 1
         eps = self._fv_smoothing
         if eps > 0.0:
@@ -325,6 +326,35 @@ class NumpyArm:
         else:
             fv = np.clip(vs, 0.0, _FV_MAX)
         return self._fmax * (act * fa * fv + fp) + self._damping * rate
+
+    def _active_curve(self, z: np.ndarray, length: np.ndarray) -> np.ndarray:
+        """F_a [-] of the chosen shape at z = (l/l0 - 1) / (1 - active_zero_length) (docs/model.md)."""
+        nl = self._nl
+        inside = np.maximum(0.0, 1.0 - z * z)
+        if nl.active_curve == "quartic":
+            return inside**2
+        if nl.active_curve == "parabola":
+            return inside
+        # gaussian: exp(-(l/l0 - 1)^2 / b^2), lowered by its value at the ends and rescaled to peak 1
+        b = nl.active_gaussian_width
+        half = 1.0 - nl.active_zero_length
+        strain = z * half  # l/l0 - 1
+        end = np.exp(-((half / b) ** 2))
+        return np.maximum(0.0, np.exp(-((strain / b) ** 2)) - end) / (1.0 - end)
+
+    def _passive_curve(self, u: np.ndarray) -> np.ndarray:
+        """F_p [-] of the chosen shape at u = (l/l0 - slack)_+ / (unit - slack) (docs/model.md)."""
+        nl = self._nl
+        if nl.passive_curve == "cubic":
+            shape = u**self._fp_exponent
+        elif nl.passive_curve == "exponential":
+            k = nl.passive_exponential_shape
+            shape = (np.expm1(k * u) - k * u) / (np.expm1(k) - k)
+        else:  # toe_linear: quadratic toe up to u_t, then the tangent line (C1)
+            ut = nl.passive_toe_fraction
+            line_at_one = 1.0 - 0.5 * ut
+            shape = np.where(u < ut, u * u / (2.0 * ut), u - 0.5 * ut) / line_at_one
+        return nl.passive_scale * shape
 
     def muscles(self, q: np.ndarray, v: np.ndarray, a: np.ndarray):
         """Length [m], dl/dt [m/s], tension [N] and activation [-] of each muscle, (3n+1,) each."""

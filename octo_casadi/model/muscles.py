@@ -4,7 +4,8 @@ Every function works on CasADi SX/MX/DM and on floats; the tension is positive w
 muscle pulls its two ends together.
 
 Force-length curves (our choice, Y05 publishes only their plot, Fig. 4A, from unpublished
-data of Matzner & Hochner):
+data of Matzner & Hochner). A family of shapes is offered (``active_curve``, ``passive_curve``:
+see :func:`active_force_length` and :func:`passive_force_length`); the defaults are
 
 * active, F_a(x) = (1 - ((x - 1) / w)^2)_+^2 with w = 1 - 0.4: peak 1 at l0, zero with zero
   slope at 0.4 l0 (where Y05's linear fit puts the zero of both curves) and 1.6 l0,
@@ -27,6 +28,8 @@ restores Eq. 10 exactly.
 
 from __future__ import annotations
 
+import math
+
 import casadi as ca
 
 from ..parameters import LinearMuscleParameters, NonlinearMuscleParameters
@@ -46,23 +49,74 @@ FV_MAX = 1.8
 
 
 def active_force_length(x, p: NonlinearMuscleParameters):
-    """Normalised active force F_a at normalised length x = l / l0 [-]."""
-    half_width = 1.0 - p.active_zero_length
-    u = 1.0 - ((x - 1.0) / half_width) ** 2
-    return ca.fmax(u, 0.0) ** 2
+    """Normalised active force F_a at normalised length x = l / l0 [-], of the shape ``p.active_curve``.
+
+    Every member peaks at F_a(1) = 1 and vanishes at 1 -/+ w, w = 1 - ``active_zero_length``
+    (0.4 and 1.6 l0 by default), zero outside:
+
+    * ``"quartic"`` (our choice, the default): (1 - z^2)_+^2, z = (x - 1) / w; zero slope at the ends;
+    * ``"parabola"``: (1 - z^2)_+, the quadratic force-length curve of sarcomere-based Hill
+      models (e.g. Zajac 1989's generic curve read as a parabola); a kink at the ends;
+    * ``"gaussian"``: (exp(-((x - 1)/b)^2) - e)_+ / (1 - e), e = exp(-(w/b)^2), the Gaussian of
+      Thelen (2003), shifted and rescaled so that it vanishes at the ends (b =
+      ``active_gaussian_width``).
+    """
+    w = 1.0 - p.active_zero_length
+    z = (x - 1.0) / w
+    if p.active_curve == "parabola":
+        return ca.fmax(1.0 - z * z, 0.0)
+    if p.active_curve == "gaussian":
+        floor = math.exp(-((w / p.active_gaussian_width) ** 2))
+        bell = ca.exp(-(((x - 1.0) / p.active_gaussian_width) ** 2))
+        return ca.fmax(bell - floor, 0.0) / (1.0 - floor)
+    return ca.fmax(1.0 - z * z, 0.0) ** 2
+
+
+def _passive_shape(z, p: NonlinearMuscleParameters):
+    """The passive curve ``p.passive_curve`` and its integral at z = (x - slack)_+ / (unit - slack) >= 0.
+
+    Each is normalised to 1 at z = 1 (x = ``passive_unit_length``), so the curves differ in shape,
+    not in the force they give there. Returns (F, integral of F over z from 0) [-].
+    """
+    if p.passive_curve == "exponential":
+        k = p.passive_exponential_shape
+        norm = math.expm1(k) - k
+        ekz = ca.exp(k * z)
+        return (ekz - 1.0 - k * z) / norm, ((ekz - 1.0) / k - z - 0.5 * k * z * z) / norm
+    if p.passive_curve == "toe_linear":
+        zt = p.passive_toe_fraction
+        norm = 1.0 - 0.5 * zt
+        beyond = ca.fmax(z - zt, 0.0)
+        return (z * z - beyond * beyond) / (2.0 * zt * norm), (z**3 - beyond**3) / (6.0 * zt * norm)
+    k = p.passive_exponent
+    return z**k, z ** (k + 1.0) / (k + 1.0)
 
 
 def passive_force_length(x, p: NonlinearMuscleParameters):
-    """Normalised passive force F_p at normalised length x = l / l0 [-]."""
+    """Normalised passive force F_p at normalised length x = l / l0 [-], of the shape ``p.passive_curve``.
+
+    Zero up to the slack (relaxed) length x_s = ``passive_slack_length`` (Y05 footnote 6), with zero
+    slope there; ``passive_scale`` times 1 at x_u = ``passive_unit_length``. With z = (x - x_s)_+ /
+    (x_u - x_s):
+
+    * ``"cubic"`` (our choice, the default): z^k, k = ``passive_exponent`` (C2 at x_s for k = 3);
+    * ``"exponential"``: (e^(k z) - 1 - k z) / (e^k - 1 - k), the exponential parallel-elastic
+      curve of Thelen (2003) (k = ``passive_exponential_shape``, Thelen's k_PE = 4) less its tangent
+      at the slack length, so that it starts with zero slope (C1);
+    * ``"toe_linear"``: quadratic toe then linear, g(z) = z^2 / (2 z_t) up to z_t =
+      ``passive_toe_fraction``, z - z_t/2 beyond, over g(1): the toe-and-linear form of
+      tendon and parallel-elastic models (Zajac 1989) (C1).
+    """
     span = p.passive_unit_length - p.passive_slack_length
-    return (ca.fmax(x - p.passive_slack_length, 0.0) / span) ** p.passive_exponent
+    force, _ = _passive_shape(ca.fmax(x - p.passive_slack_length, 0.0) / span, p)
+    return p.passive_scale * force
 
 
 def passive_energy(x, p: NonlinearMuscleParameters):
     """Integral of F_p from the slack length to x, in units of l0 (so E = A sigma_max l0 this)."""
     span = p.passive_unit_length - p.passive_slack_length
-    k = p.passive_exponent
-    return span * (ca.fmax(x - p.passive_slack_length, 0.0) / span) ** (k + 1.0) / (k + 1.0)
+    _, integral = _passive_shape(ca.fmax(x - p.passive_slack_length, 0.0) / span, p)
+    return p.passive_scale * span * integral
 
 
 def _softplus(y):
