@@ -189,6 +189,17 @@ class GeometryParameters(_Validated):
         low_open=True,
     )
 
+    rest_shape: Literal["straight", "initial"] = param(
+        "straight",
+        "-",
+        "Y05: the muscles' relaxed lengths are those of the straight arm ('straight', the default), so "
+        "the curled initial posture starts far from equilibrium (inner longitudinal muscles at 0.55 l0, "
+        "outer ones at 1.05 l0) and part of every reach is passive recoil; 'initial' (our choice): the "
+        "relaxed lengths are the muscles' lengths in the initial posture, so the unactivated nonlinear "
+        "arm stays where it is without gravity (docs/model.md gives both's effect)",
+        choices=("straight", "initial"),
+    )
+
     def _check_relations(self) -> None:
         if self.tip_width > self.base_width:
             raise ParameterError(

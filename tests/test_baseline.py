@@ -111,6 +111,11 @@ CASES = {
         _params(3, muscle={"model": "linear"}),
     ),
     "transverse-end-1": (_params(8, geometry={"transverse_end_fraction": 1.0}), _params(8)),
+    "rest-initial": (_params(8, geometry={"rest_shape": "initial"}), _params(8)),
+    "rest-initial-linear-n3": (
+        _params(3, muscle={"model": "linear"}, geometry={"rest_shape": "initial"}),
+        _params(3, muscle={"model": "linear"}),
+    ),
     "no-gravity": (_params(8, environment={"gravity": 0.0}), _params(8)),
     "everything-n20": (
         _params(

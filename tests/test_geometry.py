@@ -203,3 +203,41 @@ def test_initial_bend_peaks_at_bend_position(position):
     k, s = curvature(centre), curvature_arc_length(centre)
     peak = s[np.argmax(np.abs(k))]
     assert abs(peak - expected * params.geometry.length) <= 0.5 * g.segment_length.max()
+
+
+# ------------------------------------------------------------ rest shape
+
+
+def _passive_drift(rest_shape: str, model: str = "nonlinear", n: int = 6, duration: float = 1.0) -> float:
+    """Largest displacement of any mass from its start over an unactivated run without gravity [L]."""
+    params = small_params(n, gravity=0.0, muscle_model=model)
+    params = params.replace(geometry=params.geometry.replace(rest_shape=rest_shape))
+    traj = oc.simulate(params, oc.TravellingWave(ac_a=0.0), oc.SolverOptions(duration=duration))
+    assert traj.status == "success", traj.message
+    points = np.concatenate([traj.ventral, traj.dorsal], axis=1)
+    return float(np.max(np.linalg.norm(points - points[0], axis=-1)) / params.geometry.length)
+
+
+def test_initial_rest_shape_relaxes_every_muscle_at_the_start():
+    """rest_shape = 'initial': every muscle's relaxed length is its length in the initial posture, so the
+    passive nonlinear tension is zero there; 'straight' keeps the straight arm's lengths (Y05)."""
+    params = small_params(6)
+    straight = oc.build_arm_model(params)
+    initial = oc.build_arm_model(params.replace(geometry=params.geometry.replace(rest_shape="initial")))
+    muscles = initial.function("muscles")
+    z = np.zeros(initial.n_q)
+    length, _, tension, _ = (np.asarray(o).ravel() for o in muscles(initial.q0, z, np.zeros(6)))
+    assert np.allclose(initial.muscle_relaxed_length, length, rtol=1e-14)
+    assert np.max(np.abs(tension)) < 1e-30  # roundoff of l / l0 - 0.8, cubed
+    ratio = length / straight.muscle_relaxed_length
+    assert ratio.min() < 0.8 and ratio.max() > 1.2  # the curl squeezes the inner side and stretches the outer
+    geo = straight.geometry
+    expected = np.concatenate([geo.longitudinal_length, geo.longitudinal_length, geo.width])
+    assert np.array_equal(straight.muscle_relaxed_length, expected)
+
+
+def test_initial_rest_shape_keeps_the_unactivated_arm_still():
+    """Issue 17: rest_shape = 'initial', gravity off, no activation: within 1e-6 L of its start over 1 s;
+    with the paper's straight rest shape the same arm recoils by a sizeable fraction of its length."""
+    assert _passive_drift("initial") < 1e-6
+    assert _passive_drift("straight", duration=0.3) > 0.05

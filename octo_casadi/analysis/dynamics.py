@@ -300,9 +300,8 @@ def muscle_lengths(trajectory: Trajectory, model: ArmModel | None = None) -> Mus
     model = _model_for(trajectory, model)
     q, v = state_arrays(trajectory)
     length = _evaluate(model, "muscles", q, v, np.asarray(trajectory.activation, dtype=float))[0]
-    g, lay = model.geometry, model.layout
-    relaxed = np.concatenate([g.longitudinal_length, g.longitudinal_length, g.width])
-    l0 = relaxed / model.params.muscle.relaxed_length_ratio
+    lay = model.layout
+    l0 = model.muscle_relaxed_length / model.params.muscle.relaxed_length_ratio
     groups = {
         "longitudinal_dorsal": lay.dorsal,
         "longitudinal_ventral": lay.ventral,

@@ -181,8 +181,11 @@ class NumpyArm:
         self.muscle_area = np.concatenate(
             [a_long * r_lt * r_dv, a_long * r_lt / r_dv, np.asarray(geo.transverse_area) / r_lt]
         )
-        edge = np.asarray(geo.longitudinal_length)
-        self.relaxed_length = np.concatenate([edge, edge, np.asarray(geo.width)])
+        if params.geometry.rest_shape == "initial":  # relaxed where the posture puts them
+            self.relaxed_length = np.hypot(*(points[self._m_end] - points[self._m_start]).T)
+        else:  # the straight arm's slanted longitudinal edges and relaxed widths
+            edge = np.asarray(geo.longitudinal_length)
+            self.relaxed_length = np.concatenate([edge, edge, np.asarray(geo.width)])
         self.optimal_length = self.relaxed_length / mp.relaxed_length_ratio
         self._setup_muscle_law()
         # Shear viscosity: alpha_s A_long / l_diagonal per diagonal (both diagonals of a compartment alike).

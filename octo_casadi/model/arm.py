@@ -28,7 +28,14 @@ from .muscles import (
     passive_energy,
 )
 
-__all__ = ["ArmModel", "build_arm_model", "perturbation_window", "perturbed_pairs", "smoothstep"]
+__all__ = [
+    "ArmModel",
+    "build_arm_model",
+    "perturbation_window",
+    "perturbed_pairs",
+    "relaxed_muscle_lengths",
+    "smoothstep",
+]
 
 
 @dataclass(frozen=True)
@@ -206,6 +213,18 @@ def _check_posture(points: np.ndarray, layout: ArmLayout, params: ArmParameters)
         )
 
 
+def relaxed_muscle_lengths(params: ArmParameters, geometry: ArmGeometry, layout: ArmLayout, points0: np.ndarray):
+    """Relaxed length l_r of each muscle (3n+1,) [m], in the layout's muscle order (``geometry.rest_shape``).
+
+    'straight' (Y05): the longitudinal muscles' slanted edges and the transverse muscles' widths of
+    the straight relaxed arm; 'initial': each muscle's length in the initial posture ``points0``.
+    """
+    if params.geometry.rest_shape == "initial":
+        ends = layout.muscle_endpoints
+        return np.linalg.norm(points0[ends[:, 1]] - points0[ends[:, 0]], axis=1)
+    return np.concatenate([geometry.longitudinal_length, geometry.longitudinal_length, geometry.width])
+
+
 def smoothstep(x):
     """C2 smoothstep [-]: 0 for x <= 0, 10 x^3 - 15 x^4 + 6 x^5 on [0, 1], 1 for x >= 1 (SX or float)."""
     x = ca.fmin(ca.fmax(x, 0.0), 1.0)
@@ -299,7 +318,7 @@ def build_arm_model(params: ArmParameters | None = None) -> ArmModel:
     # --- muscles (Y05 Eqs. 10-11) ---
     ends = layout.muscle_endpoints
     dx, dy, length, velocity = _element_kinematics(ends, x, y, vx, vy)
-    relaxed = np.concatenate([geometry.longitudinal_length, geometry.longitudinal_length, geometry.width])
+    relaxed = relaxed_muscle_lengths(params, geometry, layout, points0)
     optimal = relaxed / params.muscle.relaxed_length_ratio
     area = _muscle_scale(params, layout) * np.concatenate(
         [geometry.longitudinal_area, geometry.longitudinal_area, geometry.transverse_area]
