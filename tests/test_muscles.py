@@ -449,3 +449,21 @@ def test_shear_viscosity_dissipation_closes_the_energy_balance():
     assert np.all(shear.power <= 1e-15) and shear.dissipated > 1e-6
     energy = mechanical_energy(traj, model)["total"]
     assert np.max(np.abs(energy - energy[0] - shear.work)) < 5e-3 * shear.dissipated
+
+
+# ------------------------------------------------------- passive calibration
+
+
+def test_calibration_recovers_a_known_passive_scale():
+    """Y05's T_passive procedure in reverse: fitted to a synthetic unactivated run made with passive_scale =
+    0.3, the calibration finds 0.3 (to 2%), with a residual far below the default's and an interval around it."""
+    from octo_casadi.calibration import calibrate_passive, passive_run, shape_distance, with_passive
+
+    params = small_params(6)
+    options = oc.SolverOptions(duration=0.2, output_step=0.02)
+    synthetic = passive_run(with_passive(params, 0.3), options)
+    assert shape_distance(synthetic, synthetic) == 0.0
+    fit = calibrate_passive(synthetic, params, options, bounds=(0.01, 10.0))
+    assert fit.scale == pytest.approx(0.3, rel=0.02)
+    assert fit.distance < 0.05 * fit.distance_at_default
+    assert fit.interval[0] <= fit.scale <= fit.interval[1]
