@@ -18,7 +18,7 @@ from scipy.special import erf
 
 from .parameters import ArmParameters, InitialShapeParameters
 
-__all__ = ["ArmGeometry", "build_geometry", "initial_points", "straight_points"]
+__all__ = ["ArmGeometry", "build_geometry", "initial_points", "posture_area_ratio", "straight_points"]
 
 
 @dataclass(frozen=True)
@@ -92,6 +92,8 @@ def build_geometry(params: ArmParameters) -> ArmGeometry:
     w0, w1 = width[:-1], width[1:]
     volume = seg_len * (w0**2 + w0 * w1 + w1**2) / 3.0
 
+    if g.mass_area == "target":  # the volume the constant-area constraint keeps (docs/model.md)
+        volume = volume * posture_area_ratio(params)
     comp_mass = g.arm_density * volume
     comp_weight = (g.arm_density - params.environment.water_density) * volume * params.environment.gravity
     pair_mass = np.zeros(n + 1)
@@ -124,6 +126,23 @@ def build_geometry(params: ArmParameters) -> ArmGeometry:
         transverse_area=_frozen(trans_area),
         diagonal_length=_frozen(np.hypot(seg_len, 0.5 * (w0 + w1))),
     )
+
+
+def posture_area_ratio(params: ArmParameters) -> np.ndarray:
+    """Each compartment's area in the initial posture over its area in the straight relaxed arm, (n,) [-].
+
+    The areas are the shoelace areas of the quadrilaterals of the four corner masses (the constant-area
+    targets of Y05 App. A are those of the initial posture).
+    """
+    relaxed = build_geometry(params.replace(geometry=params.geometry.replace(mass_area="relaxed")))
+
+    def quad_areas(points: np.ndarray) -> np.ndarray:
+        v, d = points[0::2], points[1::2]  # ventral, dorsal of each pair
+        corners = np.stack([v[:-1], v[1:], d[1:], d[:-1]], axis=1)  # counter-clockwise in the straight arm
+        x, y = corners[..., 0], corners[..., 1]
+        return 0.5 * np.sum(x * np.roll(y, -1, axis=1) - np.roll(x, -1, axis=1) * y, axis=1)
+
+    return quad_areas(initial_points(relaxed, params.initial_shape)) / quad_areas(straight_points(relaxed))
 
 
 def _points_from_centreline(centre: np.ndarray, normal_angle: np.ndarray, width: np.ndarray) -> np.ndarray:

@@ -189,6 +189,15 @@ class GeometryParameters(_Validated):
         low_open=True,
     )
 
+    mass_area: Literal["relaxed", "target"] = param(
+        "relaxed",
+        "-",
+        "our choice: 'relaxed' (the default, as Y05 states it) takes each compartment's mass from its relaxed "
+        "(straight) volume, while its constant-area target is its area in the curled initial posture, up to "
+        "4.7% smaller at the bend; 'target' scales each compartment's mass and weight by its target area over "
+        "its relaxed area, so that mass = density x the volume the constraint keeps (docs/model.md)",
+        choices=("relaxed", "target"),
+    )
     rest_shape: Literal["straight", "initial"] = param(
         "straight",
         "-",

@@ -116,6 +116,7 @@ CASES = {
         _params(3, muscle={"model": "linear"}, geometry={"rest_shape": "initial"}),
         _params(3, muscle={"model": "linear"}),
     ),
+    "mass-area-target": (_params(8, geometry={"mass_area": "target"}), _params(8)),
     "no-gravity": (_params(8, environment={"gravity": 0.0}), _params(8)),
     "everything-n20": (
         _params(

@@ -241,3 +241,26 @@ def test_initial_rest_shape_keeps_the_unactivated_arm_still():
     with the paper's straight rest shape the same arm recoils by a sizeable fraction of its length."""
     assert _passive_drift("initial") < 1e-6
     assert _passive_drift("straight", duration=0.3) > 0.05
+
+
+def test_target_mass_area_makes_masses_those_of_the_constrained_volumes():
+    """mass_area = 'target': each compartment's mass and weight are scaled by its constant-area target over its
+    relaxed area (up to 4.7% lighter at the bend of the paper's posture); 'relaxed' (default) keeps the relaxed
+    volumes, so the two differ exactly there."""
+    params = small_params(20)
+    relaxed = oc.build_arm_model(params)
+    target = oc.build_arm_model(params.replace(geometry=params.geometry.replace(mass_area="target")))
+    g0, g1 = relaxed.geometry, target.geometry
+    straight_area = g0.segment_length * 0.5 * (g0.width[:-1] + g0.width[1:])
+    ratio = relaxed.target_area / straight_area
+    assert ratio.min() == pytest.approx(0.9529, abs=2e-4) and ratio.max() <= 1.0 + 1e-12
+    assert np.allclose(g1.segment_volume / g0.segment_volume, ratio, rtol=1e-12)
+    # pair masses: a quarter of each neighbouring compartment's, so the point masses follow the ratio too
+    pair = lambda g: np.asarray(g.point_mass[0::2])  # noqa: E731
+    comp = params.geometry.arm_density
+    expected = np.zeros(21)
+    expected[:-1] += 0.25 * comp * g1.segment_volume
+    expected[1:] += 0.25 * comp * g1.segment_volume
+    assert np.allclose(pair(g1), expected, rtol=1e-12)
+    assert np.allclose(g1.point_weight / g0.point_weight, g1.point_mass / g0.point_mass, rtol=1e-12)
+    assert np.allclose(target.target_area, relaxed.target_area, rtol=1e-14)  # the targets themselves unchanged
