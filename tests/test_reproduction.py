@@ -251,3 +251,41 @@ def test_drag_fit_refuses_ambiguous_or_empty_data() -> None:
         de.fit_drag_slope([0.0, 0.0], [0.01, 0.02], load_density=8000.0, **data)
     with pytest.raises(ValueError, match="slope_per = -0.41"):
         de.drag_coefficients(-0.41)
+
+
+# ------------------------------------------------------------ curve sensitivity
+
+ROOT = SCRIPTS.parent
+
+
+def test_curve_sensitivity_json_holds_every_variant_for_every_claim():
+    """docs/reproduction/curve_sensitivity.json: all 3 x 3 F_a x F_p combinations, each claim of
+    docs/reproduction.md with a value and a boolean verdict for each, the default among them; the table in
+    docs/reproduction.md is the JSON's."""
+    sens = importlib.import_module("reproduce_curve_sensitivity")
+    data = json.loads((ROOT / "docs" / "reproduction" / "curve_sensitivity.json").read_text())
+    fields = oc.NonlinearMuscleParameters.__dataclass_fields__
+    expected = {
+        f"{a}+{p}"
+        for a in fields["active_curve"].metadata["choices"]
+        for p in fields["passive_curve"].metadata["choices"]
+    }
+    assert set(data["variants"]) == expected and len(data["variants"]) == 9
+    assert data["default_variant"] in expected
+    assert [c["claim"] for c in data["claims"]] == list(sens.CLAIMS)
+    for claim in data["claims"]:
+        assert set(claim["results"]) == expected, claim["claim"]
+        for result in claim["results"].values():
+            assert isinstance(result["holds"], bool) and result["value"] is not None, claim["claim"]
+    assert data["table"] == sens.table(data["claims"], data["variants"])
+    assert data["table"] in (ROOT / "docs" / "reproduction.md").read_text()
+
+
+@pytest.mark.slow
+def test_curve_sensitivity_quick_run(tmp_path):
+    """The script at its quick size (3 variants, 10 segments, some 100 s) writes every claim for each variant."""
+    sens = importlib.import_module("reproduce_curve_sensitivity")
+    data = sens.main(_dirs(tmp_path))
+    assert len(data["variants"]) == 3
+    for claim in data["claims"]:
+        assert set(claim["results"]) == set(data["variants"])
