@@ -14,6 +14,7 @@ The default :class:`ArmParameters` is the paper's standard arm.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 import numbers
@@ -821,6 +822,14 @@ ADDED_LATER: dict[str, Any] = {
     "drag.radius": "current",
     "solver.state_order": "model",
     "solver.restart_every": 0.0,
+    "geometry.rest_shape": "straight",
+    "geometry.mass_area": "relaxed",
+    "muscle.nonlinear.active_curve": "quartic",
+    "muscle.nonlinear.active_gaussian_width": 0.3,
+    "muscle.nonlinear.passive_curve": "cubic",
+    "muscle.nonlinear.passive_exponential_shape": 4.0,
+    "muscle.nonlinear.passive_toe_fraction": 0.5,
+    "muscle.nonlinear.passive_scale": 1.0,
 }
 """Parameters added after result files were first written, each with the value that reproduces
 what files written before it computed: a stored configuration without the key means that value
@@ -830,11 +839,14 @@ what files written before it computed: a stored configuration without the key me
 def with_added_later(sections: dict[str, Any]) -> dict[str, Any]:
     """A copy of a stored configuration (a mapping of sections such as 'drag' or 'solver' to their
     parameters) in which every :data:`ADDED_LATER` key it lacks holds its earlier value."""
-    out = {name: dict(value) if isinstance(value, dict) else value for name, value in sections.items()}
+    out = copy.deepcopy(dict(sections))
     for dotted, value in ADDED_LATER.items():
-        section, key = dotted.split(".")
-        if isinstance(out.get(section), dict):
-            out[section].setdefault(key, value)
+        *path, key = dotted.split(".")  # a section, or a nested table such as muscle.nonlinear
+        table: Any = out
+        for name in path:
+            table = table.get(name) if isinstance(table, dict) else None
+        if isinstance(table, dict):
+            table.setdefault(key, value)
     return out
 
 

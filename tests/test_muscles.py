@@ -467,3 +467,17 @@ def test_calibration_recovers_a_known_passive_scale():
     assert fit.scale == pytest.approx(0.3, rel=0.02)
     assert fit.distance < 0.05 * fit.distance_at_default
     assert fit.interval[0] <= fit.scale <= fit.interval[1]
+
+
+def test_a_configuration_older_than_the_curve_family_means_todays_curves():
+    """parameters.ADDED_LATER: a stored configuration without the curve fields (nested in muscle.nonlinear) is
+    completed with the values that reproduce it, without touching the stored dict."""
+    from octo_casadi.parameters import parameters_from_dict, with_added_later
+
+    stored = {"muscle": {"model": "nonlinear", "nonlinear": {"max_stress": 8.0e4}}, "geometry": {"n_segments": 6}}
+    filled = with_added_later(stored)
+    assert "active_curve" not in stored["muscle"]["nonlinear"]  # a copy
+    nl = filled["muscle"]["nonlinear"]
+    assert (nl["active_curve"], nl["passive_curve"], nl["passive_scale"]) == ("quartic", "cubic", 1.0)
+    assert filled["geometry"]["rest_shape"] == "straight" and filled["geometry"]["mass_area"] == "relaxed"
+    assert parameters_from_dict(oc.ArmParameters, filled) == parameters_from_dict(oc.ArmParameters, stored)

@@ -765,9 +765,11 @@ def test_rerun_of_a_file_older_than_a_parameter_uses_the_value_it_was_computed_w
     del meta["params"]["drag"]["radius"]
     again = oc.rerun(meta)
     for dotted, value in ADDED_LATER.items():
-        section, key = dotted.split(".")
+        section, *rest = dotted.split(".")
         stored = again.metadata["solver"] if section == "solver" else again.metadata["params"][section]
-        assert stored[key] == value, dotted  # state_order: not today's default
+        for name in rest[:-1]:  # nested tables such as muscle.nonlinear
+            stored = stored[name]
+        assert stored[rest[-1]] == value, dotted  # state_order: not today's default
     assert max_dist(again.points, tr.points) < 1e-14
 
 
