@@ -52,6 +52,46 @@ def landmarks(muscle: MuscleParameters) -> dict:
     }
 
 
+def family(muscle: MuscleParameters) -> dict:
+    """Landmarks of every member of the curve family (``active_curve``, ``passive_curve``; docs/model.md)."""
+    out = {}
+    fields = type(muscle.nonlinear).__dataclass_fields__
+    for name in ("active_curve", "passive_curve"):
+        for choice in fields[name].metadata["choices"]:
+            member = muscle.replace(nonlinear=muscle.nonlinear.replace(**{name: choice}))
+            marks = landmarks(member)
+            keep = ("F_a_peak_length", "F_a_zero_below", "F_a_zero_above") if name == "active_curve" else ("F_p_onset",)
+            part = "F_a" if name == "active_curve" else "F_p"
+            out[f"{name}={choice}"] = {
+                **{k: marks[k] for k in keep},
+                "values": {x: v[part] for x, v in marks["values"].items()},
+            }
+    return out
+
+
+def plot_family(muscle: MuscleParameters):
+    """F_a and F_p of every member over 0.3-1.8 l0 (two panels)."""
+    import matplotlib.pyplot as plt
+
+    x = ca.DM(np.linspace(0.3, 1.8, 301))
+    fig, (ax_a, ax_p) = plt.subplots(1, 2, figsize=(9, 3.5), constrained_layout=True)
+    fields = type(muscle.nonlinear).__dataclass_fields__
+    for choice in fields["active_curve"].metadata["choices"]:
+        nl = muscle.nonlinear.replace(active_curve=choice)
+        ax_a.plot(np.asarray(x).ravel(), np.asarray(active_force_length(x, nl)).ravel(), label=choice)
+    for choice in fields["passive_curve"].metadata["choices"]:
+        nl = muscle.nonlinear.replace(passive_curve=choice)
+        ax_p.plot(np.asarray(x).ravel(), np.asarray(passive_force_length(x, nl)).ravel(), label=choice)
+    for ax, title in ((ax_a, "active F_a"), (ax_p, "passive F_p")):
+        ax.set_xlabel("l / l0")
+        ax.set_title(title)
+        ax.axvline(muscle.relaxed_length_ratio, color="grey", lw=0.8, ls=":")
+        ax.legend()
+    ax_a.set_ylabel("force / peak active force")
+    ax_p.set_ylim(0, 2)
+    return fig
+
+
 def main(argv=None) -> dict:
     args = _repro.parser(__doc__.splitlines()[0]).parse_args(argv)
     muscle = MuscleParameters()
@@ -65,7 +105,9 @@ def main(argv=None) -> dict:
             "T_total": 1.34e5,
         },
         "ours": landmarks(muscle),
+        "family": family(muscle),
         "figure": figure,
+        "family_figure": _repro.save(plot_family(muscle), args.fig_dir, "fig4_curve_family", args.quick),
     }
     path = _repro.write_json(args.json_dir, "fig4_curves", data, args.quick)
     print(f"Fig. 4 curves -> {figure}, {path}")
