@@ -92,6 +92,8 @@ class PassiveCalibration:
     correlation: float | None = None
     """Correlation of log(scale) and the shape parameter in the fit (near +/-1: the data cannot separate them)."""
     evaluations: int = 0
+    failed_candidates: int = 0
+    """Candidate runs that failed (counted as a distance of 10 L)."""
     profile: list[tuple[float, float]] = field(default_factory=list)
     """(scale, D) pairs evaluated for the interval."""
 
@@ -107,6 +109,7 @@ class PassiveCalibration:
             "shape_standard_error": self.shape_standard_error,
             "correlation": self.correlation,
             "evaluations": self.evaluations,
+            "failed_candidates": self.failed_candidates,
             "profile": [list(p) for p in self.profile],
         }
 
@@ -116,7 +119,6 @@ def calibrate_passive(
     params: ArmParameters,
     options: SolverOptions,
     *,
-    initial_scale: float = 1.0,
     bounds: tuple[float, float] = (1e-3, 1e2),
     shape: tuple[str, float, float, float] | None = None,
     tolerance: float = 0.1,
@@ -130,22 +132,25 @@ def calibrate_passive(
         on the same arm size and output grid as ``options`` gives.
     params : the arm whose nonlinear passive curve is fitted (its curve choice is kept).
     options : solver options of every candidate run (duration and output step as the reference's).
-    initial_scale, bounds : start and bounds of the scale [-].
+    bounds : the scale's search range [-], scanned in log(scale); a candidate whose run fails counts as
+        a distance of 10 L (``failed_candidates`` says how many did).
     shape : (field, initial, low, high) to fit one more ``NonlinearMuscleParameters`` field too
         (e.g. ('passive_exponent', 3, 2, 6)); None fits the scale only.
     tolerance : relative rise of D that bounds the reported interval [-].
     """
     lo, hi = bounds
-    if not 0 < lo < initial_scale < hi:
-        raise ParameterError(
-            f"calibrate_passive: need 0 < bounds[0] < initial_scale < bounds[1], got {bounds}, {initial_scale}"
-        )
-    count = {"n": 0}
+    if not 0 < lo < hi:
+        raise ParameterError(f"calibrate_passive: bounds = {bounds} is not allowed: use 0 < bounds[0] < bounds[1]")
+    count = {"n": 0, "failed": 0}
 
     def residual(x: np.ndarray) -> np.ndarray:
         count["n"] += 1
         extra = (shape[0], float(x[1])) if shape is not None else None
-        return _residual(passive_run(with_passive(params, math.exp(x[0]), extra), options), reference)
+        try:
+            return _residual(passive_run(with_passive(params, math.exp(x[0]), extra), options), reference)
+        except RuntimeError:  # a candidate the integrator cannot follow is a poor match, not the end of the fit
+            count["failed"] += 1
+            return np.full(reference.centreline.shape[0] * reference.centreline.shape[1], 10.0)
 
     # the scale first, alone: a coarse scan of log(scale), then Brent's method in the best bracket (robust to
     # the integration error's noise in D, which misleads a finite-difference gradient)
@@ -204,6 +209,7 @@ def calibrate_passive(
         shape_standard_error=shape_se,
         correlation=corr,
         evaluations=count["n"] + 1,
+        failed_candidates=count["failed"],
         profile=profile,
     )
 
