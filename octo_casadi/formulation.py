@@ -111,16 +111,15 @@ def _drift_rhs(model: ArmModel) -> ca.SX:
 
 
 def _eliminated_pressure(model: ArmModel, force: ca.SX) -> ca.SX:
-    inv_m = ca.DM(1.0 / model.mass)
     G = model.jacobian
-    A = ca.mtimes(G, ca.mtimes(ca.diag(inv_m), G.T))
-    rhs = _drift_rhs(model) - ca.mtimes(G, inv_m * force)
+    A = ca.mtimes(G, model.inverse_mass(G.T))
+    rhs = _drift_rhs(model) - ca.mtimes(G, model.inverse_mass(force))
     return tridiagonal_solve(A, rhs)
 
 
 def _common(kind, model, activation, t, theta, u, a, force, p_expr, dae) -> Formulation:
     x = ca.vertcat(model.q, model.v)
-    acc = ca.DM(1.0 / model.mass) * (force + ca.mtimes(model.jacobian.T, p_expr))
+    acc = model.inverse_mass(force + ca.mtimes(model.jacobian.T, p_expr))
     return Formulation(
         kind=kind,
         model=model,
@@ -136,8 +135,7 @@ def build_dae(model: ArmModel, activation: Activation) -> Formulation:
     """Index-1 DAE with the pressures as algebraic states (for IDAS)."""
     t, theta, u, a, force = _symbols(model, activation)
     p = ca.SX.sym("p", model.n_segments)
-    inv_m = ca.DM(1.0 / model.mass)
-    acc = inv_m * (force + ca.mtimes(model.jacobian.T, p))
+    acc = model.inverse_mass(force + ca.mtimes(model.jacobian.T, p))
     alg = ca.mtimes(model.jacobian, acc) - _drift_rhs(model)
     dae = {
         "x": ca.vertcat(model.q, model.v),
@@ -155,7 +153,7 @@ def build_ode(model: ArmModel, activation: Activation) -> Formulation:
     """ODE with the pressures eliminated (for CVODES)."""
     t, theta, u, a, force = _symbols(model, activation)
     p_expr = _eliminated_pressure(model, force)
-    acc = ca.DM(1.0 / model.mass) * (force + ca.mtimes(model.jacobian.T, p_expr))
+    acc = model.inverse_mass(force + ca.mtimes(model.jacobian.T, p_expr))
     dae = {"x": ca.vertcat(model.q, model.v), "p": theta, "u": u, "t": t, "ode": ca.vertcat(model.v, acc)}
     return _common("ode", model, activation, t, theta, u, a, force, p_expr, dae)
 

@@ -460,6 +460,15 @@ class DragParameters(_Validated):
         "properties'), the literal and better-founded reading (docs/model.md gives the difference)",
         choices=("current", "relaxed"),
     )
+    added_mass: Literal["none", "lateral"] = param(
+        "none",
+        "-",
+        "Y05 has none ('none', the default). 'lateral' (our choice): the potential-flow added mass of a "
+        "cylinder moving sideways, rho_w pi r^2 per unit length (r half the relaxed width), none along the "
+        "axis, lumped like the masses (a quarter of each neighbouring compartment's on each corner) and "
+        "acting across the arm, along each mass pair's transverse muscle; 0.77 of the arm's own mass",
+        choices=("none", "lateral"),
+    )
     reynolds_velocity_floor: float = param(
         1.0e-4,
         "m/s",
@@ -830,6 +839,7 @@ ADDED_LATER: dict[str, Any] = {
     "muscle.nonlinear.passive_exponential_shape": 4.0,
     "muscle.nonlinear.passive_toe_fraction": 0.5,
     "muscle.nonlinear.passive_scale": 1.0,
+    "drag.added_mass": "none",
 }
 """Parameters added after result files were first written, each with the value that reproduces
 what files written before it computed: a stored configuration without the key means that value

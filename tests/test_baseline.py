@@ -117,6 +117,15 @@ CASES = {
         _params(3, muscle={"model": "linear"}),
     ),
     "mass-area-target": (_params(8, geometry={"mass_area": "target"}), _params(8)),
+    "added-mass": (_params(8, drag={"added_mass": "lateral"}), _params(8)),
+    "added-mass-linear-n3": (
+        _params(3, muscle={"model": "linear"}, drag={"added_mass": "lateral"}),
+        _params(3, muscle={"model": "linear"}),
+    ),
+    "rest-initial-relaxed-radius": (
+        _params(8, geometry={"rest_shape": "initial"}, drag={"radius": "relaxed"}),
+        _params(8, drag={"radius": "relaxed"}),
+    ),
     "no-gravity": (_params(8, environment={"gravity": 0.0}), _params(8)),
     "everything-n20": (
         _params(

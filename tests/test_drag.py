@@ -189,3 +189,59 @@ def test_drag_radius_follows_the_current_or_the_relaxed_width(radius):
     per_wide, _ = drag_parts(m, q, v)
     ratio = per_wide[2:, 1].sum() / per_rest[2:, 1].sum()
     assert ratio == pytest.approx(1.1 if radius == "current" else 1.0, rel=1e-12)
+
+
+# ------------------------------------------------------------ added mass
+
+
+def _sideways_push(added_mass: str, force: float = 2e-3):
+    """A straight relaxed arm at rest, no gravity, pushed across its axis (+y) by a uniform pulse on every free
+    mass; returns the model and the accelerations (4n,) at the pulse's start [m/s^2]."""
+    n = 6
+    params = oc.ArmParameters(
+        geometry=oc.GeometryParameters(n_segments=n),
+        environment=oc.EnvironmentParameters(gravity=0.0),
+        initial_shape=oc.InitialShapeParameters(curl_angle=0.0),
+        drag=oc.DragParameters(added_mass=added_mass),
+        perturbation=oc.PerturbationParameters(
+            kind="pulse", force_y=force, start=0.0, duration=0.1, ramp=0.0, region_start=0.0
+        ),
+    )
+    model = oc.build_arm_model(params)
+    activation = oc.PiecewiseConstantActivation([0.0], np.zeros((1, n)))
+    ode = oc.build_ode(model, activation)
+    x = np.concatenate([model.q0, np.zeros(model.n_q)])
+    acc = np.asarray(ode.acceleration(0.0, x, activation.parameter_values(), np.zeros(n))).ravel()
+    return model, acc, force / (2 * n)
+
+
+def test_added_mass_of_a_rigid_sideways_translation():
+    """Potential flow: a cylinder pushed sideways carries rho_w pi r^2 of water per unit length. The straight arm
+    at rest, pushed uniformly across its axis, accelerates as a rigid sideways translation (the area constraint
+    holds without pressure, the relaxed muscles pull nothing): each mass at f / (m + m_a), with m_a a quarter of
+    rho_w pi r^2 l of each neighbouring compartment; without added mass at f / m."""
+    model, acc, f = _sideways_push("lateral")
+    geo = model.geometry
+    r = 0.25 * (geo.width[:-1] + geo.width[1:])
+    comp = 1022.0 * np.pi * r**2 * geo.segment_length
+    pair = np.zeros(geo.n_pairs)
+    pair[:-1] += 0.25 * comp
+    pair[1:] += 0.25 * comp
+    m_a = np.repeat(pair[1:], 2)
+    m = model.mass[0::2]
+    np.testing.assert_allclose(acc[1::2], f / (m + m_a), rtol=1e-9)
+    np.testing.assert_allclose(acc[0::2], 0.0, atol=1e-9 * np.max(np.abs(acc)))
+    assert np.sum(m_a) / np.sum(m) == pytest.approx(np.pi / 4 * 1022.0 / 1042.0, rel=0.03)  # 0.77 of the arm
+    plain_model, plain, _ = _sideways_push("none")
+    np.testing.assert_allclose(plain[1::2], f / plain_model.mass[0::2], rtol=1e-9)
+
+
+def test_added_mass_acts_across_the_arm_only():
+    """No added mass along the axis: M^-1 leaves an axial force at f / m and divides a lateral one by m + m_a."""
+    model, _, _ = _sideways_push("lateral")
+    fun = ca.Function("minv", [model.q, model.v], [model.inverse_mass(ca.DM.ones(model.n_q))])
+    out = np.asarray(fun(model.q0, np.zeros(model.n_q))).ravel()
+    m = model.mass[0::2]
+    np.testing.assert_allclose(out[0::2], 1.0 / m, rtol=1e-12)  # x: along the straight arm
+    np.testing.assert_allclose(out[1::2], 1.0 / (m + model.added_mass), rtol=1e-12)
+    assert np.all(model.added_mass > 0)

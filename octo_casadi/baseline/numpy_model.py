@@ -209,6 +209,7 @@ class NumpyArm:
         self.position_gain = params.constraint.position_gain
         self.target_area = self.areas(self.q0)
         self._setup_perturbation()
+        self._setup_added_mass()
         self.n_rhs = 0
 
     def _setup_perturbation(self) -> None:
@@ -435,7 +436,7 @@ class NumpyArm:
         l_axis = np.hypot(axis[:, 0], axis[:, 1])
         t = axis / l_axis[:, None]
         # current widths at the pairs (transverse muscle lengths), or the relaxed ones
-        width = length[2 * n :] if self._drag_radius == "current" else self.relaxed_length[2 * n :]
+        width = length[2 * n :] if self._drag_radius == "current" else np.asarray(self.geometry.width)
         r = 0.25 * (width[:-1] + width[1:])  # half the mean width
         if self._drag_sharing == "compartment":
             vsum = V[:, 0:2] + V[:, 2:4]
@@ -457,7 +458,61 @@ class NumpyArm:
         self._add_shear_force(P, V, F)
         self._add_gravity(F)
         self._add_drag(d, length, V, F)
+        self._add_added_mass_force(P, V, F)
         return F
+
+    # ------------------------------------------------------------------ added mass
+
+    def _setup_added_mass(self) -> None:
+        """Lateral added mass per point of each pair (n+1,) [kg]: a quarter of rho_w pi r^2 l of each
+        neighbouring compartment, r half its relaxed mean width (docs/model.md, 'Added mass')."""
+        geo, env = self.geometry, self.params.environment
+        on = self.params.drag.added_mass == "lateral"
+        w = np.asarray(geo.width)
+        per_compartment = env.water_density * math.pi * (0.25 * (w[:-1] + w[1:])) ** 2 * np.asarray(geo.segment_length)
+        self._ma = np.zeros(self.n_segments + 1)
+        if on:
+            self._ma[:-1] += 0.25 * per_compartment
+            self._ma[1:] += 0.25 * per_compartment
+        self._has_added_mass = on
+
+    @staticmethod
+    def _across(P: np.ndarray):
+        """Unit vector from ventral to dorsal mass of each pair (n+1, 2) and that distance (n+1,) [m]."""
+        d = P[:, 2:4] - P[:, 0:2]
+        size = np.hypot(d[:, 0], d[:, 1])
+        return d / size[:, None], size
+
+    def _inverse_mass(self, X: np.ndarray, P: np.ndarray) -> np.ndarray:
+        """(M + M_a)^-1 X for pair blocks X (n+1, 4); the clamped base row comes out zero."""
+        y = X * self._minv
+        if not self._has_added_mass:
+            return y
+        nrm, _ = self._across(P)
+        m = 1.0 / self._minv[1:, 0]
+        c = np.zeros(self.n_segments + 1)
+        c[1:] = self._ma[1:] / (m * (m + self._ma[1:]))  # Sherman-Morrison for m I + m_a n n^T
+        for cols in (slice(0, 2), slice(2, 4)):
+            along = np.einsum("ij,ij->i", X[:, cols], nrm)
+            y[:, cols] -= (c * along)[:, None] * nrm
+        return y
+
+    def _add_added_mass_force(self, P: np.ndarray, V: np.ndarray, F: np.ndarray) -> None:
+        """dT_a/dq - (dM_a/dt) v on the pair blocks F [N], T_a = 1/2 sum m_a (n . v)^2 (Lagrange's equations)."""
+        if not self._has_added_mass:
+            return
+        nrm, size = self._across(P)
+        ma = self._ma[:, None]
+        rate = V[:, 2:4] - V[:, 0:2]
+        n_dot = (rate - np.einsum("ij,ij->i", rate, nrm)[:, None] * nrm) / size[:, None]
+        grad = np.zeros_like(nrm)  # dT_a / d(dorsal - ventral)
+        for cols in (slice(0, 2), slice(2, 4)):
+            vk = V[:, cols]
+            w = np.einsum("ij,ij->i", vk, nrm)[:, None]
+            grad += ma * w * (vk - w * nrm) / size[:, None]
+            F[:, cols] -= ma * (n_dot * w + nrm * np.einsum("ij,ij->i", n_dot, vk)[:, None])
+        F[:, 2:4] += grad
+        F[:, 0:2] -= grad
 
     def forces(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """Applied force f = f_muscle + f_gravity + f_drag + f_shear on the free coordinates (4n,) [N].
@@ -519,10 +574,17 @@ class NumpyArm:
         """Pressures p (n,) [Pa] and accelerations (4n,) [m/s^2] for pair-block state and forces."""
         D = self._diagonals(P)
         G8 = D @ _K  # row j of G on the coordinates of pairs j and j+1
-        y = F * self._minv  # M^-1 f, base rows zero
-        # G M^-1 G^T is tridiagonal, symmetric positive definite.
-        diag = np.einsum("ij,ij->i", G8 * G8, self._minv8)
-        off = np.einsum("ij,ij->i", G8[:-1, 4:] * G8[1:, :4], self._minv[1:-1])
+        y = self._inverse_mass(F, P)  # M^-1 f, base rows zero
+        # G M^-1 G^T is tridiagonal, symmetric positive definite (M^-1 acts within each pair).
+        if self._has_added_mass:
+            left, right = np.zeros_like(F), np.zeros_like(F)
+            left[:-1], right[1:] = G8[:, :4], G8[:, 4:]
+            left, right = self._inverse_mass(left, P)[:-1], self._inverse_mass(right, P)[1:]
+            diag = np.einsum("ij,ij->i", G8[:, :4], left) + np.einsum("ij,ij->i", G8[:, 4:], right)
+            off = np.einsum("ij,ij->i", G8[:-1, 4:], left[1:])
+        else:
+            diag = np.einsum("ij,ij->i", G8 * G8, self._minv8)
+            off = np.einsum("ij,ij->i", G8[:-1, 4:] * G8[1:, :4], self._minv[1:-1])
         w = self.velocity_gain * V + y  # k_v G v + G M^-1 f = G (k_v v + M^-1 f)
         gw = np.einsum("ij,ij->i", G8, np.concatenate([w[:-1], w[1:]], axis=1))
         gamma = -self._cross(self._diagonals(V))
@@ -535,7 +597,7 @@ class NumpyArm:
         gtp = np.zeros_like(F)
         gtp[:-1] = gp[:, :4]
         gtp[1:] += gp[:, 4:]
-        return p, (y + gtp * self._minv)[1:].ravel()
+        return p, (y + self._inverse_mass(gtp, P))[1:].ravel()
 
     def pressure(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """Consistent pressures p (n,) [Pa], the Lagrange multipliers of the area constraints.

@@ -57,7 +57,12 @@ class ArmModel:
     t: ca.SX
     """Time [s] (scalar symbol): :attr:`external_force` depends on it; the formulations use it as theirs."""
     mass: np.ndarray
-    """Diagonal of the mass matrix M for the free coordinates (4n,) [kg] (numeric)."""
+    """Diagonal of the arm's own mass matrix M for the free coordinates (4n,) [kg] (numeric)."""
+    added_mass: np.ndarray
+    """Lateral added mass of each free point (2n,) [kg] (numeric; zero unless ``drag.added_mass = 'lateral'``):
+    the mass matrix is then M + m_a n n^T per point, n the unit vector along its pair's transverse muscle."""
+    added_mass_normal: ca.SX
+    """Unit vector (x, y) across the arm at each free point (2n x 2), along its pair's transverse muscle."""
     base_points: np.ndarray
     """Clamped base pair positions (2, 2) [m] (numeric): ventral, dorsal."""
     muscle_relaxed_length: np.ndarray
@@ -105,6 +110,31 @@ class ArmModel:
     @property
     def n_q(self) -> int:
         return self.layout.n_q
+
+    @property
+    def has_added_mass(self) -> bool:
+        return bool(np.any(self.added_mass > 0.0))
+
+    def inverse_mass(self, rhs):
+        """(M + M_a(q))^-1 rhs [1/kg x rhs] for a column or the columns of a matrix (4n rows), SX.
+
+        Without added mass, rhs / m (the expressions the model had before the option). With it, per free
+        point (a 2 x 2 block m I + m_a n n^T): rhs / m - m_a / (m (m + m_a)) n (n . rhs).
+        """
+        inv_m = ca.DM(1.0 / self.mass)
+        if not self.has_added_mass:
+            return inv_m * rhs if rhs.size2() == 1 else ca.mtimes(ca.diag(inv_m), rhs)
+        cols = rhs.size2()
+        npts = self.added_mass.size
+        px = ca.DM(ca.Sparsity.triplet(2 * npts, npts, list(range(0, 2 * npts, 2)), list(range(npts))), 1.0)
+        py = ca.DM(ca.Sparsity.triplet(2 * npts, npts, list(range(1, 2 * npts, 2)), list(range(npts))), 1.0)
+        m = self.mass[0::2]
+        c = ca.repmat(ca.DM(self.added_mass / (m * (m + self.added_mass))), 1, cols)
+        nx = ca.repmat(self.added_mass_normal[:, 0], 1, cols)
+        ny = ca.repmat(self.added_mass_normal[:, 1], 1, cols)
+        along = c * (nx * ca.mtimes(px.T, rhs) + ny * ca.mtimes(py.T, rhs))
+        plain = inv_m * rhs if cols == 1 else ca.mtimes(ca.diag(inv_m), rhs)
+        return plain - ca.mtimes(px, along * nx) - ca.mtimes(py, along * ny)
 
     def points(self, q) -> tuple:
         """x and y of all points, base included, from free positions q.
@@ -343,6 +373,26 @@ def build_arm_model(params: ArmParameters | None = None) -> ArmModel:
         coefficient = np.tile(alpha_s * geometry.longitudinal_area / geometry.diagonal_length, 2)
         f_shear = _element_forces(diag, layout.n_points, ca.DM(coefficient) * d_velocity, ddx, ddy, d_length)
 
+    # --- lateral added mass (our choice, off by default: DragParameters.added_mass) ---
+    trans = layout.transverse
+    normal_pair = ca.horzcat(dx[trans] / length[trans], dy[trans] / length[trans])  # (n+1) x 2, ventral -> dorsal
+    normal = ca.vertcat(*[normal_pair[i // 2 + 1, :] for i in range(2 * n)])  # free points: pairs 1..n, 2 each
+    m_added = np.zeros(2 * n)
+    f_added = ca.SX(nq, 1)
+    kinetic_added = ca.SX(0)
+    if params.drag.added_mass == "lateral":
+        r = 0.25 * (geometry.width[:-1] + geometry.width[1:])  # relaxed radius, as for the drag's 'relaxed'
+        comp = params.environment.water_density * np.pi * r**2 * geometry.segment_length
+        pair = np.zeros(n + 1)
+        pair[:-1] += 0.25 * comp
+        pair[1:] += 0.25 * comp
+        m_added = np.repeat(pair[1:], 2)
+        w = normal[:, 0] * v[0::2] + normal[:, 1] * v[1::2]  # velocity across the arm at each free point
+        kinetic_added = 0.5 * ca.sum1(ca.DM(m_added) * w * w)
+        momentum = ca.gradient(kinetic_added, v)  # M_a(q) v
+        # Lagrange: d/dt(M_a v) - dT_a/dq on the left, so the force gains dT_a/dq - (dM_a/dt) v
+        f_added = ca.gradient(kinetic_added, q) - ca.jtimes(momentum, q, v)
+
     # --- gravity and buoyancy (Y05 Eq. 2), along -y ---
     fx_g = ca.DM.zeros(layout.n_points)
     fy_g = ca.DM(-geometry.point_weight)
@@ -393,7 +443,7 @@ def build_arm_model(params: ArmParameters | None = None) -> ArmModel:
     f_per = _free(per_x, per_y)
     f_tan = _free(tan_x, tan_y)
     f_drag = f_per + f_tan
-    force = f_muscle + f_gravity + f_drag + f_shear
+    force = f_muscle + f_gravity + f_drag + f_shear + f_added
 
     # --- external perturbation (our choice, docs/model.md "External perturbation") ---
     t = ca.SX.sym("t")
@@ -409,7 +459,7 @@ def build_arm_model(params: ArmParameters | None = None) -> ArmModel:
     target = np.asarray(area_fn(q0)).ravel()
 
     mass = np.asarray(geometry.point_mass[2:]).repeat(2)
-    kinetic = 0.5 * ca.sum1(ca.DM(mass) * v * v)
+    kinetic = 0.5 * ca.sum1(ca.DM(mass) * v * v) + kinetic_added
     gravity_energy = ca.dot(ca.DM(geometry.point_weight), y)
 
     return ArmModel(
@@ -421,6 +471,8 @@ def build_arm_model(params: ArmParameters | None = None) -> ArmModel:
         a=a,
         t=t,
         mass=mass,
+        added_mass=m_added,
+        added_mass_normal=normal,
         base_points=base_points,
         muscle_relaxed_length=relaxed,
         q0=q0,
