@@ -3,7 +3,8 @@
 ``build_arm_model(params)`` is the one place where the physics is written. It returns an
 :class:`ArmModel` holding the symbols (free positions q, velocities v, segment
 activations a) and expressions of them: the applied force f = f_m + f_g + f_w (+ f_s, the optional shear
-viscosity) on every free coordinate, the compartment areas s(q), their Jacobian G, gamma = -(dG/dt) v, the
+viscosity, + f_a, the velocity terms of the optional lateral added mass) on every free coordinate,
+the compartment areas s(q), their Jacobian G, gamma = -(dG/dt) v, the
 muscle lengths and tensions, the energies, and an external perturbation f_ext(t, q, v) (a time
 symbol t; zero unless ``params.perturbation`` sets one). Formulations (DAE, ODE), the optimal
 control module and the export reuse these expressions; none writes physics again.
@@ -72,7 +73,8 @@ class ArmModel:
     target_area: np.ndarray
     """Constant compartment areas s_c = s(q0) (n,) [m^2] (numeric)."""
     force: ca.SX
-    """Applied force f_m + f_g + f_w + f_s on the free coordinates (4n,) [N]."""
+    """Applied force f_m + f_g + f_w + f_s + f_a on the free coordinates (4n,) [N] (f_a: dT_a/dq - (dM_a/dt) v of
+    the lateral added mass, zero without it; its inertia is in :meth:`inverse_mass`)."""
     muscle_force: ca.SX
     gravity_force: ca.SX
     drag_force: ca.SX
