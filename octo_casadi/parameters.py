@@ -247,8 +247,8 @@ class NonlinearMuscleParameters(_Validated):
     active_zero_length: float = param(
         0.4,
         "l0",
-        "Y05 linear-model fit: active and passive force both vanish at 0.4 l0; our F_a is a "
-        "smooth quartic bump, zero with zero slope at 1 -/+ (1 - this value)",
+        "Y05 linear-model fit: active and passive force both vanish at 0.4 l0; every F_a shape "
+        "(active_curve) is zero at 1 -/+ (1 - this value), the default quartic with zero slope",
         low=0.0,
         high=1.0,
         low_open=True,
