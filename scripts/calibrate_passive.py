@@ -20,6 +20,7 @@ from tqdm import tqdm
 import octo_casadi as oc
 from octo_casadi.calibration import calibrate_passive, passive_run
 from octo_casadi.cli import run_guarded
+from octo_casadi.interrupt import kept_on_interrupt
 
 CURVES = ("cubic", "exponential", "toe_linear")
 
@@ -46,16 +47,19 @@ def main(argv=None) -> dict:
     jobs.append((n, duration, "cubic", ("passive_exponent", 3.0, 2.0, 8.0)))
     if not args.quick:
         jobs += [(n, 0.3, "cubic", None), (12, duration, "cubic", None)]
-    fits = []
-    for job in tqdm(jobs, disable=args.no_progress, desc="passive calibration"):
-        fits.append(fit(*job))
-        f = fits[-1]
-        print(
-            f"{f['passive_curve']:12s} n={f['n_segments']} T={f['duration']} {f['shape']}: scale {f['scale']:.4g} "
-            f"(SE {f['standard_error']:.2g}, interval {f['interval'][0]:.3g}-{f['interval'][1]:.3g}), "
-            f"D = {f['distance']:.4f} L (default scale 1: {f['distance_at_default']:.4f} L)",
-            flush=True,
-        )
+    fits: list[dict] = []
+    result = args.json_dir / f"passive_calibration{'_quick' if args.quick else ''}.json"
+    with kept_on_interrupt(result, fits, "passive fits"):  # Ctrl-C keeps the finished fits beside the result
+        for job in tqdm(jobs, disable=args.no_progress, desc="passive calibration"):
+            fits.append(fit(*job))
+            f = fits[-1]
+            print(
+                f"{f['passive_curve']:12s} n={f['n_segments']} T={f['duration']} {f['shape']}: scale "
+                f"{f['scale']:.4g} (SE {f['standard_error']:.2g}, interval {f['interval'][0]:.3g}-"
+                f"{f['interval'][1]:.3g}), D = {f['distance']:.4f} L (default scale 1: "
+                f"{f['distance_at_default']:.4f} L)",
+                flush=True,
+            )
     data = {
         "reference": "linear muscles, T_passive = 2,000 N/m^2 (Y05), ac_a = 0, from the initial posture",
         "measure": "RMS over output times and centre-line nodes of the node distance, in units of L",

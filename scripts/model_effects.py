@@ -29,6 +29,7 @@ from tqdm import tqdm
 import octo_casadi as oc
 from octo_casadi.analysis import bend_point, straightness
 from octo_casadi.cli import run_guarded
+from octo_casadi.interrupt import kept_on_interrupt
 from octo_casadi.optimal_control import minimal_amplitude
 
 TIMES = (0.0, 0.2, 0.4, 0.6, 0.8, 1.0, 1.5)
@@ -92,85 +93,93 @@ def main(argv=None) -> dict:
         bar.update(1)
         return traj
 
-    # 1. passive recoil
-    still = oc.TravellingWave(ac_a=0.0)
-    if "recoil" in chosen:
-        out["recoil"] = {
-            "nonlinear": recoil_summary(run(base, still), L),
-            "linear": recoil_summary(run(_repro.arm(n, model="linear"), still), L),
-            "nonlinear_rest_initial": recoil_summary(
-                run(with_changes(base, geometry={"rest_shape": "initial"}), still), L
-            ),
-        }
+    new: dict[str, Any] = {}  # the sections this run finishes; Ctrl-C keeps them beside the result
+    with kept_on_interrupt(old, new, "model-effect sections"):
+        # 1. passive recoil
+        still = oc.TravellingWave(ac_a=0.0)
+        if "recoil" in chosen:
+            new["recoil"] = {
+                "nonlinear": recoil_summary(run(base, still), L),
+                "linear": recoil_summary(run(_repro.arm(n, model="linear"), still), L),
+                "nonlinear_rest_initial": recoil_summary(
+                    run(with_changes(base, geometry={"rest_shape": "initial"}), still), L
+                ),
+            }
 
-    # 2. rest shape
-    if "rest_shape" in chosen:
-        out["rest_shape"] = {}
-        for rest in ("straight", "initial"):
-            p = with_changes(base, geometry={"rest_shape": rest})
-            summary = _repro.reach_summary(run(p))
-            fig8c = {}
-            for ac_t in (0.6, 0.9, 1.2):
-                bend = bend_point(run(p, oc.TravellingWave(ac_t=ac_t)))
-                fig8c[f"{ac_t:g}"] = {"peak_velocity": bend.peak_velocity, "time_to_peak": bend.peak_velocity_time}
-            entry = {"standard_reach": summary, "fig8c": fig8c}
-            if not args.quick:
-                res = minimal_amplitude(0.8, p, verify=False)
-                entry["a_star_0.8"] = {"ac_a": res.ac_a, "status": res.status}
-            bar.update(1)
-            out["rest_shape"][rest] = entry
+        # 2. rest shape
+        if "rest_shape" in chosen:
+            new["rest_shape"] = {}
+            for rest in ("straight", "initial"):
+                p = with_changes(base, geometry={"rest_shape": rest})
+                summary = _repro.reach_summary(run(p))
+                fig8c = {}
+                for ac_t in (0.6, 0.9, 1.2):
+                    bend = bend_point(run(p, oc.TravellingWave(ac_t=ac_t)))
+                    fig8c[f"{ac_t:g}"] = {"peak_velocity": bend.peak_velocity, "time_to_peak": bend.peak_velocity_time}
+                entry = {"standard_reach": summary, "fig8c": fig8c}
+                if not args.quick:
+                    res = minimal_amplitude(0.8, p, verify=False)
+                    entry["a_star_0.8"] = {"ac_a": res.ac_a, "status": res.status}
+                bar.update(1)
+                new["rest_shape"][rest] = entry
 
-    # 3. defaults against the literal Eq. 10 model at tight tolerance
-    if "defaults" in chosen:
-        tight = opts.replace(rtol=1e-8, atol=1e-10)
-        literal_changes = {
-            "nonlinear": {"passive_damping": 0.0},
-            "drag": {"radius": "relaxed"},
-            "geometry": {"transverse_end_fraction": 1.0},
-        }
-        literal = with_changes(base, **literal_changes)
-        ref = run(literal, options=tight)
-        default = run(base, options=tight)
-        finer = run(literal, options=opts.replace(rtol=1e-9, atol=1e-11))
-        effects: dict[str, Any] = {
-            "all_defaults": {"max": max_distance(default, ref, L), "at_0.44": max_distance(default, ref, L, 0.44)},
-            "literal_rtol_1e-9_vs_1e-8": {
-                "max": max_distance(finer, ref, L),
-                "at_0.44": max_distance(finer, ref, L, 0.44),
-            },
-        }
-        defaults = {"nonlinear": {"passive_damping": 9.0}, "drag": {"radius": "current"}, "geometry": {}}
-        defaults["geometry"]["transverse_end_fraction"] = 0.5
-        for group, changes in defaults.items():
-            for key, value in changes.items():
-                one = run(with_changes(literal, **{group: {key: value}}), options=tight)
-                effects[f"{group}.{key} = {value}"] = {
-                    "max": max_distance(one, ref, L),
-                    "at_0.44": max_distance(one, ref, L, 0.44),
-                }
-        out["defaults_vs_literal_eq10"] = {"rtol": 1e-8, "atol": 1e-10, "literal": literal_changes, "effects": effects}
+        # 3. defaults against the literal Eq. 10 model at tight tolerance
+        if "defaults" in chosen:
+            tight = opts.replace(rtol=1e-8, atol=1e-10)
+            literal_changes = {
+                "nonlinear": {"passive_damping": 0.0},
+                "drag": {"radius": "relaxed"},
+                "geometry": {"transverse_end_fraction": 1.0},
+            }
+            literal = with_changes(base, **literal_changes)
+            ref = run(literal, options=tight)
+            default = run(base, options=tight)
+            finer = run(literal, options=opts.replace(rtol=1e-9, atol=1e-11))
+            effects: dict[str, Any] = {
+                "all_defaults": {"max": max_distance(default, ref, L), "at_0.44": max_distance(default, ref, L, 0.44)},
+                "literal_rtol_1e-9_vs_1e-8": {
+                    "max": max_distance(finer, ref, L),
+                    "at_0.44": max_distance(finer, ref, L, 0.44),
+                },
+            }
+            defaults = {"nonlinear": {"passive_damping": 9.0}, "drag": {"radius": "current"}, "geometry": {}}
+            defaults["geometry"]["transverse_end_fraction"] = 0.5
+            for group, changes in defaults.items():
+                for key, value in changes.items():
+                    one = run(with_changes(literal, **{group: {key: value}}), options=tight)
+                    effects[f"{group}.{key} = {value}"] = {
+                        "max": max_distance(one, ref, L),
+                        "at_0.44": max_distance(one, ref, L, 0.44),
+                    }
+            new["defaults_vs_literal_eq10"] = {
+                "rtol": 1e-8,
+                "atol": 1e-10,
+                "literal": literal_changes,
+                "effects": effects,
+            }
 
-    # 4. masses of the constrained volumes
-    if "mass_area" in chosen:
-        std = run(base)
-        target = run(with_changes(base, geometry={"mass_area": "target"}))
-        out["mass_area_target"] = {
-            "max_distance": max_distance(target, std, L),
-            "extension_time": oc.extension_time(target),
-            "extension_time_default": oc.extension_time(std),
-        }
-    # 5. lateral added mass
-    if "added_mass" in chosen:
-        std = run(base)
-        added = run(with_changes(base, drag={"added_mass": "lateral"}))
-        out["added_mass_lateral"] = {
-            "max_distance": max_distance(added, std, L),
-            "at_0.44": max_distance(added, std, L, 0.44),
-            "extension_time": oc.extension_time(added),
-            "extension_time_default": oc.extension_time(std),
-            "summary": _repro.reach_summary(added),
-            "summary_default": _repro.reach_summary(std),
-        }
+        # 4. masses of the constrained volumes
+        if "mass_area" in chosen:
+            std = run(base)
+            target = run(with_changes(base, geometry={"mass_area": "target"}))
+            new["mass_area_target"] = {
+                "max_distance": max_distance(target, std, L),
+                "extension_time": oc.extension_time(target),
+                "extension_time_default": oc.extension_time(std),
+            }
+        # 5. lateral added mass
+        if "added_mass" in chosen:
+            std = run(base)
+            added = run(with_changes(base, drag={"added_mass": "lateral"}))
+            new["added_mass_lateral"] = {
+                "max_distance": max_distance(added, std, L),
+                "at_0.44": max_distance(added, std, L, 0.44),
+                "extension_time": oc.extension_time(added),
+                "extension_time_default": oc.extension_time(std),
+                "summary": _repro.reach_summary(added),
+                "summary_default": _repro.reach_summary(std),
+            }
+    out.update(new)
     bar.close()
     path = _repro.write_json(args.json_dir, "model_effects", out, args.quick)
     print(f"wrote {path}")

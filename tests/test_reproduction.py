@@ -289,3 +289,56 @@ def test_curve_sensitivity_quick_run(tmp_path):
     assert len(data["variants"]) == 3
     for claim in data["claims"]:
         assert set(claim["results"]) == set(data["variants"])
+
+
+# ------------------------------------------------------------ Ctrl-C keeps finished results
+
+
+def test_calibrate_passive_keeps_its_finished_fits_on_ctrl_c(tmp_path, monkeypatch):
+    """An interrupted calibration writes the fits it finished beside its result, which it leaves alone."""
+    script = importlib.import_module("calibrate_passive")
+    calls = []
+
+    def fit(n, duration, curve, shape=None):
+        calls.append(curve)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return {"n_segments": n, "duration": duration, "passive_curve": curve, "shape": shape, "scale": 1.5,
+                "standard_error": 0.1, "interval": [1.0, 2.0], "distance": 0.07, "distance_at_default": 0.1}
+
+    monkeypatch.setattr(script, "fit", fit)
+    out = tmp_path / "json"
+    out.mkdir()
+    (out / "passive_calibration_quick.json").write_text('{"fits": "the committed result"}')
+    with pytest.raises(KeyboardInterrupt, match="passive_calibration_quick.partial-"):
+        script.main(_dirs(tmp_path))
+    (partial,) = out.glob("passive_calibration_quick.partial-*.json")
+    assert [f["passive_curve"] for f in json.loads(partial.read_text())] == ["cubic"]
+    assert (out / "passive_calibration_quick.json").read_text() == '{"fits": "the committed result"}'
+
+
+def test_model_effects_keeps_its_finished_sections_on_ctrl_c(tmp_path, monkeypatch):
+    """Ctrl-C in the second section keeps the first (the recoil runs) beside the untouched result."""
+    script = importlib.import_module("model_effects")
+    tiny = oc.simulate(
+        oc.ArmParameters(geometry=oc.GeometryParameters(n_segments=3)),
+        oc.TravellingWave(ac_a=0.0),
+        oc.SolverOptions(duration=0.04, output_step=0.02),
+    )
+    calls = []
+
+    def simulate(params, wave=None, options=None):
+        calls.append(params)
+        if len(calls) > 3:  # the recoil section's three runs, then rest_shape's first
+            raise KeyboardInterrupt
+        return tiny
+
+    monkeypatch.setattr(script.oc, "simulate", simulate)
+    out = tmp_path / "json"
+    with pytest.raises(KeyboardInterrupt, match="model_effects_quick.partial-"):
+        script.main(_dirs(tmp_path))
+    (partial,) = out.glob("model_effects_quick.partial-*.json")
+    kept = json.loads(partial.read_text())
+    assert set(kept) <= {"recoil", "rest_shape"} and not kept.get("rest_shape")  # the one begun holds nothing
+    assert set(kept["recoil"]) == {"nonlinear", "linear", "nonlinear_rest_initial"}
+    assert not (out / "model_effects_quick.json").exists()
