@@ -282,18 +282,20 @@ class NonlinearMuscleParameters(_Validated):
     active_curve: Literal["quartic", "parabola", "gaussian"] = param(
         "quartic",
         "-",
-        "our choice among shapes that peak at l0 and vanish at the ends of Y05 Fig. 4A's range (0.4 "
-        "and 1.6 l0): 'quartic' (1 - z^2)^2 (ours, zero slope at the ends), 'parabola' 1 - z^2 (the "
-        "quadratic curve of sarcomere-based Hill models, Zajac 1989), 'gaussian' (Thelen 2003's "
-        "Gaussian, shifted to vanish at the ends); z = (l/l0 - 1) / (1 - active_zero_length)",
+        "our choice among shapes that peak at l0 and vanish at 0.4 l0 (Y05: the length where both forces "
+        "vanish, the linear fit's rest length) and at 1.6 l0 (our choice, symmetric about l0): 'quartic' "
+        "(1 - z^2)^2 (ours, zero slope at the ends), 'parabola' 1 - z^2 (ours: the simplest such "
+        "polynomial), 'gaussian' (Thelen 2003's Gaussian, narrowed, shifted and rescaled to vanish at "
+        "the ends); z = (l/l0 - 1) / (1 - active_zero_length)",
         choices=("quartic", "parabola", "gaussian"),
     )
     active_gaussian_width: float = param(
         0.3,
         "l0",
         "our choice: width b of the 'gaussian' F_a, exp(-((l/l0 - 1)/b)^2); 0.3 puts the ends at 2 b, "
-        "where the bell has fallen to exp(-4) = 0.018 before the shift (Thelen 2003's 0.45 l0^2 "
-        "variance is b = 0.67, which leaves 0.45 at 0.4 l0, against Y05 Fig. 4A)",
+        "where the bell has fallen to exp(-4) = 0.018 before the shift (Thelen 2003's shape factor "
+        "gamma = 0.45 in exp(-(l/l0 - 1)^2 / gamma) is b = 0.67, which leaves 0.45 at 0.4 l0, where Y05 "
+        "puts zero force)",
         low=0.05,
         high=1.0,
     )
@@ -302,9 +304,10 @@ class NonlinearMuscleParameters(_Validated):
         "-",
         "our choice among shapes that are zero up to the relaxed length 0.8 l0 (Y05 footnote 6) and "
         "rise with zero slope from it: 'cubic' ((l/l0 - slack)/(unit - slack))^k (ours), "
-        "'exponential' (Thelen 2003's exponential less its tangent at the slack length), "
-        "'toe_linear' (quadratic toe then linear, the form of Zajac 1989's tendon); all equal "
-        "passive_scale at passive_unit_length",
+        "'exponential' (adapted from Thelen 2003's exponential: onset moved to the slack length and its "
+        "tangent there taken off), 'toe_linear' (ours: quadratic toe then linear, the form of tendon "
+        "curves, Zajac 1989, used here for the parallel element); all equal passive_scale at "
+        "passive_unit_length",
         choices=("cubic", "exponential", "toe_linear"),
     )
     passive_exponential_shape: float = param(
@@ -318,7 +321,7 @@ class NonlinearMuscleParameters(_Validated):
         0.5,
         "-",
         "our choice: the 'toe_linear' F_p is quadratic over this fraction of [slack, unit] and "
-        "linear beyond (Zajac 1989's tendon toe ends near a third of its strain at peak force)",
+        "linear beyond (half: no published value for the arm's parallel element)",
         low=0.05,
         high=1.0,
     )

@@ -99,8 +99,8 @@ PASSIVE_CURVES = ("cubic", "exponential", "toe_linear")
 
 @pytest.mark.parametrize("curve", ACTIVE_CURVES)
 def test_every_active_curve_peaks_at_l0_and_vanishes_at_0_4_and_1_6(curve):
-    """Y05 Fig. 4A: F_a peaks (= 1) at l0 only, is zero at 0.4 and 1.6 l0 and outside, positive inside,
-    rises on [0.4, 1] and falls on [1, 1.6]."""
+    """Y05 Fig. 4A and text: F_a peaks (= 1) at l0 only and is zero at 0.4 l0 (the linear fit's zero); our
+    symmetric choice, zero at 1.6 l0; zero outside, positive inside, rising on [0.4, 1], falling on [1, 1.6]."""
     p = NL.replace(active_curve=curve)
     f = lambda x: as_array(M.active_force_length(ca.DM(np.atleast_1d(x)), p))  # noqa: E731
     assert f(1.0)[0] == pytest.approx(1.0, abs=1e-14)

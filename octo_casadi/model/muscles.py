@@ -52,14 +52,15 @@ def active_force_length(x, p: NonlinearMuscleParameters):
     """Normalised active force F_a at normalised length x = l / l0 [-], of the shape ``p.active_curve``.
 
     Every member peaks at F_a(1) = 1 and vanishes at 1 -/+ w, w = 1 - ``active_zero_length``
-    (0.4 and 1.6 l0 by default), zero outside:
+    (0.4 and 1.6 l0 by default: 0.4 l0 is where Y05's linear fit puts zero force, 1.6 l0 our
+    symmetric choice), zero outside:
 
     * ``"quartic"`` (our choice, the default): (1 - z^2)_+^2, z = (x - 1) / w; zero slope at the ends;
-    * ``"parabola"``: (1 - z^2)_+, the quadratic force-length curve of sarcomere-based Hill
-      models (e.g. Zajac 1989's generic curve read as a parabola); a kink at the ends;
-    * ``"gaussian"``: (exp(-((x - 1)/b)^2) - e)_+ / (1 - e), e = exp(-(w/b)^2), the Gaussian of
-      Thelen (2003), shifted and rescaled so that it vanishes at the ends (b =
-      ``active_gaussian_width``).
+    * ``"parabola"``: (1 - z^2)_+ (our choice: the simplest polynomial with these conditions); a kink
+      at the ends;
+    * ``"gaussian"``: (exp(-((x - 1)/b)^2) - e)_+ / (1 - e), e = exp(-(w/b)^2): the Gaussian of
+      Thelen (2003), exp(-(x - 1)^2 / gamma) with gamma = 0.45 (b = 0.67), narrowed (b =
+      ``active_gaussian_width`` = 0.3, our choice), shifted and rescaled so that it vanishes at the ends.
     """
     w = 1.0 - p.active_zero_length
     z = (x - 1.0) / w
@@ -100,12 +101,13 @@ def passive_force_length(x, p: NonlinearMuscleParameters):
     (x_u - x_s):
 
     * ``"cubic"`` (our choice, the default): z^k, k = ``passive_exponent`` (C2 at x_s for k = 3);
-    * ``"exponential"``: (e^(k z) - 1 - k z) / (e^k - 1 - k), the exponential parallel-elastic
-      curve of Thelen (2003) (k = ``passive_exponential_shape``, Thelen's k_PE = 4) less its tangent
-      at the slack length, so that it starts with zero slope (C1);
+    * ``"exponential"``: (e^(k z) - 1 - k z) / (e^k - 1 - k), adapted from the exponential
+      parallel-elastic curve of Thelen (2003), (e^(k (x - 1)/eps0) - 1) / (e^k - 1) with k_PE = 4
+      (k = ``passive_exponential_shape``): its onset moved to the slack length, its span to
+      [x_s, x_u], and its tangent at the onset taken off so that it starts with zero slope (C1);
     * ``"toe_linear"``: quadratic toe then linear, g(z) = z^2 / (2 z_t) up to z_t =
-      ``passive_toe_fraction``, z - z_t/2 beyond, over g(1): the toe-and-linear form of
-      tendon and parallel-elastic models (Zajac 1989) (C1).
+      ``passive_toe_fraction``, z - z_t/2 beyond, over g(1) (C1): our choice, the toe-and-linear
+      form of tendon curves (Zajac 1989) used for the parallel element.
     """
     span = p.passive_unit_length - p.passive_slack_length
     force, _ = _passive_shape(ca.fmax(x - p.passive_slack_length, 0.0) / span, p)
