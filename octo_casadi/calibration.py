@@ -15,9 +15,13 @@ nodes, of the distance between corresponding nodes of the two runs, in units of 
 The base is clamped, so positions are shape. The fit minimises D over log(scale) (the residual
 vector is (c - c^ref) / L). The scale is found by a scan of log(scale) over its bounds and Brent's
 method in the best bracket; with a shape field, :func:`scipy.optimize.least_squares` then fits both
-from there. Its uncertainty is reported twice: the least-squares standard error (which treats the
-residuals as independent, so understates it) and the interval of scales whose D stays within
-``tolerance`` (relative) of the best.
+from there. Two measures of how sharply D picks the scale are reported: the least-squares standard error,
+SE(scale) = scale sqrt(sigma^2 / J^T J) with J = dr/dlog(scale) at the fit and sigma^2 = |r|^2 / (m - k) over
+the m residuals and k fitted parameters, and the interval of scales whose D stays within ``tolerance``
+(relative) of the best. The SE would be a standard error for independent random residuals of one variance;
+these are a deterministic, correlated misfit, so it is the scale change that raises D by a factor
+sqrt(1 + 1/(m - k)) in the linearised fit, shrinking as 1/sqrt(m) on a finer output grid: not an uncertainty
+of the scale (docs/model.md, 'What the standard error is').
 """
 
 from __future__ import annotations
@@ -82,7 +86,8 @@ class PassiveCalibration:
     distance_at_default: float
     """D at ``passive_scale = 1`` (today's curve) [L], for comparison."""
     standard_error: float
-    """Least-squares standard error of the scale [-] (residuals taken as independent: a lower bound)."""
+    """Least-squares standard error of the scale [-]: the curvature of D at the fit, not an uncertainty (the
+    residuals are a correlated misfit, not independent noise; see the module)."""
     interval: tuple[float, float]
     """Scales whose D is within ``tolerance`` of the best (relative) [-]."""
     tolerance: float
