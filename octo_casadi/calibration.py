@@ -83,8 +83,8 @@ class PassiveCalibration:
     """Fitted ``passive_scale`` [-]."""
     distance: float
     """Shape distance D at the fit [L] (the residual)."""
-    distance_at_default: float
-    """D at ``passive_scale = 1`` (today's curve) [L], for comparison."""
+    distance_at_default: float | None
+    """D at ``passive_scale = 1`` (today's curve) [L], for comparison (None if that run failed)."""
     standard_error: float
     """Least-squares standard error of the scale [-]: the curvature of D at the fit, not an uncertainty (the
     residuals are a correlated misfit, not independent noise; see the module)."""
@@ -98,7 +98,7 @@ class PassiveCalibration:
     """Correlation of log(scale) and the shape parameter in the fit (near +/-1: the data cannot separate them)."""
     evaluations: int = 0
     failed_candidates: int = 0
-    """Candidate runs that failed (counted as a distance of 10 L)."""
+    """Runs that failed: fit candidates (counted as a distance of 10 L) and profile or default runs (left out)."""
     profile: list[tuple[float, float]] = field(default_factory=list)
     """(scale, D) pairs evaluated for the interval."""
 
@@ -188,16 +188,24 @@ def calibrate_passive(
     fitted_shape = (shape[0], float(x[1])) if shape else None
 
     # the profile of D around the fit: the interval where it stays within tolerance of the best
+    def distance(s: float) -> float | None:
+        """D at scale s, or None if that run fails (counted; the fit's other results are kept)."""
+        count["n"] += 1
+        try:
+            return shape_distance(passive_run(with_passive(params, s, fitted_shape), options), reference)
+        except RuntimeError:
+            count["failed"] += 1
+            return None
+
     profile: list[tuple[float, float]] = []
     for factor in np.exp(np.linspace(-0.8, 0.8, 7)):
         s = scale * float(factor)
-        if lo <= s <= hi:
-            run = passive_run(with_passive(params, s, fitted_shape), options)
-            profile.append((s, shape_distance(run, reference)))
-            count["n"] += 1
+        if lo <= s <= hi and (d := distance(s)) is not None:
+            profile.append((s, d))
     profile.sort()
-    interval = _interval(profile, scale, (1.0 + tolerance) * best)
-    default = shape_distance(passive_run(with_passive(params, 1.0, fitted_shape), options), reference)
+    # no profile run succeeded: no interval to report
+    interval = _interval(profile, scale, (1.0 + tolerance) * best) if profile else (math.nan, math.nan)
+    default = distance(1.0)
     corr = None
     shape_se = None
     if shape:
@@ -213,7 +221,7 @@ def calibrate_passive(
         shape=fitted_shape,
         shape_standard_error=shape_se,
         correlation=corr,
-        evaluations=count["n"] + 1,
+        evaluations=count["n"],
         failed_candidates=count["failed"],
         profile=profile,
     )

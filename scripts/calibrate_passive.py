@@ -53,11 +53,11 @@ def main(argv=None) -> dict:
         for job in tqdm(jobs, disable=args.no_progress, desc="passive calibration"):
             fits.append(fit(*job))
             f = fits[-1]
+            default = "failed" if f["distance_at_default"] is None else f"{f['distance_at_default']:.4f} L"
             print(
                 f"{f['passive_curve']:12s} n={f['n_segments']} T={f['duration']} {f['shape']}: scale "
                 f"{f['scale']:.4g} (SE {f['standard_error']:.2g}, interval {f['interval'][0]:.3g}-"
-                f"{f['interval'][1]:.3g}), D = {f['distance']:.4f} L (default scale 1: "
-                f"{f['distance_at_default']:.4f} L)",
+                f"{f['interval'][1]:.3g}), D = {f['distance']:.4f} L (default scale 1: {default})",
                 flush=True,
             )
     data = {

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -481,3 +483,57 @@ def test_a_configuration_older_than_the_curve_family_means_todays_curves():
     assert (nl["active_curve"], nl["passive_curve"], nl["passive_scale"]) == ("quartic", "cubic", 1.0)
     assert filled["geometry"]["rest_shape"] == "straight" and filled["geometry"]["mass_area"] == "relaxed"
     assert parameters_from_dict(oc.ArmParameters, filled) == parameters_from_dict(oc.ArmParameters, stored)
+
+
+class _FakeRun:
+    """A stand-in for a passive run whose centre line depends on log(passive_scale) linearly (see below)."""
+
+    status = "success"
+
+    def __init__(self, centreline: np.ndarray) -> None:
+        self.centreline = centreline
+
+
+def test_calibration_on_a_linear_toy_reports_its_standard_error_as_the_curvature_of_d(monkeypatch):
+    """With c(s) = c_ref + log(s / s*) P + R (R a fixed misfit), the fit finds the least-squares log(s), and the
+    standard error is the least-squares one, s* sqrt(sigma^2 / |P|^2) with sigma^2 = |R|^2 / (m - 1):
+    a number set by the misfit's size and m, not by any noise. A run that fails (here every s > 0.5, which takes
+    the upper half of the profile and the default s = 1) is counted and left out, and the fit's other results
+    are kept."""
+    import octo_casadi.calibration as cal
+
+    rng = np.random.default_rng(7)
+    times, nodes = 6, 5
+    base = np.zeros((times, nodes, 2))
+    base[..., 0] = np.linspace(0.0, 1.0, nodes)  # a straight unit-length centre line: D in units of 1
+    pattern = rng.standard_normal((times, nodes, 2)) * 0.01
+    misfit = rng.standard_normal((times, nodes, 2)) * 0.002
+    true = 0.3
+
+    def centreline(scale: float) -> np.ndarray:
+        return base + math.log(scale / true) * pattern + misfit
+
+    def fake_run(params, options):
+        scale = params.muscle.nonlinear.passive_scale
+        if scale > 0.5:
+            raise RuntimeError("the integrator gave up")
+        return _FakeRun(centreline(scale))
+
+    monkeypatch.setattr(cal, "passive_run", fake_run)
+    reference = _FakeRun(base.copy())
+    fit = cal.calibrate_passive(reference, small_params(3), oc.SolverOptions(), bounds=(0.01, 10.0))
+    # the fit: sum over nodes of |R + u P|^2 is least at u = -R.P / P.P, u = log(s / s*)
+    r, p = misfit.reshape(-1, 2), pattern.reshape(-1, 2)
+    u_best = -float(np.sum(r * p) / np.sum(p * p))
+    assert math.log(fit.scale / true) == pytest.approx(u_best, abs=2e-3)
+    assert fit.failed_candidates > 0 and all(s <= 0.5 for s, _ in fit.profile) and len(fit.profile) >= 3
+    assert fit.distance_at_default is None
+    # the standard error: residuals are node distances |c - c_ref|, their derivative in log(s) at the fit
+    m = times * nodes
+    dist = np.linalg.norm(r + u_best * p, axis=1)
+    jac = np.einsum("ij,ij->i", r + u_best * p, p) / dist
+    sigma2 = float(dist @ dist) / (m - 1)
+    expected = fit.scale * math.sqrt(sigma2 / float(jac @ jac))
+    assert fit.standard_error == pytest.approx(expected, rel=0.05)
+    assert fit.distance == pytest.approx(math.sqrt(np.mean(dist**2)), rel=1e-3)
+
