@@ -342,3 +342,37 @@ def test_model_effects_keeps_its_finished_sections_on_ctrl_c(tmp_path, monkeypat
     assert set(kept) <= {"recoil", "rest_shape"} and not kept.get("rest_shape")  # the one begun holds nothing
     assert set(kept["recoil"]) == {"nonlinear", "linear", "nonlinear_rest_initial"}
     assert not (out / "model_effects_quick.json").exists()
+
+
+def _agrees(text: str, value: float) -> bool:
+    """A number as written in the docs is the JSON's value rounded to the digits it shows."""
+    decimals = len(text.split(".")[1]) if "." in text else 0
+    return abs(float(text) - value) <= 0.5 * 10.0**-decimals * (1 + 1e-9)
+
+
+def test_passive_calibration_table_in_docs_is_its_json():
+    """docs/model.md's calibration table (scale, standard error, 10% interval, D at the fit and at scale 1) shows
+    docs/reproduction/passive_calibration.json's numbers, rounded, row by row in the JSON's order."""
+    import re
+
+    fits = json.loads((ROOT / "docs" / "reproduction" / "passive_calibration.json").read_text())["fits"]
+    text = (ROOT / "docs" / "model.md").read_text()
+    start = text.index("| passive curve | fitted scale |")
+    rows = [line for line in text[start:].splitlines()[2:] if line.strip().startswith("|")][: len(fits)]
+    assert len(rows) == len(fits)
+    number = r"[0-9]+(?:\.[0-9]+)?"
+    for row, fit in zip(rows, fits, strict=True):
+        cells = [c.strip() for c in row.strip().strip("|").split("|")]
+        assert fit["passive_curve"] in cells[0], (row, fit["passive_curve"])
+        scale = re.match(number, cells[1]).group(0)
+        low, high = re.fullmatch(rf"({number})-({number})", cells[3]).groups()
+        checks = [
+            (scale, fit["scale"]),
+            (cells[2], fit["standard_error"]),
+            (low, fit["interval"][0]),
+            (high, fit["interval"][1]),
+            (cells[4].removesuffix(" L"), fit["distance"]),
+            (cells[5].removesuffix(" L"), fit["distance_at_default"]),
+        ]
+        for shown, value in checks:
+            assert _agrees(shown, value), (row, shown, value)
