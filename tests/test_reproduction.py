@@ -376,3 +376,45 @@ def test_passive_calibration_table_in_docs_is_its_json():
         ]
         for shown, value in checks:
             assert _agrees(shown, value), (row, shown, value)
+
+
+def test_model_effect_tables_in_docs_are_their_json():
+    """docs/model.md's passive-recoil table (tip x, y [L] and straightness by time) and its table of each default
+    against the literal Eq. 10 model show docs/reproduction/model_effects.json's numbers, rounded."""
+    import re
+
+    effects = json.loads((ROOT / "docs" / "reproduction" / "model_effects.json").read_text())
+    text = (ROOT / "docs" / "model.md").read_text()
+
+    def table(header: str) -> list[list[str]]:
+        start = text.index(header)
+        lines = text[start:].splitlines()
+        body = []
+        for line in lines[2:]:
+            if not line.startswith("|"):
+                break
+            body.append([c.strip() for c in line.strip().strip("|").split("|")])
+        return body
+
+    recoil_rows = table("| run | 0 s | 0.2 s |")
+    names = {
+        "nonlinear (default)": "nonlinear",
+        "linear": "linear",
+        "nonlinear, rest_shape = initial": "nonlinear_rest_initial",
+    }
+    times = ["0", "0.2", "0.4", "0.6", "0.8", "1", "1.5"]
+    assert [r[0] for r in recoil_rows] == list(names)
+    for row in recoil_rows:
+        by_time = effects["recoil"][names[row[0]]]["by_time"]
+        for t, cell in zip(times, row[1:], strict=True):
+            x, y, s = re.fullmatch(r"\(([-+0-9.]+), ([-+0-9.]+)\) ([0-9.]+)", cell).groups()
+            got = by_time[t]
+            shown = (x, got["tip_x"]), (y, got["tip_y"]), (s, got["straightness"])
+            assert all(_agrees(a, b) for a, b in shown), (row[0], t, cell)
+
+    defaults = effects["defaults_vs_literal_eq10"]["effects"]
+    rows = table("| against the literal Eq. 10 model |")
+    assert {r[0] for r in rows} == set(defaults)
+    for name, whole, mid in rows:
+        assert _agrees(whole.removesuffix(" L"), defaults[name]["max"]), name
+        assert _agrees(mid.removesuffix(" L"), defaults[name]["at_0.44"]), name
