@@ -8,7 +8,8 @@ data of Matzner & Hochner). A family of shapes is offered (``active_curve``, ``p
 see :func:`active_force_length` and :func:`passive_force_length`); the defaults are
 
 * active, F_a(x) = (1 - ((x - 1) / w)^2)_+^2 with w = 1 - 0.4: peak 1 at l0, zero with zero
-  slope at 0.4 l0 (where Y05's linear fit puts the zero of both curves) and 1.6 l0,
+  slope at 0.4 l0 (where Y05's linear fit puts the zero of both curves) and 1.6 l0 (our
+  symmetric choice),
   smooth in between;
 * passive, F_p(x) = ((x - x_s)_+ / (x_u - x_s))^k with slack length x_s = 0.8 l0 (the relaxed
   length: footnote 6), F_p(x_u = 1.5) = 1 and k = 3, so the curve is twice continuously
