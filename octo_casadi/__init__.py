@@ -14,6 +14,7 @@ Quick start::
     traj.save("reach.npz")
 """
 
+from ._version import __version__  # noqa: F401  (package metadata)
 from .analysis import (
     bend_point,
     centreline_length,

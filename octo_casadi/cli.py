@@ -33,12 +33,14 @@ from pathlib import Path
 
 from .analysis import AnalysisError, extension_time, straightness
 from .codegen import CompilerError, find_compiler
+from .commands import MORE_HANDLERS, OUTPUT_DIRECTORY_COMMANDS, add_commands, check_parent, check_suffix, version_text
 from .config import RunConfig, load_config, read_toml
 from .interrupt import partial_path
 from .model.activation import TravellingWave
 from .optimal_control.curve import CurveFileError
 from .parameters import ParameterError
 from .simulate import SimulationInterrupted, simulate
+from .terminal import solver_noise_held
 from .trajectory import TrajectoryFileError, check_output_directory, check_output_file
 
 __all__ = ["INPUT_ERRORS", "main", "positive_int", "run_guarded"]
@@ -74,6 +76,7 @@ pieces, for some 4% more right-hand-side evaluations on the standard reach."""
 
 def _build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="octo-arm", description="Dynamic model of the octopus arm (Yekutieli et al. 2005).")
+    parser.add_argument("--version", action="version", version=version_text())
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     sim = sub.add_parser("simulate", help="simulate one reaching movement")
@@ -102,7 +105,7 @@ def _build_parser() -> argparse.ArgumentParser:
         f"finished ones (default {CLI_RESTART_EVERY:g}; 0: one piece, as the Python API's default)",
     )
     sim.add_argument("--no-progress", action="store_true", help="no progress bar")
-    sim.add_argument("--out", metavar="RUN.npz", help="write the trajectory here")
+    sim.add_argument("--out", metavar="RUN.npz", help="write the trajectory here (.npz; .csv writes a table instead)")
     sim.add_argument("--plot", metavar="FILE.png", help="write a snapshot figure here")
     sim.add_argument("--snapshots", type=int, default=8, metavar="K", help="frames in the figure (default 8)")
 
@@ -167,6 +170,9 @@ def _build_parser() -> argparse.ArgumentParser:
     ani.add_argument("--fps", type=float, default=20.0, help="frames per second (default 20)")
     ani.add_argument("--every", type=int, default=1, metavar="K", help="one frame per K output times (default 1)")
     ani.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_commands(sub)
+    for command in sub.choices.values():
+        command.add_argument("--mkdir", action="store_true", help="create the output's missing parent folders")
     return parser
 
 
@@ -317,7 +323,7 @@ def _simulate(args: argparse.Namespace) -> int:
         f"final {straightness(traj)[-1]:.3f})"
     )
     if args.out:
-        path = traj.save(args.out)
+        path = traj.to_csv(args.out) if args.out.lower().endswith(".csv") else traj.save(args.out)
         print(f"  trajectory        {path}{' (partial)' if not traj.success else ''}")
     if args.plot:
         from .plotting import plot_snapshots, save_figure
@@ -340,7 +346,7 @@ def _keep_interrupted(interrupted: SimulationInterrupted, out: str | None) -> st
         return f"at t = {at:.6g} s, before the first output time; nothing written"
     if out is None:
         return f"the trajectory up to t = {traj.t[-1]:.6g} s is not written (no --out)"
-    partial = traj.save(partial_path(out, Path(out).suffix or ".npz"))
+    partial = traj.save(partial_path(out, ".npz"))
     return f"the trajectory up to t = {traj.t[-1]:.6g} s is in {partial}; {out} is unchanged"
 
 
@@ -662,7 +668,7 @@ def _check_outputs(args: argparse.Namespace) -> None:
         value = getattr(args, name, None)
         if value is not None:
             claimed[Path(value).resolve()] = name if name == "run" else f"--{name}"
-    for name in ("out", "plot", "json"):
+    for name in ("out", "plot", "json", "csv"):
         value = getattr(args, name, None)
         if value is None:
             continue
@@ -672,10 +678,12 @@ def _check_outputs(args: argparse.Namespace) -> None:
             raise ParameterError(
                 f"--{name} = {value!r} is {what} {other}: use another path, or one would overwrite the other"
             )
-        if name == "out" and args.command in ("sweep", "export"):
+        check_parent(value, f"--{name}", getattr(args, "mkdir", False))
+        if name == "out" and args.command in OUTPUT_DIRECTORY_COMMANDS:
             check_output_directory(value, "--out")
             continue
         check_output_file(value, f"--{name}")
+        check_suffix(args.command, name, value)
         if name == "out" and args.command == "amplitude-curve":
             check_output_file(value + ".json", "--out")  # the curve's JSON companion
 
@@ -726,9 +734,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         "amplitude-curve": _amplitude_curve,
     }
 
+    handlers.update(MORE_HANDLERS)
+
     def body() -> int:
         _check_outputs(args)
-        return handlers[args.command](args)
+        with solver_noise_held():
+            return handlers[args.command](args)
 
     return run_guarded("octo-arm", body)
 

@@ -257,6 +257,13 @@ class Trajectory:
 
         return atomic_write(path, write)
 
+    def to_csv(self, path: str | os.PathLike, layout: str = "wide") -> Path:
+        """Write the trajectory as a CSV table (tip, bend point, every mass), atomically: ``layout``
+        'wide' (one row per time) or 'long' (tidy, one row per time and point); see :mod:`octo_casadi.tabular`."""
+        from .tabular import write_csv
+
+        return write_csv(self, path, layout)
+
     @classmethod
     def load(cls, path: str | os.PathLike) -> Trajectory:
         """Read a trajectory written by :meth:`save`; raise :class:`TrajectoryFileError` if it is not one."""
@@ -264,6 +271,11 @@ class Trajectory:
         if not path.is_file():
             why = "is not a file" if path.exists() else "does not exist"
             raise TrajectoryFileError(f"trajectory file {str(path)!r} {why}")
+        if not zipfile.is_zipfile(path):  # NumPy's own message would suggest allow_pickle, an unsafe remedy
+            raise TrajectoryFileError(
+                f"{str(path)!r} is not an octo_casadi trajectory: not a readable trajectory file (truncated or "
+                "foreign, not an .npz archive); give a file written by octo-arm simulate --out or Trajectory.save"
+            )
         try:
             data = np.load(path, allow_pickle=False)
             if not isinstance(data, np.lib.npyio.NpzFile):

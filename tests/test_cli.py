@@ -97,7 +97,7 @@ def test_analyze_prints_metrics_and_writes_json(saved_run, tmp_path, capsys) -> 
     from octo_casadi.analysis import reach_metrics
 
     out = tmp_path / "sub" / "metrics.json"
-    assert main(["analyze", str(saved_run), "--json", str(out)]) == 0
+    assert main(["analyze", str(saved_run), "--json", str(out), "--mkdir"]) == 0
     text = capsys.readouterr().out
     for label in ("extension time", "bend peak V_tan", "drag dissipated", "l/l0 all", "metrics"):
         assert label in text

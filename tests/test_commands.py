@@ -1,0 +1,194 @@
+"""The output rules of every octo-arm command, --version, the CSV export and the solvers' noise on Ctrl-C."""
+
+from __future__ import annotations
+
+import csv
+import io
+import sys
+
+import numpy as np
+import pytest
+
+import octo_casadi as oc
+from octo_casadi.cli import main
+from octo_casadi.terminal import solver_noise_held
+from octo_casadi.trajectory import Trajectory, TrajectoryFileError
+
+
+@pytest.fixture(scope="module")
+def saved_run(tmp_path_factory):
+    """A short 6-segment reach saved as .npz."""
+    traj = oc.simulate(
+        oc.ArmParameters(geometry=oc.GeometryParameters(n_segments=6)),
+        oc.TravellingWave(ac_t=0.3),
+        oc.SolverOptions(duration=0.5),
+    )
+    return traj.save(tmp_path_factory.mktemp("run") / "run.npz")
+
+
+def _one_line_error(capsys) -> str:
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
+    return err
+
+
+def test_version_from_the_package_metadata(capsys) -> None:
+    from importlib.metadata import version
+
+    assert oc.__version__ == version("octo_casadi")
+    with pytest.raises(SystemExit) as exit_:
+        main(["--version"])
+    assert exit_.value.code == 0
+    assert capsys.readouterr().out.startswith(f"octo-arm {oc.__version__} (CasADi ")
+
+
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["simulate", "--out"],
+        ["simulate", "--plot"],
+        ["curves", "--out"],
+        ["analyze", "RUN", "--json"],
+        ["plot", "RUN", "--kind", "velocity", "--out"],
+        ["animate", "RUN", "--out"],
+        ["export-csv", "RUN", "--out"],
+        ["export", "--out"],
+    ],
+)
+def test_a_missing_output_folder_is_refused_unless_mkdir(saved_run, tmp_path, capsys, command) -> None:
+    by_command = {"animate": "a.gif", "export": "card", "export-csv": "r.csv"}
+    name = {"--plot": "f.png", "--json": "m.json"}.get(command[-1], by_command.get(command[0], "f.png"))
+    if command[0] == "simulate" and command[-1] == "--out":
+        name = "r.npz"
+    target = tmp_path / "missing" / "deeper" / name
+    argv = [str(saved_run) if a == "RUN" else a for a in command] + [str(target)]
+    assert main(argv) == 2
+    err = _one_line_error(capsys)
+    assert "does not exist" in err and "--mkdir" in err and command[-1] in err
+    assert not (tmp_path / "missing").exists()
+    if command[0] in ("curves", "plot", "export-csv"):  # quick ones: --mkdir creates the folder and writes
+        assert main([*argv, "--mkdir"]) == 0
+        assert target.is_file()
+
+
+@pytest.mark.parametrize(
+    ("argv", "option"),
+    [
+        (["simulate", "--out", "reach.png"], "--out"),
+        (["simulate", "--out", "reach.json"], "--out"),
+        (["analyze", "RUN", "--json", "m.csv"], "--json"),
+        (["export-csv", "RUN", "--out", "r.npz"], "--out"),
+        (["optimize", "--target-time", "0.5", "--out", "r.csv"], "--out"),
+        (["amplitude-curve", "--from", "0.5", "--to", "0.6", "--out", "c.npz"], "--out"),
+    ],
+)
+def test_an_output_suffix_that_is_not_the_format_written_is_refused(saved_run, tmp_path, capsys, argv, option) -> None:
+    argv = [str(saved_run) if a == "RUN" else a for a in argv]
+    argv[-1] = str(tmp_path / argv[-1])
+    assert main(argv) == 2
+    err = _one_line_error(capsys)
+    assert option in err and "end it in" in err
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("command", ["analyze", "plot", "animate", "export-csv"])
+@pytest.mark.parametrize("content", [b"\x89PNG\r\n\x1a\n" + bytes(64), b"not an archive\n"])
+def test_a_file_that_is_not_a_trajectory_is_named_so(tmp_path, capsys, command, content) -> None:
+    fake = tmp_path / "fake.npz"
+    fake.write_bytes(content)
+    extra = {"plot": ["--kind", "velocity", "--out", str(tmp_path / "v.png")], "animate": ["--out", "a.gif"]}
+    extra["export-csv"] = ["--out", str(tmp_path / "r.csv")]
+    assert main([command, str(fake), *extra.get(command, [])]) == 2
+    err = _one_line_error(capsys)
+    assert "is not an octo_casadi trajectory" in err and "pickle" not in err
+
+
+def test_wide_csv_holds_the_tip_the_bend_and_every_mass(saved_run, tmp_path, capsys) -> None:
+    traj = Trajectory.load(saved_run)
+    out = tmp_path / "run.csv"
+    assert main(["export-csv", str(saved_run), "--out", str(out)]) == 0
+    assert "wide" in capsys.readouterr().out
+    with open(out, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == len(traj.t)
+    t = np.array([float(r["t_s"]) for r in rows])
+    np.testing.assert_allclose(t, traj.t)
+    tip = np.array([[float(r["tip_x_m"]), float(r["tip_y_m"])] for r in rows])
+    np.testing.assert_allclose(tip, traj.centreline[:, -1], rtol=1e-12)
+    np.testing.assert_allclose([float(r["dorsal_3_y_m"]) for r in rows], traj.dorsal[:, 3, 1], rtol=1e-12)
+    np.testing.assert_allclose([float(r["activation_6"]) for r in rows], traj.activation[:, 5], rtol=1e-12, atol=0)
+    bend = oc.bend_point(traj)
+    present = np.array([r["bend_present"] == "1" for r in rows])
+    np.testing.assert_array_equal(present, bend.present)
+    assert all(r["bend_x_m"] == "" for r, p in zip(rows, present, strict=True) if not p)
+    k = int(np.flatnonzero(present)[0])
+    assert float(rows[k]["bend_x_m"]) == pytest.approx(bend.position[k, 0], rel=1e-12)
+
+
+def test_long_csv_is_tidy(saved_run, tmp_path) -> None:
+    traj = Trajectory.load(saved_run)
+    out = traj.to_csv(tmp_path / "run.csv", layout="long")
+    with open(out, newline="") as fh:
+        reader = csv.reader(fh)
+        header = next(reader)
+        rows = list(reader)
+    assert header == ["t_s", "point", "index", "x_m", "y_m", "vx_m_s", "vy_m_s"]
+
+    def column(point: str, name: str) -> np.ndarray:
+        return np.array([float(r[header.index(name)]) for r in rows if r[1] == point]).reshape(len(traj.t), -1)
+
+    np.testing.assert_allclose(column("ventral", "x_m"), traj.ventral[..., 0])
+    np.testing.assert_allclose(column("dorsal", "vy_m_s"), traj.dorsal_velocity[..., 1])
+    np.testing.assert_allclose(column("tip", "y_m")[:, 0], traj.centreline[:, -1, 1])
+    assert sum(r[1] == "bend" for r in rows) == oc.bend_point(traj).present.sum() > 0
+    with pytest.raises(oc.ParameterError, match="layout"):
+        traj.to_csv(tmp_path / "x.csv", layout="sideways")
+
+
+def test_simulate_out_csv_writes_a_table(tmp_path, capsys) -> None:
+    out = tmp_path / "run.csv"
+    assert main(["simulate", "--segments", "4", "--duration", "0.2", "--no-progress", "--out", str(out)]) == 0
+    assert out.read_text().startswith("t_s,tip_x_m,tip_y_m,")
+    with pytest.raises(TrajectoryFileError, match="not an octo_casadi trajectory"):
+        Trajectory.load(out)
+
+
+def test_solver_noise_is_dropped_on_ctrl_c_and_kept_otherwise(monkeypatch) -> None:
+    noise = ["res failed: KeyboardInterrupt\n", "At t = 0.238341, the residual function failed unrecoverably.\n"]
+    for interrupted in (True, False):
+        fake = io.StringIO()
+        monkeypatch.setattr(sys, "stderr", fake)
+        try:
+            with solver_noise_held():
+                sys.stderr.write("\rsimulate:  10%|#  | 0.1/1 s")  # a progress bar passes at once
+                assert "simulate:  10%" in fake.getvalue()
+                sys.stderr.write("a warning of ours\n")
+                sys.stderr.write(noise[1].replace("0.238341", "0.5") if not interrupted else noise[0])
+                sys.stderr.write(noise[1])
+                if interrupted:
+                    raise KeyboardInterrupt
+        except KeyboardInterrupt:
+            pass
+        text = fake.getvalue()
+        assert "a warning of ours\n" in text
+        assert ("the residual function failed" in text) is not interrupted
+        assert "res failed" not in text
+        assert sys.stderr is fake
+
+
+def test_a_real_interrupted_integration_leaves_no_solver_noise(capsys) -> None:
+    """A Ctrl-C (SIGINT) landing inside IDAS: CasADi's own report never reaches the terminal."""
+    import os
+    import signal
+    import threading
+
+    if not hasattr(signal, "pthread_kill"):
+        pytest.skip("needs POSIX signals")
+    arm = oc.ArmParameters(geometry=oc.GeometryParameters(n_segments=4))
+    timer = threading.Timer(1.0, lambda: os.kill(os.getpid(), signal.SIGINT))
+    timer.start()
+    with pytest.raises(KeyboardInterrupt), solver_noise_held():
+        oc.simulate(arm, None, oc.SolverOptions(duration=1e5, output_step=1.0, backend="vm"))
+    timer.cancel()
+    err = capsys.readouterr().err
+    assert "failed" not in err and "KeyboardInterrupt" not in err
