@@ -141,7 +141,12 @@ def _build_parser() -> argparse.ArgumentParser:
 
     plo = sub.add_parser("plot", help="draw a figure of a saved run")
     plo.add_argument("run", metavar="RUN.npz", help="trajectory written by 'octo-arm simulate --out'")
-    plo.add_argument("--kind", required=True, choices=PLOT_KINDS, help="which figure")
+    plo.add_argument(
+        "--kind", required=True, choices=(*PLOT_KINDS, "all"), help="which figure (all: each, as FILE-KIND.png)"
+    )
+    plo.add_argument(
+        "--layout", choices=("overlay", "panels"), default="overlay", help="snapshots in one axis or one per panel"
+    )
     plo.add_argument("--out", required=True, metavar="FILE.png", help="write the figure here (.png, .pdf, .svg, ...)")
     plo.add_argument("--snapshots", type=int, default=8, metavar="K", help="frames in the arm figures (default 8)")
     _add_bend_options(plo)
@@ -328,7 +333,7 @@ def _simulate(args: argparse.Namespace) -> int:
     if args.plot:
         from .plotting import plot_snapshots, save_figure
 
-        save_figure(plot_snapshots(traj, args.snapshots, layout="panels"), args.plot)
+        save_figure(plot_snapshots(traj, args.snapshots), args.plot)
         print(f"  figure            {args.plot}")
     for warning in traj.warnings:
         print(f"octo-arm: warning: {warning}", file=sys.stderr)
@@ -615,25 +620,22 @@ def _plot(args: argparse.Namespace) -> int:
     traj = _load_run(args.run)
     _check_window_fits(opts, traj)
     from . import plotting
-    from .analysis import bend_point, muscle_lengths
 
-    if args.kind == "snapshots":
-        fig = plotting.plot_snapshots(traj, args.snapshots, layout="panels")
-    elif args.kind == "bend-path":
-        fig = plotting.plot_bend_path(traj, bend_point(traj, **opts), args.snapshots)
-    elif args.kind == "velocity":
-        fig = plotting.plot_bend_velocity(bend_point(traj, **opts))
-    elif args.kind == "activation":
-        fig = plotting.plot_activation(traj, bend_point(traj, **opts))
-    else:
-        fig = plotting.plot_muscle_lengths(muscle_lengths(traj))
-    plotting.save_figure(fig, args.out)
-    print(f"octo-arm plot: wrote {args.out} ({args.kind})")
+    kinds = PLOT_KINDS if args.kind == "all" else (args.kind,)
+    stem, suffix = os.path.splitext(args.out)
+    for kind in kinds:
+        out = f"{stem}-{kind}{suffix}" if args.kind == "all" else args.out
+        if kind == "snapshots":
+            fig = plotting.plot_snapshots(traj, args.snapshots, layout=args.layout)
+        else:
+            fig = plotting.plot_kind(traj, kind, n_snapshots=args.snapshots, bend_options=opts)
+        plotting.save_figure(fig, out)
+        print(f"octo-arm plot: wrote {out} ({kind})")
     return 0
 
 
 def _animate(args: argparse.Namespace) -> int:
-    from .plotting import animate_trajectory, animation_writer
+    from .plotting import animate_trajectory, animation_writer, playback_speed
 
     if not args.fps > 0:
         raise ParameterError(f"--fps = {args.fps} is out of range: use a number > 0")
@@ -645,7 +647,11 @@ def _animate(args: argparse.Namespace) -> int:
         raise ParameterError(f"--out = {exc}") from None
     traj = _load_run(args.run)
     path = animate_trajectory(traj, args.out, fps=args.fps, every=args.every, progress=not args.no_progress)
-    print(f"octo-arm animate: wrote {path} ({len(range(0, len(traj.t), args.every))} frames at {args.fps:g} fps)")
+    speed = playback_speed(traj, args.fps, args.every)
+    print(
+        f"octo-arm animate: wrote {path} ({len(range(0, len(traj.t), args.every))} frames at {args.fps:g} fps; "
+        f"plays at {speed:.3g} x real time)"
+    )
     return 0
 
 

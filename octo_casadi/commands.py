@@ -2,6 +2,11 @@
 
 * ``octo-arm export-csv RUN.npz --out RUN.csv [--long]``: a trajectory as a CSV table (see
   :mod:`octo_casadi.tabular`), for R, Excel or pandas.
+* ``octo-arm compare A.npz B.npz ... [--out FIG.png] [--json FILE] [--csv FILE]``: runs side by
+  side, a figure and a table of their reach metrics (:mod:`octo_casadi.compare`).
+* ``octo-arm sweep-plot DIR --metric M --out FIG.png``: a sweep's metric against its swept parameter.
+* ``octo-arm sweep-index DIR [--where NAME=VALUE ...]``: a sweep's points by their parameters, with
+  the files that hold each one.
 
 Output rules (checked for every command before any work, see :func:`check_parent` and
 :func:`check_suffix`): an output's folder must exist unless ``--mkdir`` is given, and its suffix
@@ -84,8 +89,115 @@ def _export_csv(args: argparse.Namespace) -> int:
     return 0
 
 
+def _load_runs(paths: list[str]):
+    from .trajectory import Trajectory
+
+    return [Trajectory.load(p) for p in paths]
+
+
+def _write_text(path: str, text: str) -> None:
+    from .trajectory import atomic_write
+
+    def write(tmp: str) -> None:
+        with open(tmp, "w", newline="") as fh:
+            fh.write(text)
+
+    atomic_write(path, write)
+
+
+def _compare(args: argparse.Namespace) -> int:
+    from .compare import metrics_table, plot_comparison, run_names, table_csv, table_json, table_text
+
+    if args.out:
+        from .plotting import figure_format
+
+        figure_format(args.out)
+    if len(args.runs) < 2:
+        raise ParameterError(f"compare needs at least two runs, got {len(args.runs)}: give two or more RUN.npz")
+    trajs = _load_runs(args.runs)
+    names = run_names(args.runs)
+    rows = metrics_table(trajs, names)
+    print(f"octo-arm compare: {len(trajs)} runs")
+    print(table_text(rows, names))
+    if args.json:
+        _write_text(args.json, table_json(rows, names))
+        print(f"  metrics JSON   {args.json}")
+    if args.csv:
+        _write_text(args.csv, table_csv(rows, names))
+        print(f"  metrics CSV    {args.csv}")
+    if args.out:
+        from .plotting import save_figure
+
+        save_figure(plot_comparison(trajs, names), args.out)
+        print(f"  figure         {args.out}")
+    return 0
+
+
+def _sweep_plot(args: argparse.Namespace) -> int:
+    from .compare import plot_sweep_metric
+    from .plotting import figure_format, save_figure
+
+    figure_format(args.out)
+    save_figure(plot_sweep_metric(args.sweep, args.metric, args.parameter), args.out)
+    print(f"octo-arm sweep-plot: wrote {args.out} ({args.metric})")
+    return 0
+
+
+def _sweep_index(args: argparse.Namespace) -> int:
+    from .compare import read_sweep_summary
+
+    swept, _, rows = read_sweep_summary(args.sweep)
+    wanted: dict[str, str] = {}
+    for item in args.where or []:
+        name, sep, value = item.partition("=")
+        if not sep or name not in swept:
+            raise ParameterError(
+                f"--where = {item!r} is not allowed: use NAME=VALUE with NAME one of {', '.join(swept)}"
+            )
+        wanted[name] = value
+    runs = Path(args.sweep) / "runs"
+
+    def matches(row: dict[str, str]) -> bool:
+        for name, value in wanted.items():
+            try:
+                if float(row[name]) != float(value):
+                    return False
+            except ValueError:
+                if row[name] != value:
+                    return False
+        return True
+
+    chosen = [r for r in rows if matches(r)]
+    print(f"octo-arm sweep-index: {len(chosen)} of {len(rows)} points in {args.sweep}")
+    header = [*swept, "status", "file"]
+    body = []
+    for r in chosen:
+        npz, summary = runs / f"{r['key']}.npz", runs / f"{r['key']}.json"
+        body.append([*(r[s] for s in swept), r["status"], str(npz if npz.exists() else summary)])
+    widths = [max(len(row[i]) for row in [header, *body]) for i in range(len(header))]
+    for row in [header, *body]:
+        print("  " + "  ".join(c.ljust(w) for c, w in zip(row, widths, strict=True)).rstrip())
+    return 0 if chosen else 1
+
+
 def add_commands(sub) -> None:
     """Add this module's commands to the ``octo-arm`` sub-command parser ``sub``."""
+    cmp_ = sub.add_parser("compare", help="runs side by side: bend paths, V_tan, straightness and a metrics table")
+    cmp_.add_argument("runs", nargs="+", metavar="RUN.npz", help="trajectories written by 'octo-arm simulate --out'")
+    cmp_.add_argument("--out", metavar="FIG.png", help="write the overlay figure here")
+    cmp_.add_argument("--json", metavar="FILE.json", help="also write the metrics table as JSON")
+    cmp_.add_argument("--csv", metavar="FILE.csv", help="also write the metrics table as CSV")
+
+    spl = sub.add_parser("sweep-plot", help="a sweep's metric against its swept parameter")
+    spl.add_argument("sweep", metavar="DIR", help="the output folder of 'octo-arm sweep'")
+    spl.add_argument("--metric", required=True, metavar="M", help="a column of summary.csv, e.g. extension_time")
+    spl.add_argument("--parameter", metavar="NAME", help="the swept parameter on the x axis (default: the first)")
+    spl.add_argument("--out", required=True, metavar="FIG.png", help="write the figure here")
+
+    six = sub.add_parser("sweep-index", help="a sweep's points by their parameters, with the file of each")
+    six.add_argument("sweep", metavar="DIR", help="the output folder of 'octo-arm sweep'")
+    six.add_argument("--where", action="append", metavar="NAME=VALUE", help="only points with this value (repeatable)")
+
     csv_ = sub.add_parser("export-csv", help="write a saved run as a CSV table (tip, bend point, every mass)")
     csv_.add_argument("run", metavar="RUN.npz", help="trajectory written by 'octo-arm simulate --out'")
     csv_.add_argument("--out", required=True, metavar="RUN.csv", help="write the table here")
@@ -94,4 +206,9 @@ def add_commands(sub) -> None:
     )
 
 
-MORE_HANDLERS: dict[str, Callable[[argparse.Namespace], int]] = {"export-csv": _export_csv}
+MORE_HANDLERS: dict[str, Callable[[argparse.Namespace], int]] = {
+    "export-csv": _export_csv,
+    "compare": _compare,
+    "sweep-plot": _sweep_plot,
+    "sweep-index": _sweep_index,
+}

@@ -7,6 +7,7 @@
 * :func:`plot_activation`: segment activations as a segment x time image.
 * :func:`plot_muscle_lengths`: muscle lengths over time as fractions of l0, per muscle group.
 * :func:`animate_trajectory`: the movement as a GIF (or MP4 with ffmpeg), written atomically.
+* :func:`plot_kind`: one of :data:`PLOT_KINDS` by name (``Trajectory.plot``, ``octo-arm plot --kind``).
 """
 
 from __future__ import annotations
@@ -27,14 +28,18 @@ from .parameters import MuscleParameters  # noqa: E402
 from .trajectory import Trajectory  # noqa: E402
 
 __all__ = [
+    "PLOT_KINDS",
+    "playback_speed",
     "animate_trajectory",
     "animation_writer",
     "plot_activation",
     "plot_bend_path",
     "plot_bend_velocity",
+    "plot_kind",
     "plot_muscle_curves",
     "plot_muscle_lengths",
     "plot_snapshots",
+    "run_title",
     "save_figure",
 ]
 
@@ -47,22 +52,82 @@ def snapshot_indices(t: np.ndarray, n_snapshots: int) -> np.ndarray:
     return np.unique(np.round(np.linspace(0, len(t) - 1, n_snapshots)).astype(int))
 
 
+def run_title(trajectory: Trajectory) -> str:
+    """The run's parameters in one line (muscle model, segments, wave, front, shear viscosity, status)."""
+    meta = trajectory.metadata
+    parts = []
+    params = meta.get("params") if isinstance(meta.get("params"), dict) else {}
+    if "muscle" in params:
+        parts.append(f"{params['muscle'].get('model', '?')} muscles")
+    parts.append(f"{trajectory.n_segments} segments")
+    wave = (meta.get("activation") or {}).get("wave") if isinstance(meta.get("activation"), dict) else None
+    if isinstance(wave, dict):
+        parts.append(f"ac_a {wave.get('ac_a', float('nan')):g}, ac_t {wave.get('ac_t', float('nan')):g} s")
+        parts.append(f"{wave.get('profile', '?')} front")
+    elif isinstance(meta.get("activation"), dict):
+        parts.append(f"{meta['activation'].get('kind', 'custom')} activation")
+    shear = params.get("muscle", {}).get("shear_viscosity", 0.0) if params else 0.0
+    if shear:
+        parts.append(f"shear viscosity {shear:g} N s/m$^2$")
+    if trajectory.status != "success":
+        parts.append(f"{trajectory.status} at {trajectory.t[-1]:.3g} s")
+    return ", ".join(parts)
+
+
+def _reach_indices(trajectory: Trajectory, n_snapshots: int) -> np.ndarray:
+    """``n_snapshots`` output times from 0 to the extension time (Y05 Fig. 7A shows the reach, not the
+    straight arm after it), or over the whole run if the arm never straightens."""
+    from .analysis import extension_time
+
+    ext = extension_time(trajectory) if len(trajectory.t) > 1 else None
+    last = len(trajectory.t) - 1 if ext is None else int(np.searchsorted(trajectory.t, ext - 1e-12))
+    return np.unique(np.round(np.linspace(0, last, n_snapshots)).astype(int))
+
+
+def _text_box(label, renderer):
+    """The label's own text box on the canvas (an annotation's extent would include its leader line)."""
+    return matplotlib.text.Text.get_window_extent(label, renderer).expanded(1.08, 1.25)
+
+
+def _separate_labels(ax, labels: list, max_tries: int = 60) -> None:
+    """Shift annotation labels up or down (alternately, further each try) until no two overlap on the canvas."""
+    renderer = ax.figure.canvas.get_renderer()
+    placed = []
+    for label in labels:
+        x0, y0 = label.xyann
+        step = _text_box(label, renderer).height * 72.0 / ax.figure.dpi
+        for k in range(max_tries):
+            shift = (k + 1) // 2 * step * (1 if k % 2 else -1)
+            label.xyann = (x0, y0 + shift)
+            box = _text_box(label, renderer)
+            if not any(box.overlaps(other) for other in placed):
+                break
+        placed.append(_text_box(label, renderer))
+
+
 def plot_snapshots(
     trajectory: Trajectory,
-    n_snapshots: int = 6,
+    n_snapshots: int = 8,
     *,
     layout: str = "overlay",
     ax=None,
 ) -> Figure:
-    """Arm outlines at evenly spaced times, each compartment coloured by its activation.
+    """Arm outlines during the reach, each compartment coloured by its activation.
 
     Parameters
     ----------
     trajectory : the run to draw.
-    n_snapshots : how many frames.
-    layout : 'overlay' draws all frames in one panel (Y05 Fig. 7A); 'panels' one per frame (Fig. 6C-D).
+    n_snapshots : how many frames, spread evenly from t = 0 to the extension time (straightness
+        >= 0.95; the whole run if the arm never straightens).
+    layout : 'overlay' (default) draws all frames in one axis, later ones more opaque, each labelled
+        with its time (Y05 Figs. 6C-D, 7A); 'panels' one small axis per frame.
+    ax : draw into this axis ('overlay' only) instead of a new figure.
     """
-    idx = snapshot_indices(trajectory.t, n_snapshots)
+    from .parameters import ParameterError
+
+    if layout not in ("overlay", "panels"):
+        raise ParameterError(f"layout = {layout!r} is not allowed: use 'overlay' or 'panels'")
+    idx = _reach_indices(trajectory, n_snapshots)
     corners = ArmLayout(trajectory.n_segments).compartment_corners
     pts = trajectory.points
     norm = matplotlib.colors.Normalize(0.0, 1.0)
@@ -76,7 +141,7 @@ def plot_snapshots(
         fig, grid = plt.subplots(
             nrows,
             ncols,
-            figsize=(3.4 * ncols, (3.4 * aspect + 0.7) * nrows + 0.6),
+            figsize=(3.4 * ncols, max(3.4 * aspect, 1.2) * nrows + 0.9),
             sharex=True,
             sharey=True,
             squeeze=False,
@@ -86,8 +151,10 @@ def plot_snapshots(
             extra.set_visible(False)
         axes = grid.ravel()[: len(idx)]
     else:
-        fig, ax0 = (ax.figure, ax) if ax is not None else plt.subplots(figsize=(7, 5))
+        size = (9.0, min(max(8.0 * aspect, 2.0), 9.0) + 1.8)
+        fig, ax0 = (ax.figure, ax) if ax is not None else plt.subplots(figsize=size, layout="constrained")
         axes = [ax0] * len(idx)
+    labels = []
     for k, (i, axk) in enumerate(zip(idx, axes, strict=True)):
         polys = pts[i][corners]
         coll = PolyCollection(
@@ -95,16 +162,27 @@ def plot_snapshots(
             facecolors=cmap(norm(trajectory.activation[i])),
             edgecolors="k",
             linewidths=0.3,
-            alpha=0.85 if layout == "panels" else 0.35 + 0.65 * (k + 1) / len(idx),
+            alpha=0.85 if layout == "panels" else 0.3 + 0.6 * (k + 1) / len(idx),
         )
         axk.add_collection(coll)
         if layout == "panels":
             axk.set_title(f"t = {trajectory.t[i]:.2f} s", fontsize=9)
         else:
             tip = 0.5 * (pts[i, -1] + pts[i, -2])
-            axk.annotate(f"{trajectory.t[i]:.2f} s", tip, fontsize=7, xytext=(3, 3), textcoords="offset points")
+            labels.append(
+                axk.annotate(
+                    f"{trajectory.t[i]:.2f} s",
+                    tip,
+                    fontsize=8,
+                    xytext=(6, 0),
+                    textcoords="offset points",
+                    va="center",
+                    arrowprops={"arrowstyle": "-", "lw": 0.5, "color": "0.4", "shrinkA": 0, "shrinkB": 1},
+                    bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.8},
+                )
+            )
     for axk in np.atleast_1d(axes):
-        axk.set_xlim(lo[0] - pad, hi[0] + pad)
+        axk.set_xlim(lo[0] - pad, hi[0] + pad + (0 if layout == "panels" else 0.12 * (hi[0] - lo[0])))
         axk.set_ylim(lo[1] - pad, hi[1] + pad)
         axk.set_aspect("equal")
     for axk in np.atleast_1d(axes):
@@ -113,11 +191,15 @@ def plot_snapshots(
         if layout != "panels" or axk.get_subplotspec().is_first_col():
             axk.set_ylabel("y [m]")
     sm = matplotlib.cm.ScalarMappable(norm=norm, cmap=cmap)
-    fig.colorbar(sm, ax=list(np.atleast_1d(axes)) if layout == "panels" else axes[0], label="activation", shrink=0.6)
-    fig.suptitle(
-        "Arm snapshots"
-        + (f" ({trajectory.metadata['params']['muscle']['model']} muscles)" if "params" in trajectory.metadata else "")
-    )
+    if layout == "panels":
+        fig.colorbar(sm, ax=list(np.atleast_1d(axes)), label="activation [-]", shrink=0.6)
+    else:
+        fig.colorbar(sm, ax=axes[0], label="activation [-]", location="bottom", shrink=0.5, aspect=40)
+    ext = trajectory.t[idx[-1]]
+    fig.suptitle(f"Arm snapshots, 0-{ext:.2f} s\n{run_title(trajectory)}", fontsize=10)
+    if labels:
+        fig.canvas.draw()  # the layout sets where the labels land
+        _separate_labels(axes[0], labels)
     return fig
 
 
@@ -142,11 +224,19 @@ def plot_muscle_curves(muscle: MuscleParameters | None = None) -> Figure:
     ax.plot(lam, fa + fp, "k--", label="total")
     ax.axvline(muscle.relaxed_length_ratio, color="grey", lw=0.8, ls=":")
     ax.text(muscle.relaxed_length_ratio, 1.45, " relaxed", fontsize=8, color="grey")
-    ax.set(xlabel="$l / l_0$", ylabel="force / peak active force", title="A: nonlinear force-length", ylim=(-0.05, 1.6))
+    ax.set(xlabel="$l / l_0$ [-]", ylabel="force / peak active force [-]", title="A: nonlinear force-length")
+    ax.set_ylim(-0.05, 1.6)
     ax.legend(fontsize=8)
     ax = axes[1]
     ax.plot(vs, fv)
-    ax.set(xlabel="$v / v_{max}$", ylabel="$F_v$", title="B: force-velocity")
+    ax.axvspan(vs[0], 0.0, color="0.93", zorder=0)
+    ax.text(0.03, 0.95, "shortening\n(v < 0)", transform=ax.transAxes, va="top", fontsize=8)
+    ax.text(0.97, 0.05, "lengthening\n(v > 0)", transform=ax.transAxes, ha="right", fontsize=8)
+    ax.set(
+        xlabel="$v / v_{max}$ [-], v = dl/dt, $v_{max}$ in $l_0$/s",
+        ylabel="$F_v$ = force / isometric force [-]",
+        title="B: force-velocity",
+    )
     ax = axes[2]
     rest = lin.rest_length_ratio
     # stiffness per strain, normalised to sigma_max; strain is per relaxed length l_r = relaxed_ratio l0 (Y05 Eq. 11)
@@ -158,7 +248,7 @@ def plot_muscle_curves(muscle: MuscleParameters | None = None) -> Figure:
         lam, (lin.active_stiffness + lin.passive_stiffness) / sigma * per_l0 * (lam - rest), "C0", label="linear, a = 1"
     )
     ax.plot(lam, lin.passive_stiffness / sigma * per_l0 * (lam - rest), "C1", label="linear, a = 0")
-    ax.set(xlabel="$l / l_0$", title="C: linear model", ylim=(-0.05, 1.6))
+    ax.set(xlabel="$l / l_0$ [-]", ylabel="force / peak active force [-]", title="C: linear model", ylim=(-0.05, 1.6))
     ax.legend(fontsize=8)
     fig.tight_layout()
     return fig
@@ -249,6 +339,18 @@ def plot_bend_velocity(bend: BendPoint) -> Figure:
     """Tangential velocity of the bend point over time (Y05 footnote 8, Figs. 7C, 8) and its position along the arm."""
     fig, (ax, ax2) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True, height_ratios=(2, 1), layout="constrained")
     ax.plot(bend.t, bend.velocity, color="C0")
+    phase2 = bend._phase2_start()  # the peak's own rule (BendPoint.peak_velocity), not a second copy
+    if phase2 is not None and phase2[0] > 0:
+        t_end = bend.t[phase2[0]]
+        for a in (ax, ax2):
+            a.axvspan(bend.t[0], t_end, color="0.88", zorder=0, lw=0)
+        ax.legend(
+            handles=[matplotlib.patches.Patch(color="0.88", label="initial settling (V_tan falling): not counted")],
+            loc="upper right",
+            fontsize=8,
+            title="peak searched after it (docs/analysis.md)",
+            title_fontsize=7,
+        )
     if bend.peak_velocity is not None:
         ax.plot([bend.peak_velocity_time], [bend.peak_velocity], "o", color="C3")
         ax.annotate(
@@ -266,7 +368,7 @@ def plot_bend_velocity(bend: BendPoint) -> Figure:
     ax.set(ylabel="$V_{tan}$ [m/s]", title=f"Bend point tangential velocity (Savitzky-Golay, {bend.window} samples)")
     ax.set_ylim(bottom=0.0)
     ax2.plot(bend.t, bend.fraction, color="C1")
-    ax2.set(xlabel="t [s]", ylabel="position / arm length", ylim=(0.0, 1.0))
+    ax2.set(xlabel="t [s]", ylabel="position / arm length [-]", ylim=(0.0, 1.0))
     return fig
 
 
@@ -289,8 +391,9 @@ def plot_activation(trajectory: Trajectory, bend: BendPoint | None = None) -> Fi
     if bend is not None and bend.present.any():
         ax.plot(bend.t, 0.5 + n * bend.fraction, color="k", lw=1.2, label="bend point")
         ax.legend(fontsize=8, loc="upper left")
-    fig.colorbar(im, ax=ax, label="activation")
-    ax.set(xlabel="t [s]", ylabel="segment (1 = base)", title="Activation")
+    fig.colorbar(im, ax=ax, label="activation [-]")
+    ax.yaxis.set_major_locator(matplotlib.ticker.MaxNLocator(integer=True, min_n_ticks=2))
+    ax.set(xlabel="t [s]", ylabel="segment [1 = base]", title=f"Activation\n{run_title(trajectory)}")
     return fig
 
 
@@ -310,7 +413,7 @@ def plot_muscle_lengths(lengths: MuscleLengths) -> Figure:
         ax.fill_between(lengths.t, *np.percentile(x, (5, 95), axis=1), color="C0", alpha=0.4, lw=0, label="5-95%")
         ax.plot(lengths.t, np.median(x, axis=1), color="C0", label="median")
         ax.set(title=name.replace("_", " "), xlabel="t [s]")
-    axes[0].set_ylabel("$l / l_0$")
+    axes[0].set_ylabel("$l / l_0$ [-]")
     axes[0].legend(fontsize=8, loc="lower right")
     return fig
 
@@ -331,7 +434,7 @@ def plot_amplitude_curve(rows: list[dict], free_rows: list[dict] | None = None) 
         if bad:
             ax.plot([r["target_time"] for r in bad], [1.0] * len(bad), "x", color="C3", label="not reachable")
     ax.set_xlabel("target reach time T* [s]")
-    ax.set_ylabel("minimal amplitude ac_a")
+    ax.set_ylabel("minimal amplitude ac_a [-]")
     ax.set_ylim(bottom=0.0)
     ax.legend()
     return fig
@@ -353,6 +456,98 @@ def animation_writer(path, fps: float):
     raise ValueError(f"{str(path)!r}: an animation is written as .gif (or .mp4 with ffmpeg on PATH)")
 
 
+def playback_speed(trajectory: Trajectory, fps: float, every: int = 1) -> float:
+    """How fast an animation plays relative to real time: simulated seconds per second of playback [-]
+    (1 is real time, 0.2 five times slower)."""
+    step = float(np.median(np.diff(trajectory.t))) if len(trajectory.t) > 1 else 0.0
+    return fps * every * step
+
+
+def _rendered_frames(trajectory: Trajectory, frames: np.ndarray, bend: BendPoint, fps: float, every: int, dpi: int):
+    """Yield each frame as an (H, W, 3) uint8 array: the static parts (axes, colourbar, title) are drawn
+    once, then per frame only the arm, the bend point and the clock are drawn over a copy of them (blitting)."""
+    corners = ArmLayout(trajectory.n_segments).compartment_corners
+    pts = trajectory.points
+    cmap, norm = plt.get_cmap(ACTIVATION_CMAP), matplotlib.colors.Normalize(0.0, 1.0)
+    lo, hi = _outline_limits(pts)
+    height = 8.0 * (hi[1] - lo[1]) / (hi[0] - lo[0])
+    fig, ax = plt.subplots(figsize=(9.0, min(max(height, 2.5), 9.0) + 2.0), dpi=dpi, layout="constrained")
+    try:
+        ax.set(xlim=(lo[0], hi[0]), ylim=(lo[1], hi[1]), xlabel="x [m]", ylabel="y [m]")
+        ax.set_aspect("equal", adjustable="box")
+        speed = playback_speed(trajectory, fps, every)
+        how = "real time" if abs(speed - 1) < 1e-9 else f"{speed:.2g} x real time"
+        ax.set_title(f"{run_title(trajectory)}\nplayback {how} ({fps:g} frames/s)", fontsize=10)
+        fig.colorbar(
+            matplotlib.cm.ScalarMappable(norm=norm, cmap=cmap),
+            ax=ax,
+            label="activation [-]",
+            location="bottom",
+            shrink=0.5,
+            aspect=40,
+        )
+        coll = PolyCollection(pts[0][corners], edgecolors="k", linewidths=0.4, animated=True)
+        ax.add_collection(coll)
+        (trail,) = ax.plot([], [], "-", color="k", lw=1.0, animated=True, label="bend point path")
+        (dot,) = ax.plot([], [], "o", color="gold", mec="k", ms=7, zorder=5, animated=True, label="bend point")
+        ax.legend(handles=[trail, dot], loc="lower right", fontsize=8)
+        clock = ax.text(0.02, 0.95, "", transform=ax.transAxes, va="top", fontsize=11, animated=True)
+        canvas = fig.canvas
+        canvas.draw()
+        background = canvas.copy_from_bbox(fig.bbox)
+        for i in frames:
+            canvas.restore_region(background)
+            coll.set_verts(pts[i][corners])
+            coll.set_facecolor(cmap(norm(trajectory.activation[i])))
+            seen = bend.present[: i + 1]
+            trail.set_data(bend.position[: i + 1][seen, 0], bend.position[: i + 1][seen, 1])
+            shown = bend.position[i : i + 1] if bend.present[i] else np.empty((0, 2))
+            dot.set_data(shown[:, 0], shown[:, 1])
+            clock.set_text(f"t = {trajectory.t[i]:.2f} s")
+            for artist in (coll, trail, dot, clock):
+                ax.draw_artist(artist)
+            yield np.asarray(canvas.buffer_rgba())[..., :3].copy()
+    finally:
+        plt.close(fig)
+
+
+def _write_gif(frames, tmp: str, fps: float) -> None:
+    """Frames to a GIF with one palette (taken from the first frame, which holds every static colour)."""
+    from PIL import Image
+
+    images = []
+    palette = None
+    for rgb in frames:
+        image = Image.fromarray(rgb)
+        if palette is None:
+            palette = image.quantize(colors=255, method=Image.Quantize.MEDIANCUT)
+        images.append(image.quantize(palette=palette, dither=Image.Dither.NONE))
+    duration = max(int(round(1000.0 / fps)), 10)  # GIF delays are in 1/100 s; browsers clamp below 20 ms
+    images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:], duration=duration, loop=0)
+
+
+def _write_mp4(frames, tmp: str, fps: float) -> None:
+    """Frames to an H.264 MP4 through ffmpeg's standard input (raw RGB)."""
+    import shutil
+    import subprocess
+
+    proc = None
+    try:
+        for rgb in frames:
+            if proc is None:
+                h, w = rgb.shape[:2]
+                cmd = [shutil.which("ffmpeg") or "ffmpeg", "-y", "-loglevel", "error", "-f", "rawvideo"]
+                cmd += ["-pix_fmt", "rgb24", "-s", f"{w}x{h}", "-r", f"{fps:g}", "-i", "-"]
+                cmd += ["-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", "-pix_fmt", "yuv420p", "-f", "mp4", tmp]
+                proc = subprocess.Popen(cmd, stdin=subprocess.PIPE)
+            proc.stdin.write(rgb.tobytes())
+    finally:
+        if proc is not None:
+            proc.stdin.close()
+            if proc.wait() != 0:
+                raise OSError(f"ffmpeg failed writing {tmp} (status {proc.returncode})")
+
+
 def animate_trajectory(
     trajectory: Trajectory,
     path,
@@ -361,15 +556,17 @@ def animate_trajectory(
     every: int = 1,
     bend: BendPoint | None = None,
     progress: bool = True,
-    dpi: int = 80,
+    dpi: int = 90,
 ):
     """Write the movement as an animation, atomically: arm outline coloured by activation, the bend point
-    (``bend``, computed if not given) and its path so far, one frame per ``every`` output times.
+    (``bend``, computed if not given) and its path so far, one frame per ``every`` output times; the title
+    gives the run's parameters and the playback speed relative to real time (:func:`playback_speed`).
 
-    ``path`` ends in .gif (matplotlib's PillowWriter) or .mp4 (ffmpeg, if on PATH); a tqdm bar counts
-    the frames unless ``progress`` is False. Returns the path.
+    ``path`` ends in .gif (Pillow) or .mp4 (ffmpeg, if on PATH); a tqdm bar counts the frames unless
+    ``progress`` is False. Returns the path.
     """
-    from matplotlib import animation
+    from pathlib import Path
+
     from tqdm import tqdm
 
     from .trajectory import atomic_write
@@ -378,40 +575,39 @@ def animate_trajectory(
         raise ValueError(f"every = {every!r} is out of range: use an integer >= 1")
     if not fps > 0:
         raise ValueError(f"fps = {fps!r} is out of range: use a number > 0")
-    writer = animation_writer(path, fps)
+    animation_writer(path, fps)  # refuses an unknown suffix, or .mp4 without ffmpeg
     bend = bend if bend is not None else bend_point(trajectory)
     frames = np.arange(0, len(trajectory.t), every)
-    corners = ArmLayout(trajectory.n_segments).compartment_corners
-    pts = trajectory.points
-    cmap, norm = plt.get_cmap(ACTIVATION_CMAP), matplotlib.colors.Normalize(0.0, 1.0)
-    lo, hi = _outline_limits(pts)
-    fig, ax = plt.subplots(figsize=(6, 6 * (hi[1] - lo[1]) / (hi[0] - lo[0]) + 0.8), dpi=dpi, layout="constrained")
-    ax.set(xlim=(lo[0], hi[0]), ylim=(lo[1], hi[1]), xlabel="x [m]", ylabel="y [m]", aspect="equal")
-    coll = PolyCollection(pts[0][corners], edgecolors="k", linewidths=0.4)
-    ax.add_collection(coll)
-    (trail,) = ax.plot([], [], "-", color="k", lw=1.0)
-    (dot,) = ax.plot([], [], "o", color="gold", mec="k", ms=6, zorder=5)
-    label = ax.text(0.02, 0.95, "", transform=ax.transAxes, va="top", fontsize=9)
+    mp4 = str(path).lower().endswith(".mp4")
+    with tqdm(total=len(frames), desc="octo-arm animate", unit="frame", disable=not progress) as bar:
 
-    def draw(i: int):
-        coll.set_verts(pts[i][corners])
-        coll.set_facecolor(cmap(norm(trajectory.activation[i])))
-        seen = bend.present[: i + 1]
-        trail.set_data(bend.position[: i + 1][seen, 0], bend.position[: i + 1][seen, 1])
-        dot.set_data(bend.position[i : i + 1, 0], bend.position[i : i + 1, 1])
-        label.set_text(f"t = {trajectory.t[i]:.2f} s")
-        return coll, trail, dot, label
+        def counted():
+            for rgb in _rendered_frames(trajectory, frames, bend, fps, every, dpi):
+                bar.update(1)
+                yield rgb
 
-    anim = animation.FuncAnimation(fig, draw, frames=frames, blit=False, repeat=False)
-    bar = tqdm(total=len(frames), desc="octo-arm animate", unit="frame", disable=not progress)
-    try:
-        atomic_write(
-            path,
-            lambda tmp: anim.save(tmp, writer=writer, dpi=dpi, progress_callback=lambda _i, _n: bar.update(1)),
-        )
-    finally:
-        bar.close()
-        plt.close(fig)
-    from pathlib import Path
-
+        atomic_write(path, lambda tmp: (_write_mp4 if mp4 else _write_gif)(counted(), tmp, fps))
     return Path(path)
+
+
+PLOT_KINDS = ("snapshots", "bend-path", "velocity", "activation", "muscle-lengths")
+"""The figures :func:`plot_kind` draws of one run (``octo-arm plot --kind``)."""
+
+
+def plot_kind(trajectory: Trajectory, kind: str, *, n_snapshots: int = 8, bend_options: dict | None = None) -> Figure:
+    """One of :data:`PLOT_KINDS` of ``trajectory``; ``bend_options`` go to :func:`~octo_casadi.analysis.bend_point`."""
+    from .analysis import muscle_lengths
+    from .parameters import ParameterError
+
+    if kind not in PLOT_KINDS:
+        raise ParameterError(f"kind = {kind!r} is not allowed: use one of {', '.join(PLOT_KINDS)}")
+    opts = bend_options or {}
+    if kind == "snapshots":
+        return plot_snapshots(trajectory, n_snapshots)
+    if kind == "bend-path":
+        return plot_bend_path(trajectory, bend_point(trajectory, **opts), n_snapshots)
+    if kind == "velocity":
+        return plot_bend_velocity(bend_point(trajectory, **opts))
+    if kind == "activation":
+        return plot_activation(trajectory, bend_point(trajectory, **opts))
+    return plot_muscle_lengths(muscle_lengths(trajectory))

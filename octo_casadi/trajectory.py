@@ -257,6 +257,13 @@ class Trajectory:
 
         return atomic_write(path, write)
 
+    def plot(self, kind: str = "snapshots", **options: Any):
+        """A matplotlib Figure of this run: ``kind`` one of ``octo_casadi.plotting.PLOT_KINDS`` ('snapshots',
+        'bend-path', 'velocity', 'activation', 'muscle-lengths'); ``options`` go to ``plotting.plot_kind``."""
+        from .plotting import plot_kind
+
+        return plot_kind(self, kind, **options)
+
     def to_csv(self, path: str | os.PathLike, layout: str = "wide") -> Path:
         """Write the trajectory as a CSV table (tip, bend point, every mass), atomically: ``layout``
         'wide' (one row per time) or 'long' (tidy, one row per time and point); see :mod:`octo_casadi.tabular`."""

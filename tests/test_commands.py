@@ -192,3 +192,104 @@ def test_a_real_interrupted_integration_leaves_no_solver_noise(capsys) -> None:
     timer.cancel()
     err = capsys.readouterr().err
     assert "failed" not in err and "KeyboardInterrupt" not in err
+
+
+# --- compare, sweep-plot, sweep-index ---------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def second_run(tmp_path_factory):
+    """The same arm as ``saved_run`` with a faster wave (ac_t 0.2 s): it straightens sooner."""
+    traj = oc.simulate(
+        oc.ArmParameters(geometry=oc.GeometryParameters(n_segments=6)),
+        oc.TravellingWave(ac_t=0.2),
+        oc.SolverOptions(duration=0.5),
+    )
+    return traj.save(tmp_path_factory.mktemp("fast") / "fast.npz")
+
+
+def test_compare_prints_writes_and_draws_the_metrics_side_by_side(saved_run, second_run, tmp_path, capsys) -> None:
+    import json
+
+    js, cs, fig = tmp_path / "m.json", tmp_path / "m.csv", tmp_path / "cmp.png"
+    argv = ["compare", str(saved_run), str(second_run), "--json", str(js), "--csv", str(cs), "--out", str(fig)]
+    assert main(argv) == 0
+    text = capsys.readouterr().out
+    line = next(x for x in text.splitlines() if x.startswith("extension_time"))
+    ext = [oc.extension_time(Trajectory.load(p)) for p in (saved_run, second_run)]
+    assert line.split()[1:] == ["s", f"{ext[0]:.4g}", f"{ext[1]:.4g}"] and ext[1] < ext[0]
+    data = json.loads(js.read_text())
+    assert data["runs"]["run"]["extension_time"] == pytest.approx(ext[0])
+    assert data["runs"]["fast"]["extension_time"] == pytest.approx(ext[1]) and data["units"]["extension_time"] == "s"
+    with open(cs, newline="") as fh:
+        rows = {r["metric"]: r for r in csv.DictReader(fh)}
+    assert float(rows["bend_peak_velocity"]["fast"]) == pytest.approx(
+        oc.bend_point(Trajectory.load(second_run)).peak_velocity
+    )
+    assert fig.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize(
+    ("argv", "fragment"),
+    [
+        (["compare", "RUN"], "at least two runs"),
+        (["compare", "RUN", "RUN", "--out", "f.xyz"], "image extension"),
+        (["compare", "RUN", "missing.npz"], "does not exist"),
+        (["compare", "RUN", "RUN", "--json", "m.txt"], "--json"),
+    ],
+)
+def test_compare_bad_input_is_one_line_and_status_2(saved_run, tmp_path, monkeypatch, capsys, argv, fragment) -> None:
+    monkeypatch.chdir(tmp_path)
+    assert main([str(saved_run) if a == "RUN" else a for a in argv]) == 2
+    assert fragment in _one_line_error(capsys)
+
+
+@pytest.fixture(scope="module")
+def sweep_dir(tmp_path_factory):
+    """A 3-point sweep over ac_t (4 segments, 0.4 s), run on one worker."""
+    root = tmp_path_factory.mktemp("sweep")
+    config = root / "s.toml"
+    config.write_text(
+        "[base.geometry]\nn_segments = 4\n[base.solver]\nduration = 0.4\n"
+        '[grid]\n"activation.ac_t" = [0.2, 0.25, 0.3]\n[output]\nsave_trajectories = true\n'
+    )
+    assert main(["sweep", "--config", str(config), "--out", str(root / "out"), "--workers", "1", "--no-progress"]) == 0
+    return root / "out"
+
+
+def test_sweep_plot_draws_the_metric_against_the_swept_parameter(sweep_dir, tmp_path, monkeypatch, capsys) -> None:
+    from octo_casadi import plotting
+
+    seen = []
+    real = plotting.save_figure
+    monkeypatch.setattr(
+        plotting, "save_figure", lambda f, p: (seen.append(f.axes[0].lines[0].get_xydata()), real(f, p))
+    )
+    out = tmp_path / "sweep.png"
+    assert main(["sweep-plot", str(sweep_dir), "--metric", "extension_time", "--out", str(out)]) == 0
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    xy = seen[0]
+    np.testing.assert_allclose(xy[:, 0], [0.2, 0.25, 0.3])
+    with open(sweep_dir / "summary.csv", newline="") as fh:
+        by_t = {float(r["activation.ac_t"]): r["extension_time"] for r in csv.DictReader(fh)}
+    np.testing.assert_allclose(xy[:, 1], [float(by_t[t]) if by_t[t] else np.nan for t in (0.2, 0.25, 0.3)])
+    for bad, fragment in (
+        (["--metric", "speed"], "not in this sweep's summary"),
+        (["--metric", "extension_time", "--parameter", "x.y"], "not swept"),
+    ):
+        assert main(["sweep-plot", str(sweep_dir), *bad, "--out", str(out)]) == 2
+        assert fragment in _one_line_error(capsys)
+    assert main(["sweep-plot", str(tmp_path), "--metric", "extension_time", "--out", str(out)]) == 2
+    assert "no sweep summary" in _one_line_error(capsys)
+
+
+def test_sweep_index_finds_a_point_by_its_parameters(sweep_dir, capsys) -> None:
+    assert main(["sweep-index", str(sweep_dir), "--where", "activation.ac_t=0.25"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert "1 of 3 points" in lines[0]
+    row = lines[2].split()
+    assert row[0] == "0.25" and row[1] == "success" and row[2].endswith(".npz")
+    traj = Trajectory.load(row[2])
+    assert traj.metadata["activation"]["wave"]["ac_t"] == 0.25
+    assert main(["sweep-index", str(sweep_dir), "--where", "ac_t"]) == 2
+    assert "NAME=VALUE" in _one_line_error(capsys)

@@ -1,0 +1,167 @@
+"""Figures: what every figure the CLI writes says (axis labels with units), the snapshot figure of
+Y05 Figs. 6C-D/7A, the velocity profile's excluded settling, the animation's speed and frames."""
+
+from __future__ import annotations
+
+import re
+
+import matplotlib
+import numpy as np
+import pytest
+
+import octo_casadi as oc
+from octo_casadi import plotting
+from octo_casadi.cli import main
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    """A 6-segment reach that straightens within its 0.5 s, saved as .npz."""
+    traj = oc.simulate(
+        oc.ArmParameters(geometry=oc.GeometryParameters(n_segments=6)),
+        oc.TravellingWave(ac_t=0.3),
+        oc.SolverOptions(duration=0.5),
+    )
+    return traj, traj.save(tmp_path_factory.mktemp("run") / "run.npz")
+
+
+UNIT = re.compile(r"\[[^\]]+\]")
+
+
+def _labelled_axes(fig):
+    return [ax for ax in fig.axes if ax.get_visible() and (ax.get_xlabel() or ax.get_ylabel() or ax.has_data())]
+
+
+def _assert_units(fig, what: str) -> None:
+    """Every visible axis (colourbars included) says what its axes are and in which unit."""
+    for ax in _labelled_axes(fig):
+        shared_x = ax.get_shared_x_axes().get_siblings(ax)
+        shared_y = ax.get_shared_y_axes().get_siblings(ax)
+        xs = [a.get_xlabel() for a in shared_x if a.get_xlabel()] or [ax.get_xlabel()]
+        ys = [a.get_ylabel() for a in shared_y if a.get_ylabel()] or [ax.get_ylabel()]
+        is_colourbar = getattr(ax, "_colorbar", None) is not None
+        for label, axis in ((xs[0], "x"), (ys[0], "y")):
+            if is_colourbar and not label:
+                continue  # a colourbar labels one side only
+            assert UNIT.search(label), f"{what}: the {axis} axis of {ax.get_title()!r} says {label!r} (no [unit])"
+
+
+@pytest.fixture
+def written_figures(monkeypatch):
+    """The matplotlib Figures the CLI saves, captured before they are closed."""
+    seen: list = []
+    real = plotting.save_figure
+
+    def capture(fig, path):
+        seen.append((str(path), fig))
+        for ax in fig.axes:  # keep what the test inspects (save_figure closes the figure)
+            ax._test_labels = (ax.get_xlabel(), ax.get_ylabel())
+        real(fig, path)
+
+    monkeypatch.setattr(plotting, "save_figure", capture)
+    return seen
+
+
+def test_every_figure_the_cli_writes_has_axis_labels_with_units(run, tmp_path, written_figures) -> None:
+    _, path = run
+    assert main(["plot", str(path), "--kind", "all", "--out", str(tmp_path / "f.png")]) == 0
+    assert main(["plot", str(path), "--kind", "snapshots", "--layout", "panels", "--out", str(tmp_path / "p.png")]) == 0
+    assert main(["curves", "--out", str(tmp_path / "c.png")]) == 0
+    assert main(["compare", str(path), str(path), "--out", str(tmp_path / "cmp.png")]) == 0
+    names = [p for p, _ in written_figures]
+    assert len(names) == len(plotting.PLOT_KINDS) + 3
+    for kind in plotting.PLOT_KINDS:
+        assert str(tmp_path / f"f-{kind}.png") in names and (tmp_path / f"f-{kind}.png").stat().st_size > 0
+    for name, fig in written_figures:
+        _assert_units(fig, name)
+
+
+def test_default_snapshots_overlay_the_reach_up_to_the_extension_time(run) -> None:
+    traj, _ = run
+    ext = oc.extension_time(traj)
+    assert ext is not None and ext < traj.t[-1] - 0.05  # the run goes on after the reach: that part is left out
+    fig = plotting.plot_snapshots(traj, 6)
+    axes = [ax for ax in fig.axes if getattr(ax, "_colorbar", None) is None]
+    assert len(axes) == 1  # one axis, as Y05 Fig. 7A
+    labels = [t for t in axes[0].texts if t.get_text().endswith(" s")]
+    times = [float(t.get_text()[:-2]) for t in labels]
+    assert times[0] == 0.0 and times[-1] == pytest.approx(ext, abs=0.006) and len(times) == 6
+    title = fig._suptitle.get_text()
+    assert "6 segments" in title and "ac_t 0.3 s" in title and "nonlinear muscles" in title
+    renderer = fig.canvas.get_renderer()
+    boxes = [matplotlib.text.Text.get_window_extent(t, renderer) for t in labels]
+    for i, a in enumerate(boxes):
+        for b in boxes[i + 1 :]:
+            assert not a.overlaps(b), "two time labels collide"
+    grid = plotting.plot_snapshots(traj, 6, layout="panels")
+    assert sum(getattr(ax, "_colorbar", None) is None and ax.get_visible() for ax in grid.axes) == 6
+    with pytest.raises(oc.ParameterError, match="layout"):
+        plotting.plot_snapshots(traj, 6, layout="strips")
+    matplotlib.pyplot.close("all")
+
+
+def test_labels_that_start_on_top_of_each_other_are_separated() -> None:
+    fig, ax = matplotlib.pyplot.subplots()
+    labels = [ax.annotate(f"{k:.2f} s", (0.5, 0.5), xytext=(5, 0), textcoords="offset points") for k in range(5)]
+    fig.canvas.draw()
+    plotting._separate_labels(ax, labels)
+    renderer = fig.canvas.get_renderer()
+    boxes = [matplotlib.text.Text.get_window_extent(t, renderer) for t in labels]
+    assert not any(a.overlaps(b) for i, a in enumerate(boxes) for b in boxes[i + 1 :])
+    matplotlib.pyplot.close(fig)
+
+
+def test_velocity_profile_shades_the_settling_excluded_from_the_peak(run) -> None:
+    traj, _ = run
+    bend = oc.bend_point(traj)
+    fig = plotting.plot_bend_velocity(bend)
+    ax = fig.axes[0]
+    spans = [p for p in ax.patches if isinstance(p, matplotlib.patches.Rectangle) and p.get_width() > 0]
+    first_counted = bend.t[bend._phase2_start()[0]]
+    if first_counted > bend.t[0]:
+        assert spans and spans[0].get_x() + spans[0].get_width() == pytest.approx(first_counted)
+        assert bend.peak_velocity_time >= first_counted
+        legend = ax.get_legend()
+        assert legend is not None and "not counted" in legend.get_texts()[0].get_text()
+    matplotlib.pyplot.close(fig)
+
+
+def test_activation_axis_counts_whole_segments(run) -> None:
+    traj, _ = run
+    fig = plotting.plot_activation(traj)
+    fig.canvas.draw()
+    ticks = fig.axes[0].get_yticks()
+    inside = ticks[(ticks >= 0.5) & (ticks <= traj.n_segments + 0.5)]
+    assert len(inside) >= 2 and np.allclose(inside, np.round(inside))
+    matplotlib.pyplot.close(fig)
+
+
+def test_trajectory_plot_draws_each_kind(run) -> None:
+    traj, _ = run
+    for kind in plotting.PLOT_KINDS:
+        fig = traj.plot(kind)
+        assert isinstance(fig, matplotlib.figure.Figure) and fig.axes
+        matplotlib.pyplot.close(fig)
+    with pytest.raises(oc.ParameterError, match="kind"):
+        traj.plot("spaghetti")
+
+
+def test_animation_states_its_playback_speed_and_holds_every_frame(run, tmp_path, capsys) -> None:
+    from PIL import Image
+
+    traj, path = run
+    out = tmp_path / "run.gif"
+    assert main(["animate", str(path), "--out", str(out), "--every", "5", "--fps", "10", "--no-progress"]) == 0
+    text = capsys.readouterr().out
+    speed = 10 * 5 * 0.01  # frames/s x output steps per frame x output step [s]
+    assert f"plays at {speed:.3g} x real time" in text
+    assert plotting.playback_speed(traj, 10, 5) == pytest.approx(speed)
+    with Image.open(out) as gif:
+        assert gif.n_frames == len(range(0, len(traj.t), 5))
+        assert gif.size[0] >= 700  # no longer a thumbnail
+        assert gif.info["duration"] == 100
+        gif.seek(0)
+        first = np.asarray(gif.convert("RGB")).copy()
+        gif.seek(gif.n_frames - 1)
+        last = np.asarray(gif.convert("RGB"))
+    assert (first != last).any(axis=2).mean() > 0.005  # the arm moved between the first and last frame
