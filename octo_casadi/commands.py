@@ -5,6 +5,7 @@
 * ``octo-arm compare A.npz B.npz ... [--out FIG.png] [--json FILE] [--csv FILE]``: runs side by
   side, a figure and a table of their reach metrics (:mod:`octo_casadi.compare`).
 * ``octo-arm sweep-plot DIR --metric M --out FIG.png``: a sweep's metric against its swept parameter.
+* ``octo-arm cite [RUN.npz ...] [--optimize] [--analysis] [--out FILE.bib]``: BibTeX for what was used.
 * ``octo-arm sweep-index DIR [--where NAME=VALUE ...]``: a sweep's points by their parameters, with
   the files that hold each one.
 
@@ -34,6 +35,7 @@ OUTPUT_SUFFIXES: dict[tuple[str, str], tuple[str, ...]] = {
     ("amplitude-curve", "out"): (".csv",),
     ("export-csv", "out"): (".csv",),
     ("view", "out"): (".html", ".htm"),
+    ("cite", "out"): (".bib",),
     ("*", "json"): (".json",),
     ("*", "csv"): (".csv",),
 }
@@ -180,6 +182,18 @@ def _sweep_index(args: argparse.Namespace) -> int:
     return 0 if chosen else 1
 
 
+def _cite(args: argparse.Namespace) -> int:
+    from .citations import citations
+
+    text = citations(_load_runs(args.runs), optimize=args.optimize, analysis=args.analysis) + "\n"
+    if args.out:
+        _write_text(args.out, text)
+        print(f"octo-arm cite: wrote {args.out}")
+    else:
+        print(text, end="")
+    return 0
+
+
 def add_commands(sub) -> None:
     """Add this module's commands to the ``octo-arm`` sub-command parser ``sub``."""
     cmp_ = sub.add_parser("compare", help="runs side by side: bend paths, V_tan, straightness and a metrics table")
@@ -187,6 +201,12 @@ def add_commands(sub) -> None:
     cmp_.add_argument("--out", metavar="FIG.png", help="write the overlay figure here")
     cmp_.add_argument("--json", metavar="FILE.json", help="also write the metrics table as JSON")
     cmp_.add_argument("--csv", metavar="FILE.csv", help="also write the metrics table as CSV")
+
+    cite = sub.add_parser("cite", help="BibTeX for the model, CasADi, SUNDIALS and whatever else a run used")
+    cite.add_argument("runs", nargs="*", metavar="RUN.npz", help="runs whose integrators to cite (default: IDAS)")
+    cite.add_argument("--optimize", action="store_true", help="also IPOPT (octo-arm optimize, amplitude-curve)")
+    cite.add_argument("--analysis", action="store_true", help="also the Savitzky-Golay filter (analyze, plot)")
+    cite.add_argument("--out", metavar="FILE.bib", help="write the BibTeX here instead of printing it")
 
     spl = sub.add_parser("sweep-plot", help="a sweep's metric against its swept parameter")
     spl.add_argument("sweep", metavar="DIR", help="the output folder of 'octo-arm sweep'")
@@ -211,4 +231,5 @@ MORE_HANDLERS: dict[str, Callable[[argparse.Namespace], int]] = {
     "compare": _compare,
     "sweep-plot": _sweep_plot,
     "sweep-index": _sweep_index,
+    "cite": _cite,
 }

@@ -293,3 +293,34 @@ def test_sweep_index_finds_a_point_by_its_parameters(sweep_dir, capsys) -> None:
     assert traj.metadata["activation"]["wave"]["ac_t"] == 0.25
     assert main(["sweep-index", str(sweep_dir), "--where", "ac_t"]) == 2
     assert "NAME=VALUE" in _one_line_error(capsys)
+
+
+# --- cite ----------------------------------------------------------------------------------------------
+
+
+def _bib_keys(text: str) -> list[str]:
+    import re
+
+    return re.findall(r"^@\w+\{(\w+),", text, flags=re.M)
+
+
+def test_cite_names_the_model_casadi_and_the_integrator_a_run_used(saved_run, tmp_path, capsys) -> None:
+    from octo_casadi.citations import BIBTEX, citations
+
+    text = citations()
+    assert _bib_keys(text) == ["Yekutieli2005a", "Yekutieli2005b", "Andersson2019", "Hindmarsh2005", "Gardner2022"]
+    assert "SUNDIALS (IDAS)" in text and "10.1152/jn.00684.2004" in text and "10.1152/jn.00685.2004" in text
+    cvodes = Trajectory.load(saved_run)
+    cvodes = Trajectory(**{**cvodes.__dict__, "metadata": {**cvodes.metadata, "solver": {"solver": "cvodes"}}})
+    assert "SUNDIALS (IDAS, CVODES)" in citations([Trajectory.load(saved_run), cvodes])
+    assert "Waechter2006" in _bib_keys(citations(optimize=True)) and "Waechter2006" not in _bib_keys(text)
+    for entry in BIBTEX.values():  # balanced braces: a .bib reader would otherwise swallow what follows
+        assert entry.count("{") == entry.count("}")
+    assert main(["cite", str(saved_run), "--analysis"]) == 0
+    out = capsys.readouterr().out
+    assert _bib_keys(out)[-1] == "Savitzky1964" and "SUNDIALS (IDAS)" in out
+    bib = tmp_path / "refs.bib"
+    assert main(["cite", "--optimize", "--out", str(bib)]) == 0
+    assert _bib_keys(bib.read_text())[-1] == "Waechter2006"
+    assert main(["cite", "--out", str(tmp_path / "refs.txt")]) == 2
+    assert ".bib" in _one_line_error(capsys)
