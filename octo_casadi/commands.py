@@ -5,6 +5,7 @@
 * ``octo-arm compare A.npz B.npz ... [--out FIG.png] [--json FILE] [--csv FILE]``: runs side by
   side, a figure and a table of their reach metrics (:mod:`octo_casadi.compare`).
 * ``octo-arm sweep-plot DIR --metric M --out FIG.png``: a sweep's metric against its swept parameter.
+* ``octo-arm view RUN.npz --out RUN.html``: an interactive viewer in one self-contained HTML file.
 * ``octo-arm cite [RUN.npz ...] [--optimize] [--analysis] [--out FILE.bib]``: BibTeX for what was used.
 * ``octo-arm sweep-index DIR [--where NAME=VALUE ...]``: a sweep's points by their parameters, with
   the files that hold each one.
@@ -194,6 +195,17 @@ def _cite(args: argparse.Namespace) -> int:
     return 0
 
 
+def _view(args: argparse.Namespace) -> int:
+    from .trajectory import Trajectory
+    from .viewer import write_viewer
+
+    traj = Trajectory.load(args.run)
+    path = write_viewer(traj, args.out)
+    size = os.path.getsize(path) / 1024
+    print(f"octo-arm view: wrote {path} ({len(traj.t)} frames, {size:.0f} kB; open it in any browser)")
+    return 0
+
+
 def add_commands(sub) -> None:
     """Add this module's commands to the ``octo-arm`` sub-command parser ``sub``."""
     cmp_ = sub.add_parser("compare", help="runs side by side: bend paths, V_tan, straightness and a metrics table")
@@ -201,6 +213,10 @@ def add_commands(sub) -> None:
     cmp_.add_argument("--out", metavar="FIG.png", help="write the overlay figure here")
     cmp_.add_argument("--json", metavar="FILE.json", help="also write the metrics table as JSON")
     cmp_.add_argument("--csv", metavar="FILE.csv", help="also write the metrics table as CSV")
+
+    view = sub.add_parser("view", help="an interactive viewer of a saved run: one self-contained HTML file")
+    view.add_argument("run", metavar="RUN.npz", help="trajectory written by 'octo-arm simulate --out'")
+    view.add_argument("--out", required=True, metavar="RUN.html", help="write the page here")
 
     cite = sub.add_parser("cite", help="BibTeX for the model, CasADi, SUNDIALS and whatever else a run used")
     cite.add_argument("runs", nargs="*", metavar="RUN.npz", help="runs whose integrators to cite (default: IDAS)")
@@ -232,4 +248,5 @@ MORE_HANDLERS: dict[str, Callable[[argparse.Namespace], int]] = {
     "sweep-plot": _sweep_plot,
     "sweep-index": _sweep_index,
     "cite": _cite,
+    "view": _view,
 }
