@@ -674,6 +674,7 @@ def _check_outputs(args: argparse.Namespace) -> None:
         value = getattr(args, name, None)
         if value is not None:
             claimed[Path(value).resolve()] = name if name == "run" else f"--{name}"
+    suffixes: list[tuple[str, str]] = []  # checked once no output collides with another (the clearer error)
     for name in ("out", "plot", "json", "csv"):
         value = getattr(args, name, None)
         if value is None:
@@ -689,9 +690,11 @@ def _check_outputs(args: argparse.Namespace) -> None:
             check_output_directory(value, "--out")
             continue
         check_output_file(value, f"--{name}")
-        check_suffix(args.command, name, value)
+        suffixes.append((name, value))
         if name == "out" and args.command == "amplitude-curve":
             check_output_file(value + ".json", "--out")  # the curve's JSON companion
+    for name, value in suffixes:
+        check_suffix(args.command, name, value)
 
 
 INPUT_ERRORS = (ParameterError, TrajectoryFileError, CompilerError, AnalysisError, CurveFileError)
