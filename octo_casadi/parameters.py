@@ -18,7 +18,7 @@ import dataclasses
 import math
 import numbers
 from dataclasses import dataclass, field
-from typing import Any, Literal, TypeVar
+from typing import Any, ClassVar, Literal, TypeVar
 
 from .constants import DEFAULT_STRAIGHTNESS_THRESHOLD, STANDARD_GRAVITY
 
@@ -130,8 +130,11 @@ def _check_field(owner: str, name: str, value: Any, meta: dict[str, Any]) -> Any
 class _Validated:
     """Mixin: validate and normalise every field from its metadata after construction."""
 
+    error_name: ClassVar[str | None] = None
+    """The name errors give this group (default: the class name)."""
+
     def __post_init__(self) -> None:
-        owner = type(self).__name__
+        owner = self.error_name or type(self).__name__
         for f in dataclasses.fields(self):  # type: ignore[arg-type]
             if "unit" not in f.metadata:
                 group, value = f.default_factory, getattr(self, f.name)  # a nested parameter group
@@ -154,7 +157,8 @@ class _Validated:
         unknown = sorted(set(changes) - set(names))
         if unknown:
             raise ParameterError(
-                f"{type(self).__name__}: unknown parameter(s) {', '.join(unknown)}; allowed: {', '.join(names)}"
+                f"{self.error_name or type(self).__name__}: unknown parameter(s) {', '.join(unknown)}; "
+                f"allowed: {', '.join(names)}"
             )
         return dataclasses.replace(self, **changes)  # type: ignore[type-var]
 
@@ -561,6 +565,8 @@ class WaveParameters(_Validated):
     constant-velocity front, n * (10 u^3 - 15 u^4 + 6 u^5), u = min(t / ac_t, 1), for the
     bell-shaped (minimum-jerk) front.
     """
+
+    error_name: ClassVar[str] = "TravellingWave"  # what users construct (oc.TravellingWave(ac_a=...)): one name
 
     ac_a: float = param(0.625, "-", "Y05 Fig. 8C: ac_a = 0.625", low=0.0, high=1.0)
     ac_t: float = param(1.0, "s", "Y05 Fig. 7: 1.0 s travelling time", low=0.0, low_open=True)

@@ -196,7 +196,7 @@ API_CASES = [
     ),
     pytest.param(lambda: TravellingWave(ac_a=2), ParameterError, ["ac_a", "2", "<= 1"], id="wave-ac-a-2"),
     pytest.param(
-        lambda: TravellingWave(speed=2), ParameterError, ["WaveParameters", "speed", "ac_t"], id="wave-unknown-name"
+        lambda: TravellingWave(speed=2), ParameterError, ["TravellingWave", "speed", "ac_t"], id="wave-unknown-name"
     ),
     # --- solver options
     pytest.param(lambda: SolverOptions(rtol=0.0), ParameterError, ["rtol", "0", ">= 1e-14"], id="rtol-0"),

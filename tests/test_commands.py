@@ -324,3 +324,13 @@ def test_cite_names_the_model_casadi_and_the_integrator_a_run_used(saved_run, tm
     assert _bib_keys(bib.read_text())[-1] == "Waechter2006"
     assert main(["cite", "--out", str(tmp_path / "refs.txt")]) == 2
     assert ".bib" in _one_line_error(capsys)
+
+
+def test_wave_errors_use_the_name_users_construct(capsys) -> None:
+    for make in (lambda: oc.TravellingWave(ac_a=3), lambda: oc.WaveParameters(ac_a=3)):
+        with pytest.raises(oc.ParameterError, match=r"^TravellingWave\.ac_a = 3 is out of range"):
+            make()
+    with pytest.raises(oc.ParameterError, match=r"^TravellingWave: unknown parameter\(s\) speed"):
+        oc.TravellingWave(speed=1)
+    assert main(["simulate", "--ac-t", "-1"]) == 2
+    assert "TravellingWave.ac_t = -1 s" in _one_line_error(capsys)
