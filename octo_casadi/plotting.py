@@ -234,7 +234,7 @@ def plot_muscle_curves(muscle: MuscleParameters | None = None) -> Figure:
     ax.text(0.97, 0.05, "lengthening\n(v > 0)", transform=ax.transAxes, ha="right", fontsize=8)
     ax.set(
         xlabel="$v / v_{max}$ [-], v = dl/dt, $v_{max}$ in $l_0$/s",
-        ylabel="$F_v$ = force / isometric force [-]",
+        ylabel="$F_v$ = active force / isometric active force [-]",
         title="B: force-velocity",
     )
     ax = axes[2]
