@@ -346,6 +346,7 @@ def test_simulate_ctrl_c_keeps_the_finished_pieces_beside_the_untouched_output(t
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err[-2000:]
     assert "Traceback" not in err
+    assert "KeyboardInterrupt" not in err and "failed" not in err  # SUNDIALS' and CasADi's own reports held back
     (partial,) = tmp_path.glob("reach.partial-*.npz")
     assert f"is in {partial}; {out} is unchanged" in err
     assert not out.exists()
