@@ -174,6 +174,9 @@ def _build_parser() -> argparse.ArgumentParser:
     ani.add_argument("--out", required=True, metavar="FILE.gif", help="write the animation here (.gif or .mp4)")
     ani.add_argument("--fps", type=float, default=20.0, help="frames per second (default 20)")
     ani.add_argument("--every", type=int, default=1, metavar="K", help="one frame per K output times (default 1)")
+    ani.add_argument(
+        "--speed", type=float, metavar="S", help="play at S times real time (1: real time); sets --fps and --every"
+    )
     ani.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_commands(sub)
     for command in sub.choices.values():
@@ -635,7 +638,7 @@ def _plot(args: argparse.Namespace) -> int:
 
 
 def _animate(args: argparse.Namespace) -> int:
-    from .plotting import animate_trajectory, animation_writer, playback_speed
+    from .plotting import animate_trajectory, animation_writer, frames_for_speed, playback_speed
 
     if not args.fps > 0:
         raise ParameterError(f"--fps = {args.fps} is out of range: use a number > 0")
@@ -646,6 +649,8 @@ def _animate(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise ParameterError(f"--out = {exc}") from None
     traj = _load_run(args.run)
+    if args.speed is not None:
+        args.fps, args.every = frames_for_speed(traj, args.speed)
     path = animate_trajectory(traj, args.out, fps=args.fps, every=args.every, progress=not args.no_progress)
     speed = playback_speed(traj, args.fps, args.every)
     print(

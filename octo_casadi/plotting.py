@@ -29,6 +29,7 @@ from .trajectory import Trajectory  # noqa: E402
 
 __all__ = [
     "PLOT_KINDS",
+    "frames_for_speed",
     "playback_speed",
     "animate_trajectory",
     "animation_writer",
@@ -461,6 +462,28 @@ def playback_speed(trajectory: Trajectory, fps: float, every: int = 1) -> float:
     (1 is real time, 0.2 five times slower)."""
     step = float(np.median(np.diff(trajectory.t))) if len(trajectory.t) > 1 else 0.0
     return fps * every * step
+
+
+MAX_GIF_FPS = 25.0
+"""Fastest frame rate :func:`frames_for_speed` picks (a GIF's delays are whole hundredths of a second;
+browsers slow down anything under 0.02 s)."""
+
+
+def frames_for_speed(trajectory: Trajectory, speed: float) -> tuple[float, int]:
+    """``(fps, every)`` that play ``trajectory`` at ``speed`` times real time (1: real time), at most
+    :data:`MAX_GIF_FPS` frames/s and with a frame delay of whole hundredths of a second, so the
+    stated speed is the one a GIF plays at (:func:`playback_speed` gives it exactly)."""
+    from .parameters import ParameterError
+
+    if not speed > 0:
+        raise ParameterError(f"--speed = {speed!r} is out of range: use a number > 0 (1: real time)")
+    step = float(np.median(np.diff(trajectory.t))) if len(trajectory.t) > 1 else 0.01
+    every = 1
+    while True:
+        delay = max(1, round(100.0 * every * step / speed))  # [1/100 s]
+        if 100.0 / delay <= MAX_GIF_FPS or every >= len(trajectory.t):
+            return 100.0 / delay, every
+        every += 1
 
 
 def _rendered_frames(trajectory: Trajectory, frames: np.ndarray, bend: BendPoint, fps: float, every: int, dpi: int):

@@ -165,3 +165,25 @@ def test_animation_states_its_playback_speed_and_holds_every_frame(run, tmp_path
         gif.seek(gif.n_frames - 1)
         last = np.asarray(gif.convert("RGB"))
     assert (first != last).any(axis=2).mean() > 0.005  # the arm moved between the first and last frame
+
+
+@pytest.mark.parametrize("speed", [1.0, 0.25, 0.33])
+def test_speed_picks_a_frame_rate_a_gif_can_play(run, speed) -> None:
+    traj, _ = run
+    fps, every = plotting.frames_for_speed(traj, speed)
+    assert fps <= plotting.MAX_GIF_FPS and 1000.0 / fps == pytest.approx(round(1000.0 / fps / 10) * 10)
+    assert plotting.playback_speed(traj, fps, every) == pytest.approx(speed, rel=0.05)
+
+
+def test_animate_at_real_time(run, tmp_path, capsys) -> None:
+    from PIL import Image
+
+    traj, path = run
+    out = tmp_path / "rt.gif"
+    assert main(["animate", str(path), "--out", str(out), "--speed", "1", "--no-progress"]) == 0
+    assert "plays at 1 x real time" in capsys.readouterr().out
+    with Image.open(out) as gif:
+        played = gif.n_frames * gif.info["duration"] / 1000.0  # [s]
+    assert played == pytest.approx(traj.t[-1] - traj.t[0], abs=0.05)
+    assert main(["animate", str(path), "--out", str(out), "--speed", "0"]) == 2
+    assert "--speed" in capsys.readouterr().err
