@@ -59,7 +59,7 @@ def main(argv=None) -> dict:
         results[model] = _repro.reach_summary(traj)
         results[model]["muscle_lengths"] = muscle_length_summary(traj, bend.disappear_time)
         figures[f"snapshots_{model}"] = _repro.save(
-            plot_snapshots(traj, 8, layout="panels"), args.fig_dir, f"fig6_snapshots_{model}", args.quick
+            plot_snapshots(traj, 8), args.fig_dir, f"fig6_snapshots_{model}", args.quick
         )
         figures[f"bend_path_{model}"] = _repro.save(
             plot_bend_path(traj, bend), args.fig_dir, f"fig7_bend_path_{model}", args.quick
