@@ -184,7 +184,7 @@ def _sweep_index(args: argparse.Namespace) -> int:
 
 
 def _cite(args: argparse.Namespace) -> int:
-    from .citations import citations
+    from .bibliography import citations
 
     text = citations(_load_runs(args.runs), optimize=args.optimize, analysis=args.analysis) + "\n"
     if args.out:

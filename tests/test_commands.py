@@ -305,7 +305,7 @@ def _bib_keys(text: str) -> list[str]:
 
 
 def test_cite_names_the_model_casadi_and_the_integrator_a_run_used(saved_run, tmp_path, capsys) -> None:
-    from octo_casadi.citations import BIBTEX, citations
+    from octo_casadi.bibliography import BIBTEX, citations
 
     text = citations()
     assert _bib_keys(text) == ["Yekutieli2005a", "Yekutieli2005b", "Andersson2019", "Hindmarsh2005", "Gardner2022"]

@@ -1,5 +1,6 @@
-"""What to cite: BibTeX for the model, the tools and the methods a run used (``oc.citations()``,
-``octo-arm cite``), in the spirit of PyBaMM's ``print_citations``.
+"""What to cite: BibTeX for the model, the tools and the methods a run used (:func:`citations`,
+``octo-arm cite``), in the spirit of PyBaMM's ``print_citations``. The module is not named
+``citations`` so that the package can offer ``octo_casadi.citations`` as this function.
 
 Always: the two papers of the model (Yekutieli et al. 2005, parts I and II) and CasADi. Then, by
 what was used: SUNDIALS' IDAS or CVODES (the integrator named in each run's metadata; IDAS, the
