@@ -33,12 +33,14 @@ from pathlib import Path
 
 from .analysis import AnalysisError, extension_time, straightness
 from .codegen import CompilerError, find_compiler
+from .commands import MORE_HANDLERS, OUTPUT_DIRECTORY_COMMANDS, add_commands, check_parent, check_suffix, version_text
 from .config import RunConfig, load_config, read_toml
 from .interrupt import partial_path
 from .model.activation import TravellingWave
 from .optimal_control.curve import CurveFileError
 from .parameters import ParameterError
 from .simulate import SimulationInterrupted, simulate
+from .terminal import solver_noise_held
 from .trajectory import TrajectoryFileError, check_output_directory, check_output_file
 
 __all__ = ["INPUT_ERRORS", "main", "positive_int", "run_guarded"]
@@ -74,6 +76,7 @@ pieces, for some 4% more right-hand-side evaluations on the standard reach."""
 
 def _build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="octo-arm", description="Dynamic model of the octopus arm (Yekutieli et al. 2005).")
+    parser.add_argument("--version", action="version", version=version_text())
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     sim = sub.add_parser("simulate", help="simulate one reaching movement")
@@ -102,7 +105,7 @@ def _build_parser() -> argparse.ArgumentParser:
         f"finished ones (default {CLI_RESTART_EVERY:g}; 0: one piece, as the Python API's default)",
     )
     sim.add_argument("--no-progress", action="store_true", help="no progress bar")
-    sim.add_argument("--out", metavar="RUN.npz", help="write the trajectory here")
+    sim.add_argument("--out", metavar="RUN.npz", help="write the trajectory here (.npz; .csv writes a table instead)")
     sim.add_argument("--plot", metavar="FILE.png", help="write a snapshot figure here")
     sim.add_argument("--snapshots", type=int, default=8, metavar="K", help="frames in the figure (default 8)")
 
@@ -138,7 +141,12 @@ def _build_parser() -> argparse.ArgumentParser:
 
     plo = sub.add_parser("plot", help="draw a figure of a saved run")
     plo.add_argument("run", metavar="RUN.npz", help="trajectory written by 'octo-arm simulate --out'")
-    plo.add_argument("--kind", required=True, choices=PLOT_KINDS, help="which figure")
+    plo.add_argument(
+        "--kind", required=True, choices=(*PLOT_KINDS, "all"), help="which figure (all: each, as FILE-KIND.png)"
+    )
+    plo.add_argument(
+        "--layout", choices=("overlay", "panels"), default="overlay", help="snapshots in one axis or one per panel"
+    )
     plo.add_argument("--out", required=True, metavar="FILE.png", help="write the figure here (.png, .pdf, .svg, ...)")
     plo.add_argument("--snapshots", type=int, default=8, metavar="K", help="frames in the arm figures (default 8)")
     _add_bend_options(plo)
@@ -166,7 +174,13 @@ def _build_parser() -> argparse.ArgumentParser:
     ani.add_argument("--out", required=True, metavar="FILE.gif", help="write the animation here (.gif or .mp4)")
     ani.add_argument("--fps", type=float, default=20.0, help="frames per second (default 20)")
     ani.add_argument("--every", type=int, default=1, metavar="K", help="one frame per K output times (default 1)")
+    ani.add_argument(
+        "--speed", type=float, metavar="S", help="play at S times real time (1: real time); sets --fps and --every"
+    )
     ani.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_commands(sub)
+    for command in sub.choices.values():
+        command.add_argument("--mkdir", action="store_true", help="create the output's missing parent folders")
     return parser
 
 
@@ -317,12 +331,12 @@ def _simulate(args: argparse.Namespace) -> int:
         f"final {straightness(traj)[-1]:.3f})"
     )
     if args.out:
-        path = traj.save(args.out)
+        path = traj.to_csv(args.out) if args.out.lower().endswith(".csv") else traj.save(args.out)
         print(f"  trajectory        {path}{' (partial)' if not traj.success else ''}")
     if args.plot:
         from .plotting import plot_snapshots, save_figure
 
-        save_figure(plot_snapshots(traj, args.snapshots, layout="panels"), args.plot)
+        save_figure(plot_snapshots(traj, args.snapshots), args.plot)
         print(f"  figure            {args.plot}")
     for warning in traj.warnings:
         print(f"octo-arm: warning: {warning}", file=sys.stderr)
@@ -340,7 +354,7 @@ def _keep_interrupted(interrupted: SimulationInterrupted, out: str | None) -> st
         return f"at t = {at:.6g} s, before the first output time; nothing written"
     if out is None:
         return f"the trajectory up to t = {traj.t[-1]:.6g} s is not written (no --out)"
-    partial = traj.save(partial_path(out, Path(out).suffix or ".npz"))
+    partial = traj.save(partial_path(out, ".npz"))
     return f"the trajectory up to t = {traj.t[-1]:.6g} s is in {partial}; {out} is unchanged"
 
 
@@ -609,25 +623,22 @@ def _plot(args: argparse.Namespace) -> int:
     traj = _load_run(args.run)
     _check_window_fits(opts, traj)
     from . import plotting
-    from .analysis import bend_point, muscle_lengths
 
-    if args.kind == "snapshots":
-        fig = plotting.plot_snapshots(traj, args.snapshots, layout="panels")
-    elif args.kind == "bend-path":
-        fig = plotting.plot_bend_path(traj, bend_point(traj, **opts), args.snapshots)
-    elif args.kind == "velocity":
-        fig = plotting.plot_bend_velocity(bend_point(traj, **opts))
-    elif args.kind == "activation":
-        fig = plotting.plot_activation(traj, bend_point(traj, **opts))
-    else:
-        fig = plotting.plot_muscle_lengths(muscle_lengths(traj))
-    plotting.save_figure(fig, args.out)
-    print(f"octo-arm plot: wrote {args.out} ({args.kind})")
+    kinds = PLOT_KINDS if args.kind == "all" else (args.kind,)
+    stem, suffix = os.path.splitext(args.out)
+    for kind in kinds:
+        out = f"{stem}-{kind}{suffix}" if args.kind == "all" else args.out
+        if kind == "snapshots":
+            fig = plotting.plot_snapshots(traj, args.snapshots, layout=args.layout)
+        else:
+            fig = plotting.plot_kind(traj, kind, n_snapshots=args.snapshots, bend_options=opts)
+        plotting.save_figure(fig, out)
+        print(f"octo-arm plot: wrote {out} ({kind})")
     return 0
 
 
 def _animate(args: argparse.Namespace) -> int:
-    from .plotting import animate_trajectory, animation_writer
+    from .plotting import animate_trajectory, animation_writer, frames_for_speed, playback_speed
 
     if not args.fps > 0:
         raise ParameterError(f"--fps = {args.fps} is out of range: use a number > 0")
@@ -638,8 +649,14 @@ def _animate(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise ParameterError(f"--out = {exc}") from None
     traj = _load_run(args.run)
+    if args.speed is not None:
+        args.fps, args.every = frames_for_speed(traj, args.speed)
     path = animate_trajectory(traj, args.out, fps=args.fps, every=args.every, progress=not args.no_progress)
-    print(f"octo-arm animate: wrote {path} ({len(range(0, len(traj.t), args.every))} frames at {args.fps:g} fps)")
+    speed = playback_speed(traj, args.fps, args.every)
+    print(
+        f"octo-arm animate: wrote {path} ({len(range(0, len(traj.t), args.every))} frames at {args.fps:g} fps; "
+        f"plays at {speed:.3g} x real time)"
+    )
     return 0
 
 
@@ -662,7 +679,8 @@ def _check_outputs(args: argparse.Namespace) -> None:
         value = getattr(args, name, None)
         if value is not None:
             claimed[Path(value).resolve()] = name if name == "run" else f"--{name}"
-    for name in ("out", "plot", "json"):
+    suffixes: list[tuple[str, str]] = []  # checked once no output collides with another (the clearer error)
+    for name in ("out", "plot", "json", "csv"):
         value = getattr(args, name, None)
         if value is None:
             continue
@@ -672,12 +690,16 @@ def _check_outputs(args: argparse.Namespace) -> None:
             raise ParameterError(
                 f"--{name} = {value!r} is {what} {other}: use another path, or one would overwrite the other"
             )
-        if name == "out" and args.command in ("sweep", "export"):
+        check_parent(value, f"--{name}", getattr(args, "mkdir", False))
+        if name == "out" and args.command in OUTPUT_DIRECTORY_COMMANDS:
             check_output_directory(value, "--out")
             continue
         check_output_file(value, f"--{name}")
+        suffixes.append((name, value))
         if name == "out" and args.command == "amplitude-curve":
             check_output_file(value + ".json", "--out")  # the curve's JSON companion
+    for name, value in suffixes:
+        check_suffix(args.command, name, value)
 
 
 INPUT_ERRORS = (ParameterError, TrajectoryFileError, CompilerError, AnalysisError, CurveFileError)
@@ -726,9 +748,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         "amplitude-curve": _amplitude_curve,
     }
 
+    handlers.update(MORE_HANDLERS)
+
     def body() -> int:
         _check_outputs(args)
-        return handlers[args.command](args)
+        with solver_noise_held():
+            return handlers[args.command](args)
 
     return run_guarded("octo-arm", body)
 

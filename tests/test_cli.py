@@ -97,7 +97,7 @@ def test_analyze_prints_metrics_and_writes_json(saved_run, tmp_path, capsys) -> 
     from octo_casadi.analysis import reach_metrics
 
     out = tmp_path / "sub" / "metrics.json"
-    assert main(["analyze", str(saved_run), "--json", str(out)]) == 0
+    assert main(["analyze", str(saved_run), "--json", str(out), "--mkdir"]) == 0
     text = capsys.readouterr().out
     for label in ("extension time", "bend peak V_tan", "drag dissipated", "l/l0 all", "metrics"):
         assert label in text
@@ -346,6 +346,7 @@ def test_simulate_ctrl_c_keeps_the_finished_pieces_beside_the_untouched_output(t
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err[-2000:]
     assert "Traceback" not in err
+    assert "KeyboardInterrupt" not in err and "failed" not in err  # SUNDIALS' and CasADi's own reports held back
     (partial,) = tmp_path.glob("reach.partial-*.npz")
     assert f"is in {partial}; {out} is unchanged" in err
     assert not out.exists()
