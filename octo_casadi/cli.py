@@ -34,7 +34,7 @@ from pathlib import Path
 from .analysis import AnalysisError, extension_time, straightness
 from .codegen import CompilerError, find_compiler
 from .config import RunConfig, load_config, read_toml
-from .interrupt import partial_path
+from .integration.interrupt import partial_path
 from .model.activation import TravellingWave
 from .optimal_control.curve import CurveFileError
 from .parameters import ParameterError

@@ -48,10 +48,10 @@ import numpy as np
 
 from .codegen import CompilerError, cache_dir, dynamics_function, find_compiler
 from .formulation import build_dae, build_ode
-from .interrupt import check_interrupt, watch_interrupts
+from .integration.interrupt import check_interrupt, watch_interrupts
+from .integration.ordering import check_order, ordered_integrator, reorder_function
 from .model.activation import Activation, PiecewiseConstantActivation, TravellingWave, activation_from_metadata
 from .model.arm import build_arm_model
-from .ordering import check_order, ordered_integrator, reorder_function
 from .parameters import ArmParameters, ParameterError, SolverOptions, describe_parameters
 from .simulate import _STAT_KEYS, SimulationError, Simulator, _integrator_options
 from .trajectory import Trajectory, atomic_write, package_version, software_versions

@@ -25,12 +25,12 @@ import numpy as np
 from tqdm import tqdm
 
 from .codegen import CompiledFunction, compile_function, dynamics_function
-from .diagnostics import first_problem
 from .formulation import Formulation, build_formulation, consistent_state
-from .interrupt import check_interrupt, watch_interrupts
+from .integration.diagnostics import first_problem
+from .integration.interrupt import check_interrupt, watch_interrupts
+from .integration.ordering import OrderedIntegrator, ordered_integrator, reorder, state_order
 from .model.activation import Activation, TravellingWave, activation_from_metadata
 from .model.arm import ArmModel, build_arm_model
-from .ordering import OrderedIntegrator, ordered_integrator, reorder, state_order
 from .parameters import (
     ArmParameters,
     SolverOptions,

@@ -40,7 +40,7 @@ import octo_casadi as oc
 from octo_casadi.cli import positive_int, run_guarded
 from octo_casadi.codegen import find_compiler
 from octo_casadi.export import load_exported
-from octo_casadi.interrupt import kept_on_interrupt
+from octo_casadi.integration.interrupt import kept_on_interrupt
 from octo_casadi.trajectory import atomic_write, check_output_file
 
 JIT = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"]}}

@@ -29,7 +29,7 @@ import numpy as np  # noqa: E402
 
 import octo_casadi as oc  # noqa: E402
 from octo_casadi.cli import positive_int, run_guarded  # noqa: E402
-from octo_casadi.interrupt import kept_on_interrupt  # noqa: E402
+from octo_casadi.integration.interrupt import kept_on_interrupt  # noqa: E402
 from octo_casadi.optimal_control import AmplitudeOptions, solve_free_form  # noqa: E402
 from octo_casadi.plotting import save_figure  # noqa: E402
 from octo_casadi.trajectory import atomic_write, check_output_directory, software_versions  # noqa: E402

@@ -27,7 +27,7 @@ from tqdm import tqdm
 import octo_casadi as oc
 from octo_casadi.analysis.modes import lightly_damped_modes
 from octo_casadi.cli import run_guarded
-from octo_casadi.interrupt import kept_on_interrupt
+from octo_casadi.integration.interrupt import kept_on_interrupt
 from octo_casadi.trajectory import atomic_write, check_output_file
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -23,7 +23,7 @@ from tqdm import tqdm
 
 from octo_casadi import ArmParameters, SolverOptions, simulate
 from octo_casadi.cli import run_guarded
-from octo_casadi.interrupt import kept_on_interrupt
+from octo_casadi.integration.interrupt import kept_on_interrupt
 from octo_casadi.trajectory import atomic_write, check_output_file
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -33,7 +33,7 @@ from tqdm import tqdm  # noqa: E402
 
 import octo_casadi as oc  # noqa: E402
 from octo_casadi.cli import run_guarded  # noqa: E402
-from octo_casadi.interrupt import kept_on_interrupt  # noqa: E402
+from octo_casadi.integration.interrupt import kept_on_interrupt  # noqa: E402
 from octo_casadi.parameters import PerturbationParameters  # noqa: E402
 from octo_casadi.plotting import save_figure  # noqa: E402
 from octo_casadi.trajectory import atomic_write, check_output_directory, software_versions  # noqa: E402

@@ -10,7 +10,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import octo_casadi as oc
-from octo_casadi.diagnostics import first_problem, folded_compartments
+from octo_casadi.integration.diagnostics import first_problem, folded_compartments
 
 
 @pytest.fixture(scope="module")

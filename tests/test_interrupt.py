@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from octo_casadi.interrupt import kept_on_interrupt
+from octo_casadi.integration.interrupt import kept_on_interrupt
 
 
 def test_an_interrupted_run_keeps_its_finished_rows_beside_the_untouched_result(tmp_path) -> None:

@@ -9,7 +9,7 @@ from problems import ARM_LENGTH, max_dist, small_params
 
 import octo_casadi as oc
 from octo_casadi.codegen import compile_function, dynamics_function
-from octo_casadi.ordering import (
+from octo_casadi.integration.ordering import (
     factor_fill,
     nested_dissection,
     ordered_integrator,

@@ -32,7 +32,7 @@ import numpy as np
 
 from ..analysis import extension_time, straightness
 from ..codegen import find_compiler
-from ..interrupt import interrupt_requested, interruptible
+from ..integration.interrupt import interrupt_requested, interruptible
 from ..model.activation import TravellingWave
 from ..model.arm import ArmModel
 from ..parameters import (

@@ -29,7 +29,7 @@ import numpy as np
 
 from ..analysis import extension_time, straightness
 from ..formulation import build_formulation
-from ..interrupt import interruptible
+from ..integration.interrupt import interruptible
 from ..model.activation import PiecewiseConstantActivation, TravellingWave
 from ..model.arm import ArmModel, build_arm_model
 from ..parameters import AmplitudeOptions, ArmParameters, ParameterError, SolverOptions, WaveParameters

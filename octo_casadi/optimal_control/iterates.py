@@ -11,7 +11,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from ..interrupt import interrupt_requested
+from ..integration.interrupt import interrupt_requested
 
 __all__ = ["IterateRecorder"]
 

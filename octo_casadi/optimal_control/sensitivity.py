@@ -28,7 +28,7 @@ import numpy as np
 
 from ..codegen import compile_function, dynamics_function
 from ..formulation import Formulation
-from ..ordering import ordered_integrator, reorder, state_order
+from ..integration.ordering import ordered_integrator, reorder, state_order
 from ..parameters import SolverOptions
 from ..simulate import _integrator_options
 from .measure import straightness_function

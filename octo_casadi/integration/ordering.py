@@ -27,7 +27,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from .model.layout import COORDINATES_PER_PAIR
+from ..model.layout import COORDINATES_PER_PAIR
 
 __all__ = [
     "OrderedIntegrator",

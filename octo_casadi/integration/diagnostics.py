@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .model.layout import ArmLayout
+from ..model.layout import ArmLayout
 
 __all__ = ["MIN_LENGTH_FRACTION", "StateProblem", "first_problem", "folded_compartments"]
 
@@ -51,7 +51,7 @@ def _crossing(p1, p2, p3, p4) -> np.ndarray:
 
 def folded_compartments(x: np.ndarray, y: np.ndarray, corners: np.ndarray) -> np.ndarray:
     """Whether each compartment is inside out or self-intersecting, shape (..., n) [bool]."""
-    from .model.constraints import compartment_areas
+    from ..model.constraints import compartment_areas
 
     c = [(x[..., corners[:, k]], y[..., corners[:, k]]) for k in range(4)]
     inside_out = compartment_areas(x, y, corners) <= 0
