@@ -48,13 +48,21 @@ import numpy as np
 
 from .codegen import CompilerError, cache_dir, dynamics_function, find_compiler
 from .formulation import build_dae, build_ode
-from .integration.interrupt import check_interrupt, watch_interrupts
-from .integration.ordering import check_order, ordered_integrator, reorder_function
+from .integration.engine import GridIntegrator
+from .integration.options import integrator_options
+from .integration.ordering import check_order, reorder_function
 from .model.activation import Activation, PiecewiseConstantActivation, TravellingWave, activation_from_metadata
 from .model.arm import build_arm_model
-from .parameters import ArmParameters, ParameterError, SolverOptions, describe_parameters
-from .simulate import _STAT_KEYS, SimulationError, Simulator, _integrator_options
-from .trajectory import Trajectory, atomic_write, package_version, software_versions
+from .parameters import (
+    ArmParameters,
+    ParameterError,
+    SolverOptions,
+    describe_parameters,
+    parameters_from_dict,
+    with_added_later,
+)
+from .simulate import Simulator
+from .trajectory import Trajectory, atomic_write, package_version
 
 __all__ = [
     "CARD_NAME",
@@ -444,7 +452,9 @@ def _build_card(model, activation, options, sim, fns, integrator, hashes, prefix
             "output_index": sim.output_index.tolist(),
             "controls": controls.tolist(),
             "integrator_options": {
-                s: _integrator_options(options.replace(solver=s), lay.n_q, n_z if s == "idas" else 0)
+                s: integrator_options(
+                    options.replace(solver=s), lay.n_q, n_z if s == "idas" else 0, model.params.perturbation
+                )
                 for s in ("idas", "cvodes")
             },
             "state_order": sim.state_order.tolist(),
@@ -758,22 +768,36 @@ class ExportedSimulator:
         self.dynamics = self.function(self.kind)
         self.pressure = self.function("pressure")
         self.activation = self.function("activation")
-        opts = dict(sim["integrator_options"][self.solver])
         n_x = 2 * self.layout["n_q"]
         try:  # exports from before the card recorded it: the model's order
             self.state_order = check_order(sim.get("state_order", range(n_x)), n_x)
         except ValueError as exc:
             raise ParameterError(f"model card: simulation.state_order: {exc}") from exc
-        self.integrator = ordered_integrator(
-            "arm",
-            self.solver,
+        params, options = self._stored_settings()
+        # the SUNDIALS options are made here from the card's solver options and perturbation, by the
+        # rule Simulator uses (the card's simulation.integrator_options only record them)
+        self.engine = GridIntegrator(
             reorder_function(self.dynamics, self.state_order),
-            0.0,
-            self.grid[1:],
-            opts,
+            self.pressure,
+            self.activation,
+            self.grid,
+            self.output_index,
+            options.replace(solver=self.solver),
+            params.perturbation,
             self.state_order,
+            base_points=self.base_points,
         )
+        self.integrator = self.engine.integrator
+        self.integrator_options = self.engine.integrator_options
         self.build_time = time.perf_counter() - start
+
+    def _stored_settings(self) -> tuple[ArmParameters, SolverOptions]:
+        """The exported arm and solver options, as the card records them (older cards: see ADDED_LATER)."""
+        stored = self.card["octo_casadi"]
+        merged = with_added_later({**stored["params"], "solver": stored["solver"]})
+        solver = merged.pop("solver")
+        params = parameters_from_dict(ArmParameters, merged, "params")
+        return params, parameters_from_dict(SolverOptions, solver, "solver")
 
     @classmethod
     def load(cls, directory: str | os.PathLike, **kwargs: Any) -> ExportedSimulator:
@@ -925,25 +949,24 @@ class ExportedSimulator:
         x0 = self.x0 if x0 is None else np.asarray(x0, dtype=float)
         if x0.shape != self.x0.shape:
             raise ValueError(f"initial state x0 has shape {x0.shape}: use {self.x0.shape} (q, v)")
-        args: dict[str, Any] = {"x0": x0, "p": theta, "u": controls}
-        if self.kind == "dae":
-            u0 = controls[:, :1] if controls.size else np.zeros((0, 1))
-            args["z0"] = np.asarray(self.pressure(0.0, x0, theta, u0)).ravel()
-        start = time.perf_counter()
-        status, message = "success", ""
-        with watch_interrupts():
-            try:
-                out = self.integrator(**args)
-                X = np.hstack([x0[:, None], np.asarray(out["xf"])])
-            except RuntimeError as exc:
-                check_interrupt()  # Ctrl-C, which CasADi reports as a failed residual
-                status, message = "failed", f"{self.solver.upper()} failed: {exc}"
-                X = x0[:, None]
-        wall = time.perf_counter() - start
-        traj = self._trajectory(X, theta, controls, wall, status, message, meta_activation, custom_start)
-        if status != "success" and raise_on_failure:
-            raise SimulationError(message, traj)
-        return traj
+        stats: dict[str, Any] = {"build_time": self.build_time, "backend": f"export:{self.backend}"}
+        if self.compile_time:
+            stats["compile_time"] = self.compile_time
+        self.engine.extra_stats = stats
+        metadata = {
+            "params": self.card["octo_casadi"]["params"],
+            "activation": meta_activation,
+            "solver": dict(self.card["octo_casadi"]["solver"], solver=self.solver),
+            "target_area": self.target_area.tolist(),
+            "export": {
+                "directory": str(self.directory),
+                "backend": self.backend,
+                "card_versions": self.card["versions"],
+            },
+        }
+        return self.engine.run(
+            x0, theta, controls, metadata, custom_start=custom_start, raise_on_failure=raise_on_failure
+        )
 
     def _check_controls(self, u) -> np.ndarray:
         controls = np.asarray(u, dtype=float)
@@ -957,45 +980,6 @@ class ExportedSimulator:
                 f"u has values in [{controls.min():g}, {controls.max():g}], out of range: activations lie in [0, 1]"
             )
         return controls
-
-    def _trajectory(self, X, theta, controls, wall, status, message, meta_activation, custom_start) -> Trajectory:
-        raw = self.integrator.stats()
-        stats = {new: raw.get(old) for old, new in _STAT_KEYS.items() if old in raw}
-        stats.update({"wall_time": wall, "build_time": self.build_time, "backend": f"export:{self.backend}"})
-        if self.compile_time:
-            stats["compile_time"] = self.compile_time
-        keep = self.output_index[self.output_index < X.shape[1]]
-        X, t = X[:, keep], self.grid[keep]
-        ctrl = controls[:, np.minimum(keep, max(controls.shape[1] - 1, 0))] if controls.size else np.zeros((0, len(t)))
-        th = np.tile(theta[:, None], (1, len(t)))
-        P = np.asarray(self.pressure.map(len(t))(t, X, th, ctrl))
-        A = np.asarray(self.activation.map(len(t))(t, th, ctrl)[0])
-        nq = self.layout["n_q"]
-        q, v = X[:nq].T, X[nq:].T
-        n_t = len(t)
-        px = np.concatenate([np.broadcast_to(self.base_points[:, 0], (n_t, 2)), q[:, 0::2]], axis=1)
-        py = np.concatenate([np.broadcast_to(self.base_points[:, 1], (n_t, 2)), q[:, 1::2]], axis=1)
-        vx = np.concatenate([np.zeros((n_t, 2)), v[:, 0::2]], axis=1)
-        vy = np.concatenate([np.zeros((n_t, 2)), v[:, 1::2]], axis=1)
-        pts, vel = np.stack([px, py], axis=-1), np.stack([vx, vy], axis=-1)
-        solver_meta = dict(self.card["octo_casadi"]["solver"], solver=self.solver)
-        meta = {
-            "status": status,
-            "message": message,
-            "stats": stats,
-            "params": self.card["octo_casadi"]["params"],
-            "activation": meta_activation,
-            "solver": solver_meta,
-            "initial_state": X[:, 0].tolist() if custom_start else None,
-            "target_area": self.target_area.tolist(),
-            "versions": software_versions(),
-            "export": {
-                "directory": str(self.directory),
-                "backend": self.backend,
-                "card_versions": self.card["versions"],
-            },
-        }
-        return Trajectory.from_points(t, pts, vel, P.T, A.T, meta)
 
 
 def load_exported(

@@ -13,22 +13,19 @@ partial trajectory).
 
 from __future__ import annotations
 
-import contextlib
-import itertools
-import re
 import time
 from dataclasses import asdict
 from typing import Any
 
 import casadi as ca
 import numpy as np
-from tqdm import tqdm
 
 from .codegen import CompiledFunction, compile_function, dynamics_function
 from .formulation import Formulation, build_formulation, consistent_state
 from .integration.diagnostics import first_problem
-from .integration.interrupt import check_interrupt, watch_interrupts
-from .integration.ordering import OrderedIntegrator, ordered_integrator, reorder, state_order
+from .integration.engine import GridIntegrator, SimulationError, SimulationInterrupted
+from .integration.options import integration_grid, output_times
+from .integration.ordering import reorder, state_order
 from .model.activation import Activation, TravellingWave, activation_from_metadata
 from .model.arm import ArmModel, build_arm_model
 from .parameters import (
@@ -38,137 +35,9 @@ from .parameters import (
     parameters_from_dict,
     with_added_later,
 )
-from .trajectory import Trajectory, software_versions
+from .trajectory import Trajectory
 
 __all__ = ["SimulationError", "SimulationInterrupted", "Simulator", "rerun", "simulate"]
-
-_STAT_KEYS = {
-    "nsteps": "steps",
-    "nfevals": "rhs_evaluations",
-    "n_call_jacF": "jacobian_evaluations",
-    "nlinsetups": "linear_solver_setups",
-    "netfails": "error_test_failures",
-    "nncfails": "convergence_failures",
-    "nniters": "newton_iterations",
-    "hlast": "last_step_size",
-    "qlast": "last_order",
-    "t_proc_daeF": "residual_cpu_time",
-    "t_proc_jacF": "jacobian_cpu_time",
-}
-
-_ADVICE = {
-    "TOO_MUCH_WORK": "raise SolverOptions.max_num_steps, loosen rtol/atol, or try the other solver",
-    "TOO_MUCH_ACC": "loosen rtol/atol: the requested accuracy is below machine precision here",
-    "ERR_FAIL": "loosen rtol/atol, lower ac_a, or try the other solver (repeated error-test failures)",
-    "CONV_FAIL": "lower ac_a, loosen rtol/atol, or try the other solver (the Newton iteration did not converge)",
-    "LSETUP_FAIL": "check the state for an inverted compartment or a muscle of zero length",
-    "LSOLVE_FAIL": "check the state for an inverted compartment or a muscle of zero length",
-    "RHSFUNC_FAIL": "the model returned NaN or Inf: check for an inverted compartment or zero-length muscle",
-    "RES_FAIL": "the model returned NaN or Inf: check for an inverted compartment or zero-length muscle",
-}
-
-
-def _flag(message: str) -> str:
-    """The SUNDIALS return flag named in a CasADi integrator error, e.g. 'IDA_TOO_MUCH_WORK'."""
-    match = re.search(r'returned "?([A-Z_]+)"?', message)
-    return match.group(1) if match else "unknown"
-
-
-class SimulationError(RuntimeError):
-    """The integrator failed; ``trajectory`` holds what was computed before the failure."""
-
-    def __init__(self, message: str, trajectory: Trajectory) -> None:
-        super().__init__(message)
-        self.trajectory = trajectory
-
-
-class SimulationInterrupted(KeyboardInterrupt):
-    """Ctrl-C during a run in pieces (``SolverOptions.restart_every > 0``); ``trajectory`` holds the
-    finished pieces (status 'interrupted'). A ``KeyboardInterrupt``, so it stops whatever called the run."""
-
-    def __init__(self, message: str, trajectory: Trajectory) -> None:
-        super().__init__(message)
-        self.trajectory = trajectory
-
-
-_SUMMED_STATS = (
-    "nsteps",
-    "nfevals",
-    "n_call_jacF",
-    "nlinsetups",
-    "netfails",
-    "nncfails",
-    "nniters",
-    "t_proc_daeF",
-    "t_proc_jacF",
-)
-"""Integrator counters that add up over the pieces of a run (the others are those of the last piece)."""
-
-
-def _pieces(grid: np.ndarray, every: float) -> list[tuple[int, int]]:
-    """Index ranges (start, end) of the integration grid, each about ``every`` [s] long (one piece if 0).
-
-    A piece ends at the first grid time at or after each multiple of ``every``, so the pieces depend
-    on the options alone and a rerun splits the run the same way.
-    """
-    last = len(grid) - 1
-    if every <= 0.0:
-        return [(0, last)]
-    multiple = np.floor(grid / every * (1.0 + 1e-12))  # the multiples of ``every`` a grid time has reached
-    ends = np.flatnonzero(np.diff(multiple) > 0) + 1
-    bounds = [0, *(int(i) for i in ends if i < last), last]
-    return list(itertools.pairwise(bounds))
-
-
-def _add_stats(total: dict[str, Any], piece: dict[str, Any]) -> None:
-    """Add one integrator call's statistics to a run's: counters add up, the rest is the latest."""
-    summed = {k: total.get(k, 0) + piece.get(k, 0) for k in _SUMMED_STATS}
-    total.update(piece)
-    total.update(summed)
-
-
-def _output_times(options: SolverOptions) -> np.ndarray:
-    n = max(1, int(np.ceil(options.duration / options.output_step - 1e-9)))
-    return np.linspace(0.0, options.duration, n + 1)
-
-
-QR_FROM_SEGMENTS = 60
-"""'auto' linear solver in the model's state order: CasADi's sparse QR from this many segments on,
-its sparse LU below (SolverOptions.linear_solver; measured in docs/performance.md)."""
-
-
-def resolved_linear_solver(options: SolverOptions, n_segments: int) -> str:
-    """The linear solver the integrator uses: ``options.linear_solver`` with 'auto' resolved.
-
-    In nested-dissection order the sparse LU stays the cheaper at every resolution (at 80
-    segments 0.82 of the QR's instructions per step); in the model's order its factors fill
-    in, and the QR, which orders its columns itself, is the cheaper from 60 segments on.
-    """
-    if options.linear_solver != "auto":
-        return options.linear_solver
-    if options.state_order == "model" and n_segments >= QR_FROM_SEGMENTS:
-        return "qr"
-    return "csparse"
-
-
-def _integrator_options(options: SolverOptions, n_q: int, n_z: int) -> dict[str, Any]:
-    """CasADi/SUNDIALS options for the integrator."""
-    opts: dict[str, Any] = {
-        "abstol": options.atol,
-        "reltol": options.rtol,
-        "max_num_steps": options.max_num_steps,
-        "max_order": float(options.max_order),
-        "linear_solver": resolved_linear_solver(options, n_q // 4),
-        "disable_internal_warnings": True,
-    }
-    if options.solver == "idas":
-        # Per-component absolute tolerances: positions atol, velocities atol / time scale,
-        # pressures (outside the error test anyway). CasADi's CVODES interface takes only a
-        # scalar, so CVODES holds the velocities to atol itself.
-        abstolv = [options.atol] * n_q + [options.atol / options.velocity_time_scale] * n_q + [1.0] * n_z
-        opts.update({"calc_ic": True, "suppress_algebraic": True, "abstolv": abstolv})
-    return opts
-
 
 class Simulator:
     """A model, a kind of command and solver options, with the integrator built once.
@@ -200,18 +69,15 @@ class Simulator:
         self.activation = activation or TravellingWave()
         self.options = options or SolverOptions()
         self.formulation: Formulation = build_formulation(self.model, self.activation, self.options.solver)
-        self.output_times = _output_times(self.options)
-        switches = self.activation.switch_times()
-        switches = switches[(switches > 0.0) & (switches < self.options.duration)]
-        self.grid = np.unique(np.concatenate([self.output_times, switches]))
-        self.output_index = np.searchsorted(self.grid, self.output_times)
+        self.output_times = output_times(self.options)
+        self.grid, self.output_index = integration_grid(self.output_times, self.activation.switch_times())
         # four samples per integration interval: an expression's values are not checked when it is made
         fine = (self.grid[:-1, None] + np.diff(self.grid)[:, None] * np.arange(4) / 4).ravel()
         self.activation.check_range(np.append(fine, self.grid[-1]))
         start = time.perf_counter()
         self.compiled: CompiledFunction | None = None
         self.state_order = state_order(self.options.state_order, self.model.n_segments)
-        """x_solver = x[state_order]: the order in which the integrator sees the state (octo_casadi.ordering)."""
+        """x_solver = x[state_order]: the order in which the integrator sees the state (integration.ordering)."""
         solver_dae = reorder(self.formulation.dae, self.state_order)
         self.dynamics: dict | ca.Function = solver_dae
         """The equations the integrator solves, in its state order (compiled, with the compiled backend)."""
@@ -221,28 +87,34 @@ class Simulator:
                 name += "_" + self.options.state_order
             self.compiled = compile_function(dynamics_function(solver_dae, name))
             self.dynamics = self.compiled.function
-        self.integrator = ordered_integrator(
-            "arm", self.options.solver, self.dynamics, 0.0, self.grid[1:], self._options(), self.state_order
+        m = self.model
+        self.engine = GridIntegrator(
+            self.dynamics,
+            self.formulation.pressure,
+            self.formulation.segment_activation,
+            self.grid,
+            self.output_index,
+            self.options,
+            m.params.perturbation,
+            self.state_order,
+            base_points=m.base_points,
+            check=lambda t, pts: first_problem(t, pts, m.layout, m.muscle_relaxed_length),
         )
+        """The integrator on this grid that runs, runs in pieces, recovers and assembles the trajectory."""
+        self.integrator = self.engine.integrator
         """Called like a CasADi integrator, in the model's state order; ``.function()`` is it as a CasADi function."""
-        self.pieces = _pieces(self.grid, self.options.restart_every)
+        self.integrator_options = self.engine.integrator_options
+        """The SUNDIALS options (integration.options.integrator_options, the perturbation step rule included)."""
+        self.pieces = self.engine.pieces
         """Index ranges of the integration grid integrated one after the other (SolverOptions.restart_every)."""
-        self._shifted_integrators: dict[tuple[float, ...], OrderedIntegrator] = {}
-        if len(self.pieces) > 1:
-            for i0, i1 in self.pieces:
-                self._shifted_integrator(self.grid[i0 + 1 : i1 + 1] - self.grid[i0])
         self.build_time = time.perf_counter() - start
         """Seconds spent building the formulation, compiling (or finding) the library and the integrators."""
-
-    # ------------------------------------------------------------------ helpers
-    def _options(self) -> dict[str, Any]:
-        z = self.model.n_segments if self.formulation.kind == "dae" else 0
-        opts = _integrator_options(self.options, self.model.n_q, z)
-        pert = self.model.params.perturbation
-        if pert.kind != "none":
-            # an arm at rest takes long steps and could step over a short pulse unseen
-            opts["max_step_size"] = 0.5 * (pert.ramp if pert.ramp > 0 else pert.duration)
-        return opts
+        stats: dict[str, Any] = {"build_time": self.build_time, "backend": self.options.backend}
+        if self.compiled is not None:
+            stats["compile_time"] = self.compiled.compile_time
+            stats["compiled_cached"] = self.compiled.cached
+            stats["compiled_library"] = str(self.compiled.library)
+        self.engine.extra_stats = stats
 
     def initial_state(self, q: np.ndarray | None = None, v: np.ndarray | None = None) -> np.ndarray:
         """A consistent initial state x0 = (q, v): the model's posture at rest by default.
@@ -261,7 +133,6 @@ class Simulator:
     def _controls(self, activation: Activation) -> np.ndarray:
         return activation.control_values(self.grid[:-1], self.model.n_segments)
 
-    # ---------------------------------------------------------------------- run
     def run(
         self,
         activation: Activation | None = None,
@@ -297,241 +168,40 @@ class Simulator:
             raise ValueError(f"Simulator.run: x0 has shape {x0.shape}: use ({2 * self.model.n_q},) = (q, v)")
         if not np.all(np.isfinite(x0)):
             raise ValueError("Simulator.run: x0 contains NaN or Inf: use a finite state (q, v)")
-        theta = activation.parameter_values()
-        controls = self._controls(activation)
-        if len(self.pieces) > 1:
-            return self._run_in_pieces(activation, x0, theta, controls, raise_on_failure, progress, custom_start)
-        args: dict[str, Any] = {"x0": x0, "p": theta, "u": controls}
-        if self.formulation.kind == "dae":
-            args["z0"] = self._pressure(0.0, x0, theta, controls, 0)
-        start = time.perf_counter()
-        with watch_interrupts(), tqdm(total=1, desc="simulate", unit="piece", disable=not progress) as bar:
-            try:
-                out = self.integrator(**args)
-            except RuntimeError as exc:
-                check_interrupt()  # Ctrl-C, which CasADi reports as a failed residual, is not a failure
-                return self._recover(activation, x0, str(exc), raise_on_failure, custom_start)
-            bar.update()
-        wall = time.perf_counter() - start
-        X = np.hstack([x0[:, None], np.asarray(out["xf"])])
-        return self._trajectory(activation, X, self._stats(wall, self.integrator.stats()), "success", "", custom_start)
-
-    def _run_in_pieces(self, activation, x0, theta, controls, raise_on_failure, progress, custom_start) -> Trajectory:
-        """:meth:`run` piece by piece, each piece a fresh integrator start from where the last one ended.
-        A piece that fails is integrated again interval by interval (as a run in one piece is)."""
-        start = time.perf_counter()
-        cols = [x0]  # the state at each grid time reached
-        raw: dict[str, Any] = {}
-        finished, recovered = 0, []
-        bar = tqdm(
-            total=float(self.grid[-1]),
-            desc="simulate",
-            unit="s",
-            disable=not progress,
-            bar_format="{l_bar}{bar}| {n:.5g}/{total:.5g} s simulated [{elapsed}<{remaining}]",
+        return self.engine.run(
+            x0,
+            activation.parameter_values(),
+            self._controls(activation),
+            self._metadata(activation),
+            custom_start=custom_start,
+            raise_on_failure=raise_on_failure,
+            progress=progress,
         )
 
-        def stats() -> dict[str, Any]:
-            return {
-                **self._stats(time.perf_counter() - start, raw),
-                "pieces": len(self.pieces),
-                "pieces_finished": finished,
-            }
-
-        try:
-            with watch_interrupts(), bar:
-                for i0, i1 in self.pieces:
-                    t0 = float(self.grid[i0])
-                    integ = self._shifted_integrator(self.grid[i0 + 1 : i1 + 1] - t0)
-                    try:
-                        out = integ(**self._shifted_args(cols[-1], theta, controls, i0, i1))
-                    except RuntimeError as exc:
-                        check_interrupt()  # Ctrl-C, which CasADi reports as a failed residual, is not a failure
-                        failure = self._intervals(activation, cols, i1, raw)
-                        if failure is not None:
-                            return self._failed(activation, cols, failure, stats(), raise_on_failure, custom_start)
-                        recovered.append(f"{t0:.6g} s ({_flag(str(exc))})")
-                    else:
-                        # a Ctrl-C right at a piece's start can be swallowed inside CasADi, which then
-                        # finishes the piece (seen about 1 time in 5): keep only pieces it did not touch
-                        check_interrupt()
-                        cols.extend(np.asarray(out["xf"]).T)
-                        _add_stats(raw, integ.stats())
-                    finished += 1
-                    bar.update(float(self.grid[i1]) - t0)
-        except KeyboardInterrupt:
-            at = float(self.grid[len(cols) - 1])
-            t_out = float(self.grid[self.output_index[self.output_index < len(cols)][-1]])
-            message = f"interrupted (Ctrl-C) at t = {at:.6g} s of {self.grid[-1]:g} s; " + (
-                f"the trajectory up to t = {t_out:.6g} s is kept" if t_out > 0 else "nothing after t = 0 is kept"
-            )
-            stats_at = {**stats(), "interrupted_at": at}
-            traj = self._trajectory(activation, np.stack(cols, axis=1), stats_at, "interrupted", message, custom_start)
-            raise SimulationInterrupted(message, traj) from None
-        note = ""
-        if recovered:
-            note = "integrated interval by interval after a first attempt failed: the pieces from " + ", ".join(
-                recovered
-            )
-        return self._trajectory(activation, np.stack(cols, axis=1), stats(), "success", note, custom_start)
-
-    def _shifted_args(self, x: np.ndarray, theta: np.ndarray, controls: np.ndarray, i0: int, i1: int) -> dict:
-        """Inputs of a :meth:`_shifted_integrator` from state ``x`` at grid index ``i0`` to ``i1``."""
-        t0 = float(self.grid[i0])
-        args: dict[str, Any] = {"x0": x, "p": np.append(theta, t0), "u": controls[:, i0:i1]}
-        if self.formulation.kind == "dae":
-            args["z0"] = self._pressure(t0, x, theta, controls, i0)
-        return args
-
-    def _pressure(self, t: float, x: np.ndarray, theta: np.ndarray, controls: np.ndarray, k: int) -> np.ndarray:
-        u = controls[:, k : k + 1] if controls.size else np.zeros((0, 1))
-        return np.asarray(self.formulation.pressure(t, x, theta, u)).ravel()
-
-    def _stats(self, wall: float, raw: dict[str, Any]) -> dict[str, Any]:
-        """The run's statistics from the integrator's (``raw``)."""
-        stats = {new: raw.get(old) for old, new in _STAT_KEYS.items() if old in raw}
-        stats = {k: (float(v) if isinstance(v, float) else v) for k, v in stats.items()}
-        stats["wall_time"] = wall
-        stats["build_time"] = self.build_time
-        stats["backend"] = self.options.backend
-        if self.compiled is not None:
-            stats["compile_time"] = self.compiled.compile_time
-            stats["compiled_cached"] = self.compiled.cached
-            stats["compiled_library"] = str(self.compiled.library)
-        return stats
-
-    def _shifted_integrator(self, offsets: np.ndarray) -> OrderedIntegrator:
-        """An integrator with outputs at ``offsets`` [s] after its start, of the dynamics shifted in
-        time: p = (theta, t_start). Built once per distinct offsets (to 12 digits)."""
-        key = tuple(float(f"{h:.12g}") for h in offsets)
-        if key not in self._shifted_integrators:
-            shifted: dict | ca.Function
-            if isinstance(self.dynamics, dict):  # SX, for the virtual machine: shift t by substitution
-                d, t_start = self.dynamics, ca.SX.sym("t_start")
-                shifted = {**d, "p": ca.vertcat(d["p"], t_start)}
-                for k in ("ode", "alg"):
-                    if k in d:
-                        shifted[k] = ca.substitute(d[k], d["t"], d["t"] + t_start)
-            else:  # compiled: call the library at the shifted time
-                dyn = self.dynamics
-                t = ca.MX.sym("t")
-                x = ca.MX.sym("x", dyn.size_in("x"))
-                z = ca.MX.sym("z", dyn.size_in("z"))
-                p = ca.MX.sym("p", dyn.size_in("p")[0] + 1)
-                u = ca.MX.sym("u", dyn.size_in("u"))
-                out = dyn(t + p[-1], x, z, p[:-1], u)
-                shifted = ca.Function("arm_shifted", [t, x, z, p, u], list(out), ca.dyn_in(), ca.dyn_out())
-            self._shifted_integrators[key] = ordered_integrator(
-                "arm_piece", self.options.solver, shifted, 0.0, list(key), self._options(), self.state_order
-            )
-        return self._shifted_integrators[key]
-
-    def _intervals(
-        self, activation, cols: list[np.ndarray], end: int, raw: dict[str, Any]
-    ) -> tuple[float, str, float] | None:
-        """Integrate interval by interval from the last state of ``cols`` (one per grid time from the
-        start) up to grid index ``end``, appending each new state to ``cols`` and adding the counters
-        to ``raw``; the failure (its interval's start [s], CasADi's message, the last step size [s]),
-        or None if every interval succeeded."""
-        theta = activation.parameter_values()
-        controls = self._controls(activation)
-        step = float("nan")
-        for k in range(len(cols) - 1, end):
-            check_interrupt()
-            t0, t1 = self.grid[k], self.grid[k + 1]
-            integ = self._shifted_integrator(np.array([t1 - t0]))
-            try:
-                res = integ(**self._shifted_args(cols[-1], theta, controls, k, k + 1))
-            except RuntimeError as exc:
-                with contextlib.suppress(Exception):  # the failed call's own last step, when CasADi kept it
-                    step = float(integ.stats().get("hlast", step))
-                return float(t0), str(exc), step
-            _add_stats(raw, integ.stats())
-            step = float(raw.get("hlast", float("nan")))
-            cols.append(np.asarray(res["xf"]).ravel())
-        return None
-
-    def _recover(self, activation, x0, first_failure: str, raise_on_failure: bool, custom_start: bool) -> Trajectory:
-        """After a run in one piece failed: integrate interval by interval up to the failure, keep what
-        succeeded, explain it."""
-        start = time.perf_counter()
-        cols, raw = [x0], {}
-        failure = self._intervals(activation, cols, len(self.grid) - 1, raw)
-        stats = self._stats(time.perf_counter() - start, raw)
-        if failure is None:
-            flag = _flag(first_failure)
-            note = f"integrated interval by interval after the one-shot integration failed ({flag})"
-            stats["first_attempt_flag"] = flag
-            return self._trajectory(activation, np.stack(cols, axis=1), stats, "success", note, custom_start)
-        return self._failed(activation, cols, failure, stats, raise_on_failure, custom_start)
-
-    def _failed(self, activation, cols, failure, stats, raise_on_failure: bool, custom_start: bool) -> Trajectory:
-        """The trajectory up to a failure (see :meth:`_intervals`), with when, why and what to try."""
-        fail_time, text, step = failure
-        flag = _flag(text)
-        advice = next(
-            (advice for key, advice in _ADVICE.items() if key in flag), "loosen rtol/atol or try the other solver"
-        )
-        message = (
-            f"{self.options.solver.upper()} failed in the interval from t = {fail_time:.6g} s "
-            f"({flag}){f'; last step size {step:.3g} s' if np.isfinite(step) else ''}. Try: {advice}. "
-            f"The trajectory up to t = {self.grid[len(cols) - 1]:.6g} s is kept."
-        )
-        stats = {**stats, "sundials_flag": flag, "failure_time": fail_time}
-        traj = self._trajectory(activation, np.stack(cols, axis=1), stats, "failed", message, custom_start)
-        if raise_on_failure:
-            raise SimulationError(message, traj)
-        return traj
-
-    def _trajectory(self, activation, X, stats, status, message, custom_start) -> Trajectory:
-        """Assemble a Trajectory from states X on the first X.shape[1] points of the integration grid."""
-        m, f = self.model, self.formulation
-        controls = self._controls(activation)
-        keep = self.output_index[self.output_index < X.shape[1]]
-        X, t = X[:, keep], self.grid[keep]
-        # the control of the interval that starts at each output time (the last one holds at the end)
-        ctrl = controls[:, np.minimum(keep, max(controls.shape[1] - 1, 0))] if controls.size else np.zeros((0, len(t)))
-        theta = np.tile(activation.parameter_values()[:, None], (1, len(t)))
-        # Pressures from the state (the eliminated formula) for both solvers: IDAS's algebraic
-        # state at an output time where the controls switch is the one from before the switch.
-        P = np.asarray(f.pressure.map(len(t))(t, X, theta, ctrl))
-        A = np.asarray(f.segment_activation.map(len(t))(t, theta, ctrl))
-        q, v = X[: m.n_q].T, X[m.n_q :].T
-        px, py = m.points(q)
-        vx, vy = m.points(v)
-        vx[:, :2] = 0.0
-        vy[:, :2] = 0.0
-        pts = np.stack([px, py], axis=-1)
-        vel = np.stack([vx, vy], axis=-1)
-        problem = first_problem(t, pts, m.layout, m.muscle_relaxed_length)
-        warnings = []
-        if problem is not None and problem.kind == "geometry":
-            # reported, not fatal: the paper's model does not forbid it (e.g. a coarse arm's long tip
-            # compartment can cross itself while it whips), but no real arm can do it
-            warnings.append(f"impossible state: {problem.message}")
-        elif problem is not None:  # non-finite numbers: keep the sound part, say where and when
-            k = problem.index
-            t, pts, vel, P, A = t[:k], pts[:k], vel[:k], P[:, :k], A[:, :k]
-            status = "failed"
-            message = (
-                f"impossible state: {problem.message}. Try: a smaller ac_a, a gentler initial posture, or a "
-                f"tighter rtol. The trajectory up to the last sound output time is kept."
-                + (f" ({message})" if message else "")
-            )
-            stats = {**stats, "impossible_state_time": float(self.grid[keep][k]) if k < len(keep) else None}
-        meta = {
-            "status": status,
-            "message": message,
-            "stats": stats,
+    def _metadata(self, activation: Activation) -> dict[str, Any]:
+        """What a trajectory's metadata says of the model, the command and the options."""
+        m = self.model
+        return {
             "params": asdict(m.params),
             "activation": activation.metadata(),
             "solver": asdict(self.options),
-            "initial_state": X[:, 0].tolist() if custom_start else None,
             "target_area": m.target_area.tolist(),
-            "versions": software_versions(),
-            "warnings": warnings,
         }
-        return Trajectory.from_points(t, pts, vel, P.T, A.T, meta)
+
+    def trajectory(
+        self,
+        activation: Activation,
+        X: np.ndarray,
+        stats: dict[str, Any],
+        status: str = "success",
+        message: str = "",
+        custom_start: bool = False,
+    ) -> Trajectory:
+        """The Trajectory of states X (8n, k) on the first k times of the integration grid under ``activation``."""
+        return self.engine.trajectory(
+            X, activation.parameter_values(), self._controls(activation), stats, status, message,
+            self._metadata(activation), custom_start,
+        )  # fmt: skip
 
 
 def simulate(

@@ -56,8 +56,8 @@ from octo_casadi.analysis import modes, reach_metrics
 from octo_casadi.baseline import NumpyArm
 from octo_casadi.cli import positive_int, run_guarded
 from octo_casadi.codegen import find_compiler
+from octo_casadi.integration.options import resolved_linear_solver
 from octo_casadi.integration.ordering import factor_fill, state_order
-from octo_casadi.simulate import resolved_linear_solver
 from octo_casadi.trajectory import atomic_write, check_output_file, package_version
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -131,11 +131,13 @@ def main(argv: list[str] | None = None) -> int:
         os.chdir(tmp)
         try:
             start = time.perf_counter()
-            integ = ca.integrator("arm", args.solver, sim.formulation.dae, 0.0, sim.grid[1:], {**sim._options(), **JIT})
+            integ = ca.integrator(
+                "arm", args.solver, sim.formulation.dae, 0.0, sim.grid[1:], {**sim.integrator_options, **JIT}
+            )
             build = time.perf_counter() - start
             start = time.perf_counter()
             second = ca.integrator(
-                "arm", args.solver, sim.formulation.dae, 0.0, sim.grid[1:], {**sim._options(), **JIT}
+                "arm", args.solver, sim.formulation.dae, 0.0, sim.grid[1:], {**sim.integrator_options, **JIT}
             )
             del second
             rebuild = time.perf_counter() - start

@@ -152,7 +152,7 @@ def test_non_finite_state_cuts_the_trajectory_at_the_last_sound_frame(model) -> 
     sim = oc.Simulator(model=model, options=oc.SolverOptions(duration=0.05, output_step=0.01))
     X = np.tile(sim.initial_state()[:, None], (1, len(sim.grid)))
     X[5, 3:] = np.nan  # y of the dorsal mass of pair 2, from the fourth output time on
-    traj = sim._trajectory(sim.activation, X, {"wall_time": 0.0}, "success", "", False)
+    traj = sim.trajectory(sim.activation, X, {"wall_time": 0.0}, "success", "", False)
     assert traj.status == "failed"
     assert np.array_equal(traj.t, sim.grid[:3])
     assert traj.metadata["stats"]["impossible_state_time"] == pytest.approx(sim.grid[3])

@@ -111,14 +111,14 @@ def test_ordered_integrator_is_called_and_differentiated_in_the_models_order():
     assert not np.array_equal(sim.state_order, np.arange(sim.state_order.size))
     x0 = sim.initial_state()
     theta = np.array([0.625, 0.3])
-    z0 = sim._pressure(0.0, x0, theta, np.zeros((0, 1)), 0)
+    z0 = sim.engine.pressure_at(0.0, x0, theta, np.zeros((0, 1)), 0)
     numeric = sim.integrator(x0=x0, z0=z0, p=theta)["xf"]
     symbolic = np.asarray(sim.integrator.function()(x0=x0, z0=z0, p=theta)["xf"])
     assert np.allclose(numeric, symbolic, rtol=1e-12, atol=1e-14)
     assert sim.integrator.stats()["nsteps"] > 0
     # the same states as an integrator built in the model's order (to the tolerance)
     plain = ordered_integrator(
-        "plain", "idas", sim.formulation.dae, 0.0, sim.grid[1:], sim._options(), np.arange(x0.size)
+        "plain", "idas", sim.formulation.dae, 0.0, sim.grid[1:], sim.integrator_options, np.arange(x0.size)
     )
     assert plain.function().name_out() == sim.integrator.function().name_out() == ["xf", "zf"]
     n_q = x0.size // 2
@@ -161,7 +161,7 @@ def test_forward_sensitivities_agree_in_both_orders():
 def test_auto_linear_solver_follows_the_state_order():
     """The sparse LU in nested-dissection order at every resolution; in the model's order, whose LU
     factors fill in, the sparse QR from QR_FROM_SEGMENTS on (docs/performance.md, instructions per step)."""
-    from octo_casadi.simulate import QR_FROM_SEGMENTS, resolved_linear_solver
+    from octo_casadi.integration.options import QR_FROM_SEGMENTS, resolved_linear_solver
 
     nested, model = oc.SolverOptions(), oc.SolverOptions(state_order="model")
     assert {resolved_linear_solver(nested, n) for n in (4, 20, QR_FROM_SEGMENTS, 200)} == {"csparse"}

@@ -24,9 +24,10 @@ from octo_casadi.analysis.dynamics import external_work, mechanical_energy, stat
 from octo_casadi.baseline import NumpyArm
 from octo_casadi.cli import main
 from octo_casadi.config import config_from_dict, load_config
-from octo_casadi.export import build_export_functions
+from octo_casadi.export import build_export_functions, load_exported
 from octo_casadi.formulation import applied_force
 from octo_casadi.model.arm import perturbation_window, perturbed_pairs
+from octo_casadi.optimal_control.sensitivity import sensitivity_options
 from octo_casadi.parameters import ParameterError, PerturbationParameters, parameters_from_dict
 from octo_casadi.sweep import apply_overrides
 from octo_casadi.trajectory import Trajectory
@@ -368,3 +369,24 @@ def test_higher_amplitude_resists_a_pulse_on_the_extended_arm() -> None:
         deviations.append(max(max_dist(a, b) for a, b in zip(pushed.points, free.points, strict=True)))
     weak, strong = np.array(deviations) / arm.geometry.length
     assert strong < 0.6 * weak, (weak, strong)
+
+
+def test_a_loaded_export_and_the_sensitivities_keep_the_perturbation_step_rule(tmp_path) -> None:
+    """A short pulse on an arm at rest, far from any output time: without the step cap the integrator
+    takes long steps and can step over it unseen. The export's loader and the sensitivities' integrator
+    options use the same rule as Simulator, so the loaded export moves the arm exactly as simulate does."""
+    pulse = PerturbationParameters(kind="pulse", force_y=0.01, start=0.13, duration=0.004, ramp=0.001)
+    params = straight_relaxed(4, perturbation=pulse)
+    opts = oc.SolverOptions(duration=0.3, output_step=0.1, backend="vm")
+    wave = oc.TravellingWave(ac_a=0.0)
+    ref = oc.simulate(params, wave, opts)
+    tip = ref.points[:, -1, 1]
+    assert ref.success and abs(tip[-1] - tip[0]) > 1e-4  # the pulse moved the arm
+    out = oc.export_model(params, wave, tmp_path / "e", ("casadi", "card"), options=opts).directory
+    for solver in ("idas", "cvodes"):
+        traj = load_exported(out, backend="casadi", solver=solver).run()
+        want = ref if solver == "idas" else oc.simulate(params, wave, opts.replace(solver="cvodes"))
+        assert traj.success and max_dist(traj.points, want.points) < 1e-9
+    formulation = oc.build_formulation(oc.build_arm_model(params), wave, "idas")
+    for mode in ("forward", "reverse"):
+        assert sensitivity_options(opts, formulation, mode)["max_step_size"] == pytest.approx(0.5 * pulse.ramp)

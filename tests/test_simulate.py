@@ -79,7 +79,7 @@ def test_idas_pressure_states_are_the_lagrange_multipliers():
     sim = oc.Simulator(small_params(6), oc.TravellingWave(ac_t=0.4), oc.SolverOptions(duration=0.5, backend="vm"))
     x0 = sim.initial_state()
     theta = sim.activation.parameter_values()
-    out = sim.integrator(x0=x0, z0=sim._pressure(0.0, x0, theta, np.zeros((0, 1)), 0), p=theta)
+    out = sim.integrator(x0=x0, z0=sim.engine.pressure_at(0.0, x0, theta, np.zeros((0, 1)), 0), p=theta)
     traj = sim.run()
     z = np.asarray(out["zf"])[:, sim.output_index[1:] - 1].T  # at the output times after t = 0
     scale = np.abs(traj.pressure).max()
@@ -610,9 +610,10 @@ def test_area_drift_decays_critically_damped_at_the_baumgarte_rate() -> None:
 def test_velocity_tolerance_is_atol_over_the_velocity_time_scale() -> None:
     """IDAS holds positions to atol [m], velocities to atol / velocity_time_scale [m/s]; the
     pressures are outside the error test (their entries are placeholders)."""
-    from octo_casadi.simulate import _integrator_options
+    from octo_casadi.integration.options import integrator_options
 
-    opts = _integrator_options(oc.SolverOptions(atol=1e-8, velocity_time_scale=0.1), n_q=12, n_z=3)
+    none = oc.PerturbationParameters()
+    opts = integrator_options(oc.SolverOptions(atol=1e-8, velocity_time_scale=0.1), n_q=12, n_z=3, perturbation=none)
     assert opts["suppress_algebraic"] is True
     np.testing.assert_allclose(opts["abstolv"][:12], 1e-8, rtol=0)
     np.testing.assert_allclose(opts["abstolv"][12:24], 1e-7, rtol=1e-15)
@@ -635,10 +636,10 @@ def test_velocity_tolerance_is_atol_over_the_velocity_time_scale() -> None:
     ],
 )
 def test_pieces_end_at_the_first_grid_time_past_each_multiple(every, ends) -> None:
-    from octo_casadi.simulate import _pieces
+    from octo_casadi.integration.options import pieces as grid_pieces
 
     grid = np.linspace(0.0, 1.5, 151)
-    pieces = _pieces(grid, every)
+    pieces = grid_pieces(grid, every)
     assert [end for _, end in pieces] == ends
     assert pieces[0][0] == 0 and all(a[1] == b[0] for a, b in itertools.pairwise(pieces))
 
@@ -667,7 +668,7 @@ def test_a_run_in_pieces_agrees_with_one_piece_and_counts_every_piece() -> None:
 def _wrap_piece_calls(sim: oc.Simulator, before) -> list[dict]:
     """Route every call of ``sim``'s piece and interval integrators through ``before(n, offsets, args)``
     (n: the call's number, from 1) before the real call; returns the list of the calls' arguments."""
-    real, calls = sim._shifted_integrator, []
+    real, calls = sim.engine.shifted_integrator, []
 
     def wrapped(offsets):
         integ = real(offsets)
@@ -679,7 +680,7 @@ def _wrap_piece_calls(sim: oc.Simulator, before) -> list[dict]:
 
         return type("Wrapped", (), {"__call__": staticmethod(call), "stats": integ.stats})()
 
-    sim._shifted_integrator = wrapped
+    sim.engine.shifted_integrator = wrapped
     return calls
 
 

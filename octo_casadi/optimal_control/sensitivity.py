@@ -28,9 +28,9 @@ import numpy as np
 
 from ..codegen import compile_function, dynamics_function
 from ..formulation import Formulation
+from ..integration.options import integrator_options
 from ..integration.ordering import ordered_integrator, reorder, state_order
 from ..parameters import SolverOptions
-from ..simulate import _integrator_options
 from .measure import straightness_function
 
 __all__ = ["ForwardReach", "reach_function", "sensitivity_options"]
@@ -40,8 +40,9 @@ def sensitivity_options(options: SolverOptions, formulation: Formulation, mode: 
     """Integrator options for differentiating through it; mode 'forward' or 'reverse'."""
     if mode not in ("forward", "reverse"):
         raise ValueError(f"mode = {mode!r} is not allowed: use 'forward' or 'reverse'")
-    n_z = formulation.model.n_segments if formulation.kind == "dae" else 0
-    opts = _integrator_options(options, formulation.model.n_q, n_z)
+    model = formulation.model
+    n_z = model.n_segments if formulation.kind == "dae" else 0
+    opts = integrator_options(options, model.n_q, n_z, model.params.perturbation)
     # IDAS derives the sensitivities' absolute tolerances from abstolv per state, which
     # CasADi's forward-sensitivity integrator does not accept: the scalar tolerance holds
     # velocities to atol (tighter, never looser, than the plain simulation).
@@ -203,7 +204,7 @@ class ForwardReach:
         dae = reorder(formulation.dae, order)
         aug = _variational_dae(dae, self.directions)
         n_z = model.n_segments if formulation.kind == "dae" else 0
-        opts = _integrator_options(options, model.n_q, n_z)
+        opts = integrator_options(options, model.n_q, n_z, model.params.perturbation)
         if "abstolv" in opts:  # sensitivities per unit parameter get the tolerance of their state
             tol = opts["abstolv"]
             opts["abstolv"] = tol[:n_x] * (1 + k) + tol[n_x:] * (1 + k)
