@@ -72,7 +72,7 @@ CLI_RESTART_EVERY = 0.5
 pieces, for some 4% more right-hand-side evaluations on the standard reach."""
 
 
-def _build_parser() -> argparse.ArgumentParser:
+def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="octo-arm", description="Dynamic model of the octopus arm (Yekutieli et al. 2005).")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
@@ -363,7 +363,7 @@ def _sweep(args: argparse.Namespace) -> int:
     return EXIT_SOLVER_FAILURE if failed else 0
 
 
-def _amplitude_setup(args: argparse.Namespace):
+def amplitude_setup(args: argparse.Namespace):
     cfg = _run_config(args)
     options = cfg.optimize if args.threshold is None else cfg.optimize.replace(threshold=args.threshold)
     return cfg, options
@@ -375,7 +375,7 @@ def _optimize(args: argparse.Namespace) -> int:
     from .optimal_control import minimal_amplitude
     from .trajectory import atomic_write
 
-    cfg, options = _amplitude_setup(args)
+    cfg, options = amplitude_setup(args)
     result = minimal_amplitude(
         args.target_time,
         cfg.arm,
@@ -432,7 +432,7 @@ def _amplitude_curve(args: argparse.Namespace) -> int:
     if args.compare and not args.plot:
         raise ParameterError("--compare needs --plot FILE.png (it adds a curve to the figure)")
     compared = _compared_curve(args.compare) if args.compare else None  # read it before computing
-    cfg, options = _amplitude_setup(args)
+    cfg, options = amplitude_setup(args)
     times = np.linspace(args.t_from, args.t_to, args.points)
     try:
         results = amplitude_curve(
@@ -713,7 +713,7 @@ def run_guarded(prog: str, body: Callable[[], object]) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``octo-arm`` console script; returns the exit status."""
-    args = _build_parser().parse_args(argv)
+    args = build_parser().parse_args(argv)
     handlers = {
         "simulate": _simulate,
         "sweep": _sweep,

@@ -414,17 +414,17 @@ def test_documented_curve_commands_resume_the_committed_curves():
     import re
     import shlex
 
-    from octo_casadi.cli import _amplitude_setup, _build_parser
-    from octo_casadi.optimal_control.curve import _settings, settings_match
+    from octo_casadi.cli import amplitude_setup, build_parser
+    from octo_casadi.optimal_control.curve import curve_settings, settings_match
 
     root = Path(__file__).resolve().parents[1]
     text = (root / "docs" / "optimal_control.md").read_text().replace("\\\n", " ")
     commands = re.findall(r"octo-arm amplitude-curve [^\n`]*--out docs/optimal_control/[^\n`]*", text)
     assert len(commands) == 4
     for command in commands:
-        args = _build_parser().parse_args(shlex.split(command)[1:])
-        cfg, options = _amplitude_setup(args)
-        settings = _settings(cfg.arm, cfg.wave, args.ac_t, args.free_ac_t, cfg.solver, options)
+        args = build_parser().parse_args(shlex.split(command)[1:])
+        cfg, options = amplitude_setup(args)
+        settings = curve_settings(cfg.arm, cfg.wave, args.ac_t, args.free_ac_t, cfg.solver, options)
         stored = load_curve(root / f"{args.out}.json")
         assert settings_match(stored, settings), f"{args.out} was computed with other settings than: {command}"
 
@@ -435,19 +435,19 @@ def test_a_parameter_added_later_keeps_old_curves_resumable_only_at_its_earlier_
     not today's default: it is refused (parameters.ADDED_LATER)."""
     from dataclasses import asdict
 
-    from octo_casadi.optimal_control.curve import _digest, _settings, settings_match
+    from octo_casadi.optimal_control.curve import curve_settings, settings_digest, settings_match
 
-    settings = json.loads(json.dumps(_settings(oc.ArmParameters(), oc.WaveParameters(), None, False,
+    settings = json.loads(json.dumps(curve_settings(oc.ArmParameters(), oc.WaveParameters(), None, False,
                                                oc.SolverOptions(), AmplitudeOptions())))  # fmt: skip
     old = json.loads(json.dumps(settings))
     del old["params"]["drag"]["radius"]
-    assert settings_match({"settings": old, "digest": _digest(old)}, settings)
-    relaxed = _settings(oc.ArmParameters(drag=oc.DragParameters(radius="relaxed")), oc.WaveParameters(), None,
+    assert settings_match({"settings": old, "digest": settings_digest(old)}, settings)
+    relaxed = curve_settings(oc.ArmParameters(drag=oc.DragParameters(radius="relaxed")), oc.WaveParameters(), None,
                         False, oc.SolverOptions(), AmplitudeOptions())  # fmt: skip
     assert not settings_match({"settings": old}, relaxed)
     older = json.loads(json.dumps(settings))
     del older["solver"]["state_order"]
     assert not settings_match({"settings": older}, settings)
-    assert settings_match({"settings": older}, _settings(oc.ArmParameters(), oc.WaveParameters(), None, False,
+    assert settings_match({"settings": older}, curve_settings(oc.ArmParameters(), oc.WaveParameters(), None, False,
                           oc.SolverOptions(state_order="model"), AmplitudeOptions()))  # fmt: skip
     assert asdict(oc.SolverOptions())["state_order"] == "nested_dissection"

@@ -31,6 +31,7 @@ __all__ = [
     "external_work",
     "mechanical_energy",
     "muscle_lengths",
+    "model_for",
     "shear_work",
     "state_arrays",
 ]
@@ -47,7 +48,8 @@ def arm_model(trajectory: Trajectory) -> ArmModel:
     return build_arm_model(parameters_from_dict(ArmParameters, params, "params"))
 
 
-def _model_for(trajectory: Trajectory, model: ArmModel | None) -> ArmModel:
+def model_for(trajectory: Trajectory, model: ArmModel | None) -> ArmModel:
+    """``model`` if given (checked to match the trajectory's segments), else the model its metadata describes."""
     model = model if model is not None else arm_model(trajectory)
     if model.n_segments != trajectory.n_segments:
         raise AnalysisError(
@@ -144,7 +146,7 @@ def drag_work(trajectory: Trajectory, model: ArmModel | None = None) -> DragWork
     The forces are the model's own ('drag' function of (q, v)), so they include the drag sharing
     and coefficient model the run used.
     """
-    model = _model_for(trajectory, model)
+    model = model_for(trajectory, model)
     q, v = state_arrays(trajectory)
     per, tan = _evaluate(model, "drag", q, v)
     p_per, p_tan = np.sum(per * v, axis=1), np.sum(tan * v, axis=1)
@@ -159,7 +161,7 @@ def mechanical_energy(trajectory: Trajectory, model: ArmModel | None = None) -> 
     muscles passive and undamped, its change equals the drag work plus the work of an external
     perturbation (:func:`external_work`; the area constraints do no work).
     """
-    model = _model_for(trajectory, model)
+    model = model_for(trajectory, model)
     q, v = state_arrays(trajectory)
     kin, grav, el = (o.ravel() for o in _evaluate(model, "energy", q, v))
     return {"kinetic": kin, "gravity": grav, "elastic": el, "total": kin + grav + el}
@@ -197,7 +199,7 @@ def external_work(trajectory: Trajectory, model: ArmModel | None = None) -> Exte
     Trapezoid sums over the output times: the output step must resolve the perturbation's window
     (its ramps in particular), or the sums miss part of it. ``model``: as for :func:`drag_work`.
     """
-    model = _model_for(trajectory, model)
+    model = model_for(trajectory, model)
     q, v = state_arrays(trajectory)
     t = np.asarray(trajectory.t, dtype=float)
     f = _evaluate(model, "external", t[:, None], q, v)[0]
@@ -235,7 +237,7 @@ def shear_work(trajectory: Trajectory, model: ArmModel | None = None) -> ShearWo
     With the muscles passive and undamped and no drag, the mechanical energy changes by exactly this
     work (``tests/test_muscles.py``). ``model``: as for :func:`drag_work`.
     """
-    model = _model_for(trajectory, model)
+    model = model_for(trajectory, model)
     q, v = state_arrays(trajectory)
     t = np.asarray(trajectory.t, dtype=float)
     f = _evaluate(model, "shear", q, v)[0]
@@ -297,7 +299,7 @@ class MuscleLengths:
 
 def muscle_lengths(trajectory: Trajectory, model: ArmModel | None = None) -> MuscleLengths:
     """Length of every muscle at every output time as a fraction of its l0 (see :class:`MuscleLengths`)."""
-    model = _model_for(trajectory, model)
+    model = model_for(trajectory, model)
     q, v = state_arrays(trajectory)
     length = _evaluate(model, "muscles", q, v, np.asarray(trajectory.activation, dtype=float))[0]
     g, lay = model.geometry, model.layout

@@ -10,7 +10,7 @@ import numpy as np
 from ..model.arm import ArmModel
 from ..trajectory import Trajectory
 from .bend import bend_point
-from .dynamics import _model_for, drag_work, muscle_lengths
+from .dynamics import drag_work, model_for, muscle_lengths
 from .errors import AnalysisError
 from .reach import DEFAULT_STRAIGHTNESS_THRESHOLD, centreline_length, extension_time, final_length, straightness
 
@@ -103,7 +103,7 @@ def reach_metrics(
 
     The model-based measures rebuild the model from the trajectory's metadata unless ``model`` is given.
     """
-    model = _model_for(trajectory, model)
+    model = model_for(trajectory, model)
     bend = bend_point(trajectory, **bend_options)
     drag = drag_work(trajectory, model)
     lengths = centreline_length(trajectory)

@@ -51,7 +51,7 @@ class CurveFileError(ValueError):
     """An existing curve file cannot be resumed (other settings, foreign or corrupt)."""
 
 
-def _settings(params, wave, ac_t, free_ac_t, solver_options, options) -> dict[str, Any]:
+def curve_settings(params, wave, ac_t, free_ac_t, solver_options, options) -> dict[str, Any]:
     return {
         "params": asdict(params),
         "wave": {k: v for k, v in asdict(wave).items() if k not in ("ac_a", "ac_t")},
@@ -63,7 +63,7 @@ def _settings(params, wave, ac_t, free_ac_t, solver_options, options) -> dict[st
     }
 
 
-def _digest(settings: dict[str, Any]) -> str:
+def settings_digest(settings: dict[str, Any]) -> str:
     return hashlib.sha256(json.dumps(settings, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
@@ -80,7 +80,7 @@ def settings_match(stored: dict[str, Any], settings: dict[str, Any]) -> bool:
         solver = {k: v for k, v in held["solver"].items() if k != "backend"}  # files before it was left out
         held["solver"] = with_added_later({"solver": solver})["solver"]
     wanted = json.loads(json.dumps(settings, default=str))
-    return _digest(held) == _digest(wanted)
+    return settings_digest(held) == settings_digest(wanted)
 
 
 def load_curve(path: str | Path) -> dict[str, Any]:
@@ -151,12 +151,12 @@ def amplitude_curve(
     times = sorted({float(t) for t in np.asarray(target_times, dtype=float).ravel()})
     if not times or any(not (0.0 < t <= 60.0) for t in times):
         raise ParameterError(f"target_times = {list(target_times)!r} is out of range: use times in (0, 60] s")
-    settings = _settings(params, wave, ac_t, free_ac_t, solver_options, options)
+    settings = curve_settings(params, wave, ac_t, free_ac_t, solver_options, options)
     header = {
         "kind": "amplitude_curve",
         "format_version": CURVE_FORMAT_VERSION,
         "settings": settings,
-        "digest": _digest(settings),
+        "digest": settings_digest(settings),
         "versions": software_versions(),
     }
     done: dict[float, dict[str, Any]] = {}
