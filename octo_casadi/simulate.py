@@ -48,6 +48,11 @@ class Simulator:
     activation : the command; its numeric parameters are the default of :meth:`run`.
     options : solver and output grid.
     model : a prebuilt :class:`ArmModel` to reuse.
+
+    Threads: one Simulator may be shared by several threads; their :meth:`run` calls take turns
+    (a lock around the integrator, whose work memory lives in the object), so they are safe but
+    not parallel. For parallel runs give each thread (or process) its own Simulator; ``model``
+    can be shared. ``integrator`` called directly is not guarded.
     """
 
     def __init__(

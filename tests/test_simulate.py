@@ -788,3 +788,37 @@ def test_a_ctrl_c_swallowed_inside_a_piece_still_stops_the_run_after_it() -> Non
         sim.run()
     assert len(calls) == 2  # the third piece never started
     assert info.value.trajectory.t[-1] == pytest.approx(0.2)  # the touched second piece is not kept
+
+
+# ------------------------------------------------------------------ threads
+
+
+def test_one_simulator_shared_by_two_threads_runs_both_and_agrees_with_one_thread() -> None:
+    """Two threads run one Simulator at the same moment (CasADi's integrators keep their work memory
+    in the object, which crashed such runs); the runs take turns and each gives the one-thread result."""
+    sim = oc.Simulator(small_params(4), oc.TravellingWave(ac_t=0.3), oc.SolverOptions(duration=0.3, backend="vm"))
+    waves = [oc.TravellingWave(ac_a=0.5, ac_t=0.3), oc.TravellingWave(ac_a=0.8, ac_t=0.3)]
+    alone = [sim.run(w) for w in waves]
+    start = threading.Barrier(2)
+    results: dict[int, list] = {0: [], 1: []}
+    errors: list[BaseException] = []
+
+    def work(i: int) -> None:
+        try:
+            start.wait(timeout=60)
+            for _ in range(3):
+                results[i].append(sim.run(waves[i]))
+        except BaseException as exc:  # noqa: BLE001 - reported below
+            errors.append(exc)
+
+    threads = [threading.Thread(target=work, args=(i,)) for i in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(timeout=300)
+    assert not errors and all(not t.is_alive() for t in threads)
+    for i in range(2):
+        assert len(results[i]) == 3
+        for traj in results[i]:
+            assert traj.success and np.array_equal(traj.points, alone[i].points)
+    assert max_dist(alone[0].points, alone[1].points) > 1e-3  # the two threads ran different commands

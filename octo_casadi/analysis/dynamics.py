@@ -30,8 +30,8 @@ __all__ = [
     "drag_work",
     "external_work",
     "mechanical_energy",
-    "muscle_lengths",
     "model_for",
+    "muscle_lengths",
     "shear_work",
     "state_arrays",
 ]
