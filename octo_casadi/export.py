@@ -47,6 +47,7 @@ import casadi as ca
 import numpy as np
 
 from .codegen import CompilerError, cache_dir, dynamics_function, find_compiler
+from .files import atomic_write, package_version
 from .formulation import build_dae, build_ode
 from .integration.engine import GridIntegrator
 from .integration.options import integrator_options
@@ -62,7 +63,7 @@ from .parameters import (
     with_added_later,
 )
 from .simulate import Simulator
-from .trajectory import Trajectory, atomic_write, package_version
+from .trajectory import Trajectory
 
 __all__ = [
     "CARD_NAME",

@@ -27,8 +27,9 @@ import casadi as ca
 import numpy as np
 from tqdm import tqdm
 
+from ..files import software_versions
 from ..parameters import PerturbationParameters, SolverOptions
-from ..trajectory import Trajectory, software_versions
+from ..trajectory import Trajectory
 from .diagnostics import StateProblem
 from .interrupt import check_interrupt, watch_interrupts
 from .options import add_stats, advice, integrator_options, pieces, run_stats, sundials_flag

@@ -25,7 +25,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, TypeVar
 
-from ..trajectory import atomic_write, json_clean
+from ..files import atomic_write, json_clean
 
 __all__ = [
     "check_interrupt",
