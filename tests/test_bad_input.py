@@ -757,6 +757,32 @@ EXPORT_CASES = [
         ["model_card.json", f"format_version {CARD_VERSION + 1}"],
         id="card-newer-version",
     ),
+    *(
+        pytest.param(
+            lambda d, change=change: edit_card(d, change),
+            ValueError,
+            ["model_card.json", "malformed model card", *fragments],
+            id=f"card-malformed-{name}",
+        )
+        for name, change, fragments in [
+            ("n_q-text", lambda c: c["layout"].update(n_q="12") or c, ["layout.n_q = '12'", "int"]),
+            ("n_q-mismatch", lambda c: c["layout"].update(n_q=8) or c, ["layout.n_q = 8", "n_segments = 3"]),
+            ("layout-list", lambda c: {**c, "layout": []}, ["layout.n_segments is missing"]),
+            ("x0-short", lambda c: c["numeric"].update(x0=[0.0, 1.0]) or c, ["numeric.x0", "(2,)", "(24,)"]),
+            ("x0-text", lambda c: c["numeric"].update(x0=["a"] * 24) or c, ["numeric.x0", "not numbers"]),
+            ("grid-dict", lambda c: c["simulation"].update(grid={}) or c, ["simulation.grid", "dict", "list"]),
+            ("grid-falling", lambda c: c["simulation"].update(grid=[0.0, 0.05, 0.01]) or c, ["simulation.grid"]),
+            ("output-index", lambda c: c["simulation"].update(output_index=[0, 99]) or c, ["output_index"]),
+            ("dae-missing", lambda c: c["functions"].pop("dae") and c, ["functions.dae is missing"]),
+            ("file-missing", lambda c: c["functions"]["pressure"].pop("file") and c, ["functions.pressure.file"]),
+            ("file-outside", lambda c: c["functions"]["pressure"].update(file="../x.casadi") or c, ["not a path"]),
+            ("files-list", lambda c: {**c, "files": []}, ["files", "list", "dict"]),
+            ("prefix-path", lambda c: {**c, "prefix": "../octo"}, ["prefix = '../octo'", "C identifier"]),
+            ("solver-none", lambda c: c["integrator"].update(solver=None) or c, ["integrator.solver = 'None'"]),
+            ("p-values", lambda c: c["activation"].update(p_values=[0.5]) or c, ["activation.p_values", "(2,)"]),
+            ("no-solver", lambda c: c["octo_casadi"].pop("solver") and c, ["octo_casadi.solver is missing"]),
+        ]
+    ),
     pytest.param(
         lambda d: load_exported(d, backend="fortran"),
         ParameterError,

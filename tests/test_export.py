@@ -341,6 +341,61 @@ def test_loader_refuses_stale_or_modified_files(tmp_path) -> None:
         load_exported(out)
 
 
+# ------------------------------------------------------------------ only what the card lists
+
+CONSTRUCTOR_C = textwrap.dedent(
+    """
+    #include <stdio.h>
+    __attribute__((constructor)) static void ran(void) {
+        FILE *f = fopen(MARKER, "w");
+        if (f) { fputs("the constructor ran", f); fclose(f); }
+    }
+    """
+)
+
+
+@pytest.fixture(scope="module")
+def small_export(tmp_path_factory):
+    """A 3-segment export in every format, 0.05 s (written once; tests damage copies of it)."""
+    out = tmp_path_factory.mktemp("small") / "arm"
+    small = ARM.replace(geometry=ARM.geometry.replace(n_segments=3))
+    return oc.export_model(small, None, out, "all", options=oc.SolverOptions(duration=0.05)).directory
+
+
+@needs_compiler
+def test_loader_never_loads_a_library_the_card_does_not_list(small_export, tmp_path, cache) -> None:
+    """A c/<prefix>_dae.so beside the source, newer than it but not in the card, is never opened (its
+    constructor would run): the listed, hash-checked source is compiled into the cache instead."""
+    directory = tmp_path / "arm"
+    shutil.copytree(small_export, directory)
+    marker = tmp_path / "constructor_ran"
+    planted = tmp_path / "planted.c"
+    planted.write_text(CONSTRUCTOR_C)
+    lib = directory / "c" / "octo_arm_dae.so"
+    proc = subprocess.run(
+        [COMPILER, "-shared", "-fPIC", f'-DMARKER="{marker}"', str(planted), "-o", str(lib)],
+        capture_output=True,
+        text=True,
+    )
+    assert proc.returncode == 0, proc.stderr
+    sim = load_exported(directory, backend="c")
+    assert not marker.exists(), "an unlisted library was loaded"
+    assert sim.backend == "c" and sim.compile_time > 0 and "External" in sim.dynamics.class_name()
+    assert sim.run().success and not marker.exists()
+    assert sim.libraries["dae"].is_relative_to(cache)  # compiled from a checked copy of the source, in the cache
+
+
+def test_an_unlisted_garbage_library_does_not_block_the_casadi_files(small_export, tmp_path) -> None:
+    """Garbage in c/<prefix>_dae.so (not in the card) is ignored: 'auto' loads the .casadi files."""
+    directory = tmp_path / "arm"
+    shutil.copytree(small_export, directory)
+    (directory / "c" / "octo_arm_dae.so").write_bytes(b"not a library at all")
+    sim = load_exported(directory)
+    assert sim.backend == "casadi"
+    traj = sim.run()
+    assert traj.success and traj.t[-1] == pytest.approx(0.05)
+
+
 # ------------------------------------------------------------------ generated C
 
 
@@ -387,8 +442,10 @@ def test_c_library_matches_the_live_functions(exported, compiled, cache) -> None
 
 @needs_compiler
 def test_c_standard_reach_matches_the_sx_model(exported, compiled, reference, cache) -> None:
-    sim = load_exported(exported.directory, backend="c")  # picks up the compiled c/octo_arm_dae.so
-    assert sim.backend == "c" and sim.compile_time == 0.0 and "External" in sim.dynamics.class_name()
+    # the library compiled beside the source (the fixture) is not in the card, so it is not loaded:
+    # the listed, hash-checked source is compiled into the cache
+    sim = load_exported(exported.directory, backend="c")
+    assert sim.backend == "c" and sim.compile_time > 0 and "External" in sim.dynamics.class_name()
     traj = sim.run()
     assert traj.success and traj.t[-1] == pytest.approx(1.5)
     assert max_distance(traj, reference) < 1e-8 * LENGTH  # measured 1.4e-9 L

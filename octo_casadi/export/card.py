@@ -224,8 +224,125 @@ def read_card(directory: Path) -> dict[str, Any]:
     missing = [k for k in _CARD_KEYS if k not in card]
     if missing:
         raise ValueError(f"{str(path)!r} is an incomplete model card: it lacks {', '.join(missing)}; export again")
+    try:
+        check_card(card)
+    except MalformedCard as exc:
+        raise ValueError(f"{str(path)!r} is a malformed model card: {exc}; export again") from None
     return card
 
 
-_CARD_KEYS = ("prefix", "integrator", "layout", "numeric", "simulation", "activation", "functions")
+_CARD_KEYS = (
+    "prefix",
+    "versions",
+    "layout",
+    "numeric",
+    "activation",
+    "octo_casadi",
+    "functions",
+    "integrator",
+    "simulation",
+    "files",
+)
 """Top-level entries of the model card that :class:`ExportedSimulator` reads."""
+
+
+class MalformedCard(ValueError):
+    """An entry of the model card that the loader reads is missing or of the wrong type or size."""
+
+
+def _entry(card: dict[str, Any], dotted: str, kind: type | tuple[type, ...]) -> Any:
+    """``card[a][b]...`` for ``dotted`` 'a.b...', checked to be a ``kind``."""
+    value: Any = card
+    for i, key in enumerate(dotted.split(".")):
+        if not isinstance(value, dict) or key not in value:
+            where = ".".join(dotted.split(".")[:i]) or "the card"
+            raise MalformedCard(f"{dotted} is missing ({where} has no {key!r})")
+        value = value[key]
+    kinds = kind if isinstance(kind, tuple) else (kind,)
+    if not isinstance(value, kinds) or (isinstance(value, bool) and bool not in kinds):
+        names = " or ".join(k.__name__ for k in kinds)
+        raise MalformedCard(f"{dotted} = {str(value)[:60]!r} is a {type(value).__name__}: it must be a {names}")
+    return value
+
+
+def _count(card: dict[str, Any], dotted: str, low: int) -> int:
+    n = _entry(card, dotted, int)
+    if n < low:
+        raise MalformedCard(f"{dotted} = {n} is out of range: it must be >= {low}")
+    return n
+
+
+def _numbers(card: dict[str, Any], dotted: str, shape: tuple[int, ...]) -> np.ndarray:
+    """A numeric array entry of the given shape (-1: any length), finite."""
+    value = _entry(card, dotted, list)
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise MalformedCard(f"{dotted} holds entries that are not numbers") from None
+    if arr.ndim != len(shape) or any(want not in (-1, got) for want, got in zip(shape, arr.shape, strict=True)):
+        want = "(" + ", ".join("any" if n == -1 else str(n) for n in shape) + ("," if len(shape) == 1 else "") + ")"
+        raise MalformedCard(f"{dotted} has shape {arr.shape}: it must have shape {want}")
+    if not np.all(np.isfinite(arr)):
+        raise MalformedCard(f"{dotted} holds NaN or Inf")
+    return arr
+
+
+def _relative(dotted: str, name: str) -> None:
+    parts = Path(name).parts
+    if not parts or Path(name).is_absolute() or ".." in parts:
+        raise MalformedCard(f"{dotted} = {name!r} is not a path inside the export directory")
+
+
+def check_card(card: dict[str, Any]) -> None:
+    """Raise :class:`MalformedCard` naming the first entry the loader reads that is missing, of the
+    wrong type or of the wrong size (the card's own consistency: n_q = 4 n_segments, x0 of 2 n_q, ...)."""
+    prefix = _entry(card, "prefix", str)
+    if not prefix.isidentifier():
+        raise MalformedCard(f"prefix = {prefix!r} is not a C identifier")
+    _entry(card, "versions", dict)
+    n = _count(card, "layout.n_segments", 1)
+    n_q = _count(card, "layout.n_q", 1)
+    if n_q != 4 * n:
+        raise MalformedCard(f"layout.n_q = {n_q} does not match layout.n_segments = {n} (n_q = 4 n_segments)")
+    n_u, n_p = _count(card, "layout.n_u", 0), _count(card, "layout.n_p", 0)
+    names = _entry(card, "layout.p_names", list)
+    if len(names) != n_p or not all(isinstance(x, str) for x in names):
+        raise MalformedCard(f"layout.p_names must be {n_p} names (layout.n_p)")
+    for dotted, shape in (
+        ("numeric.q0", (n_q,)),
+        ("numeric.x0", (2 * n_q,)),
+        ("numeric.base_points", (2, 2)),
+        ("numeric.mass", (n_q,)),
+        ("numeric.target_area", (n,)),
+        ("activation.p_values", (n_p,)),
+    ):
+        _numbers(card, dotted, shape)
+    _entry(card, "activation.metadata", dict)
+    _entry(card, "octo_casadi.params", dict)
+    _entry(card, "octo_casadi.solver", dict)
+    solver = _entry(card, "integrator.solver", str)
+    if solver not in ("idas", "cvodes"):
+        raise MalformedCard(f"integrator.solver = {solver!r} is not 'idas' or 'cvodes'")
+    grid = _numbers(card, "simulation.grid", (-1,))
+    if grid.size < 2 or grid[0] != 0.0 or np.any(np.diff(grid) <= 0):
+        raise MalformedCard("simulation.grid must rise from 0 in at least two times")
+    index = _numbers(card, "simulation.output_index", (-1,))
+    if index.size < 1 or np.any(index != np.round(index)) or index.min() < 0 or index.max() >= grid.size:
+        raise MalformedCard(f"simulation.output_index must be indices into simulation.grid (0..{grid.size - 1})")
+    if "state_order" in card["simulation"]:  # exports from before the card recorded it have none
+        _numbers(card, "simulation.state_order", (2 * n_q,))
+    intervals = grid.size - 1
+    if n_u:
+        _numbers(card, "simulation.controls", (n_u, intervals))
+    elif _entry(card, "simulation.controls", list):
+        raise MalformedCard("simulation.controls must be empty: the command has no controls (layout.n_u = 0)")
+    for key in ("dae", "ode", "pressure", "activation", "constraint"):  # what the loader calls
+        _entry(card, f"functions.{key}", dict)
+    for key in _entry(card, "functions", dict):
+        _entry(card, f"functions.{key}", dict)
+        _entry(card, f"functions.{key}.name", str)
+        _relative(f"functions.{key}.file", _entry(card, f"functions.{key}.file", str))
+    for name, digest in _entry(card, "files", dict).items():
+        _relative(f"files[{name!r}]", name)
+        if not isinstance(digest, str):
+            raise MalformedCard(f"files[{name!r}] = {digest!r} is not a sha256 text")

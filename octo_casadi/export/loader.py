@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import time
@@ -12,6 +13,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from ..codegen import cache_dir
+from ..files import atomic_write
 from ..integration.engine import GridIntegrator
 from ..integration.ordering import check_order, reorder_function
 from ..model.activation import Activation, PiecewiseConstantActivation, activation_from_metadata
@@ -31,8 +34,10 @@ class ExportedSimulator:
     ----------
     directory : what :func:`export_model` wrote (needs the card and the 'casadi' or 'c' files).
     backend : 'casadi' (the ``.casadi`` functions, CasADi's virtual machine), 'c' (the
-        generated C: the shipped ``c/<name>.so`` if present, else compiled from ``c/<name>.c``
-        into the cache), or 'auto' (a shipped library, else the ``.casadi`` files, else the C).
+        generated C: the ``c/<name>.so`` the card lists if any, else compiled from the listed
+        ``c/<name>.c`` into the cache), or 'auto' (a listed library, else the ``.casadi`` files,
+        else the C). Only files the card lists, with the sha256 it records, are loaded; native
+        code is loaded or compiled from a checked copy in the cache (docs/export.md).
     solver : 'idas' (the DAE) or 'cvodes' (the ODE); default: the exported one.
     flags : compiler flags when the C has to be compiled.
 
@@ -58,6 +63,8 @@ class ExportedSimulator:
         self.flags = tuple(flags)
         self.compile_time = 0.0
         self._verified: set[str] = set()
+        self.libraries: dict[str, Path] = {}
+        """The compiled libraries loaded (with the 'c' backend), by C file key: copies in the cache."""
         if backend == "auto":
             backend = self._auto_backend()
         if backend not in ("casadi", "c"):
@@ -124,34 +131,45 @@ class ExportedSimulator:
 
         Raises ValueError for a listed file whose content changed (edited, or from another export).
         """
+        return self._checked_bytes(path) is not None
+
+    def _checked_bytes(self, path: Path) -> bytes | None:
+        """The content of ``path`` if the card lists it and its sha256 matches; None if it is absent
+        or not listed. Raises ValueError for a listed file whose content differs."""
         if not path.is_file():
-            return False
+            return None
         rel = path.relative_to(self.directory).as_posix()
-        digest = self.card.get("files", {}).get(rel)
+        digest = self.card["files"].get(rel)
         if digest is None:
-            return False
+            return None
+        data = path.read_bytes()
         if rel not in self._verified:
-            if sha256_file(path) != digest:
+            if hashlib.sha256(data).hexdigest() != digest:
                 raise ValueError(
                     f"{path} is not the file the model card describes (sha256 differs): it was modified or "
                     "belongs to another export; export again"
                 )
             self._verified.add(rel)
-        return True
+        return data
+
+    def _checked_copy(self, path: Path) -> Path | None:
+        """A copy, in the cache, of the listed and hash-checked file ``path`` (None if not listed):
+        native code is loaded or compiled from the bytes that were checked, never from the directory,
+        which may change after the check."""
+        data = self._checked_bytes(path)
+        if data is None:
+            return None
+        digest = hashlib.sha256(data).hexdigest()
+        copy = cache_dir() / "export" / "checked" / digest[:20] / path.name
+        if not (copy.is_file() and sha256_file(copy) == digest):
+            atomic_write(copy, lambda tmp: Path(tmp).write_bytes(data))
+        return copy
 
     def _shipped_library(self, c_key: str) -> Path | None:
-        """A compiled library in the export directory that belongs to its C source, if any.
-
-        One the card lists (compiled by ``export_model(compile_c=True)``), or one compiled by the
-        user from the exported source afterwards (not older than that source).
-        """
-        lib = self.directory / "c" / f"{self.prefix}_{c_key}.so"
-        source = self.directory / "c" / f"{self.prefix}_{c_key}.c"
-        if self._listed(lib):
-            return lib.resolve()
-        if lib.is_file() and self._listed(source) and lib.stat().st_mtime >= source.stat().st_mtime:
-            return lib.resolve()
-        return None
+        """The compiled library the card lists for C file ``c_key`` (``export_model(compile_c=True)``),
+        as a checked copy in the cache; None if the card lists none. A library the card does not list
+        (one compiled beside the source afterwards, or anything else found there) is never loaded."""
+        return self._checked_copy(self.directory / "c" / f"{self.prefix}_{c_key}.so")
 
     def _auto_backend(self) -> str:
         if self._shipped_library(self.kind) is not None:
@@ -189,17 +207,20 @@ class ExportedSimulator:
         return ca.external(self._name(key), str(self._library(c_key)))
 
     def _library(self, c_key: str) -> Path:
-        shipped = self._shipped_library(c_key)
-        if shipped is not None:
-            return shipped
-        source = self.directory / "c" / f"{self.prefix}_{c_key}.c"
-        if not self._listed(source):
-            raise FileNotFoundError(
-                f"{source} is missing or not part of this export (the model card does not list it): export with "
-                "the 'c' format, or use backend='casadi'"
-            )
-        lib, seconds, _ = compile_c_source(source, flags=self.flags)
-        self.compile_time += seconds
+        """The library of C file ``c_key``: the listed one, else compiled from a checked copy of the
+        listed source into the cache (once per source, compiler and flags)."""
+        lib = self._shipped_library(c_key)
+        if lib is None:
+            source = self.directory / "c" / f"{self.prefix}_{c_key}.c"
+            copy = self._checked_copy(source)
+            if copy is None:
+                raise FileNotFoundError(
+                    f"{source} is missing or not part of this export (the model card does not list it): export "
+                    "with the 'c' format, or use backend='casadi'"
+                )
+            lib, seconds, _ = compile_c_source(copy, flags=self.flags)
+            self.compile_time += seconds
+        self.libraries[c_key] = lib
         return lib
 
     # ------------------------------------------------------------------ simulation
