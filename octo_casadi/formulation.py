@@ -22,6 +22,7 @@ the activation and the external perturbation; f is ``model.force + model.externa
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
@@ -32,7 +33,16 @@ from .model.activation import Activation
 from .model.arm import ArmModel
 from .parameters import ParameterError
 
-__all__ = ["Formulation", "applied_force", "build_dae", "build_ode", "build_formulation", "tridiagonal_solve"]
+__all__ = [
+    "Formulation",
+    "applied_force",
+    "build_dae",
+    "build_formulation",
+    "build_ode",
+    "consistent_state",
+    "project_state",
+    "tridiagonal_solve",
+]
 
 
 @dataclass(frozen=True)
@@ -172,29 +182,46 @@ def build_formulation(model: ArmModel, activation: Activation, solver: str) -> F
 def consistent_state(
     model: ArmModel, q: np.ndarray, v: np.ndarray, iterations: int = 20
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Project (q, v) onto the constraints: s(q) = s_c and G(q) v = 0.
-
-    Positions by Gauss-Newton steps of minimal mass-weighted change; velocities by the
-    mass-weighted projection onto the null space of G. Returns new arrays.
-    """
+    """Project (q, v) onto the constraints: s(q) = s_c and G(q) v = 0 (see :func:`project_state`)."""
     area = model.function("areas")
     jac = model.function("constraint_jacobian")
-    w = 1.0 / model.mass
+
+    def constraint(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return np.asarray(area(q)).ravel() - model.target_area, np.asarray(jac(q))
+
+    return project_state(constraint, model.mass, model.target_area, q, v, iterations)
+
+
+def project_state(
+    constraint: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
+    mass: np.ndarray,
+    target_area: np.ndarray,
+    q: np.ndarray,
+    v: np.ndarray,
+    iterations: int = 20,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Project (q, v) onto the constraints: s(q) = s_c and G(q) v = 0.
+
+    ``constraint(q)`` gives the residuals s(q) - s_c [m^2] and their Jacobian G [m]; ``mass``
+    the diagonal of M per free coordinate [kg]. Positions by Gauss-Newton steps of minimal
+    mass-weighted change; velocities by the mass-weighted projection onto the null space of G.
+    Returns new arrays.
+    """
+    w = 1.0 / np.asarray(mass, dtype=float)
     q, v = np.array(q, dtype=float), np.array(v, dtype=float)
     for name, value in (("q", q), ("v", v)):
-        if value.shape != (model.n_q,) or not np.all(np.isfinite(value)):
+        if value.shape != w.shape or not np.all(np.isfinite(value)):
             raise ParameterError(
                 f"initial {name} has shape {value.shape}{'' if np.all(np.isfinite(value)) else ' with NaN or Inf'}: "
-                f"use ({model.n_q},) finite numbers, x and y of each free mass (ArmLayout order)"
+                f"use ({w.size},) finite numbers, x and y of each free mass (ArmLayout order)"
             )
     try:
         for _ in range(iterations):
-            r = np.asarray(area(q)).ravel() - model.target_area
-            if np.max(np.abs(r) / model.target_area) < 1e-14:
+            r, G = constraint(q)
+            if np.max(np.abs(r) / target_area) < 1e-14:
                 break
-            G = np.asarray(jac(q))
             q -= w * (G.T @ np.linalg.solve((G * w) @ G.T, r))
-        G = np.asarray(jac(q))
+        G = constraint(q)[1]
         v -= w * (G.T @ np.linalg.solve((G * w) @ G.T, G @ v))
     except np.linalg.LinAlgError:
         raise ParameterError(

@@ -385,6 +385,21 @@ def test_loader_never_loads_a_library_the_card_does_not_list(small_export, tmp_p
     assert sim.libraries["dae"].is_relative_to(cache)  # compiled from a checked copy of the source, in the cache
 
 
+def test_loaded_initial_state_is_the_simulators_projection(small_export) -> None:
+    """Given positions and velocities are projected onto the constraints as Simulator projects them,
+    and bad ones are refused in the same words."""
+    sim = load_exported(small_export, backend="casadi")
+    live = oc.Simulator(ARM.replace(geometry=ARM.geometry.replace(n_segments=3)), None, oc.SolverOptions(duration=0.05))
+    rng = np.random.default_rng(3)
+    q = sim.q0 + 1e-3 * rng.standard_normal(sim.q0.size)
+    v = 0.1 * rng.standard_normal(sim.q0.size)
+    mine, want = sim.initial_state(q, v), live.initial_state(q, v)
+    assert np.max(np.abs(mine - sim.x0)) > 1e-4  # it moved
+    np.testing.assert_allclose(mine, want, rtol=0, atol=1e-12)
+    with pytest.raises(oc.ParameterError, match=r"initial q has shape \(3,\)"):
+        sim.initial_state(q[:3])
+
+
 def test_an_unlisted_garbage_library_does_not_block_the_casadi_files(small_export, tmp_path) -> None:
     """Garbage in c/<prefix>_dae.so (not in the card) is ignored: 'auto' loads the .casadi files."""
     directory = tmp_path / "arm"

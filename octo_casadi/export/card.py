@@ -183,7 +183,7 @@ def build_card(model, activation, options, sim, fns, integrator, hashes, prefix)
                 f"solver.state_order = {options.state_order!r}: the integrator sees x[state_order] (the saved "
                 "integrator does this inside and takes and returns x in the model's order). An integrator built "
                 "from the DAE runs in any order; this one makes the sparse LU's factors sparser "
-                "(octo_casadi.ordering)"
+                "(octo_casadi.integration.ordering)"
             ),
         },
         "c": {

@@ -15,6 +15,7 @@ import numpy as np
 
 from ..codegen import cache_dir
 from ..files import atomic_write
+from ..formulation import project_state
 from ..integration.engine import GridIntegrator
 from ..integration.ordering import check_order, reorder_function
 from ..model.activation import Activation, PiecewiseConstantActivation, activation_from_metadata
@@ -229,18 +230,15 @@ class ExportedSimulator:
         if q is None and v is None:
             return self.x0.copy()
         nq = self.layout["n_q"]
-        q = self.q0.copy() if q is None else np.array(q, dtype=float)
-        v = np.zeros(nq) if v is None else np.array(v, dtype=float)
+        q = self.q0 if q is None else q
+        v = np.zeros(nq) if v is None else v
         constraint = self.function("constraint")
-        w = 1.0 / self.mass
-        for _ in range(20):
+
+        def residual(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             _, c, G = constraint(q)
-            c, G = c.full().ravel(), G.full()
-            if np.max(np.abs(c) / self.target_area) < 1e-14:
-                break
-            q -= w * (G.T @ np.linalg.solve((G * w) @ G.T, c))
-        G = constraint(q)[2].full()
-        v -= w * (G.T @ np.linalg.solve((G * w) @ G.T, G @ v))
+            return c.full().ravel(), G.full()
+
+        q, v = project_state(residual, self.mass, self.target_area, q, v)  # checks shapes and values
         return np.concatenate([q, v])
 
     def run(

@@ -199,7 +199,7 @@ class ForwardReach:
         k = len(self.directions)
         model = formulation.model
         n_x = 2 * model.n_q
-        # The integrator sees the state, and each sensitivity, in the solver's order (octo_casadi.ordering).
+        # The integrator sees the state, and each sensitivity, in the solver's order (integration.ordering).
         order = state_order(options.state_order, model.n_segments)
         dae = reorder(formulation.dae, order)
         aug = _variational_dae(dae, self.directions)
