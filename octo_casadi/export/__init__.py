@@ -24,9 +24,14 @@ the card):
 * ``external``: the external perturbation f_ext(t, q, v) of ``params.perturbation`` (zero
   without one), which ``dae`` and ``ode`` add to the applied force.
 
-:func:`load_exported` rebuilds a simulator from such a directory (from the ``.casadi``
-files or from the C, compiled on demand and cached) whose trajectories match
-:func:`octo_casadi.simulate`. :func:`export_from_cli` is what ``octo-arm export`` calls.
+:func:`load_exported` rebuilds a simulator from such a directory (the ``.casadi`` files, or the
+listed C compiled on demand into the cache; only files the card lists with their sha256 are
+used) whose trajectories match :func:`octo_casadi.simulate`: it runs on the same integration
+engine. :func:`export_from_cli` is what ``octo-arm export`` calls.
+
+The package: :mod:`.functions` (the exported functions and :data:`FUNCTION_DOCS`), :mod:`.card`
+(building, reading and checking the model card), :mod:`.ccode` (the generated C, its Makefile,
+compiling), :mod:`.writer` (:func:`export_model`), :mod:`.loader` (:class:`ExportedSimulator`).
 """
 
 from __future__ import annotations
