@@ -1,9 +1,10 @@
-"""Forward simulation: formulation + solver options -> casadi.integrator -> Trajectory.
+"""Forward simulation: the live model's formulation on the integration engine -> Trajectory.
 
 :class:`Simulator` builds the model's formulation and the CasADi integrator once (IDAS
 for the DAE with the pressures as algebraic states, CVODES for the ODE with the
-pressures eliminated) and runs it for any value of the command's parameters; the
-function :func:`simulate` is the one-call convenience.
+pressures eliminated) and runs it for any value of the command's parameters, on
+:class:`octo_casadi.integration.engine.GridIntegrator`; the function :func:`simulate` is the
+one-call convenience.
 
 A solver failure does not raise by default: the returned trajectory holds everything
 computed up to the failure, its status is 'failed' and its message says when, why and
@@ -38,6 +39,7 @@ from .parameters import (
 from .trajectory import Trajectory
 
 __all__ = ["SimulationError", "SimulationInterrupted", "Simulator", "rerun", "simulate"]
+
 
 class Simulator:
     """A model, a kind of command and solver options, with the integrator built once.
