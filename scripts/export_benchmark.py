@@ -40,7 +40,7 @@ import octo_casadi as oc
 from octo_casadi.cli import positive_int, run_guarded
 from octo_casadi.codegen import find_compiler
 from octo_casadi.export import load_exported
-from octo_casadi.interrupt import kept_on_interrupt
+from octo_casadi.integration.interrupt import kept_on_interrupt
 from octo_casadi.trajectory import atomic_write, check_output_file
 
 JIT = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"]}}
@@ -131,11 +131,13 @@ def main(argv: list[str] | None = None) -> int:
         os.chdir(tmp)
         try:
             start = time.perf_counter()
-            integ = ca.integrator("arm", args.solver, sim.formulation.dae, 0.0, sim.grid[1:], {**sim._options(), **JIT})
+            integ = ca.integrator(
+                "arm", args.solver, sim.formulation.dae, 0.0, sim.grid[1:], {**sim.integrator_options, **JIT}
+            )
             build = time.perf_counter() - start
             start = time.perf_counter()
             second = ca.integrator(
-                "arm", args.solver, sim.formulation.dae, 0.0, sim.grid[1:], {**sim._options(), **JIT}
+                "arm", args.solver, sim.formulation.dae, 0.0, sim.grid[1:], {**sim.integrator_options, **JIT}
             )
             del second
             rebuild = time.perf_counter() - start
