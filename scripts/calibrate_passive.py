@@ -20,7 +20,7 @@ from tqdm import tqdm
 import octo_casadi as oc
 from octo_casadi.calibration import calibrate_passive, passive_run
 from octo_casadi.cli import run_guarded
-from octo_casadi.interrupt import kept_on_interrupt
+from octo_casadi.integration.interrupt import kept_on_interrupt
 
 CURVES = ("cubic", "exponential", "toe_linear")
 

@@ -29,7 +29,7 @@ from tqdm import tqdm
 import octo_casadi as oc
 from octo_casadi.analysis import bend_point, straightness
 from octo_casadi.cli import run_guarded
-from octo_casadi.interrupt import kept_on_interrupt
+from octo_casadi.integration.interrupt import kept_on_interrupt
 from octo_casadi.optimal_control import minimal_amplitude
 
 TIMES = (0.0, 0.2, 0.4, 0.6, 0.8, 1.0, 1.5)
