@@ -105,6 +105,12 @@ def _build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--out", metavar="RUN.npz", help="write the trajectory here")
     sim.add_argument("--plot", metavar="FILE.png", help="write a snapshot figure here")
     sim.add_argument("--snapshots", type=int, default=8, metavar="K", help="frames in the figure (default 8)")
+    sim.add_argument(
+        "--activation-file",
+        metavar="FIELD.npz",
+        help="simulate this piecewise-constant field (t_grid: K+1 switch times [s], a: K x n) instead of the wave, "
+        "e.g. one written by 'octo-arm free-form --field'",
+    )
 
     swp = sub.add_parser("sweep", help="run a grid or list of simulations in parallel, resumably")
     swp.add_argument("--config", required=True, metavar="SWEEP.toml", help="sweep file (see docs/sweeps.md)")
@@ -160,6 +166,8 @@ def _build_parser() -> argparse.ArgumentParser:
         "--compare", metavar="OTHER.csv", help="draw another curve file (e.g. one with --free-ac-t) in the figure too"
     )
     crv.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+    _add_free_form_parser(sub)
 
     ani = sub.add_parser("animate", help="write a saved run as an animation (.gif; .mp4 with ffmpeg)")
     ani.add_argument("run", metavar="RUN.npz", help="trajectory written by 'octo-arm simulate --out'")
@@ -278,7 +286,7 @@ def _simulate(args: argparse.Namespace) -> int:
         figure_format(args.plot)  # refuse an unknown image type before simulating
     cfg = _run_config(args)
     try:
-        traj = simulate(cfg.arm, TravellingWave(cfg.wave), cfg.solver, progress=not args.no_progress)
+        traj = simulate(cfg.arm, _simulate_command(args, cfg), cfg.solver, progress=not args.no_progress)
     except SimulationInterrupted as interrupted:
         raise KeyboardInterrupt(_keep_interrupted(interrupted, args.out)) from None
     stats = traj.stats
@@ -330,6 +338,22 @@ def _simulate(args: argparse.Namespace) -> int:
         print(f"octo-arm: solver failure: {traj.message}", file=sys.stderr)
         return EXIT_SOLVER_FAILURE
     return 0
+
+
+def _simulate_command(args: argparse.Namespace, cfg: RunConfig):
+    """The wave of the configuration, or the field of --activation-file."""
+    if getattr(args, "activation_file", None) is None:
+        return TravellingWave(cfg.wave)
+    from .model.activation import PiecewiseConstantActivation
+    from .optimal_control.task import load_field
+
+    t_grid, a = load_field(args.activation_file)
+    if a.shape[1] != cfg.arm.geometry.n_segments:
+        raise ParameterError(
+            f"--activation-file = {args.activation_file!r} has {a.shape[1]} columns: use one per segment "
+            f"({cfg.arm.geometry.n_segments}; --segments sets the arm)"
+        )
+    return PiecewiseConstantActivation(t_grid[:-1], a)
 
 
 def _keep_interrupted(interrupted: SimulationInterrupted, out: str | None) -> str:
@@ -654,6 +678,108 @@ def _compared_curve(path: str) -> dict:
         raise ParameterError(f"--compare = {path!r}: {exc}") from None
 
 
+def _add_free_form_parser(sub) -> None:
+    ffp = sub.add_parser(
+        "free-form", help="least-effort free-form activation for a task, certified (docs/optimal_control.md)"
+    )
+    ffp.add_argument("--target-time", type=float, required=True, metavar="T", help="target time T* [s], > 0")
+    ffp.add_argument("--hold", type=float, default=0.2, metavar="H", help="hold window after T* [s] (default 0.2)")
+    ffp.add_argument("--task", choices=("hold", "rest", "point"), default="hold", help="what must hold (default hold)")
+    ffp.add_argument("--target-x", type=float, metavar="X", help="target point x [m] (--task point)")
+    ffp.add_argument("--target-y", type=float, metavar="Y", help="target point y [m] (--task point)")
+    ffp.add_argument("--tolerance", type=float, default=0.01, metavar="D", help="point task tolerance [m]")
+    ffp.add_argument("--threshold", type=float, default=0.95, metavar="S", help="straightness to hold (default 0.95)")
+    ffp.add_argument("--segments", type=int, default=4, metavar="N", help="number of compartments, >= 2 (default 4)")
+    ffp.add_argument("--intervals", type=positive_int, default=4, metavar="K", help="control intervals on [0, T*]")
+    ffp.add_argument("--mesh", type=positive_int, default=3, metavar="M", help="mesh intervals per control interval")
+    ffp.add_argument(
+        "--method", choices=("collocation", "multiple-shooting", "single-shooting"), default="collocation"
+    )
+    ffp.add_argument("--starts", default="wave,pulse,zero", metavar="LIST", help="comma list of wave, pulse, zero")
+    ffp.add_argument("--max-iter", type=positive_int, default=300, metavar="K", help="IPOPT iterations per stage")
+    ffp.add_argument("--no-mesh-check", action="store_true", help="skip the mesh-doubling check")
+    ffp.add_argument("--no-progress", action="store_true", help="no progress bar")
+    ffp.add_argument("--json", metavar="FILE", help="write the result as JSON here")
+    ffp.add_argument("--field", metavar="FIELD.npz", help="write the field (t_grid, a) here")
+    ffp.add_argument("--out", metavar="RUN.npz", help="write the verifying plain simulation here")
+
+
+def _free_form(args: argparse.Namespace) -> int:
+    import json
+    import math
+
+    from .optimal_control.free_form_task import START_KINDS, solve_task
+    from .optimal_control.task import ControlGrid, Task, save_field
+    from .parameters import ArmParameters
+    from .trajectory import atomic_write
+
+    starts = tuple(s.strip() for s in args.starts.split(",") if s.strip())
+    bad = [s for s in starts if s not in START_KINDS]
+    if bad or not starts:
+        raise ParameterError(f"--starts = {args.starts!r} is not allowed: use a comma list of {', '.join(START_KINDS)}")
+    for name in ("target_time", "hold", "tolerance", "threshold", "target_x", "target_y"):
+        value = getattr(args, name)
+        if value is not None and not math.isfinite(value):
+            raise ParameterError(f"--{name.replace('_', '-')} = {value!r} is not finite: use a number")
+    if args.task == "point" and (args.target_x is None or args.target_y is None):
+        raise ParameterError("--task point needs --target-x and --target-y [m]")
+    if args.task != "point" and (args.target_x is not None or args.target_y is not None):
+        raise ParameterError(f"--target-x/--target-y are for --task point, not --task {args.task}")
+    if args.field is not None:
+        for other in ("json", "out"):
+            if getattr(args, other) is not None and Path(getattr(args, other)).resolve() == Path(args.field).resolve():
+                raise ParameterError(f"--field = {args.field!r} is the output --{other}: use another path")
+        check_output_file(args.field, "--field")
+    try:
+        task = Task(
+            args.task,
+            args.target_time,
+            hold=args.hold,
+            threshold=args.threshold,
+            target=None if args.target_x is None else (args.target_x, args.target_y),
+            tolerance=args.tolerance,
+        )
+    except ParameterError as exc:
+        raise ParameterError(f"--{str(exc).split(' ')[0].replace('_', '-')}: {exc}") from None
+    arm = ArmParameters()
+    arm = arm.replace(geometry=arm.geometry.replace(n_segments=args.segments))
+    print(f"octo-arm free-form: {args.segments} segments, {task.describe()}, {args.method}, starts {','.join(starts)}")
+    result = solve_task(
+        task,
+        arm,
+        method=args.method,
+        grid=ControlGrid(args.intervals),
+        mesh=args.mesh,
+        starts=starts,
+        max_iter=args.max_iter,
+        check_mesh=not args.no_mesh_check,
+        progress=not args.no_progress,
+    )
+    print(f"  status            {result.status} (IPOPT {result.ipopt_status})")
+    wave = _fmt(result.wave_effort, ".6g", " s", "-")
+    print(f"  effort            {result.effort:.6g} s (least wave on the same grid: {wave})")
+    print(f"  hold min S        {_fmt(result.hold_min_straightness, '.5f', '', '-')} (plain simulation, rtol 1e-8)")
+    kkt, mesh = _fmt(result.kkt_error, ".2e", "", "-"), _fmt(result.mesh_change, ".2e", "", "-")
+    print(f"  KKT error         {kkt}; mesh change {mesh}")
+    print(f"  certified         {result.certification['certified']}")
+    print("  minima            " + ", ".join(f"{m['start']}: {m['effort']:.6g} s" for m in result.minima))
+    print(f"  wall time         {result.wall_time:.1f} s")
+    print(f"  {result.message}")
+    if args.json:
+        body = json.dumps(result.to_dict(), indent=1)
+        atomic_write(args.json, lambda tmp: open(tmp, "w").write(body))
+        print(f"  result            {args.json}")
+    if args.field:
+        save_field(args.field, result.t_grid, result.activation, {"task": result.task, "status": result.status})
+        print(f"  field             {args.field}")
+    if args.out and result.trajectory is not None:
+        print(f"  trajectory        {result.trajectory.save(args.out)}")
+    if result.status in ("optimal", "acceptable", "feasible"):
+        return 0
+    print(f"octo-arm: {result.status}: {result.message}", file=sys.stderr)
+    return EXIT_SOLVER_FAILURE
+
+
 def _check_outputs(args: argparse.Namespace) -> None:
     """Refuse output paths that cannot be written, or that would replace an input or another
     output, before any work (a run may take minutes)."""
@@ -724,6 +850,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "animate": _animate,
         "optimize": _optimize,
         "amplitude-curve": _amplitude_curve,
+        "free-form": _free_form,
     }
 
     def body() -> int:

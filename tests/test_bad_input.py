@@ -411,6 +411,39 @@ CLI_CASES = [
     pytest.param(["animate", "run.npz", "--out", "a.avi"], ["--out = 'a.avi'"], id="animate-format"),
     pytest.param(["animate", "run.npz", "--out", "a.gif", "--every", "0"], ["--every = 0"], id="animate-every-0"),
     pytest.param(["animate", "run.npz", "--out", "a.gif", "--fps", "0"], ["--fps = 0"], id="animate-fps-0"),
+    # free-form and simulate --activation-file (docs/optimal_control.md)
+    pytest.param(["free-form"], ["--target-time"], id="free-form-without-target-time"),
+    pytest.param(["free-form", "--target-time", "0"], ["target-time", "target_time = 0"], id="free-form-time-0"),
+    pytest.param(["free-form", "--target-time", "x"], ["--target-time", "'x'"], id="free-form-time-word"),
+    pytest.param(["free-form", "--target-time", "nan"], ["--target-time = nan"], id="free-form-time-nan"),
+    pytest.param(["free-form", "--target-time", "0.5", "--hold", "-1"], ["hold = -1"], id="free-form-hold-neg"),
+    pytest.param(["free-form", "--target-time", "0.5", "--task", "reach"], ["--task", "'reach'"], id="free-form-task"),
+    pytest.param(["free-form", "--target-time", "0.5", "--task", "point"], ["--target-x"], id="free-form-point"),
+    pytest.param(
+        ["free-form", "--target-time", "0.5", "--target-x", "0.1", "--target-y", "0"],
+        ["--target-x", "--task point"],
+        id="free-form-target-without-point",
+    ),
+    pytest.param(
+        ["free-form", "--target-time", "0.5", "--task", "point", "--target-x", "0.1", "--target-y", "0", "--tolerance",
+         "0"],
+        ["tolerance = 0"],
+        id="free-form-tolerance-0",
+    ),
+    pytest.param(["free-form", "--target-time", "0.5", "--threshold", "1.5"], ["threshold = 1.5"], id="ff-threshold"),
+    pytest.param(["free-form", "--target-time", "0.5", "--segments", "1"], ["n_segments = 1"], id="free-form-segs-1"),
+    pytest.param(["free-form", "--target-time", "0.5", "--intervals", "0"], ["--intervals", ">= 1"], id="ff-intervals"),
+    pytest.param(["free-form", "--target-time", "0.5", "--mesh", "0"], ["--mesh", ">= 1"], id="free-form-mesh-0"),
+    pytest.param(["free-form", "--target-time", "0.5", "--method", "rk4"], ["--method", "'rk4'"], id="ff-method"),
+    pytest.param(["free-form", "--target-time", "0.5", "--starts", "wave,foo"], ["--starts", "foo"], id="ff-starts"),
+    pytest.param(["free-form", "--target-time", "0.5", "--max-iter", "0"], ["--max-iter", ">= 1"], id="ff-max-iter"),
+    pytest.param(
+        ["free-form", "--target-time", "0.5", "--field", "f.npz", "--json", "f.npz"], ["--json", "--field"],
+        id="free-form-field-is-json",
+    ),
+    pytest.param(
+        ["simulate", "--activation-file", "missing.npz"], ["missing.npz", "does not exist"], id="activation-missing"
+    ),
 ]
 
 

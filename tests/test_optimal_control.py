@@ -348,7 +348,8 @@ def test_free_form_lowers_the_effort_of_the_wave_and_reports_honestly():
     assert np.all((result.activation >= 0) & (result.activation <= 1))
     assert result.effort == pytest.approx(effort(result.activation, 0.5 / 3))
     assert result.effort < 0.9 * result.wave_effort
-    assert result.status in ("optimal", "feasible"), result.message
+    assert result.status in ("optimal", "acceptable", "feasible"), result.message
+    assert (result.status == "optimal") == (result.ipopt_status == "Solve_Succeeded")
     # what is returned is extended, checked on an independent plain simulation of the field
     check = oc.simulate(
         small_params(N), oc.PiecewiseConstantActivation(result.times, result.activation), OPTIONS.replace(duration=0.5)

@@ -7,11 +7,27 @@ from .curve import CurveFileError, amplitude_curve, load_curve
 from .freeform import FreeFormResult, effort, front_times, solve_free_form, wave_field
 from .measure import straightness_function
 from .sensitivity import ForwardReach, reach_function, sensitivity_options
+from .task import ControlGrid, Objective, Task, field_effort, load_field, save_field, status_of
+
+
+def solve_task(*args, **kwargs):
+    """Least-effort free-form field for a :class:`Task` (:func:`.free_form_task.solve_task`)."""
+    from .free_form_task import solve_task as _solve
+
+    return _solve(*args, **kwargs)
 
 __all__ = [
     "AmplitudeOptions",
     "AmplitudeProblem",
     "AmplitudeResult",
+    "ControlGrid",
+    "Objective",
+    "Task",
+    "field_effort",
+    "load_field",
+    "save_field",
+    "solve_task",
+    "status_of",
     "CurveFileError",
     "ForwardReach",
     "FreeFormResult",

@@ -51,14 +51,15 @@ from .sensitivity import ForwardReach
 
 __all__ = ["AmplitudeOptions", "AmplitudeProblem", "AmplitudeResult", "minimal_amplitude"]
 
-Status = Literal["optimal", "infeasible", "passive", "solver_failed", "not_verified", "simulation_failed"]
+Status = Literal["optimal", "acceptable", "infeasible", "passive", "solver_failed", "not_verified", "simulation_failed"]
 
 
 @dataclass
 class AmplitudeResult:
     """The answer to one minimal-amplitude problem.
 
-    ``status``: 'optimal' (IPOPT converged and the plain-simulation checks passed),
+    ``status``: 'optimal' (IPOPT Solve_Succeeded and the plain-simulation checks passed),
+    'acceptable' (IPOPT stopped at its acceptable level and the checks passed: not optimal),
     'infeasible' (not extended by T* even at ac_a_max; ``closest_reach_time`` says when it
     is), 'passive' (extended by T* already at ac_a_min, which is then the answer),
     'solver_failed' (IPOPT did not converge; ``ac_a`` is its best point, not an optimum),
@@ -423,6 +424,10 @@ class AmplitudeProblem:
             )
         elif verify:
             self._verify(result)
+        if result.status == "optimal" and result.ipopt_status != "Solve_Succeeded":
+            # stats['success'] is true at IPOPT's acceptable level too: verified, but not certified optimal
+            result.status = "acceptable"
+            result.message += f"; IPOPT stopped at its acceptable level ({result.ipopt_status}), not optimal"
         if keep_trajectory and result.ac_a is not None:
             result.trajectory = self.run(result.ac_a, result.ac_t)
             if result.extension_time is None:

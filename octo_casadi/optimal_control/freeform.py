@@ -38,6 +38,7 @@ from ..trajectory import Trajectory
 from .iterates import IterateRecorder
 from .measure import log_gap
 from .sensitivity import reach_function
+from .task import status_of
 
 __all__ = ["FreeFormResult", "effort", "front_times", "solve_free_form", "wave_field"]
 
@@ -47,9 +48,13 @@ class FreeFormResult:
     """The least-effort activation field and how it compares with the sigmoid wave."""
 
     status: str
-    """'optimal' (IPOPT converged, plain simulation extended), 'feasible' (IPOPT did not certify
-    optimality, but the returned field is extended: an upper bound on the least effort), or
-    'solver_failed' (no extended field found)."""
+    """The rule of :func:`~octo_casadi.optimal_control.task.status_of`: 'optimal' (IPOPT
+    Solve_Succeeded, plain simulation extended at T*), 'acceptable' (IPOPT stopped at its
+    acceptable level, tol 1e-2 here: never optimal), 'feasible' (IPOPT did not converge, but
+    the returned field is extended: an upper bound on the least effort), or 'solver_failed'
+    (no extended field found). This problem asks for S(T*) only (a fly-through): see
+    ``straightness_after`` for what follows, and :func:`~octo_casadi.optimal_control.solve_task`
+    for reach-and-hold."""
     target_time: float
     times: np.ndarray
     """Interval start times (K,) [s]."""
@@ -73,6 +78,9 @@ class FreeFormResult:
     message: str = ""
     wall_time: float = 0.0
     trajectory: Trajectory | None = field(default=None, repr=False)
+    straightness_after: dict[str, float] = field(default_factory=dict)
+    """The plain simulation run on past T* (activation held at its last value) to T* + report_after:
+    the smallest S on [T*, T* + report_after] (``min``), S at the end (``end``), and the end time."""
 
     def to_dict(self) -> dict[str, Any]:
         keys = (
@@ -88,6 +96,7 @@ class FreeFormResult:
             "scale",
             "message",
             "wall_time",
+            "straightness_after",
         )
         data: dict[str, Any] = {k: getattr(self, k) for k in keys}
         data["times"] = self.times.tolist()
@@ -135,6 +144,7 @@ def solve_free_form(
     options: AmplitudeOptions | None = None,
     model: ArmModel | None = None,
     ipopt_options: dict[str, Any] | None = None,
+    report_after: float = 0.3,
 ) -> FreeFormResult:
     """Least-effort piecewise-constant activation field that extends the arm by ``target_time``.
 
@@ -147,6 +157,8 @@ def solve_free_form(
         default: ac_a 0.5, ac_t = T*.
     options : threshold, constraint margin, IPOPT tolerance and iteration limit.
     ipopt_options : further IPOPT options (without the 'ipopt.' prefix), e.g. {'print_level': 5}.
+    report_after : the verification simulation runs on to T* + this [s] (the field's last value
+        held), so that the result says whether the arm stays extended after T*.
     """
     start = time.perf_counter()
     if isinstance(intervals, bool) or not isinstance(intervals, int) or intervals < 1:
@@ -202,7 +214,8 @@ def solve_free_form(
         ubg=ca.inf,
     )
     stats = solver.stats()
-    converged = bool(stats.get("success", False))
+    # stats['success'] is also true at IPOPT's acceptable level: only Solve_Succeeded converged
+    converged = stats.get("return_status") == "Solve_Succeeded"
     field_ = np.clip(np.asarray(sol["x"]).reshape(K, n), 0.0, 1.0)
     picked = ""
     if not converged:
@@ -236,7 +249,19 @@ def solve_free_form(
             field_ = field_ * scale
             s_final, traj = final_straightness(field_)
     feasible = s_final >= options.threshold
-    status = "optimal" if (converged and feasible) else ("feasible" if feasible else "solver_failed")
+    status = status_of(str(stats.get("return_status", "unknown")), feasible)
+    after: dict[str, float] = {}
+    if report_after > 0 and traj.status == "success":
+        longer = Simulator(
+            model.params,
+            PiecewiseConstantActivation(times, field_),
+            solver_options.replace(backend="vm", duration=float(target_time) + report_after),
+            model=model,
+        ).run()
+        if longer.status == "success":
+            S_long = straightness(longer)
+            window = longer.t >= target_time - 1e-9
+            after = {"min": float(S_long[window].min()), "end": float(S_long[-1]), "end_time": float(longer.t[-1])}
     ft = front_times(field_, times, dt)
     good = np.isfinite(ft)
     speed = corr = None
@@ -252,6 +277,14 @@ def solve_free_form(
     message += picked
     if scale != 1.0:
         message += f"; IPOPT's last point scaled by {scale:.4f} to reach the threshold"
+    if after:
+        message += (
+            f"; after T* (activation held): S falls to {after['min']:.4f} by {after['end_time']:.3f} s"
+            if after["min"] < options.threshold
+            else f"; S stays >= {options.threshold:g} to {after['end_time']:.3f} s"
+        )
+    if status == "acceptable":
+        message += ". IPOPT stopped at its acceptable level: not certified optimal"
     if status == "feasible":
         message += ". Not certified optimal: a verified feasible command whose effort bounds the optimum from above"
     elif status == "solver_failed":
@@ -273,4 +306,5 @@ def solve_free_form(
         message=message,
         wall_time=time.perf_counter() - start,
         trajectory=traj,
+        straightness_after=after,
     )

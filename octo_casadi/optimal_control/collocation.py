@@ -1,0 +1,429 @@
+"""Direct collocation of the free-form problem: Radau IIA on the arm's DAE, scaled, exact Hessian.
+
+The transcription of a :class:`~octo_casadi.optimal_control.task.Task` (what must hold), an
+:class:`~octo_casadi.optimal_control.task.Objective` and a
+:class:`~octo_casadi.optimal_control.task.ControlGrid` into one sparse NLP for IPOPT:
+
+* **Mesh.** Every control interval (length dt) is cut into ``mesh`` equal mesh intervals of
+  length h; on each, the state x = (q, v) and the pressures p are collocated at the ``degree``
+  Radau IIA points (degree 3: order 5 for the differential states). The last Radau point is
+  the interval's end, so continuity is built in: it is the next interval's start.
+* **The DAE, without drift gains.** At every collocation point q' = v and
+  M v' = f(q, v, a) + G(q)^T p (Y05 Eq. 1). The area constraints s(q) = s_c are imposed at
+  position level at every mesh point (the last Radau point) and in their velocity form
+  G(q) v = 0 at the interior points: as many equations as pressures, so the system is square,
+  and no Baumgarte gain (stiff, k_p ~ 1e4-1e6 1/s^2 in the simulator) enters the NLP.
+* **Scaling.** q is scaled by the arm length L, v by L/T*, p by the typical pressure of the
+  start, time by T*; the dynamics residuals are those of the scaled states in scaled time, the
+  constraints are relative to the target areas.
+* **Kinks.** The force-velocity curve's corners are rounded by
+  ``muscle.nonlinear.force_velocity_smoothing`` (a softplus of width eps in v/vmax); the solve
+  is a continuation over ``smoothing`` (e.g. 0.05, 0.02, 0): each stage starts from the last
+  one's primal-dual point, and the effort of each stage is reported. The drag |u| u and the
+  muscles' max(., 0) are continuously differentiable already.
+* **Derivatives.** One SX function per mesh interval (its residuals), evaluated for all mesh
+  intervals through ``map(N, 'thread', 2)``; IPOPT gets the exact Hessian of the Lagrangian.
+* **Start.** A plain simulation (IDAS) of the start field, sampled at the collocation points,
+  with its consistent pressures.
+
+The answer is checked like every other transcription's (:mod:`.task`): a plain simulation of
+the field at rtol 1e-8 over the task window and beyond it.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from ..formulation import build_dae
+from ..model.activation import PiecewiseConstantActivation
+from ..model.arm import ArmModel, build_arm_model
+from ..parameters import ArmParameters, ParameterError
+from .iterates import IterateRecorder
+from .measure import straightness_function
+from .task import ControlGrid, Objective, Task, field_effort
+
+__all__ = ["CollocationSolution", "CollocationTranscription", "radau_matrices"]
+
+
+def radau_matrices(degree: int) -> tuple[np.ndarray, np.ndarray]:
+    """(tau, C): Radau IIA points tau_1..tau_d on (0, 1] with tau_0 = 0 prepended, and C[r, j] =
+    l_r'(tau_j), the derivative at tau_j (j = 1..d) of the Lagrange basis polynomial l_r (r = 0..d)."""
+    tau = np.concatenate([[0.0], np.asarray(ca.collocation_points(degree, "radau"))])
+    C = np.zeros((degree + 1, degree + 1))
+    for r in range(degree + 1):
+        basis = np.poly1d([1.0])
+        for s in range(degree + 1):
+            if s != r:
+                basis *= np.poly1d([1.0, -tau[s]]) / (tau[r] - tau[s])
+        C[r] = np.polyder(basis)(tau)
+    return tau, C[:, 1:]
+
+
+@dataclass
+class CollocationSolution:
+    """One collocation solve (possibly a continuation of several)."""
+
+    ipopt_status: str
+    t_grid: np.ndarray
+    activation: np.ndarray
+    effort: float
+    iterations: int
+    mesh_times: np.ndarray
+    mesh_states: np.ndarray
+    """x = (q, v) at the mesh points (N + 1, 8n), unscaled."""
+    kkt_error: float
+    constraint_violation: float
+    stages: list[dict[str, Any]] = field(default_factory=list)
+    wall_time: float = 0.0
+    size: dict[str, int] = field(default_factory=dict)
+    reduced_hessian_min_eig: float | None = None
+    w: np.ndarray | None = field(default=None, repr=False)
+    lam_g: np.ndarray | None = field(default=None, repr=False)
+    lam_x: np.ndarray | None = field(default=None, repr=False)
+
+
+class CollocationTranscription:
+    """The NLP of a task on a mesh; :meth:`solve` runs IPOPT (with continuation over the smoothing).
+
+    Parameters
+    ----------
+    task, objective, grid : the problem (``octo_casadi.optimal_control.task``).
+    params : the arm; its force-velocity smoothing is overridden stage by stage.
+    mesh : mesh intervals per control interval (>= 1).
+    degree : Radau IIA points per mesh interval (3 or more).
+    """
+
+    method = "collocation"
+
+    def __init__(
+        self,
+        task: Task,
+        params: ArmParameters,
+        *,
+        objective: Objective | None = None,
+        grid: ControlGrid | None = None,
+        mesh: int = 4,
+        degree: int = 3,
+    ) -> None:
+        if isinstance(mesh, bool) or not isinstance(mesh, int) or not 1 <= mesh <= 200:
+            raise ParameterError(f"mesh = {mesh!r} is out of range: use an integer in [1, 200] (per control interval)")
+        if isinstance(degree, bool) or not isinstance(degree, int) or not 3 <= degree <= 9:
+            raise ParameterError(f"degree = {degree!r} is out of range: use an integer in [3, 9]")
+        if params.perturbation.kind != "none":
+            raise ParameterError("free-form collocation: an external perturbation is not supported (perturbation.kind)")
+        self.task, self.params = task, params
+        self.objective = objective or Objective()
+        self.grid = grid or ControlGrid()
+        self.mesh, self.degree = mesh, degree
+        self.t_grid = self.grid.times(task)
+        self.n_controls = len(self.t_grid) - 1
+        self.N = self.n_controls * mesh
+        self.dt = float(self.t_grid[1] - self.t_grid[0])
+        self.h = self.dt / mesh
+        self.mesh_times = self.h * np.arange(self.N + 1)
+        self.tau, self.C = radau_matrices(degree)
+        self._models: dict[float, ArmModel] = {}
+        self._nlp_cache: dict[float, tuple] = {}
+        base = self.model(0.0)
+        self.n = base.n_segments
+        self.nx = 2 * base.n_q
+        self.L = float(params.geometry.length)
+        T = task.target_time
+        self.xscale = np.concatenate([np.full(base.n_q, self.L), np.full(base.n_q, self.L / T)])
+        self.area_scale = float(np.mean(base.target_area))
+        self.pscale = 1.0  # set from the start's pressures in initial_guess
+        self.weights = self.objective.weight_vector(self.n)
+
+    # ------------------------------------------------------------------ model and equations
+    def model(self, smoothing: float) -> ArmModel:
+        """The arm with the force-velocity smoothing eps [vmax] (built once per eps)."""
+        key = float(smoothing)
+        if key not in self._models:
+            m = self.params.muscle
+            params = self.params.replace(muscle=m.replace(nonlinear=m.nonlinear.replace(force_velocity_smoothing=key)))
+            self._models[key] = build_arm_model(params)
+        return self._models[key]
+
+    def _interval_function(self, model: ArmModel) -> ca.Function:
+        """Scaled residuals of one mesh interval: (xs0, Xs, Zs, u) -> (dynamics, constraints)."""
+        d, nx, n, nq = self.degree, self.nx, self.n, model.n_q
+        T = self.task.target_time
+        xs0 = ca.SX.sym("xs0", nx)
+        Xs = ca.SX.sym("Xs", nx, d)
+        Zs = ca.SX.sym("Zs", n, d)
+        u = ca.SX.sym("u", n)
+        xsc = ca.DM(self.xscale)
+        inv_m = ca.DM(1.0 / model.mass)
+        p = ca.SX.sym("p", n)
+        acc = inv_m * (model.force + ca.mtimes(model.jacobian.T, p))
+        f = ca.Function("f", [model.q, model.v, model.a, p], [ca.vertcat(model.v, acc)])
+        vel = ca.Function("vel", [model.q, model.v], [ca.mtimes(model.jacobian, model.v)])
+        pos = ca.Function("pos", [model.q], [model.areas - ca.DM(model.target_area)])
+        h_scaled = self.h / T
+        pts = [xs0] + [Xs[:, j] for j in range(d)]
+        dyn, alg = [], []
+        for j in range(d):
+            xp = sum(float(self.C[r, j]) * pts[r] for r in range(d + 1)) / h_scaled
+            xj = Xs[:, j] * xsc
+            q, v = xj[:nq], xj[nq:]
+            dyn.append(xp - f(q, v, u, Zs[:, j] * self.pscale) * T / xsc)
+            if j < d - 1:
+                alg.append(vel(q, v) * (T / self.area_scale))
+            else:
+                alg.append(pos(q) / self.area_scale)
+        return ca.Function(
+            "interval", [xs0, Xs, Zs, u], [ca.vertcat(*dyn), ca.vertcat(*alg)], ["xs0", "Xs", "Zs", "u"], ["dyn", "alg"]
+        )
+
+    def _task_constraints(self, model: ArmModel, X_end: ca.MX) -> tuple[ca.MX, np.ndarray, np.ndarray]:
+        """Task constraints on the (scaled) mesh-point states X_end (nx, N): g, lbg, ubg."""
+        task = self.task
+        t0, t1 = task.window
+        idx = [k for k in range(1, self.N + 1) if t0 - 1e-9 <= self.mesh_times[k] <= t1 + 1e-9]
+        k_T = int(round(t0 / self.h))
+        xsc = ca.DM(self.xscale)
+        S_fn = straightness_function(model)
+        x = ca.SX.sym("x", self.nx)
+        if task.kind in ("hold", "rest"):
+            g_S = ca.Function("gS", [x], [(S_fn(x * xsc) - task.threshold) / (1.0 - task.threshold)])
+            picks = idx if task.kind == "hold" else [k_T]
+            g = [g_S.map(len(picks))(X_end[:, [k - 1 for k in picks]]).T]
+            lb, ub = [np.zeros(len(picks))], [np.full(len(picks), np.inf)]
+            if task.kind == "rest":
+                xr = x * xsc
+                ke = 0.5 * ca.sum1(ca.DM(model.mass) * xr[model.n_q :] ** 2)
+                g.append(ca.Function("ke", [x], [ke / task.kinetic_bound])(X_end[:, k_T - 1]))
+                lb.append([-np.inf])
+                ub.append([1.0])
+            return ca.vertcat(*g), np.concatenate(lb), np.concatenate(ub)
+        px, py = model.points((x * xsc)[: model.n_q])
+        tip = ca.vertcat(0.5 * (px[-2] + px[-1]), 0.5 * (py[-2] + py[-1]))
+        dist2 = ca.sumsqr(tip - ca.DM(list(task.target))) / task.tolerance**2
+        gp = ca.Function("gp", [x], [dist2])
+        g = gp.map(len(idx))(X_end[:, [k - 1 for k in idx]]).T
+        return g, np.full(len(idx), -np.inf), np.ones(len(idx))
+
+    def _build(self, smoothing: float):
+        if smoothing in self._nlp_cache:
+            return self._nlp_cache[smoothing]
+        model = self.model(smoothing)
+        d, nx, n, N, K = self.degree, self.nx, self.n, self.N, self.n_controls
+        F = self._interval_function(model).map(N, "thread", 2)
+        U = ca.MX.sym("U", n, K)
+        X = ca.MX.sym("X", nx, d * N)
+        Z = ca.MX.sym("Z", n, d * N)
+        x0s = ca.DM(self._x0() / self.xscale)
+        X_end = X[:, d - 1 :: d]  # (nx, N): the state at each mesh point 1..N
+        X_start = ca.horzcat(x0s, X_end[:, : N - 1])
+        U_mesh = U[:, np.repeat(np.arange(K), self.mesh).tolist()]
+        dyn, alg = F(X_start, X, Z, U_mesh)
+        g_task, lbt, ubt = self._task_constraints(model, X_end)
+        w = ca.vertcat(ca.vec(U), ca.vec(X), ca.vec(Z))
+        W = ca.DM(self.weights)
+        if self.objective.kind == "squared":
+            J = self.dt * ca.sum2(ca.mtimes(W.T, U**2))
+        else:
+            J = self.dt * ca.sum2(ca.mtimes(W.T, U))
+        g = ca.vertcat(ca.vec(dyn), ca.vec(alg), g_task)
+        n_eq = dyn.numel() + alg.numel()
+        lbg = np.concatenate([np.zeros(n_eq), lbt])
+        ubg = np.concatenate([np.zeros(n_eq), ubt])
+        n_u = n * K
+        lbx = np.concatenate([np.zeros(n_u), np.full(w.numel() - n_u, -np.inf)])
+        ubx = np.concatenate([np.ones(n_u), np.full(w.numel() - n_u, np.inf)])
+        built = (w, J, g, lbg, ubg, lbx, ubx, n_eq, (U, X, Z))
+        self._nlp_cache[smoothing] = built
+        return built
+
+    def _x0(self) -> np.ndarray:
+        m = self.model(0.0)
+        return np.concatenate([m.q0, np.zeros(m.n_q)])
+
+    # ------------------------------------------------------------------ start
+    def collocation_times(self) -> np.ndarray:
+        """Times of the collocation points, mesh interval by mesh interval (N d,) [s]."""
+        return (self.mesh_times[:-1, None] + self.h * self.tau[None, 1:]).ravel()
+
+    def initial_guess(self, a: np.ndarray, smoothing: float = 0.0, rtol: float = 1e-8) -> np.ndarray:
+        """w from a plain IDAS simulation of field a (K x n), sampled at the collocation points,
+        with its consistent pressures; sets the pressure scale from them."""
+        model = self.model(smoothing)
+        a = np.asarray(a, dtype=float)
+        form = build_dae(model, PiecewiseConstantActivation(self.t_grid[:-1], a))
+        d, N = self.degree, self.N
+        times = self.collocation_times().reshape(N, d)
+        x = self._x0()
+        Xs, Zs = [], []
+        opts = {"reltol": rtol, "abstol": 1e-10, "calc_ic": True}
+        for k in range(self.n_controls):
+            rows = times[k * self.mesh : (k + 1) * self.mesh].ravel()
+            integ = ca.integrator(f"start_{k}", "idas", form.dae, float(self.t_grid[k]), rows.tolist(), opts)
+            z0 = np.asarray(form.pressure(self.t_grid[k], x, ca.DM(0, 1), a[k])).ravel()
+            out = integ(x0=x, z0=z0, p=ca.DM(0, 1), u=a[k])
+            xf, zf = np.asarray(out["xf"]), np.asarray(out["zf"])
+            Xs.append(xf)
+            Zs.append(zf)
+            x = xf[:, -1]
+        X = np.hstack(Xs)
+        Z = np.hstack(Zs)
+        self.pscale = float(max(np.sqrt(np.mean(Z**2)), 1e-6))
+        self._nlp_cache.clear()  # the scaled pressures changed
+        return np.concatenate(
+            [a.T.ravel(order="F"), (X / self.xscale[:, None]).ravel(order="F"), (Z / self.pscale).ravel(order="F")]
+        )
+
+    def field_of(self, w: np.ndarray) -> np.ndarray:
+        n_u = self.n * self.n_controls
+        return np.clip(np.asarray(w[:n_u]).reshape(self.n_controls, self.n), 0.0, 1.0)
+
+    def mesh_states(self, w: np.ndarray) -> np.ndarray:
+        n_u = self.n * self.n_controls
+        X = np.asarray(w[n_u : n_u + self.nx * self.degree * self.N]).reshape(self.degree * self.N, self.nx).T
+        ends = X[:, self.degree - 1 :: self.degree] * self.xscale[:, None]
+        return np.vstack([self._x0()[None, :], ends.T])
+
+    # ------------------------------------------------------------------ solve
+    def solve(
+        self,
+        start_field: np.ndarray,
+        *,
+        smoothing: tuple[float, ...] = (0.05, 0.0),
+        tol: float = 1e-6,
+        constr_viol_tol: float = 1e-8,
+        max_iter: int = 300,
+        print_level: int = 0,
+        reduced_hessian: bool = True,
+        progress=None,
+        expand: bool = True,
+        mu_strategy: str = "adaptive",
+        nlp_scaling: str = "gradient-based",
+    ) -> CollocationSolution:
+        """IPOPT with exact Hessian, one stage per smoothing value, each warm-started from the last."""
+        start = time.perf_counter()
+        w0 = self.initial_guess(start_field, smoothing[0])
+        lam_g = lam_x = None
+        stages: list[dict[str, Any]] = []
+        total_iter = 0
+        sol = stats = solver = None
+        for k, eps in enumerate(smoothing):
+            w, J, g, lbg, ubg, lbx, ubx, n_eq, _ = self._build(eps)
+            e_ref = max(field_effort(self.t_grid, self.field_of(w0), self.objective), 1e-6)
+            recorder = IterateRecorder(w.numel(), g.numel(), progress=progress)
+            opts = {
+                "ipopt.tol": tol,
+                "ipopt.constr_viol_tol": constr_viol_tol,
+                "ipopt.acceptable_tol": 1e-4,
+                "ipopt.acceptable_constr_viol_tol": 1e-6,
+                "ipopt.acceptable_iter": 15,
+                "ipopt.max_iter": max_iter,
+                "ipopt.print_level": print_level,
+                "ipopt.mu_strategy": mu_strategy,
+                "ipopt.nlp_scaling_method": nlp_scaling,
+                "ipopt.sb": "yes",
+                "print_time": False,
+                "iteration_callback": recorder,
+                "expand": expand,
+            }
+            if lam_g is not None:
+                opts.update(
+                    {
+                        "ipopt.warm_start_init_point": "yes",
+                        "ipopt.mu_init": 1e-6,
+                        "ipopt.warm_start_bound_push": 1e-9,
+                        "ipopt.warm_start_mult_bound_push": 1e-9,
+                    }
+                )
+            solver = ca.nlpsol(f"collocation_{k}", "ipopt", {"x": w, "f": J / e_ref, "g": g}, opts)
+            args: dict[str, Any] = {"x0": w0, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
+            if lam_g is not None:
+                args.update({"lam_g0": lam_g, "lam_x0": lam_x})
+            t_stage = time.perf_counter()
+            sol = solver(**args)
+            stats = solver.stats()
+            w0 = np.asarray(sol["x"]).ravel()
+            lam_g, lam_x = np.asarray(sol["lam_g"]).ravel(), np.asarray(sol["lam_x"]).ravel()
+            it = int(stats.get("iter_count", 0))
+            total_iter += it
+            stages.append(
+                {
+                    "smoothing": eps,
+                    "ipopt_status": str(stats.get("return_status")),
+                    "iterations": it,
+                    "effort": field_effort(self.t_grid, self.field_of(w0), self.objective),
+                    "wall_time": time.perf_counter() - t_stage,
+                }
+            )
+        assert sol is not None and stats is not None and solver is not None
+        it_stats = stats.get("iterations", {})
+        inf_pr = float(it_stats["inf_pr"][-1]) if it_stats.get("inf_pr") else math.nan
+        inf_du = float(it_stats["inf_du"][-1]) if it_stats.get("inf_du") else math.nan
+        w, J, g, lbg, ubg, lbx, ubx, n_eq, _ = self._build(smoothing[-1])
+        g_val = np.asarray(sol["g"]).ravel()
+        viol = float(max(np.max(np.maximum(lbg - g_val, 0.0)), np.max(np.maximum(g_val - ubg, 0.0))))
+        jac_nnz = ca.Function("jg", [w], [ca.jacobian(g, w)]).sparsity_out(0).nnz()
+        result = CollocationSolution(
+            ipopt_status=str(stats.get("return_status")),
+            t_grid=self.t_grid,
+            activation=self.field_of(w0),
+            effort=field_effort(self.t_grid, self.field_of(w0), self.objective),
+            iterations=total_iter,
+            mesh_times=self.mesh_times,
+            mesh_states=self.mesh_states(w0),
+            kkt_error=max(inf_pr, inf_du),
+            constraint_violation=viol,
+            stages=stages,
+            size={"variables": int(w.numel()), "constraints": int(g.numel()), "jacobian_nonzeros": int(jac_nnz)},
+            w=w0,
+            lam_g=lam_g,
+            lam_x=lam_x,
+        )
+        if reduced_hessian:
+            result.reduced_hessian_min_eig = self.reduced_hessian_min_eig(smoothing[-1], w0, lam_g, lam_x)
+        result.wall_time = time.perf_counter() - start
+        return result
+
+    def reduced_hessian_min_eig(self, smoothing: float, w0: np.ndarray, lam_g: np.ndarray, lam_x: np.ndarray) -> float:
+        """Smallest eigenvalue of the Lagrangian's Hessian on the null space of the active constraints.
+
+        The equality constraints (collocation) determine the states from the controls, so the
+        null space is spanned by the free controls' directions with the states following
+        (dX/du = -J_X^{-1} J_u, one sparse LU); active task constraints are projected out
+        of that space. Controls at a bound (|lam_x| > 0) are fixed.
+        """
+        import scipy.linalg as sla
+        import scipy.sparse as sp
+        import scipy.sparse.linalg as spla
+
+        w, J, g, lbg, ubg, lbx, ubx, n_eq, _ = self._build(smoothing)
+        lam = ca.MX.sym("lam", g.numel())
+        Lag = J + ca.dot(lam, g)  # the objective scale does not change the sign of eigenvalues; f unscaled here
+        Hf = ca.Function("H", [w, lam], [ca.hessian(Lag, w)[0], ca.jacobian(g, w)])
+        e_ref = max(field_effort(self.t_grid, self.field_of(w0), self.objective), 1e-6)
+        Hd, Jd = Hf(w0, lam_g * e_ref)  # IPOPT's multipliers are for f / e_ref
+        H = sp.csc_matrix(Hd.sparse()) if hasattr(Hd, "sparse") else sp.csc_matrix(np.asarray(Hd))
+        Jg = sp.csr_matrix(Jd.sparse()) if hasattr(Jd, "sparse") else sp.csr_matrix(np.asarray(Jd))
+        n_u = self.n * self.n_controls
+        Jeq = Jg[:n_eq]
+        Ju, Jx = Jeq[:, :n_u].toarray(), sp.csc_matrix(Jeq[:, n_u:])
+        free = np.flatnonzero(np.abs(lam_x[:n_u]) < 1e-6 * max(1.0, np.abs(lam_x).max()))
+        if free.size == 0:
+            return math.nan
+        dX = -spla.splu(Jx).solve(Ju[:, free])
+        Zm = np.zeros((w.numel(), free.size))
+        Zm[free, np.arange(free.size)] = 1.0
+        Zm[n_u:, :] = dX
+        active = np.flatnonzero(np.abs(lam_g[n_eq:]) > 1e-8 * max(1.0, np.abs(lam_g[n_eq:]).max()))
+        if active.size:
+            A = Jg[n_eq:][active] @ Zm
+            ns = sla.null_space(np.atleast_2d(A))
+            Zm = Zm @ ns
+        if Zm.shape[1] == 0:
+            return math.nan
+        R = Zm.T @ (H @ Zm)
+        return float(np.linalg.eigvalsh(0.5 * (R + R.T)).min())

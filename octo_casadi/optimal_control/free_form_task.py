@@ -1,0 +1,402 @@
+"""Solve a free-form task with a chosen transcription, certify the answer, compare with the wave.
+
+:func:`solve_task` is what ``octo-arm free-form`` calls. For each start (the least wave that
+does the task on the same control grid, a travelling pulse, zero activation) it runs the
+transcription, then judges the returned field on a plain simulation (:func:`verify_field`),
+and keeps the best verified one. The certification (:class:`TaskResult`) holds:
+
+* IPOPT's status and its tolerances (tol, constraint violation), the KKT error;
+* the plain simulation at rtol 1e-8 over [0, T* + hold + report_extra]: the window's smallest
+  straightness, and how far the NLP's mesh states and straightness are from it;
+* the change of the effort when the mesh is doubled (``mesh_change``);
+* the smallest eigenvalue of the reduced Hessian (collocation);
+* the least travelling wave (ac_t = T*, sampled on the same control grid) that does the task,
+  found by a bracketing root finder on plain simulations, and its effort;
+* every start's outcome and the distinct local minima found.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy.optimize import brentq
+
+from ..model.activation import PiecewiseConstantActivation
+from ..model.arm import ArmModel
+from ..parameters import ArmParameters, ParameterError, SolverOptions, WaveParameters
+from ..simulate import Simulator
+from ..trajectory import Trajectory, json_clean
+from .task import ControlGrid, Objective, Task, field_effort, status_of, task_measures
+
+__all__ = ["METHODS", "START_KINDS", "TaskResult", "solve_task", "verify_field", "wave_reference"]
+
+METHODS = ("collocation", "multiple-shooting", "single-shooting")
+START_KINDS = ("wave", "pulse", "zero")
+
+VERIFY_RTOL = 1.0e-8
+"""The certification's plain simulation: rtol (atol 1e-10 m)."""
+S_AGREEMENT = 1.0e-4
+"""The NLP's straightness at the mesh points in the window must match the plain simulation's this closely."""
+STATE_AGREEMENT = 1.0e-3
+"""... and its mesh states within this many arm lengths."""
+MESH_AGREEMENT = 0.01
+"""Relative change of the effort when the mesh is doubled, at most."""
+
+
+def _states(traj: Trajectory) -> np.ndarray:
+    """x = (q, v) at every output time (T, 8n), in the model's order."""
+    n_t = len(traj.t)
+    q = traj.points[:, 2:].reshape(n_t, -1)
+    vel = np.empty_like(traj.points)
+    vel[:, 0::2] = traj.ventral_velocity
+    vel[:, 1::2] = traj.dorsal_velocity
+    return np.concatenate([q, vel[:, 2:].reshape(n_t, -1)], axis=1)
+
+
+def verify_field(
+    task: Task,
+    model: ArmModel,
+    t_grid: np.ndarray,
+    a: np.ndarray,
+    *,
+    step: float,
+    mesh_times: np.ndarray | None = None,
+    mesh_states: np.ndarray | None = None,
+    rtol: float = VERIFY_RTOL,
+) -> tuple[dict[str, Any], Trajectory]:
+    """The plain simulation of field a on t_grid over [0, T* + hold + report_extra], judged.
+
+    ``step``: output step [s]; every mesh time must be a multiple of it. After t_grid[-1] the
+    last activation holds. With ``mesh_times``/``mesh_states`` (the NLP's states), also the
+    largest differences of S and of the states (in arm lengths) on the window's mesh points.
+    """
+    horizon = task.horizon + task.report_extra
+    duration = step * math.ceil(horizon / step - 1e-9)
+    opts = SolverOptions(rtol=rtol, atol=1e-10, duration=duration, output_step=step, backend="vm")
+    command = PiecewiseConstantActivation(np.asarray(t_grid)[:-1], np.clip(a, 0.0, 1.0))
+    traj = Simulator(model.params, command, opts, model=model).run()
+    out: dict[str, Any] = {"rtol": rtol, "end_time": duration, "simulation": traj.status}
+    if traj.status != "success":
+        out.update({"satisfied": False, "message": traj.message})
+        return out, traj
+    X = _states(traj)
+    out.update(task_measures(task, model, traj.t, X))
+    if mesh_times is not None and mesh_states is not None:
+        from .measure import straightness_function
+
+        idx = np.rint(np.asarray(mesh_times) / step).astype(int)
+        Xs = X[idx]
+        t0, t1 = task.window
+        win = (mesh_times >= t0 - 1e-9) & (mesh_times <= t1 + 1e-9)
+        S_fn = straightness_function(model).map(len(idx))
+        S_sim = np.asarray(S_fn(Xs.T)).ravel()
+        S_nlp = np.asarray(S_fn(np.asarray(mesh_states).T)).ravel()
+        L = float(model.params.geometry.length)
+        out["straightness_difference"] = float(np.max(np.abs(S_sim - S_nlp)[win]))
+        out["state_difference"] = float(np.max(np.abs(Xs[:, : model.n_q] - mesh_states[:, : model.n_q])) / L)
+        out["reproduced"] = bool(
+            out["straightness_difference"] <= S_AGREEMENT and out["state_difference"] <= STATE_AGREEMENT
+        )
+    return out, traj
+
+
+def _margin(task: Task, check: dict[str, Any]) -> float:
+    """How well a verified field does the task (>= 0: done): in units of the task's own bound."""
+    if not check.get("simulation") == "success":
+        return -1.0
+    if task.kind == "hold":
+        return (check["hold_min_straightness"] - task.threshold) / (1 - task.threshold)
+    if task.kind == "rest":
+        return min(
+            (check["straightness_at_target"] - task.threshold) / (1 - task.threshold),
+            1.0 - check["kinetic_energy_at_target"] / task.kinetic_bound,
+        )
+    return 1.0 - check["tip_max_distance"] / task.tolerance
+
+
+def wave_field_on(wave: WaveParameters, t_grid: np.ndarray, n: int) -> np.ndarray:
+    """The travelling wave sampled at the midpoints of the control intervals (K x n)."""
+    from .freeform import wave_field
+
+    t_grid = np.asarray(t_grid)
+    return wave_field(wave, t_grid[:-1], float(t_grid[1] - t_grid[0]), n)
+
+
+def wave_reference(task: Task, model: ArmModel, t_grid: np.ndarray, step: float, xtol: float = 1e-6) -> dict[str, Any]:
+    """The least wave amplitude (ac_t = T*, sampled on the control grid) that does the task.
+
+    A bracketing root finder (brentq) on the task margin of plain simulations at rtol 1e-8;
+    ``None`` entries when even ac_a = 1 does not do it.
+    """
+    n = model.n_segments
+
+    def margin(ac_a: float) -> float:
+        a = wave_field_on(WaveParameters(ac_a=ac_a, ac_t=task.target_time), t_grid, n)
+        return _margin(task, verify_field(task, model, t_grid, a, step=step)[0])
+
+    runs = [0]
+
+    def counted(ac_a: float) -> float:
+        runs[0] += 1
+        return margin(ac_a)
+
+    hi = counted(1.0)
+    if hi < 0:
+        return {"ac_a": None, "effort": None, "runs": runs[0], "message": "no wave with ac_a <= 1 does the task"}
+    lo = counted(1e-3)
+    if lo >= 0:
+        a_star = 1e-3
+    else:
+        a_star = brentq(counted, 1e-3, 1.0, xtol=xtol)
+        # brentq's root may sit just inside the infeasible side: step to the feasible one
+        while counted(a_star) < 0:
+            a_star += xtol
+    a = wave_field_on(WaveParameters(ac_a=a_star, ac_t=task.target_time), t_grid, n)
+    return {"ac_a": a_star, "effort": field_effort(t_grid, a), "runs": runs[0], "field": a, "xtol": xtol}
+
+
+def pulse_field(t_grid: np.ndarray, n: int, task: Task, amplitude: float = 0.3) -> np.ndarray:
+    """A travelling pulse: segment i is on (``amplitude``) during the control interval when a front
+    moving from base to tip in T* passes it, off otherwise (K x n)."""
+    t_mid = 0.5 * (np.asarray(t_grid)[:-1] + np.asarray(t_grid)[1:])
+    passing = (np.arange(n) + 0.5) / n * task.target_time
+    width = max(float(t_grid[1] - t_grid[0]), task.target_time / n)
+    return amplitude * (np.abs(t_mid[:, None] - passing[None, :]) <= width).astype(float)
+
+
+@dataclass
+class TaskResult:
+    """A certified (or honestly uncertified) free-form optimum; ``to_dict`` is the JSON."""
+
+    status: str
+    ipopt_status: str
+    method: str
+    task: dict[str, Any]
+    t_grid: np.ndarray
+    activation: np.ndarray
+    effort: float
+    wave_effort: float | None
+    wave_ac_a: float | None
+    hold_min_straightness: float | None
+    kkt_error: float | None
+    constraint_violation: float | None
+    mesh_change: float | None
+    iterations: int
+    wall_time: float
+    starts: list[dict[str, Any]]
+    minima: list[dict[str, Any]]
+    verification: dict[str, Any]
+    certification: dict[str, Any]
+    size: dict[str, int] = field(default_factory=dict)
+    smoothing_stages: list[dict[str, Any]] = field(default_factory=list)
+    reduced_hessian_min_eig: float | None = None
+    message: str = ""
+    trajectory: Trajectory | None = field(default=None, repr=False)
+
+    def to_dict(self) -> dict[str, Any]:
+        data = {k: v for k, v in asdict(self).items() if k != "trajectory"}
+        data["t_grid"] = np.asarray(self.t_grid).tolist()
+        data["activation"] = np.asarray(self.activation).tolist()
+        return json_clean(data)
+
+
+def _distinct(minima: list[dict[str, Any]], rel: float = 1e-3) -> list[dict[str, Any]]:
+    """The verified starts' answers, one per distinct effort (within ``rel``), lowest first."""
+    out: list[dict[str, Any]] = []
+    for m in sorted((m for m in minima if m["verified"]), key=lambda m: m["effort"]):
+        if not out or abs(m["effort"] - out[-1]["effort"]) > rel * out[-1]["effort"]:
+            out.append(m)
+    return out
+
+
+def solve_task(
+    task: Task,
+    params: ArmParameters,
+    *,
+    method: str = "collocation",
+    grid: ControlGrid | None = None,
+    mesh: int = 4,
+    objective: Objective | None = None,
+    starts: tuple[str, ...] = START_KINDS,
+    smoothing: tuple[float, ...] = (0.05, 0.0),
+    max_iter: int = 300,
+    check_mesh: bool = True,
+    progress: bool = False,
+    print_level: int = 0,
+) -> TaskResult:
+    """Least-effort field for ``task`` by ``method``; see the module docstring for what is checked."""
+    if method not in METHODS:
+        raise ParameterError(f"method = {method!r} is not allowed: use one of {', '.join(METHODS)}")
+    bad = [s for s in starts if s not in START_KINDS]
+    if bad or not starts:
+        raise ParameterError(
+            f"starts = {','.join(starts)!r} is not allowed: use a comma list of {', '.join(START_KINDS)}"
+        )
+    grid = grid or ControlGrid()
+    objective = objective or Objective()
+    t_start = time.perf_counter()
+    if method != "collocation":
+        from .shooting import ShootingTranscription
+
+        transcription: Any = ShootingTranscription(
+            task, params, objective=objective, grid=grid, mesh=mesh, multiple=(method == "multiple-shooting")
+        )
+    else:
+        from .collocation import CollocationTranscription
+
+        transcription = CollocationTranscription(task, params, objective=objective, grid=grid, mesh=mesh)
+    model = transcription.model(smoothing[-1])
+    t_grid, h = transcription.t_grid, transcription.h
+    wave = wave_reference(task, model, t_grid, h)
+    fields = {
+        "wave": wave["field"]
+        if wave.get("field") is not None
+        else wave_field_on(WaveParameters(ac_a=0.5, ac_t=task.target_time), t_grid, model.n_segments),
+        "pulse": pulse_field(t_grid, model.n_segments, task),
+        "zero": np.zeros((len(t_grid) - 1, model.n_segments)),
+    }
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(desc="free-form IPOPT", unit="it", leave=False)
+
+    def tick(k: int, f: float) -> None:
+        if bar is not None:
+            bar.update()
+            bar.set_postfix_str(f"effort/start {f:.4g}")
+
+    records: list[dict[str, Any]] = []
+    best: tuple[Any, dict[str, Any], Trajectory] | None = None
+    try:
+        for name in starts:
+            t0 = time.perf_counter()
+            try:
+                sol = transcription.solve(
+                    fields[name], smoothing=smoothing, max_iter=max_iter, progress=tick, print_level=print_level
+                )
+            except RuntimeError as exc:
+                records.append(
+                    {
+                        "start": name,
+                        "status": "solver_failed",
+                        "ipopt_status": "error",
+                        "effort": None,
+                        "verified": False,
+                        "message": str(exc)[:300],
+                        "wall_time": time.perf_counter() - t0,
+                    }
+                )
+                continue
+            check, traj = verify_field(
+                task, model, t_grid, sol.activation, step=h, mesh_times=sol.mesh_times, mesh_states=sol.mesh_states
+            )
+            verified = bool(check.get("satisfied"))
+            status = status_of(sol.ipopt_status, verified and bool(check.get("reproduced", True)))
+            rec = {
+                "start": name,
+                "status": status,
+                "ipopt_status": sol.ipopt_status,
+                "effort": sol.effort,
+                "iterations": sol.iterations,
+                "verified": verified,
+                "reproduced": check.get("reproduced"),
+                "hold_min_straightness": check.get("hold_min_straightness"),
+                "kkt_error": sol.kkt_error,
+                "wall_time": time.perf_counter() - t0,
+            }
+            records.append(rec)
+            rank = {"optimal": 0, "acceptable": 1, "feasible": 2, "solver_failed": 3}
+            if best is None or (rank[status], sol.effort) < (rank[best[1]["status"]], best[0].effort):
+                best = (sol, rec, traj, check)
+    except KeyboardInterrupt:
+        if best is None:
+            raise
+        records.append({"start": "interrupted", "status": "solver_failed", "verified": False, "effort": None})
+    finally:
+        if bar is not None:
+            bar.close()
+    if best is None:
+        raise RuntimeError("free-form: every start failed: " + "; ".join(r.get("message", "") for r in records))
+    sol, rec, traj, check = best
+    mesh_change = None
+    if check_mesh and rec["status"] in ("optimal", "acceptable"):
+        finer_cls = type(transcription)
+        kwargs = {"multiple": transcription.multiple} if method != "collocation" else {}
+        finer = finer_cls(task, params, objective=objective, grid=grid, mesh=2 * mesh, **kwargs)
+        fine = finer.solve(
+            sol.activation, smoothing=(smoothing[-1],), max_iter=max_iter, progress=tick, reduced_hessian=False
+        )
+        mesh_change = abs(fine.effort - sol.effort) / max(sol.effort, 1e-300)
+        if fine.ipopt_status != "Solve_Succeeded":
+            mesh_change = math.nan
+    wave_effort = wave.get("effort")
+    cert = {
+        "ipopt_solve_succeeded": sol.ipopt_status == "Solve_Succeeded",
+        "tol": 1e-6,
+        "constr_viol_tol": 1e-8,
+        "constraint_violation": sol.constraint_violation,
+        "task_satisfied_in_plain_simulation": bool(check.get("satisfied")),
+        "reproduced_by_plain_simulation": check.get("reproduced"),
+        "straightness_difference": check.get("straightness_difference"),
+        "straightness_agreement": S_AGREEMENT,
+        "state_difference_in_L": check.get("state_difference"),
+        "state_agreement_in_L": STATE_AGREEMENT,
+        "mesh_change": mesh_change,
+        "mesh_agreement": MESH_AGREEMENT,
+        "mesh_converged": None if mesh_change is None else bool(mesh_change < MESH_AGREEMENT),
+        "reduced_hessian_min_eig": sol.reduced_hessian_min_eig,
+        "at_or_below_wave": None if wave_effort is None else bool(sol.effort <= wave_effort),
+        "starts": len([r for r in records if r.get("start") in START_KINDS]),
+    }
+    certified = (
+        cert["ipopt_solve_succeeded"]
+        and cert["task_satisfied_in_plain_simulation"]
+        and bool(cert["reproduced_by_plain_simulation"])
+        and bool(cert["mesh_converged"])
+        and (sol.reduced_hessian_min_eig is None or sol.reduced_hessian_min_eig > 0)
+    )
+    cert["certified"] = bool(certified)
+    minima = [{"start": r["start"], "effort": r["effort"], "status": r["status"]} for r in _distinct(records)]
+    status = rec["status"]
+    msg = (
+        f"{method}: IPOPT {sol.ipopt_status} after {sol.iterations} iterations; effort {sol.effort:.6g} s "
+        f"(least wave {'n/a' if wave_effort is None else f'{wave_effort:.6g}'} s); plain simulation at rtol "
+        f"{VERIFY_RTOL:g}: {task.describe()} {'holds' if check.get('satisfied') else 'FAILS'}"
+    )
+    if status == "optimal" and not certified:
+        msg += "; optimal for its NLP, but not every certification check passed (see certification)"
+    if status == "acceptable":
+        msg += "; stopped at IPOPT's acceptable level (tol 1e-4, constraint violation 1e-6), not optimal"
+    if status == "feasible":
+        msg += "; not converged: a verified feasible field whose effort bounds the optimum from above"
+    return TaskResult(
+        status=status,
+        ipopt_status=sol.ipopt_status,
+        method=method,
+        task=asdict(task),
+        t_grid=t_grid,
+        activation=sol.activation,
+        effort=sol.effort,
+        wave_effort=wave_effort,
+        wave_ac_a=wave.get("ac_a"),
+        hold_min_straightness=check.get("hold_min_straightness"),
+        kkt_error=sol.kkt_error,
+        constraint_violation=sol.constraint_violation,
+        mesh_change=mesh_change,
+        iterations=sum(int(r.get("iterations") or 0) for r in records),
+        wall_time=time.perf_counter() - t_start,
+        starts=records,
+        minima=minima,
+        verification=check,
+        certification=cert,
+        size=sol.size,
+        smoothing_stages=sol.stages,
+        reduced_hessian_min_eig=sol.reduced_hessian_min_eig,
+        message=msg,
+        trajectory=traj,
+    )

@@ -1,0 +1,188 @@
+"""The free-form task layer (octo_casadi.optimal_control.task, .free_form_task) and its files.
+
+CI-sized (4 segments, short horizons). What could be wrong and is checked:
+
+* the status rule: an acceptable-level IPOPT stop is never 'optimal', an unverified field never
+  better than 'solver_failed', both for the rule itself and for a real solve forced to stop at
+  IPOPT's acceptable level;
+* the control grid covers the hold window with intervals of one length; the effort integral;
+* the task measures on a plain simulation (hold, rest, point) and the verification over the
+  whole window (it runs past T* + hold);
+* a field file round-trips exactly through ``octo-arm simulate --activation-file`` and the API;
+* the least wave on the control grid (brentq on plain simulations) does the task and no
+  smaller amplitude does.
+"""
+
+from __future__ import annotations
+
+from functools import cache
+
+import numpy as np
+import pytest
+
+import octo_casadi as oc
+from octo_casadi.cli import main
+from octo_casadi.optimal_control import (
+    AmplitudeOptions,
+    ControlGrid,
+    Objective,
+    Task,
+    field_effort,
+    load_field,
+    save_field,
+    solve_free_form,
+    status_of,
+)
+from octo_casadi.optimal_control.free_form_task import verify_field, wave_field_on, wave_reference
+from octo_casadi.parameters import ParameterError
+from tests.problems import small_params
+
+N = 4
+
+
+@cache
+def model4():
+    return oc.build_arm_model(small_params(N))
+
+
+@pytest.mark.parametrize(
+    ("ipopt_status", "verified", "expected"),
+    [
+        ("Solve_Succeeded", True, "optimal"),
+        ("Solved_To_Acceptable_Level", True, "acceptable"),
+        ("Maximum_Iterations_Exceeded", True, "feasible"),
+        ("User_Requested_Stop", True, "feasible"),
+        ("Restoration_Failed", True, "feasible"),
+        ("Solve_Succeeded", False, "solver_failed"),
+        ("Solved_To_Acceptable_Level", False, "solver_failed"),
+    ],
+)
+def test_status_rule(ipopt_status, verified, expected):
+    assert status_of(ipopt_status, verified) == expected
+
+
+def test_an_acceptable_level_stop_of_a_real_solve_is_never_optimal():
+    # acceptable_tol so loose that IPOPT stops at its acceptable level after one acceptable iterate
+    result = solve_free_form(
+        0.4,
+        small_params(N),
+        intervals=2,
+        wave=oc.WaveParameters(ac_a=0.3, ac_t=0.4),
+        solver_options=oc.SolverOptions(rtol=1e-5, atol=1e-7),
+        options=AmplitudeOptions(max_iter=5),
+        ipopt_options={"acceptable_tol": 1e20, "acceptable_iter": 1, "acceptable_constr_viol_tol": 1e20},
+        report_after=0.1,
+    )
+    assert result.ipopt_status == "Solved_To_Acceptable_Level"
+    assert result.status == "acceptable"
+    assert "not certified optimal" in result.message
+    # the verification ran past T*
+    assert result.straightness_after["end_time"] == pytest.approx(0.5)
+
+
+def test_control_grid_covers_the_hold_window_with_equal_intervals():
+    task = Task("hold", 0.4, hold=0.25)
+    t = ControlGrid(4).times(task)
+    assert np.allclose(np.diff(t), 0.1)
+    assert t[4] == pytest.approx(0.4) and t[-1] >= 0.65 - 1e-12 and t[-2] < 0.65
+    assert ControlGrid(4).times(Task("hold", 0.4, hold=0.0))[-1] == pytest.approx(0.4)
+
+
+def test_effort_is_the_integral_of_the_weighted_activation():
+    t = np.array([0.0, 0.1, 0.3])
+    a = np.array([[0.5, 0.0], [0.2, 1.0]])
+    assert field_effort(t, a) == pytest.approx(0.1 * 0.25 + 0.2 * (0.04 + 1.0))
+    assert field_effort(t, a, Objective("linear")) == pytest.approx(0.1 * 0.5 + 0.2 * 1.2)
+    assert field_effort(t, a, Objective("squared", (2.0, 0.0))) == pytest.approx(2 * (0.1 * 0.25 + 0.2 * 0.04))
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [
+        ({"kind": "reach"}, "task"),
+        ({"target_time": 0.0}, "target_time"),
+        ({"hold": -0.1}, "hold"),
+        ({"threshold": 1.0}, "threshold"),
+        ({"kind": "point"}, "target"),
+        ({"kind": "point", "target": (0.1, 0.0), "tolerance": 0.0}, "tolerance"),
+    ],
+)
+def test_bad_task_names_the_parameter(kwargs, name):
+    with pytest.raises(ParameterError, match=name):
+        Task(**kwargs)
+
+
+def test_verification_runs_over_the_whole_window_and_judges_each_task():
+    task = Task("hold", 0.3, hold=0.1, report_extra=0.1)
+    t_grid = ControlGrid(3).times(task)
+    model = model4()
+    strong = np.full((len(t_grid) - 1, N), 0.6)
+    check, traj = verify_field(task, model, t_grid, strong, step=0.05)
+    assert traj.t[-1] == pytest.approx(0.5)  # T* + hold + report_extra
+    S = oc.straightness(traj)
+    inside = (traj.t >= 0.3 - 1e-9) & (traj.t <= 0.4 + 1e-9)
+    assert check["hold_min_straightness"] == pytest.approx(S[inside].min(), abs=1e-12)
+    assert check["satisfied"] == (S[inside].min() >= 0.95)
+    passive, _ = verify_field(task, model, t_grid, np.zeros_like(strong), step=0.05)
+    assert not passive["satisfied"]  # the curled arm at rest is not extended
+    # the point task: a target at the simulated tip itself is met, one 5 cm away is not
+    tip = check["tip_at_target"]
+    near = Task("point", 0.3, hold=0.0, target=tuple(tip), tolerance=1e-3, report_extra=0.0)
+    far = Task("point", 0.3, hold=0.0, target=(tip[0] + 0.05, tip[1]), tolerance=1e-3, report_extra=0.0)
+    assert verify_field(near, model, t_grid[:4], strong[:3], step=0.05)[0]["satisfied"]
+    assert not verify_field(far, model, t_grid[:4], strong[:3], step=0.05)[0]["satisfied"]
+
+
+def test_least_wave_on_the_grid_does_the_task_and_a_smaller_one_does_not():
+    task = Task("hold", 0.4, hold=0.1, report_extra=0.0)
+    t_grid = ControlGrid(4).times(task)
+    model = model4()
+    ref = wave_reference(task, model, t_grid, 0.05, xtol=1e-4)
+    assert ref["ac_a"] is not None and 0 < ref["ac_a"] < 1
+    assert ref["effort"] == pytest.approx(field_effort(t_grid, ref["field"]))
+    below = wave_field_on(oc.WaveParameters(ac_a=ref["ac_a"] - 2e-3, ac_t=0.4), t_grid, N)
+    assert verify_field(task, model, t_grid, ref["field"], step=0.05)[0]["satisfied"]
+    assert not verify_field(task, model, t_grid, below, step=0.05)[0]["satisfied"]
+
+
+def test_field_file_round_trips_through_the_simulate_command(tmp_path):
+    t_grid = np.array([0.0, 0.05, 0.12, 0.2])
+    rng = np.random.default_rng(3)
+    a = rng.uniform(0.0, 0.4, size=(3, N))
+    path = save_field(tmp_path / "field.npz", t_grid, a, {"note": "test"})
+    t2, a2 = load_field(path)
+    assert np.array_equal(t2, t_grid) and np.array_equal(a2, a)
+    out = tmp_path / "run.npz"
+    argv = ["simulate", "--segments", str(N), "--duration", "0.2", "--output-step", "0.01", "--backend", "vm"]
+    assert main([*argv, "--no-progress", "--activation-file", str(path), "--out", str(out)]) == 0
+    run = oc.Trajectory.load(out)
+    assert run.metadata["activation"]["kind"] == "piecewise_constant"
+    assert np.array_equal(np.asarray(run.metadata["activation"]["values"]), a)
+    assert np.array_equal(np.asarray(run.metadata["activation"]["times"]), t_grid[:-1])
+    # each output time carries the activation of the piece it starts (the last one holds at the end)
+    piece = np.clip(np.searchsorted(t_grid, run.t + 1e-12, side="right") - 1, 0, 2)
+    assert np.array_equal(run.activation, a[piece])
+    # and the API, given the same field, computes the same motion
+    api = oc.simulate(
+        small_params(N),
+        oc.PiecewiseConstantActivation(t_grid[:-1], a),
+        oc.SolverOptions(duration=0.2, output_step=0.01, backend="vm"),
+    )
+    assert np.allclose(api.points, run.points, rtol=0, atol=1e-12)
+
+
+def test_bad_field_files_are_refused(tmp_path):
+    np.savez(tmp_path / "no_a.npz", t_grid=np.array([0.0, 1.0]))
+    with pytest.raises(ParameterError, match="lacks a"):
+        load_field(tmp_path / "no_a.npz")
+    np.savez(tmp_path / "shape.npz", t_grid=np.array([0.0, 1.0]), a=np.zeros((2, N)))
+    with pytest.raises(ParameterError, match="shape"):
+        load_field(tmp_path / "shape.npz")
+    np.savez(tmp_path / "range.npz", t_grid=np.array([0.0, 1.0]), a=np.full((1, N), 1.5))
+    with pytest.raises(ParameterError, match=r"\[0, 1\]"):
+        load_field(tmp_path / "range.npz")
+    (tmp_path / "junk.npz").write_text("not a zip")
+    with pytest.raises(ParameterError, match="junk.npz"):
+        load_field(tmp_path / "junk.npz")
+    with pytest.raises(ParameterError, match="increasing"):
+        save_field(tmp_path / "x.npz", np.array([0.0, 0.0]), np.zeros((1, N)))
