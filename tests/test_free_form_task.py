@@ -53,8 +53,9 @@ def model4():
         ("Maximum_Iterations_Exceeded", True, "feasible"),
         ("User_Requested_Stop", True, "feasible"),
         ("Restoration_Failed", True, "feasible"),
-        ("Solve_Succeeded", False, "solver_failed"),
-        ("Solved_To_Acceptable_Level", False, "solver_failed"),
+        ("Solve_Succeeded", False, "not_verified"),
+        ("Solved_To_Acceptable_Level", False, "not_verified"),
+        ("Maximum_Iterations_Exceeded", False, "solver_failed"),
     ],
 )
 def test_status_rule(ipopt_status, verified, expected):

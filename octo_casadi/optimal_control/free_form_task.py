@@ -310,7 +310,7 @@ def solve_task(
                 "wall_time": time.perf_counter() - t0,
             }
             records.append(rec)
-            rank = {"optimal": 0, "acceptable": 1, "feasible": 2, "solver_failed": 3}
+            rank = {"optimal": 0, "acceptable": 1, "feasible": 2, "not_verified": 3, "solver_failed": 4}
             if best is None or (rank[status], sol.effort) < (rank[best[1]["status"]], best[0].effort):
                 best = (sol, rec, traj, check)
     except KeyboardInterrupt:

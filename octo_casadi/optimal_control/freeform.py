@@ -51,8 +51,9 @@ class FreeFormResult:
     """The rule of :func:`~octo_casadi.optimal_control.task.status_of`: 'optimal' (IPOPT
     Solve_Succeeded, plain simulation extended at T*), 'acceptable' (IPOPT stopped at its
     acceptable level, tol 1e-2 here: never optimal), 'feasible' (IPOPT did not converge, but
-    the returned field is extended: an upper bound on the least effort), or 'solver_failed'
-    (no extended field found). This problem asks for S(T*) only (a fly-through): see
+    the returned field is extended: an upper bound on the least effort), 'not_verified' (IPOPT
+    converged, the field is not extended) or 'solver_failed' (IPOPT did not converge, no extended
+    field found). This problem asks for S(T*) only (a fly-through): see
     ``straightness_after`` for what follows, and :func:`~octo_casadi.optimal_control.solve_task`
     for reach-and-hold."""
     target_time: float
@@ -287,7 +288,7 @@ def solve_free_form(
         message += ". IPOPT stopped at its acceptable level: not certified optimal"
     if status == "feasible":
         message += ". Not certified optimal: a verified feasible command whose effort bounds the optimum from above"
-    elif status == "solver_failed":
+    elif status in ("solver_failed", "not_verified"):
         message += ". Not an optimum and not extended: the best point found is returned"
     return FreeFormResult(
         status=status,

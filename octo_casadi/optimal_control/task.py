@@ -14,7 +14,9 @@ The status rules (:func:`status_of`), the same for every method:
   result) and the verification passed; never called optimal;
 * ``feasible``: IPOPT did not converge (iteration limit, restoration failure, Ctrl-C), but a kept
   iterate passed the verification: an upper bound on the least effort, nothing more;
-* ``solver_failed``: nothing that passes the verification was found.
+* ``not_verified``: IPOPT converged (Solve_Succeeded or acceptable level), but the field failed
+  the plain-simulation check (e.g. a mesh too coarse for the arm's dynamics);
+* ``solver_failed``: IPOPT did not converge and nothing that passes the verification was found.
 """
 
 from __future__ import annotations
@@ -173,7 +175,7 @@ def status_of(ipopt_status: str, verified: bool) -> str:
     ``verified``: whether the returned field passed the plain-simulation check of its task.
     """
     if not verified:
-        return "solver_failed"
+        return "not_verified" if ipopt_status in ("Solve_Succeeded", "Solved_To_Acceptable_Level") else "solver_failed"
     if ipopt_status == "Solve_Succeeded":
         return "optimal"
     if ipopt_status == "Solved_To_Acceptable_Level":

@@ -1,0 +1,79 @@
+"""Radau IIA collocation of the free-form task (octo_casadi.optimal_control.collocation).
+
+No IPOPT here (a solve takes minutes on the 4-segment arm; docs/optimal_control.md). What could
+be wrong and is checked:
+
+* the Radau IIA differentiation matrix differentiates polynomials of the method's degree exactly;
+* the collocation equations are those of the simulated arm: a plain simulation sampled at the
+  collocation points satisfies the constraints (position level at mesh points, velocity form
+  inside) and, away from the boundary layer after a control switch, the dynamics;
+* the hold constraints sit at the mesh points of the window and their sign follows S.
+"""
+
+from __future__ import annotations
+
+from functools import cache
+
+import casadi as ca
+import numpy as np
+import pytest
+
+import octo_casadi as oc
+from octo_casadi.optimal_control import ControlGrid, Task
+from octo_casadi.optimal_control.collocation import CollocationTranscription, radau_matrices
+from octo_casadi.optimal_control.free_form_task import wave_field_on
+from tests.problems import small_params
+
+N = 4
+
+
+@pytest.mark.parametrize("degree", [3, 4])
+def test_radau_matrix_differentiates_polynomials_exactly(degree):
+    tau, C = radau_matrices(degree)
+    assert tau[-1] == pytest.approx(1.0)  # Radau IIA: the last point is the interval's end
+    for p in range(degree + 1):
+        values = tau**p
+        exact = p * tau[1:] ** (p - 1) if p else np.zeros(degree)
+        assert np.allclose(values @ C, exact, atol=1e-10)
+
+
+@cache
+def residuals(mesh: int) -> tuple[np.ndarray, float, float]:
+    """Scaled dynamics residuals per mesh interval, and the largest velocity-form and position-level
+    constraint residuals, of a plain simulation sampled at the collocation points."""
+    task = Task("hold", 0.2, hold=0.05)
+    tr = CollocationTranscription(task, small_params(N), grid=ControlGrid(2), mesh=mesh)
+    a = wave_field_on(oc.WaveParameters(ac_a=0.2, ac_t=0.2), tr.t_grid, N)
+    w0 = tr.initial_guess(a, rtol=1e-10)
+    w, J, g, lbg, ubg, lbx, ubx, n_eq, _ = tr._build(0.0)
+    gv = np.asarray(ca.Function("g", [w], [g])(w0)).ravel()
+    n_dyn = tr.nx * tr.degree * tr.N
+    dyn = np.abs(gv[:n_dyn].reshape(tr.N, tr.degree * tr.nx)).max(axis=1)
+    alg = gv[n_dyn:n_eq].reshape(tr.N, tr.degree, N)
+    return dyn, float(np.abs(alg[:, :-1]).max()), float(np.abs(alg[:, -1]).max())
+
+
+def test_simulated_arm_satisfies_the_collocation_equations():
+    dyn, vel, pos = residuals(8)
+    # the constraints, in their velocity form at the interior points and at position level at the
+    # mesh points, hold on the simulated arm to its drift control (relative to the areas)
+    assert vel < 1e-6 and pos < 1e-6
+    # the dynamics: large in the boundary layer after a switch of the controls, where the arm's fast
+    # modes ring (measured: from rest, through all of the first 0.1 s), small once it has decayed
+    per_control = dyn.reshape(-1, 8)
+    assert np.all(per_control[1:, -1] < 0.05 * per_control[1:, 0]), per_control
+
+
+def test_hold_constraints_are_at_the_window_mesh_points_and_follow_the_straightness():
+    task = Task("hold", 0.2, hold=0.1)
+    tr = CollocationTranscription(task, small_params(N), grid=ControlGrid(2), mesh=2)
+    model = tr.model(0.0)
+    X_end = ca.MX.sym("X", tr.nx, tr.N)
+    g, lb, ub = tr._task_constraints(model, X_end)
+    in_window = [k for k in range(1, tr.N + 1) if 0.2 - 1e-9 <= tr.mesh_times[k] <= 0.3 + 1e-9]
+    assert g.numel() == len(in_window) == 3
+    straight = np.concatenate([model.q0, np.zeros(model.n_q)])
+    S = float(oc.optimal_control.straightness_function(model)(straight))
+    value = np.asarray(ca.Function("g", [X_end], [g])(np.tile((straight / tr.xscale)[:, None], (1, tr.N)))).ravel()
+    assert np.allclose(value, (S - 0.95) / 0.05)
+    assert np.all(lb == 0) and np.all(np.isinf(ub))
