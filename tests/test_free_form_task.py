@@ -15,6 +15,7 @@ CI-sized (4 segments, short horizons). What could be wrong and is checked:
 
 from __future__ import annotations
 
+import json
 from functools import cache
 
 import numpy as np
@@ -187,3 +188,33 @@ def test_bad_field_files_are_refused(tmp_path):
         load_field(tmp_path / "junk.npz")
     with pytest.raises(ParameterError, match="increasing"):
         save_field(tmp_path / "x.npz", np.array([0.0, 0.0]), np.zeros((1, N)))
+
+
+def test_cli_free_form_writes_the_documented_json_and_field(tmp_path):
+    """A tiny run cut at 3 IPOPT iterations: the JSON has the documented keys and says it is not optimal."""
+    out_json, out_field = tmp_path / "ff.json", tmp_path / "ff.npz"
+    argv = ["free-form", "--target-time", "0.2", "--hold", "0.05", "--segments", str(N), "--intervals", "2"]
+    argv += ["--mesh", "1", "--starts", "zero", "--max-iter", "3", "--no-mesh-check", "--no-progress"]
+    status = main([*argv, "--json", str(out_json), "--field", str(out_field)])
+    data = json.loads(out_json.read_text())
+    for key in (
+        "status",
+        "ipopt_status",
+        "method",
+        "effort",
+        "wave_effort",
+        "hold_min_straightness",
+        "kkt_error",
+        "mesh_change",
+        "iterations",
+        "wall_time",
+        "starts",
+        "certification",
+    ):
+        assert key in data, key
+    assert data["method"] == "collocation"
+    assert data["ipopt_status"] != "Solve_Succeeded" and data["status"] != "optimal"
+    assert data["certification"]["certified"] is False
+    assert status == (0 if data["status"] in ("acceptable", "feasible") else 1)
+    t_grid, a = load_field(out_field)
+    assert np.allclose(t_grid, [0.0, 0.1, 0.2, 0.3]) and np.allclose(a, np.asarray(data["activation"]))
