@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 from scipy.optimize import brentq
 
+from ..interrupt import interrupt_requested, watch_interrupts
 from ..model.activation import PiecewiseConstantActivation
 from ..model.arm import ArmModel
 from ..parameters import ArmParameters, ParameterError, SolverOptions, WaveParameters
@@ -271,9 +272,15 @@ def solve_task(
             bar.set_postfix_str(f"effort/start {f:.4g}")
 
     records: list[dict[str, Any]] = []
-    best: tuple[Any, dict[str, Any], Trajectory] | None = None
+    best: tuple[Any, dict[str, Any], Trajectory, dict[str, Any]] | None = None
+    interrupted = False
+    watch = watch_interrupts()
+    watch.__enter__()
     try:
         for name in starts:
+            if interrupt_requested():
+                interrupted = True
+                break
             t0 = time.perf_counter()
             try:
                 sol = transcription.solve(
@@ -314,17 +321,22 @@ def solve_task(
             if best is None or (rank[status], sol.effort) < (rank[best[1]["status"]], best[0].effort):
                 best = (sol, rec, traj, check)
     except KeyboardInterrupt:
-        if best is None:
-            raise
-        records.append({"start": "interrupted", "status": "solver_failed", "verified": False, "effort": None})
+        interrupted = True
     finally:
         if bar is not None:
             bar.close()
+        try:
+            watch.__exit__(None, None, None)
+        except KeyboardInterrupt:
+            interrupted = True
+    interrupted = interrupted or interrupt_requested()
+    if interrupted and best is None:
+        raise KeyboardInterrupt("free-form: interrupted before any start finished; nothing verified to keep")
     if best is None:
         raise RuntimeError("free-form: every start failed: " + "; ".join(r.get("message", "") for r in records))
     sol, rec, traj, check = best
     mesh_change = None
-    if check_mesh and rec["status"] in ("optimal", "acceptable"):
+    if check_mesh and not interrupted and rec["status"] in ("optimal", "acceptable"):
         finer_cls = type(transcription)
         kwargs = {"multiple": transcription.multiple} if method != "collocation" else {}
         finer = finer_cls(task, params, objective=objective, grid=grid, mesh=2 * mesh, **kwargs)
@@ -352,6 +364,7 @@ def solve_task(
         "reduced_hessian_min_eig": sol.reduced_hessian_min_eig,
         "at_or_below_wave": None if wave_effort is None else bool(sol.effort <= wave_effort),
         "starts": len([r for r in records if r.get("start") in START_KINDS]),
+        "interrupted": interrupted,
     }
     certified = (
         cert["ipopt_solve_succeeded"]
@@ -368,6 +381,13 @@ def solve_task(
         f"(least wave {'n/a' if wave_effort is None else f'{wave_effort:.6g}'} s); plain simulation at rtol "
         f"{VERIFY_RTOL:g}: {task.describe()} {'holds' if check.get('satisfied') else 'FAILS'}"
     )
+    if check.get("satisfied") and check.get("reproduced") is False:
+        msg += (
+            f", but it does not reproduce the NLP's states (S differs by {check['straightness_difference']:.2g}, "
+            f"states by {check['state_difference']:.2g} L; a finer --mesh resolves the arm better)"
+        )
+    if interrupted:
+        msg += "; interrupted (Ctrl-C): the best verified start so far is kept, later starts and checks were skipped"
     if status == "optimal" and not certified:
         msg += "; optimal for its NLP, but not every certification check passed (see certification)"
     if status == "acceptable":
