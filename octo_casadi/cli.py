@@ -638,12 +638,14 @@ def _plot(args: argparse.Namespace) -> int:
 
 
 def _animate(args: argparse.Namespace) -> int:
-    from .plotting import animate_trajectory, animation_writer, frames_for_speed, playback_speed
+    from .plotting import animate_trajectory, animation_writer, frames_for_speed, gif_frame_rate, playback_speed
 
     if not args.fps > 0:
         raise ParameterError(f"--fps = {args.fps} is out of range: use a number > 0")
     if args.every < 1:
         raise ParameterError(f"--every = {args.every} is out of range: use an integer >= 1")
+    if args.speed is not None and not args.speed > 0:  # before the run is loaded
+        raise ParameterError(f"--speed = {args.speed!r} is out of range: use a number > 0 (1: real time)")
     try:
         animation_writer(args.out, args.fps)
     except ValueError as exc:
@@ -651,6 +653,8 @@ def _animate(args: argparse.Namespace) -> int:
     traj = _load_run(args.run)
     if args.speed is not None:
         args.fps, args.every = frames_for_speed(traj, args.speed)
+    elif args.out.lower().endswith(".gif"):
+        args.fps = gif_frame_rate(args.fps)  # the rate a GIF's whole-centisecond delays really play at
     path = animate_trajectory(traj, args.out, fps=args.fps, every=args.every, progress=not args.no_progress)
     speed = playback_speed(traj, args.fps, args.every)
     print(

@@ -53,7 +53,13 @@ def version_text() -> str:
 
 
 def check_parent(path: str, option: str, mkdir: bool) -> None:
-    """Refuse an output whose folder does not exist (one line naming ``option``), or create it with ``mkdir``."""
+    """Refuse an output whose folder does not exist (one line naming ``option``) unless ``mkdir``.
+
+    Nothing is created here: with ``mkdir`` the missing folders are made when the output is
+    written (:func:`~octo_casadi.trajectory.atomic_write`), so a command refused by a later
+    check leaves no empty folder behind. Whether they can be made is checked with the file
+    (:func:`~octo_casadi.trajectory.check_output_file`).
+    """
     parent = Path(os.path.abspath(path)).parent
     if parent.is_dir():
         return
@@ -64,10 +70,9 @@ def check_parent(path: str, option: str, mkdir: bool) -> None:
             f"{option} = {path!r} cannot be written: the folder {str(parent)!r} does not exist "
             "(create it, or add --mkdir)"
         )
-    try:
-        parent.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ParameterError(f"{option} = {path!r}: --mkdir could not create {str(parent)!r}: {exc.strerror}") from None
+    blocker = next((d for d in parent.parents if d.exists()), None)
+    if blocker is not None and not blocker.is_dir():
+        raise ParameterError(f"{option} = {path!r}: --mkdir cannot create {str(parent)!r}: {str(blocker)!r} is a file")
 
 
 def check_suffix(command: str, option: str, path: str) -> None:

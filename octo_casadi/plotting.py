@@ -30,6 +30,7 @@ from .trajectory import Trajectory  # noqa: E402
 __all__ = [
     "PLOT_KINDS",
     "frames_for_speed",
+    "gif_frame_rate",
     "playback_speed",
     "animate_trajectory",
     "animation_writer",
@@ -469,6 +470,12 @@ MAX_GIF_FPS = 25.0
 browsers slow down anything under 0.02 s)."""
 
 
+def gif_frame_rate(fps: float) -> float:
+    """The frame rate [1/s] a GIF written at ``fps`` plays at: its frame delays are whole hundredths
+    of a second, and browsers slow anything under 0.02 s down to 0.1 s, so at most 50 frames/s."""
+    return 100.0 / max(2, round(100.0 / fps))
+
+
 def frames_for_speed(trajectory: Trajectory, speed: float) -> tuple[float, int]:
     """``(fps, every)`` that play ``trajectory`` at ``speed`` times real time (1: real time), at most
     :data:`MAX_GIF_FPS` frames/s and with a frame delay of whole hundredths of a second, so the
@@ -545,7 +552,7 @@ def _write_gif(frames, tmp: str, fps: float) -> None:
         if palette is None:
             palette = image.quantize(colors=255, method=Image.Quantize.MEDIANCUT)
         images.append(image.quantize(palette=palette, dither=Image.Dither.NONE))
-    duration = max(int(round(1000.0 / fps)), 10)  # GIF delays are in 1/100 s; browsers clamp below 20 ms
+    duration = 10 * round(100.0 / gif_frame_rate(fps))  # [ms], whole 1/100 s: what a GIF stores
     images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:], duration=duration, loop=0)
 
 
@@ -602,6 +609,8 @@ def animate_trajectory(
     bend = bend if bend is not None else bend_point(trajectory)
     frames = np.arange(0, len(trajectory.t), every)
     mp4 = str(path).lower().endswith(".mp4")
+    if not mp4:
+        fps = gif_frame_rate(fps)  # the title states the rate the GIF plays at
     with tqdm(total=len(frames), desc="octo-arm animate", unit="frame", disable=not progress) as bar:
 
         def counted():

@@ -334,3 +334,36 @@ def test_wave_errors_use_the_name_users_construct(capsys) -> None:
         oc.TravellingWave(speed=1)
     assert main(["simulate", "--ac-t", "-1"]) == 2
     assert "TravellingWave.ac_t = -1 s" in _one_line_error(capsys)
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["simulate", "--segments", "0", "--out", "OUT/r.npz"],
+        ["animate", "RUN", "--out", "OUT/a.gif", "--speed", "-1"],
+        ["plot", "RUN", "--kind", "velocity", "--snapshots", "0", "--out", "OUT/v.png"],
+        ["compare", "RUN", "--out", "OUT/c.png"],
+    ],
+)
+def test_mkdir_creates_no_folder_for_a_refused_command(saved_run, tmp_path, capsys, argv) -> None:
+    """--mkdir makes the folders only when the output is written, after every check has passed."""
+    out = tmp_path / "new" / "deeper"
+    argv = [str(saved_run) if a == "RUN" else a.replace("OUT", str(out)) for a in argv]
+    assert main([*argv, "--mkdir"]) == 2
+    _one_line_error(capsys)
+    assert not (tmp_path / "new").exists()
+
+
+def test_mkdir_under_a_file_is_refused_in_one_line(saved_run, tmp_path, capsys) -> None:
+    (tmp_path / "afile").write_text("x")
+    out = tmp_path / "afile" / "sub" / "r.csv"
+    assert main(["export-csv", str(saved_run), "--out", str(out), "--mkdir"]) == 2
+    assert "afile" in _one_line_error(capsys)
+
+
+def test_a_bad_speed_is_refused_before_the_run_is_loaded(tmp_path, capsys) -> None:
+    """The --speed check does not wait for the trajectory: a missing run file is not even opened."""
+    missing = tmp_path / "absent.npz"
+    assert main(["animate", str(missing), "--out", str(tmp_path / "a.gif"), "--speed", "0"]) == 2
+    err = _one_line_error(capsys)
+    assert "--speed = 0.0" in err and "absent" not in err
