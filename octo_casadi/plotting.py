@@ -341,9 +341,8 @@ def plot_bend_velocity(bend: BendPoint) -> Figure:
     """Tangential velocity of the bend point over time (Y05 footnote 8, Figs. 7C, 8) and its position along the arm."""
     fig, (ax, ax2) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True, height_ratios=(2, 1), layout="constrained")
     ax.plot(bend.t, bend.velocity, color="C0")
-    phase2 = bend._phase2_start()  # the peak's own rule (BendPoint.peak_velocity), not a second copy
-    if phase2 is not None and phase2[0] > 0:
-        t_end = bend.t[phase2[0]]
+    t_end = bend.propagation_start_time  # the peak's own rule (BendPoint.peak_velocity), not a second copy
+    if t_end is not None and t_end > bend.t[0]:
         for a in (ax, ax2):
             a.axvspan(bend.t[0], t_end, color="0.88", zorder=0, lw=0)
         ax.legend(

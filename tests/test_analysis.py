@@ -263,3 +263,21 @@ def test_model_measures_need_the_parameters() -> None:
     with pytest.raises(AnalysisError, match="params"):
         drag_work(traj)
     assert bend_point(traj).present.any()  # geometry alone needs none
+
+
+def test_propagation_samples_start_where_the_initial_decrease_ends() -> None:
+    """V_tan falls for the first samples (the settling), then rises: the peak is searched from the
+    first rise on, and that is the public propagation start the velocity figure shades up to."""
+    from octo_casadi.analysis.bend import BendPoint
+
+    t = np.arange(8) * 0.1
+    v = np.array([0.9, 0.5, 0.2, 0.3, 0.6, 0.4, np.nan, 0.1])
+    present = np.ones(8, bool)
+    present[-1] = False
+    nan = np.full(8, np.nan)
+    bend = BendPoint(t, present, np.zeros(8, int), nan, nan, np.full((8, 2), np.nan), nan, v, None, 0.0, None, 1, 5)
+    np.testing.assert_array_equal(bend.propagation_samples, [2, 3, 4, 5])
+    assert bend.propagation_start_time == pytest.approx(0.2)
+    assert bend.peak_velocity == pytest.approx(0.6) and bend.peak_velocity_time == pytest.approx(0.4)
+    none = BendPoint(t, np.zeros(8, bool), np.zeros(8, int), nan, nan, nan, nan, v, None, 0.0, None, 1, 5)
+    assert none.propagation_samples is None and none.propagation_start_time is None

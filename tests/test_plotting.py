@@ -117,7 +117,7 @@ def test_velocity_profile_shades_the_settling_excluded_from_the_peak(run) -> Non
     fig = plotting.plot_bend_velocity(bend)
     ax = fig.axes[0]
     spans = [p for p in ax.patches if isinstance(p, matplotlib.patches.Rectangle) and p.get_width() > 0]
-    first_counted = bend.t[bend._phase2_start()[0]]
+    first_counted = bend.propagation_start_time
     if first_counted > bend.t[0]:
         assert spans and spans[0].get_x() + spans[0].get_width() == pytest.approx(first_counted)
         assert bend.peak_velocity_time >= first_counted
@@ -187,3 +187,34 @@ def test_animate_at_real_time(run, tmp_path, capsys) -> None:
     assert played == pytest.approx(traj.t[-1] - traj.t[0], abs=0.05)
     assert main(["animate", str(path), "--out", str(out), "--speed", "0"]) == 2
     assert "--speed" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("fps", [30.0, 60.0, 7.0])
+def test_a_gif_states_the_frame_rate_it_plays_at(run, tmp_path, capsys, fps) -> None:
+    """GIF delays are whole hundredths of a second (and browsers slow anything under 0.02 s down), so
+    --fps 30 plays at 100/3 frames/s and --fps 60 at 50: the stated speed is the stored delay's."""
+    traj, path = run
+    out = tmp_path / "r.gif"
+    assert main(["animate", str(path), "--out", str(out), "--fps", str(fps), "--every", "10", "--no-progress"]) == 0
+    from PIL import Image
+
+    with Image.open(out) as gif:
+        delay = gif.info["duration"] / 1000.0  # [s]
+    assert delay >= 0.02 and round(delay * 100) == pytest.approx(delay * 100)
+    played = 10 * float(np.median(np.diff(traj.t))) / delay  # simulated seconds per second of playback
+    assert f"plays at {played:.3g} x real time" in capsys.readouterr().out
+
+
+def test_no_module_reads_another_objects_private_attributes() -> None:
+    """The package's rule against importing underscore names, for attribute access too (e.g. the
+    velocity figure used BendPoint._phase2_start): only self and cls reach their own private names."""
+    import ast
+    from pathlib import Path
+
+    offenders = []
+    for path in sorted(Path(oc.__file__).parent.rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Attribute) and node.attr.startswith("_") and not node.attr.startswith("__"):
+                if not (isinstance(node.value, ast.Name) and node.value.id in ("self", "cls")):
+                    offenders.append(f"{path.name}:{node.lineno} {ast.unparse(node)}")
+    assert offenders == []

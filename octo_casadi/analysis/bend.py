@@ -210,21 +210,31 @@ class BendPoint:
         """Peak V_tan of the bend's propagation [m/s]: the largest V_tan from the end of the initial
         decrease on (the first sample after which V_tan rises; Y05's phase 1 is an initial decrease, in
         our runs the initial posture settling), to the bend's disappearance. None without a bend."""
-        i = self._phase2_start()
+        i = self.propagation_samples
         return None if i is None else float(np.max(self.velocity[i]))
 
     @property
     def peak_velocity_time(self) -> float | None:
         """Time of :attr:`peak_velocity` [s]."""
-        i = self._phase2_start()
+        i = self.propagation_samples
         return None if i is None else float(self.t[i[int(np.argmax(self.velocity[i]))]])
 
-    def _phase2_start(self) -> np.ndarray | None:
+    @property
+    def propagation_samples(self) -> np.ndarray | None:
+        """Indices of the samples :attr:`peak_velocity` searches: those with a bend and a finite V_tan
+        from the end of the initial decrease on (the first sample after which V_tan rises; all of them
+        if it never rises). None without a bend. The samples before the first are the initial settling."""
         idx = np.flatnonzero(self.present & np.isfinite(self.velocity))
         if not idx.size:
             return None
         rises = np.flatnonzero(np.diff(self.velocity[idx]) > 0)
         return idx[rises[0] :] if rises.size else idx
+
+    @property
+    def propagation_start_time(self) -> float | None:
+        """Time of the first of :attr:`propagation_samples` [s]: the initial settling lasts until then."""
+        i = self.propagation_samples
+        return None if i is None else float(self.t[i[0]])
 
     @property
     def start_fraction(self) -> float | None:
