@@ -109,12 +109,18 @@ def plot_comparison(trajectories: list[Trajectory], names: list[str]) -> Figure:
 
     from .analysis import bend_point, straightness
 
-    fig = plt.figure(figsize=(11, 7.5), layout="constrained")
-    mosaic = fig.subplot_mosaic([["path", "path"], ["velocity", "straightness"]], height_ratios=(1.0, 1.0))
+    bends = [bend_point(traj) for traj in trajectories]
+    drawn = np.vstack(
+        [traj.centreline[0] for traj in trajectories] + [b.position[b.present] for b in bends if b.present.any()]
+    )
+    span = np.ptp(drawn, axis=0) * 1.1
+    # the path panel (equal axes, about 10 in wide) only as tall as its data: no empty band under it
+    path_height = float(np.clip(10.0 * span[1] / max(span[0], 1e-9), 1.2, 5.0)) + 0.9
+    fig = plt.figure(figsize=(11, path_height + 3.6), layout="constrained")
+    mosaic = fig.subplot_mosaic([["path", "path"], ["velocity", "straightness"]], height_ratios=(path_height, 3.6))
     axes = [mosaic["path"], mosaic["velocity"], mosaic["straightness"]]
-    for k, (traj, name) in enumerate(zip(trajectories, names, strict=True)):
+    for k, (traj, name, bend) in enumerate(zip(trajectories, names, bends, strict=True)):
         colour = f"C{k % 10}"
-        bend = bend_point(traj)
         path = bend.position[bend.present]
         centre = traj.centreline
         axes[0].plot(centre[0, :, 0], centre[0, :, 1], ":", color=colour, lw=0.8)

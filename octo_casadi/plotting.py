@@ -153,7 +153,10 @@ def plot_snapshots(
             extra.set_visible(False)
         axes = grid.ravel()[: len(idx)]
     else:
-        size = (9.0, min(max(8.0 * aspect, 2.0), 9.0) + 1.8)
+        # the axis is about 8 in wide; its height follows the data (equal axes, with the labels' margin on the
+        # right), plus the title, x label and colourbar: no empty band between them
+        drawn = (hi[1] - lo[1] + 2 * pad) / (hi[0] - lo[0] + 2 * pad + 0.12 * (hi[0] - lo[0]))
+        size = (9.0, min(max(8.0 * drawn, 1.5), 9.0) + 1.9)
         fig, ax0 = (ax.figure, ax) if ax is not None else plt.subplots(figsize=size, layout="constrained")
         axes = [ax0] * len(idx)
     labels = []
@@ -199,6 +202,8 @@ def plot_snapshots(
         fig.colorbar(sm, ax=axes[0], label="activation [-]", location="bottom", shrink=0.5, aspect=40)
     ext = trajectory.t[idx[-1]]
     fig.suptitle(f"Arm snapshots, 0-{ext:.2f} s\n{run_title(trajectory)}", fontsize=10)
+    if layout == "overlay" and ax is None:
+        _trim_height(fig, axes[0])
     if labels:
         fig.canvas.draw()  # the layout sets where the labels land
         _separate_labels(axes[0], labels)
@@ -286,6 +291,18 @@ def save_figure(fig: Figure, path) -> None:
     plt.close(fig)
 
 
+def _trim_height(fig: Figure, ax) -> None:
+    """Shorten ``fig`` by the height its equal-aspect axis ``ax`` leaves empty in its slot (the band
+    the layout would otherwise put between the title and the axis)."""
+    for _ in range(2):  # the layout is redone at the new height; twice is enough to settle
+        fig.canvas.draw()
+        slot, box = ax.get_position(original=True), ax.get_position()
+        spare = (slot.height - box.height) * fig.get_figheight()  # [in]
+        if spare < 0.05:
+            return
+        fig.set_figheight(fig.get_figheight() - 0.95 * spare)
+
+
 def _outline_limits(points: np.ndarray, extra: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     xy = points.reshape(-1, 2)
     if extra is not None and np.isfinite(extra).any():
@@ -354,20 +371,32 @@ def plot_bend_velocity(bend: BendPoint) -> Figure:
         )
     if bend.peak_velocity is not None:
         ax.plot([bend.peak_velocity_time], [bend.peak_velocity], "o", color="C3")
+        late = bend.peak_velocity_time > 0.6 * bend.t[-1]  # then the label goes left of the dot
         ax.annotate(
             f"peak {bend.peak_velocity:.3f} m/s at {bend.peak_velocity_time:.2f} s",
             (bend.peak_velocity_time, bend.peak_velocity),
             fontsize=8,
-            xytext=(6, 4),
+            xytext=(-6 if late else 6, 4),
             textcoords="offset points",
+            ha="right" if late else "left",
         )
     for a in (ax, ax2):
         if bend.disappear_time is not None:
             a.axvline(bend.disappear_time, color="grey", ls=":", lw=1)
-    if bend.disappear_time is not None:
-        ax.text(bend.disappear_time, 0.02, " bend gone", transform=ax.get_xaxis_transform(), fontsize=8, color="grey")
+    if bend.disappear_time is not None:  # inside the lower panel, left of the line: the bend is near the tip then
+        ax2.text(
+            bend.disappear_time,
+            0.04,
+            "bend gone ",
+            transform=ax2.get_xaxis_transform(),
+            ha="right",
+            va="bottom",
+            fontsize=8,
+            color="0.4",
+        )
     ax.set(ylabel="$V_{tan}$ [m/s]", title=f"Bend point tangential velocity (Savitzky-Golay, {bend.window} samples)")
-    ax.set_ylim(bottom=0.0)
+    top = np.nanmax(bend.velocity) if np.isfinite(bend.velocity).any() else 1.0
+    ax.set_ylim(0.0, 1.15 * top)  # headroom for the peak's label and the legend above the curve
     ax2.plot(bend.t, bend.fraction, color="C1")
     ax2.set(xlabel="t [s]", ylabel="position / arm length [-]", ylim=(0.0, 1.0))
     return fig

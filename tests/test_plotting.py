@@ -218,3 +218,40 @@ def test_no_module_reads_another_objects_private_attributes() -> None:
                 if not (isinstance(node.value, ast.Name) and node.value.id in ("self", "cls")):
                     offenders.append(f"{path.name}:{node.lineno} {ast.unparse(node)}")
     assert offenders == []
+
+
+def _empty_band(fig, ax) -> float:
+    """Height [in] that an equal-aspect axis leaves empty in its layout slot."""
+    fig.canvas.draw()
+    return (ax.get_position(original=True).height - ax.get_position().height) * fig.get_figheight()
+
+
+def test_equal_aspect_panels_leave_no_empty_band(run) -> None:
+    """The snapshot overlay and the comparison's path panel are only as tall as their data: no band of
+    blank space between the title and the axis, or between the path panel and the panels below."""
+    from octo_casadi.compare import plot_comparison
+
+    traj, _ = run
+    fig = plotting.plot_snapshots(traj)
+    assert _empty_band(fig, fig.axes[0]) < 0.1
+    matplotlib.pyplot.close(fig)
+    fig = plot_comparison([traj, traj], ["a", "b"])
+    assert _empty_band(fig, fig.axes[0]) < 0.25
+    matplotlib.pyplot.close(fig)
+
+
+def test_velocity_figure_keeps_its_text_inside_the_axes(run) -> None:
+    """'bend gone' once ran over the axis frame: every text of the figure lies inside its axis."""
+    traj, _ = run
+    bend = oc.bend_point(traj)
+    assert bend.disappear_time is not None
+    fig = plotting.plot_bend_velocity(bend)
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    for ax in fig.axes:
+        frame = ax.get_window_extent(renderer)
+        for text in ax.texts:
+            box = text.get_window_extent(renderer)
+            assert frame.x0 - 1 <= box.x0 and box.x1 <= frame.x1 + 1, text.get_text()
+            assert frame.y0 - 1 <= box.y0 and box.y1 <= frame.y1 + 1, text.get_text()
+    matplotlib.pyplot.close(fig)
