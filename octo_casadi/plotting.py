@@ -291,6 +291,20 @@ def save_figure(fig: Figure, path) -> None:
     plt.close(fig)
 
 
+def _emptiest_corner(points: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> str:
+    """The corner of the box ``lo``-``hi`` that the arm visits least over ``points`` (T, N, 2), for a
+    legend that does not hide it (the upper left holds the animation's clock)."""
+    xy = (points.reshape(-1, 2) - lo) / np.maximum(hi - lo, 1e-12)  # [0, 1] across the axis
+    corners = {"lower left": (0, 0), "lower right": (1, 0), "upper right": (1, 1)}
+
+    def visits(corner: tuple[int, int]) -> int:
+        near_x = xy[:, 0] <= 0.35 if corner[0] == 0 else xy[:, 0] >= 0.65
+        near_y = xy[:, 1] <= 0.3 if corner[1] == 0 else xy[:, 1] >= 0.7
+        return int(np.count_nonzero(near_x & near_y))
+
+    return min(corners, key=lambda name: visits(corners[name]))
+
+
 def _trim_height(fig: Figure, ax) -> None:
     """Shorten ``fig`` by the height its equal-aspect axis ``ax`` leaves empty in its slot (the band
     the layout would otherwise put between the title and the axis)."""
@@ -548,8 +562,9 @@ def _rendered_frames(trajectory: Trajectory, frames: np.ndarray, bend: BendPoint
         ax.add_collection(coll)
         (trail,) = ax.plot([], [], "-", color="k", lw=1.0, animated=True, label="bend point path")
         (dot,) = ax.plot([], [], "o", color="gold", mec="k", ms=7, zorder=5, animated=True, label="bend point")
-        ax.legend(handles=[trail, dot], loc="lower right", fontsize=8)
+        ax.legend(handles=[trail, dot], loc=_emptiest_corner(pts[frames], lo, hi), fontsize=8)
         clock = ax.text(0.02, 0.95, "", transform=ax.transAxes, va="top", fontsize=11, animated=True)
+        _trim_height(fig, ax)  # every frame has this size: no empty band above the title
         canvas = fig.canvas
         canvas.draw()
         background = canvas.copy_from_bbox(fig.bbox)

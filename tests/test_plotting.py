@@ -255,3 +255,22 @@ def test_velocity_figure_keeps_its_text_inside_the_axes(run) -> None:
             assert frame.x0 - 1 <= box.x0 and box.x1 <= frame.x1 + 1, text.get_text()
             assert frame.y0 - 1 <= box.y0 and box.y1 <= frame.y1 + 1, text.get_text()
     matplotlib.pyplot.close(fig)
+
+
+def test_animation_frames_have_no_empty_band_and_the_legend_avoids_the_arm(run, tmp_path) -> None:
+    """The frame starts at its title (it once had a 0.8 in blank band above it), and the legend goes
+    into the corner the arm visits least (it sat on the reached arm's tip in the lower right)."""
+    from PIL import Image
+
+    traj, path = run
+    out = tmp_path / "r.gif"
+    assert main(["animate", str(path), "--out", str(out), "--every", "10", "--no-progress"]) == 0
+    with Image.open(out) as gif:
+        first = np.asarray(gif.convert("RGB"))
+    ink_rows = np.flatnonzero((first < 200).any(axis=(1, 2)))
+    assert ink_rows[0] < 0.15 * 90  # [px] at the animation's 90 dpi: within 0.15 in of the top
+    lo, hi = np.array([0.0, 0.0]), np.array([1.0, 1.0])
+    reached = np.array([[[x, 0.05] for x in np.linspace(0.3, 1.0, 8)]])  # along the bottom, to the right
+    assert plotting._emptiest_corner(reached, lo, hi) == "upper right"
+    curled = np.array([[[0.1, 0.9], [0.9, 0.1], [0.95, 0.95]]])
+    assert plotting._emptiest_corner(curled, lo, hi) == "lower left"
