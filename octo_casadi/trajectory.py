@@ -278,6 +278,11 @@ class Trajectory:
         if not path.is_file():
             why = "is not a file" if path.exists() else "does not exist"
             raise TrajectoryFileError(f"trajectory file {str(path)!r} {why}")
+        if not zipfile.is_zipfile(path) and path.suffix.lower() == ".csv":  # simulate --out RUN.csv wrote it
+            raise TrajectoryFileError(
+                f"{str(path)!r} is not an octo_casadi trajectory: a CSV table is an export for other tools and "
+                "cannot be read back; save the run as .npz (octo-arm simulate --out RUN.npz)"
+            )
         if not zipfile.is_zipfile(path):  # NumPy's own message would suggest allow_pickle, an unsafe remedy
             raise TrajectoryFileError(
                 f"{str(path)!r} is not an octo_casadi trajectory: not a readable trajectory file (truncated or "

@@ -367,3 +367,14 @@ def test_a_bad_speed_is_refused_before_the_run_is_loaded(tmp_path, capsys) -> No
     assert main(["animate", str(missing), "--out", str(tmp_path / "a.gif"), "--speed", "0"]) == 2
     err = _one_line_error(capsys)
     assert "--speed = 0.0" in err and "absent" not in err
+
+
+def test_a_csv_export_given_as_a_run_says_to_save_the_npz(saved_run, tmp_path, capsys) -> None:
+    """simulate --out RUN.csv writes a table; reading it back as a run once said 'give a file written
+    by octo-arm simulate --out', the very command that wrote it."""
+    table = tmp_path / "run.csv"
+    assert main(["export-csv", str(saved_run), "--out", str(table)]) == 0
+    capsys.readouterr()
+    assert main(["analyze", str(table)]) == 2
+    err = _one_line_error(capsys)
+    assert "is not an octo_casadi trajectory" in err and "CSV table" in err and "--out RUN.npz" in err
