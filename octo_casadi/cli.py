@@ -149,6 +149,7 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     plo.add_argument("--out", required=True, metavar="FILE.png", help="write the figure here (.png, .pdf, .svg, ...)")
     plo.add_argument("--snapshots", type=int, default=8, metavar="K", help="frames in the arm figures (default 8)")
+    plo.add_argument("--dpi", type=float, default=120.0, help="raster resolution [dpi] (default 120; 300 to print)")
     _add_bend_options(plo)
 
     opt = sub.add_parser("optimize", help="the minimal activation amplitude that extends the arm by a target time")
@@ -616,14 +617,15 @@ def _check_figure_path(path: str) -> None:
 
 
 def _plot(args: argparse.Namespace) -> int:
+    from . import plotting
+
     if args.snapshots < 1:
         raise ParameterError(f"--snapshots = {args.snapshots} is out of range: use an integer >= 1")
     _check_figure_path(args.out)
+    plotting.check_dpi(args.dpi)
     opts = _bend_options(args)
     traj = _load_run(args.run)
     _check_window_fits(opts, traj)
-    from . import plotting
-
     kinds = PLOT_KINDS if args.kind == "all" else (args.kind,)
     stem, suffix = os.path.splitext(args.out)
     for kind in kinds:
@@ -632,7 +634,7 @@ def _plot(args: argparse.Namespace) -> int:
             fig = plotting.plot_snapshots(traj, args.snapshots, layout=args.layout)
         else:
             fig = plotting.plot_kind(traj, kind, n_snapshots=args.snapshots, bend_options=opts)
-        plotting.save_figure(fig, out)
+        plotting.save_figure(fig, out, args.dpi)
         print(f"octo-arm plot: wrote {out} ({kind})")
     return 0
 

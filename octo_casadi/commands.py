@@ -117,9 +117,10 @@ def _compare(args: argparse.Namespace) -> int:
     from .compare import metrics_table, plot_comparison, run_names, table_csv, table_json, table_text
 
     if args.out:
-        from .plotting import figure_format
+        from .plotting import check_dpi, figure_format
 
         figure_format(args.out)
+        check_dpi(args.dpi)
     if len(args.runs) < 2:
         raise ParameterError(f"compare needs at least two runs, got {len(args.runs)}: give two or more RUN.npz")
     trajs = _load_runs(args.runs)
@@ -136,17 +137,18 @@ def _compare(args: argparse.Namespace) -> int:
     if args.out:
         from .plotting import save_figure
 
-        save_figure(plot_comparison(trajs, names), args.out)
+        save_figure(plot_comparison(trajs, names), args.out, args.dpi)
         print(f"  figure         {args.out}")
     return 0
 
 
 def _sweep_plot(args: argparse.Namespace) -> int:
     from .compare import plot_sweep_metric
-    from .plotting import figure_format, save_figure
+    from .plotting import check_dpi, figure_format, save_figure
 
     figure_format(args.out)
-    save_figure(plot_sweep_metric(args.sweep, args.metric, args.parameter), args.out)
+    check_dpi(args.dpi)
+    save_figure(plot_sweep_metric(args.sweep, args.metric, args.parameter), args.out, args.dpi)
     print(f"octo-arm sweep-plot: wrote {args.out} ({args.metric})")
     return 0
 
@@ -218,6 +220,7 @@ def add_commands(sub) -> None:
     cmp_.add_argument("--out", metavar="FIG.png", help="write the overlay figure here")
     cmp_.add_argument("--json", metavar="FILE.json", help="also write the metrics table as JSON")
     cmp_.add_argument("--csv", metavar="FILE.csv", help="also write the metrics table as CSV")
+    cmp_.add_argument("--dpi", type=float, default=120.0, help="raster resolution [dpi] (default 120; 300 to print)")
 
     view = sub.add_parser("view", help="an interactive viewer of a saved run: one self-contained HTML file")
     view.add_argument("run", metavar="RUN.npz", help="trajectory written by 'octo-arm simulate --out'")
@@ -234,6 +237,7 @@ def add_commands(sub) -> None:
     spl.add_argument("--metric", required=True, metavar="M", help="a column of summary.csv, e.g. extension_time")
     spl.add_argument("--parameter", metavar="NAME", help="the swept parameter on the x axis (default: the first)")
     spl.add_argument("--out", required=True, metavar="FIG.png", help="write the figure here")
+    spl.add_argument("--dpi", type=float, default=120.0, help="raster resolution [dpi] (default 120; 300 to print)")
 
     six = sub.add_parser("sweep-index", help="a sweep's points by their parameters, with the file of each")
     six.add_argument("sweep", metavar="DIR", help="the output folder of 'octo-arm sweep'")

@@ -274,18 +274,31 @@ def figure_format(path) -> str:
     return fmt
 
 
-def save_figure(fig: Figure, path) -> None:
-    """Save a figure atomically (format from the extension) and close it."""
+FIGURE_DPI = 120
+"""Default resolution of raster figures [dots per inch] (screen and docs; journals ask for 300, see ``--dpi``)."""
+
+
+def check_dpi(dpi: float) -> None:
+    """Refuse a resolution outside 10-1200 dots per inch, naming ``--dpi``."""
+    from .parameters import ParameterError
+
+    if not 10 <= dpi <= 1200:
+        raise ParameterError(f"--dpi = {dpi!r} is out of range: use a number >= 10 and <= 1200 (journals: 300)")
+
+
+def save_figure(fig: Figure, path, dpi: float = FIGURE_DPI) -> None:
+    """Save a figure atomically (format from the extension) at ``dpi`` dots per inch (raster formats) and close it."""
     from .trajectory import atomic_write
 
     try:
+        check_dpi(dpi)
         fmt = figure_format(path)
     except Exception:
         plt.close(fig)
         raise
 
     def write(tmp: str) -> None:
-        fig.savefig(tmp, dpi=120, bbox_inches="tight", format=fmt)
+        fig.savefig(tmp, dpi=dpi, bbox_inches="tight", format=fmt)
 
     atomic_write(path, write)
     plt.close(fig)

@@ -263,7 +263,7 @@ def test_sweep_plot_draws_the_metric_against_the_swept_parameter(sweep_dir, tmp_
     seen = []
     real = plotting.save_figure
     monkeypatch.setattr(
-        plotting, "save_figure", lambda f, p: (seen.append(f.axes[0].lines[0].get_xydata()), real(f, p))
+        plotting, "save_figure", lambda f, p, *d: (seen.append(f.axes[0].lines[0].get_xydata()), real(f, p, *d))
     )
     out = tmp_path / "sweep.png"
     assert main(["sweep-plot", str(sweep_dir), "--metric", "extension_time", "--out", str(out)]) == 0

@@ -52,11 +52,11 @@ def written_figures(monkeypatch):
     seen: list = []
     real = plotting.save_figure
 
-    def capture(fig, path):
+    def capture(fig, path, *dpi):
         seen.append((str(path), fig))
         for ax in fig.axes:  # keep what the test inspects (save_figure closes the figure)
             ax._test_labels = (ax.get_xlabel(), ax.get_ylabel())
-        real(fig, path)
+        real(fig, path, *dpi)
 
     monkeypatch.setattr(plotting, "save_figure", capture)
     return seen
@@ -274,3 +274,27 @@ def test_animation_frames_have_no_empty_band_and_the_legend_avoids_the_arm(run, 
     assert plotting._emptiest_corner(reached, lo, hi) == "upper right"
     curled = np.array([[[0.1, 0.9], [0.9, 0.1], [0.95, 0.95]]])
     assert plotting._emptiest_corner(curled, lo, hi) == "lower left"
+
+
+def test_dpi_sets_a_raster_figures_resolution(run, tmp_path) -> None:
+    """plot --dpi 300 (what journals ask for) gives 2.5 times the pixels of the default 120."""
+    from PIL import Image
+
+    _, path = run
+    sizes = []
+    for dpi in ("120", "300"):
+        out = tmp_path / f"v{dpi}.png"
+        assert main(["plot", str(path), "--kind", "velocity", "--out", str(out), "--dpi", dpi]) == 0
+        with Image.open(out) as image:
+            sizes.append(image.size[0])
+    assert sizes[1] / sizes[0] == pytest.approx(2.5, rel=0.02)
+
+
+@pytest.mark.parametrize("command", [["plot", "RUN", "--kind", "velocity"], ["compare", "RUN", "RUN"]])
+def test_a_bad_dpi_is_refused_in_one_line(run, tmp_path, capsys, command) -> None:
+    _, path = run
+    argv = [str(path) if a == "RUN" else a for a in command] + ["--out", str(tmp_path / "f.png"), "--dpi", "0"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "--dpi = 0.0" in err
+    assert list(tmp_path.iterdir()) == []
