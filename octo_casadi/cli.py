@@ -40,7 +40,7 @@ from .model.activation import TravellingWave
 from .optimal_control.curve import CurveFileError
 from .parameters import ParameterError
 from .simulate import SimulationInterrupted, simulate
-from .terminal import solver_noise_held
+from .terminal import output_to_a_closed_pipe_dropped, solver_noise_held
 from .trajectory import TrajectoryFileError, check_output_directory, check_output_file
 
 __all__ = ["INPUT_ERRORS", "main", "positive_int", "run_guarded"]
@@ -758,7 +758,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     def body() -> int:
         _check_outputs(args)
-        with solver_noise_held():
+        with solver_noise_held(), output_to_a_closed_pipe_dropped():
             return handlers[args.command](args)
 
     return run_guarded("octo-arm", body)

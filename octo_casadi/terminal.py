@@ -10,13 +10,14 @@ genuine failure keeps them); everything else (progress bars, warnings) passes at
 
 from __future__ import annotations
 
+import os
 import re
 import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import TextIO
 
-__all__ = ["SOLVER_NOISE", "solver_noise_held"]
+__all__ = ["SOLVER_NOISE", "output_to_a_closed_pipe_dropped", "solver_noise_held"]
 
 SOLVER_NOISE = re.compile(
     r"^(?!octo-arm).*(\bfailed\b|KeyboardInterrupt|\[(IDAS|CVODES|KINSOL|IDA|CVODE) (ERROR|WARNING)\])"
@@ -78,3 +79,56 @@ def solver_noise_held() -> Iterator[None]:
                 real.write(line)
             if stream.pending:
                 real.write(stream.pending)
+
+
+class _PipeSafeStream:
+    """A text stream over ``target`` that drops what is written once the reader has gone (``| head``)."""
+
+    def __init__(self, target: TextIO) -> None:
+        self.target = target
+        self.gone = False
+
+    def _closed(self) -> None:
+        self.gone = True
+        try:  # the interpreter's last flush of the real stream then finds nothing to complain about
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, self.target.fileno())
+            os.close(devnull)
+        except (OSError, ValueError):
+            pass
+
+    def write(self, text: str) -> int:
+        if not self.gone:
+            try:
+                self.target.write(text)
+                self.target.flush()  # the reader may leave at any line: find out now, not at exit
+            except BrokenPipeError:
+                self._closed()
+        return len(text)
+
+    def flush(self) -> None:
+        if not self.gone:
+            try:
+                self.target.flush()
+            except BrokenPipeError:
+                self._closed()
+
+    def __getattr__(self, name: str):
+        return getattr(self.target, name)
+
+
+@contextmanager
+def output_to_a_closed_pipe_dropped() -> Iterator[None]:
+    """Within the block, a reader of ``sys.stdout`` that leaves early (``octo-arm compare ... | head``)
+    costs only the lines it did not read: the command goes on and writes its files (Python would
+    raise BrokenPipeError at the next print and lose them). Only the process's own standard output
+    is wrapped (not a test's capture)."""
+    real = sys.stdout
+    if real is None or real is not sys.__stdout__:
+        yield
+        return
+    sys.stdout = _PipeSafeStream(real)
+    try:
+        yield
+    finally:
+        sys.stdout = real

@@ -378,3 +378,19 @@ def test_a_csv_export_given_as_a_run_says_to_save_the_npz(saved_run, tmp_path, c
     assert main(["analyze", str(table)]) == 2
     err = _one_line_error(capsys)
     assert "is not an octo_casadi trajectory" in err and "CSV table" in err and "--out RUN.npz" in err
+
+
+def test_a_reader_that_leaves_early_costs_only_the_unread_lines(saved_run, tmp_path) -> None:
+    """'octo-arm compare A B --out F.png | head -1' once printed 'error: Broken pipe' and lost the
+    figure: the command now finishes and writes its files, quietly and with status 0."""
+    import subprocess
+
+    out = tmp_path / "c.png"
+    code = f"from octo_casadi.cli import main; raise SystemExit(main(['compare', {str(saved_run)!r}, "
+    code += f"{str(saved_run)!r}, '--out', {str(out)!r}]))"
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc.stdout.close()  # the reader is gone before the first line
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 0, err
+    assert b"Broken pipe" not in err and b"Traceback" not in err
+    assert out.is_file()
