@@ -200,8 +200,13 @@ def plot_snapshots(
         fig.colorbar(sm, ax=list(np.atleast_1d(axes)), label="activation [-]", shrink=0.6)
     else:
         fig.colorbar(sm, ax=axes[0], label="activation [-]", location="bottom", shrink=0.5, aspect=40)
+    from .analysis import DEFAULT_STRAIGHTNESS_THRESHOLD, extension_time
+
     ext = trajectory.t[idx[-1]]
-    fig.suptitle(f"Arm snapshots, 0-{ext:.2f} s\n{run_title(trajectory)}", fontsize=10)
+    straight = len(trajectory.t) > 1 and extension_time(trajectory) is not None
+    until = "the run's end: never straight" if not straight else "the extension time"
+    until += f" (straightness >= {DEFAULT_STRAIGHTNESS_THRESHOLD:g})"
+    fig.suptitle(f"Arm snapshots, 0-{ext:.2f} s: up to {until}\n{run_title(trajectory)}", fontsize=10)
     if layout == "overlay" and ax is None:
         _trim_height(fig, axes[0])
     if labels:

@@ -298,3 +298,19 @@ def test_a_bad_dpi_is_refused_in_one_line(run, tmp_path, capsys, command) -> Non
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and "--dpi = 0.0" in err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_snapshot_title_says_whether_the_arm_straightened(run) -> None:
+    """A run cut short before it straightens once had the same title as a complete reach."""
+    traj, _ = run
+    full = plotting.plot_snapshots(traj)
+    assert "up to the extension time" in full.get_suptitle()
+    short = oc.Trajectory(**{**traj.__dict__, **{k: getattr(traj, k)[:8] for k in TIME_SERIES}})
+    assert oc.extension_time(short) is None
+    cut = plotting.plot_snapshots(short)
+    assert "never straight" in cut.get_suptitle()
+    matplotlib.pyplot.close(full)
+    matplotlib.pyplot.close(cut)
+
+
+TIME_SERIES = ("t", "ventral", "dorsal", "ventral_velocity", "dorsal_velocity", "pressure", "activation")
