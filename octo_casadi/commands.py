@@ -75,8 +75,28 @@ def check_parent(path: str, option: str, mkdir: bool) -> None:
         raise ParameterError(f"{option} = {path!r}: --mkdir cannot create {str(parent)!r}: {str(blocker)!r} is a file")
 
 
+FIGURE_OUTPUTS = {("simulate", "plot"), ("plot", "out"), ("compare", "out"), ("sweep-plot", "out")}
+FIGURE_OUTPUTS |= {("curves", "out"), ("amplitude-curve", "plot")}
+"""The output options that write a figure: any format matplotlib writes (.png, .pdf, .svg, ...)."""
+
+
+def _figure_suffixes() -> tuple[str, ...]:
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    kinds = sorted(FigureCanvasBase.get_supported_filetypes(), key=lambda k: (k not in ("png", "pdf", "svg"), k))
+    return tuple("." + k for k in kinds)
+
+
 def check_suffix(command: str, option: str, path: str) -> None:
     """Refuse an output whose suffix is not one the command writes for ``option`` (e.g. an .npz named .csv)."""
+    if (command, option) in FIGURE_OUTPUTS:
+        allowed = _figure_suffixes()
+        if not path.lower().endswith(allowed):
+            raise ParameterError(
+                f"--{option} = {path!r} does not name a figure format: end it in .png, .pdf or .svg "
+                f"(or {', '.join(allowed[3:])})"
+            )
+        return
     allowed = OUTPUT_SUFFIXES.get((command, option)) or OUTPUT_SUFFIXES.get(("*", option))
     if allowed and not path.lower().endswith(allowed):
         raise ParameterError(

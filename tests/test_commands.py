@@ -233,7 +233,7 @@ def test_compare_prints_writes_and_draws_the_metrics_side_by_side(saved_run, sec
     ("argv", "fragment"),
     [
         (["compare", "RUN"], "at least two runs"),
-        (["compare", "RUN", "RUN", "--out", "f.xyz"], "image extension"),
+        (["compare", "RUN", "RUN", "--out", "f.xyz"], "figure format"),
         (["compare", "RUN", "missing.npz"], "does not exist"),
         (["compare", "RUN", "RUN", "--json", "m.txt"], "--json"),
     ],
@@ -394,3 +394,23 @@ def test_a_reader_that_leaves_early_costs_only_the_unread_lines(saved_run, tmp_p
     assert proc.returncode == 0, err
     assert b"Broken pipe" not in err and b"Traceback" not in err
     assert out.is_file()
+
+
+@pytest.mark.parametrize(
+    ("argv", "option"),
+    [
+        (["simulate", "--plot", "f.csv"], "--plot"),
+        (["compare", "RUN", "RUN", "--out", "c.txt"], "--out"),
+        (["sweep-plot", "DIR", "--metric", "steps", "--out", "s.csv"], "--out"),
+        (["curves", "--out", "c.npz"], "--out"),
+        (["plot", "RUN", "--kind", "velocity", "--out", "v.json"], "--out"),
+    ],
+)
+def test_a_figure_output_without_a_figure_suffix_names_its_option(saved_run, tmp_path, capsys, argv, option) -> None:
+    """Every figure output is refused alike, naming its option (some said only 'figure file ...')."""
+    argv = [str(saved_run) if a == "RUN" else str(tmp_path) if a == "DIR" else a for a in argv]
+    argv[-1] = str(tmp_path / argv[-1])
+    assert main(argv) == 2
+    err = _one_line_error(capsys)
+    assert f"{option} = " in err and "figure format" in err and ".png, .pdf or .svg" in err
+    assert list(tmp_path.iterdir()) == []
