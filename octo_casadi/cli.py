@@ -40,7 +40,7 @@ from .model.activation import TravellingWave
 from .optimal_control.curve import CurveFileError
 from .parameters import ParameterError
 from .simulate import SimulationInterrupted, simulate
-from .terminal import solver_noise_held
+from .terminal import output_to_a_closed_pipe_dropped, solver_noise_held
 from .trajectory import TrajectoryFileError, check_output_directory, check_output_file
 
 __all__ = ["INPUT_ERRORS", "main", "positive_int", "run_guarded"]
@@ -155,6 +155,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     plo.add_argument("--out", required=True, metavar="FILE.png", help="write the figure here (.png, .pdf, .svg, ...)")
     plo.add_argument("--snapshots", type=int, default=8, metavar="K", help="frames in the arm figures (default 8)")
+    plo.add_argument("--dpi", type=float, default=120.0, help="raster resolution [dpi] (default 120; 300 to print)")
     _add_bend_options(plo)
 
     opt = sub.add_parser("optimize", help="the minimal activation amplitude that extends the arm by a target time")
@@ -640,14 +641,15 @@ def _check_figure_path(path: str) -> None:
 
 
 def _plot(args: argparse.Namespace) -> int:
+    from . import plotting
+
     if args.snapshots < 1:
         raise ParameterError(f"--snapshots = {args.snapshots} is out of range: use an integer >= 1")
     _check_figure_path(args.out)
+    plotting.check_dpi(args.dpi)
     opts = _bend_options(args)
     traj = _load_run(args.run)
     _check_window_fits(opts, traj)
-    from . import plotting
-
     kinds = PLOT_KINDS if args.kind == "all" else (args.kind,)
     stem, suffix = os.path.splitext(args.out)
     for kind in kinds:
@@ -656,18 +658,20 @@ def _plot(args: argparse.Namespace) -> int:
             fig = plotting.plot_snapshots(traj, args.snapshots, layout=args.layout)
         else:
             fig = plotting.plot_kind(traj, kind, n_snapshots=args.snapshots, bend_options=opts)
-        plotting.save_figure(fig, out)
+        plotting.save_figure(fig, out, args.dpi)
         print(f"octo-arm plot: wrote {out} ({kind})")
     return 0
 
 
 def _animate(args: argparse.Namespace) -> int:
-    from .plotting import animate_trajectory, animation_writer, frames_for_speed, playback_speed
+    from .plotting import animate_trajectory, animation_writer, frames_for_speed, gif_frame_rate, playback_speed
 
     if not args.fps > 0:
         raise ParameterError(f"--fps = {args.fps} is out of range: use a number > 0")
     if args.every < 1:
         raise ParameterError(f"--every = {args.every} is out of range: use an integer >= 1")
+    if args.speed is not None and not args.speed > 0:  # before the run is loaded
+        raise ParameterError(f"--speed = {args.speed!r} is out of range: use a number > 0 (1: real time)")
     try:
         animation_writer(args.out, args.fps)
     except ValueError as exc:
@@ -675,6 +679,8 @@ def _animate(args: argparse.Namespace) -> int:
     traj = _load_run(args.run)
     if args.speed is not None:
         args.fps, args.every = frames_for_speed(traj, args.speed)
+    elif args.out.lower().endswith(".gif"):
+        args.fps = gif_frame_rate(args.fps)  # the rate a GIF's whole-centisecond delays really play at
     path = animate_trajectory(traj, args.out, fps=args.fps, every=args.every, progress=not args.no_progress)
     speed = playback_speed(traj, args.fps, args.every)
     print(
@@ -879,7 +885,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     def body() -> int:
         _check_outputs(args)
-        with solver_noise_held():
+        with solver_noise_held(), output_to_a_closed_pipe_dropped():
             return handlers[args.command](args)
 
     return run_guarded("octo-arm", body)

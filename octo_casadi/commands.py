@@ -53,7 +53,13 @@ def version_text() -> str:
 
 
 def check_parent(path: str, option: str, mkdir: bool) -> None:
-    """Refuse an output whose folder does not exist (one line naming ``option``), or create it with ``mkdir``."""
+    """Refuse an output whose folder does not exist (one line naming ``option``) unless ``mkdir``.
+
+    Nothing is created here: with ``mkdir`` the missing folders are made when the output is
+    written (:func:`~octo_casadi.trajectory.atomic_write`), so a command refused by a later
+    check leaves no empty folder behind. Whether they can be made is checked with the file
+    (:func:`~octo_casadi.trajectory.check_output_file`).
+    """
     parent = Path(os.path.abspath(path)).parent
     if parent.is_dir():
         return
@@ -64,14 +70,33 @@ def check_parent(path: str, option: str, mkdir: bool) -> None:
             f"{option} = {path!r} cannot be written: the folder {str(parent)!r} does not exist "
             "(create it, or add --mkdir)"
         )
-    try:
-        parent.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ParameterError(f"{option} = {path!r}: --mkdir could not create {str(parent)!r}: {exc.strerror}") from None
+    blocker = next((d for d in parent.parents if d.exists()), None)
+    if blocker is not None and not blocker.is_dir():
+        raise ParameterError(f"{option} = {path!r}: --mkdir cannot create {str(parent)!r}: {str(blocker)!r} is a file")
+
+
+FIGURE_OUTPUTS = {("simulate", "plot"), ("plot", "out"), ("compare", "out"), ("sweep-plot", "out")}
+FIGURE_OUTPUTS |= {("curves", "out"), ("amplitude-curve", "plot")}
+"""The output options that write a figure: any format matplotlib writes (.png, .pdf, .svg, ...)."""
+
+
+def _figure_suffixes() -> tuple[str, ...]:
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    kinds = sorted(FigureCanvasBase.get_supported_filetypes(), key=lambda k: (k not in ("png", "pdf", "svg"), k))
+    return tuple("." + k for k in kinds)
 
 
 def check_suffix(command: str, option: str, path: str) -> None:
     """Refuse an output whose suffix is not one the command writes for ``option`` (e.g. an .npz named .csv)."""
+    if (command, option) in FIGURE_OUTPUTS:
+        allowed = _figure_suffixes()
+        if not path.lower().endswith(allowed):
+            raise ParameterError(
+                f"--{option} = {path!r} does not name a figure format: end it in .png, .pdf or .svg "
+                f"(or {', '.join(allowed[3:])})"
+            )
+        return
     allowed = OUTPUT_SUFFIXES.get((command, option)) or OUTPUT_SUFFIXES.get(("*", option))
     if allowed and not path.lower().endswith(allowed):
         raise ParameterError(
@@ -112,9 +137,10 @@ def _compare(args: argparse.Namespace) -> int:
     from .compare import metrics_table, plot_comparison, run_names, table_csv, table_json, table_text
 
     if args.out:
-        from .plotting import figure_format
+        from .plotting import check_dpi, figure_format
 
         figure_format(args.out)
+        check_dpi(args.dpi)
     if len(args.runs) < 2:
         raise ParameterError(f"compare needs at least two runs, got {len(args.runs)}: give two or more RUN.npz")
     trajs = _load_runs(args.runs)
@@ -131,17 +157,18 @@ def _compare(args: argparse.Namespace) -> int:
     if args.out:
         from .plotting import save_figure
 
-        save_figure(plot_comparison(trajs, names), args.out)
+        save_figure(plot_comparison(trajs, names), args.out, args.dpi)
         print(f"  figure         {args.out}")
     return 0
 
 
 def _sweep_plot(args: argparse.Namespace) -> int:
     from .compare import plot_sweep_metric
-    from .plotting import figure_format, save_figure
+    from .plotting import check_dpi, figure_format, save_figure
 
     figure_format(args.out)
-    save_figure(plot_sweep_metric(args.sweep, args.metric, args.parameter), args.out)
+    check_dpi(args.dpi)
+    save_figure(plot_sweep_metric(args.sweep, args.metric, args.parameter), args.out, args.dpi)
     print(f"octo-arm sweep-plot: wrote {args.out} ({args.metric})")
     return 0
 
@@ -213,6 +240,7 @@ def add_commands(sub) -> None:
     cmp_.add_argument("--out", metavar="FIG.png", help="write the overlay figure here")
     cmp_.add_argument("--json", metavar="FILE.json", help="also write the metrics table as JSON")
     cmp_.add_argument("--csv", metavar="FILE.csv", help="also write the metrics table as CSV")
+    cmp_.add_argument("--dpi", type=float, default=120.0, help="raster resolution [dpi] (default 120; 300 to print)")
 
     view = sub.add_parser("view", help="an interactive viewer of a saved run: one self-contained HTML file")
     view.add_argument("run", metavar="RUN.npz", help="trajectory written by 'octo-arm simulate --out'")
@@ -229,6 +257,7 @@ def add_commands(sub) -> None:
     spl.add_argument("--metric", required=True, metavar="M", help="a column of summary.csv, e.g. extension_time")
     spl.add_argument("--parameter", metavar="NAME", help="the swept parameter on the x axis (default: the first)")
     spl.add_argument("--out", required=True, metavar="FIG.png", help="write the figure here")
+    spl.add_argument("--dpi", type=float, default=120.0, help="raster resolution [dpi] (default 120; 300 to print)")
 
     six = sub.add_parser("sweep-index", help="a sweep's points by their parameters, with the file of each")
     six.add_argument("sweep", metavar="DIR", help="the output folder of 'octo-arm sweep'")

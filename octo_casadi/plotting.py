@@ -30,6 +30,7 @@ from .trajectory import Trajectory  # noqa: E402
 __all__ = [
     "PLOT_KINDS",
     "frames_for_speed",
+    "gif_frame_rate",
     "playback_speed",
     "animate_trajectory",
     "animation_writer",
@@ -152,7 +153,10 @@ def plot_snapshots(
             extra.set_visible(False)
         axes = grid.ravel()[: len(idx)]
     else:
-        size = (9.0, min(max(8.0 * aspect, 2.0), 9.0) + 1.8)
+        # the axis is about 8 in wide; its height follows the data (equal axes, with the labels' margin on the
+        # right), plus the title, x label and colourbar: no empty band between them
+        drawn = (hi[1] - lo[1] + 2 * pad) / (hi[0] - lo[0] + 2 * pad + 0.12 * (hi[0] - lo[0]))
+        size = (9.0, min(max(8.0 * drawn, 1.5), 9.0) + 1.9)
         fig, ax0 = (ax.figure, ax) if ax is not None else plt.subplots(figsize=size, layout="constrained")
         axes = [ax0] * len(idx)
     labels = []
@@ -196,8 +200,15 @@ def plot_snapshots(
         fig.colorbar(sm, ax=list(np.atleast_1d(axes)), label="activation [-]", shrink=0.6)
     else:
         fig.colorbar(sm, ax=axes[0], label="activation [-]", location="bottom", shrink=0.5, aspect=40)
+    from .analysis import DEFAULT_STRAIGHTNESS_THRESHOLD, extension_time
+
     ext = trajectory.t[idx[-1]]
-    fig.suptitle(f"Arm snapshots, 0-{ext:.2f} s\n{run_title(trajectory)}", fontsize=10)
+    straight = len(trajectory.t) > 1 and extension_time(trajectory) is not None
+    until = "the run's end: never straight" if not straight else "the extension time"
+    until += f" (straightness >= {DEFAULT_STRAIGHTNESS_THRESHOLD:g})"
+    fig.suptitle(f"Arm snapshots, 0-{ext:.2f} s: up to {until}\n{run_title(trajectory)}", fontsize=10)
+    if layout == "overlay" and ax is None:
+        _trim_height(fig, axes[0])
     if labels:
         fig.canvas.draw()  # the layout sets where the labels land
         _separate_labels(axes[0], labels)
@@ -268,21 +279,60 @@ def figure_format(path) -> str:
     return fmt
 
 
-def save_figure(fig: Figure, path) -> None:
-    """Save a figure atomically (format from the extension) and close it."""
+FIGURE_DPI = 120
+"""Default resolution of raster figures [dots per inch] (screen and docs; journals ask for 300, see ``--dpi``)."""
+
+
+def check_dpi(dpi: float) -> None:
+    """Refuse a resolution outside 10-1200 dots per inch, naming ``--dpi``."""
+    from .parameters import ParameterError
+
+    if not 10 <= dpi <= 1200:
+        raise ParameterError(f"--dpi = {dpi!r} is out of range: use a number >= 10 and <= 1200 (journals: 300)")
+
+
+def save_figure(fig: Figure, path, dpi: float = FIGURE_DPI) -> None:
+    """Save a figure atomically (format from the extension) at ``dpi`` dots per inch (raster formats) and close it."""
     from .trajectory import atomic_write
 
     try:
+        check_dpi(dpi)
         fmt = figure_format(path)
     except Exception:
         plt.close(fig)
         raise
 
     def write(tmp: str) -> None:
-        fig.savefig(tmp, dpi=120, bbox_inches="tight", format=fmt)
+        fig.savefig(tmp, dpi=dpi, bbox_inches="tight", format=fmt)
 
     atomic_write(path, write)
     plt.close(fig)
+
+
+def _emptiest_corner(points: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> str:
+    """The corner of the box ``lo``-``hi`` that the arm visits least over ``points`` (T, N, 2), for a
+    legend that does not hide it (the upper left holds the animation's clock)."""
+    xy = (points.reshape(-1, 2) - lo) / np.maximum(hi - lo, 1e-12)  # [0, 1] across the axis
+    corners = {"lower left": (0, 0), "lower right": (1, 0), "upper right": (1, 1)}
+
+    def visits(corner: tuple[int, int]) -> int:
+        near_x = xy[:, 0] <= 0.35 if corner[0] == 0 else xy[:, 0] >= 0.65
+        near_y = xy[:, 1] <= 0.3 if corner[1] == 0 else xy[:, 1] >= 0.7
+        return int(np.count_nonzero(near_x & near_y))
+
+    return min(corners, key=lambda name: visits(corners[name]))
+
+
+def _trim_height(fig: Figure, ax) -> None:
+    """Shorten ``fig`` by the height its equal-aspect axis ``ax`` leaves empty in its slot (the band
+    the layout would otherwise put between the title and the axis)."""
+    for _ in range(2):  # the layout is redone at the new height; twice is enough to settle
+        fig.canvas.draw()
+        slot, box = ax.get_position(original=True), ax.get_position()
+        spare = (slot.height - box.height) * fig.get_figheight()  # [in]
+        if spare < 0.05:
+            return
+        fig.set_figheight(fig.get_figheight() - 0.95 * spare)
 
 
 def _outline_limits(points: np.ndarray, extra: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -340,9 +390,8 @@ def plot_bend_velocity(bend: BendPoint) -> Figure:
     """Tangential velocity of the bend point over time (Y05 footnote 8, Figs. 7C, 8) and its position along the arm."""
     fig, (ax, ax2) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True, height_ratios=(2, 1), layout="constrained")
     ax.plot(bend.t, bend.velocity, color="C0")
-    phase2 = bend._phase2_start()  # the peak's own rule (BendPoint.peak_velocity), not a second copy
-    if phase2 is not None and phase2[0] > 0:
-        t_end = bend.t[phase2[0]]
+    t_end = bend.propagation_start_time  # the peak's own rule (BendPoint.peak_velocity), not a second copy
+    if t_end is not None and t_end > bend.t[0]:
         for a in (ax, ax2):
             a.axvspan(bend.t[0], t_end, color="0.88", zorder=0, lw=0)
         ax.legend(
@@ -354,20 +403,32 @@ def plot_bend_velocity(bend: BendPoint) -> Figure:
         )
     if bend.peak_velocity is not None:
         ax.plot([bend.peak_velocity_time], [bend.peak_velocity], "o", color="C3")
+        late = bend.peak_velocity_time > 0.6 * bend.t[-1]  # then the label goes left of the dot
         ax.annotate(
             f"peak {bend.peak_velocity:.3f} m/s at {bend.peak_velocity_time:.2f} s",
             (bend.peak_velocity_time, bend.peak_velocity),
             fontsize=8,
-            xytext=(6, 4),
+            xytext=(-6 if late else 6, 4),
             textcoords="offset points",
+            ha="right" if late else "left",
         )
     for a in (ax, ax2):
         if bend.disappear_time is not None:
             a.axvline(bend.disappear_time, color="grey", ls=":", lw=1)
-    if bend.disappear_time is not None:
-        ax.text(bend.disappear_time, 0.02, " bend gone", transform=ax.get_xaxis_transform(), fontsize=8, color="grey")
+    if bend.disappear_time is not None:  # inside the lower panel, left of the line: the bend is near the tip then
+        ax2.text(
+            bend.disappear_time,
+            0.04,
+            "bend gone ",
+            transform=ax2.get_xaxis_transform(),
+            ha="right",
+            va="bottom",
+            fontsize=8,
+            color="0.4",
+        )
     ax.set(ylabel="$V_{tan}$ [m/s]", title=f"Bend point tangential velocity (Savitzky-Golay, {bend.window} samples)")
-    ax.set_ylim(bottom=0.0)
+    top = np.nanmax(bend.velocity) if np.isfinite(bend.velocity).any() else 1.0
+    ax.set_ylim(0.0, 1.15 * top)  # headroom for the peak's label and the legend above the curve
     ax2.plot(bend.t, bend.fraction, color="C1")
     ax2.set(xlabel="t [s]", ylabel="position / arm length [-]", ylim=(0.0, 1.0))
     return fig
@@ -469,6 +530,12 @@ MAX_GIF_FPS = 25.0
 browsers slow down anything under 0.02 s)."""
 
 
+def gif_frame_rate(fps: float) -> float:
+    """The frame rate [1/s] a GIF written at ``fps`` plays at: its frame delays are whole hundredths
+    of a second, and browsers slow anything under 0.02 s down to 0.1 s, so at most 50 frames/s."""
+    return 100.0 / max(2, round(100.0 / fps))
+
+
 def frames_for_speed(trajectory: Trajectory, speed: float) -> tuple[float, int]:
     """``(fps, every)`` that play ``trajectory`` at ``speed`` times real time (1: real time), at most
     :data:`MAX_GIF_FPS` frames/s and with a frame delay of whole hundredths of a second, so the
@@ -513,8 +580,9 @@ def _rendered_frames(trajectory: Trajectory, frames: np.ndarray, bend: BendPoint
         ax.add_collection(coll)
         (trail,) = ax.plot([], [], "-", color="k", lw=1.0, animated=True, label="bend point path")
         (dot,) = ax.plot([], [], "o", color="gold", mec="k", ms=7, zorder=5, animated=True, label="bend point")
-        ax.legend(handles=[trail, dot], loc="lower right", fontsize=8)
+        ax.legend(handles=[trail, dot], loc=_emptiest_corner(pts[frames], lo, hi), fontsize=8)
         clock = ax.text(0.02, 0.95, "", transform=ax.transAxes, va="top", fontsize=11, animated=True)
+        _trim_height(fig, ax)  # every frame has this size: no empty band above the title
         canvas = fig.canvas
         canvas.draw()
         background = canvas.copy_from_bbox(fig.bbox)
@@ -545,7 +613,7 @@ def _write_gif(frames, tmp: str, fps: float) -> None:
         if palette is None:
             palette = image.quantize(colors=255, method=Image.Quantize.MEDIANCUT)
         images.append(image.quantize(palette=palette, dither=Image.Dither.NONE))
-    duration = max(int(round(1000.0 / fps)), 10)  # GIF delays are in 1/100 s; browsers clamp below 20 ms
+    duration = 10 * round(100.0 / gif_frame_rate(fps))  # [ms], whole 1/100 s: what a GIF stores
     images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:], duration=duration, loop=0)
 
 
@@ -602,6 +670,8 @@ def animate_trajectory(
     bend = bend if bend is not None else bend_point(trajectory)
     frames = np.arange(0, len(trajectory.t), every)
     mp4 = str(path).lower().endswith(".mp4")
+    if not mp4:
+        fps = gif_frame_rate(fps)  # the title states the rate the GIF plays at
     with tqdm(total=len(frames), desc="octo-arm animate", unit="frame", disable=not progress) as bar:
 
         def counted():

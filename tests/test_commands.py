@@ -233,7 +233,7 @@ def test_compare_prints_writes_and_draws_the_metrics_side_by_side(saved_run, sec
     ("argv", "fragment"),
     [
         (["compare", "RUN"], "at least two runs"),
-        (["compare", "RUN", "RUN", "--out", "f.xyz"], "image extension"),
+        (["compare", "RUN", "RUN", "--out", "f.xyz"], "figure format"),
         (["compare", "RUN", "missing.npz"], "does not exist"),
         (["compare", "RUN", "RUN", "--json", "m.txt"], "--json"),
     ],
@@ -263,7 +263,7 @@ def test_sweep_plot_draws_the_metric_against_the_swept_parameter(sweep_dir, tmp_
     seen = []
     real = plotting.save_figure
     monkeypatch.setattr(
-        plotting, "save_figure", lambda f, p: (seen.append(f.axes[0].lines[0].get_xydata()), real(f, p))
+        plotting, "save_figure", lambda f, p, *d: (seen.append(f.axes[0].lines[0].get_xydata()), real(f, p, *d))
     )
     out = tmp_path / "sweep.png"
     assert main(["sweep-plot", str(sweep_dir), "--metric", "extension_time", "--out", str(out)]) == 0
@@ -334,3 +334,83 @@ def test_wave_errors_use_the_name_users_construct(capsys) -> None:
         oc.TravellingWave(speed=1)
     assert main(["simulate", "--ac-t", "-1"]) == 2
     assert "TravellingWave.ac_t = -1 s" in _one_line_error(capsys)
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["simulate", "--segments", "0", "--out", "OUT/r.npz"],
+        ["animate", "RUN", "--out", "OUT/a.gif", "--speed", "-1"],
+        ["plot", "RUN", "--kind", "velocity", "--snapshots", "0", "--out", "OUT/v.png"],
+        ["compare", "RUN", "--out", "OUT/c.png"],
+    ],
+)
+def test_mkdir_creates_no_folder_for_a_refused_command(saved_run, tmp_path, capsys, argv) -> None:
+    """--mkdir makes the folders only when the output is written, after every check has passed."""
+    out = tmp_path / "new" / "deeper"
+    argv = [str(saved_run) if a == "RUN" else a.replace("OUT", str(out)) for a in argv]
+    assert main([*argv, "--mkdir"]) == 2
+    _one_line_error(capsys)
+    assert not (tmp_path / "new").exists()
+
+
+def test_mkdir_under_a_file_is_refused_in_one_line(saved_run, tmp_path, capsys) -> None:
+    (tmp_path / "afile").write_text("x")
+    out = tmp_path / "afile" / "sub" / "r.csv"
+    assert main(["export-csv", str(saved_run), "--out", str(out), "--mkdir"]) == 2
+    assert "afile" in _one_line_error(capsys)
+
+
+def test_a_bad_speed_is_refused_before_the_run_is_loaded(tmp_path, capsys) -> None:
+    """The --speed check does not wait for the trajectory: a missing run file is not even opened."""
+    missing = tmp_path / "absent.npz"
+    assert main(["animate", str(missing), "--out", str(tmp_path / "a.gif"), "--speed", "0"]) == 2
+    err = _one_line_error(capsys)
+    assert "--speed = 0.0" in err and "absent" not in err
+
+
+def test_a_csv_export_given_as_a_run_says_to_save_the_npz(saved_run, tmp_path, capsys) -> None:
+    """simulate --out RUN.csv writes a table; reading it back as a run once said 'give a file written
+    by octo-arm simulate --out', the very command that wrote it."""
+    table = tmp_path / "run.csv"
+    assert main(["export-csv", str(saved_run), "--out", str(table)]) == 0
+    capsys.readouterr()
+    assert main(["analyze", str(table)]) == 2
+    err = _one_line_error(capsys)
+    assert "is not an octo_casadi trajectory" in err and "CSV table" in err and "--out RUN.npz" in err
+
+
+def test_a_reader_that_leaves_early_costs_only_the_unread_lines(saved_run, tmp_path) -> None:
+    """'octo-arm compare A B --out F.png | head -1' once printed 'error: Broken pipe' and lost the
+    figure: the command now finishes and writes its files, quietly and with status 0."""
+    import subprocess
+
+    out = tmp_path / "c.png"
+    code = f"from octo_casadi.cli import main; raise SystemExit(main(['compare', {str(saved_run)!r}, "
+    code += f"{str(saved_run)!r}, '--out', {str(out)!r}]))"
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc.stdout.close()  # the reader is gone before the first line
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 0, err
+    assert b"Broken pipe" not in err and b"Traceback" not in err
+    assert out.is_file()
+
+
+@pytest.mark.parametrize(
+    ("argv", "option"),
+    [
+        (["simulate", "--plot", "f.csv"], "--plot"),
+        (["compare", "RUN", "RUN", "--out", "c.txt"], "--out"),
+        (["sweep-plot", "DIR", "--metric", "steps", "--out", "s.csv"], "--out"),
+        (["curves", "--out", "c.npz"], "--out"),
+        (["plot", "RUN", "--kind", "velocity", "--out", "v.json"], "--out"),
+    ],
+)
+def test_a_figure_output_without_a_figure_suffix_names_its_option(saved_run, tmp_path, capsys, argv, option) -> None:
+    """Every figure output is refused alike, naming its option (some said only 'figure file ...')."""
+    argv = [str(saved_run) if a == "RUN" else str(tmp_path) if a == "DIR" else a for a in argv]
+    argv[-1] = str(tmp_path / argv[-1])
+    assert main(argv) == 2
+    err = _one_line_error(capsys)
+    assert f"{option} = " in err and "figure format" in err and ".png, .pdf or .svg" in err
+    assert list(tmp_path.iterdir()) == []

@@ -52,11 +52,11 @@ def written_figures(monkeypatch):
     seen: list = []
     real = plotting.save_figure
 
-    def capture(fig, path):
+    def capture(fig, path, *dpi):
         seen.append((str(path), fig))
         for ax in fig.axes:  # keep what the test inspects (save_figure closes the figure)
             ax._test_labels = (ax.get_xlabel(), ax.get_ylabel())
-        real(fig, path)
+        real(fig, path, *dpi)
 
     monkeypatch.setattr(plotting, "save_figure", capture)
     return seen
@@ -117,7 +117,7 @@ def test_velocity_profile_shades_the_settling_excluded_from_the_peak(run) -> Non
     fig = plotting.plot_bend_velocity(bend)
     ax = fig.axes[0]
     spans = [p for p in ax.patches if isinstance(p, matplotlib.patches.Rectangle) and p.get_width() > 0]
-    first_counted = bend.t[bend._phase2_start()[0]]
+    first_counted = bend.propagation_start_time
     if first_counted > bend.t[0]:
         assert spans and spans[0].get_x() + spans[0].get_width() == pytest.approx(first_counted)
         assert bend.peak_velocity_time >= first_counted
@@ -187,3 +187,130 @@ def test_animate_at_real_time(run, tmp_path, capsys) -> None:
     assert played == pytest.approx(traj.t[-1] - traj.t[0], abs=0.05)
     assert main(["animate", str(path), "--out", str(out), "--speed", "0"]) == 2
     assert "--speed" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("fps", [30.0, 60.0, 7.0])
+def test_a_gif_states_the_frame_rate_it_plays_at(run, tmp_path, capsys, fps) -> None:
+    """GIF delays are whole hundredths of a second (and browsers slow anything under 0.02 s down), so
+    --fps 30 plays at 100/3 frames/s and --fps 60 at 50: the stated speed is the stored delay's."""
+    traj, path = run
+    out = tmp_path / "r.gif"
+    assert main(["animate", str(path), "--out", str(out), "--fps", str(fps), "--every", "10", "--no-progress"]) == 0
+    from PIL import Image
+
+    with Image.open(out) as gif:
+        delay = gif.info["duration"] / 1000.0  # [s]
+    assert delay >= 0.02 and round(delay * 100) == pytest.approx(delay * 100)
+    played = 10 * float(np.median(np.diff(traj.t))) / delay  # simulated seconds per second of playback
+    assert f"plays at {played:.3g} x real time" in capsys.readouterr().out
+
+
+def test_no_module_reads_another_objects_private_attributes() -> None:
+    """The package's rule against importing underscore names, for attribute access too (e.g. the
+    velocity figure used BendPoint._phase2_start): only self and cls reach their own private names."""
+    import ast
+    from pathlib import Path
+
+    offenders = []
+    for path in sorted(Path(oc.__file__).parent.rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Attribute) and node.attr.startswith("_") and not node.attr.startswith("__"):
+                if not (isinstance(node.value, ast.Name) and node.value.id in ("self", "cls")):
+                    offenders.append(f"{path.name}:{node.lineno} {ast.unparse(node)}")
+    assert offenders == []
+
+
+def _empty_band(fig, ax) -> float:
+    """Height [in] that an equal-aspect axis leaves empty in its layout slot."""
+    fig.canvas.draw()
+    return (ax.get_position(original=True).height - ax.get_position().height) * fig.get_figheight()
+
+
+def test_equal_aspect_panels_leave_no_empty_band(run) -> None:
+    """The snapshot overlay and the comparison's path panel are only as tall as their data: no band of
+    blank space between the title and the axis, or between the path panel and the panels below."""
+    from octo_casadi.compare import plot_comparison
+
+    traj, _ = run
+    fig = plotting.plot_snapshots(traj)
+    assert _empty_band(fig, fig.axes[0]) < 0.1
+    matplotlib.pyplot.close(fig)
+    fig = plot_comparison([traj, traj], ["a", "b"])
+    assert _empty_band(fig, fig.axes[0]) < 0.25
+    matplotlib.pyplot.close(fig)
+
+
+def test_velocity_figure_keeps_its_text_inside_the_axes(run) -> None:
+    """'bend gone' once ran over the axis frame: every text of the figure lies inside its axis."""
+    traj, _ = run
+    bend = oc.bend_point(traj)
+    assert bend.disappear_time is not None
+    fig = plotting.plot_bend_velocity(bend)
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    for ax in fig.axes:
+        frame = ax.get_window_extent(renderer)
+        for text in ax.texts:
+            box = text.get_window_extent(renderer)
+            assert frame.x0 - 1 <= box.x0 and box.x1 <= frame.x1 + 1, text.get_text()
+            assert frame.y0 - 1 <= box.y0 and box.y1 <= frame.y1 + 1, text.get_text()
+    matplotlib.pyplot.close(fig)
+
+
+def test_animation_frames_have_no_empty_band_and_the_legend_avoids_the_arm(run, tmp_path) -> None:
+    """The frame starts at its title (it once had a 0.8 in blank band above it), and the legend goes
+    into the corner the arm visits least (it sat on the reached arm's tip in the lower right)."""
+    from PIL import Image
+
+    traj, path = run
+    out = tmp_path / "r.gif"
+    assert main(["animate", str(path), "--out", str(out), "--every", "10", "--no-progress"]) == 0
+    with Image.open(out) as gif:
+        first = np.asarray(gif.convert("RGB"))
+    ink_rows = np.flatnonzero((first < 200).any(axis=(1, 2)))
+    assert ink_rows[0] < 0.15 * 90  # [px] at the animation's 90 dpi: within 0.15 in of the top
+    lo, hi = np.array([0.0, 0.0]), np.array([1.0, 1.0])
+    reached = np.array([[[x, 0.05] for x in np.linspace(0.3, 1.0, 8)]])  # along the bottom, to the right
+    assert plotting._emptiest_corner(reached, lo, hi) == "upper right"
+    curled = np.array([[[0.1, 0.9], [0.9, 0.1], [0.95, 0.95]]])
+    assert plotting._emptiest_corner(curled, lo, hi) == "lower left"
+
+
+def test_dpi_sets_a_raster_figures_resolution(run, tmp_path) -> None:
+    """plot --dpi 300 (what journals ask for) gives 2.5 times the pixels of the default 120."""
+    from PIL import Image
+
+    _, path = run
+    sizes = []
+    for dpi in ("120", "300"):
+        out = tmp_path / f"v{dpi}.png"
+        assert main(["plot", str(path), "--kind", "velocity", "--out", str(out), "--dpi", dpi]) == 0
+        with Image.open(out) as image:
+            sizes.append(image.size[0])
+    assert sizes[1] / sizes[0] == pytest.approx(2.5, rel=0.02)
+
+
+@pytest.mark.parametrize("command", [["plot", "RUN", "--kind", "velocity"], ["compare", "RUN", "RUN"]])
+def test_a_bad_dpi_is_refused_in_one_line(run, tmp_path, capsys, command) -> None:
+    _, path = run
+    argv = [str(path) if a == "RUN" else a for a in command] + ["--out", str(tmp_path / "f.png"), "--dpi", "0"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "--dpi = 0.0" in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_the_snapshot_title_says_whether_the_arm_straightened(run) -> None:
+    """A run cut short before it straightens once had the same title as a complete reach."""
+    traj, _ = run
+    full = plotting.plot_snapshots(traj)
+    assert "up to the extension time" in full.get_suptitle()
+    short = oc.Trajectory(**{**traj.__dict__, **{k: getattr(traj, k)[:8] for k in TIME_SERIES}})
+    assert oc.extension_time(short) is None
+    cut = plotting.plot_snapshots(short)
+    assert "never straight" in cut.get_suptitle()
+    matplotlib.pyplot.close(full)
+    matplotlib.pyplot.close(cut)
+
+
+TIME_SERIES = ("t", "ventral", "dorsal", "ventral_velocity", "dorsal_velocity", "pressure", "activation")
