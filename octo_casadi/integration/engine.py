@@ -151,7 +151,7 @@ class GridIntegrator:
             )
         return self._shifted[key]
 
-    def _shifted_args(self, x: np.ndarray, theta: np.ndarray, controls: np.ndarray, i0: int, i1: int) -> dict:
+    def shifted_args(self, x: np.ndarray, theta: np.ndarray, controls: np.ndarray, i0: int, i1: int) -> dict:
         """Inputs of a :meth:`shifted_integrator` from state ``x`` at grid index ``i0`` to ``i1``."""
         t0 = float(self.grid[i0])
         args: dict[str, Any] = {"x0": x, "p": np.append(theta, t0), "u": controls[:, i0:i1]}
@@ -286,7 +286,7 @@ class _Run:
                     t0 = float(grid[i0])
                     integ = e.shifted_integrator(grid[i0 + 1 : i1 + 1] - t0)
                     try:
-                        out = integ(**e._shifted_args(cols[-1], self.theta, self.controls, i0, i1))
+                        out = integ(**e.shifted_args(cols[-1], self.theta, self.controls, i0, i1))
                     except RuntimeError as exc:
                         check_interrupt()  # Ctrl-C, which CasADi reports as a failed residual, is not a failure
                         failure = self.intervals(cols, i1, raw)
@@ -328,7 +328,7 @@ class _Run:
             t0, t1 = e.grid[k], e.grid[k + 1]
             integ = e.shifted_integrator(np.array([t1 - t0]))
             try:
-                res = integ(**e._shifted_args(cols[-1], self.theta, self.controls, k, k + 1))
+                res = integ(**e.shifted_args(cols[-1], self.theta, self.controls, k, k + 1))
             except RuntimeError as exc:
                 with contextlib.suppress(Exception):  # the failed call's own last step, when CasADi kept it
                     step = float(integ.stats().get("hlast", step))
