@@ -12,41 +12,28 @@ Quick start::
     print(oc.extension_time(traj), traj.area_drift())
     print(oc.reach_metrics(traj))              # bend point, drag work, muscle lengths, ...
     traj.save("reach.npz")
+
+``__all__`` lists what a user calls; the building blocks (geometry, formulations, the arm model's
+layout, the drag experiment) live in their subpackages (``octo_casadi.geometry``,
+``octo_casadi.formulation``, ``octo_casadi.model``, ``octo_casadi.drag_experiment``, ...), and
+their old names here keep working. Only the run pipeline is imported with the package; analysis,
+optimal control and the drag experiment are imported when one of their names is first used
+(PEP 562), so that a script or a sweep worker does not pay for what it does not call.
 """
 
-from .analysis import (
-    bend_point,
-    centreline_length,
-    drag_work,
-    extension_time,
-    muscle_lengths,
-    psi,
-    reach_metrics,
-    straightness,
-)
-from .drag_experiment import (
-    DragCoefficients,
-    SlopeFit,
-    drag_coefficients,
-    fall_drag_force,
-    fit_drag_slope,
-    segment_radius,
-)
-from .export import ExportedSimulator, ExportResult, export, export_model, load_exported
-from .formulation import Formulation, build_dae, build_formulation, build_ode, consistent_state
-from .geometry import ArmGeometry, build_geometry, initial_points, straight_points
-from .model import (
-    Activation,
-    ArmLayout,
-    ArmModel,
-    ExpressionActivation,
-    PiecewiseConstantActivation,
-    TravellingWave,
-    activation_from_metadata,
-    build_arm_model,
-)
-from .optimal_control import AmplitudeOptions, AmplitudeResult, amplitude_curve, minimal_amplitude
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+# the run pipeline, imported with the package (and the functions named like their modules,
+# simulate and export, must win over the modules, as they always have)
+from .export import ExportedSimulator as ExportedSimulator  # the type load_exported returns
+from .export import ExportResult, export_model, load_exported
+from .export import export as export  # export_model's old name
+from .model import ExpressionActivation, PiecewiseConstantActivation, TravellingWave, build_arm_model
 from .parameters import (
+    AmplitudeOptions,
     ArmParameters,
     ConstraintParameters,
     DragParameters,
@@ -64,25 +51,40 @@ from .parameters import (
 from .simulate import SimulationError, SimulationInterrupted, Simulator, rerun, simulate
 from .trajectory import Trajectory, TrajectoryFileError
 
+_LAZY = {
+    "analysis": (
+        "bend_point",
+        "centreline_length",
+        "drag_work",
+        "extension_time",
+        "muscle_lengths",
+        "psi",
+        "reach_metrics",
+        "straightness",
+    ),
+    "optimal_control": ("AmplitudeResult", "amplitude_curve", "minimal_amplitude"),
+    "formulation": ("build_dae", "Formulation", "build_formulation", "build_ode", "consistent_state"),
+    # building blocks, no longer in __all__; the names keep working
+    "drag_experiment": (
+        "DragCoefficients",
+        "SlopeFit",
+        "drag_coefficients",
+        "fall_drag_force",
+        "fit_drag_slope",
+        "segment_radius",
+    ),
+    "geometry": ("ArmGeometry", "build_geometry", "initial_points", "straight_points"),
+    "model": ("Activation", "ArmLayout", "ArmModel", "activation_from_metadata"),
+}
+_MODULE_OF = {name: module for module, names in _LAZY.items() for name in names}
+
 __all__ = [
-    "DragCoefficients",
-    "SlopeFit",
-    "drag_coefficients",
-    "fall_drag_force",
-    "fit_drag_slope",
-    "segment_radius",
-    "Activation",
-    "ArmGeometry",
-    "ArmLayout",
-    "ArmModel",
+    # parameters and options
+    "AmplitudeOptions",
     "ArmParameters",
     "ConstraintParameters",
     "DragParameters",
     "EnvironmentParameters",
-    "ExpressionActivation",
-    "ExportResult",
-    "ExportedSimulator",
-    "Formulation",
     "GeometryParameters",
     "InitialShapeParameters",
     "LinearMuscleParameters",
@@ -90,39 +92,51 @@ __all__ = [
     "NonlinearMuscleParameters",
     "ParameterError",
     "PerturbationParameters",
-    "AmplitudeOptions",
-    "AmplitudeResult",
-    "amplitude_curve",
-    "minimal_amplitude",
+    "SolverOptions",
+    "WaveParameters",
+    # activations
+    "ExpressionActivation",
     "PiecewiseConstantActivation",
+    "TravellingWave",
+    # running
     "SimulationError",
     "SimulationInterrupted",
     "Simulator",
-    "SolverOptions",
     "Trajectory",
     "TrajectoryFileError",
-    "TravellingWave",
-    "WaveParameters",
-    "activation_from_metadata",
+    "rerun",
+    "simulate",
+    # analysis
     "bend_point",
-    "build_arm_model",
-    "build_dae",
-    "build_formulation",
-    "build_geometry",
-    "build_ode",
     "centreline_length",
-    "consistent_state",
     "drag_work",
-    "export",
-    "export_model",
     "extension_time",
-    "initial_points",
-    "load_exported",
     "muscle_lengths",
     "psi",
     "reach_metrics",
-    "rerun",
-    "simulate",
-    "straight_points",
     "straightness",
+    # optimal control
+    "AmplitudeResult",
+    "amplitude_curve",
+    "minimal_amplitude",
+    # export
+    "ExportResult",
+    "export_model",
+    "load_exported",
+    # the symbolic model itself
+    "build_arm_model",
+    "build_dae",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    module = _MODULE_OF.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_MODULE_OF))

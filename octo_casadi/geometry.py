@@ -11,10 +11,10 @@ at +y.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.special import erf
 
 from .parameters import ArmParameters, InitialShapeParameters
 
@@ -154,7 +154,9 @@ def tangent_angle(s: np.ndarray, length: float, shape: InitialShapeParameters) -
     sigma = shape.bend_width * length
 
     def cumulative(x: np.ndarray) -> np.ndarray:
-        return erf((x - centre) / (np.sqrt(2.0) * sigma))
+        # math.erf, not scipy.special.erf: scipy.special alone takes 0.3 s to import
+        u = np.asarray((x - centre) / (np.sqrt(2.0) * sigma), dtype=float)
+        return np.reshape([math.erf(v) for v in u.ravel()], u.shape)
 
     total = cumulative(np.asarray(length)) - cumulative(np.asarray(0.0))
     fraction = (cumulative(np.asarray(s)) - cumulative(np.asarray(0.0))) / total

@@ -13,64 +13,57 @@
 Definitions, thresholds and their reasons: ``docs/analysis.md``.
 """
 
-from .bend import (
-    DEFAULT_BEND_CURVATURE_THRESHOLD,
-    DEFAULT_PEAK_FRACTION,
-    DEFAULT_VELOCITY_POLYORDER,
-    DEFAULT_VELOCITY_WINDOW,
-    BendPoint,
-    arc_length,
-    bend_point,
-    curvature,
-    curvature_arc_length,
-    tangential_velocity,
-    turning_angles,
-)
-from .dynamics import (
-    MUSCLE_GROUPS,
-    DragWork,
-    MuscleLengths,
-    ShearWork,
-    arm_model,
-    drag_work,
-    mechanical_energy,
-    muscle_lengths,
-    shear_work,
-    state_arrays,
-)
-from .errors import AnalysisError
-from .metrics import METRIC_UNITS, psi, reach_metrics
-from .reach import DEFAULT_STRAIGHTNESS_THRESHOLD, centreline_length, extension_time, final_length, straightness
+from __future__ import annotations
 
-__all__ = [
-    "DEFAULT_BEND_CURVATURE_THRESHOLD",
-    "DEFAULT_PEAK_FRACTION",
-    "DEFAULT_STRAIGHTNESS_THRESHOLD",
-    "DEFAULT_VELOCITY_POLYORDER",
-    "DEFAULT_VELOCITY_WINDOW",
-    "METRIC_UNITS",
-    "MUSCLE_GROUPS",
-    "AnalysisError",
-    "BendPoint",
-    "DragWork",
-    "MuscleLengths",
-    "ShearWork",
-    "arc_length",
-    "arm_model",
-    "bend_point",
-    "centreline_length",
-    "curvature",
-    "curvature_arc_length",
-    "drag_work",
-    "extension_time",
-    "final_length",
-    "mechanical_energy",
-    "muscle_lengths",
-    "psi",
-    "reach_metrics",
-    "shear_work",
-    "state_arrays",
-    "straightness",
-    "tangential_velocity",
-    "turning_angles",
-]
+import importlib
+from typing import Any
+
+# PEP 562: a name's module is imported when the name is first used, so that ``import octo_casadi``
+# and the command line do not pay for scipy.signal and scipy.interpolate (1.5 s) unless a bend
+# point is asked for.
+_HOMES = {
+    "bend": (
+        "DEFAULT_BEND_CURVATURE_THRESHOLD",
+        "DEFAULT_PEAK_FRACTION",
+        "DEFAULT_VELOCITY_POLYORDER",
+        "DEFAULT_VELOCITY_WINDOW",
+        "BendPoint",
+        "arc_length",
+        "bend_point",
+        "curvature",
+        "curvature_arc_length",
+        "tangential_velocity",
+        "turning_angles",
+    ),
+    "dynamics": (
+        "MUSCLE_GROUPS",
+        "DragWork",
+        "MuscleLengths",
+        "ShearWork",
+        "arm_model",
+        "drag_work",
+        "mechanical_energy",
+        "muscle_lengths",
+        "shear_work",
+        "state_arrays",
+    ),
+    "errors": ("AnalysisError",),
+    "metrics": ("METRIC_UNITS", "psi", "reach_metrics"),
+    "reach": ("DEFAULT_STRAIGHTNESS_THRESHOLD", "centreline_length", "extension_time", "final_length", "straightness"),
+}
+_MODULE_OF = {name: module for module, names in _HOMES.items() for name in names}
+
+__all__ = sorted(_MODULE_OF)
+
+
+def __getattr__(name: str) -> Any:
+    module = _MODULE_OF.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

@@ -25,8 +25,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import CubicSpline
-from scipy.signal import savgol_filter
 
 from ..trajectory import Trajectory
 from .errors import AnalysisError
@@ -164,6 +162,8 @@ def tangential_velocity(
         raise AnalysisError("tangential velocity needs increasing, equally spaced times (the output grid of a run)")
     w = _samples(window, dt[0], polyorder, len(t))
     if w:
+        from scipy.signal import savgol_filter  # 0.7 s to import: only where used
+
         vel = savgol_filter(path, w, polyorder, deriv=1, delta=dt[0], axis=0, mode="interp")
     else:
         vel = np.gradient(path, t, axis=0)
@@ -360,6 +360,8 @@ def bend_point(
         i1 = i0 + int(gone[0]) if gone.size else T
         present[i0:i1] = True
         disappear = float(t[i1]) if i1 < T else None
+
+    from scipy.interpolate import CubicSpline  # 0.8 s to import: only where used
 
     pos = np.full((T, 2), np.nan)
     for i in np.flatnonzero(present):

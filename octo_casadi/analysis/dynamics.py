@@ -13,7 +13,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import cumulative_trapezoid, trapezoid
 
 from ..model.arm import ArmModel, build_arm_model
 from ..parameters import ArmParameters, parameters_from_dict
@@ -69,6 +68,8 @@ def state_arrays(trajectory: Trajectory) -> tuple[np.ndarray, np.ndarray]:
 
 def _cumulative(y: np.ndarray, t: np.ndarray) -> np.ndarray:
     """Cumulative trapezoid integral of y (T, ...) over the output times t from t[0]; zeros for one frame."""
+    from scipy.integrate import cumulative_trapezoid  # scipy's import is slow: only where used
+
     return cumulative_trapezoid(y, t, axis=0, initial=0.0) if len(t) > 1 else np.zeros(np.shape(y))
 
 
@@ -134,6 +135,8 @@ class DragWork:
             raise AnalysisError(f"part = {part!r} is not allowed: use 'perpendicular' or 'tangential'")
         f = self.force_perpendicular if part == "perpendicular" else self.force_tangential
         mag = np.linalg.norm(f.reshape(len(self.t), -1, 2), axis=2).sum(axis=1)
+        from scipy.integrate import trapezoid
+
         return float(trapezoid(mag, self.t)) if len(self.t) > 1 else 0.0
 
 
