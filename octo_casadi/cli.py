@@ -32,7 +32,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from .analysis import AnalysisError, extension_time, straightness
-from .codegen import CompilerError, find_compiler
+from .codegen import CompilerError
 from .config import RunConfig, load_config, read_toml
 from .interrupt import partial_path
 from .model.activation import TravellingWave
@@ -89,8 +89,9 @@ def _build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--solver", choices=("idas", "cvodes"), help="integrator (default idas)")
     sim.add_argument(
         "--backend",
-        choices=("compiled", "vm"),
-        help="compiled C (cached per model; default when a C compiler is found) or CasADi's virtual machine",
+        choices=("auto", "compiled", "vm"),
+        help="auto (default): compiled C if this model is cached, else CasADi's virtual machine while the "
+        "model compiles in the background for later runs; compiled: compile now if need be; vm",
     )
     sim.add_argument("--rtol", type=float, help="relative tolerance (default 1e-6)")
     sim.add_argument("--atol", type=float, help="absolute tolerance [m, m/s] (default 1e-8)")
@@ -256,9 +257,9 @@ def _run_config(args: argparse.Namespace) -> RunConfig:
     }
     if getattr(args, "command", "") == "simulate":
         # the command line's own defaults, where neither an option nor the config file sets them:
-        # compiled when a C compiler is there (else the virtual machine), and runs in pieces
+        # 'auto' (compiled once cached, the virtual machine meanwhile or without a compiler), and runs in pieces
         cli_defaults = {
-            "backend": lambda: "compiled" if find_compiler() else "vm",
+            "backend": lambda: "auto",
             "restart_every": lambda: CLI_RESTART_EVERY,
         }
         for key, default in cli_defaults.items():

@@ -658,13 +658,16 @@ class SolverOptions(_Validated):
         "roundoff differs, and with it the step sequence: results agree to the integration error",
         choices=("nested_dissection", "model"),
     )
-    backend: Literal["vm", "compiled"] = param(
+    backend: Literal["vm", "compiled", "auto"] = param(
         "vm",
         "-",
         "'vm': CasADi's SX virtual machine, no compiler needed; 'compiled': the equations and "
         "their Jacobian as C, compiled once per model and cached on disk (about 3 times faster "
-        "runs, some seconds to compile a new model; the octo-arm command line's default)",
-        choices=("vm", "compiled"),
+        "runs, seconds to minutes to compile a new model); 'auto': the compiled model if it is "
+        "cached, else the virtual machine while the model compiles in the background for later "
+        "runs (the octo-arm command line's and sweeps' default). Our choice: 'vm' by default in "
+        "the API, so that a library call never starts a compiler or another process",
+        choices=("vm", "compiled", "auto"),
     )
 
     def _check_relations(self) -> None:

@@ -24,7 +24,7 @@ import casadi as ca
 import numpy as np
 from tqdm import tqdm
 
-from .codegen import CompiledFunction, compile_function, dynamics_function
+from .codegen import CompiledFunction, dynamics_function, resolve_backend
 from .diagnostics import first_problem
 from .formulation import Formulation, build_formulation, consistent_state
 from .interrupt import check_interrupt, watch_interrupts
@@ -215,12 +215,14 @@ class Simulator:
         solver_dae = reorder(self.formulation.dae, self.state_order)
         self.dynamics: dict | ca.Function = solver_dae
         """The equations the integrator solves, in its state order (compiled, with the compiled backend)."""
-        if self.options.backend == "compiled":
+        if self.options.backend != "vm":
             name = f"octo_arm_{self.formulation.kind}_{self.model.n_segments}"
             if self.options.state_order != "model":
                 name += "_" + self.options.state_order
-            self.compiled = compile_function(dynamics_function(solver_dae, name))
-            self.dynamics = self.compiled.function
+            what = f"the {self.model.n_segments}-segment model"
+            self.compiled = resolve_backend(dynamics_function(solver_dae, name), self.options.backend, what=what)
+            if self.compiled is not None:  # None: 'auto' without a cached library runs on the virtual machine
+                self.dynamics = self.compiled.function
         self.integrator = ordered_integrator(
             "arm", self.options.solver, self.dynamics, 0.0, self.grid[1:], self._options(), self.state_order
         )
@@ -393,7 +395,7 @@ class Simulator:
         stats = {k: (float(v) if isinstance(v, float) else v) for k, v in stats.items()}
         stats["wall_time"] = wall
         stats["build_time"] = self.build_time
-        stats["backend"] = self.options.backend
+        stats["backend"] = "vm" if self.compiled is None else "compiled"  # what ran ('auto' resolves to one)
         if self.compiled is not None:
             stats["compile_time"] = self.compiled.compile_time
             stats["compiled_cached"] = self.compiled.cached

@@ -2,6 +2,14 @@
 
 from __future__ import annotations
 
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import casadi as ca
 import numpy as np
 import pytest
 
@@ -10,6 +18,7 @@ from octo_casadi import codegen
 
 pytestmark = pytest.mark.skipif(codegen.find_compiler() is None, reason="needs a C compiler")
 
+ROOT = Path(__file__).resolve().parents[1]
 ARM = oc.ArmParameters().replace(geometry=oc.GeometryParameters(n_segments=5))
 
 
@@ -46,3 +55,157 @@ def test_missing_compiler_is_a_clear_error(cache, monkeypatch) -> None:
     monkeypatch.setattr(codegen.shutil, "which", lambda name: None)
     with pytest.raises(codegen.CompilerError, match="no C compiler found.*backend='vm'"):
         oc.Simulator(ARM, options=oc.SolverOptions(backend="compiled"))
+
+
+# ------------------------------------------------------------------ the cache: damage, kills, concurrency
+def _tiny(name: str = "tiny") -> ca.Function:
+    x = ca.SX.sym("x", 3)
+    return ca.Function(name, [x], [ca.sin(x) * ca.sum1(x)])
+
+
+def _evaluates(compiled: codegen.CompiledFunction) -> bool:
+    x = np.array([0.1, 0.2, 0.3])
+    return bool(np.allclose(np.asarray(compiled.function(x)).ravel(), np.sin(x) * x.sum()))
+
+
+@pytest.mark.parametrize(
+    "damage",
+    [
+        pytest.param(lambda lib: lib.write_bytes(lib.read_bytes()[: lib.stat().st_size // 2]), id="truncated"),
+        pytest.param(lambda lib: lib.write_bytes(b"\x7fELF garbage" * 1000), id="garbage"),
+        pytest.param(lambda lib: lib.write_bytes(b""), id="zero-bytes"),
+        pytest.param(lambda lib: lib.with_suffix(".json").unlink(), id="no-record"),
+    ],
+)
+def test_a_damaged_library_is_rebuilt_not_loaded(cache, damage) -> None:
+    library = _build_elsewhere()  # built by another process: this one never mapped it
+    damage(library)
+    again = codegen.compile_function(_tiny())  # a truncated library, if loaded, would kill the process (SIGBUS)
+    assert not again.cached and again.library == library and _evaluates(again)
+    assert codegen.compile_function(_tiny()).cached  # and the rebuilt one is trusted next time
+
+
+TINY_BUILD = (
+    "from tests.test_codegen import _tiny\nfrom octo_casadi import codegen\n"
+    "c = codegen.compile_function(_tiny())\nprint(c.cached, c.library)\n"
+)
+
+
+def _build_elsewhere() -> Path:
+    """The tiny function's library, built into the cache by a separate process."""
+    run = subprocess.run([sys.executable, "-c", TINY_BUILD], cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stderr
+    return Path(run.stdout.split()[-1])
+
+
+def test_a_damaged_library_in_a_fresh_process_does_not_crash_it(cache) -> None:
+    arm_run = (
+        "import octo_casadi as oc\n"
+        "arm = oc.ArmParameters().replace(geometry=oc.GeometryParameters(n_segments=3))\n"
+        "t = oc.simulate(arm, options=oc.SolverOptions(duration=0.02, backend='compiled'))\n"
+        "print(t.stats['compiled_cached'])\n"
+    )
+    run = subprocess.run([sys.executable, "-c", arm_run], capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stderr
+    (library,) = cache.glob("*.so")
+    library.write_bytes(library.read_bytes()[:4096])  # truncated: mapping it would raise SIGBUS
+    run = subprocess.run([sys.executable, "-c", arm_run], capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.split()[-1] == "False" and "compiling the 3-segment model" in run.stderr
+
+
+def test_leftovers_of_killed_builds_are_removed(cache) -> None:
+    library = _build_elsewhere()
+    stem = library.stem
+    library.with_suffix(".json").unlink()  # forces a rebuild
+    mine = cache / f".build-{stem}-99999"
+    mine.mkdir()
+    (mine / "equations.c").write_text("half a file")
+    legacy = cache / "tmpabc123"  # an older version's build folder
+    legacy.mkdir()
+    os.utime(legacy, (time.time() - 2 * codegen.STALE_AFTER,) * 2)
+    recent = cache / "tmpfresh"  # may belong to a build of an older version running now
+    recent.mkdir()
+    assert not codegen.compile_function(_tiny()).cached
+    assert not mine.exists() and not legacy.exists() and recent.exists()
+
+
+SLOW_CC = """#!/bin/sh
+touch "$MARK"
+sleep 60
+exec {cc} "$@"
+"""
+
+
+def test_sigkill_during_a_compile_leaves_nothing_to_trip_over(cache, tmp_path) -> None:
+    slow = tmp_path / "slowcc"
+    slow.write_text(SLOW_CC.format(cc=codegen.find_compiler()))
+    slow.chmod(0o755)
+    mark = tmp_path / "compiling"
+    env = {**os.environ, "CC": str(slow), "MARK": str(mark)}
+    code = "from tests.test_codegen import _tiny\nfrom octo_casadi import codegen\ncodegen.compile_function(_tiny())\n"
+    proc = subprocess.Popen([sys.executable, "-c", code], env=env, cwd=ROOT, start_new_session=True)
+    deadline = time.monotonic() + 300
+    while not mark.exists():
+        assert proc.poll() is None and time.monotonic() < deadline, "the build never reached the compiler"
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)  # mid-compile, with its compilers: the lock dies, the build folder stays
+    proc.wait()
+    assert list(cache.glob(".build-*")) and not list(cache.glob("*.so"))
+    compiled = codegen.compile_function(_tiny())  # the lock is free: no wait, the library is built
+    assert not compiled.cached and _evaluates(compiled)
+    assert not list(cache.glob(".build-*")) and not list(cache.glob("tmp*"))
+
+
+def test_concurrent_processes_build_a_library_once(cache) -> None:
+    procs = [
+        subprocess.Popen([sys.executable, "-c", TINY_BUILD], cwd=ROOT, stdout=subprocess.PIPE, text=True)
+        for _ in range(3)
+    ]
+    outs = [p.communicate(timeout=600)[0].split()[-2] for p in procs]
+    assert all(p.returncode == 0 for p in procs)
+    assert outs.count("False") == 1, outs  # one built it, the others waited for it or found it
+    assert len(list(cache.glob("*.so"))) == 1 and not list(cache.glob(".build-*"))
+
+
+def test_an_unusable_cache_is_an_error_naming_octo_casadi_cache(tmp_path, monkeypatch) -> None:
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a directory")
+    monkeypatch.setenv("OCTO_CASADI_CACHE", str(blocker))
+    with pytest.raises(codegen.CompilerError, match=f"{blocker}.*OCTO_CASADI_CACHE"):
+        codegen.compile_function(_tiny())
+
+
+def test_auto_runs_on_the_vm_and_a_later_run_uses_the_library_built_meanwhile(cache) -> None:
+    opts = oc.SolverOptions(duration=0.05, backend="auto")
+    cold = oc.Simulator(ARM, options=opts)
+    assert cold.compiled is None
+    first = cold.run()
+    assert first.stats["backend"] == "vm"
+    logs = list(cache.glob("*.log"))
+    assert len(logs) == 1  # one background build started
+    deadline = time.monotonic() + 600
+    while not list(cache.glob("*.json")):  # the record lands when the library is complete
+        assert time.monotonic() < deadline, logs[0].read_text()
+        time.sleep(0.2)
+    assert "ready" in _wait_for_text(logs[0], "ready", deadline)
+    warm = oc.Simulator(ARM, options=opts)
+    assert warm.compiled is not None and warm.compiled.cached
+    second = warm.run()
+    assert second.stats["backend"] == "compiled"
+    assert np.max(np.abs(second.points - first.points)) < 1e-5 * ARM.geometry.length
+    assert not list(cache.glob(".job-*")) and not list(cache.glob(".build-*"))
+
+
+def _wait_for_text(path, text: str, deadline: float) -> str:
+    while text not in path.read_text():
+        assert time.monotonic() < deadline, path.read_text()
+        time.sleep(0.1)
+    return path.read_text()
+
+
+def test_auto_without_a_compiler_is_the_virtual_machine(cache, monkeypatch) -> None:
+    monkeypatch.setattr(codegen.shutil, "which", lambda name: None)
+    sim = oc.Simulator(ARM, options=oc.SolverOptions(duration=0.05, backend="auto"))
+    assert sim.compiled is None and sim.run().stats["backend"] == "vm"
+    assert not cache.exists() or not list(cache.iterdir())
