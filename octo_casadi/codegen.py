@@ -46,6 +46,8 @@ from pathlib import Path
 
 import casadi as ca
 
+from .progress import ticking
+
 __all__ = [
     "BACKENDS",
     "CompiledFunction",
@@ -248,13 +250,16 @@ def _rate(directory: Path) -> float:
     return sorted(rates)[len(rates) // 2] if rates else _DEFAULT_RATE
 
 
-def _compile_units(compiler: str, units: list[tuple[Path, tuple[str, ...]]], out: Path, name: str) -> None:
+def _compile_units(
+    compiler: str, units: list[tuple[Path, tuple[str, ...]]], out: Path, name: str, expected: float, progress: bool
+) -> None:
     """Compile the units in parallel (each with its flags) and link them into the shared library ``out``."""
     procs = []
     for src, flags in units:
         cmd = [compiler, "-c", "-fPIC", *flags, str(src), "-o", str(src.with_suffix(".o"))]
         procs.append(subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True))
-    errors = [proc.communicate()[1] for proc in procs]
+    with ticking(f"compiling {name}", expected, disable=None if progress else True):
+        errors = [proc.communicate()[1] for proc in procs]
     for proc, err in zip(procs, errors, strict=True):
         if proc.returncode != 0:
             raise CompilerError(f"{compiler} failed on the generated code for {name}: {err[-2000:]}")
@@ -269,8 +274,8 @@ def _build(fn: ca.Function, jac: ca.Function | None, entry: _Entry, compiler: st
     start = time.perf_counter()
     directory = entry.library.parent
     instructions = fn.n_instructions() + (jac.n_instructions() if jac is not None else 0)
+    estimate = _rate(directory) * instructions
     if progress:
-        estimate = _rate(directory) * instructions
         print(
             f"octo_casadi: compiling {what} ({fn.name()}: equations{' and Jacobian' if jac is not None else ''}, "
             f"{instructions / 1e3:.0f}k operations) to C, once: about {max(estimate, 1.0):.0f} s; "
@@ -289,7 +294,7 @@ def _build(fn: ca.Function, jac: ca.Function | None, entry: _Entry, compiler: st
             (build / "jacobian.c").write_text(generate_source([jac], jac.name()))
             units.append((build / "jacobian.c", JACOBIAN_FLAGS))
         out = build / entry.library.name
-        _compile_units(compiler, units, out, fn.name())
+        _compile_units(compiler, units, out, fn.name(), estimate, progress)
         seconds = time.perf_counter() - start
         record = {
             "library": entry.library.name,

@@ -43,6 +43,7 @@ from ..parameters import (
     WaveParameters,
     check_optional_types,
 )
+from ..progress import ipopt_iterations
 from ..simulate import Simulator
 from ..trajectory import Trajectory, json_clean
 from .iterates import IterateRecorder
@@ -349,6 +350,10 @@ class AmplitudeProblem:
         solver = ca.nlpsol("minimal_amplitude", "ipopt", nlp, ipopt)
         return solver, lbx, ubx
 
+    def _latest(self) -> str:
+        """The latest IPOPT iterate, for the progress bar."""
+        return f"ac_a {self._iterates.iterates[-1][1][0]:.4f}"
+
     @interruptible
     def solve(self, initial_guess: float | None = None, *, verify: bool = True, keep_trajectory: bool = True):
         """Solve with IPOPT and check the answer on plain simulations; returns an :class:`AmplitudeResult`."""
@@ -398,7 +403,8 @@ class AmplitudeProblem:
         guess = min(max(guess, o.ac_a_min), o.ac_a_max)
         x0 = [guess, ac_t] if self.free_ac_t else [guess]
         try:
-            sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=log_gap(o.threshold + o.constraint_margin), ubg=ca.inf)
+            with ipopt_iterations(self._iterates.iterates, f"IPOPT, T* = {T:g} s", o.max_iter, objective=self._latest):
+                sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=log_gap(o.threshold + o.constraint_margin), ubg=ca.inf)
         except RuntimeError as exc:
             result.status = "solver_failed"
             result.message = f"IPOPT stopped with an error in the integrator: {exc}"[:2000]
