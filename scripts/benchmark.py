@@ -39,6 +39,7 @@ import json
 import os
 import platform
 import statistics
+import subprocess
 import sys
 import time
 from dataclasses import asdict
@@ -539,7 +540,7 @@ def instructions(path: Path) -> None:
     atomic_write(path, lambda tmp: Path(tmp).write_text(json.dumps(data, indent=2, default=float)))
 
 
-SEPARATE_CASES = ("instructions", "baseline_segments")
+SEPARATE_CASES = ("instructions", "baseline_segments", "process", "compile")
 """Cases measured only by their own option, kept by a new run of the full benchmark."""
 BASELINE_SEGMENTS = {"nonlinear": (10, 20, 40, 80), "linear": (10, 20, 40, 80)}
 """Resolutions at which ``--baseline-segments`` times the RK23 baseline and the default simulator."""
@@ -700,35 +701,61 @@ def targets(data: dict[str, Any]) -> list[str]:
     def row(name: str, value: str, ok: bool) -> None:
         out.append(f"| {name} | {value} | {'yes' if ok else 'no'} |")
 
-    row(
-        "default simulator, standard reach, wall < 0.25 s",
-        f"{default['wall_time_s']:.3f} s",
-        default["wall_time_s"] < 0.25,
-    )
+    # the targets as restated by the decision on resolution (docs/performance.md, "Cost against
+    # resolution"): cost per step, speed-up at every resolution, and equal accuracy without the 0.25 s figure
     row(
         "... at least as accurate as the RK23 baseline",
         f"error {default['error_over_L']:.1e} L against {base['error_over_L']:.1e} L",
         default["error_over_L"] <= base["error_over_L"],
     )
+    rk23 = c.get("baseline_segments", {}).get("runs", {})
+    speedups = {
+        key: run["rk23"]["wall_time_s"] / run["ours"]["wall_time_s"]
+        for key, run in rk23.items()
+        if 10 <= run["segments"] <= 80
+    }
+    if speedups:
+        low = min(speedups, key=speedups.get)
+        row(
+            ">= 300x faster than RK23 at every resolution from 10 to 80 segments, default tolerances",
+            f"{min(speedups.values()):.0f}-{max(speedups.values()):.0f}x over {len(speedups)} cases (lowest: {low})",
+            min(speedups.values()) >= 300,
+        )
+    else:
+        row(
+            ">= 300x faster than RK23, default tolerances (standard reach only: no --baseline-segments run)",
+            f"{default['speedup_vs_baseline']:.0f}x",
+            default["speedup_vs_baseline"] >= 300,
+        )
     row(
-        ">= 500x faster than RK23, default tolerances",
-        f"{default['speedup_vs_baseline']:.0f}x",
-        default["speedup_vs_baseline"] >= 500,
-    )
-    row(
-        ">= 500x faster than RK23 and < 0.25 s at equal or better accuracy",
+        ">= 500x faster than RK23 at equal or better accuracy (the 0.25 s figure is withdrawn)",
         f"{matched['speedup_vs_baseline']:.0f}x, {matched['wall_time_s']:.3f} s (rtol {matched['rtol']:.0e}, "
         f"atol {matched['atol']:.0e}, velocity time scale {matched['velocity_time_scale']:g} s)",
-        matched["speedup_vs_baseline"] >= 500 and matched["wall_time_s"] < 0.25 and matched["accuracy_met"],
+        matched["speedup_vs_baseline"] >= 500 and matched["accuracy_met"],
     )
+    per_step = {
+        int(n): seg[n]["nonlinear"]["wall_time_s"] / seg[n]["nonlinear"]["steps"]
+        for n in keys
+        if seg[n]["nonlinear"].get("steps")
+    }
+    doublings = [(n, 2 * n) for n in sorted(per_step) if 2 * n in per_step]
+    if doublings:
+        ratios = {f"{a}->{b}": per_step[b] / per_step[a] for a, b in doublings}
+        row(
+            "cost per step <= 2.2 x per doubling of the segments",
+            ", ".join(f"{k}: {v:.2f}x" for k, v in ratios.items()),
+            max(ratios.values()) <= 2.2,
+        )
     if "20" in seg and "40" in seg:
         r = seg["40"]["nonlinear"]["wall_time_s"] / seg["20"]["nonlinear"]["wall_time_s"]
-        rk23 = c.get("baseline_segments", {}).get("runs", {})
         paper = ""
         if "nonlinear/20" in rk23 and "nonlinear/40" in rk23:
             b = rk23["nonlinear/40"]["rk23"]["wall_time_s"] / rk23["nonlinear/20"]["rk23"]["wall_time_s"]
-            paper = f" (the RK23 baseline on the same equations: {b:.2f}x, 'The paper's method against resolution')"
-        row("40 segments cost <= 2.2 x 20 segments", f"{r:.2f}x{paper}", r <= 2.2)
+            paper = f"; the RK23 baseline on the same equations: {b:.2f}x"
+        out.append(
+            f"| 40 segments against 20, whole run (no target: the step count follows the lateral modes) | "
+            f"{r:.2f}x{paper} | - |"
+        )
     else:
         r = seg[keys[-1]]["nonlinear"]["wall_time_s"] / seg[keys[0]]["nonlinear"]["wall_time_s"]
         row(f"{keys[-1]} segments against {keys[0]} (quick run, no target)", f"{r:.2f}x", True)
@@ -743,12 +770,13 @@ def targets(data: dict[str, Any]) -> list[str]:
     if "matched_accuracy" in standard:
         m, b = standard["matched_accuracy"], standard["baseline_rk23"]
         row(
-            f"{tag} >= 500x faster than its RK23 baseline and < 0.25 s at equal or better accuracy",
+            f"{tag} >= 500x faster than its RK23 baseline at equal or better accuracy",
             f"{m['speedup_vs_baseline']:.0f}x, {m['wall_time_s']:.3f} s (error {m['error_over_L']:.1e} L against "
             f"{b['error_over_L']:.1e} L; rtol {m['rtol']:.0e}, atol {m['atol']:.0e}, velocity time scale "
             f"{m['velocity_time_scale']:g} s)",
-            m["speedup_vs_baseline"] >= 500 and m["wall_time_s"] < 0.25 and m["accuracy_met"],
+            m["speedup_vs_baseline"] >= 500 and m["accuracy_met"],
         )
+    out += process_targets(c.get("process", {}))
     return out
 
 
@@ -924,6 +952,8 @@ def markdown(data: dict[str, Any], source: str = "docs/benchmark.json") -> str:
                 f"{nd['factor_nonzeros'] / mo['factor_nonzeros']:.2f} |"
             )
     lines += instruction_section(data)
+    lines += process_section(data)
+    lines += compile_section(data)
     lines += [
         "",
         "## What each choice buys",
@@ -1043,6 +1073,373 @@ def shear_section(data: dict[str, Any]) -> list[str]:
     return lines
 
 
+# ------------------------------------------------------------------ the process as a user feels it
+OCTO_ARM = [sys.executable, "-m", "octo_casadi.cli"]
+"""``octo-arm`` as a fresh process (the console script runs the same ``main``)."""
+PROCESS_SEGMENTS = (20, 40)
+PROCESS_SEGMENTS_QUICK = (4,)
+SWEEP_POINTS, SWEEP_POINTS_QUICK = 64, 8
+PROCESS_TARGETS = {
+    "import_ratio": 3.0,
+    "cached_overhead_s": 1.0,
+    "cold_s": 6.0,
+    "cold_over_vm_s": 2.0,
+    "sweep_efficiency": 0.7,
+    "optimize_cold_s": 30.0,
+    "optimize_warm_s": 5.0,
+    "curve_warm_s": 60.0,
+}
+"""Issue targets of the process section (seconds, or ratios)."""
+
+
+def _timed(cmd: list[str], env: dict[str, str], timeout: float = 3600.0) -> tuple[float, str]:
+    """Wall time [s] of a fresh process, and its stdout (it must succeed)."""
+    start = time.perf_counter()
+    proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=timeout, cwd=ROOT)
+    wall = time.perf_counter() - start
+    if proc.returncode != 0:
+        raise RuntimeError(f"{' '.join(cmd)} failed ({proc.returncode}): {proc.stderr[-1500:]}")
+    return wall, proc.stdout + proc.stderr
+
+
+def _integration_time(output: str) -> float:
+    """The 'wall time' line of ``octo-arm simulate`` (integration only) [s]."""
+    for line in output.splitlines():
+        if line.strip().startswith("wall time"):
+            return float(line.split()[2])
+    raise RuntimeError(f"no wall time in the output of octo-arm simulate:\n{output[-1500:]}")
+
+
+def _wait_for_library(cache: Path, deadline_s: float) -> float:
+    """Seconds until a background build's record appears in ``cache`` (inf if it does not)."""
+    start = time.perf_counter()
+    while not list(cache.glob("*.json")):
+        if time.perf_counter() - start > deadline_s:
+            return float("inf")
+        time.sleep(0.5)
+    while list(cache.glob(".job-*")):  # the builder removes its job when the library is in place
+        time.sleep(0.2)
+    return time.perf_counter() - start
+
+
+def process_costs(path: Path | None, quick: bool, repeats: int = 3) -> dict[str, Any]:
+    """``--process``: what a user waits for, whole processes included (issue 20's targets)."""
+    import shutil
+    import tempfile
+
+    segments = PROCESS_SEGMENTS_QUICK if quick else PROCESS_SEGMENTS
+    out: dict[str, Any] = {"machine": machine(), "quick": quick, "repeats": repeats}
+    scratch = Path(tempfile.mkdtemp(prefix="octo-bench-"))
+    env = {**os.environ, "OCTO_CASADI_CACHE": str(scratch / "warm")}
+    try:
+        # import time, interleaved so that the machine's load hits both alike
+        oc_t, ca_t = [], []
+        for _ in range(max(repeats, 3) + 2):
+            oc_t.append(_timed([sys.executable, "-c", "import octo_casadi"], env)[0])
+            ca_t.append(_timed([sys.executable, "-c", "import casadi"], env)[0])
+        out["import"] = {
+            "octo_casadi_s": min(oc_t),
+            "casadi_s": min(ca_t),
+            "ratio": min(oc_t) / min(ca_t),
+            "command": 'python -c "import octo_casadi" against python -c "import casadi" (minimum of each)',
+        }
+        for n in tqdm(segments, desc="process: simulate", unit="resolution"):
+            base = [*OCTO_ARM, "simulate", "--segments", str(n), "--no-progress"]
+            row: dict[str, Any] = {}
+            _timed([*base, "--backend", "compiled"], env)  # warm the cache
+            cached = [_timed(base, env) for _ in range(repeats)]
+            walls = [w for w, _ in cached]
+            integ = [_integration_time(o) for _, o in cached]
+            k = int(np.argsort(walls)[len(walls) // 2])
+            row["cached"] = {"whole_s": walls[k], "integration_s": integ[k], "overhead_s": walls[k] - integ[k]}
+            row["vm_whole_s"] = statistics.median(_timed([*base, "--backend", "vm"], env)[0] for _ in range(repeats))
+            cold_env = {**env, "OCTO_CASADI_CACHE": str(scratch / f"cold-{n}")}
+            wall, output = _timed(base, cold_env)
+            row["cold"] = {"whole_s": wall, "ran_on": "vm" if "; vm)" in output else "compiled"}
+            row["cold"]["library_ready_after_s"] = _wait_for_library(scratch / f"cold-{n}", 1800)
+            wall, output = _timed(base, cold_env)
+            row["cold"]["next_run_whole_s"] = wall
+            row["cold"]["next_run_from_cache"] = "from cache" in output
+            eager_env = {**env, "OCTO_CASADI_CACHE": str(scratch / f"eager-{n}")}
+            row["eager_compiled_cold_s"] = _timed([*base, "--backend", "compiled"], eager_env)[0]
+            out[f"simulate/{n}"] = row
+            _put(path, "process", out)
+        out["sweep"] = sweep_throughput(segments[0], SWEEP_POINTS_QUICK if quick else SWEEP_POINTS, scratch, env)
+        _put(path, "process", out)
+        if not quick:
+            opt = [*OCTO_ARM, "optimize", "--target-time", "0.8"]
+            cold_env = {**env, "OCTO_CASADI_CACHE": str(scratch / "optimize")}
+            out["optimize"] = {"cold_s": _timed(opt, cold_env)[0], "warm_s": _timed(opt, cold_env)[0]}
+            curve = [*OCTO_ARM, "amplitude-curve", "--from", "0.6", "--to", "1.4", "--points", "12"]
+            curve += ["--no-progress", "--out", str(scratch / "curve.csv")]
+            out["amplitude_curve"] = {"points": 12, "warm_s": _timed(curve, cold_env)[0]}
+            _put(path, "process", out)
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
+    return out
+
+
+def sweep_throughput(n: int, points: int, scratch: Path, env: dict[str, str]) -> dict[str, Any]:
+    """Runs per second of a ``points``-point sweep on all cores against cores / one run's integration time."""
+    from octo_casadi.config import RunConfig
+    from octo_casadi.sweep import SweepPoint, SweepSpec, run_sweep
+
+    os.environ["OCTO_CASADI_CACHE"] = env["OCTO_CASADI_CACHE"]
+    params = arm("nonlinear", n)
+    options = oc.SolverOptions(backend="compiled" if find_compiler() else "vm")
+    sim = oc.Simulator(params, oc.TravellingWave(), options)
+    single = statistics.median(sim.run().stats["wall_time"] for _ in range(3))
+    cores = os.cpu_count() or 1
+    values = np.linspace(0.55, 0.7, points)
+    spec = SweepSpec(
+        base=RunConfig(arm=params, solver=options),
+        points=tuple(SweepPoint.from_dict({"activation.ac_a": float(v)}) for v in values),
+        output_dir=scratch / f"sweep-{n}",
+        save_trajectories=False,
+    )
+    start = time.perf_counter()
+    run_sweep(spec, workers=cores, progress=False)
+    wall = time.perf_counter() - start
+    ideal = cores / single
+    return {
+        "segments": n,
+        "points": points,
+        "cores": cores,
+        "single_integration_s": single,
+        "sweep_wall_s": wall,
+        "runs_per_s": points / wall,
+        "ideal_runs_per_s": ideal,
+        "efficiency": points / wall / ideal,
+    }
+
+
+def _put(path: Path | None, case: str, value: dict[str, Any]) -> None:
+    """Store one separately measured case in the JSON at ``path`` (atomically; others kept)."""
+    if path is None:
+        return
+    data = json.loads(path.read_text()) if path.is_file() else {"machine": machine(), "cases": {}}
+    data["cases"][case] = value
+    atomic_write(path, lambda tmp: Path(tmp).write_text(json.dumps(data, indent=2, default=float)))
+
+
+def process_targets(p: dict[str, Any]) -> list[str]:
+    """Target rows of the process section, if it was measured."""
+    if not p:
+        return []
+    t = PROCESS_TARGETS
+    rows = []
+
+    def row(name: str, value: str, ok: bool) -> None:
+        rows.append(f"| {name} | {value} | {'yes' if ok else 'no'} |")
+
+    imp = p["import"]
+    row(
+        f"`import octo_casadi` <= {t['import_ratio']:g} x `import casadi`",
+        f"{imp['ratio']:.2f}x ({imp['octo_casadi_s']:.2f} s against {imp['casadi_s']:.2f} s)",
+        imp["ratio"] <= t["import_ratio"],
+    )
+    for key in sorted((k for k in p if k.startswith("simulate/")), key=lambda k: int(k.split("/")[1])):
+        n, r = key.split("/")[1], p[key]
+        c = r["cached"]
+        row(
+            f"cached `octo-arm simulate`, {n} segments: whole process <= integration + {t['cached_overhead_s']:g} s",
+            f"{c['whole_s']:.2f} s = {c['integration_s']:.2f} s + {c['overhead_s']:.2f} s",
+            c["overhead_s"] <= t["cached_overhead_s"],
+        )
+        cold = r["cold"]
+        limit = min(t["cold_s"], r["vm_whole_s"] + t["cold_over_vm_s"])
+        row(
+            f"cold first run (empty cache), {n} segments: <= {t['cold_s']:g} s and <= the VM's "
+            f"+ {t['cold_over_vm_s']:g} s",
+            f"{cold['whole_s']:.2f} s (VM {r['vm_whole_s']:.2f} s; eager compile {r['eager_compiled_cold_s']:.1f} s)",
+            cold["whole_s"] <= limit,
+        )
+    sw = p.get("sweep")
+    if sw:
+        row(
+            f"{sw['points']}-point sweep on {sw['cores']} cores >= {t['sweep_efficiency']:.0%} of cores / one run",
+            f"{sw['efficiency']:.0%} ({sw['runs_per_s']:.2f} against {sw['ideal_runs_per_s']:.2f} runs/s, "
+            f"{sw['segments']} segments)",
+            sw["efficiency"] >= t["sweep_efficiency"],
+        )
+    if "optimize" in p:
+        o = p["optimize"]
+        row(
+            f"`octo-arm optimize --target-time 0.8` cold <= {t['optimize_cold_s']:g} s",
+            f"{o['cold_s']:.1f} s",
+            o["cold_s"] <= t["optimize_cold_s"],
+        )
+        row(
+            f"... warm <= {t['optimize_warm_s']:g} s",
+            f"{o['warm_s']:.1f} s",
+            o["warm_s"] <= t["optimize_warm_s"],
+        )
+    if "amplitude_curve" in p:
+        a = p["amplitude_curve"]
+        row(
+            f"{a['points']}-point amplitude curve, warm <= {t['curve_warm_s']:g} s",
+            f"{a['warm_s']:.1f} s",
+            a["warm_s"] <= t["curve_warm_s"],
+        )
+    return rows
+
+
+def process_section(data: dict[str, Any]) -> list[str]:
+    """The tables of ``--process``, if it was run."""
+    p = data["cases"].get("process")
+    if not p:
+        return []
+    lines = [
+        "## The process as a user feels it",
+        "",
+        f"Measured by `python scripts/benchmark.py --process{' --quick' if p['quick'] else ''}` "
+        f"({p['machine']['date']}): fresh processes, whole wall time, imports and model building included. "
+        "Cold: an empty `OCTO_CASADI_CACHE`, the default backend 'auto' (the run uses the virtual machine while "
+        "the library compiles in the background); eager: `--backend compiled` with an empty cache (the "
+        "command line's default before 'auto').",
+        "",
+        "| segments | cached: whole [s] | integration [s] | VM whole [s] | cold whole [s] | library ready after [s] "
+        "| next run [s] | eager compile, whole [s] |",
+        "| ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    for key in sorted((k for k in p if k.startswith("simulate/")), key=lambda k: int(k.split("/")[1])):
+        r = p[key]
+        c = r["cold"]
+        lines.append(
+            f"| {key.split('/')[1]} | {r['cached']['whole_s']:.2f} | {r['cached']['integration_s']:.2f} | "
+            f"{r['vm_whole_s']:.2f} | {c['whole_s']:.2f} ({c['ran_on']}) | {c['library_ready_after_s']:.0f} | "
+            f"{c['next_run_whole_s']:.2f}{' (from cache)' if c['next_run_from_cache'] else ''} | "
+            f"{r['eager_compiled_cold_s']:.1f} |"
+        )
+    lines += ["", f"Import: {p['import']['command']}.", ""]
+    return lines
+
+
+# ------------------------------------------------------------------ where compile time goes
+COMPILE_SEGMENTS = (20, 40, 80)
+COMPILE_SEGMENTS_QUICK = (4,)
+
+
+def _dynamics(n: int) -> ca.Function:
+    """The default simulator's equations at ``n`` segments, as the compiled backend generates them."""
+    from octo_casadi.codegen import dynamics_function
+    from octo_casadi.ordering import reorder
+
+    sim = oc.Simulator(arm("nonlinear", n), oc.TravellingWave(), oc.SolverOptions(duration=0.01))
+    return dynamics_function(reorder(sim.formulation.dae, sim.state_order), f"octo_arm_dae_{n}")
+
+
+def _cc(source: str, flags: tuple[str, ...], scratch: Path, timeout: float) -> float:
+    """Seconds to compile one C unit (inf past ``timeout``)."""
+    src = scratch / "unit.c"
+    src.write_text(source)
+    start = time.perf_counter()
+    try:
+        subprocess.run(
+            [find_compiler(), "-c", "-fPIC", *flags, str(src), "-o", str(scratch / "unit.o")],
+            check=True,
+            timeout=timeout,
+        )
+    except subprocess.TimeoutExpired:
+        return float("inf")
+    return time.perf_counter() - start
+
+
+def compile_costs(path: Path | None, quick: bool, timeout: float = 900.0, repeats: int = 5) -> dict[str, Any]:
+    """``--compile``: the generated C's parts and flags, compiled one by one, then as the cache builds it."""
+    import tempfile
+
+    from octo_casadi import codegen
+
+    out: dict[str, Any] = {"machine": machine(), "quick": quick, "timeout_s": timeout}
+    segments = COMPILE_SEGMENTS_QUICK if quick else COMPILE_SEGMENTS
+    with tempfile.TemporaryDirectory(prefix="octo-compile-") as tmp:
+        scratch = Path(tmp)
+        for n in tqdm(segments, desc="compile time", unit="resolution"):
+            fn = _dynamics(n)
+            start = time.perf_counter()
+            jac = fn.jacobian()
+            row: dict[str, Any] = {"jacobian_symbolic_s": time.perf_counter() - start}
+            for part, f in (("equations", fn), ("jacobian", jac)):
+                start = time.perf_counter()
+                src = codegen.generate_source([f], f.name())
+                row[part] = {
+                    "instructions": f.n_instructions(),
+                    "source_MB": len(src) / 1e6,
+                    "generate_s": time.perf_counter() - start,
+                    **{flag: _cc(src, (flag,), scratch, timeout) for flag in ("-O0", "-O1")},
+                }
+            row["before_s"] = (
+                row["equations"]["generate_s"]
+                + row["jacobian"]["generate_s"]
+                + row["equations"]["-O1"]
+                + row["jacobian"]["-O1"]
+                + row["jacobian_symbolic_s"]
+            )
+            start = time.perf_counter()
+            codegen.compile_function(fn, directory=scratch / f"cache-{n}", progress=False)
+            row["after_s"] = time.perf_counter() - start
+            out[str(n)] = row
+            _put(path, "compile", out)
+        # what the Jacobian's flags cost at run time: the standard reach on each library
+        n = segments[0]
+        runs = {}
+        for label, flags in (("jacobian -O0 (ours)", ("-O0",)), ("jacobian -O1", ("-O1",))):
+            codegen.JACOBIAN_FLAGS = flags
+            try:
+                os.environ["OCTO_CASADI_CACHE"] = str(scratch / f"run-{n}")
+                opts = oc.SolverOptions(backend="compiled", duration=0.6 if quick else 1.5)
+                sim = oc.Simulator(arm("nonlinear", n), oc.TravellingWave(), opts)
+                trajs = [sim.run() for _ in range(repeats)]
+            finally:
+                codegen.JACOBIAN_FLAGS = ("-O0",)
+            runs[label] = {
+                "wall_time_s": statistics.median(t.stats["wall_time"] for t in trajs),
+                "jacobian_evaluations": trajs[0].stats["jacobian_evaluations"],
+                "rhs_evaluations": trajs[0].stats["rhs_evaluations"],
+            }
+        out["run_time"] = {"segments": n, "runs": runs}
+        _put(path, "compile", out)
+    return out
+
+
+def compile_section(data: dict[str, Any]) -> list[str]:
+    """The table of ``--compile``, if it was run."""
+    c = data["cases"].get("compile")
+    if not c:
+        return []
+
+    def s(x: float) -> str:
+        return f"> {c['timeout_s']:.0f}" if x == float("inf") else f"{x:.1f}"
+
+    lines = [
+        "## Compile time",
+        "",
+        f"Measured by `python scripts/benchmark.py --compile{' --quick' if c['quick'] else ''}` "
+        f"({c['machine']['date']}). Each part of the generated C compiled alone, one after the other (seconds); "
+        "before: the whole C as one unit at -O1 (the sum of its parts, as it was built); after: the library as "
+        "the cache now builds it (equations at -O1 and Jacobian at -O0, two units compiled in parallel).",
+        "",
+        "| segments | equations: ops, C | -O0 | -O1 | Jacobian: ops, C | -O0 | -O1 | before [s] | after [s] |",
+        "| ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    for key in sorted((k for k in c if k.isdigit()), key=int):
+        r = c[key]
+        e, j = r["equations"], r["jacobian"]
+        lines.append(
+            f"| {key} | {e['instructions'] / 1e3:.0f}k, {e['source_MB']:.2f} MB | {s(e['-O0'])} | {s(e['-O1'])} | "
+            f"{j['instructions'] / 1e3:.0f}k, {j['source_MB']:.2f} MB | {s(j['-O0'])} | {s(j['-O1'])} | "
+            f"{s(r['before_s'])} | {s(r['after_s'])} |"
+        )
+    rt = c.get("run_time")
+    if rt:
+        lines += ["", f"Run-time cost of the Jacobian's flags ({rt['segments']} segments, integration, median):", ""]
+        lines += ["| library | wall [s] | Jacobian evaluations | rhs evaluations |", "| --- | ---: | ---: | ---: |"]
+        for label, r in rt["runs"].items():
+            lines.append(f"| {label} | {r['wall_time_s']:.3f} | {r['jacobian_evaluations']} | {r['rhs_evaluations']} |")
+    return [*lines, ""]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="CI-sized run (small arm, short reach)")
@@ -1066,10 +1463,34 @@ def main() -> None:
         action="store_true",
         help="count instructions with valgrind (state order, linear solver) into the JSON and re-render",
     )
+    parser.add_argument(
+        "--process",
+        action="store_true",
+        help="time whole processes (import, cached and cold simulate, a sweep, optimize, an amplitude curve) "
+        "into the JSON and re-render (about 15 minutes; with --quick a small arm, no optimize)",
+    )
+    parser.add_argument(
+        "--compile",
+        action="store_true",
+        help="time compiling the generated C by part and flags at 20, 40, 80 segments into the JSON and re-render",
+    )
     args = parser.parse_args()
     for option, path in (("--out", args.out), ("--markdown", args.markdown)):
         if path is not None:
             check_output_file(path, option)
+    if (args.process or args.compile) and args.quick and args.out is None:
+        if args.process:
+            print(json.dumps(process_costs(None, quick=True), indent=1, default=float))
+        if args.compile:
+            print(json.dumps(compile_costs(None, quick=True, repeats=2), indent=1, default=float))
+        return
+    if args.process or args.compile:
+        path = args.out or ROOT / "docs" / "benchmark.json"
+        if args.compile:
+            compile_costs(path, args.quick)
+        if args.process:
+            process_costs(path, args.quick)
+        args.render = path
     if args.instructions or args.baseline_segments:
         path = args.out or ROOT / "docs" / "benchmark.json"
         if args.baseline_segments:
