@@ -43,3 +43,44 @@ def test_every_write_of_a_new_run_carries_the_cases_measured_apart(tmp_path):
     assert cases["instructions"] == kept["instructions"]
     assert cases["baseline_segments"] == kept["baseline_segments"]
     assert set(cases) == {"instructions", "baseline_segments", "standard_reach"}
+
+
+def _process(overhead: float, cold: float, vm: float, efficiency: float) -> dict:
+    run = {
+        "cached": {"whole_s": 0.4 + overhead, "integration_s": 0.4, "overhead_s": overhead},
+        "vm_whole_s": vm,
+        "cold": {"whole_s": cold, "ran_on": "vm", "library_ready_after_s": 20.0},
+        "eager_compiled_cold_s": 25.0,
+    }
+    sweep = {"points": 64, "cores": 2, "segments": 20, "efficiency": efficiency, "runs_per_s": 1, "ideal_runs_per_s": 1}
+    imp = {"ratio": 2.0, "octo_casadi_s": 0.4, "casadi_s": 0.2}
+    return {"import": imp, "simulate/20": run, "sweep": sweep}
+
+
+def test_process_targets_are_computed_from_the_measurements():
+    met = benchmark.process_targets(_process(overhead=0.5, cold=4.0, vm=3.5, efficiency=0.8))
+    assert len(met) == 4 and all(row.endswith("| yes |") for row in met)
+    missed = benchmark.process_targets(_process(overhead=1.5, cold=5.9, vm=3.0, efficiency=0.5))
+    verdicts = [row.rsplit("|", 2)[1].strip() for row in missed]
+    # import still met; the overhead, the cold run (under 6 s but more than the VM + 2 s) and the sweep are not
+    assert verdicts == ["yes", "no", "no", "no"]
+    assert benchmark.process_targets({}) == []
+
+
+def test_restated_targets_on_the_saved_benchmark():
+    """The decision's rows (per-step cost per doubling, 300x at every resolution, 500x at equal accuracy
+    without the 0.25 s figure) come from the saved measurements, with met computed."""
+    data = json.loads((SCRIPTS.parent / "docs" / "benchmark.json").read_text())
+    rows = benchmark.targets(data)
+    text = "\n".join(rows)
+    assert "< 0.25 s" not in text.replace("withdrawn", "")
+    per_step = next(r for r in rows if r.startswith("| cost per step <= 2.2 x per doubling"))
+    seg = data["cases"]["segments"]
+    ratio = (seg["40"]["nonlinear"]["wall_time_s"] / seg["40"]["nonlinear"]["steps"]) / (
+        seg["20"]["nonlinear"]["wall_time_s"] / seg["20"]["nonlinear"]["steps"]
+    )
+    assert f"20->40: {ratio:.2f}x" in per_step
+    every = next(r for r in rows if r.startswith("| >= 300x faster than RK23 at every resolution"))
+    runs = data["cases"]["baseline_segments"]["runs"]
+    low = min(r["rk23"]["wall_time_s"] / r["ours"]["wall_time_s"] for r in runs.values())
+    assert every.endswith("| yes |") == (low >= 300) and f"{low:.0f}-" in every
