@@ -233,6 +233,10 @@ def _remove_leftovers(entry: _Entry) -> None:
             if free:
                 shutil.rmtree(path, ignore_errors=True)
     now = time.time()
+    for path in directory.glob(".job-*"):  # a background build's order, left by a killed builder
+        with contextlib.suppress(OSError):
+            if now - path.stat().st_mtime > STALE_AFTER:
+                path.unlink()
     for path in directory.glob("tmp*"):
         with contextlib.suppress(OSError):
             if path.is_dir() and now - path.stat().st_mtime > STALE_AFTER:
@@ -378,11 +382,13 @@ def compile_function(
 def find_cached(
     fn: ca.Function, *, with_jacobian: bool = True, directory: Path | None = None
 ) -> CompiledFunction | None:
-    """``fn`` compiled, if a verified library is cached (never builds); None otherwise or without a compiler."""
-    try:
-        _, entry = _prepare(fn, with_jacobian, directory, None)
-    except CompilerError:
+    """``fn`` compiled, if a verified library is cached (never builds); None otherwise or without a compiler.
+
+    Raises :class:`CompilerError` if the cache directory cannot be used.
+    """
+    if find_compiler() is None:
         return None
+    _, entry = _prepare(fn, with_jacobian, directory, None)
     return CompiledFunction(_load(fn, entry), entry.library, 0.0, True) if entry.verified() else None
 
 
@@ -391,14 +397,14 @@ def build_in_background(
 ) -> Path | None:
     """Start a detached process that builds ``fn``'s library into the cache; returns its log file.
 
-    None if the library is already cached, another process is building it, or there is no compiler.
-    The build runs at low priority, outlives this process, and is atomic and lock-protected like
-    :func:`compile_function`; a later run finds the library.
+    None if the library is already cached, another process is building it, or there is no compiler;
+    :class:`CompilerError` if the cache directory cannot be used. The build runs at low priority,
+    outlives this process, and is atomic and lock-protected like :func:`compile_function`; a later
+    run finds the library.
     """
-    try:
-        _, entry = _prepare(fn, with_jacobian, directory, None)
-    except CompilerError:
+    if find_compiler() is None:
         return None
+    _, entry = _prepare(fn, with_jacobian, directory, None)
     if entry.verified():
         return None
     with _locked(entry, wait=False) as free:
@@ -439,9 +445,13 @@ def resolve_backend(
         return compile_function(fn, what=what, progress=progress)
     if backend != "auto":
         raise ValueError(f"backend = {backend!r} is not allowed: use one of {', '.join(BACKENDS)}")
-    found = find_cached(fn)
+    try:
+        found = find_cached(fn)
+        log = build_in_background(fn, what=what) if found is None else None
+    except CompilerError as err:  # an unusable cache: 'auto' still runs, and says why it cannot compile
+        print(f"octo_casadi: {err}; this run uses CasADi's virtual machine", file=sys.stderr, flush=True)
+        return None
     if found is None:
-        log = build_in_background(fn, what=what)
         if log is not None and progress:
             print(
                 f"octo_casadi: this run uses CasADi's virtual machine; {what or fn.name()} is being compiled in the "

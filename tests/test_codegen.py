@@ -204,6 +204,15 @@ def _wait_for_text(path, text: str, deadline: float) -> str:
     return path.read_text()
 
 
+def test_auto_with_an_unusable_cache_runs_on_the_vm_and_names_octo_casadi_cache(tmp_path, monkeypatch, capsys) -> None:
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a directory")
+    monkeypatch.setenv("OCTO_CASADI_CACHE", str(blocker))
+    sim = oc.Simulator(ARM, options=oc.SolverOptions(duration=0.05, backend="auto"))
+    assert sim.compiled is None and sim.run().stats["backend"] == "vm"
+    assert "OCTO_CASADI_CACHE" in capsys.readouterr().err
+
+
 def test_auto_without_a_compiler_is_the_virtual_machine(cache, monkeypatch) -> None:
     monkeypatch.setattr(codegen.shutil, "which", lambda name: None)
     sim = oc.Simulator(ARM, options=oc.SolverOptions(duration=0.05, backend="auto"))
