@@ -11,7 +11,6 @@ at +y.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -150,13 +149,13 @@ def tangent_angle(s: np.ndarray, length: float, shape: InitialShapeParameters) -
     ``bend_position`` L, normalised so that the tangent turns by ``curl_angle`` between
     base and tip.
     """
+    from scipy.special import erf  # 0.3 s to import: only when an initial shape is built
+
     centre = shape.bend_position * length
     sigma = shape.bend_width * length
 
     def cumulative(x: np.ndarray) -> np.ndarray:
-        # math.erf, not scipy.special.erf: scipy.special alone takes 0.3 s to import
-        u = np.asarray((x - centre) / (np.sqrt(2.0) * sigma), dtype=float)
-        return np.reshape([math.erf(v) for v in u.ravel()], u.shape)
+        return erf((x - centre) / (np.sqrt(2.0) * sigma))
 
     total = cumulative(np.asarray(length)) - cumulative(np.asarray(0.0))
     fraction = (cumulative(np.asarray(s)) - cumulative(np.asarray(0.0))) / total
