@@ -1381,26 +1381,41 @@ def compile_costs(path: Path | None, quick: bool, timeout: float = 900.0, repeat
             row["after_s"] = time.perf_counter() - start
             out[str(n)] = row
             _put(path, "compile", out)
-        # what the Jacobian's flags cost at run time: the standard reach on each library
-        n = segments[0]
-        runs = {}
-        for label, flags in (("jacobian -O0 (ours)", ("-O0",)), ("jacobian -O1", ("-O1",))):
-            codegen.JACOBIAN_FLAGS = flags
-            try:
-                os.environ["OCTO_CASADI_CACHE"] = str(scratch / f"run-{n}")
-                opts = oc.SolverOptions(backend="compiled", duration=0.6 if quick else 1.5)
-                sim = oc.Simulator(arm("nonlinear", n), oc.TravellingWave(), opts)
-                trajs = [sim.run() for _ in range(repeats)]
-            finally:
-                codegen.JACOBIAN_FLAGS = ("-O0",)
-            runs[label] = {
-                "wall_time_s": statistics.median(t.stats["wall_time"] for t in trajs),
-                "jacobian_evaluations": trajs[0].stats["jacobian_evaluations"],
-                "rhs_evaluations": trajs[0].stats["rhs_evaluations"],
-            }
-        out["run_time"] = {"segments": n, "runs": runs}
+        # what the Jacobian's flags cost at run time: the standard reach on each library, runs interleaved
+        out["run_time"] = flag_run_cost(segments[0], scratch, quick, repeats)
         _put(path, "compile", out)
     return out
+
+
+def flag_run_cost(n: int, scratch: Path, quick: bool, repeats: int) -> dict[str, Any]:
+    """The standard reach at ``n`` segments on libraries whose Jacobian is compiled -O0 (ours) and -O1:
+    median wall time and CPU time inside the residual and Jacobian calls (IDAS's statistics)."""
+    from octo_casadi import codegen
+
+    sims = {}
+    os.environ["OCTO_CASADI_CACHE"] = str(scratch / f"run-{n}")
+    for label, flags in (("jacobian -O0 (ours)", ("-O0",)), ("jacobian -O1", ("-O1",))):
+        codegen.JACOBIAN_FLAGS = flags
+        try:
+            opts = oc.SolverOptions(backend="compiled", duration=0.6 if quick else 1.5)
+            sims[label] = oc.Simulator(arm("nonlinear", n), oc.TravellingWave(), opts)
+        finally:
+            codegen.JACOBIAN_FLAGS = ("-O0",)
+    stats: dict[str, list[dict[str, Any]]] = {label: [] for label in sims}
+    for _ in range(repeats):
+        for label, sim in sims.items():
+            stats[label].append(sim.run().stats)
+    runs = {
+        label: {
+            "wall_time_s": statistics.median(r["wall_time"] for r in rs),
+            "jacobian_cpu_s": statistics.median(r.get("jacobian_cpu_time", float("nan")) for r in rs),
+            "residual_cpu_s": statistics.median(r.get("residual_cpu_time", float("nan")) for r in rs),
+            "jacobian_evaluations": rs[0]["jacobian_evaluations"],
+            "rhs_evaluations": rs[0]["rhs_evaluations"],
+        }
+        for label, rs in stats.items()
+    }
+    return {"segments": n, "repeats": repeats, "runs": runs}
 
 
 def compile_section(data: dict[str, Any]) -> list[str]:
