@@ -35,6 +35,7 @@ import contextlib
 import fcntl
 import hashlib
 import json
+import math
 import os
 import shutil
 import subprocess
@@ -78,9 +79,10 @@ against thousands of residual calls), so optimising it buys little run time for 
 STALE_AFTER = 3600.0
 """Seconds after which a leftover ``tmp*`` build folder of an older octo_casadi is removed."""
 
-_DEFAULT_RATE = 2.0e-6
-"""Seconds of compiling per generated instruction, before the cache has measured any (this 2-core
-machine, -O0/-O1 split); the estimate then follows the records of earlier builds."""
+_DEFAULT_RATE = 3.0e-4
+"""Seconds of compiling per generated instruction before the cache has recorded a build (measured: 20 s
+for the 64k instructions of 20 segments, 73 s for 129k at 40, 263 s for 260k at 80, on a busy 2-core machine;
+docs/performance.md); later estimates follow the recorded build closest in size."""
 
 
 class CompilerError(RuntimeError):
@@ -243,15 +245,17 @@ def _remove_leftovers(entry: _Entry) -> None:
                 shutil.rmtree(path, ignore_errors=True)
 
 
-def _rate(directory: Path) -> float:
-    """Seconds per generated instruction of the builds recorded in the cache (the median), or a default."""
-    rates = []
+def _rate(directory: Path, instructions: int) -> float:
+    """Seconds per generated instruction, from the cache's record of the build closest in size, or a default."""
+    best: tuple[float, float] | None = None
     for record in directory.glob("*.json"):
-        with contextlib.suppress(OSError, ValueError, TypeError, AttributeError):
+        with contextlib.suppress(OSError, ValueError, TypeError, AttributeError, KeyError):
             held = json.loads(record.read_text())
-            if held.get("instructions", 0) > 0 and held.get("compile_time", 0) > 0:
-                rates.append(held["compile_time"] / held["instructions"])
-    return sorted(rates)[len(rates) // 2] if rates else _DEFAULT_RATE
+            if held["instructions"] > 0 and held["compile_time"] > 0:
+                distance = abs(math.log(held["instructions"] / max(instructions, 1)))
+                if best is None or distance < best[0]:
+                    best = (distance, held["compile_time"] / held["instructions"])
+    return best[1] if best is not None else _DEFAULT_RATE
 
 
 def _compile_units(
@@ -278,7 +282,7 @@ def _build(fn: ca.Function, jac: ca.Function | None, entry: _Entry, compiler: st
     start = time.perf_counter()
     directory = entry.library.parent
     instructions = fn.n_instructions() + (jac.n_instructions() if jac is not None else 0)
-    estimate = _rate(directory) * instructions
+    estimate = _rate(directory, instructions) * instructions
     if progress:
         print(
             f"octo_casadi: compiling {what} ({fn.name()}: equations{' and Jacobian' if jac is not None else ''}, "

@@ -712,12 +712,13 @@ def targets(data: dict[str, Any]) -> list[str]:
     speedups = {
         key: run["rk23"]["wall_time_s"] / run["ours"]["wall_time_s"]
         for key, run in rk23.items()
-        if 10 <= run["segments"] <= 80
+        if 10 <= run["segments"] <= 80 and run["model"] == "nonlinear"  # linear muscles do not make RK23 stiff
     }
     if speedups:
         low = min(speedups, key=speedups.get)
         row(
-            ">= 300x faster than RK23 at every resolution from 10 to 80 segments, default tolerances",
+            ">= 300x faster than RK23 at every resolution from 10 to 80 segments, default tolerances "
+            "(nonlinear muscles)",
             f"{min(speedups.values()):.0f}-{max(speedups.values()):.0f}x over {len(speedups)} cases (lowest: {low})",
             min(speedups.values()) >= 300,
         )
@@ -1290,15 +1291,19 @@ def process_section(data: dict[str, Any]) -> list[str]:
     if not p:
         return []
     lines = [
+        "",
         "## The process as a user feels it",
         "",
         f"Measured by `python scripts/benchmark.py --process{' --quick' if p['quick'] else ''}` "
         f"({p['machine']['date']}): fresh processes, whole wall time, imports and model building included. "
         "Cold: an empty `OCTO_CASADI_CACHE`, the default backend 'auto' (the run uses the virtual machine while "
         "the library compiles in the background); eager: `--backend compiled` with an empty cache (the "
-        "command line's default before 'auto').",
+        "command line's default before 'auto'). Library ready: seconds after the cold run ended until the "
+        f"background build's library was in the cache. Load: `import casadi` took {p['import']['casadi_s']:.2f} s "
+        "in this run (0.17 s on the idle machine of issue 20), so the absolute times here are that much slower "
+        "than on an idle machine; the ratios are measured in the same run.",
         "",
-        "| segments | cached: whole [s] | integration [s] | VM whole [s] | cold whole [s] | library ready after [s] "
+        "| segments | cached: whole [s] | integration [s] | VM whole [s] | cold whole [s] | library ready [s] "
         "| next run [s] | eager compile, whole [s] |",
         "| ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]

@@ -82,5 +82,5 @@ def test_restated_targets_on_the_saved_benchmark():
     assert f"20->40: {ratio:.2f}x" in per_step
     every = next(r for r in rows if r.startswith("| >= 300x faster than RK23 at every resolution"))
     runs = data["cases"]["baseline_segments"]["runs"]
-    low = min(r["rk23"]["wall_time_s"] / r["ours"]["wall_time_s"] for r in runs.values())
+    low = min(r["rk23"]["wall_time_s"] / r["ours"]["wall_time_s"] for r in runs.values() if r["model"] == "nonlinear")
     assert every.endswith("| yes |") == (low >= 300) and f"{low:.0f}-" in every

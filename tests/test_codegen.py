@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -218,3 +219,16 @@ def test_auto_without_a_compiler_is_the_virtual_machine(cache, monkeypatch) -> N
     sim = oc.Simulator(ARM, options=oc.SolverOptions(duration=0.05, backend="auto"))
     assert sim.compiled is None and sim.run().stats["backend"] == "vm"
     assert not cache.exists() or not list(cache.iterdir())
+
+
+def test_a_build_says_what_it_compiles_and_estimates_from_the_closest_recorded_build(cache, capsys) -> None:
+    fn = _tiny()
+    ops = fn.n_instructions() + fn.jacobian().n_instructions()
+    cache.mkdir(parents=True)
+    # two earlier builds: the one closest in size sets the rate (2 s per instruction), not the far one
+    for name, instructions, seconds in (("near", ops, 2.0 * ops), ("far", 1000 * ops, 1.0)):
+        (cache / f"{name}.json").write_text(json.dumps({"instructions": instructions, "compile_time": seconds}))
+    codegen.compile_function(fn, what="the tiny test function")
+    err = capsys.readouterr().err
+    assert "compiling the tiny test function (tiny: equations and Jacobian" in err
+    assert f"about {2.0 * ops:.0f} s" in err
