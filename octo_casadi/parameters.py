@@ -665,7 +665,7 @@ class SolverOptions(_Validated):
         "their Jacobian as C, compiled once per model and cached on disk (about 3 times faster "
         "runs, seconds to minutes to compile a new model); 'auto': the compiled model if it is "
         "cached, else the virtual machine while the model compiles in the background for later "
-        "runs (the octo-arm command line's and sweeps' default). Our choice: 'vm' by default in "
+        "runs (the default of octo-arm simulate). Our choice: 'vm' by default in "
         "the API, so that a library call never starts a compiler or another process",
         choices=("vm", "compiled", "auto"),
     )
