@@ -14,7 +14,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.special import erf
 
 from .parameters import ArmParameters, InitialShapeParameters
 
@@ -169,6 +168,8 @@ def tangent_angle(s: np.ndarray, length: float, shape: InitialShapeParameters) -
     ``bend_position`` L, normalised so that the tangent turns by ``curl_angle`` between
     base and tip.
     """
+    from scipy.special import erf  # 0.3 s to import: only when an initial shape is built
+
     centre = shape.bend_position * length
     sigma = shape.bend_width * length
 

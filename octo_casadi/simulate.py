@@ -21,7 +21,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from .codegen import CompiledFunction, compile_function, dynamics_function
+from .codegen import CompiledFunction, dynamics_function, resolve_backend
 from .formulation import Formulation, build_formulation, consistent_state
 from .integration.diagnostics import first_problem
 from .integration.engine import GridIntegrator, SimulationError, SimulationInterrupted
@@ -88,12 +88,14 @@ class Simulator:
         solver_dae = reorder(self.formulation.dae, self.state_order)
         self.dynamics: dict | ca.Function = solver_dae
         """The equations the integrator solves, in its state order (compiled, with the compiled backend)."""
-        if self.options.backend == "compiled":
+        if self.options.backend != "vm":
             name = f"octo_arm_{self.formulation.kind}_{self.model.n_segments}"
             if self.options.state_order != "model":
                 name += "_" + self.options.state_order
-            self.compiled = compile_function(dynamics_function(solver_dae, name))
-            self.dynamics = self.compiled.function
+            what = f"the {self.model.n_segments}-segment model"
+            self.compiled = resolve_backend(dynamics_function(solver_dae, name), self.options.backend, what=what)
+            if self.compiled is not None:  # None: 'auto' without a cached library runs on the virtual machine
+                self.dynamics = self.compiled.function
         m = self.model
         self.engine = GridIntegrator(
             self.dynamics,
@@ -116,7 +118,8 @@ class Simulator:
         """Index ranges of the integration grid integrated one after the other (SolverOptions.restart_every)."""
         self.build_time = time.perf_counter() - start
         """Seconds spent building the formulation, compiling (or finding) the library and the integrators."""
-        stats: dict[str, Any] = {"build_time": self.build_time, "backend": self.options.backend}
+        backend = "vm" if self.compiled is None else "compiled"  # what ran ('auto' resolves to one)
+        stats: dict[str, Any] = {"build_time": self.build_time, "backend": backend}
         if self.compiled is not None:
             stats["compile_time"] = self.compiled.compile_time
             stats["compiled_cached"] = self.compiled.cached
