@@ -6,7 +6,10 @@ dotted names (``"activation.ac_t"``, ``"drag.c_per"``, ``"muscle.longitudinal_to
 an explicit list. Each point runs once: its summary (``runs/<key>.json``) and, if asked, its
 trajectory (``runs/<key>.npz``) are written atomically the moment it finishes, so an
 interrupted sweep loses nothing and the next call resumes with the points not yet done. The
-summary of all points goes to ``summary.csv``.
+summary of all points goes to ``summary.csv``. ``<key>`` hashes the point's whole resolved
+configuration (base and overrides), so a run is only ever taken for a point with exactly its
+parameters; a sweep holds an exclusive lock on its output directory while it runs
+(``.sweep.lock``), so two sweeps never write into one directory at once.
 
 Workers reuse one built :class:`~octo_casadi.simulate.Simulator` for every point that shares
 the arm, the command's structure and the solver options (e.g. a sweep over ac_a and ac_t
@@ -41,10 +44,13 @@ import hashlib
 import io
 import itertools
 import json
+import math
 import os
 import signal
 import threading
-from collections.abc import Iterable
+import zipfile
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from multiprocessing import TimeoutError as WaitTimeout
 from multiprocessing import get_context
@@ -52,14 +58,24 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from filelock import FileLock, Timeout
 from tqdm import tqdm
 
 from .analysis import centreline_length, extension_time, straightness
 from .config import SECTIONS, ConfigError, RunConfig, config_from_dict, read_toml
-from .parameters import ParameterError, with_added_later
+from .parameters import ADDED_LATER, ParameterError, with_added_later
 from .trajectory import Trajectory, atomic_write, check_output_directory
 
-__all__ = ["SweepPoint", "SweepSpec", "SweepResult", "apply_overrides", "load_sweep", "run_sweep", "summarize"]
+__all__ = [
+    "SweepPoint",
+    "SweepSpec",
+    "SweepResult",
+    "apply_overrides",
+    "load_sweep",
+    "run_key",
+    "run_sweep",
+    "summarize",
+]
 
 SUMMARY_FIELDS = (
     "status",
@@ -82,14 +98,38 @@ class SweepPoint:
     def from_dict(cls, overrides: dict[str, Any]) -> SweepPoint:
         return cls(tuple(sorted(overrides.items())))
 
-    @property
-    def key(self) -> str:
-        """Stable identifier of the point (file name of its results)."""
-        text = json.dumps(self.overrides, sort_keys=True, default=str)
-        return hashlib.sha1(text.encode()).hexdigest()[:16]
+    def key_for(self, base: RunConfig) -> str:
+        """Stable identifier of this point over ``base`` (file name of its results): a hash of the
+        whole resolved configuration, so equal parameters (``1`` and ``1.0``) share a key and a
+        point of another base never does."""
+        return run_key(apply_overrides(base, self.as_dict()))
 
     def as_dict(self) -> dict[str, Any]:
         return dict(self.overrides)
+
+
+def run_key(cfg: RunConfig) -> str:
+    """The file name of a run's results: a hash of its whole configuration (what a simulation
+    uses: arm, activation, solver). Parameters of :data:`~octo_casadi.parameters.ADDED_LATER` at
+    their earlier value are left out, so adding a parameter to octo_casadi keeps today's keys."""
+    return _key_of(_config_to_dict(cfg))
+
+
+def _key_of(resolved: dict[str, Any]) -> str:
+    data = json.loads(json.dumps(resolved, default=str))
+    for dotted, earlier in ADDED_LATER.items():
+        section, name = dotted.split(".")
+        if isinstance(data.get(section), dict) and data[section].get(name, earlier) == earlier:
+            data[section].pop(name, None)
+    text = json.dumps(data, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+def _legacy_key(point: SweepPoint) -> str:
+    """The key of sweep directories written before keys hashed the whole configuration (the
+    overrides only); kept to resume them."""
+    text = json.dumps(point.overrides, sort_keys=True, default=str)
+    return hashlib.sha1(text.encode()).hexdigest()[:16]
 
 
 @dataclass(frozen=True)
@@ -150,6 +190,11 @@ def grid_points(grid: dict[str, Iterable[Any]]) -> list[SweepPoint]:
     return [SweepPoint.from_dict(dict(zip(names, combo, strict=True))) for combo in itertools.product(*values)]
 
 
+MAX_POINTS = 100_000
+"""The most points a sweep takes (our choice: at a second each, more than a day on one core;
+checked before the points are built, so a grid of 1e8 points is refused at once)."""
+
+
 def load_sweep(path: str | os.PathLike, output_dir: str | os.PathLike | None = None) -> SweepSpec:
     """Read a sweep file (see the module docstring); every point is validated up front."""
     path = Path(path)
@@ -164,10 +209,17 @@ def load_sweep(path: str | os.PathLike, output_dir: str | os.PathLike | None = N
     for name, values in grid.items():
         if not isinstance(values, list) or not values:
             raise ConfigError(f"{path} [grid]: {name!r} must be a non-empty list of values, got {values!r}")
-    points = grid_points(grid) if grid else []
     listed = data.get("points", [])
     if not isinstance(listed, list) or not all(isinstance(item, dict) for item in listed):
         raise ConfigError(f"{path}: 'points' must be an array of tables, each written [[points]]; got {listed!r}")
+    sizes = [len(v) for v in grid.values()]
+    count = math.prod(sizes) + len(listed) if grid else len(listed)
+    if count > MAX_POINTS:
+        raise ConfigError(
+            f"{path}: the sweep has {count:,} points ([grid] {' x '.join(map(str, sizes)) or '-'} and "
+            f"{len(listed)} [[points]]); a sweep takes at most {MAX_POINTS:,}: split it into several"
+        )
+    points = grid_points(grid) if grid else []
     for item in listed:
         points.append(SweepPoint.from_dict(item))
     if not points:
@@ -182,8 +234,10 @@ def load_sweep(path: str | os.PathLike, output_dir: str | os.PathLike | None = N
         raise ConfigError(
             f"{path} [output]: save_trajectories = {out['save_trajectories']!r} is not allowed: use true or false"
         )
-    for p in points:
-        apply_overrides(base, p.as_dict())  # fail now, not in a worker an hour later
+    unique: dict[str, SweepPoint] = {}
+    for p in points:  # fail now, not in a worker an hour later; equal once resolved (1 and 1.0) is one point
+        unique.setdefault(run_key(apply_overrides(base, p.as_dict())), p)
+    points = list(unique.values())
     if output_dir is None:
         directory = path.parent / out.get("dir", path.stem + "_out")
         check_output_directory(directory, f"{path} [output] dir")  # --out is checked by the CLI
@@ -225,51 +279,87 @@ def _simulator_for(cfg: RunConfig):
 
 def run_point(base: dict[str, Any], overrides: dict[str, Any], directory: str, save_trajectory: bool) -> dict[str, Any]:
     """Run one point and write its results (worker entry point; importable by Dask)."""
-    point = SweepPoint.from_dict(overrides)
     cfg = apply_overrides(config_from_dict(base), overrides)
+    key = run_key(cfg)
     sim, wave = _simulator_for(cfg)
     traj = sim.run(wave)
-    row = {"key": point.key, **overrides, **summarize(traj), "message": traj.message}
+    row = {"key": key, **overrides, **summarize(traj), "message": traj.message}
     runs = Path(directory) / "runs"
+    record = {"overrides": overrides, "config": _config_to_dict(cfg), "row": row}
     if save_trajectory:
-        traj.save(runs / f"{point.key}.npz")
+        record["npz_bytes"] = traj.save(runs / f"{key}.npz").stat().st_size
 
     def write(tmp: str) -> None:
         with open(tmp, "w") as fh:
-            json.dump({"overrides": overrides, "row": row}, fh, default=float)
+            json.dump(record, fh, default=float)
 
-    atomic_write(runs / f"{point.key}.json", write)  # written last: marks the point done
+    atomic_write(runs / f"{key}.json", write)  # written last: marks the point done
     return row
 
 
 # ------------------------------------------------------------------ driver side
-def _finished(directory: Path, point: SweepPoint, need_trajectory: bool) -> dict[str, Any] | None:
-    record = directory / "runs" / f"{point.key}.json"
-    if not record.is_file():
-        return None
+def _comparable(config: Any) -> Any:
+    """A stored or resolved configuration as plain JSON with the parameters added later filled in."""
+    data = json.loads(json.dumps(config, sort_keys=True, default=str))
+    return with_added_later(data) if isinstance(data, dict) else data
+
+
+def _finished(directory: Path, key: str, resolved: Any, need_trajectory: bool) -> dict[str, Any] | None:
+    """The summary row of the run ``key`` if it is complete on disk and was computed with the
+    configuration ``resolved`` (as :func:`_comparable` gives it), else None (it is to be computed).
+
+    A record that is not a JSON object with a row, that belongs to another configuration, or whose
+    trajectory is missing or not of the size recorded (truncated) is not taken as finished."""
+    runs = directory / "runs"
     try:
-        row = json.loads(record.read_text())["row"]
-    except (ValueError, KeyError):
+        record = json.loads((runs / f"{key}.json").read_text())
+    except (OSError, ValueError):  # missing, unreadable, or not JSON
         return None
-    if need_trajectory and not (directory / "runs" / f"{point.key}.npz").is_file():
+    if not isinstance(record, dict) or not isinstance(record.get("row"), dict):
         return None
-    return row
+    if "config" in record and _comparable(record["config"]) != resolved:
+        return None
+    if need_trajectory and not _trajectory_complete(runs / f"{key}.npz", record.get("npz_bytes")):
+        return None
+    return record["row"]
 
 
-def _claim_directory(directory: Path, base: dict[str, Any]) -> None:
+def _trajectory_complete(path: Path, size: Any) -> bool:
+    """True if ``path`` is there and of the recorded size (or, for records without one, an intact zip)."""
+    try:
+        if isinstance(size, int) and not isinstance(size, bool):
+            return path.stat().st_size == size
+        with zipfile.ZipFile(path):  # a truncated archive has lost its central directory
+            return True
+    except (OSError, zipfile.BadZipFile):
+        return False
+
+
+MANIFEST_KEYS = "resolved configuration"
+"""What the run keys of a sweep directory hash (recorded in sweep.json as "keys"); directories
+without the entry were written when keys hashed the overrides only."""
+
+
+def _claim_directory(directory: Path, base: dict[str, Any]) -> bool:
     """Record the base configuration the runs in ``directory`` belong to; refuse another one.
 
-    A point's key hashes only its overrides, so the runs of a sweep with a different base
-    would otherwise be taken as finished.
+    Called with the directory's lock held. Returns True for a directory written when run keys
+    hashed the overrides only (its runs are renamed to today's keys as the points are met).
     """
     manifest = directory / "sweep.json"
-    wanted = json.loads(json.dumps({"base": base}, sort_keys=True, default=str))
+    wanted = json.loads(json.dumps({"base": base, "keys": MANIFEST_KEYS}, sort_keys=True, default=str))
     if manifest.is_file():
         try:
             held = json.loads(manifest.read_text())
-        except ValueError as exc:
-            raise ConfigError(f"{manifest} is not a sweep manifest ({exc}); use another output directory") from exc
-        held_base = with_added_later(held.get("base", {}))
+        except (OSError, ValueError) as exc:
+            raise ConfigError(f"{manifest} is not a sweep manifest ({exc}); use another output directory") from None
+        if not isinstance(held, dict) or not isinstance(held.get("base"), dict):
+            raise ConfigError(
+                f"{manifest} is not a sweep manifest (a JSON object with a 'base' table; found "
+                f"{type(held.get('base') if isinstance(held, dict) else held).__name__}); its runs are kept: "
+                "use another output directory ([output] dir or --out)"
+            )
+        held_base = with_added_later(held["base"])
         if held_base != wanted["base"]:
             changed = sorted(_differences(held_base, wanted["base"]))
             raise ConfigError(
@@ -277,7 +367,7 @@ def _claim_directory(directory: Path, base: dict[str, Any]) -> None:
                 f"{', '.join(changed[:6])}{', ...' if len(changed) > 6 else ''}); its results are kept: "
                 "give this sweep another output directory ([output] dir or --out)"
             )
-        return
+        return held.get("keys") != MANIFEST_KEYS
     if (directory / "runs").is_dir() and any((directory / "runs").glob("[!.]*.json")):
         raise ConfigError(
             f"{directory} holds sweep runs without a record of their base configuration ({manifest.name}); "
@@ -286,6 +376,49 @@ def _claim_directory(directory: Path, base: dict[str, Any]) -> None:
     (directory / "runs").mkdir(parents=True, exist_ok=True)
     body = json.dumps(wanted, indent=1, sort_keys=True)
     atomic_write(manifest, lambda tmp: Path(tmp).write_text(body))
+    return False
+
+
+def _adopt_legacy_run(runs: Path, old: str, new: str) -> None:
+    """Rename the run ``old`` (a key of the overrides only) to ``new`` (its whole configuration's
+    key): trajectory first, record last, so an interruption leaves something the next call finishes."""
+    if (runs / f"{new}.json").exists() or not (runs / f"{old}.json").exists():
+        return
+    try:
+        record = json.loads((runs / f"{old}.json").read_text())
+    except (OSError, ValueError):
+        return
+    if not isinstance(record, dict) or not isinstance(record.get("row"), dict):
+        return
+    if (runs / f"{old}.npz").exists():
+        os.replace(runs / f"{old}.npz", runs / f"{new}.npz")
+    record["row"]["key"] = new
+    body = json.dumps(record, default=float)
+    atomic_write(runs / f"{new}.json", lambda tmp: Path(tmp).write_text(body))
+    (runs / f"{old}.json").unlink()
+
+
+@contextmanager
+def _directory_lock(directory: Path) -> Iterator[None]:
+    """Hold ``directory``'s exclusive sweep lock for the block; refuse at once if another sweep holds it."""
+    directory.mkdir(parents=True, exist_ok=True)
+    lock = FileLock(directory / LOCK_NAME)
+    try:
+        lock.acquire(timeout=0)
+    except Timeout:
+        raise ConfigError(
+            f"{directory} is in use by another sweep (it holds {directory / LOCK_NAME}): wait for it to "
+            "finish, or give this sweep another output directory ([output] dir or --out)"
+        ) from None
+    try:
+        yield
+    finally:
+        lock.release()
+
+
+LOCK_NAME = ".sweep.lock"
+"""The lock file a running sweep holds in its output directory (an OS lock: released when the
+process ends, however it ends)."""
 
 
 def _differences(a: Any, b: Any, prefix: str = "") -> list[str]:
@@ -355,26 +488,47 @@ def run_sweep(
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
         raise ParameterError(f"workers = {workers!r} is out of range: use an integer >= 1, or None for all cores")
     directory = spec.output_dir
+    with _directory_lock(directory):
+        return _run_claimed(spec, workers, client, progress)
+
+
+def _unique_points(spec: SweepSpec) -> dict[str, tuple[SweepPoint, Any]]:
+    """The spec's points by key, each with its resolved configuration (as stored), duplicates dropped
+    (points equal once resolved, e.g. ``1`` and ``1.0``, are one point), in the spec's order."""
+    out: dict[str, tuple[SweepPoint, Any]] = {}
+    for p in spec.points:
+        cfg = apply_overrides(spec.base, p.as_dict())
+        out.setdefault(run_key(cfg), (p, _comparable(_config_to_dict(cfg))))
+    return out
+
+
+def _run_claimed(spec: SweepSpec, workers: int | None, client: Any, progress: bool) -> SweepResult:
+    """:func:`run_sweep` once the output directory's lock is held."""
+    directory = spec.output_dir
     base = _config_to_dict(spec.base)
-    _claim_directory(directory, base)
+    legacy = _claim_directory(directory, base)
+    points = _unique_points(spec)
+    if legacy:
+        for key, (p, _) in points.items():
+            _adopt_legacy_run(directory / "runs", _legacy_key(p), key)
     names = sorted({name for p in spec.points for name, _ in p.overrides})
     done: dict[str, dict[str, Any]] = {}
-    todo: list[SweepPoint] = []
-    for p in dict.fromkeys(spec.points):  # drop duplicate points, keep order
-        row = _finished(directory, p, spec.save_trajectories)
+    todo: list[str] = []
+    for key, (_, resolved) in points.items():
+        row = _finished(directory, key, resolved, spec.save_trajectories)
         if row is None:
-            todo.append(p)
+            todo.append(key)
         else:
-            done[p.key] = row
+            done[key] = row
     result = SweepResult(rows=[])
-    bar = tqdm(total=len(spec.points), initial=len(done), desc="sweep", unit="run", disable=not progress)
+    bar = tqdm(total=len(points), initial=len(done), desc="sweep", unit="run", disable=not progress)
 
     def finish(row: dict[str, Any]) -> None:
         done[row["key"]] = row
         result.computed.append(row["key"])
         bar.update(1)
 
-    args = [(base, p.as_dict(), str(directory), spec.save_trajectories) for p in todo]
+    args = [(base, points[k][0].as_dict(), str(directory), spec.save_trajectories) for k in todo]
     try:
         if client is not None:
             dask_client, owned = _dask_client(client)
@@ -412,11 +566,11 @@ def run_sweep(
         result.interrupted = True
     finally:
         bar.close()
-        for p in todo:  # points a worker finished after the interrupt, or the client did not hear of
-            if p.key not in done and (row := _finished(directory, p, spec.save_trajectories)) is not None:
-                done[p.key] = row
-                result.computed.append(p.key)
-        result.rows = [done[p.key] for p in dict.fromkeys(spec.points) if p.key in done]
+        for key in todo:  # points a worker finished after the interrupt, or the client did not hear of
+            if key not in done and (row := _finished(directory, key, points[key][1], spec.save_trajectories)):
+                done[key] = row
+                result.computed.append(key)
+        result.rows = [done[k] for k in points if k in done]
         result.summary_path = _write_summary(directory, result.rows, names)
     return result
 

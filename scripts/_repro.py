@@ -193,7 +193,7 @@ def sweep(
     rows = {r["key"]: r for r in result.rows}
     out = []
     for p in points:
-        key = SweepPoint.from_dict(p).key
+        key = SweepPoint.from_dict(p).key_for(base)
         npz = directory / "runs" / f"{key}.npz"
         out.append((p, rows.get(key, {}), oc.Trajectory.load(npz) if npz.is_file() else None))
     return out

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -14,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from octo_casadi import sweep as sweep_module
 from octo_casadi.config import ConfigError, RunConfig
 from octo_casadi.parameters import GeometryParameters, ParameterError, SolverOptions
 from octo_casadi.sweep import SweepPoint, SweepSpec, apply_overrides, grid_points, load_sweep, rows_as_array, run_sweep
@@ -49,7 +51,7 @@ def test_serial_run_and_resume(tmp_path) -> None:
     assert by[(0.9, 0.2)]["straightness_final"] >= by[(0.3, 0.2)]["straightness_final"] - 1e-3
     again = run_sweep(spec(tmp_path), workers=1, progress=False)
     assert again.computed == [] and again.rows == first.rows
-    victim = POINTS[2].key
+    victim = POINTS[2].key_for(BASE)
     (tmp_path / "out" / "runs" / f"{victim}.json").unlink()
     third = run_sweep(spec(tmp_path), workers=1, progress=False)
     assert third.computed == [victim]
@@ -258,3 +260,125 @@ def test_cli_sweep_exits_1_when_a_point_fails_and_keeps_its_row(tmp_path, capsys
     ok = tmp_path / "ok.toml"
     ok.write_text(cfg.read_text().replace("[20, 100000]", "[100000]").replace('"out"', '"out_ok"'))
     assert main(["sweep", "--config", str(ok), "--workers", "1", "--no-progress"]) == 0
+
+
+# ------------------------------------------------ one sweep per directory, keys of the whole configuration
+def test_a_run_of_another_base_is_never_taken_as_this_points(tmp_path) -> None:
+    """Were two sweeps with different bases both to get past the directory's check (a lost race),
+    the second must still not take the first's run for its point: keys hash the whole configuration."""
+    point = (SweepPoint.from_dict({"activation.ac_a": 0.5}),)
+    first = run_sweep(spec(tmp_path, points=point), workers=1, progress=False)
+    drag_free = RunConfig(arm=BASE.arm.replace(drag=BASE.arm.drag.replace(c_tan=0.0, c_per=0.0)), solver=BASE.solver)
+    assert point[0].key_for(drag_free) != point[0].key_for(BASE)
+    manifest = tmp_path / "out" / "sweep.json"
+    held = json.loads(manifest.read_text())
+    held["base"]["drag"].update(c_tan=0.0, c_per=0.0)  # as if the drag-free sweep had claimed the directory
+    manifest.write_text(json.dumps(held))
+    second = run_sweep(SweepSpec(drag_free, point, tmp_path / "out", True), workers=1, progress=False)
+    assert second.computed == [point[0].key_for(drag_free)]
+    assert second.rows[0]["final_length"] != first.rows[0]["final_length"]
+
+
+_AT_THE_SIGNALS = """
+import sys, time
+from pathlib import Path
+from octo_casadi.cli import main
+here, name, config = Path(sys.argv[1]), sys.argv[2], sys.argv[3]
+for attempt in range(int(sys.argv[4])):
+    (here / f"ready{attempt}-{name}").touch()
+    while not (here / f"go{attempt}").exists():
+        time.sleep(0.0005)
+    out = str(here / f"out{attempt}")
+    status = main(["sweep", "--config", config, "--out", out, "--workers", "1", "--no-progress"])
+    print(f"attempt {attempt} status {status}", flush=True)
+"""
+"""Imports octo_casadi once, then for each attempt: says it is ready, waits for the signal, runs a sweep."""
+
+
+def test_two_sweeps_with_different_bases_started_together_cannot_both_be_accepted(tmp_path) -> None:
+    """Two processes start sweeps of different bases on one directory at the same instant (three
+    times over): one runs, the other is refused with status 2, and the directory holds the accepted
+    sweep's run only."""
+    attempts = 3
+    procs = {}
+    for name, drag in (("drag", ""), ("free", "[base.drag]\nc_tan = 0.0\nc_per = 0.0\n")):
+        cfg = tmp_path / f"{name}.toml"
+        cfg.write_text(
+            '[base.geometry]\nn_segments = 4\n[base.solver]\nduration = 0.1\nbackend = "vm"\n'
+            + drag
+            + '[grid]\n"activation.ac_a" = [0.5]\n'
+        )
+        cmd = [sys.executable, "-c", _AT_THE_SIGNALS, str(tmp_path), name, str(cfg), str(attempts)]
+        procs[name] = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    for attempt in range(attempts):
+        ready = [tmp_path / f"ready{attempt}-{name}" for name in procs]
+        deadline = time.time() + 300
+        while time.time() < deadline and not all(r.exists() for r in ready):
+            assert all(p.poll() is None for p in procs.values()), [p.communicate() for p in procs.values()]
+            time.sleep(0.005)
+        (tmp_path / f"go{attempt}").touch()
+    outputs = {name: p.communicate(timeout=300) for name, p in procs.items()}
+    for attempt in range(attempts):
+        status = {n: int(re.search(rf"attempt {attempt} status (\d+)", o).group(1)) for n, (o, _) in outputs.items()}
+        assert sorted(status.values()) == [0, 2], outputs
+        (accepted,) = [n for n, s in status.items() if s == 0]
+        runs = list((tmp_path / f"out{attempt}" / "runs").glob("[!.]*.json"))
+        assert len(runs) == 1
+        c_tan = json.loads(runs[0].read_text())["config"]["drag"]["c_tan"]
+        assert (c_tan == 0.0) == (accepted == "free")
+    refusals = "".join(err for _, err in outputs.values())
+    assert refusals.count("in use by another sweep") + refusals.count("another base configuration") == attempts
+
+
+def test_a_directory_in_use_by_a_running_sweep_is_refused_and_resumes_afterwards(tmp_path) -> None:
+    """While a sweep runs (another process), a second one on its directory, even with the same base,
+    is refused at once; once the first has finished, the second resumes without recomputing."""
+    cfg = tmp_path / "busy.toml"
+    cfg.write_text(
+        '[base.geometry]\nn_segments = 4\n[base.solver]\nduration = 0.3\nbackend = "vm"\n'
+        '[grid]\n"activation.ac_t" = [0.20, 0.21, 0.22, 0.23, 0.24, 0.25]\n[output]\ndir = "out"\n'
+    )
+    proc, runs = _start_sweep(cfg, 1, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    try:
+        if proc.poll() is None:
+            with pytest.raises(ConfigError, match="is in use by another sweep"):
+                run_sweep(load_sweep(cfg), workers=1, progress=False)
+    finally:
+        _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0, err
+    again = run_sweep(load_sweep(cfg), workers=1, progress=False)
+    assert again.computed == [] and len(again.rows) == 6
+
+
+def test_a_directory_of_override_keys_resumes_under_the_whole_configurations_keys(tmp_path) -> None:
+    """A sweep directory written when keys hashed the overrides only: its runs are taken over."""
+    first = run_sweep(spec(tmp_path), workers=1, progress=False)
+    directory = tmp_path / "out"
+    manifest = json.loads((directory / "sweep.json").read_text())
+    del manifest["keys"]
+    (directory / "sweep.json").write_text(json.dumps(manifest))
+    for p in POINTS:  # as the earlier octo_casadi named them
+        old = sweep_module._legacy_key(p)
+        record = json.loads((directory / "runs" / f"{p.key_for(BASE)}.json").read_text())
+        del record["config"], record["npz_bytes"]
+        record["row"]["key"] = old
+        (directory / "runs" / f"{old}.json").write_text(json.dumps(record))
+        (directory / "runs" / f"{p.key_for(BASE)}.json").unlink()
+        (directory / "runs" / f"{p.key_for(BASE)}.npz").rename(directory / "runs" / f"{old}.npz")
+    again = run_sweep(spec(tmp_path), workers=1, progress=False)
+    assert again.computed == [] and again.rows == first.rows
+    assert sorted(p.stem for p in (directory / "runs").glob("[!.]*.json")) == sorted(p.key_for(BASE) for p in POINTS)
+
+
+def test_equal_points_written_differently_are_one_point(tmp_path, capsys) -> None:
+    """``1`` and ``1.0`` are the same travelling time: one run, and every rerun says "1 of 1 points"."""
+    from octo_casadi.cli import main
+
+    cfg = tmp_path / "eq.toml"
+    cfg.write_text(
+        '[base.geometry]\nn_segments = 4\n[base.solver]\nduration = 0.2\nbackend = "vm"\n'
+        '[grid]\n"activation.ac_t" = [1, 1.0]\n[[points]]\n"activation.ac_t" = 1\n[output]\ndir = "out"\n'
+    )
+    for computed, found in ((1, 0), (0, 1)):
+        assert main(["sweep", "--config", str(cfg), "--workers", "1", "--no-progress"]) == 0
+        assert f"1 of 1 points done ({computed} computed now, {found} found on disk)" in capsys.readouterr().out
