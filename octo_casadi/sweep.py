@@ -45,14 +45,17 @@ import io
 import itertools
 import json
 import math
+import multiprocessing
 import os
 import signal
+import sys
 import threading
 import zipfile
 from collections.abc import Iterable, Iterator
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from multiprocessing import TimeoutError as WaitTimeout
 from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
@@ -528,6 +531,17 @@ def _run_claimed(spec: SweepSpec, workers: int | None, client: Any, progress: bo
         result.computed.append(row["key"])
         bar.update(1)
 
+    def crash(key: str, reason: str) -> None:
+        if (row := _finished(directory, key, points[key][1], spec.save_trajectories)) is not None:
+            finish(row)  # it was written before its worker died
+            return
+        p = points[key][0]
+        crashed[key] = {"key": key, **p.as_dict(), "status": CRASHED, "message": reason}
+        tqdm.write(f"sweep: point {p.as_dict()} lost: {reason}", file=sys.stderr)
+        bar.update(1)
+
+    crashed: dict[str, dict[str, Any]] = {}
+
     args = [(base, points[k][0].as_dict(), str(directory), spec.save_trajectories) for k in todo]
     try:
         if client is not None:
@@ -550,18 +564,7 @@ def _run_claimed(spec: SweepSpec, workers: int | None, client: Any, progress: bo
                 finish(run_point(*a))
         else:
             n = min(workers or os.cpu_count() or 1, len(args))
-            # Workers ignore Ctrl-C: the driver alone handles it, and leaving this block
-            # terminates them, so an interrupted sweep stops at once (what they finished is on disk).
-            with _worker_pool(n) as pool:
-                rows = pool.imap_unordered(_run_point_args, args)
-                for _ in range(len(args)):
-                    while True:
-                        try:
-                            row = rows.next(timeout=0.2)  # a short wait keeps Ctrl-C responsive
-                            break
-                        except WaitTimeout:
-                            continue
-                    finish(row)
+            _run_on_pool(n, dict(zip(todo, args, strict=True)), finish, crash)
     except KeyboardInterrupt:
         result.interrupted = True
     finally:
@@ -570,32 +573,92 @@ def _run_claimed(spec: SweepSpec, workers: int | None, client: Any, progress: bo
             if key not in done and (row := _finished(directory, key, points[key][1], spec.save_trajectories)):
                 done[key] = row
                 result.computed.append(key)
-        result.rows = [done[k] for k in points if k in done]
+        result.rows = [done[k] if k in done else crashed[k] for k in points if k in done or k in crashed]
         result.summary_path = _write_summary(directory, result.rows, names)
     return result
 
 
-def _ignore_interrupts() -> None:
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+CRASHED = "crashed"
+"""Status of a point whose worker process died (or raised) while running it: it is in the summary
+with the reason but not recorded as finished, so the next call computes it again."""
+
+POOL_BROKE = (
+    "the worker process pool broke while this point ran (a worker process died: killed, e.g. by the "
+    "out-of-memory killer, or crashed in native code); it is not recorded as finished: run the sweep "
+    "again to compute it"
+)
 
 
-def _worker_pool(n: int):
-    """A spawn pool of ``n`` workers that ignore Ctrl-C from their first instruction on.
+def _run_on_pool(n: int, args: dict[str, tuple], finish, crash) -> None:
+    """Run ``args`` (by key) on a process pool of ``n`` workers, at most ``n`` at a time.
 
-    The initializer alone leaves a window: a Ctrl-C to the process group while a worker is
-    still starting (importing) ends it with a traceback. On POSIX an ignored SIGINT survives
-    the exec, and Python then installs no handler of its own, so the driver ignores it while
-    it spawns them (a Ctrl-C in that instant is lost; the next one stops the sweep). Elsewhere,
-    and for a worker the pool replaces later, the initializer is what there is.
+    A point whose future raises is passed to ``crash`` with the reason. A worker that dies breaks
+    the pool: the points then in flight are passed to ``crash`` and a new pool takes the rest, so a
+    dead worker never leaves a point awaited for ever. With at most ``n`` points submitted, those in
+    flight are the ones running (or starting), not a queue behind them.
     """
-    main = threading.current_thread() is threading.main_thread()
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
-    try:
-        return get_context("spawn").Pool(n, initializer=_ignore_interrupts)
-    finally:
-        if main:
-            # None: a handler installed from C, which Python cannot reinstall; the default is the nearest
-            signal.signal(signal.SIGINT, previous if previous is not None else signal.default_int_handler)
+    pending = list(args)
+    while pending:
+        with _WorkerPool(n) as pool:
+            flying: dict[Future, str] = {}
+            broken = False
+            while (pending and not broken) or flying:
+                while pending and not broken and len(flying) < n:
+                    key = pending.pop(0)
+                    flying[pool.submit(_run_point_args, args[key])] = key
+                ready, _ = wait(flying, timeout=0.2, return_when=FIRST_COMPLETED)  # short: Ctrl-C stays prompt
+                for fut in ready:
+                    key = flying.pop(fut)
+                    try:
+                        finish(fut.result())
+                    except BrokenProcessPool:
+                        broken = True
+                        crash(key, POOL_BROKE)
+                    except Exception as exc:  # the point's own error, raised in its worker
+                        crash(key, f"its worker raised {type(exc).__name__}: {exc}")
+
+
+def _start_worker() -> None:
+    """Initializer of a pool worker: Ctrl-C ignored (the driver handles it), and a thread lock for
+    tqdm instead of the process-shared one it would create, a named semaphore that a worker killed
+    on Ctrl-C could not unlink (Python's "leaked semaphore" warning at exit)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    tqdm.set_lock(threading.RLock())
+
+
+class _WorkerPool:
+    """A spawn process pool whose workers ignore Ctrl-C from their first instruction on, and are
+    killed when the block is left by an exception (Ctrl-C), so an interrupted sweep stops at once.
+
+    The initializer alone leaves a window: a Ctrl-C to the process group while a worker is still
+    starting (importing) ends it with a traceback. On POSIX an ignored SIGINT survives the exec, and
+    Python then installs no handler of its own, so the driver ignores it while it submits (the pool
+    starts its workers then; a Ctrl-C in that instant is lost, the next one stops the sweep).
+    """
+
+    def __init__(self, n: int) -> None:
+        self._before = {p.pid for p in multiprocessing.active_children()}
+        self._executor = ProcessPoolExecutor(n, mp_context=get_context("spawn"), initializer=_start_worker)
+
+    def __enter__(self) -> _WorkerPool:
+        return self
+
+    def submit(self, fn, *args) -> Future:
+        main = threading.current_thread() is threading.main_thread()
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+        try:
+            return self._executor.submit(fn, *args)
+        finally:
+            if main:
+                # None: a handler installed from C, which Python cannot reinstall; the default is the nearest
+                signal.signal(signal.SIGINT, previous if previous is not None else signal.default_int_handler)
+
+    def __exit__(self, kind, exc, tb) -> None:
+        if kind is not None:
+            for child in multiprocessing.active_children():  # this pool's workers: started after it
+                if child.pid not in self._before:
+                    child.kill()
+        self._executor.shutdown(wait=True, cancel_futures=True)
 
 
 def _run_point_args(args: tuple) -> dict[str, Any]:

@@ -162,7 +162,7 @@ def test_ctrl_c_stops_a_parallel_sweep_promptly_and_it_resumes(tmp_path) -> None
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err.decode()[-2000:]
     assert time.time() - sent < 20, "the interrupted sweep should stop within seconds"
-    assert b"Traceback" not in err
+    assert b"Traceback" not in err and b"leaked semaphore" not in err
     finished = _complete_points(runs)
     assert 2 <= len(finished) < 10, "the interrupt should land mid-sweep"
     summary = (tmp_path / "out" / "summary.csv").read_text().splitlines()
@@ -382,3 +382,48 @@ def test_equal_points_written_differently_are_one_point(tmp_path, capsys) -> Non
     for computed, found in ((1, 0), (0, 1)):
         assert main(["sweep", "--config", str(cfg), "--workers", "1", "--no-progress"]) == 0
         assert f"1 of 1 points done ({computed} computed now, {found} found on disk)" in capsys.readouterr().out
+
+
+def _pool_workers(driver: int) -> list[int]:
+    """Process ids of the spawn workers of ``driver`` (its children that run multiprocessing's spawn_main)."""
+    out = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            ppid = int(stat.read_text().rsplit(")", 1)[1].split()[1])
+            cmdline = (stat.parent / "cmdline").read_bytes()
+        except (OSError, ValueError, IndexError):
+            continue
+        if ppid == driver and b"spawn_main" in cmdline:
+            out.append(int(stat.parent.name))
+    return out
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="finds the pool's workers through /proc")
+def test_a_killed_pool_worker_fails_its_point_the_sweep_goes_on_and_the_rerun_computes_it(tmp_path) -> None:
+    """SIGKILL of a pool worker (as the out-of-memory killer sends it) mid-sweep: no hang; the points
+    it (and its fellow) were running are 'crashed' with the reason, the rest are computed, status 1;
+    the next run computes just the crashed ones and exits 0."""
+    cfg = tmp_path / "oom.toml"
+    cfg.write_text(
+        '[base.geometry]\nn_segments = 4\n[base.solver]\nduration = 0.6\nbackend = "vm"\n'
+        '[grid]\n"activation.ac_t" = [0.30, 0.32, 0.34, 0.36, 0.38, 0.40, 0.42, 0.44]\n[output]\ndir = "out"\n'
+    )
+    proc, runs = _start_sweep(cfg, 2, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 120
+    while time.time() < deadline and len(workers := _pool_workers(proc.pid)) < 2 and proc.poll() is None:
+        time.sleep(0.05)
+    assert proc.poll() is None, "the sweep ended before a worker could be killed"
+    os.kill(workers[0], signal.SIGKILL)
+    out, err = proc.communicate(timeout=300)  # a lost task awaited for ever would time out here
+    assert proc.returncode == 1, err[-2000:]
+    assert "Traceback" not in err and "worker process pool broke" in err
+    assert "leaked semaphore" not in err  # the pools are shut down, also the broken one
+    rows = list(csv.DictReader((tmp_path / "out" / "summary.csv").open()))
+    crashed = [r for r in rows if r["status"] == "crashed"]
+    assert len(rows) == 8 and 1 <= len(crashed) <= 2
+    assert all("out-of-memory killer" in r["message"] for r in crashed)
+    assert {r["status"] for r in rows} == {"success", "crashed"}
+    again = run_sweep(load_sweep(cfg), workers=2, progress=False)
+    assert sorted(again.computed) == sorted(r["key"] for r in crashed)
+    assert [r["status"] for r in again.rows] == ["success"] * 8
+
