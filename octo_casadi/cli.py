@@ -20,6 +20,7 @@ Commands:
 
 Errors in the input print one line naming the parameter and exit with status 2; a solver
 failure prints its diagnosis, still writes the partial trajectory, and exits with status 1.
+Ctrl-C keeps what is finished and exits with status 130; SIGTERM does the same with status 143.
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ from pathlib import Path
 from .analysis import AnalysisError, extension_time, straightness
 from .codegen import CompilerError, find_compiler
 from .config import RunConfig, load_config, read_toml
-from .interrupt import partial_path
+from .interrupt import partial_path, terminate_as_interrupt, terminated
 from .model.activation import TravellingWave
 from .optimal_control.curve import CurveFileError
 from .parameters import ParameterError
@@ -47,6 +48,8 @@ EXIT_INPUT_ERROR = 2
 EXIT_SOLVER_FAILURE = 1
 EXIT_INTERRUPTED = 130
 """Ctrl-C, as a shell reports a process killed by SIGINT."""
+EXIT_TERMINATED = 143
+"""SIGTERM (handled as Ctrl-C is: finished work kept), as a shell reports a process killed by it."""
 
 
 def positive_int(text: str) -> int:
@@ -359,7 +362,7 @@ def _sweep(args: argparse.Namespace) -> int:
     )
     if result.interrupted:
         print("octo-arm: interrupted; run the same command again to resume", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        return _interrupted_status()
     return EXIT_SOLVER_FAILURE if failed else 0
 
 
@@ -454,7 +457,7 @@ def _amplitude_curve(args: argparse.Namespace) -> int:
             else "no point had finished"
         )
         print(f"octo-arm: interrupted; {kept}; run the same command again to resume", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        return _interrupted_status()
     rows = [r if isinstance(r, dict) else r.to_dict() for r in results]
     print(f"octo-arm amplitude-curve: {len(rows)} points, table {args.out} (and {args.out}.json)")
     for r in rows:
@@ -675,7 +678,10 @@ def _check_outputs(args: argparse.Namespace) -> None:
         if name == "out" and args.command in ("sweep", "export"):
             check_output_directory(value, "--out")
             continue
-        check_output_file(value, f"--{name}")
+        # an interrupted simulation writes its finished pieces beside --out
+        simulated = (name, args.command) == ("out", "simulate")
+        partial = (partial_path(value, Path(value).suffix or ".npz"),) if simulated else ()
+        check_output_file(value, f"--{name}", also=partial)
         if name == "out" and args.command == "amplitude-curve":
             check_output_file(value + ".json", "--out")  # the curve's JSON companion
 
@@ -694,6 +700,16 @@ def run_guarded(prog: str, body: Callable[[], object]) -> int:
     With the environment variable ``OCTO_CASADI_TRACEBACK=1`` every error keeps its traceback
     (for a bug that surfaces as an input error, e.g. inside a script).
     """
+    with terminate_as_interrupt():  # SIGTERM stops as Ctrl-C does (status 143)
+        return _run_guarded(prog, body)
+
+
+def _interrupted_status() -> int:
+    """130 after Ctrl-C, 143 after SIGTERM (as a shell reports a process killed by either)."""
+    return EXIT_TERMINATED if terminated() else EXIT_INTERRUPTED
+
+
+def _run_guarded(prog: str, body: Callable[[], object]) -> int:
     if os.environ.get("OCTO_CASADI_TRACEBACK") == "1":
         status = body()
         return status if isinstance(status, int) else 0
@@ -706,8 +722,9 @@ def run_guarded(prog: str, body: Callable[[], object]) -> int:
         print(f"{prog}: error: {exc.strerror or exc}: {exc.filename or ''}".rstrip(": "), file=sys.stderr)
         return EXIT_INPUT_ERROR
     except KeyboardInterrupt as exc:
-        print(f"{prog}: interrupted" + (f": {exc}" if str(exc) else ""), file=sys.stderr)
-        return EXIT_INTERRUPTED
+        how = "interrupted (SIGTERM)" if terminated() else "interrupted"
+        print(f"{prog}: {how}" + (f": {exc}" if str(exc) else ""), file=sys.stderr)
+        return _interrupted_status()
     return status if isinstance(status, int) else 0
 
 

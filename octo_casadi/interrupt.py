@@ -11,6 +11,10 @@ passes it to the previous handler, so CasADi aborts as before); :func:`check_int
 raises ``KeyboardInterrupt`` if one was recorded, and leaving the block does the same.
 Watches nest: an interrupt seen by an inner one is seen by every enclosing one. Outside
 the main thread, or where SIGINT is ignored (sweep workers), they do nothing.
+
+:func:`terminate_as_interrupt` makes SIGTERM (what ``kill``, a batch scheduler or a container
+stop sends) act as Ctrl-C inside its block: finished results are kept and no temporary file
+is left; :func:`terminated` then says the stop was a SIGTERM (exit status 143, not 130).
 """
 
 from __future__ import annotations
@@ -18,6 +22,7 @@ from __future__ import annotations
 import datetime
 import functools
 import json
+import os
 import signal
 import threading
 from collections.abc import Callable, Iterator
@@ -33,12 +38,14 @@ __all__ = [
     "interruptible",
     "kept_on_interrupt",
     "partial_path",
+    "terminate_as_interrupt",
+    "terminated",
     "watch_interrupts",
 ]
 
 F = TypeVar("F", bound=Callable[..., Any])
 
-_state = {"depth": 0, "hit": False}
+_state = {"depth": 0, "hit": False, "terminated": False}
 
 
 def interrupt_requested() -> bool:
@@ -83,6 +90,36 @@ def watch_interrupts() -> Iterator[None]:
         signal.signal(signal.SIGINT, previous)
 
 
+def terminated() -> bool:
+    """True if a SIGTERM arrived inside the current :func:`terminate_as_interrupt` block."""
+    return _state["terminated"]
+
+
+@contextmanager
+def terminate_as_interrupt() -> Iterator[None]:
+    """Inside this block SIGTERM does what Ctrl-C does: it calls the SIGINT handler of the moment
+    (``KeyboardInterrupt``, recorded by any :func:`watch_interrupts`), so the code that keeps
+    finished work on Ctrl-C keeps it on SIGTERM too. Outside the main thread it does nothing."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum, frame):
+        _state["terminated"] = True
+        on_interrupt = signal.getsignal(signal.SIGINT)
+        if callable(on_interrupt):
+            on_interrupt(signal.SIGINT, frame)
+        else:  # Ctrl-C ignored here (a moment while sweep workers start): stop all the same
+            raise KeyboardInterrupt
+
+    _state["terminated"] = False
+    previous = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def interruptible(fn: F) -> F:
     """Decorator: run ``fn`` inside :func:`watch_interrupts`."""
 
@@ -105,10 +142,12 @@ def _holds_something(value: Any) -> bool:
 
 def partial_path(path: Any, suffix: str) -> Path:
     """Where the finished part of an interrupted result meant for ``path`` goes:
-    ``<stem>.partial-<UTC time><suffix>`` beside it, so that each interruption keeps its own."""
+    ``<stem>.partial-<UTC time>-<process id><suffix>`` beside it, so that each interruption keeps
+    its own, also two runs interrupted in the same second (two live processes never share an id).
+    Its length does not depend on the time, so an output pre-check can test the name in advance."""
     path = Path(path)
     stamp = datetime.datetime.now(datetime.UTC).strftime("%Y%m%dT%H%M%SZ")
-    return path.with_name(f"{path.stem}.partial-{stamp}{suffix}")
+    return path.with_name(f"{path.stem}.partial-{stamp}-{os.getpid()}{suffix}")
 
 
 @contextmanager

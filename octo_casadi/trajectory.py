@@ -97,7 +97,8 @@ def atomic_write(path: str | os.PathLike, write) -> Path:
         if blocker is not None:  # mkdir would say "File exists", which hides what is wrong
             raise NotADirectoryError(errno.ENOTDIR, f"{blocker} is not a directory", os.fspath(path))
         target.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp" + target.suffix, dir=target.parent)
+        prefix, suffix = _temporary_affixes(target.name)
+        fd, tmp = tempfile.mkstemp(prefix=prefix, suffix=suffix, dir=target.parent)
     except OSError as exc:
         raise OSError(exc.errno, exc.strerror or str(exc), os.fspath(path)) from exc
     os.close(fd)
@@ -114,29 +115,54 @@ def atomic_write(path: str | os.PathLike, write) -> Path:
     return Path(path)
 
 
-def _probe_directory(directory: Path) -> None:
-    """OSError unless a file can be created in ``directory`` or, if it does not exist yet, in its
-    nearest existing ancestor (the probe file is removed at once; nothing is created)."""
+def _temporary_affixes(name: str) -> tuple[str, str]:
+    """Prefix and suffix of :func:`atomic_write`'s temporary file for a file called ``name``
+    (``mkstemp`` puts 8 random characters between them)."""
+    return f".{name}.", ".tmp" + Path(name).suffix
+
+
+def _temporary_length(name: str) -> int:
+    prefix, suffix = _temporary_affixes(name)
+    return len(prefix) + 8 + len(suffix)
+
+
+def _probe_directory(directory: Path, name_length: int = 0) -> None:
+    """OSError unless a file with a name of ``name_length`` characters (at least a short probe's)
+    can be created in ``directory`` or, if it does not exist yet, in its nearest existing ancestor
+    (the probe file is removed at once; nothing is created)."""
     existing = directory
     while not existing.exists() and existing != existing.parent:
         existing = existing.parent
     if not existing.is_dir():
         raise NotADirectoryError(errno.ENOTDIR, f"{existing} is not a directory", os.fspath(directory))
-    fd, tmp = tempfile.mkstemp(prefix=".octo_arm_check.", dir=existing)
+    prefix = ".octo_arm_check."
+    fd, tmp = tempfile.mkstemp(prefix=prefix, suffix="x" * max(0, name_length - len(prefix) - 8), dir=existing)
     os.close(fd)
     os.unlink(tmp)
 
 
-def check_output_file(path: str | os.PathLike, option: str) -> None:
+def check_output_file(path: str | os.PathLike, option: str, also: tuple[str | os.PathLike, ...] = ()) -> None:
     """Refuse, before any work is done, a file path that :func:`atomic_write` could not write.
 
-    Raises :class:`~octo_casadi.parameters.ParameterError` naming ``option`` and the path.
+    Every name that writing it creates is tested: the file, its temporary file and those of
+    ``also`` (further files written beside it, such as the partial result of an interrupted run),
+    against the file system's limit on the length of a name. Raises
+    :class:`~octo_casadi.parameters.ParameterError` naming ``option`` and the path.
     """
     from .parameters import ParameterError
 
     try:
-        _probe_directory(_target(path).parent)
+        target = _target(path)
+        names = [target.name, *(Path(p).name for p in also)]
+        longest = max(_temporary_length(n) for n in names)  # a temporary name is the longer
+        _probe_directory(target.parent, longest)
     except OSError as exc:
+        if exc.errno == errno.ENAMETOOLONG:
+            raise ParameterError(
+                f"{option} = {os.fspath(path)!r} cannot be written: the names written for it (its temporary "
+                f"file{' and partial result' if also else ''}) take up to {longest} characters, more than this "
+                "file system allows: use a shorter file name"
+            ) from None
         raise ParameterError(f"{option} = {os.fspath(path)!r} cannot be written: {exc.strerror or exc}") from exc
 
 

@@ -822,6 +822,15 @@ OUTPUT_CASES = [
         id="curve-compare-missing",
     ),
     pytest.param(["sweep", "--config", "s.toml", "--out", "afile"], ["--out = 'afile'", "not a directory"], id="sweep"),
+    # names within the file system's limit (255) whose temporary file, or partial result on Ctrl-C, are not
+    pytest.param(["simulate", "--out", "x" * 250 + ".npz"], ["--out = 'xxx", "shorter"], id="out-tmp-long"),
+    pytest.param(["simulate", "--out", "x" * 226 + ".npz"], ["partial result", "shorter"], id="out-partial-long"),
+    pytest.param(["analyze", "r.npz", "--json", "j" * 245 + ".json"], ["--json = 'jjj", "shorter"], id="json-tmp-long"),
+    pytest.param(
+        ["amplitude-curve", "--from", "0.5", "--to", "0.6", "--out", "c" * 240 + ".csv"],
+        ["--out = 'ccc", "shorter file name"],
+        id="curve-json-companion-long",
+    ),
     pytest.param(["export", "--format", "card", "--out", "afile"], ["--out = 'afile'", "not a directory"], id="export"),
 ]
 

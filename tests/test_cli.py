@@ -322,9 +322,11 @@ def test_optimize_uses_the_backend_of_the_config(tmp_path, monkeypatch, capsys) 
 
 
 @pytest.mark.skipif(not hasattr(os, "killpg"), reason="process groups and SIGINT are POSIX")
-def test_simulate_ctrl_c_keeps_the_finished_pieces_beside_the_untouched_output(tmp_path) -> None:
-    """Ctrl-C to ``octo-arm simulate`` once a piece has finished: status 130, no traceback, the
-    trajectory so far in ``<out>.partial-<UTC>.npz`` (loadable, status 'interrupted'), ``--out`` not written."""
+@pytest.mark.parametrize(("stop", "status"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)], ids=["ctrl-c", "sigterm"])
+def test_simulate_ctrl_c_keeps_the_finished_pieces_beside_the_untouched_output(tmp_path, stop, status) -> None:
+    """Ctrl-C (or SIGTERM) to ``octo-arm simulate`` once a piece has finished: status 130 (143), no
+    traceback, the trajectory so far in ``<out>.partial-<UTC>-<pid>.npz`` (loadable, status
+    'interrupted'), ``--out`` not written, no temporary file left."""
     import re
 
     out = tmp_path / "reach.npz"
@@ -342,11 +344,12 @@ def test_simulate_ctrl_c_keeps_the_finished_pieces_beside_the_untouched_output(t
     if done < 0.5:
         proc.kill()
         pytest.fail(f"no piece finished within 120 s (status {proc.poll()}): {seen[-2000:]}")
-    os.killpg(proc.pid, signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130, err[-2000:]
+    os.killpg(proc.pid, stop)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == status, err[-2000:]
     assert "Traceback" not in err
-    (partial,) = tmp_path.glob("reach.partial-*.npz")
+    assert [p.name for p in tmp_path.iterdir() if ".tmp" in p.name] == []
+    (partial,) = tmp_path.glob(f"reach.partial-*-{proc.pid}.npz")
     assert f"is in {partial}; {out} is unchanged" in err
     assert not out.exists()
     kept = Trajectory.load(partial)

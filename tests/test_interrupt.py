@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -52,3 +54,70 @@ def test_other_errors_pass_through_and_write_nothing(tmp_path) -> None:
     with pytest.raises(ZeroDivisionError), kept_on_interrupt(tmp_path / "r.json", [1], "rows"):
         raise ZeroDivisionError
     assert list(tmp_path.iterdir()) == []
+
+
+_INTERRUPTED_AT_NOON = """
+import datetime, sys
+from octo_casadi.interrupt import kept_on_interrupt
+
+class Noon(datetime.datetime):
+    @classmethod
+    def now(cls, tz=None):
+        return datetime.datetime(2026, 12, 13, 12, 0, 0, tzinfo=tz)
+
+datetime.datetime = Noon
+try:
+    with kept_on_interrupt(sys.argv[1], [sys.argv[2]], "rows"):
+        raise KeyboardInterrupt
+except KeyboardInterrupt as exc:
+    print(exc)
+"""
+
+
+def test_two_runs_interrupted_in_the_same_second_keep_a_partial_each(tmp_path) -> None:
+    """Two processes interrupted at the same UTC second: two partial files, each its own rows."""
+    for rows in ("first", "second"):
+        subprocess.run([sys.executable, "-c", _INTERRUPTED_AT_NOON, str(tmp_path / "r.json"), rows], check=True)
+    kept = sorted(json.loads(p.read_text())[0] for p in tmp_path.glob("r.partial-20261213T120000Z*.json"))
+    assert kept == ["first", "second"]
+
+
+_TERMINATED_WHILE_WRITING = """
+import os, signal, sys, time
+from pathlib import Path
+from octo_casadi.cli import run_guarded
+from octo_casadi.trajectory import atomic_write
+
+def write(tmp):
+    Path(tmp).write_text("half")
+    os.kill(os.getpid(), signal.SIGTERM)
+    time.sleep(60)
+
+sys.exit(run_guarded("prog", lambda: atomic_write(sys.argv[1], write)))
+"""
+
+
+def test_sigterm_is_handled_as_ctrl_c_no_temporary_file_and_status_143(tmp_path) -> None:
+    """SIGTERM in the middle of an atomic write: the temporary file is removed, the target never
+    written, one line, status 143 (as a shell reports SIGTERM) instead of death by the signal."""
+    proc = subprocess.run(
+        [sys.executable, "-c", _TERMINATED_WHILE_WRITING, str(tmp_path / "out.txt")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 143, proc.stderr
+    assert proc.stderr == "prog: interrupted (SIGTERM)\n"
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_sigterm_outside_the_guard_is_left_alone() -> None:
+    """Only inside terminate_as_interrupt is SIGTERM turned into an interrupt; the handler is restored."""
+    import signal
+
+    from octo_casadi.interrupt import terminate_as_interrupt, terminated
+
+    before = signal.getsignal(signal.SIGTERM)
+    with pytest.raises(KeyboardInterrupt), terminate_as_interrupt():
+        signal.raise_signal(signal.SIGTERM)
+    assert terminated() and signal.getsignal(signal.SIGTERM) is before
