@@ -14,6 +14,7 @@ Quick start::
     traj.save("reach.npz")
 """
 
+from . import _import_interrupt  # first: Ctrl-C during the imports below is one line, status 130
 from .analysis import (
     bend_point,
     centreline_length,
@@ -126,3 +127,5 @@ __all__ = [
     "straight_points",
     "straightness",
 ]
+
+_import_interrupt.done()

@@ -82,7 +82,7 @@ def _build_parser() -> argparse.ArgumentParser:
     sim = sub.add_parser("simulate", help="simulate one reaching movement")
     sim.add_argument("--config", metavar="FILE.toml", help="TOML file with any parameter (see docs/model.md)")
     sim.add_argument("--muscle", choices=("nonlinear", "linear"), help="muscle model (default nonlinear)")
-    sim.add_argument("--segments", type=int, metavar="N", help="number of compartments, >= 2 (default 20)")
+    sim.add_argument("--segments", type=int, metavar="N", help="number of compartments, >= 3 (default 20)")
     _add_shear_option(sim)
     sim.add_argument("--ac-a", type=float, metavar="A", help="activation amplitude in [0, 1] (default 0.625)")
     sim.add_argument("--ac-t", type=float, metavar="S", help="activation travelling time [s], > 0 (default 1.0)")
@@ -125,7 +125,7 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     exp.add_argument("--out", required=True, metavar="DIR", help="output directory")
     exp.add_argument("--config", metavar="FILE.toml", help="TOML file with any parameter (see docs/model.md)")
-    exp.add_argument("--segments", type=int, metavar="N", help="number of compartments, >= 2 (default 20)")
+    exp.add_argument("--segments", type=int, metavar="N", help="number of compartments, >= 3 (default 20)")
     exp.add_argument("--muscle", choices=("nonlinear", "linear"), help="muscle model (default nonlinear)")
     _add_shear_option(exp)
     exp.add_argument("--compile", action="store_true", help="also compile the C into shared libraries")
@@ -191,7 +191,7 @@ def _add_optimal_control_options(parser: argparse.ArgumentParser) -> None:
         "--config", metavar="FILE.toml", help="TOML file with any arm, wave, solver or [optimize] parameter"
     )
     parser.add_argument("--muscle", choices=("nonlinear", "linear"), help="muscle model (default nonlinear)")
-    parser.add_argument("--segments", type=int, metavar="N", help="number of compartments, >= 2 (default 20)")
+    parser.add_argument("--segments", type=int, metavar="N", help="number of compartments, >= 3 (default 20)")
     _add_shear_option(parser)
     parser.add_argument("--profile", choices=("constant", "bell"), help="front velocity profile (default constant)")
     parser.add_argument(
@@ -272,9 +272,26 @@ def _run_config(args: argparse.Namespace) -> RunConfig:
     )
 
 
+MAX_SNAPSHOTS = 1000
+"""The most frames one arm figure draws (our choice: more are not told apart)."""
+MAX_CURVE_POINTS = 10_000
+"""The most target times of one amplitude curve (our choice: an optimisation each, minutes apiece)."""
+
+
+def _shown(value: int) -> str:
+    """An integer as an error message shows it: in full unless it has more than 30 digits."""
+    return str(value) if abs(value) < 10**30 else f"an integer of {len(str(abs(value)))} digits"
+
+
+def _check_snapshots(count: int) -> None:
+    if not 1 <= count <= MAX_SNAPSHOTS:
+        raise ParameterError(
+            f"--snapshots = {_shown(count)} is out of range: use an integer >= 1 and <= {MAX_SNAPSHOTS}"
+        )
+
+
 def _simulate(args: argparse.Namespace) -> int:
-    if args.snapshots < 1:
-        raise ParameterError(f"--snapshots = {args.snapshots} is out of range: use an integer >= 1")
+    _check_snapshots(args.snapshots)
     if args.plot:
         from .plotting import figure_format
 
@@ -421,8 +438,10 @@ def _amplitude_curve(args: argparse.Namespace) -> int:
 
     from .optimal_control import amplitude_curve
 
-    if args.points < 1:
-        raise ParameterError(f"--points = {args.points} is out of range: use an integer >= 1")
+    if not 1 <= args.points <= MAX_CURVE_POINTS:
+        raise ParameterError(
+            f"--points = {_shown(args.points)} is out of range: use an integer >= 1 and <= {MAX_CURVE_POINTS}"
+        )
     for flag, value in (("--from", args.t_from), ("--to", args.t_to)):
         if not 0 < value <= 60:
             raise ParameterError(f"{flag} = {value:g} is out of range: use a target time in (0, 60] s")
@@ -605,8 +624,7 @@ def _check_figure_path(path: str) -> None:
 
 
 def _plot(args: argparse.Namespace) -> int:
-    if args.snapshots < 1:
-        raise ParameterError(f"--snapshots = {args.snapshots} is out of range: use an integer >= 1")
+    _check_snapshots(args.snapshots)
     _check_figure_path(args.out)
     opts = _bend_options(args)
     traj = _load_run(args.run)
@@ -632,8 +650,8 @@ def _plot(args: argparse.Namespace) -> int:
 def _animate(args: argparse.Namespace) -> int:
     from .plotting import animate_trajectory, animation_writer
 
-    if not args.fps > 0:
-        raise ParameterError(f"--fps = {args.fps} is out of range: use a number > 0")
+    if not 0 < args.fps < float("inf"):
+        raise ParameterError(f"--fps = {args.fps} is out of range: use a finite number > 0")
     if args.every < 1:
         raise ParameterError(f"--every = {args.every} is out of range: use an integer >= 1")
     try:
@@ -675,7 +693,8 @@ def _check_outputs(args: argparse.Namespace) -> None:
             raise ParameterError(
                 f"--{name} = {value!r} is {what} {other}: use another path, or one would overwrite the other"
             )
-        if name == "out" and args.command in ("sweep", "export"):
+        if name == "out" and args.command in WRITTEN_INSIDE:
+            _check_inputs_outside(Path(value).resolve(), WRITTEN_INSIDE[args.command], claimed)
             check_output_directory(value, "--out")
             continue
         # an interrupted simulation writes its finished pieces beside --out
@@ -683,7 +702,29 @@ def _check_outputs(args: argparse.Namespace) -> None:
         partial = (partial_path(value, Path(value).suffix or ".npz"),) if simulated else ()
         check_output_file(value, f"--{name}", also=partial)
         if name == "out" and args.command == "amplitude-curve":
+            companion = claimed.get(Path(value + ".json").resolve())
+            if companion is not None:
+                raise ParameterError(
+                    f"--out = {value!r} writes {value + '.json'!r}, which is {companion}: use another path"
+                )
             check_output_file(value + ".json", "--out")  # the curve's JSON companion
+
+
+WRITTEN_INSIDE = {
+    "export": ("model_card.json", "casadi", "c"),
+    "sweep": ("sweep.json", "summary.csv", "runs", ".sweep.lock"),
+}
+"""What the commands with an output directory write in it (files, or folders of files)."""
+
+
+def _check_inputs_outside(directory: Path, written: tuple[str, ...], claimed: dict[Path, str]) -> None:
+    """Refuse an output directory in which the command would write over one of its inputs."""
+    for path, flag in claimed.items():
+        if path.is_relative_to(directory) and path != directory and path.relative_to(directory).parts[0] in written:
+            raise ParameterError(
+                f"--out = {os.fspath(directory)!r} would write over the input {flag} = {os.fspath(path)!r}: "
+                "use another output directory"
+            )
 
 
 INPUT_ERRORS = (ParameterError, TrajectoryFileError, CompilerError, AnalysisError, CurveFileError)

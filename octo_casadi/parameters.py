@@ -98,6 +98,10 @@ def _allowed(meta: dict[str, Any]) -> str:
     return text
 
 
+LARGEST_INTEGER = 2**31 - 1
+"""The largest integer any parameter takes (a C int: CasADi's integrator options are ints)."""
+
+
 def _check_field(owner: str, name: str, value: Any, meta: dict[str, Any]) -> Any:
     """Validate one field and return its normalised value."""
     label = f"{owner}.{name}"
@@ -110,12 +114,21 @@ def _check_field(owner: str, name: str, value: Any, meta: dict[str, Any]) -> Any
         return value
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise ParameterError(f"{label} = {value!r} is not a number: use {_allowed(meta)}")
+    if isinstance(value, numbers.Integral) and abs(int(value)) > LARGEST_INTEGER:
+        # beyond a C int (what CasADi's options take), and float() of hundreds of digits overflows
+        shown = f"{int(value)}" if abs(int(value)) < 10**30 else f"an integer of {len(str(abs(int(value))))} digits"
+        cap = "" if meta["high"] is not None and meta["high"] <= LARGEST_INTEGER else f" (at most {LARGEST_INTEGER})"
+        raise ParameterError(f"{label} = {shown} is out of range: use {_allowed(meta)}{cap}")
     if not math.isfinite(value):  # before int(): int(inf) and int(nan) raise their own errors
         raise ParameterError(f"{label} = {value!r} is not finite: use {_allowed(meta)}{unit}")
     if meta["integer"]:
         if float(value) != int(value):
             raise ParameterError(f"{label} = {value!r} is not an integer: use {_allowed(meta)}")
         value = int(value)
+        if abs(value) > LARGEST_INTEGER:  # a float such as 1e300 that is a whole number
+            raise ParameterError(
+                f"{label} = {value:g} is out of range: use {_allowed(meta)} (at most {LARGEST_INTEGER})"
+            )
     else:
         value = float(value)
     lo, hi = meta["low"], meta["high"]
@@ -171,8 +184,9 @@ class GeometryParameters(_Validated):
         "-",
         "Y05 model assumption 2: 20 segments. Below 6 the long, thin tip compartment of the "
         "default reach folds for some 30 ms at its start (4 and 5 segments; the simulator "
-        "warns): coarse arms serve quick checks, not results",
-        low=2,
+        "warns): coarse arms serve quick checks, not results. With 2 the default initial "
+        "shape folds the first compartment inside out, so 3 is the least",
+        low=3,
         high=400,
         integer=True,
     )
@@ -673,6 +687,19 @@ class SolverOptions(_Validated):
                 f"SolverOptions.duration = {self.duration:g} s is out of range for output_step = "
                 f"{self.output_step:g} s: use a duration >= output_step, or a smaller output_step"
             )
+        frames = self.duration / self.output_step
+        if frames > MAX_OUTPUT_TIMES:
+            raise ParameterError(
+                f"SolverOptions.output_step = {self.output_step:g} s is out of range for duration = "
+                f"{self.duration:g} s: it asks for {frames:.3g} output times, more than the {MAX_OUTPUT_TIMES:,} "
+                "a run keeps (some 100 bytes each per segment): use a larger output_step or a shorter duration"
+            )
+
+
+MAX_OUTPUT_TIMES = 1_000_000
+"""The most output times a run keeps (our choice: 100 s at 0.1 ms; at 20 segments some 2 GB of
+trajectory; checked before anything is built, where arrays that cannot be allocated would fail
+after minutes)."""
 
 
 @dataclass(frozen=True)

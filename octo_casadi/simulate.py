@@ -566,13 +566,34 @@ def simulate(
 def rerun(trajectory_or_metadata: Trajectory | dict[str, Any], **option_changes: Any) -> Trajectory:
     """Run again the simulation a trajectory's metadata describes (optionally with changed solver options)."""
     meta = trajectory_or_metadata.metadata if isinstance(trajectory_or_metadata, Trajectory) else trajectory_or_metadata
+    _check_rerun_metadata(meta)
     stored = with_added_later({**meta["params"], "solver": meta["solver"]})  # older files: see ADDED_LATER
     solver = stored.pop("solver")
     params = parameters_from_dict(ArmParameters, stored, "params")
     options = parameters_from_dict(SolverOptions, solver, "solver")
     if option_changes:
         options = options.replace(**option_changes)
-    activation = activation_from_metadata(meta["activation"])
+    try:
+        activation = activation_from_metadata(meta["activation"])
+    except (KeyError, TypeError, ValueError) as exc:
+        from .parameters import ParameterError
+
+        what = f"{meta['activation']!r:.100}"
+        raise ParameterError(f"rerun: metadata['activation'] = {what} is not a stored command: {exc}") from None
     sim = Simulator(params, activation, options)
     x0 = None if meta.get("initial_state") is None else np.asarray(meta["initial_state"])
     return sim.run(x0=x0)
+
+
+def _check_rerun_metadata(meta: Any) -> None:
+    """ParameterError unless ``meta`` has the tables :func:`rerun` reads (a trajectory's metadata)."""
+    from .parameters import ParameterError
+
+    if not isinstance(meta, dict):
+        raise ParameterError(f"rerun: {type(meta).__name__} {meta!r:.100} is not a trajectory's metadata (a dict)")
+    for key in ("params", "solver", "activation"):
+        if not isinstance(meta.get(key), dict):
+            found = "missing" if key not in meta else f"{type(meta[key]).__name__} {meta[key]!r:.60}"
+            raise ParameterError(
+                f"rerun: metadata[{key!r}] is {found}: use a Trajectory or its metadata as octo_casadi wrote it"
+            )

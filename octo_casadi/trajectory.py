@@ -179,6 +179,37 @@ def check_output_directory(path: str | os.PathLike, option: str) -> None:
         raise ParameterError(f"{option} = {os.fspath(path)!r} cannot be written: {exc.strerror or exc}") from exc
 
 
+def _check_headers(path: Path, data: np.lib.npyio.NpzFile, names: tuple[str, ...]) -> None:
+    """Refuse, before reading any array, one whose header is absurd: a shape larger than the bytes
+    stored (reading it would try to allocate them), or values that are not real numbers (text,
+    objects; the metadata entry alone is text)."""
+    for name in names:
+        info = data.zip.getinfo(f"{name}.npy")
+        with data.zip.open(info) as fh:
+            version = np.lib.format.read_magic(fh)
+            if version == (1, 0):
+                shape, _, dtype = np.lib.format.read_array_header_1_0(fh)
+            elif version == (2, 0):
+                shape, _, dtype = np.lib.format.read_array_header_2_0(fh)
+            else:
+                raise TrajectoryFileError(f"{str(path)!r} holds {name} in .npy format {version}, which is foreign")
+        if name == "metadata" and dtype.kind != "U":
+            raise TrajectoryFileError(
+                f"{str(path)!r} is not a readable trajectory file (truncated or foreign): its metadata is "
+                f"of dtype {dtype}, not the JSON text octo_casadi writes"
+            )
+        if name != "metadata" and (dtype.kind not in "fiu" or dtype.hasobject):
+            raise TrajectoryFileError(
+                f"{str(path)!r} holds {name} as {dtype} values, not real numbers: the file is corrupt"
+            )
+        claimed = math.prod(shape) * dtype.itemsize
+        if claimed > info.file_size:
+            raise TrajectoryFileError(
+                f"{str(path)!r} holds {name} with a header claiming shape {shape} ({claimed:,} bytes) in "
+                f"{info.file_size:,} bytes: the file is corrupt"
+            )
+
+
 @dataclass(frozen=True)
 class Trajectory:
     """Arm motion sampled at output times.
@@ -299,6 +330,7 @@ class Trajectory:
                     raise TrajectoryFileError(
                         f"{str(path)!r} is not an octo_casadi trajectory: it has no metadata entry"
                     )
+                _check_headers(path, data, ("metadata", *(a for a in ARRAYS if a in data.files)))
                 meta = json.loads(str(data["metadata"]))
                 missing = [a for a in ARRAYS if a not in data.files]
                 arrays = {a: np.array(data[a]) for a in ARRAYS if a in data.files}
@@ -338,4 +370,13 @@ class Trajectory:
             )
         if T < 1:
             raise TrajectoryFileError(f"{str(path)!r} holds no frames (T = 0): there is nothing to analyse")
+        for a in ("t", "ventral", "dorsal"):
+            if not np.all(np.isfinite(arrays[a])):
+                bad_at = int(np.flatnonzero(~np.isfinite(arrays[a]).reshape(T, -1).all(axis=1))[0])
+                raise TrajectoryFileError(
+                    f"{str(path)!r} has non-finite values in {a} (first at frame {bad_at}): positions and times "
+                    "of a trajectory are finite numbers; the file is corrupt"
+                )
+        if np.any(np.diff(arrays["t"]) <= 0):
+            raise TrajectoryFileError(f"{str(path)!r} has times t that do not increase: the file is corrupt")
         return cls(metadata=meta, **arrays)

@@ -22,6 +22,7 @@ Nothing here integrates the arm: the errors must come before any simulation (the
 
 from __future__ import annotations
 
+import io
 import json
 import math
 import os
@@ -58,6 +59,9 @@ from octo_casadi.parameters import (
 )
 from octo_casadi.trajectory import FORMAT_VERSION, TrajectoryFileError
 
+HUGE = "9" * 400
+"""An integer of 400 digits (float() of it overflows)."""
+
 N_SMALL = 4
 """Segments of the small arm the simulator cases use (it is built, never integrated)."""
 
@@ -79,7 +83,7 @@ def pw(columns: int) -> PiecewiseConstantActivation:
 API_CASES = [
     # --- geometry
     pytest.param(lambda: GeometryParameters(length=-0.1), ParameterError, ["length", "-0.1", "> 0"], id="length-neg"),
-    pytest.param(lambda: GeometryParameters(n_segments=1), ParameterError, ["n_segments", "1", ">= 2"], id="n-1"),
+    pytest.param(lambda: GeometryParameters(n_segments=1), ParameterError, ["n_segments", "1", ">= 3"], id="n-1"),
     pytest.param(
         lambda: GeometryParameters(n_segments=2.5), ParameterError, ["n_segments", "2.5", "integer"], id="n-2.5"
     ),
@@ -339,6 +343,61 @@ API_CASES = [
         ["initial q", "Jacobian is singular"],
         id="initial-q-degenerate",
     ),
+    # numbers too large to convert (hundreds of digits), and sizes that cannot fit
+    pytest.param(
+        lambda: GeometryParameters(n_segments=10**400),
+        ParameterError,
+        ["n_segments", "401 digits", "<= 400"],
+        id="n-huge",
+    ),
+    pytest.param(
+        lambda: SolverOptions(max_num_steps=10**400),
+        ParameterError,
+        ["max_num_steps", "401 digits", "at most 2147483647"],
+        id="steps-huge",
+    ),
+    pytest.param(
+        lambda: SolverOptions(max_num_steps=2**40), ParameterError, ["max_num_steps = 1099511627776"], id="steps-2^40"
+    ),
+    pytest.param(lambda: SolverOptions(rtol=10**400), ParameterError, ["rtol", "401 digits"], id="rtol-huge-int"),
+    pytest.param(
+        lambda: SolverOptions(output_step=1e-9),
+        ParameterError,
+        ["output_step = 1e-09", "1.5e+09 output times", "1,000,000"],
+        id="output-step-tiny",
+    ),
+    pytest.param(
+        lambda: SolverOptions(duration=1e7, output_step=1.0), ParameterError, ["1e+07 output times"], id="duration-huge"
+    ),
+    # 2 segments: the default initial shape folds the first compartment (the documented least is 3)
+    pytest.param(lambda: GeometryParameters(n_segments=2), ParameterError, ["n_segments = 2", ">= 3"], id="n-2"),
+    # rerun of something that is not a trajectory's metadata
+    pytest.param(lambda: oc.rerun({}), ParameterError, ["metadata['params'] is missing"], id="rerun-empty"),
+    pytest.param(lambda: oc.rerun([1]), ParameterError, ["list", "not a trajectory's metadata"], id="rerun-list"),
+    pytest.param(
+        lambda: oc.rerun({"params": 3, "solver": {}, "activation": {}}),
+        ParameterError,
+        ["metadata['params'] is int 3"],
+        id="rerun-params-int",
+    ),
+    pytest.param(
+        lambda: oc.rerun({"params": {}, "activation": {}}),
+        ParameterError,
+        ["metadata['solver'] is missing"],
+        id="rerun-no-solver",
+    ),
+    pytest.param(
+        lambda: oc.rerun({"params": {"geometry": []}, "solver": {}, "activation": {}}),
+        ParameterError,
+        ["geometry", "[]"],
+        id="rerun-geometry-list",
+    ),
+    pytest.param(
+        lambda: oc.rerun({"params": {}, "solver": {}, "activation": {"kind": "travelling_wave", "wave": 3}}),
+        ParameterError,
+        ["metadata['activation']", "not a stored command"],
+        id="rerun-activation-bad",
+    ),
     pytest.param(
         lambda: oc.minimal_amplitude(0.5, options={"threshold": 0.9}),
         ParameterError,
@@ -361,7 +420,7 @@ def test_api_rejects_bad_input(call: Callable[[], Any], error: type[Exception], 
 # ============================================================================ 2. the command line
 CLI_CASES = [
     # simulate: the model's parameters (named by our own validation)
-    pytest.param(["simulate", "--segments", "1"], ["n_segments = 1", ">= 2"], id="segments-1"),
+    pytest.param(["simulate", "--segments", "1"], ["n_segments = 1", ">= 3"], id="segments-1"),
     pytest.param(["simulate", "--shear-viscosity", "-1"], ["shear_viscosity = -1", ">= 0"], id="shear-viscosity-neg"),
     pytest.param(["optimize", "--target-time", "0.8", "--shear-viscosity", "x"], ["--shear-viscosity"], id="opt-shear"),
     pytest.param(["simulate", "--segments", "2.5"], ["--segments", "'2.5'"], id="segments-2.5"),
@@ -411,6 +470,49 @@ CLI_CASES = [
     pytest.param(["animate", "run.npz", "--out", "a.avi"], ["--out = 'a.avi'"], id="animate-format"),
     pytest.param(["animate", "run.npz", "--out", "a.gif", "--every", "0"], ["--every = 0"], id="animate-every-0"),
     pytest.param(["animate", "run.npz", "--out", "a.gif", "--fps", "0"], ["--fps = 0"], id="animate-fps-0"),
+    pytest.param(["animate", "run.npz", "--out", "a.gif", "--fps", "1e400"], ["--fps = inf"], id="animate-fps-inf"),
+    # numbers too large to convert (hundreds of digits), in every integer flag
+    pytest.param(["simulate", "--segments", HUGE], ["n_segments", "400 digits"], id="segments-huge"),
+    pytest.param(["export", "--segments", HUGE, "--out", "e"], ["n_segments", "400 digits"], id="export-segments-huge"),
+    pytest.param(["simulate", "--snapshots", HUGE], ["--snapshots", "400 digits", "<= 1000"], id="snapshots-huge"),
+    pytest.param(
+        ["plot", "run.npz", "--kind", "snapshots", "--out", "f.png", "--snapshots", HUGE],
+        ["--snapshots", "400 digits"],
+        id="plot-snapshots-huge",
+    ),
+    pytest.param(
+        ["amplitude-curve", "--from", "0.5", "--to", "0.6", "--points", HUGE, "--out", "c.csv"],
+        ["--points", "400 digits", "<= 10000"],
+        id="curve-points-huge",
+    ),
+    pytest.param(
+        ["optimize", "--target-time", "0.8", "--segments", HUGE], ["n_segments", "400 digits"], id="opt-segments-huge"
+    ),
+    # work that cannot fit, refused with its size before any
+    pytest.param(["simulate", "--output-step", "1e-9"], ["output_step = 1e-09", "output times"], id="output-step-tiny"),
+    # the documented least number of segments
+    pytest.param(["simulate", "--segments", "2"], ["n_segments = 2", ">= 3"], id="segments-2"),
+    # outputs that are inputs
+    pytest.param(
+        ["export", "--config", "d/model_card.json", "--out", "d"],
+        ["--out = ", "would write over the input --config", "model_card.json"],
+        id="export-over-its-config",
+    ),
+    pytest.param(
+        ["export", "--config", "d/casadi/x.toml", "--out", "d", "--format", "casadi"],
+        ["would write over the input --config"],
+        id="export-over-a-config-inside",
+    ),
+    pytest.param(
+        ["sweep", "--config", "d/summary.csv", "--out", "d"],
+        ["would write over the input --config"],
+        id="sweep-over-config",
+    ),
+    pytest.param(
+        ["amplitude-curve", "--from", "0.5", "--to", "0.6", "--config", "c.csv.json", "--out", "c.csv"],
+        ["--out = 'c.csv' writes 'c.csv.json'", "--config"],
+        id="curve-companion-over-config",
+    ),
 ]
 
 
@@ -535,6 +637,23 @@ def newer_version(path: Path) -> None:
     savez(path, {**OURS, "format_version": FORMAT_VERSION + 1}, **good_arrays())
 
 
+def absurd_header(path: Path) -> None:
+    """Our arrays, with the ventral positions' header claiming 2e12 values (16 TB) over a few bytes."""
+    import zipfile
+
+    savez(path, OURS, **good_arrays())
+    with zipfile.ZipFile(path) as zf:
+        entries = {n: zf.read(n) for n in zf.namelist()}
+    header = io.BytesIO()
+    np.lib.format.write_array_header_1_0(
+        header, {"descr": "<f8", "fortran_order": False, "shape": (1_000_000, 1_000_000, 2)}
+    )
+    entries["ventral.npy"] = header.getvalue() + bytes(64)
+    with zipfile.ZipFile(path, "w") as zf:
+        for name, body in entries.items():
+            zf.writestr(name, body)
+
+
 def npy(path: Path) -> None:
     with open(path, "wb") as fh:
         np.save(fh, np.arange(5))
@@ -586,6 +705,28 @@ NPZ_CASES = [
         lambda p: savez(p, OURS, **{k: v[:0] for k, v in good_arrays().items()}),
         ["holds no frames"],
         id="no-frames",
+    ),
+    # legal in form, absurd in content
+    pytest.param(absurd_header, ["ventral", "claiming shape (1000000, 1000000, 2)", "corrupt"], id="absurd-shape"),
+    pytest.param(
+        lambda p: savez(p, OURS, **{**good_arrays(), "ventral": good_arrays()["ventral"] * np.nan}),
+        ["non-finite values in ventral", "frame 0"],
+        id="nan-positions",
+    ),
+    pytest.param(
+        lambda p: savez(p, OURS, **{**good_arrays(), "t": np.array(["0", "0.01", "0.02"])}),
+        ["holds t as <U4 values, not real numbers"],
+        id="times-as-strings",
+    ),
+    pytest.param(
+        lambda p: savez(p, OURS, **{**good_arrays(), "t": np.array([0.0, 0.02, 0.01])}),
+        ["times t that do not increase"],
+        id="times-decreasing",
+    ),
+    pytest.param(
+        lambda p: savez(p, OURS, **{**good_arrays(), "pressure": np.zeros((T_SMALL, N_SMALL), dtype=complex)}),
+        ["pressure as complex128"],
+        id="complex-pressure",
     ),
 ]
 
@@ -644,6 +785,10 @@ TOML_CASES = [
     pytest.param("[solver]\nduration = inf\n", ["duration = inf", "finite"], id="infinite"),
     pytest.param("geometry = 3\n", ["'geometry' must be a table"], id="value-for-table"),
     pytest.param("[muscle]\nnonlinear = 1\n", ["muscle.nonlinear must be a table"], id="value-for-subtable"),
+    pytest.param(f"[geometry]\nn_segments = {HUGE}\n", ["n_segments", "400 digits"], id="huge-integer"),
+    pytest.param(f"[activation]\nac_t = {HUGE}\n", ["ac_t", "400 digits"], id="huge-integer-for-float"),
+    pytest.param("[solver]\nmax_num_steps = 9223372036854775807\n", ["max_num_steps", "2147483647"], id="int64-max"),
+    pytest.param("[solver]\noutput_step = 1e-12\n", ["output_step = 1e-12", "output times"], id="output-step-tiny"),
 ]
 
 
@@ -876,3 +1021,32 @@ def test_atomic_write_follows_a_link_and_refuses_devices(tmp_path: Path) -> None
     with pytest.raises(IsADirectoryError) as info:
         atomic_write(tmp_path, lambda tmp: Path(tmp).write_text("x"))
     assert info.value.filename == str(tmp_path)
+
+
+# ------------------------------------------------------------------ Ctrl-C while the package is imported
+_INTERRUPT_AT_IMPORT_OF = """
+import runpy, sys
+AT = sys.argv[1]
+class Interrupt:
+    def find_spec(self, name, path=None, target=None):
+        if name == AT:
+            raise KeyboardInterrupt  # as Ctrl-C lands while CasADi, SciPy or Matplotlib are imported
+sys.meta_path.insert(0, Interrupt())
+sys.argv = ["octo-arm", "simulate", "--segments", "4"]
+runpy.run_module("octo_casadi.cli", run_name="__main__")
+"""
+
+
+@pytest.mark.parametrize("module", ["numpy", "casadi", "octo_casadi.export"])
+def test_ctrl_c_during_import_is_one_line_and_status_130(module: str, tmp_path: Path) -> None:
+    command = [sys.executable, "-c", _INTERRUPT_AT_IMPORT_OF, module]
+    proc = subprocess.run(command, capture_output=True, text=True, cwd=tmp_path, timeout=120)
+    assert proc.returncode == 130, proc.stderr
+    assert one_error_line(proc.stderr) == "octo_casadi: interrupted while importing"
+
+
+def test_the_import_hook_is_gone_once_imported() -> None:
+    """A program that imports octo_casadi keeps its own Ctrl-C traceback."""
+    from octo_casadi import _import_interrupt
+
+    assert sys.excepthook is not _import_interrupt._hook
