@@ -187,6 +187,11 @@ def test_output_directory_of_another_base_is_refused_and_kept(tmp_path) -> None:
     [
         ('[points]\n"activation.ac_a" = 0.5\n', "array of tables"),
         ("[output]\ndir = 3\n", "dir = 3"),
+        (  # a grid too large to run: refused with its size before its points are built
+            '[grid]\n"activation.ac_t" = [' + ", ".join(["0.5"] * 10000) + ']\n"activation.ac_a" = ['
+            + ", ".join(["0.5"] * 10000) + "]\n",
+            r"has 100,000,000 points \(\[grid\] 10000 x 10000 and 0 \[\[points\]\]\); a sweep takes at most 100,000",
+        ),
         ('[output]\nsave_trajectories = "false"\n', "save_trajectories = 'false'"),
     ],
 )
@@ -427,3 +432,60 @@ def test_a_killed_pool_worker_fails_its_point_the_sweep_goes_on_and_the_rerun_co
     assert sorted(again.computed) == sorted(r["key"] for r in crashed)
     assert [r["status"] for r in again.rows] == ["success"] * 8
 
+
+
+# ---------------------------------------------------------------- damaged sweep state
+def _cut(path: Path) -> None:
+    path.write_bytes(path.read_bytes()[:200])
+
+
+@pytest.mark.parametrize(
+    "damage",
+    [
+        pytest.param(lambda r: r.write_text("[1, 2]"), id="record-a-list"),
+        pytest.param(lambda r: r.write_text('"row"'), id="record-a-string"),
+        pytest.param(lambda r: r.write_text('{"row": [1]}'), id="row-a-list"),
+        pytest.param(lambda r: r.write_text('{"row": '), id="record-truncated"),
+        pytest.param(lambda r: _cut(r.with_suffix(".npz")), id="npz-cut"),
+        pytest.param(lambda r: r.with_suffix(".npz").unlink(), id="npz-missing"),
+    ],
+)
+def test_a_damaged_run_is_computed_again_not_trusted(tmp_path, damage) -> None:
+    """A record of the wrong JSON type, or a truncated trajectory, is not a finished point: the next
+    sweep computes it again (and only it) and the summary is whole."""
+    point = (SweepPoint.from_dict({"activation.ac_a": 0.5}), SweepPoint.from_dict({"activation.ac_a": 0.6}))
+    first = run_sweep(spec(tmp_path, points=point), workers=1, progress=False)
+    record = tmp_path / "out" / "runs" / f"{point[0].key_for(BASE)}.json"
+    damage(record)
+    again = run_sweep(spec(tmp_path, points=point), workers=1, progress=False)
+    assert again.computed == [point[0].key_for(BASE)]
+    timeless = [[{k: v for k, v in r.items() if k != "wall_time"} for r in rs] for rs in (first.rows, again.rows)]
+    assert timeless[0] == timeless[1]
+    Trajectory.load(record.with_suffix(".npz"))
+
+
+@pytest.mark.parametrize(
+    ("manifest", "match"),
+    [
+        ("[1, 2]", r"not a sweep manifest \(a JSON object with a 'base' table; found list\)"),
+        ('{"base": 3}', r"not a sweep manifest .*found int"),
+        ('"base"', r"not a sweep manifest .*found str"),
+        ('{"base": ', r"not a sweep manifest"),
+    ],
+)
+def test_a_damaged_manifest_is_refused_and_the_runs_kept(tmp_path, manifest, match, capsys) -> None:
+    """sweep.json of the wrong JSON type: one line naming it (status 2 from the command), runs untouched."""
+    from octo_casadi.cli import main
+
+    point = (SweepPoint.from_dict({"activation.ac_a": 0.5}),)
+    run_sweep(spec(tmp_path, points=point), workers=1, progress=False)
+    (tmp_path / "out" / "sweep.json").write_text(manifest)
+    kept = sorted(p.name for p in (tmp_path / "out" / "runs").iterdir())
+    with pytest.raises(ConfigError, match=match):
+        run_sweep(spec(tmp_path, points=point), workers=1, progress=False)
+    cfg = tmp_path / "s.toml"
+    cfg.write_text('[base.geometry]\nn_segments = 4\n[grid]\n"activation.ac_a" = [0.5]\n')
+    assert main(["sweep", "--config", str(cfg), "--out", str(tmp_path / "out"), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert "sweep.json" in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert sorted(p.name for p in (tmp_path / "out" / "runs").iterdir()) == kept
