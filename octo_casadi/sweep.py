@@ -631,9 +631,11 @@ class _WorkerPool:
     killed when the block is left by an exception (Ctrl-C), so an interrupted sweep stops at once.
 
     The initializer alone leaves a window: a Ctrl-C to the process group while a worker is still
-    starting (importing) ends it with a traceback. On POSIX an ignored SIGINT survives the exec, and
-    Python then installs no handler of its own, so the driver ignores it while it submits (the pool
-    starts its workers then; a Ctrl-C in that instant is lost, the next one stops the sweep).
+    starting (importing) ends it with a traceback. The pool starts its workers in ``submit``, so
+    the driver blocks SIGINT there: a worker inherits the blocked signal across the exec and holds
+    any Ctrl-C pending until its initializer ignores it, while the driver receives its own as soon
+    as ``submit`` returns (blocked, not ignored: a Ctrl-C in that instant is not lost). Where
+    signals cannot be blocked (not POSIX), the driver ignores SIGINT in ``submit`` instead.
     """
 
     def __init__(self, n: int) -> None:
@@ -644,14 +646,20 @@ class _WorkerPool:
         return self
 
     def submit(self, fn, *args) -> Future:
-        main = threading.current_thread() is threading.main_thread()
-        previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+        if threading.current_thread() is not threading.main_thread():
+            return self._executor.submit(fn, *args)
+        if hasattr(signal, "pthread_sigmask"):
+            mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+            try:
+                return self._executor.submit(fn, *args)
+            finally:
+                signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
         try:
             return self._executor.submit(fn, *args)
         finally:
-            if main:
-                # None: a handler installed from C, which Python cannot reinstall; the default is the nearest
-                signal.signal(signal.SIGINT, previous if previous is not None else signal.default_int_handler)
+            # None: a handler installed from C, which Python cannot reinstall; the default is the nearest
+            signal.signal(signal.SIGINT, previous if previous is not None else signal.default_int_handler)
 
     def __exit__(self, kind, exc, tb) -> None:
         if kind is not None:

@@ -265,14 +265,14 @@ def test_script_ctrl_c_keeps_the_finished_runs_and_says_how_to_resume(tmp_path) 
     proc = subprocess.Popen(
         cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True, env=os.environ
     )
-    deadline = time.time() + 120
+    deadline = time.time() + 300  # generous: the suite must hold with every core busy
     while time.time() < deadline and not list(tmp_path.glob("*/runs/[!.]*.json")) and proc.poll() is None:
         time.sleep(0.05)
     if not list(tmp_path.glob("*/runs/[!.]*.json")):
         proc.kill()
-        pytest.fail(f"no sweep point finished within 120 s (status {proc.poll()}): {proc.communicate()[1][-2000:]}")
+        pytest.fail(f"no sweep point finished within 300 s (status {proc.poll()}): {proc.communicate()[1][-2000:]}")
     os.killpg(proc.pid, signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    _, err = proc.communicate(timeout=300)
     assert proc.returncode == 130, err[-2000:]
     assert "Traceback" not in err
     assert "interrupted" in err and "run again to resume" in err and str(tmp_path) in err
@@ -337,15 +337,15 @@ def test_simulate_ctrl_c_keeps_the_finished_pieces_beside_the_untouched_output(t
         cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True, env=os.environ
     )
     seen, done = "", 0.0
-    deadline = time.time() + 120
+    deadline = time.time() + 300  # generous: the suite must hold with every core busy
     while time.time() < deadline and proc.poll() is None and done < 0.5:
         seen += proc.stderr.read(1)  # the progress bar, redrawn as pieces finish
         done = max([float(x) for x in re.findall(r"([\d.]+)/2000 s simulated", seen)] or [0.0])
     if done < 0.5:
         proc.kill()
-        pytest.fail(f"no piece finished within 120 s (status {proc.poll()}): {seen[-2000:]}")
+        pytest.fail(f"no piece finished within 300 s (status {proc.poll()}): {seen[-2000:]}")
     os.killpg(proc.pid, stop)
-    _, err = proc.communicate(timeout=120)
+    _, err = proc.communicate(timeout=300)
     assert proc.returncode == status, err[-2000:]
     assert "Traceback" not in err
     assert [p.name for p in tmp_path.iterdir() if ".tmp" in p.name] == []

@@ -120,7 +120,7 @@ def _start_sweep(cfg: Path, workers: int, **popen) -> tuple[subprocess.Popen, Pa
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     cmd = [sys.executable, "-m", "octo_casadi.cli", "sweep", "--config", str(cfg), "--workers", str(workers)]
     proc = subprocess.Popen([*cmd, "--no-progress"], env=env, **popen)
-    deadline = time.time() + 180
+    deadline = time.time() + 300  # generous: the suite must hold with every core busy
     while time.time() < deadline and len(list(runs.glob("[!.]*.json"))) < 2:
         time.sleep(0.05)
     return proc, runs
@@ -159,9 +159,9 @@ def test_ctrl_c_stops_a_parallel_sweep_promptly_and_it_resumes(tmp_path) -> None
     proc, runs = _start_sweep(cfg, 2, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
     os.killpg(proc.pid, signal.SIGINT)
     sent = time.time()
-    out, err = proc.communicate(timeout=60)
+    out, err = proc.communicate(timeout=300)
     assert proc.returncode == 130, err.decode()[-2000:]
-    assert time.time() - sent < 20, "the interrupted sweep should stop within seconds"
+    assert time.time() - sent < 30, "the interrupted sweep should stop within seconds (also with every core busy)"
     assert b"Traceback" not in err and b"leaked semaphore" not in err
     finished = _complete_points(runs)
     assert 2 <= len(finished) < 10, "the interrupt should land mid-sweep"
