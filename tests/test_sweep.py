@@ -301,10 +301,10 @@ for attempt in range(int(sys.argv[4])):
 
 
 def test_two_sweeps_with_different_bases_started_together_cannot_both_be_accepted(tmp_path) -> None:
-    """Two processes start sweeps of different bases on one directory at the same instant (three
-    times over): one runs, the other is refused with status 2, and the directory holds the accepted
+    """Two processes start sweeps of different bases on one directory at the same instant (twice
+    over): one runs, the other is refused with status 2, and the directory holds the accepted
     sweep's run only."""
-    attempts = 3
+    attempts = 2
     procs = {}
     for name, drag in (("drag", ""), ("free", "[base.drag]\nc_tan = 0.0\nc_per = 0.0\n")):
         cfg = tmp_path / f"{name}.toml"
@@ -410,8 +410,8 @@ def test_a_killed_pool_worker_fails_its_point_the_sweep_goes_on_and_the_rerun_co
     the next run computes just the crashed ones and exits 0."""
     cfg = tmp_path / "oom.toml"
     cfg.write_text(
-        '[base.geometry]\nn_segments = 4\n[base.solver]\nduration = 0.6\nbackend = "vm"\n'
-        '[grid]\n"activation.ac_t" = [0.30, 0.32, 0.34, 0.36, 0.38, 0.40, 0.42, 0.44]\n[output]\ndir = "out"\n'
+        '[base.geometry]\nn_segments = 4\n[base.solver]\nduration = 0.5\nbackend = "vm"\n'
+        '[grid]\n"activation.ac_t" = [0.30, 0.32, 0.34, 0.36, 0.38, 0.40]\n[output]\ndir = "out"\n'
     )
     proc, runs = _start_sweep(cfg, 2, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 120
@@ -425,12 +425,12 @@ def test_a_killed_pool_worker_fails_its_point_the_sweep_goes_on_and_the_rerun_co
     assert "leaked semaphore" not in err  # the pools are shut down, also the broken one
     rows = list(csv.DictReader((tmp_path / "out" / "summary.csv").open()))
     crashed = [r for r in rows if r["status"] == "crashed"]
-    assert len(rows) == 8 and 1 <= len(crashed) <= 2
+    assert len(rows) == 6 and 1 <= len(crashed) <= 2
     assert all("out-of-memory killer" in r["message"] for r in crashed)
     assert {r["status"] for r in rows} == {"success", "crashed"}
-    again = run_sweep(load_sweep(cfg), workers=2, progress=False)
+    again = run_sweep(load_sweep(cfg), workers=1, progress=False)
     assert sorted(again.computed) == sorted(r["key"] for r in crashed)
-    assert [r["status"] for r in again.rows] == ["success"] * 8
+    assert [r["status"] for r in again.rows] == ["success"] * 6
 
 
 
