@@ -683,6 +683,8 @@ def _check_outputs(args: argparse.Namespace) -> None:
         value = getattr(args, name, None)
         if value is not None:
             claimed[Path(value).resolve()] = name if name == "run" else f"--{name}"
+            if name == "compare":  # the curve is read from its JSON companion
+                claimed[Path(value + ".json").resolve()] = "--compare"
     for name in ("out", "plot", "json"):
         value = getattr(args, name, None)
         if value is None:

@@ -513,6 +513,12 @@ CLI_CASES = [
         ["--out = 'c.csv' writes 'c.csv.json'", "--config"],
         id="curve-companion-over-config",
     ),
+    pytest.param(
+        ["amplitude-curve", "--from", "0.5", "--to", "0.6", "--out", "a.csv.json"]
+        + ["--plot", "p.png", "--compare", "a.csv"],
+        ["--out = 'a.csv.json' is the input --compare"],
+        id="curve-out-over-compared-json",
+    ),
 ]
 
 
