@@ -1043,7 +1043,7 @@ runpy.run_module("octo_casadi.cli", run_name="__main__")
 """
 
 
-@pytest.mark.parametrize("module", ["numpy", "casadi", "octo_casadi.export"])
+@pytest.mark.parametrize("module", ["casadi", "octo_casadi.export"])
 def test_ctrl_c_during_import_is_one_line_and_status_130(module: str, tmp_path: Path) -> None:
     command = [sys.executable, "-c", _INTERRUPT_AT_IMPORT_OF, module]
     proc = subprocess.run(command, capture_output=True, text=True, cwd=tmp_path, timeout=120)

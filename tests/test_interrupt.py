@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 
@@ -56,29 +57,21 @@ def test_other_errors_pass_through_and_write_nothing(tmp_path) -> None:
     assert list(tmp_path.iterdir()) == []
 
 
-_INTERRUPTED_AT_NOON = """
-import datetime, sys
-from octo_casadi.interrupt import kept_on_interrupt
+def test_two_runs_interrupted_in_the_same_second_keep_a_partial_each(tmp_path, monkeypatch) -> None:
+    """Two processes (two process ids) interrupted at the same UTC second: two partial files, each its own rows."""
+    import datetime
 
-class Noon(datetime.datetime):
-    @classmethod
-    def now(cls, tz=None):
-        return datetime.datetime(2026, 12, 13, 12, 0, 0, tzinfo=tz)
+    class Noon(datetime.datetime):
+        @classmethod
+        def now(cls, tz=None):
+            return datetime.datetime(2026, 12, 13, 12, 0, 0, tzinfo=tz)
 
-datetime.datetime = Noon
-try:
-    with kept_on_interrupt(sys.argv[1], [sys.argv[2]], "rows"):
-        raise KeyboardInterrupt
-except KeyboardInterrupt as exc:
-    print(exc)
-"""
-
-
-def test_two_runs_interrupted_in_the_same_second_keep_a_partial_each(tmp_path) -> None:
-    """Two processes interrupted at the same UTC second: two partial files, each its own rows."""
-    for rows in ("first", "second"):
-        subprocess.run([sys.executable, "-c", _INTERRUPTED_AT_NOON, str(tmp_path / "r.json"), rows], check=True)
-    kept = sorted(json.loads(p.read_text())[0] for p in tmp_path.glob("r.partial-20261213T120000Z*.json"))
+    monkeypatch.setattr(datetime, "datetime", Noon)
+    for pid, rows in ((4242, "first"), (4243, "second")):
+        monkeypatch.setattr(os, "getpid", lambda pid=pid: pid)
+        with pytest.raises(KeyboardInterrupt), kept_on_interrupt(tmp_path / "r.json", [rows], "rows"):
+            raise KeyboardInterrupt
+    kept = sorted(json.loads(p.read_text())[0] for p in tmp_path.glob("r.partial-20261213T120000Z-*.json"))
     assert kept == ["first", "second"]
 
 
