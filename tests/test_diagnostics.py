@@ -104,7 +104,7 @@ def test_a_coarse_arm_whipping_its_tip_is_reported() -> None:
 
 arms = st.builds(
     dict,
-    n=st.integers(2, 10),
+    n=st.integers(3, 10),  # GeometryParameters.n_segments >= 3
     length=st.floats(0.05, 0.5),
     base_ratio=st.floats(0.02, 0.15),
     taper=st.floats(0.05, 1.0),
