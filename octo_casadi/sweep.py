@@ -604,8 +604,12 @@ def _run_on_pool(n: int, args: dict[str, tuple], finish, crash) -> None:
             broken = False
             while (pending and not broken) or flying:
                 while pending and not broken and len(flying) < n:
-                    key = pending.pop(0)
-                    flying[pool.submit(_run_point_args, args[key])] = key
+                    try:
+                        flying[pool.submit(_run_point_args, args[pending[0]])] = pending[0]
+                    except BrokenProcessPool:  # a worker died since the last look: this point waits for the next pool
+                        broken = True
+                    else:
+                        pending.pop(0)
                 ready, _ = wait(flying, timeout=0.2, return_when=FIRST_COMPLETED)  # short: Ctrl-C stays prompt
                 for fut in ready:
                     key = flying.pop(fut)
