@@ -26,6 +26,7 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
+from . import import_guard  # first: Ctrl-C during the imports below is one line, status 130
 from ._version import __version__  # noqa: F401  (package metadata)
 
 # the run pipeline, imported with the package (and the functions named like their modules,
@@ -148,3 +149,6 @@ def __getattr__(name: str) -> Any:
 
 def __dir__() -> list[str]:
     return sorted(set(globals()) | set(_MODULE_OF) | set(_SUBMODULES))
+
+
+import_guard.done()
