@@ -754,7 +754,7 @@ class SolverOptions(_Validated):
     state_order: Literal["nested_dissection", "model"] = param(
         "nested_dissection",
         "-",
-        "our choice: the order in which the integrator sees the state (octo_casadi.ordering). The "
+        "our choice: the order in which the integrator sees the state (octo_casadi.integration.ordering). The "
         "sparse LU factors in the order given; nested dissection of the mass pairs (each half of the "
         "arm before the pair between them) leaves 15% fewer nonzeros in its factors at 20 segments and "
         "47% fewer at 80, and an IDAS step executes 10%, 23% and 40% fewer instructions at 20, 40 and 80 "

@@ -9,7 +9,7 @@ ac_a 0.625, ac_t 1.0 s, 1.5 s simulated, rtol 1e-6):
 * our IDAS and CVODES paths, each with CasADi's SX virtual machine and with compiled C;
 * the same for the linear muscle model;
 * the default simulator at 10, 20, 40 and 80 segments (cost against resolution);
-* the linear solver and the integrator's state order (``octo_casadi.ordering``) against
+* the linear solver and the integrator's state order (``octo_casadi.integration.ordering``) against
   resolution;
 * what each numerical choice buys: velocity tolerance, F_v smoothing, BDF order, linear
   solver, state order, code generation; and where in the reach the steps go;
@@ -936,7 +936,7 @@ def markdown(data: dict[str, Any], source: str = "docs/benchmark.json") -> str:
             "",
             "Nonlinear standard reach with the default linear solver, the integrator's state in the model's "
             "order (base to tip) and in nested-dissection order of the mass pairs (`SolverOptions.state_order`, "
-            "`octo_casadi.ordering`; the default), their runs alternated. Factor nonzeros: L + U of the "
+            "`octo_casadi.integration.ordering`; the default), their runs alternated. Factor nonzeros: L + U of the "
             "sparse LU of the Newton matrix in that order, pressures last (`ordering.factor_fill`). Per step: "
             "wall time over steps (the step counts differ by roundoff only):",
             "",
@@ -1327,7 +1327,7 @@ COMPILE_SEGMENTS_QUICK = (4,)
 
 def _dynamics(n: int) -> ca.Function:
     """The default simulator's equations at ``n`` segments, as the compiled backend generates them."""
-    from octo_casadi.ordering import reorder
+    from octo_casadi.integration.ordering import reorder
 
     from octo_casadi.codegen import dynamics_function
 

@@ -108,7 +108,7 @@ def test_sigterm_outside_the_guard_is_left_alone() -> None:
     """Only inside terminate_as_interrupt is SIGTERM turned into an interrupt; the handler is restored."""
     import signal
 
-    from octo_casadi.interrupt import terminate_as_interrupt, terminated
+    from octo_casadi.integration.interrupt import terminate_as_interrupt, terminated
 
     before = signal.getsignal(signal.SIGTERM)
     with pytest.raises(KeyboardInterrupt), terminate_as_interrupt():

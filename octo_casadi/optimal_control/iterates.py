@@ -1,7 +1,7 @@
 """IPOPT's iteration callback: keep every iterate, and stop IPOPT when Ctrl-C arrives.
 
 CasADi turns a Ctrl-C inside a model evaluation into an evaluation failure, which IPOPT
-answers by shortening its step and going on (see :mod:`octo_casadi.interrupt`). This
+answers by shortening its step and going on (see :mod:`octo_casadi.integration.interrupt`). This
 callback asks IPOPT to stop (``User_Requested_Stop``) at the next iteration instead; the
 caller's interrupt watch then raises ``KeyboardInterrupt``.
 """
