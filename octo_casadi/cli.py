@@ -20,6 +20,7 @@ Commands:
 
 Errors in the input print one line naming the parameter and exit with status 2; a solver
 failure prints its diagnosis, still writes the partial trajectory, and exits with status 1.
+Ctrl-C keeps what is finished and exits with status 130; SIGTERM does the same with status 143.
 """
 
 from __future__ import annotations
@@ -32,10 +33,10 @@ from dataclasses import replace
 from pathlib import Path
 
 from .analysis import AnalysisError, extension_time, straightness
-from .codegen import CompilerError, find_compiler
+from .codegen import CompilerError
 from .commands import MORE_HANDLERS, OUTPUT_DIRECTORY_COMMANDS, add_commands, check_parent, check_suffix, version_text
 from .config import RunConfig, load_config, read_toml
-from .integration.interrupt import partial_path
+from .integration.interrupt import partial_path, terminate_as_interrupt, terminated
 from .model.activation import TravellingWave
 from .optimal_control.curve import CurveFileError
 from .parameters import ParameterError
@@ -49,6 +50,8 @@ EXIT_INPUT_ERROR = 2
 EXIT_SOLVER_FAILURE = 1
 EXIT_INTERRUPTED = 130
 """Ctrl-C, as a shell reports a process killed by SIGINT."""
+EXIT_TERMINATED = 143
+"""SIGTERM (handled as Ctrl-C is: finished work kept), as a shell reports a process killed by it."""
 
 
 def positive_int(text: str) -> int:
@@ -82,7 +85,7 @@ def build_parser() -> argparse.ArgumentParser:
     sim = sub.add_parser("simulate", help="simulate one reaching movement")
     sim.add_argument("--config", metavar="FILE.toml", help="TOML file with any parameter (see docs/model.md)")
     sim.add_argument("--muscle", choices=("nonlinear", "linear"), help="muscle model (default nonlinear)")
-    sim.add_argument("--segments", type=int, metavar="N", help="number of compartments, >= 2 (default 20)")
+    sim.add_argument("--segments", type=int, metavar="N", help="number of compartments, >= 3 (default 20)")
     _add_shear_option(sim)
     sim.add_argument("--ac-a", type=float, metavar="A", help="activation amplitude in [0, 1] (default 0.625)")
     sim.add_argument("--ac-t", type=float, metavar="S", help="activation travelling time [s], > 0 (default 1.0)")
@@ -92,8 +95,9 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--solver", choices=("idas", "cvodes"), help="integrator (default idas)")
     sim.add_argument(
         "--backend",
-        choices=("compiled", "vm"),
-        help="compiled C (cached per model; default when a C compiler is found) or CasADi's virtual machine",
+        choices=("auto", "compiled", "vm"),
+        help="auto (default): compiled C if this model is cached, else CasADi's virtual machine while the "
+        "model compiles in the background for later runs; compiled: compile now if need be; vm",
     )
     sim.add_argument("--rtol", type=float, help="relative tolerance (default 1e-6)")
     sim.add_argument("--atol", type=float, help="absolute tolerance [m, m/s] (default 1e-8)")
@@ -131,7 +135,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     exp.add_argument("--out", required=True, metavar="DIR", help="output directory")
     exp.add_argument("--config", metavar="FILE.toml", help="TOML file with any parameter (see docs/model.md)")
-    exp.add_argument("--segments", type=int, metavar="N", help="number of compartments, >= 2 (default 20)")
+    exp.add_argument("--segments", type=int, metavar="N", help="number of compartments, >= 3 (default 20)")
     exp.add_argument("--muscle", choices=("nonlinear", "linear"), help="muscle model (default nonlinear)")
     _add_shear_option(exp)
     exp.add_argument("--compile", action="store_true", help="also compile the C into shared libraries")
@@ -211,7 +215,7 @@ def _add_optimal_control_options(parser: argparse.ArgumentParser) -> None:
         "--config", metavar="FILE.toml", help="TOML file with any arm, wave, solver or [optimize] parameter"
     )
     parser.add_argument("--muscle", choices=("nonlinear", "linear"), help="muscle model (default nonlinear)")
-    parser.add_argument("--segments", type=int, metavar="N", help="number of compartments, >= 2 (default 20)")
+    parser.add_argument("--segments", type=int, metavar="N", help="number of compartments, >= 3 (default 20)")
     _add_shear_option(parser)
     parser.add_argument("--profile", choices=("constant", "bell"), help="front velocity profile (default constant)")
     parser.add_argument(
@@ -279,9 +283,9 @@ def _run_config(args: argparse.Namespace) -> RunConfig:
     }
     if getattr(args, "command", "") == "simulate":
         # the command line's own defaults, where neither an option nor the config file sets them:
-        # compiled when a C compiler is there (else the virtual machine), and runs in pieces
+        # 'auto' (compiled once cached, the virtual machine meanwhile or without a compiler), and runs in pieces
         cli_defaults = {
-            "backend": lambda: "compiled" if find_compiler() else "vm",
+            "backend": lambda: "auto",
             "restart_every": lambda: CLI_RESTART_EVERY,
         }
         for key, default in cli_defaults.items():
@@ -292,9 +296,26 @@ def _run_config(args: argparse.Namespace) -> RunConfig:
     )
 
 
+MAX_SNAPSHOTS = 1000
+"""The most frames one arm figure draws (our choice: more are not told apart)."""
+MAX_CURVE_POINTS = 10_000
+"""The most target times of one amplitude curve (our choice: an optimisation each, minutes apiece)."""
+
+
+def _shown(value: int) -> str:
+    """An integer as an error message shows it: in full unless it has more than 30 digits."""
+    return str(value) if abs(value) < 10**30 else f"an integer of {len(str(abs(value)))} digits"
+
+
+def _check_snapshots(count: int) -> None:
+    if not 1 <= count <= MAX_SNAPSHOTS:
+        raise ParameterError(
+            f"--snapshots = {_shown(count)} is out of range: use an integer >= 1 and <= {MAX_SNAPSHOTS}"
+        )
+
+
 def _simulate(args: argparse.Namespace) -> int:
-    if args.snapshots < 1:
-        raise ParameterError(f"--snapshots = {args.snapshots} is out of range: use an integer >= 1")
+    _check_snapshots(args.snapshots)
     if args.plot:
         from .plotting import figure_format
 
@@ -398,7 +419,7 @@ def _sweep(args: argparse.Namespace) -> int:
     )
     if result.interrupted:
         print("octo-arm: interrupted; run the same command again to resume", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        return _interrupted_status()
     return EXIT_SOLVER_FAILURE if failed else 0
 
 
@@ -457,8 +478,10 @@ def _amplitude_curve(args: argparse.Namespace) -> int:
 
     from .optimal_control import amplitude_curve
 
-    if args.points < 1:
-        raise ParameterError(f"--points = {args.points} is out of range: use an integer >= 1")
+    if not 1 <= args.points <= MAX_CURVE_POINTS:
+        raise ParameterError(
+            f"--points = {_shown(args.points)} is out of range: use an integer >= 1 and <= {MAX_CURVE_POINTS}"
+        )
     for flag, value in (("--from", args.t_from), ("--to", args.t_to)):
         if not 0 < value <= 60:
             raise ParameterError(f"{flag} = {value:g} is out of range: use a target time in (0, 60] s")
@@ -493,7 +516,7 @@ def _amplitude_curve(args: argparse.Namespace) -> int:
             else "no point had finished"
         )
         print(f"octo-arm: interrupted; {kept}; run the same command again to resume", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        return _interrupted_status()
     rows = [r if isinstance(r, dict) else r.to_dict() for r in results]
     print(f"octo-arm amplitude-curve: {len(rows)} points, table {args.out} (and {args.out}.json)")
     for r in rows:
@@ -643,8 +666,7 @@ def _check_figure_path(path: str) -> None:
 def _plot(args: argparse.Namespace) -> int:
     from . import plotting
 
-    if args.snapshots < 1:
-        raise ParameterError(f"--snapshots = {args.snapshots} is out of range: use an integer >= 1")
+    _check_snapshots(args.snapshots)
     _check_figure_path(args.out)
     plotting.check_dpi(args.dpi)
     opts = _bend_options(args)
@@ -666,8 +688,8 @@ def _plot(args: argparse.Namespace) -> int:
 def _animate(args: argparse.Namespace) -> int:
     from .plotting import animate_trajectory, animation_writer, frames_for_speed, gif_frame_rate, playback_speed
 
-    if not args.fps > 0:
-        raise ParameterError(f"--fps = {args.fps} is out of range: use a number > 0")
+    if not 0 < args.fps < float("inf"):
+        raise ParameterError(f"--fps = {args.fps} is out of range: use a finite number > 0")
     if args.every < 1:
         raise ParameterError(f"--every = {args.every} is out of range: use an integer >= 1")
     if args.speed is not None and not args.speed > 0:  # before the run is loaded
@@ -811,6 +833,8 @@ def _check_outputs(args: argparse.Namespace) -> None:
         value = getattr(args, name, None)
         if value is not None:
             claimed[Path(value).resolve()] = name if name == "run" else f"--{name}"
+            if name == "compare":  # the curve is read from its JSON companion
+                claimed[Path(value + ".json").resolve()] = "--compare"
     suffixes: list[tuple[str, str]] = []  # checked once no output collides with another (the clearer error)
     for name in ("out", "plot", "json", "csv"):
         value = getattr(args, name, None)
@@ -824,14 +848,41 @@ def _check_outputs(args: argparse.Namespace) -> None:
             )
         check_parent(value, f"--{name}", getattr(args, "mkdir", False))
         if name == "out" and args.command in OUTPUT_DIRECTORY_COMMANDS:
+            if args.command in WRITTEN_INSIDE:
+                _check_inputs_outside(Path(value).resolve(), WRITTEN_INSIDE[args.command], claimed)
             check_output_directory(value, "--out")
             continue
-        check_output_file(value, f"--{name}")
+        # an interrupted simulation writes its finished pieces beside --out (always as .npz)
+        simulated = (name, args.command) == ("out", "simulate")
+        partial = (partial_path(value, ".npz"),) if simulated else ()
+        check_output_file(value, f"--{name}", also=partial)
         suffixes.append((name, value))
         if name == "out" and args.command == "amplitude-curve":
+            companion = claimed.get(Path(value + ".json").resolve())
+            if companion is not None:
+                raise ParameterError(
+                    f"--out = {value!r} writes {value + '.json'!r}, which is {companion}: use another path"
+                )
             check_output_file(value + ".json", "--out")  # the curve's JSON companion
     for name, value in suffixes:
         check_suffix(args.command, name, value)
+
+
+WRITTEN_INSIDE = {
+    "export": ("model_card.json", "casadi", "c"),
+    "sweep": ("sweep.json", "summary.csv", "runs", ".sweep.lock"),
+}
+"""What the commands with an output directory write in it (files, or folders of files)."""
+
+
+def _check_inputs_outside(directory: Path, written: tuple[str, ...], claimed: dict[Path, str]) -> None:
+    """Refuse an output directory in which the command would write over one of its inputs."""
+    for path, flag in claimed.items():
+        if path.is_relative_to(directory) and path != directory and path.relative_to(directory).parts[0] in written:
+            raise ParameterError(
+                f"--out = {os.fspath(directory)!r} would write over the input {flag} = {os.fspath(path)!r}: "
+                "use another output directory"
+            )
 
 
 INPUT_ERRORS = (ParameterError, TrajectoryFileError, CompilerError, AnalysisError, CurveFileError)
@@ -848,6 +899,16 @@ def run_guarded(prog: str, body: Callable[[], object]) -> int:
     With the environment variable ``OCTO_CASADI_TRACEBACK=1`` every error keeps its traceback
     (for a bug that surfaces as an input error, e.g. inside a script).
     """
+    with terminate_as_interrupt():  # SIGTERM stops as Ctrl-C does (status 143)
+        return _run_guarded(prog, body)
+
+
+def _interrupted_status() -> int:
+    """130 after Ctrl-C, 143 after SIGTERM (as a shell reports a process killed by either)."""
+    return EXIT_TERMINATED if terminated() else EXIT_INTERRUPTED
+
+
+def _run_guarded(prog: str, body: Callable[[], object]) -> int:
     if os.environ.get("OCTO_CASADI_TRACEBACK") == "1":
         status = body()
         return status if isinstance(status, int) else 0
@@ -860,8 +921,9 @@ def run_guarded(prog: str, body: Callable[[], object]) -> int:
         print(f"{prog}: error: {exc.strerror or exc}: {exc.filename or ''}".rstrip(": "), file=sys.stderr)
         return EXIT_INPUT_ERROR
     except KeyboardInterrupt as exc:
-        print(f"{prog}: interrupted" + (f": {exc}" if str(exc) else ""), file=sys.stderr)
-        return EXIT_INTERRUPTED
+        how = "interrupted (SIGTERM)" if terminated() else "interrupted"
+        print(f"{prog}: {how}" + (f": {exc}" if str(exc) else ""), file=sys.stderr)
+        return _interrupted_status()
     return status if isinstance(status, int) else 0
 
 

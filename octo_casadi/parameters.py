@@ -99,6 +99,10 @@ def _allowed(meta: dict[str, Any]) -> str:
     return text
 
 
+LARGEST_INTEGER = 2**31 - 1
+"""The largest integer any parameter takes (a C int: CasADi's integrator options are ints)."""
+
+
 def _check_field(owner: str, name: str, value: Any, meta: dict[str, Any]) -> Any:
     """Validate one field and return its normalised value."""
     label = f"{owner}.{name}"
@@ -111,12 +115,21 @@ def _check_field(owner: str, name: str, value: Any, meta: dict[str, Any]) -> Any
         return value
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise ParameterError(f"{label} = {value!r} is not a number: use {_allowed(meta)}")
+    if isinstance(value, numbers.Integral) and abs(int(value)) > LARGEST_INTEGER:
+        # beyond a C int (what CasADi's options take), and float() of hundreds of digits overflows
+        shown = f"{int(value)}" if abs(int(value)) < 10**30 else f"an integer of {len(str(abs(int(value))))} digits"
+        cap = "" if meta["high"] is not None and meta["high"] <= LARGEST_INTEGER else f" (at most {LARGEST_INTEGER})"
+        raise ParameterError(f"{label} = {shown} is out of range: use {_allowed(meta)}{cap}")
     if not math.isfinite(value):  # before int(): int(inf) and int(nan) raise their own errors
         raise ParameterError(f"{label} = {value!r} is not finite: use {_allowed(meta)}{unit}")
     if meta["integer"]:
         if float(value) != int(value):
             raise ParameterError(f"{label} = {value!r} is not an integer: use {_allowed(meta)}")
         value = int(value)
+        if abs(value) > LARGEST_INTEGER:  # a float such as 1e300 that is a whole number
+            raise ParameterError(
+                f"{label} = {value:g} is out of range: use {_allowed(meta)} (at most {LARGEST_INTEGER})"
+            )
     else:
         value = float(value)
     lo, hi = meta["low"], meta["high"]
@@ -176,8 +189,9 @@ class GeometryParameters(_Validated):
         "-",
         "Y05 model assumption 2: 20 segments. Below 6 the long, thin tip compartment of the "
         "default reach folds for some 30 ms at its start (4 and 5 segments; the simulator "
-        "warns): coarse arms serve quick checks, not results",
-        low=2,
+        "warns): coarse arms serve quick checks, not results. With 2 the default initial "
+        "shape folds the first compartment inside out, so 3 is the least",
+        low=3,
         high=400,
         integer=True,
     )
@@ -740,7 +754,7 @@ class SolverOptions(_Validated):
     state_order: Literal["nested_dissection", "model"] = param(
         "nested_dissection",
         "-",
-        "our choice: the order in which the integrator sees the state (octo_casadi.ordering). The "
+        "our choice: the order in which the integrator sees the state (octo_casadi.integration.ordering). The "
         "sparse LU factors in the order given; nested dissection of the mass pairs (each half of the "
         "arm before the pair between them) leaves 15% fewer nonzeros in its factors at 20 segments and "
         "47% fewer at 80, and an IDAS step executes 10%, 23% and 40% fewer instructions at 20, 40 and 80 "
@@ -748,13 +762,16 @@ class SolverOptions(_Validated):
         "roundoff differs, and with it the step sequence: results agree to the integration error",
         choices=("nested_dissection", "model"),
     )
-    backend: Literal["vm", "compiled"] = param(
+    backend: Literal["vm", "compiled", "auto"] = param(
         "vm",
         "-",
         "'vm': CasADi's SX virtual machine, no compiler needed; 'compiled': the equations and "
         "their Jacobian as C, compiled once per model and cached on disk (about 3 times faster "
-        "runs, some seconds to compile a new model; the octo-arm command line's default)",
-        choices=("vm", "compiled"),
+        "runs, seconds to minutes to compile a new model); 'auto': the compiled model if it is "
+        "cached, else the virtual machine while the model compiles in the background for later "
+        "runs (the default of octo-arm simulate). Our choice: 'vm' by default in "
+        "the API, so that a library call never starts a compiler or another process",
+        choices=("vm", "compiled", "auto"),
     )
 
     def _check_relations(self) -> None:
@@ -763,6 +780,19 @@ class SolverOptions(_Validated):
                 f"SolverOptions.duration = {self.duration:g} s is out of range for output_step = "
                 f"{self.output_step:g} s: use a duration >= output_step, or a smaller output_step"
             )
+        frames = self.duration / self.output_step
+        if frames > MAX_OUTPUT_TIMES:
+            raise ParameterError(
+                f"SolverOptions.output_step = {self.output_step:g} s is out of range for duration = "
+                f"{self.duration:g} s: it asks for {frames:.3g} output times, more than the {MAX_OUTPUT_TIMES:,} "
+                "a run keeps (some 100 bytes each per segment): use a larger output_step or a shorter duration"
+            )
+
+
+MAX_OUTPUT_TIMES = 1_000_000
+"""The most output times a run keeps (our choice: 100 s at 0.1 ms; at 20 segments some 2 GB of
+trajectory; checked before anything is built, where arrays that cannot be allocated would fail
+after minutes)."""
 
 
 @dataclass(frozen=True)

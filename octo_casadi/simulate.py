@@ -21,7 +21,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from .codegen import CompiledFunction, compile_function, dynamics_function
+from .codegen import CompiledFunction, dynamics_function, resolve_backend
 from .formulation import Formulation, build_formulation, consistent_state
 from .integration.diagnostics import first_problem
 from .integration.engine import GridIntegrator, SimulationError, SimulationInterrupted
@@ -88,12 +88,14 @@ class Simulator:
         solver_dae = reorder(self.formulation.dae, self.state_order)
         self.dynamics: dict | ca.Function = solver_dae
         """The equations the integrator solves, in its state order (compiled, with the compiled backend)."""
-        if self.options.backend == "compiled":
+        if self.options.backend != "vm":
             name = f"octo_arm_{self.formulation.kind}_{self.model.n_segments}"
             if self.options.state_order != "model":
                 name += "_" + self.options.state_order
-            self.compiled = compile_function(dynamics_function(solver_dae, name))
-            self.dynamics = self.compiled.function
+            what = f"the {self.model.n_segments}-segment model"
+            self.compiled = resolve_backend(dynamics_function(solver_dae, name), self.options.backend, what=what)
+            if self.compiled is not None:  # None: 'auto' without a cached library runs on the virtual machine
+                self.dynamics = self.compiled.function
         m = self.model
         self.engine = GridIntegrator(
             self.dynamics,
@@ -116,7 +118,8 @@ class Simulator:
         """Index ranges of the integration grid integrated one after the other (SolverOptions.restart_every)."""
         self.build_time = time.perf_counter() - start
         """Seconds spent building the formulation, compiling (or finding) the library and the integrators."""
-        stats: dict[str, Any] = {"build_time": self.build_time, "backend": self.options.backend}
+        backend = "vm" if self.compiled is None else "compiled"  # what ran ('auto' resolves to one)
+        stats: dict[str, Any] = {"build_time": self.build_time, "backend": backend}
         if self.compiled is not None:
             stats["compile_time"] = self.compiled.compile_time
             stats["compiled_cached"] = self.compiled.cached
@@ -243,13 +246,34 @@ def simulate(
 def rerun(trajectory_or_metadata: Trajectory | dict[str, Any], **option_changes: Any) -> Trajectory:
     """Run again the simulation a trajectory's metadata describes (optionally with changed solver options)."""
     meta = trajectory_or_metadata.metadata if isinstance(trajectory_or_metadata, Trajectory) else trajectory_or_metadata
+    _check_rerun_metadata(meta)
     stored = with_added_later({**meta["params"], "solver": meta["solver"]})  # older files: see ADDED_LATER
     solver = stored.pop("solver")
     params = parameters_from_dict(ArmParameters, stored, "params")
     options = parameters_from_dict(SolverOptions, solver, "solver")
     if option_changes:
         options = options.replace(**option_changes)
-    activation = activation_from_metadata(meta["activation"])
+    try:
+        activation = activation_from_metadata(meta["activation"])
+    except (KeyError, TypeError, ValueError) as exc:
+        from .parameters import ParameterError
+
+        what = f"{meta['activation']!r:.100}"
+        raise ParameterError(f"rerun: metadata['activation'] = {what} is not a stored command: {exc}") from None
     sim = Simulator(params, activation, options)
     x0 = None if meta.get("initial_state") is None else np.asarray(meta["initial_state"])
     return sim.run(x0=x0)
+
+
+def _check_rerun_metadata(meta: Any) -> None:
+    """ParameterError unless ``meta`` has the tables :func:`rerun` reads (a trajectory's metadata)."""
+    from .parameters import ParameterError
+
+    if not isinstance(meta, dict):
+        raise ParameterError(f"rerun: {type(meta).__name__} {meta!r:.100} is not a trajectory's metadata (a dict)")
+    for key in ("params", "solver", "activation"):
+        if not isinstance(meta.get(key), dict):
+            found = "missing" if key not in meta else f"{type(meta[key]).__name__} {meta[key]!r:.60}"
+            raise ParameterError(
+                f"rerun: metadata[{key!r}] is {found}: use a Trajectory or its metadata as octo_casadi wrote it"
+            )
