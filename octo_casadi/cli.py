@@ -39,7 +39,7 @@ from .config import RunConfig, load_config, read_toml
 from .integration.interrupt import partial_path, terminate_as_interrupt, terminated
 from .model.activation import TravellingWave
 from .optimal_control.curve import CurveFileError
-from .parameters import ParameterError
+from .parameters import LARGEST_INTEGER, ParameterError
 from .simulate import SimulationInterrupted, simulate
 from .terminal import output_to_a_closed_pipe_dropped, solver_noise_held
 from .trajectory import TrajectoryFileError, check_output_directory, check_output_file
@@ -60,8 +60,9 @@ def positive_int(text: str) -> int:
         value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not an integer: use an integer >= 1") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{value} is out of range: use an integer >= 1")
+    if not 1 <= value <= LARGEST_INTEGER:
+        shown = f"an integer of {len(str(value))} digits" if len(str(value)) > 12 else str(value)
+        raise argparse.ArgumentTypeError(f"{shown} is out of range: use an integer >= 1 and <= {LARGEST_INTEGER}")
     return value
 
 
@@ -71,6 +72,9 @@ class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # type: ignore[override]
         self.exit(EXIT_INPUT_ERROR, f"{self.prog}: error: {message}\n")
 
+
+MAX_WORKERS = 1024
+"""The most local sweep processes the command line starts (more than the cores only adds start-up)."""
 
 CLI_RESTART_EVERY = 0.5
 """``octo-arm simulate``'s SolverOptions.restart_every [s]: progress, and Ctrl-C keeps the finished
@@ -407,8 +411,9 @@ def _keep_interrupted(interrupted: SimulationInterrupted, out: str | None) -> st
 def _sweep(args: argparse.Namespace) -> int:
     from .sweep import load_sweep, run_sweep
 
-    if args.workers is not None and args.workers < 1:
-        raise ParameterError(f"--workers = {args.workers} is out of range: use an integer >= 1")
+    if args.workers is not None and not 1 <= args.workers <= MAX_WORKERS:
+        shown = f"an integer of {len(str(args.workers))} digits" if len(str(args.workers)) > 12 else args.workers
+        raise ParameterError(f"--workers = {shown} is out of range: use an integer >= 1 and <= {MAX_WORKERS}")
     spec = load_sweep(args.config, args.out)
     todo = len(spec.points)
     result = run_sweep(spec, workers=args.workers, client=args.scheduler, progress=not args.no_progress)
@@ -753,7 +758,7 @@ def _free_form(args: argparse.Namespace) -> int:
     import json
     import math
 
-    from .optimal_control.free_form_task import START_KINDS, solve_task
+    from .optimal_control.free_form_task import START_KINDS, FreeFormFailure, solve_task
     from .optimal_control.task import ControlGrid, Task, save_field
     from .parameters import ArmParameters
     from .trajectory import atomic_write
@@ -789,17 +794,22 @@ def _free_form(args: argparse.Namespace) -> int:
     arm = ArmParameters()
     arm = arm.replace(geometry=arm.geometry.replace(n_segments=args.segments))
     print(f"octo-arm free-form: {args.segments} segments, {task.describe()}, {args.method}, starts {','.join(starts)}")
-    result = solve_task(
-        task,
-        arm,
-        method=args.method,
-        grid=ControlGrid(args.intervals),
-        mesh=args.mesh,
-        starts=starts,
-        max_iter=args.max_iter,
-        check_mesh=not args.no_mesh_check,
-        progress=not args.no_progress,
-    )
+    try:
+        result = solve_task(
+            task,
+            arm,
+            method=args.method,
+            grid=ControlGrid(args.intervals),
+            mesh=args.mesh,
+            starts=starts,
+            max_iter=args.max_iter,
+            check_mesh=not args.no_mesh_check,
+            progress=not args.no_progress,
+        )
+    except FreeFormFailure as exc:
+        advice = "Try: other --starts, more --max-iter or a coarser --mesh"
+        print(f"octo-arm: free-form failed: {exc}. {advice}", file=sys.stderr)
+        return EXIT_SOLVER_FAILURE
     print(f"  status            {result.status} (IPOPT {result.ipopt_status})")
     wave = _fmt(result.wave_effort, ".6g", " s", "-")
     print(f"  effort            {result.effort:.6g} s (least wave on the same grid: {wave})")

@@ -218,3 +218,17 @@ def test_cli_free_form_writes_the_documented_json_and_field(tmp_path):
     assert status == (0 if data["status"] in ("acceptable", "feasible") else 1)
     t_grid, a = load_field(out_field)
     assert np.allclose(t_grid, [0.0, 0.1, 0.2, 0.3]) and np.allclose(a, np.asarray(data["activation"]))
+
+
+def test_cli_free_form_whose_every_start_fails_says_so_in_one_line(tmp_path, monkeypatch, capsys):
+    """No start gave a point: a solver failure (status 1) with the reasons and advice, no traceback."""
+    from octo_casadi.optimal_control import free_form_task
+
+    def failing(*args, **kwargs):
+        raise free_form_task.FreeFormFailure("every start failed: wave: IDA_TOO_MUCH_WORK")
+
+    monkeypatch.setattr(free_form_task, "solve_task", failing)
+    status = main(["free-form", "--target-time", "0.5", "--no-progress"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert status == 1
+    assert err[-1].startswith("octo-arm: free-form failed: every start failed: wave: IDA_TOO_MUCH_WORK. Try:")

@@ -48,6 +48,10 @@ MESH_AGREEMENT = 0.01
 """Relative change of the effort when the mesh is doubled, at most."""
 
 
+class FreeFormFailure(RuntimeError):
+    """No start of a free-form solve gave a point to report (each start's reason in the message)."""
+
+
 def _states(traj: Trajectory) -> np.ndarray:
     """x = (q, v) at every output time (T, 8n), in the model's order."""
     n_t = len(traj.t)
@@ -333,7 +337,7 @@ def solve_task(
     if interrupted and best is None:
         raise KeyboardInterrupt("free-form: interrupted before any start finished; nothing verified to keep")
     if best is None:
-        raise RuntimeError("free-form: every start failed: " + "; ".join(r.get("message", "") for r in records))
+        raise FreeFormFailure("every start failed: " + "; ".join(r.get("message", "") for r in records))
     sol, rec, traj, check = best
     mesh_change = None
     if check_mesh and not interrupted and rec["status"] in ("optimal", "acceptable"):
