@@ -496,7 +496,7 @@ CLI_CASES = [
     pytest.param(["free-form", "--target-time", "0.5", "--method", "rk4"], ["--method", "'rk4'"], id="ff-method"),
     pytest.param(["free-form", "--target-time", "0.5", "--starts", "wave,foo"], ["--starts", "foo"], id="ff-starts"),
     pytest.param(["free-form", "--target-time", "0.5", "--max-iter", "0"], ["--max-iter", ">= 1"], id="ff-max-iter"),
-    pytest.param(["free-form", "--target-time", "0.5", "--max-iter", HUGE], ["--max-iter", "digits"], id="ff-iter-huge"),
+    pytest.param(["free-form", "--target-time", "0.5", "--max-iter", HUGE], ["--max-iter", "digits"], id="ff-it-huge"),
     pytest.param(["free-form", "--target-time", "0.5", "--intervals", HUGE], ["--intervals", "digits"], id="ff-k-huge"),
     pytest.param(["sweep", "--config", "s.toml", "--workers", HUGE], ["--workers", "400 digits"], id="workers-huge"),
     pytest.param(
