@@ -121,9 +121,12 @@ def run_key(cfg: RunConfig) -> str:
 def _key_of(resolved: dict[str, Any]) -> str:
     data = json.loads(json.dumps(resolved, default=str))
     for dotted, earlier in ADDED_LATER.items():
-        section, name = dotted.split(".")
-        if isinstance(data.get(section), dict) and data[section].get(name, earlier) == earlier:
-            data[section].pop(name, None)
+        *path, name = dotted.split(".")  # a section, or a nested table such as muscle.nonlinear
+        table: Any = data
+        for section in path:
+            table = table.get(section) if isinstance(table, dict) else None
+        if isinstance(table, dict) and table.get(name, earlier) == earlier:
+            table.pop(name, None)
     text = json.dumps(data, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:20]
 

@@ -121,7 +121,7 @@ def _start_sweep(cfg: Path, workers: int, **popen) -> tuple[subprocess.Popen, Pa
     cmd = [sys.executable, "-m", "octo_casadi.cli", "sweep", "--config", str(cfg), "--workers", str(workers)]
     proc = subprocess.Popen([*cmd, "--no-progress"], env=env, **popen)
     deadline = time.time() + 300  # generous: the suite must hold with every core busy
-    while time.time() < deadline and len(list(runs.glob("[!.]*.json"))) < 2:
+    while time.time() < deadline and len(list(runs.glob("[!.]*.json"))) < 2 and proc.poll() is None:
         time.sleep(0.05)
     return proc, runs
 
