@@ -12,13 +12,17 @@ nav:
   - Home: index.md
   - Commands: commands.md
   - Examples: examples.md
+  - The model at a glance: at_a_glance.md
   - The model: model.md
+  - Parameters: parameters.md
   - Analysis: analysis.md
   - Sweeps: sweeps.md
   - Optimal control: optimal_control.md
   - Export: export.md
   - Reproduction of the paper: reproduction.md
   - Performance: performance.md
+  - Reliability: reliability.md
+  - Layout of the package: layout.md
   - Citing: citing.md
   - API reference: api.md
 plugins:

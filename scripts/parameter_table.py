@@ -1,6 +1,6 @@
 """Print the Markdown table of every model parameter, its default, unit and source.
 
-The README's parameter table is this script's output (a test checks it is current):
+The parameter table of docs/parameters.md is this script's output (a test checks it is current):
 
     python scripts/parameter_table.py > /tmp/table.md
 """

@@ -500,7 +500,7 @@ CLI_CASES = [
     pytest.param(["free-form", "--target-time", "0.5", "--intervals", HUGE], ["--intervals", "digits"], id="ff-k-huge"),
     pytest.param(["sweep", "--config", "s.toml", "--workers", HUGE], ["--workers", "400 digits"], id="workers-huge"),
     pytest.param(
-        ["free-form", "--target-time", "0.5", "--field", "f.npz", "--json", "f.npz"], ["--json", "--field"],
+        ["free-form", "--target-time", "0.5", "--field", "f.json", "--json", "f.json"], ["--json", "--field"],
         id="free-form-field-is-json",
     ),
     pytest.param(

@@ -77,9 +77,9 @@ def test_curl_angle_range() -> None:
         InitialShapeParameters(curl_angle=10.0)
 
 
-def test_readme_parameter_table_is_current() -> None:
-    """The README's table is generated from the dataclasses; it must not drift from them."""
+def test_parameter_table_is_current() -> None:
+    """The parameter table (docs/parameters.md) is generated from the dataclasses; it must not drift from them."""
     import runpy
 
     table = runpy.run_path(str(ROOT / "scripts" / "parameter_table.py"))["markdown_table"]()
-    assert table in (ROOT / "README.md").read_text()
+    assert table in (ROOT / "docs" / "parameters.md").read_text()

@@ -205,6 +205,10 @@ def test_a_gif_states_the_frame_rate_it_plays_at(run, tmp_path, capsys, fps) -> 
     assert f"plays at {played:.3g} x real time" in capsys.readouterr().out
 
 
+PUBLIC_STDLIB_UNDERSCORE_NAMES = {"os._exit"}
+"""Documented standard-library names that start with an underscore (os._exit: leave at once)."""
+
+
 def test_no_module_reads_another_objects_private_attributes() -> None:
     """The package's rule against importing underscore names, for attribute access too (e.g. the
     velocity figure used BendPoint._phase2_start): only self and cls reach their own private names."""
@@ -216,6 +220,8 @@ def test_no_module_reads_another_objects_private_attributes() -> None:
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, ast.Attribute) and node.attr.startswith("_") and not node.attr.startswith("__"):
                 if not (isinstance(node.value, ast.Name) and node.value.id in ("self", "cls")):
+                    if ast.unparse(node) in PUBLIC_STDLIB_UNDERSCORE_NAMES:
+                        continue
                     offenders.append(f"{path.name}:{node.lineno} {ast.unparse(node)}")
     assert offenders == []
 
