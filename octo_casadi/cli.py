@@ -185,6 +185,7 @@ def build_parser() -> argparse.ArgumentParser:
     crv.add_argument("--no-progress", action="store_true", help="no progress bar")
 
     _add_free_form_parser(sub)
+    _add_compile_parser(sub)
 
     ani = sub.add_parser("animate", help="write a saved run as an animation (.gif; .mp4 with ffmpeg)")
     ani.add_argument("run", metavar="RUN.npz", help="trajectory written by 'octo-arm simulate --out'")
@@ -728,6 +729,32 @@ def _compared_curve(path: str) -> dict:
         raise ParameterError(f"--compare = {path!r}: {exc}") from None
 
 
+def _add_compile_parser(sub) -> None:
+    cmp = sub.add_parser(
+        "compile",
+        help="compile a model's C now (what the 'auto' backend otherwise builds in the background)",
+    )
+    cmp.add_argument("--config", metavar="FILE.toml", help="TOML file with any parameter (its arm and solver)")
+    cmp.add_argument("--muscle", choices=("nonlinear", "linear"), help="muscle model (default nonlinear)")
+    cmp.add_argument("--segments", type=int, metavar="N", help="number of compartments, >= 3 (default 20)")
+    _add_shear_option(cmp)
+    cmp.add_argument("--solver", choices=("idas", "cvodes"), help="the integrator whose equations (default idas)")
+
+
+def _compile(args: argparse.Namespace) -> int:
+    """Build (or find) the compiled library of one model, as a run with ``--backend compiled`` would."""
+    from .simulate import Simulator
+
+    cfg = _run_config(args)
+    sim = Simulator(cfg.arm, TravellingWave(cfg.wave), cfg.solver.replace(backend="compiled", restart_every=0.0))
+    compiled = sim.compiled
+    assert compiled is not None  # the compiled backend either compiles or raises CompilerError
+    how = "was already cached" if compiled.cached else f"compiled in {compiled.compile_time:.1f} s"
+    print(f"octo-arm compile: the {cfg.arm.geometry.n_segments}-segment {cfg.solver.solver.upper()} model {how}")
+    print(f"  library           {compiled.library}")
+    return 0
+
+
 def _add_free_form_parser(sub) -> None:
     ffp = sub.add_parser(
         "free-form", help="least-effort free-form activation for a task, certified (docs/optimal_control.md)"
@@ -951,6 +978,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "optimize": _optimize,
         "amplitude-curve": _amplitude_curve,
         "free-form": _free_form,
+        "compile": _compile,
     }
 
     handlers.update(MORE_HANDLERS)

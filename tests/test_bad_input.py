@@ -528,6 +528,8 @@ CLI_CASES = [
     pytest.param(["simulate", "--output-step", "1e-9"], ["output_step = 1e-09", "output times"], id="output-step-tiny"),
     # the documented least number of segments
     pytest.param(["simulate", "--segments", "2"], ["n_segments = 2", ">= 3"], id="segments-2"),
+    pytest.param(["compile", "--segments", "2"], ["n_segments = 2", ">= 3"], id="compile-segments-2"),
+    pytest.param(["compile", "--solver", "rk4"], ["--solver", "'rk4'"], id="compile-solver"),
     # outputs that are inputs
     pytest.param(
         ["export", "--config", "d/model_card.json", "--out", "d"],

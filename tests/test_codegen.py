@@ -232,3 +232,20 @@ def test_a_build_says_what_it_compiles_and_estimates_from_the_closest_recorded_b
     err = capsys.readouterr().err
     assert "compiling the tiny test function (tiny: equations and Jacobian" in err
     assert f"about {2.0 * ops:.0f} s" in err
+
+
+def test_octo_arm_compile_builds_the_library_that_auto_then_uses(cache, capsys) -> None:
+    """`octo-arm compile` builds eagerly what 'auto' would build in the background; a later
+    simulate of the same model finds it (no background build), a second compile finds it too."""
+    from octo_casadi.cli import main
+
+    assert main(["compile", "--segments", "3"]) == 0
+    first = capsys.readouterr().out
+    assert "3-segment IDAS model compiled in" in first
+    (library,) = cache.glob("octo_arm_dae_3_*.so")
+    assert main(["compile", "--segments", "3"]) == 0
+    assert "was already cached" in capsys.readouterr().out
+    arm = oc.ArmParameters(geometry=oc.GeometryParameters(n_segments=3))
+    traj = oc.Simulator(arm, options=oc.SolverOptions(backend="auto", duration=0.05)).run()
+    assert traj.stats["backend"] == "compiled" and traj.stats["compiled_library"] == str(library)
+    assert not list(cache.glob("*.log"))  # 'auto' found the library: no background build
