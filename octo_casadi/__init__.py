@@ -23,9 +23,6 @@ optimal control and the drag experiment are imported when one of their names is 
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
-
 from . import import_guard  # first: Ctrl-C during the imports below is one line, status 130
 from ._version import __version__  # noqa: F401  (package metadata)
 
@@ -34,6 +31,7 @@ from ._version import __version__  # noqa: F401  (package metadata)
 from .export import ExportedSimulator as ExportedSimulator  # the type load_exported returns
 from .export import ExportResult, export_model, load_exported
 from .export import export as export  # export_model's old name
+from .lazy import lazy_names
 from .model import ExpressionActivation, PiecewiseConstantActivation, TravellingWave, build_arm_model
 from .parameters import (
     AmplitudeOptions,
@@ -81,7 +79,6 @@ _LAZY = {
     "bibliography": ("citations",),
 }
 _SUBMODULES = ("plotting",)  # octo_casadi.plotting without an import of its own (it loads matplotlib)
-_MODULE_OF = {name: module for module, names in _LAZY.items() for name in names}
 
 __all__ = [
     # parameters and options
@@ -136,19 +133,7 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str) -> Any:
-    if name in _SUBMODULES:
-        return importlib.import_module(f".{name}", __name__)
-    module = _MODULE_OF.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f".{module}", __name__), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_MODULE_OF) | set(_SUBMODULES))
+__getattr__, __dir__ = lazy_names(__name__, _LAZY, globals(), _SUBMODULES)
 
 
 import_guard.done()

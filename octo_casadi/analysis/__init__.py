@@ -15,8 +15,7 @@ Definitions, thresholds and their reasons: ``docs/analysis.md``.
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from ..lazy import lazy_names
 
 # PEP 562: a name's module is imported when the name is first used, so that ``import octo_casadi``
 # and the command line do not pay for scipy.signal and scipy.interpolate (1.5 s) unless a bend
@@ -51,19 +50,5 @@ _HOMES = {
     "metrics": ("METRIC_UNITS", "psi", "reach_metrics"),
     "reach": ("DEFAULT_STRAIGHTNESS_THRESHOLD", "centreline_length", "extension_time", "final_length", "straightness"),
 }
-_MODULE_OF = {name: module for module, names in _HOMES.items() for name in names}
-
-__all__ = sorted(_MODULE_OF)
-
-
-def __getattr__(name: str) -> Any:
-    module = _MODULE_OF.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f".{module}", __name__), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__all__ = sorted(name for names in _HOMES.values() for name in names)
+__getattr__, __dir__ = lazy_names(__name__, _HOMES, globals())
