@@ -65,6 +65,17 @@ def small_reach(solver: str = "idas", rtol: float = 1e-6, atol: float = 1e-8, n:
     return oc.simulate(small_params(n), oc.TravellingWave(), opts)
 
 
+@cache
+def quick_reach(ac_t: float = 0.3, duration: float = 0.5) -> oc.Trajectory:
+    """A 6-segment reach whose fast wave (ac_t [s]) straightens the arm within its short run
+    (duration [s]): the saved run of the command, figure and viewer tests."""
+    return oc.simulate(
+        oc.ArmParameters(geometry=oc.GeometryParameters(n_segments=6)),
+        oc.TravellingWave(ac_t=ac_t),
+        oc.SolverOptions(duration=duration),
+    )
+
+
 def mirror_y(points: np.ndarray) -> np.ndarray:
     """Reflect positions or velocities (..., 2) about the x axis (y -> -y)."""
     out = np.array(points, dtype=float, copy=True)

@@ -81,13 +81,9 @@ def test_curves_figure(tmp_path) -> None:
 @pytest.fixture(scope="module")
 def saved_run(tmp_path_factory):
     """A short 6-segment reach saved as .npz (analysed by the commands below)."""
-    import octo_casadi as oc
+    from tests.problems import quick_reach
 
-    traj = oc.simulate(
-        oc.ArmParameters(geometry=oc.GeometryParameters(n_segments=6)),
-        oc.TravellingWave(ac_t=0.3),
-        oc.SolverOptions(duration=0.5),
-    )
+    traj = quick_reach()
     return traj.save(tmp_path_factory.mktemp("run") / "run.npz")
 
 

@@ -13,16 +13,13 @@ import octo_casadi as oc
 from octo_casadi.cli import main
 from octo_casadi.terminal import solver_noise_held
 from octo_casadi.trajectory import Trajectory, TrajectoryFileError
+from tests.problems import quick_reach
 
 
 @pytest.fixture(scope="module")
 def saved_run(tmp_path_factory):
     """A short 6-segment reach saved as .npz."""
-    traj = oc.simulate(
-        oc.ArmParameters(geometry=oc.GeometryParameters(n_segments=6)),
-        oc.TravellingWave(ac_t=0.3),
-        oc.SolverOptions(duration=0.5),
-    )
+    traj = quick_reach()
     return traj.save(tmp_path_factory.mktemp("run") / "run.npz")
 
 
@@ -200,11 +197,7 @@ def test_a_real_interrupted_integration_leaves_no_solver_noise(capsys) -> None:
 @pytest.fixture(scope="module")
 def second_run(tmp_path_factory):
     """The same arm as ``saved_run`` with a faster wave (ac_t 0.2 s): it straightens sooner."""
-    traj = oc.simulate(
-        oc.ArmParameters(geometry=oc.GeometryParameters(n_segments=6)),
-        oc.TravellingWave(ac_t=0.2),
-        oc.SolverOptions(duration=0.5),
-    )
+    traj = quick_reach(ac_t=0.2)
     return traj.save(tmp_path_factory.mktemp("fast") / "fast.npz")
 
 

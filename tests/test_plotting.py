@@ -12,16 +12,13 @@ import pytest
 import octo_casadi as oc
 from octo_casadi import plotting
 from octo_casadi.cli import main
+from tests.problems import quick_reach
 
 
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
     """A 6-segment reach that straightens within its 0.5 s, saved as .npz."""
-    traj = oc.simulate(
-        oc.ArmParameters(geometry=oc.GeometryParameters(n_segments=6)),
-        oc.TravellingWave(ac_t=0.3),
-        oc.SolverOptions(duration=0.5),
-    )
+    traj = quick_reach()
     return traj, traj.save(tmp_path_factory.mktemp("run") / "run.npz")
 
 

@@ -14,17 +14,14 @@ import octo_casadi as oc
 from octo_casadi.cli import main
 from octo_casadi.trajectory import Trajectory
 from octo_casadi.viewer import viewer_html
+from tests.problems import quick_reach
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 
 
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
-    traj = oc.simulate(
-        oc.ArmParameters(geometry=oc.GeometryParameters(n_segments=6)),
-        oc.TravellingWave(ac_t=0.3),
-        oc.SolverOptions(duration=0.4),
-    )
+    traj = quick_reach(duration=0.4)
     return traj, traj.save(tmp_path_factory.mktemp("run") / "run.npz")
 
 
