@@ -83,3 +83,24 @@ def test_parameter_table_is_current() -> None:
 
     table = runpy.run_path(str(ROOT / "scripts" / "parameter_table.py"))["markdown_table"]()
     assert table in (ROOT / "docs" / "parameters.md").read_text()
+
+
+def test_every_parameter_name_is_imported_from_the_package() -> None:
+    """octo_casadi.parameters is a package of small modules; every name it had as one module is still
+    importable from it, and each class has one home (the optimal-control package re-exports the same object)."""
+    import octo_casadi
+    import octo_casadi.optimal_control
+    import octo_casadi.parameters as parameters
+
+    for name in (
+        "ADDED_LATER LARGEST_INTEGER MAX_OUTPUT_TIMES AmplitudeOptions ArmParameters ConstraintParameters "
+        "DragParameters EnvironmentParameters GeometryParameters InitialShapeParameters LinearMuscleParameters "
+        "MuscleParameters NonlinearMuscleParameters ParameterError PerturbationParameters SolverOptions "
+        "WaveParameters check_optional_types describe_parameters param parameters_from_dict with_added_later"
+    ).split():
+        assert name in parameters.__all__ and getattr(parameters, name) is not None, name
+    assert octo_casadi.optimal_control.AmplitudeOptions is parameters.AmplitudeOptions
+    assert octo_casadi.AmplitudeOptions is parameters.AmplitudeOptions
+    assert parameters.AmplitudeOptions.__module__ == "octo_casadi.parameters.options"
+    for path in (ROOT / "octo_casadi" / "parameters").glob("*.py"):
+        assert len(path.read_text().splitlines()) < 400, path.name

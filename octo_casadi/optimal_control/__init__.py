@@ -2,7 +2,8 @@
 amplitude-time curve and free-form activation fields, solved with IPOPT through the
 integrator's exact sensitivities. The physics is the model of :mod:`octo_casadi.model`."""
 
-from .amplitude import AmplitudeOptions, AmplitudeProblem, AmplitudeResult, minimal_amplitude
+from ..parameters import AmplitudeOptions  # its one home; amplitude.py only uses it
+from .amplitude import AmplitudeProblem, AmplitudeResult, minimal_amplitude
 from .curve import CurveFileError, amplitude_curve, load_curve
 from .freeform import FreeFormResult, effort, front_times, solve_free_form, wave_field
 from .measure import straightness_function
