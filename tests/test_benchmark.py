@@ -1,15 +1,15 @@
-"""scripts/benchmark.py: the separately run measurements land in the JSON beside the others."""
+"""scripts/benchmark.py (its package scripts/performance/): the separately run measurements land in the JSON
+beside the others."""
 
 from __future__ import annotations
 
-import importlib
 import json
 import sys
 from pathlib import Path
 
 SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
 sys.path.insert(0, str(SCRIPTS))
-benchmark = importlib.import_module("benchmark")
+from performance import common, paper_method, process, targets  # noqa: E402
 
 
 def test_baseline_segments_adds_rk23_and_ours_that_agree_with_the_reference(tmp_path):
@@ -17,7 +17,7 @@ def test_baseline_segments_adds_rk23_and_ours_that_agree_with_the_reference(tmp_
     implementations: both must land near the tight reference, and the JSON keeps its other cases."""
     path = tmp_path / "bench.json"
     path.write_text(json.dumps({"cases": {"standard_reach": {"kept": 1}}}))
-    benchmark.baseline_segments(path, repeats=1, cases=[("linear", 4), ("nonlinear", 4)], duration=0.2)
+    paper_method.baseline_segments(path, repeats=1, cases=[("linear", 4), ("nonlinear", 4)], duration=0.2)
     data = json.loads(path.read_text())
     assert data["cases"]["standard_reach"] == {"kept": 1}
     runs = data["cases"]["baseline_segments"]["runs"]
@@ -27,10 +27,10 @@ def test_baseline_segments_adds_rk23_and_ours_that_agree_with_the_reference(tmp_
         assert run["rk23"]["error_over_L"] < 1e-5
         assert run["ours"]["error_over_L"] < 2e-5
         assert run["ours"]["steps"] > 10
-    lines = benchmark.baseline_segments_section(data)
+    lines = paper_method.baseline_segments_section(data)
     rows = [line for line in lines if line.startswith("| linear | 4 |") or line.startswith("| nonlinear | 4 |")]
     assert len(rows) == 2
-    assert benchmark.baseline_segments_section({"cases": {}}) == []
+    assert paper_method.baseline_segments_section({"cases": {}}) == []
 
 
 def test_every_write_of_a_new_run_carries_the_cases_measured_apart(tmp_path):
@@ -38,7 +38,7 @@ def test_every_write_of_a_new_run_carries_the_cases_measured_apart(tmp_path):
     them with its first case already."""
     path = tmp_path / "bench.json"
     kept = {"instructions": {"runs": [1]}, "baseline_segments": {"runs": {"linear/4": {}}}}
-    benchmark.Recorder(path, kept).put("standard_reach", "nonlinear/idas/vm", {"wall_time_s": 1.0})
+    common.Recorder(path, kept).put("standard_reach", "nonlinear/idas/vm", {"wall_time_s": 1.0})
     cases = json.loads(path.read_text())["cases"]
     assert cases["instructions"] == kept["instructions"]
     assert cases["baseline_segments"] == kept["baseline_segments"]
@@ -58,20 +58,20 @@ def _process(overhead: float, cold: float, vm: float, efficiency: float) -> dict
 
 
 def test_process_targets_are_computed_from_the_measurements():
-    met = benchmark.process_targets(_process(overhead=0.5, cold=4.0, vm=3.5, efficiency=0.8))
+    met = process.process_targets(_process(overhead=0.5, cold=4.0, vm=3.5, efficiency=0.8))
     assert len(met) == 4 and all(row.endswith("| yes |") for row in met)
-    missed = benchmark.process_targets(_process(overhead=1.5, cold=5.9, vm=3.0, efficiency=0.5))
+    missed = process.process_targets(_process(overhead=1.5, cold=5.9, vm=3.0, efficiency=0.5))
     verdicts = [row.rsplit("|", 2)[1].strip() for row in missed]
     # import still met; the overhead, the cold run (under 6 s but more than the VM + 2 s) and the sweep are not
     assert verdicts == ["yes", "no", "no", "no"]
-    assert benchmark.process_targets({}) == []
+    assert process.process_targets({}) == []
 
 
 def test_restated_targets_on_the_saved_benchmark():
     """The decision's rows (per-step cost per doubling, 300x at every resolution, 500x at equal accuracy
     without the 0.25 s figure) come from the saved measurements, with met computed."""
     data = json.loads((SCRIPTS.parent / "docs" / "benchmark.json").read_text())
-    rows = benchmark.targets(data)
+    rows = targets.targets(data)
     text = "\n".join(rows)
     assert "< 0.25 s" not in text.replace("withdrawn", "")
     per_step = next(r for r in rows if r.startswith("| cost per step <= 2.2 x per doubling"))
