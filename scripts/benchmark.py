@@ -41,6 +41,7 @@ import json
 import sys
 from pathlib import Path
 
+from performance.animate import kept_section
 from performance.common import ROOT, SEPARATE_CASES, shown_path
 from performance.compile_time import compile_costs
 from performance.instructions import instructions
@@ -117,8 +118,8 @@ def main() -> None:
             saved = json.loads(args.render.read_text())
         except (UnicodeDecodeError, json.JSONDecodeError) as exc:
             raise oc.ParameterError(f"--render = '{args.render}' is not a benchmark JSON: {exc}") from None
-        text = markdown(saved, f"`{shown_path(args.render)}`")
         out = args.markdown or ROOT / "docs" / "performance.md"
+        text = markdown(saved, f"`{shown_path(args.render)}`") + kept_section(out)
         atomic_write(out, lambda tmp: Path(tmp).write_text(text))
         print(f"wrote {out}")
         return
@@ -136,7 +137,8 @@ def main() -> None:
         data, f"`{shown_path(args.out)}`" if args.out is not None else "its own measurements (no JSON saved)"
     )
     if args.markdown is not None:
-        atomic_write(args.markdown, lambda tmp: Path(tmp).write_text(text))
+        document = text + kept_section(args.markdown)
+        atomic_write(args.markdown, lambda tmp: Path(tmp).write_text(document))
     print(text)
 
 
