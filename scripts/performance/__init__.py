@@ -6,5 +6,6 @@ runner (the full run and the timed simulations the sections share), markdown (th
 and the sections: targets, standard (Standard reach), matched (At matched accuracy),
 resolution (Cost against arm resolution, with paper_method for ``--baseline-segments`` and
 instructions for ``--instructions``), process (``--process``), compile_time (``--compile``),
-levers (What each choice buys), steps (Where the steps go), shear (Opt-in: shear viscosity).
+levers (What each choice buys), steps (Where the steps go), shear (Opt-in: shear viscosity),
+animate (the hand-written section on ``octo-arm animate``, kept when the document is rewritten).
 """
