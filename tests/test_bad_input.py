@@ -575,7 +575,7 @@ def no_work(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> Path:
     def must_not_run(*args: Any, **kwargs: Any) -> None:
         raise AssertionError("bad input reached the work it should have stopped")
 
-    monkeypatch.setattr(cli, "simulate", must_not_run)
+    monkeypatch.setattr(sys.modules["octo_casadi.cli.simulate"], "simulate", must_not_run)
     monkeypatch.setattr(sys.modules["octo_casadi.export"], "export_from_cli", must_not_run)  # oc.export is a function
     monkeypatch.setattr(sweep_module, "run_sweep", must_not_run)
     monkeypatch.chdir(tmp_path)

@@ -1,0 +1,96 @@
+"""``octo-arm free-form --target-time T``: the least-effort free-form activation for a task
+(hold, rest or point), certified (see docs/optimal_control.md)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ..parameters import ParameterError
+from ..trajectory import check_output_file
+from .guard import EXIT_SOLVER_FAILURE
+from .saved_runs import fmt
+
+__all__ = ["free_form_command"]
+
+
+def free_form_command(args: argparse.Namespace) -> int:
+    import json
+    import math
+
+    from ..optimal_control.free_form_task import START_KINDS, FreeFormFailure, solve_task
+    from ..optimal_control.task import ControlGrid, Task, save_field
+    from ..parameters import ArmParameters
+    from ..trajectory import atomic_write
+
+    starts = tuple(s.strip() for s in args.starts.split(",") if s.strip())
+    bad = [s for s in starts if s not in START_KINDS]
+    if bad or not starts:
+        raise ParameterError(f"--starts = {args.starts!r} is not allowed: use a comma list of {', '.join(START_KINDS)}")
+    for name in ("target_time", "hold", "tolerance", "threshold", "target_x", "target_y"):
+        value = getattr(args, name)
+        if value is not None and not math.isfinite(value):
+            raise ParameterError(f"--{name.replace('_', '-')} = {value!r} is not finite: use a number")
+    if args.task == "point" and (args.target_x is None or args.target_y is None):
+        raise ParameterError("--task point needs --target-x and --target-y [m]")
+    if args.task != "point" and (args.target_x is not None or args.target_y is not None):
+        raise ParameterError(f"--target-x/--target-y are for --task point, not --task {args.task}")
+    if args.field is not None:
+        for other in ("json", "out"):
+            if getattr(args, other) is not None and Path(getattr(args, other)).resolve() == Path(args.field).resolve():
+                raise ParameterError(f"--field = {args.field!r} is the output --{other}: use another path")
+        check_output_file(args.field, "--field")
+    try:
+        task = Task(
+            args.task,
+            args.target_time,
+            hold=args.hold,
+            threshold=args.threshold,
+            target=None if args.target_x is None else (args.target_x, args.target_y),
+            tolerance=args.tolerance,
+        )
+    except ParameterError as exc:
+        raise ParameterError(f"--{str(exc).split(' ')[0].replace('_', '-')}: {exc}") from None
+    arm = ArmParameters()
+    arm = arm.replace(geometry=arm.geometry.replace(n_segments=args.segments))
+    print(f"octo-arm free-form: {args.segments} segments, {task.describe()}, {args.method}, starts {','.join(starts)}")
+    try:
+        result = solve_task(
+            task,
+            arm,
+            method=args.method,
+            grid=ControlGrid(args.intervals),
+            mesh=args.mesh,
+            starts=starts,
+            max_iter=args.max_iter,
+            check_mesh=not args.no_mesh_check,
+            progress=not args.no_progress,
+        )
+    except FreeFormFailure as exc:
+        advice = "Try: other --starts, more --max-iter or a coarser --mesh"
+        print(f"octo-arm: free-form failed: {exc}. {advice}", file=sys.stderr)
+        return EXIT_SOLVER_FAILURE
+    print(f"  status            {result.status} (IPOPT {result.ipopt_status})")
+    wave = fmt(result.wave_effort, ".6g", " s", "-")
+    print(f"  effort            {result.effort:.6g} s (least wave on the same grid: {wave})")
+    print(f"  hold min S        {fmt(result.hold_min_straightness, '.5f', '', '-')} (plain simulation, rtol 1e-8)")
+    kkt, mesh = fmt(result.kkt_error, ".2e", "", "-"), fmt(result.mesh_change, ".2e", "", "-")
+    print(f"  KKT error         {kkt}; mesh change {mesh}")
+    print(f"  certified         {result.certification['certified']}")
+    print("  minima            " + ", ".join(f"{m['start']}: {m['effort']:.6g} s" for m in result.minima))
+    print(f"  wall time         {result.wall_time:.1f} s")
+    print(f"  {result.message}")
+    if args.json:
+        body = json.dumps(result.to_dict(), indent=1)
+        atomic_write(args.json, lambda tmp: open(tmp, "w").write(body))
+        print(f"  result            {args.json}")
+    if args.field:
+        save_field(args.field, result.t_grid, result.activation, {"task": result.task, "status": result.status})
+        print(f"  field             {args.field}")
+    if args.out and result.trajectory is not None:
+        print(f"  trajectory        {result.trajectory.save(args.out)}")
+    if result.status in ("optimal", "acceptable", "feasible"):
+        return 0
+    print(f"octo-arm: {result.status}: {result.message}", file=sys.stderr)
+    return EXIT_SOLVER_FAILURE
