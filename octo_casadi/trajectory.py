@@ -272,3 +272,51 @@ class Trajectory:
         if np.any(np.diff(arrays["t"]) <= 0):
             raise TrajectoryFileError(f"{str(path)!r} has times t that do not increase: the file is corrupt")
         return cls(metadata=meta, **arrays)
+
+    def summary(self) -> str:
+        """A few lines for the command line: the model and command, the status, the time simulated,
+        the cost (wall time, backend, solver steps), the area drift and when the arm was straight."""
+        from .analysis import extension_time, straightness
+
+        params, solver, stats = self.metadata.get("params", {}), self.metadata.get("solver", {}), self.stats
+        muscle, command = params.get("muscle", {}), self.metadata.get("activation", {})
+        if command.get("kind") == "travelling_wave":
+            w = command["wave"]
+            drive = f"ac_a {w['ac_a']:g}, ac_t {w['ac_t']:g} s, {w['profile']} front"
+        elif command.get("kind") == "piecewise_constant":
+            drive = f"piecewise-constant activation ({len(command['times'])} pieces)"
+        else:
+            drive = f"{command.get('kind', 'unrecorded')} activation"
+        shear = muscle.get("shear_viscosity", 0.0)
+        lines = [
+            f"{muscle.get('model', '?')} muscles, {self.n_segments} segments, {solver.get('solver', '?').upper()}, "
+            f"{drive}" + (f", shear viscosity {shear:g} N s/m^2 (not the paper's model)" if shear > 0 else ""),
+            f"  status            {self.status}",
+            f"  simulated         {self.t[-1]:.3f} s of {solver.get('duration', self.t[-1]):g} s",
+        ]
+        step = solver.get("output_step")
+        frame = self.t[1] - self.t[0] if len(self.t) > 1 else step
+        if step is not None and abs(frame - step) > 1e-9 * step:
+            lines.append(
+                f"  output step       {frame:.6g} s ({step:g} s does not divide the duration; "
+                "frames are equally spaced)"
+            )
+        wall, build = stats.get("wall_time", float("nan")), stats.get("build_time", 0.0)
+        backend = stats.get("backend", solver.get("backend", "?"))
+        if backend == "compiled":
+            compile_time = stats.get("compile_time", 0.0)
+            how = "from cache" if stats.get("compiled_cached") else f"compiled in {compile_time:.1f} s"
+            backend = f"compiled C, {how}"
+        lines.append(f"  wall time         {wall:.3f} s (model build {build:.3f} s; {backend})")
+        if "steps" in stats:
+            lines.append(
+                f"  steps             {stats['steps']} ({stats['rhs_evaluations']} rhs, "
+                f"{stats['jacobian_evaluations']} Jacobian evaluations)"
+            )
+        ext = extension_time(self)
+        lines.append(f"  max area drift    {self.area_drift():.2e} (relative)")
+        lines.append(
+            f"  straight at       {'never' if ext is None else f'{ext:.3f} s'} (straightness >= 0.95; "
+            f"final {straightness(self)[-1]:.3f})"
+        )
+        return "\n".join(lines)

@@ -6,7 +6,6 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ..analysis import extension_time, straightness
 from ..config import RunConfig
 from ..integration.interrupt import partial_path
 from ..model.activation import TravellingWave
@@ -44,41 +43,7 @@ def simulate_command(args: argparse.Namespace) -> int:
         traj = simulate(cfg.arm, _activation(args, cfg), cfg.solver, progress=not args.no_progress)
     except SimulationInterrupted as interrupted:
         raise KeyboardInterrupt(_keep_interrupted(interrupted, args.out)) from None
-    stats = traj.stats
-    ext = extension_time(traj)
-    print(
-        f"octo-arm simulate: {cfg.arm.muscle.model} muscles, {cfg.arm.geometry.n_segments} segments, "
-        f"{cfg.solver.solver.upper()}, ac_a {cfg.wave.ac_a:g}, ac_t {cfg.wave.ac_t:g} s, {cfg.wave.profile} front"
-        + (
-            f", shear viscosity {cfg.arm.muscle.shear_viscosity:g} N s/m^2 (not the paper's model)"
-            if cfg.arm.muscle.shear_viscosity > 0
-            else ""
-        )
-    )
-    print(f"  status            {traj.status}")
-    print(f"  simulated         {traj.t[-1]:.3f} s of {cfg.solver.duration:g} s")
-    frame = traj.t[1] - traj.t[0] if len(traj.t) > 1 else cfg.solver.output_step
-    if abs(frame - cfg.solver.output_step) > 1e-9 * cfg.solver.output_step:
-        print(
-            f"  output step       {frame:.6g} s ({cfg.solver.output_step:g} s does not divide the duration; "
-            "frames are equally spaced)"
-        )
-    wall, build = stats.get("wall_time", float("nan")), stats.get("build_time", 0.0)
-    backend = stats.get("backend", cfg.solver.backend)
-    if backend == "compiled":
-        how = "from cache" if stats.get("compiled_cached") else f"compiled in {stats.get('compile_time', 0.0):.1f} s"
-        backend = f"compiled C, {how}"
-    print(f"  wall time         {wall:.3f} s (model build {build:.3f} s; {backend})")
-    if "steps" in stats:
-        print(
-            f"  steps             {stats['steps']} ({stats['rhs_evaluations']} rhs, "
-            f"{stats['jacobian_evaluations']} Jacobian evaluations)"
-        )
-    print(f"  max area drift    {traj.area_drift():.2e} (relative)")
-    print(
-        f"  straight at       {'never' if ext is None else f'{ext:.3f} s'} (straightness >= 0.95; "
-        f"final {straightness(traj)[-1]:.3f})"
-    )
+    print(f"octo-arm simulate: {traj.summary()}")
     if args.out:
         path = traj.to_csv(args.out) if args.out.lower().endswith(".csv") else traj.save(args.out)
         print(f"  trajectory        {path}{' (partial)' if not traj.success else ''}")
