@@ -158,6 +158,15 @@ class SweepResult:
     summary_path: Path | None = None
     interrupted: bool = False
 
+    def summary(self, n_points: int) -> str:
+        """One line for the command line: how many of the sweep's ``n_points`` are done, computed now
+        or found on disk, how many failed, and where the summary table is."""
+        failed = sum(1 for r in self.rows if r.get("status") != "success")
+        return (
+            f"{len(self.rows)} of {n_points} points done ({len(self.computed)} computed now, "
+            f"{len(self.rows) - len(self.computed)} found on disk), {failed} failed; summary {self.summary_path}"
+        )
+
 
 SWEEP_SECTIONS = tuple(s for s in SECTIONS if s != "optimize")
 

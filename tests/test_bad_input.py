@@ -44,6 +44,8 @@ from octo_casadi import sweep as sweep_module
 from octo_casadi.config import ConfigError, load_config
 from octo_casadi.export import CARD_VERSION, load_exported
 from octo_casadi.model.activation import PiecewiseConstantActivation, TravellingWave
+from octo_casadi.optimal_control.curve import target_times
+from octo_casadi.optimal_control.task import Task
 from octo_casadi.parameters import (
     ArmParameters,
     DragParameters,
@@ -404,6 +406,28 @@ API_CASES = [
         ["options = {'threshold': 0.9}", "AmplitudeOptions"],
         id="amplitude-options-dict",
     ),
+    # --- the amplitude curve's grid (octo-arm amplitude-curve --from --to --points)
+    pytest.param(lambda: target_times(0.4, 0.6, 0), ParameterError, ["points = 0", ">= 1", "<= 10000"], id="curve-0"),
+    pytest.param(lambda: target_times(0.4, 0.6, 2.0), ParameterError, ["points = 2.0", "integer"], id="curve-2.0"),
+    pytest.param(
+        lambda: target_times(0.4, 0.6, int(HUGE)), ParameterError, ["points", "400 digits", "<= 10000"], id="curve-huge"
+    ),
+    pytest.param(lambda: target_times(0.0, 0.6, 3), ParameterError, ["t_from = 0", "(0, 60] s"], id="curve-from-0"),
+    pytest.param(lambda: target_times(0.4, 61, 3), ParameterError, ["t_to = 61", "(0, 60] s"], id="curve-to-61"),
+    pytest.param(
+        lambda: target_times(0.4, math.nan, 3), ParameterError, ["t_to = nan", "(0, 60] s"], id="curve-to-nan"
+    ),
+    pytest.param(
+        lambda: target_times(0.5, 0.4, 3), ParameterError, ["t_to = 0.4", ">= t_from = 0.5 s"], id="curve-to-before"
+    ),
+    pytest.param(lambda: target_times("0.4", 0.6, 3), ParameterError, ["t_from = '0.4'", "number"], id="curve-str"),
+    # --- a free-form task (octo-arm free-form --task --target-x --target-y)
+    pytest.param(
+        lambda: Task("hold", 0.5, target=(0.1, 0.0)),
+        ParameterError,
+        ["target = (0.1, 0.0)", "'point'"],
+        id="task-target-not-point",
+    ),
 ]
 
 
@@ -520,6 +544,11 @@ CLI_CASES = [
         ["amplitude-curve", "--from", "0.5", "--to", "0.6", "--points", HUGE, "--out", "c.csv"],
         ["--points", "400 digits", "<= 10000"],
         id="curve-points-huge",
+    ),
+    pytest.param(
+        ["amplitude-curve", "--from", "0.5", "--to", "0.4", "--out", "c.csv"],
+        ["--to = 0.4", ">= --from = 0.5 s"],
+        id="curve-to-before-from",
     ),
     pytest.param(
         ["optimize", "--target-time", "0.8", "--segments", HUGE], ["n_segments", "400 digits"], id="opt-segments-huge"

@@ -37,3 +37,52 @@ def test_trajectory_summary_of_a_failed_field_run_says_so() -> None:
     assert lines[1].split() == ["status", "failed"]
     assert lines[2].split()[1:] == [f"{traj.t[9]:.3f}", "s", "of", "0.5", "s"]
     assert "straight at       never" in lines[-1]
+
+
+def test_amplitude_summary_shows_a_missing_answer_as_such() -> None:
+    """No ac_a and no extension for an infeasible target; the bisection check only when one was run."""
+    from octo_casadi.optimal_control import AmplitudeResult
+
+    none = AmplitudeResult("infeasible", 0.4, None, 0.4, 0.95, iterations=0, message="not reachable by 0.4 s")
+    lines = none.summary().splitlines()
+    assert lines[0] == "target time 0.4 s, straightness >= 0.95"
+    assert lines[2].split() == ["ac_a", "-"] and lines[4].split()[:3] == ["extended", "at", "never"]
+    assert "bisection" not in none.summary() and lines[-1] == "  not reachable by 0.4 s"
+    found = dataclasses.replace(none, status="optimal", ac_a=0.61234, extension_time=0.39, verification={})
+    found = dataclasses.replace(found, verification={"bisection_ac_a": 0.6125}, ipopt_status="Solve_Succeeded")
+    text = found.summary(ac_t_optimised=True)
+    assert "ac_a              0.61234" in text and "0.4 s (optimised)" in text
+    assert "extended at       0.390 s" in text and "bisection ac_a    0.6125" in text
+    assert "IPOPT             Solve_Succeeded, 0 iterations" in text
+
+
+def test_free_form_summary_lists_effort_checks_and_minima() -> None:
+    import numpy as np
+
+    from octo_casadi.optimal_control.free_form_task import TaskResult
+
+    result = TaskResult(
+        status="feasible", ipopt_status="Solve_Succeeded", method="collocation", task={}, t_grid=np.zeros(2),
+        activation=np.zeros((1, 4)), effort=0.012, wave_effort=None, wave_ac_a=None, hold_min_straightness=0.9512,
+        kkt_error=None, constraint_violation=None, mesh_change=3e-4, iterations=7, wall_time=1.25, starts=[],
+        minima=[{"start": "wave", "effort": 0.012}, {"start": "zero", "effort": 0.0131}], verification={},
+        certification={"certified": False}, message="not certified: no KKT error",
+    )  # fmt: skip
+    lines = result.summary().splitlines()
+    assert lines[0].split() == ["status", "feasible", "(IPOPT", "Solve_Succeeded)"]
+    assert lines[1].endswith("(least wave on the same grid: -)")
+    assert "0.95120" in lines[2] and lines[3].split()[2:] == ["-;", "mesh", "change", "3.00e-04"]
+    assert lines[4].split() == ["certified", "False"]
+    assert lines[5].split(None, 1)[1] == "wave: 0.012 s, zero: 0.0131 s"
+
+
+def test_sweep_summary_counts_what_was_done_now_found_and_failed() -> None:
+    from pathlib import Path
+
+    from octo_casadi.sweep import SweepResult
+
+    rows = [{"key": "a", "status": "success"}, {"key": "b", "status": "failed"}, {"key": "c", "status": "success"}]
+    result = SweepResult(rows, computed=["b"], summary_path=Path("out") / "summary.csv")
+    assert result.summary(5) == (
+        f"3 of 5 points done (1 computed now, 2 found on disk), 1 failed; summary {Path('out') / 'summary.csv'}"
+    )

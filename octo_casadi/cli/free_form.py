@@ -10,7 +10,6 @@ from pathlib import Path
 from ..parameters import ParameterError
 from ..trajectory import check_output_file
 from .guard import EXIT_SOLVER_FAILURE
-from .saved_runs import fmt
 
 __all__ = ["free_form_command"]
 
@@ -71,16 +70,7 @@ def free_form_command(args: argparse.Namespace) -> int:
         advice = "Try: other --starts, more --max-iter or a coarser --mesh"
         print(f"octo-arm: free-form failed: {exc}. {advice}", file=sys.stderr)
         return EXIT_SOLVER_FAILURE
-    print(f"  status            {result.status} (IPOPT {result.ipopt_status})")
-    wave = fmt(result.wave_effort, ".6g", " s", "-")
-    print(f"  effort            {result.effort:.6g} s (least wave on the same grid: {wave})")
-    print(f"  hold min S        {fmt(result.hold_min_straightness, '.5f', '', '-')} (plain simulation, rtol 1e-8)")
-    kkt, mesh = fmt(result.kkt_error, ".2e", "", "-"), fmt(result.mesh_change, ".2e", "", "-")
-    print(f"  KKT error         {kkt}; mesh change {mesh}")
-    print(f"  certified         {result.certification['certified']}")
-    print("  minima            " + ", ".join(f"{m['start']}: {m['effort']:.6g} s" for m in result.minima))
-    print(f"  wall time         {result.wall_time:.1f} s")
-    print(f"  {result.message}")
+    print(result.summary())
     if args.json:
         body = json.dumps(result.to_dict(), indent=1)
         atomic_write(args.json, lambda tmp: open(tmp, "w").write(body))

@@ -9,17 +9,12 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..optimal_control.curve import CurveFileError
+from ..optimal_control.curve import CurveFileError, target_times
 from ..parameters import ParameterError
 from .guard import EXIT_SOLVER_FAILURE, interrupted_status
-from .saved_runs import fmt
-from .settings import amplitude_setup, chosen_backend
-from .simulate import shown
+from .settings import amplitude_setup, chosen_backend, flags_named
 
-__all__ = ["MAX_CURVE_POINTS", "amplitude_curve_command", "optimize_command"]
-
-MAX_CURVE_POINTS = 10_000
-"""The most target times of one amplitude curve (our choice: an optimisation each, minutes apiece)."""
+__all__ = ["amplitude_curve_command", "optimize_command"]
 
 
 def optimize_command(args: argparse.Namespace) -> int:
@@ -41,17 +36,8 @@ def optimize_command(args: argparse.Namespace) -> int:
     )
     print(
         f"octo-arm optimize: {cfg.arm.muscle.model} muscles, {cfg.arm.geometry.n_segments} segments, "
-        f"target time {args.target_time:g} s, straightness >= {options.threshold:g}"
+        + result.summary(ac_t_optimised=args.free_ac_t)
     )
-    print(f"  status            {result.status}")
-    print(f"  ac_a              {fmt(result.ac_a, '.5g', none='-')}")
-    print(f"  ac_t              {result.ac_t:.4g} s{' (optimised)' if args.free_ac_t else ''}")
-    print(f"  extended at       {fmt(result.extension_time, '.3f', ' s')} (verified on a plain simulation)")
-    if result.verification.get("bisection_ac_a") is not None:
-        print(f"  bisection ac_a    {result.verification['bisection_ac_a']:.5g}")
-    print(f"  IPOPT             {result.ipopt_status or '-'}, {result.iterations} iterations")
-    print(f"  wall time         {result.wall_time:.1f} s")
-    print(f"  {result.message}")
     if args.json:
         body = json.dumps(result.to_dict(), indent=1)
         atomic_write(args.json, lambda tmp: open(tmp, "w").write(body))
@@ -67,19 +53,10 @@ def optimize_command(args: argparse.Namespace) -> int:
 
 
 def amplitude_curve_command(args: argparse.Namespace) -> int:
-    import numpy as np
-
     from ..optimal_control import amplitude_curve
 
-    if not 1 <= args.points <= MAX_CURVE_POINTS:
-        raise ParameterError(
-            f"--points = {shown(args.points)} is out of range: use an integer >= 1 and <= {MAX_CURVE_POINTS}"
-        )
-    for flag, value in (("--from", args.t_from), ("--to", args.t_to)):
-        if not 0 < value <= 60:
-            raise ParameterError(f"{flag} = {value:g} is out of range: use a target time in (0, 60] s")
-    if args.t_to < args.t_from:
-        raise ParameterError(f"--to = {args.t_to:g} is out of range: use a time >= --from = {args.t_from:g} s")
+    with flags_named(points="--points", t_from="--from", t_to="--to"):
+        times = target_times(args.t_from, args.t_to, args.points)
     if args.plot:
         from ..plotting import figure_format
 
@@ -88,7 +65,6 @@ def amplitude_curve_command(args: argparse.Namespace) -> int:
         raise ParameterError("--compare needs --plot FILE.png (it adds a curve to the figure)")
     compared = _compared_curve(args.compare) if args.compare else None  # read it before computing
     cfg, options = amplitude_setup(args)
-    times = np.linspace(args.t_from, args.t_to, args.points)
     try:
         results = amplitude_curve(
             times,

@@ -17,7 +17,7 @@ from ..parameters import ParameterError
 from .parser import PLOT_KINDS
 from .simulate import check_snapshots
 
-__all__ = ["analyze_command", "animate_command", "fmt", "plot_command"]
+__all__ = ["analyze_command", "animate_command", "plot_command"]
 
 
 def _bend_options(args: argparse.Namespace) -> dict:
@@ -51,7 +51,7 @@ def _load_run(path: str, *, need_params: bool = False):
     return traj
 
 
-def fmt(value, spec: str, unit: str = "", none: str = "never") -> str:
+def _fmt(value, spec: str, unit: str = "", none: str = "never") -> str:
     return none if value is None else f"{value:{spec}}{unit}"
 
 
@@ -76,7 +76,7 @@ def analyze_command(args: argparse.Namespace) -> int:
     _check_window_fits(opts, traj)
     m = reach_metrics(traj, **opts)
     print(f"octo-arm analyze: {args.run} ({m['status']}, {m['n_segments']} segments, {m['duration']:.3f} s)")
-    print(f"  extension time      {fmt(m['extension_time'], '.3f', ' s')} (straightness >= 0.95)")
+    print(f"  extension time      {_fmt(m['extension_time'], '.3f', ' s')} (straightness >= 0.95)")
     print(f"  final straightness  {m['straightness_final']:.4f}")
     print(f"  final length        {m['final_length']:.4f} m (initial {m['initial_length']:.4f} m)")
     if m["bend_start_fraction"] is None:
@@ -84,16 +84,16 @@ def analyze_command(args: argparse.Namespace) -> int:
     else:
         print(
             f"  bend point          from {m['bend_start_fraction']:.2f} to {m['bend_end_fraction']:.2f} of the arm, "
-            f"gone at {fmt(m['bend_disappear_time'], '.3f', ' s')} (curvature < {m['bend_curvature_threshold']:.3g}"
+            f"gone at {_fmt(m['bend_disappear_time'], '.3f', ' s')} (curvature < {m['bend_curvature_threshold']:.3g}"
             f" 1/m); peak curvature {m['bend_peak_curvature']:.3g} 1/m"
         )
         print(
-            f"  bend peak V_tan     {fmt(m['bend_peak_velocity'], '.3f', ' m/s', 'n/a')} at "
-            f"{fmt(m['bend_peak_velocity_time'], '.3f', ' s', 'n/a')} (Savitzky-Golay, "
+            f"  bend peak V_tan     {_fmt(m['bend_peak_velocity'], '.3f', ' m/s', 'n/a')} at "
+            f"{_fmt(m['bend_peak_velocity_time'], '.3f', ' s', 'n/a')} (Savitzky-Golay, "
             f"{m['bend_velocity_window']} samples)"
         )
         dev = m["bend_path_deviation"]
-        dev = fmt(None if dev is None else 100 * dev, ".1f", "%", "n/a")
+        dev = _fmt(None if dev is None else 100 * dev, ".1f", "%", "n/a")
         print(f"  bend path           at most {dev} of its chord off it")
     per, tan = 0.0 - m["drag_work_perpendicular"], 0.0 - m["drag_work_tangential"]  # no "-0" for a still arm
     print(

@@ -7,12 +7,14 @@ classes; ``octo-arm simulate`` has two defaults of its own (the backend and the 
 from __future__ import annotations
 
 import argparse
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import replace
 
 from ..config import RunConfig, load_config, read_toml
-from ..parameters import AmplitudeOptions
+from ..parameters import AmplitudeOptions, ParameterError
 
-__all__ = ["CLI_RESTART_EVERY", "amplitude_setup", "chosen_backend", "run_config"]
+__all__ = ["CLI_RESTART_EVERY", "amplitude_setup", "chosen_backend", "flags_named", "run_config"]
 
 CLI_RESTART_EVERY = 0.5
 """``octo-arm simulate``'s SolverOptions.restart_every [s]: progress, and Ctrl-C keeps the finished
@@ -73,3 +75,18 @@ def amplitude_setup(args: argparse.Namespace) -> tuple[RunConfig, AmplitudeOptio
     cfg = run_config(args)
     options = cfg.optimize if args.threshold is None else cfg.optimize.replace(threshold=args.threshold)
     return cfg, options
+
+
+@contextmanager
+def flags_named(**flags: str) -> Iterator[None]:
+    """Within the block, the library's :class:`ParameterError` names the command line's flags:
+    ``flags_named(t_from="--from")`` turns "t_from = 0 is out of range" into "--from = 0 is ..."."""
+    try:
+        yield
+    except ParameterError as exc:
+        message = str(exc)
+        for name, flag in flags.items():
+            message = message.replace(f"{name} = ", f"{flag} = ")
+        if message == str(exc):
+            raise
+        raise ParameterError(message) from None

@@ -25,10 +25,7 @@ def sweep_command(args: argparse.Namespace) -> int:
     todo = len(spec.points)
     result = run_sweep(spec, workers=args.workers, client=args.scheduler, progress=not args.no_progress)
     failed = sum(1 for r in result.rows if r.get("status") != "success")
-    print(
-        f"octo-arm sweep: {len(result.rows)} of {todo} points done ({len(result.computed)} computed now, "
-        f"{len(result.rows) - len(result.computed)} found on disk), {failed} failed; summary {result.summary_path}"
-    )
+    print(f"octo-arm sweep: {result.summary(todo)}")
     if result.interrupted:
         print("octo-arm: interrupted; run the same command again to resume", file=sys.stderr)
         return interrupted_status()

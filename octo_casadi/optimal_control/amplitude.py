@@ -95,6 +95,26 @@ class AmplitudeResult:
         data.pop("trajectory")
         return json_clean(data)
 
+    def summary(self, *, ac_t_optimised: bool = False) -> str:
+        """A few lines for the command line: the problem, the answer and how it was found
+        (``ac_t_optimised``: ac_t was a decision too, ``free_ac_t``)."""
+        ac_a = "-" if self.ac_a is None else f"{self.ac_a:.5g}"
+        ext = "never" if self.extension_time is None else f"{self.extension_time:.3f} s"
+        bisection = self.verification.get("bisection_ac_a")
+        return "\n".join(
+            [
+                f"target time {self.target_time:g} s, straightness >= {self.threshold:g}",
+                f"  status            {self.status}",
+                f"  ac_a              {ac_a}",
+                f"  ac_t              {self.ac_t:.4g} s{' (optimised)' if ac_t_optimised else ''}",
+                f"  extended at       {ext} (verified on a plain simulation)",
+                *([] if bisection is None else [f"  bisection ac_a    {bisection:.5g}"]),
+                f"  IPOPT             {self.ipopt_status or '-'}, {self.iterations} iterations",
+                f"  wall time         {self.wall_time:.1f} s",
+                f"  {self.message}",
+            ]
+        )
+
 
 class _ReachConstraint(ca.Callback):
     """w -> log gap of S(T*; theta(w)), with the exact gradient from a :class:`ForwardReach`, for IPOPT.

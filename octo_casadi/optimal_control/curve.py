@@ -27,7 +27,7 @@ from ..parameters import ArmParameters, ParameterError, SolverOptions, WaveParam
 from ..trajectory import atomic_write, software_versions
 from .amplitude import AmplitudeOptions, AmplitudeProblem, AmplitudeResult
 
-__all__ = ["CURVE_COLUMNS", "CurveFileError", "amplitude_curve", "load_curve"]
+__all__ = ["CURVE_COLUMNS", "MAX_CURVE_POINTS", "CurveFileError", "amplitude_curve", "load_curve", "target_times"]
 
 CURVE_COLUMNS = (
     "target_time",
@@ -208,3 +208,29 @@ def amplitude_curve(
     finally:
         bar.close()
     return [results[t] for t in times]
+
+
+MAX_CURVE_POINTS = 10_000
+"""The most target times of one amplitude curve (our choice: an optimisation each, minutes apiece)."""
+
+
+def target_times(t_from: float, t_to: float, points: int) -> np.ndarray:
+    """``points`` target reach times T* evenly spaced from ``t_from`` to ``t_to`` [s], both included:
+    the grid of an amplitude curve (``octo-arm amplitude-curve --from --to --points``).
+
+    Raises :class:`ParameterError` naming the argument, its value and the allowed range: ``points``
+    an integer in [1, :data:`MAX_CURVE_POINTS`], the times in (0, 60] s with ``t_to >= t_from``.
+    """
+    if isinstance(points, bool) or not isinstance(points, int | np.integer):
+        raise ParameterError(f"points = {points!r} is not an integer: use an integer >= 1 and <= {MAX_CURVE_POINTS}")
+    if not 1 <= points <= MAX_CURVE_POINTS:
+        shown = str(points) if abs(points) < 10**30 else f"an integer of {len(str(abs(points)))} digits"
+        raise ParameterError(f"points = {shown} is out of range: use an integer >= 1 and <= {MAX_CURVE_POINTS}")
+    for name, value in (("t_from", t_from), ("t_to", t_to)):
+        if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+            raise ParameterError(f"{name} = {value!r} is not a number: use a target time in (0, 60] s")
+        if not 0 < value <= 60:
+            raise ParameterError(f"{name} = {value:g} is out of range: use a target time in (0, 60] s")
+    if t_to < t_from:
+        raise ParameterError(f"t_to = {t_to:g} is out of range: use a time >= t_from = {t_from:g} s")
+    return np.linspace(float(t_from), float(t_to), int(points))

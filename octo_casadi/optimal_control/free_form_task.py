@@ -208,6 +208,26 @@ class TaskResult:
         data["activation"] = np.asarray(self.activation).tolist()
         return json_clean(data)
 
+    def summary(self) -> str:
+        """A few lines for the command line: status, effort against the wave's, the checks, the minima."""
+
+        def shown(value: float | None, spec: str) -> str:
+            return "-" if value is None else f"{value:{spec}}"
+
+        wave = "-" if self.wave_effort is None else f"{self.wave_effort:.6g} s"
+        return "\n".join(
+            [
+                f"  status            {self.status} (IPOPT {self.ipopt_status})",
+                f"  effort            {self.effort:.6g} s (least wave on the same grid: {wave})",
+                f"  hold min S        {shown(self.hold_min_straightness, '.5f')} (plain simulation, rtol 1e-8)",
+                f"  KKT error         {shown(self.kkt_error, '.2e')}; mesh change {shown(self.mesh_change, '.2e')}",
+                f"  certified         {self.certification['certified']}",
+                "  minima            " + ", ".join(f"{m['start']}: {m['effort']:.6g} s" for m in self.minima),
+                f"  wall time         {self.wall_time:.1f} s",
+                f"  {self.message}",
+            ]
+        )
+
 
 def _distinct(minima: list[dict[str, Any]], rel: float = 1e-3) -> list[dict[str, Any]]:
     """The verified starts' answers, one per distinct effort (within ``rel``), lowest first."""

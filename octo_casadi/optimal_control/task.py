@@ -93,6 +93,8 @@ class Task:
                     f"target = {self.target!r}: the point task needs a finite target (x, y) [m] "
                     "(--target-x, --target-y)"
                 )
+        elif self.target is not None:  # it would be ignored without a word
+            raise ParameterError(f"target = {self.target!r} is for task = 'point', not {self.kind!r}: leave it None")
 
     @property
     def window(self) -> tuple[float, float]:
