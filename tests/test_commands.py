@@ -11,7 +11,7 @@ import pytest
 
 import octo_casadi as oc
 from octo_casadi.cli import main
-from octo_casadi.terminal import solver_noise_held
+from octo_casadi.cli.terminal import solver_noise_held
 from octo_casadi.trajectory import Trajectory, TrajectoryFileError
 from tests.problems import quick_reach
 

@@ -35,7 +35,6 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from ..terminal import output_to_a_closed_pipe_dropped, solver_noise_held
 from .export import compile_command, curves_command, export_command
 from .free_form import free_form_command
 from .guard import INPUT_ERRORS, run_guarded
@@ -47,6 +46,7 @@ from .saved_runs import analyze_command, animate_command, plot_command
 from .settings import amplitude_setup
 from .simulate import simulate_command
 from .sweep import sweep_command
+from .terminal import output_to_a_closed_pipe_dropped, solver_noise_held
 
 __all__ = ["INPUT_ERRORS", "amplitude_setup", "build_parser", "main", "positive_int", "run_guarded"]
 
