@@ -86,3 +86,30 @@ def test_sweep_summary_counts_what_was_done_now_found_and_failed() -> None:
     assert result.summary(5) == (
         f"3 of 5 points done (1 computed now, 2 found on disk), 1 failed; summary {Path('out') / 'summary.csv'}"
     )
+
+
+def test_metrics_summary_states_the_measures_of_the_run() -> None:
+    from octo_casadi.analysis import metrics_summary, reach_metrics
+
+    m = reach_metrics(quick_reach())
+    text = metrics_summary(m)
+    assert f"extension time      {m['extension_time']:.3f} s" in text
+    assert f"final length        {m['final_length']:.4f} m (initial {m['initial_length']:.4f} m)" in text
+    assert f"max area drift      {m['area_drift']:.2e}" in text
+    assert len([line for line in text.splitlines() if line.startswith("  l/l0 ")]) == len(m["muscle_length_range"])
+    still = dict(m, extension_time=None, bend_start_fraction=None, drag_work_perpendicular=0.0)
+    text = metrics_summary(still)
+    assert "extension time      never" in text and "bend point          none" in text and "V_tan" not in text
+    assert "perpendicular 0 mJ" in text
+
+
+def test_curve_summary_has_one_line_per_point_computed_or_resumed() -> None:
+    from octo_casadi.optimal_control import AmplitudeResult
+    from octo_casadi.optimal_control.curve import curve_summary
+
+    computed = AmplitudeResult("optimal", 0.5, 0.61234, 0.5, 0.95)
+    resumed = {"target_time": 0.4, "status": "infeasible", "ac_a": None, "ac_t": 0.4}
+    assert curve_summary([resumed, computed]).splitlines() == [
+        "  T* 0.400 s  infeasible    ac_a -  ac_t 0.400 s",
+        "  T* 0.500 s  optimal       ac_a 0.6123  ac_t 0.500 s",
+    ]

@@ -47,7 +47,7 @@ _HOMES = {
         "state_arrays",
     ),
     "errors": ("AnalysisError",),
-    "metrics": ("METRIC_UNITS", "psi", "reach_metrics"),
+    "metrics": ("METRIC_UNITS", "metrics_summary", "psi", "reach_metrics"),
     "reach": ("DEFAULT_STRAIGHTNESS_THRESHOLD", "centreline_length", "extension_time", "final_length", "straightness"),
 }
 __all__ = sorted(name for names in _HOMES.values() for name in names)

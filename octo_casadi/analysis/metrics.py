@@ -14,7 +14,7 @@ from .dynamics import drag_work, model_for, muscle_lengths
 from .errors import AnalysisError
 from .reach import DEFAULT_STRAIGHTNESS_THRESHOLD, centreline_length, extension_time, final_length, straightness
 
-__all__ = ["METRIC_UNITS", "psi", "reach_metrics"]
+__all__ = ["METRIC_UNITS", "metrics_summary", "psi", "reach_metrics"]
 
 
 def psi(trajectory: Trajectory, standard: Trajectory) -> float:
@@ -134,3 +134,46 @@ def reach_metrics(
             "area_drift": trajectory.area_drift(),
         }
     )
+
+
+def metrics_summary(metrics: dict[str, Any]) -> str:
+    """The lines ``octo-arm analyze`` prints of a :func:`reach_metrics` dict: extension, bend point
+    and its velocity, drag dissipated, muscle length ranges, area drift."""
+    m = metrics
+    lines: list[str] = []
+    lines.append(f"  extension time      {_fmt(m['extension_time'], '.3f', ' s')} (straightness >= 0.95)")
+    lines.append(f"  final straightness  {m['straightness_final']:.4f}")
+    lines.append(f"  final length        {m['final_length']:.4f} m (initial {m['initial_length']:.4f} m)")
+    if m["bend_start_fraction"] is None:
+        lines.append(f"  bend point          none (curvature never >= {m['bend_curvature_threshold']:.3g} 1/m)")
+    else:
+        lines.append(
+            f"  bend point          from {m['bend_start_fraction']:.2f} to {m['bend_end_fraction']:.2f} of the arm, "
+            f"gone at {_fmt(m['bend_disappear_time'], '.3f', ' s')} (curvature < {m['bend_curvature_threshold']:.3g}"
+            f" 1/m); peak curvature {m['bend_peak_curvature']:.3g} 1/m"
+        )
+        lines.append(
+            f"  bend peak V_tan     {_fmt(m['bend_peak_velocity'], '.3f', ' m/s', 'n/a')} at "
+            f"{_fmt(m['bend_peak_velocity_time'], '.3f', ' s', 'n/a')} (Savitzky-Golay, "
+            f"{m['bend_velocity_window']} samples)"
+        )
+        dev = m["bend_path_deviation"]
+        dev = _fmt(None if dev is None else 100 * dev, ".1f", "%", "n/a")
+        lines.append(f"  bend path           at most {dev} of its chord off it")
+    per, tan = 0.0 - m["drag_work_perpendicular"], 0.0 - m["drag_work_tangential"]  # no "-0" for a still arm
+    lines.append(
+        f"  drag dissipated     perpendicular {1e3 * per:.4g} mJ, tangential {1e3 * tan:.4g} mJ"
+        f"{f' (ratio {per / tan:.2f})' if tan > 0 else ''}; the work is minus this"
+    )
+    lines.append(
+        f"  drag force integral perpendicular {m['drag_force_integral_perpendicular']:.4g} N s, "
+        f"tangential {m['drag_force_integral_tangential']:.4g} N s"
+    )
+    for group, r in m["muscle_length_range"].items():
+        lines.append(f"  l/l0 {group:<21s}5-95% {r['p5']:.3f}-{r['p95']:.3f}, min {r['min']:.3f}, max {r['max']:.3f}")
+    lines.append(f"  max area drift      {m['area_drift']:.2e} (relative)")
+    return "\n".join(lines)
+
+
+def _fmt(value, spec: str, unit: str = "", none: str = "never") -> str:
+    return none if value is None else f"{value:{spec}}{unit}"

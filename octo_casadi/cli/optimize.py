@@ -9,7 +9,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..optimal_control.curve import CurveFileError, target_times
+from ..optimal_control.curve import CurveFileError, curve_summary, target_times
 from ..parameters import ParameterError
 from .guard import EXIT_SOLVER_FAILURE, interrupted_status
 from .settings import amplitude_setup, chosen_backend, flags_named
@@ -88,9 +88,7 @@ def amplitude_curve_command(args: argparse.Namespace) -> int:
         return interrupted_status()
     rows = [r if isinstance(r, dict) else r.to_dict() for r in results]
     print(f"octo-arm amplitude-curve: {len(rows)} points, table {args.out} (and {args.out}.json)")
-    for r in rows:
-        a = "-" if r["ac_a"] is None else f"{r['ac_a']:.4f}"
-        print(f"  T* {r['target_time']:.3f} s  {r['status']:<13} ac_a {a}  ac_t {r['ac_t']:.3f} s")
+    print(curve_summary(rows))
     if args.plot:
         from ..plotting import plot_amplitude_curve, save_figure
 

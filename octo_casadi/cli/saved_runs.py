@@ -51,10 +51,6 @@ def _load_run(path: str, *, need_params: bool = False):
     return traj
 
 
-def _fmt(value, spec: str, unit: str = "", none: str = "never") -> str:
-    return none if value is None else f"{value:{spec}}{unit}"
-
-
 def _check_window_fits(opts: dict, traj) -> None:
     """A velocity window longer than the run would be cut to the run without a word: refuse it."""
     span = float(traj.t[-1] - traj.t[0]) if len(traj.t) > 1 else 0.0
@@ -68,7 +64,7 @@ def _check_window_fits(opts: dict, traj) -> None:
 def analyze_command(args: argparse.Namespace) -> int:
     import json
 
-    from ..analysis import reach_metrics
+    from ..analysis import metrics_summary, reach_metrics
     from ..trajectory import atomic_write
 
     opts = _bend_options(args)
@@ -76,37 +72,7 @@ def analyze_command(args: argparse.Namespace) -> int:
     _check_window_fits(opts, traj)
     m = reach_metrics(traj, **opts)
     print(f"octo-arm analyze: {args.run} ({m['status']}, {m['n_segments']} segments, {m['duration']:.3f} s)")
-    print(f"  extension time      {_fmt(m['extension_time'], '.3f', ' s')} (straightness >= 0.95)")
-    print(f"  final straightness  {m['straightness_final']:.4f}")
-    print(f"  final length        {m['final_length']:.4f} m (initial {m['initial_length']:.4f} m)")
-    if m["bend_start_fraction"] is None:
-        print(f"  bend point          none (curvature never >= {m['bend_curvature_threshold']:.3g} 1/m)")
-    else:
-        print(
-            f"  bend point          from {m['bend_start_fraction']:.2f} to {m['bend_end_fraction']:.2f} of the arm, "
-            f"gone at {_fmt(m['bend_disappear_time'], '.3f', ' s')} (curvature < {m['bend_curvature_threshold']:.3g}"
-            f" 1/m); peak curvature {m['bend_peak_curvature']:.3g} 1/m"
-        )
-        print(
-            f"  bend peak V_tan     {_fmt(m['bend_peak_velocity'], '.3f', ' m/s', 'n/a')} at "
-            f"{_fmt(m['bend_peak_velocity_time'], '.3f', ' s', 'n/a')} (Savitzky-Golay, "
-            f"{m['bend_velocity_window']} samples)"
-        )
-        dev = m["bend_path_deviation"]
-        dev = _fmt(None if dev is None else 100 * dev, ".1f", "%", "n/a")
-        print(f"  bend path           at most {dev} of its chord off it")
-    per, tan = 0.0 - m["drag_work_perpendicular"], 0.0 - m["drag_work_tangential"]  # no "-0" for a still arm
-    print(
-        f"  drag dissipated     perpendicular {1e3 * per:.4g} mJ, tangential {1e3 * tan:.4g} mJ"
-        f"{f' (ratio {per / tan:.2f})' if tan > 0 else ''}; the work is minus this"
-    )
-    print(
-        f"  drag force integral perpendicular {m['drag_force_integral_perpendicular']:.4g} N s, "
-        f"tangential {m['drag_force_integral_tangential']:.4g} N s"
-    )
-    for group, r in m["muscle_length_range"].items():
-        print(f"  l/l0 {group:<21s}5-95% {r['p5']:.3f}-{r['p95']:.3f}, min {r['min']:.3f}, max {r['max']:.3f}")
-    print(f"  max area drift      {m['area_drift']:.2e} (relative)")
+    print(metrics_summary(m))
     if args.json:
 
         def write(tmp: str) -> None:

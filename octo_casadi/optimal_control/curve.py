@@ -27,7 +27,7 @@ from ..parameters import ArmParameters, ParameterError, SolverOptions, WaveParam
 from ..trajectory import atomic_write, software_versions
 from .amplitude import AmplitudeOptions, AmplitudeProblem, AmplitudeResult
 
-__all__ = ["CURVE_COLUMNS", "MAX_CURVE_POINTS", "CurveFileError", "amplitude_curve", "load_curve", "target_times"]
+__all__ = ["CURVE_COLUMNS", "CurveFileError", "amplitude_curve", "load_curve"]
 
 CURVE_COLUMNS = (
     "target_time",
@@ -210,6 +210,8 @@ def amplitude_curve(
     return [results[t] for t in times]
 
 
+__all__ += ["MAX_CURVE_POINTS", "curve_summary", "target_times"]  # the grid and the lines of a curve
+
 MAX_CURVE_POINTS = 10_000
 """The most target times of one amplitude curve (our choice: an optimisation each, minutes apiece)."""
 
@@ -234,3 +236,14 @@ def target_times(t_from: float, t_to: float, points: int) -> np.ndarray:
     if t_to < t_from:
         raise ParameterError(f"t_to = {t_to:g} is out of range: use a time >= t_from = {t_from:g} s")
     return np.linspace(float(t_from), float(t_to), int(points))
+
+
+def curve_summary(points: Sequence[AmplitudeResult | dict[str, Any]]) -> str:
+    """One line per point of an amplitude curve as :func:`amplitude_curve` returns them: T* [s],
+    status, ac_a (``-`` where there is none) and ac_t [s]."""
+    lines = []
+    for p in points:
+        r = p if isinstance(p, dict) else p.to_dict()
+        a = "-" if r["ac_a"] is None else f"{r['ac_a']:.4f}"
+        lines.append(f"  T* {r['target_time']:.3f} s  {r['status']:<13} ac_a {a}  ac_t {r['ac_t']:.3f} s")
+    return "\n".join(lines)
