@@ -14,13 +14,13 @@ from ..simulate import SimulationInterrupted, simulate
 from .guard import EXIT_SOLVER_FAILURE
 from .settings import run_config
 
-__all__ = ["MAX_SNAPSHOTS", "check_snapshots", "shown", "simulate_command"]
+__all__ = ["MAX_SNAPSHOTS", "check_snapshots", "simulate_command"]
 
 MAX_SNAPSHOTS = 1000
 """The most frames one arm figure draws (our choice: more are not told apart)."""
 
 
-def shown(value: int) -> str:
+def _shown(value: int) -> str:
     """An integer as an error message shows it: in full unless it has more than 30 digits."""
     return str(value) if abs(value) < 10**30 else f"an integer of {len(str(abs(value)))} digits"
 
@@ -28,7 +28,7 @@ def shown(value: int) -> str:
 def check_snapshots(count: int) -> None:
     if not 1 <= count <= MAX_SNAPSHOTS:
         raise ParameterError(
-            f"--snapshots = {shown(count)} is out of range: use an integer >= 1 and <= {MAX_SNAPSHOTS}"
+            f"--snapshots = {_shown(count)} is out of range: use an integer >= 1 and <= {MAX_SNAPSHOTS}"
         )
 
 
