@@ -1,8 +1,11 @@
 """The ``octo-arm`` argument parser: every command's flags, and the option groups they share.
 
-Each command's function (in the module of the same name) reads what is parsed here; the
-values are checked by the library the command calls, or, for what only the command line
-has (e.g. ``--snapshots`` of a figure), by the command itself.
+Each command's function reads what is parsed here: ``simulate``, ``sweep`` and ``free-form`` in
+the modules of those names, ``optimize`` and ``amplitude-curve`` in ``optimize``, ``export``,
+``compile`` and ``curves`` in ``export``, ``analyze``, ``plot`` and ``animate`` in ``saved_runs``,
+the commands on saved results in ``results``. The values are checked by the library the command
+calls (:func:`~octo_casadi.cli.settings.flags_named` puts the flags' names in its errors), or,
+for what only the command line has (e.g. ``--snapshots`` when no figure is drawn), by the command.
 """
 
 from __future__ import annotations
