@@ -51,6 +51,7 @@ ACTIVATION_CMAP = "coolwarm"
 
 def snapshot_indices(t: np.ndarray, n_snapshots: int) -> np.ndarray:
     """Indices of ``n_snapshots`` output times spread evenly over the run."""
+    _check_snapshot_count(n_snapshots)
     return np.unique(np.round(np.linspace(0, len(t) - 1, n_snapshots)).astype(int))
 
 
@@ -76,11 +77,20 @@ def run_title(trajectory: Trajectory) -> str:
     return ", ".join(parts)
 
 
+def _check_snapshot_count(n_snapshots: int) -> None:
+    """Refuse a frame count that is not a count >= 1 (0 would draw an empty figure without a word)."""
+    if isinstance(n_snapshots, bool) or not isinstance(n_snapshots, int | np.integer) or n_snapshots < 1:
+        from .parameters import ParameterError
+
+        raise ParameterError(f"n_snapshots = {n_snapshots!r} is out of range: use an integer >= 1")
+
+
 def _reach_indices(trajectory: Trajectory, n_snapshots: int) -> np.ndarray:
     """``n_snapshots`` output times from 0 to the extension time (Y05 Fig. 7A shows the reach, not the
     straight arm after it), or over the whole run if the arm never straightens."""
     from .analysis import extension_time
 
+    _check_snapshot_count(n_snapshots)
     ext = extension_time(trajectory) if len(trajectory.t) > 1 else None
     last = len(trajectory.t) - 1 if ext is None else int(np.searchsorted(trajectory.t, ext - 1e-12))
     return np.unique(np.round(np.linspace(0, last, n_snapshots)).astype(int))

@@ -82,6 +82,18 @@ def pw(columns: int) -> PiecewiseConstantActivation:
 
 
 # ============================================================================ 1. the Python API
+def _snapshots(count: Any) -> Any:
+    from octo_casadi.plotting import snapshot_indices
+
+    return snapshot_indices(np.linspace(0.0, 1.0, 11), count)
+
+
+def _reach_snapshots(count: Any) -> Any:
+    from octo_casadi.plotting import plot_snapshots
+
+    return plot_snapshots(oc.Trajectory(**good_arrays()), count)
+
+
 API_CASES = [
     # --- geometry
     pytest.param(lambda: GeometryParameters(length=-0.1), ParameterError, ["length", "-0.1", "> 0"], id="length-neg"),
@@ -421,6 +433,10 @@ API_CASES = [
         lambda: target_times(0.5, 0.4, 3), ParameterError, ["t_to = 0.4", ">= t_from = 0.5 s"], id="curve-to-before"
     ),
     pytest.param(lambda: target_times("0.4", 0.6, 3), ParameterError, ["t_from = '0.4'", "number"], id="curve-str"),
+    # --- figures (octo-arm simulate --plot, plot --snapshots)
+    pytest.param(lambda: _snapshots(0), ParameterError, ["n_snapshots = 0", ">= 1"], id="snapshots-0"),
+    pytest.param(lambda: _snapshots(2.5), ParameterError, ["n_snapshots = 2.5", "integer"], id="snapshots-2.5"),
+    pytest.param(lambda: _reach_snapshots(-1), ParameterError, ["n_snapshots = -1", ">= 1"], id="reach-snapshots"),
     # --- a free-form task (octo-arm free-form --task --target-x --target-y)
     pytest.param(
         lambda: Task("hold", 0.5, target=(0.1, 0.0)),
