@@ -44,6 +44,8 @@ from octo_casadi import sweep as sweep_module
 from octo_casadi.config import ConfigError, load_config
 from octo_casadi.export import CARD_VERSION, load_exported
 from octo_casadi.model.activation import PiecewiseConstantActivation, TravellingWave
+from octo_casadi.optimal_control.curve import target_times
+from octo_casadi.optimal_control.task import Task
 from octo_casadi.parameters import (
     ArmParameters,
     DragParameters,
@@ -80,6 +82,18 @@ def pw(columns: int) -> PiecewiseConstantActivation:
 
 
 # ============================================================================ 1. the Python API
+def _snapshots(count: Any) -> Any:
+    from octo_casadi.plotting import snapshot_indices
+
+    return snapshot_indices(np.linspace(0.0, 1.0, 11), count)
+
+
+def _reach_snapshots(count: Any) -> Any:
+    from octo_casadi.plotting import plot_snapshots
+
+    return plot_snapshots(oc.Trajectory(**good_arrays()), count)
+
+
 API_CASES = [
     # --- geometry
     pytest.param(lambda: GeometryParameters(length=-0.1), ParameterError, ["length", "-0.1", "> 0"], id="length-neg"),
@@ -404,6 +418,32 @@ API_CASES = [
         ["options = {'threshold': 0.9}", "AmplitudeOptions"],
         id="amplitude-options-dict",
     ),
+    # --- the amplitude curve's grid (octo-arm amplitude-curve --from --to --points)
+    pytest.param(lambda: target_times(0.4, 0.6, 0), ParameterError, ["points = 0", ">= 1", "<= 10000"], id="curve-0"),
+    pytest.param(lambda: target_times(0.4, 0.6, 2.0), ParameterError, ["points = 2.0", "integer"], id="curve-2.0"),
+    pytest.param(
+        lambda: target_times(0.4, 0.6, int(HUGE)), ParameterError, ["points", "400 digits", "<= 10000"], id="curve-huge"
+    ),
+    pytest.param(lambda: target_times(0.0, 0.6, 3), ParameterError, ["t_from = 0", "(0, 60] s"], id="curve-from-0"),
+    pytest.param(lambda: target_times(0.4, 61, 3), ParameterError, ["t_to = 61", "(0, 60] s"], id="curve-to-61"),
+    pytest.param(
+        lambda: target_times(0.4, math.nan, 3), ParameterError, ["t_to = nan", "(0, 60] s"], id="curve-to-nan"
+    ),
+    pytest.param(
+        lambda: target_times(0.5, 0.4, 3), ParameterError, ["t_to = 0.4", ">= t_from = 0.5 s"], id="curve-to-before"
+    ),
+    pytest.param(lambda: target_times("0.4", 0.6, 3), ParameterError, ["t_from = '0.4'", "number"], id="curve-str"),
+    # --- figures (octo-arm simulate --plot, plot --snapshots)
+    pytest.param(lambda: _snapshots(0), ParameterError, ["n_snapshots = 0", ">= 1"], id="snapshots-0"),
+    pytest.param(lambda: _snapshots(2.5), ParameterError, ["n_snapshots = 2.5", "integer"], id="snapshots-2.5"),
+    pytest.param(lambda: _reach_snapshots(-1), ParameterError, ["n_snapshots = -1", ">= 1"], id="reach-snapshots"),
+    # --- a free-form task (octo-arm free-form --task --target-x --target-y)
+    pytest.param(
+        lambda: Task("hold", 0.5, target=(0.1, 0.0)),
+        ParameterError,
+        ["target = (0.1, 0.0)", "'point'"],
+        id="task-target-not-point",
+    ),
 ]
 
 
@@ -522,6 +562,11 @@ CLI_CASES = [
         id="curve-points-huge",
     ),
     pytest.param(
+        ["amplitude-curve", "--from", "0.5", "--to", "0.4", "--out", "c.csv"],
+        ["--to = 0.4", ">= --from = 0.5 s"],
+        id="curve-to-before-from",
+    ),
+    pytest.param(
         ["optimize", "--target-time", "0.8", "--segments", HUGE], ["n_segments", "400 digits"], id="opt-segments-huge"
     ),
     # work that cannot fit, refused with its size before any
@@ -575,7 +620,7 @@ def no_work(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> Path:
     def must_not_run(*args: Any, **kwargs: Any) -> None:
         raise AssertionError("bad input reached the work it should have stopped")
 
-    monkeypatch.setattr(cli, "simulate", must_not_run)
+    monkeypatch.setattr(sys.modules["octo_casadi.cli.simulate"], "simulate", must_not_run)
     monkeypatch.setattr(sys.modules["octo_casadi.export"], "export_from_cli", must_not_run)  # oc.export is a function
     monkeypatch.setattr(sweep_module, "run_sweep", must_not_run)
     monkeypatch.chdir(tmp_path)

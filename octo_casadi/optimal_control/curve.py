@@ -208,3 +208,42 @@ def amplitude_curve(
     finally:
         bar.close()
     return [results[t] for t in times]
+
+
+__all__ += ["MAX_CURVE_POINTS", "curve_summary", "target_times"]  # the grid and the lines of a curve
+
+MAX_CURVE_POINTS = 10_000
+"""The most target times of one amplitude curve (our choice: an optimisation each, minutes apiece)."""
+
+
+def target_times(t_from: float, t_to: float, points: int) -> np.ndarray:
+    """``points`` target reach times T* evenly spaced from ``t_from`` to ``t_to`` [s], both included:
+    the grid of an amplitude curve (``octo-arm amplitude-curve --from --to --points``).
+
+    Raises :class:`ParameterError` naming the argument, its value and the allowed range: ``points``
+    an integer in [1, :data:`MAX_CURVE_POINTS`], the times in (0, 60] s with ``t_to >= t_from``.
+    """
+    if isinstance(points, bool) or not isinstance(points, int | np.integer):
+        raise ParameterError(f"points = {points!r} is not an integer: use an integer >= 1 and <= {MAX_CURVE_POINTS}")
+    if not 1 <= points <= MAX_CURVE_POINTS:
+        shown = str(points) if abs(points) < 10**30 else f"an integer of {len(str(abs(points)))} digits"
+        raise ParameterError(f"points = {shown} is out of range: use an integer >= 1 and <= {MAX_CURVE_POINTS}")
+    for name, value in (("t_from", t_from), ("t_to", t_to)):
+        if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+            raise ParameterError(f"{name} = {value!r} is not a number: use a target time in (0, 60] s")
+        if not 0 < value <= 60:
+            raise ParameterError(f"{name} = {value:g} is out of range: use a target time in (0, 60] s")
+    if t_to < t_from:
+        raise ParameterError(f"t_to = {t_to:g} is out of range: use a time >= t_from = {t_from:g} s")
+    return np.linspace(float(t_from), float(t_to), int(points))
+
+
+def curve_summary(points: Sequence[AmplitudeResult | dict[str, Any]]) -> str:
+    """One line per point of an amplitude curve as :func:`amplitude_curve` returns them: T* [s],
+    status, ac_a (``-`` where there is none) and ac_t [s]."""
+    lines = []
+    for p in points:
+        r = p if isinstance(p, dict) else p.to_dict()
+        a = "-" if r["ac_a"] is None else f"{r['ac_a']:.4f}"
+        lines.append(f"  T* {r['target_time']:.3f} s  {r['status']:<13} ac_a {a}  ac_t {r['ac_t']:.3f} s")
+    return "\n".join(lines)
