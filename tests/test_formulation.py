@@ -5,10 +5,10 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 import pytest
-from problems import as_array, random_state, small_params
 
 import octo_casadi as oc
 from octo_casadi.formulation import tridiagonal_solve
+from tests.problems import as_array, random_state, small_params
 
 
 @pytest.mark.parametrize("n", [1, 2, 7, 30])

@@ -6,13 +6,13 @@ import math
 
 import numpy as np
 import pytest
-from problems import small_params
 from scipy.integrate import quad
 
 import octo_casadi as oc
 from octo_casadi.geometry import tangent_angle
 from octo_casadi.model.constraints import compartment_areas
 from octo_casadi.model.layout import ArmLayout
+from tests.problems import small_params
 
 
 @pytest.fixture(scope="module", params=[4, 7, 20])

@@ -16,7 +16,6 @@ import json
 import casadi as ca
 import numpy as np
 import pytest
-from problems import max_dist, random_state, small_params, straight_relaxed
 from scipy.integrate import quad
 
 import octo_casadi as oc
@@ -31,6 +30,7 @@ from octo_casadi.optimal_control.sensitivity import sensitivity_options
 from octo_casadi.parameters import ParameterError, PerturbationParameters, parameters_from_dict
 from octo_casadi.sweep import apply_overrides
 from octo_casadi.trajectory import Trajectory
+from tests.problems import max_dist, random_state, small_params, straight_relaxed
 
 PULSE = PerturbationParameters(kind="pulse", force_x=0.004, force_y=0.02, start=0.1, duration=0.02, ramp=0.005)
 CURRENT = PerturbationParameters(kind="current", velocity_x=-0.05, velocity_y=0.15, start=0.1, duration=0.05)

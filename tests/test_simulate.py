@@ -16,7 +16,10 @@ import threading
 
 import numpy as np
 import pytest
-from problems import (
+
+import octo_casadi as oc
+from octo_casadi.parameters import ADDED_LATER
+from tests.problems import (
     ARM_LENGTH,
     F_A_AT_RELAXED,
     as_array,
@@ -29,9 +32,6 @@ from problems import (
     state_matrix,
     straight_relaxed,
 )
-
-import octo_casadi as oc
-from octo_casadi.parameters import ADDED_LATER
 
 SOLVERS = ["idas", "cvodes"]
 

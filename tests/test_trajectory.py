@@ -8,11 +8,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from problems import small_params
 
 import octo_casadi as oc
 from octo_casadi import trajectory as trajectory_module
 from octo_casadi.trajectory import FORMAT_VERSION, atomic_write
+from tests.problems import small_params
 
 N = 4
 

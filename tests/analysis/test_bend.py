@@ -8,7 +8,6 @@ from functools import cache
 
 import numpy as np
 import pytest
-from problems import small_params, standard_reach, straight_relaxed
 from scipy.integrate import cumulative_trapezoid
 from scipy.special import erf
 
@@ -31,6 +30,7 @@ from octo_casadi.analysis import (
     straightness,
     tangential_velocity,
 )
+from tests.problems import small_params, standard_reach, straight_relaxed
 
 # --- synthetic centre lines -------------------------------------------------------------------------
 

@@ -6,12 +6,12 @@ from functools import cache
 
 import numpy as np
 import pytest
-from problems import small_params
 
 import octo_casadi as oc
 from octo_casadi.analysis import state_arrays
 from octo_casadi.analysis.modes import lightly_damped_modes, linearised_matrix
 from octo_casadi.baseline import NumpyArm
+from tests.problems import small_params
 
 LEVEL = 0.625
 

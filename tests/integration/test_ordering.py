@@ -5,7 +5,6 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 import pytest
-from problems import ARM_LENGTH, max_dist, small_params
 
 import octo_casadi as oc
 from octo_casadi.codegen import compile_function, dynamics_function
@@ -17,6 +16,7 @@ from octo_casadi.integration.ordering import (
     reorder_function,
     state_order,
 )
+from tests.problems import ARM_LENGTH, max_dist, small_params
 
 
 def test_nested_dissection_orders_each_half_before_its_separator():

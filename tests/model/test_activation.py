@@ -8,10 +8,10 @@ import math
 import casadi as ca
 import numpy as np
 import pytest
-from problems import as_array, max_dist, small_params
 
 import octo_casadi as oc
 from octo_casadi.model.activation import minimum_jerk_position, termination_envelope
+from tests.problems import as_array, max_dist, small_params
 
 
 def evaluate(act: oc.Activation, t: float, n: int, theta=None) -> np.ndarray:

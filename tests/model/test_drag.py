@@ -7,9 +7,9 @@ import math
 import casadi as ca
 import numpy as np
 import pytest
-from problems import as_array, energies, small_params, state_matrix
 
 import octo_casadi as oc
+from tests.problems import as_array, energies, small_params, state_matrix
 
 N = 5
 RHO_W = 1022.0

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from problems import as_array, small_params
 
 import octo_casadi as oc
 from octo_casadi.model.constraints import compartment_areas
+from tests.problems import as_array, small_params
 
 
 @pytest.fixture(scope="module", params=[3, 6])

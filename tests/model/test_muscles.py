@@ -7,11 +7,11 @@ import math
 import casadi as ca
 import numpy as np
 import pytest
-from problems import as_array, random_state, small_params
 
 import octo_casadi as oc
 from octo_casadi.analysis.dynamics import mechanical_energy, shear_work, state_arrays
 from octo_casadi.model import muscles as M
+from tests.problems import as_array, random_state, small_params
 
 NL = oc.NonlinearMuscleParameters()
 LIN = oc.LinearMuscleParameters()

@@ -418,7 +418,7 @@ def test_documented_curve_commands_resume_the_committed_curves():
     from octo_casadi.cli import amplitude_setup, build_parser
     from octo_casadi.optimal_control.curve import curve_settings, settings_match
 
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[2]
     text = (root / "docs" / "optimal_control.md").read_text().replace("\\\n", " ")
     commands = re.findall(r"octo-arm amplitude-curve [^\n`]*--out docs/optimal_control/[^\n`]*", text)
     assert len(commands) == 4

@@ -1,0 +1,1 @@
+"""Tests of octo_casadi.analysis, one file per module."""

@@ -1,0 +1,1 @@
+"""Tests of octo_casadi.baseline, one file per module."""

@@ -1,0 +1,1 @@
+"""Tests of octo_casadi.export, one file per module."""

@@ -1,0 +1,1 @@
+"""Tests of octo_casadi.integration, one file per module."""

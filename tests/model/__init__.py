@@ -1,0 +1,1 @@
+"""Tests of octo_casadi.model, one file per module."""

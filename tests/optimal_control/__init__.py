@@ -1,0 +1,1 @@
+"""Tests of octo_casadi.optimal_control, one file per module."""
