@@ -107,3 +107,103 @@ def test_no_module_imports_another_modules_underscore_name() -> None:
         for line, module, name in underscore_imports(path.read_text())
     ]
     assert not offenders, "underscore names imported across modules:\n" + "\n".join(offenders)
+
+
+# --- the tests mirror the package ---------------------------------------------------------------
+# octo_casadi/<sub>/<module>.py is tested in tests/<sub>/test_<module>.py. The modules below have no
+# mirror of their own: the value names the test file that covers them (it must name the module or
+# one of its public names), or is None when there is no behaviour to test (or a known gap, said so).
+NOT_MIRRORED: dict[str, str | None] = {
+    "_version.py": None,  # the version string, checked by `octo-arm --version` in test_commands
+    "constants.py": None,  # two numbers
+    "bibliography.py": "tests/test_commands.py",  # `octo-arm cite` and oc.citations()
+    "calibration.py": "tests/model/test_muscles.py",  # the passive-muscle calibration of Y05 Fig. 4
+    "compare.py": "tests/test_plotting.py",  # plot_comparison and `octo-arm compare`
+    "drag_experiment.py": "tests/test_reproduction.py",  # the paper's drag measurement (Fig. 3)
+    "files.py": "tests/test_trajectory.py",  # atomic writes; the output checks in test_bad_input
+    "import_guard.py": "tests/test_bad_input.py",  # Ctrl-C during the package's import
+    "lazy.py": "tests/test_package.py",  # the lazy names of octo_casadi and octo_casadi.analysis
+    "terminal.py": "tests/test_commands.py",  # the solvers' noise held on Ctrl-C
+    "analysis/dynamics.py": "tests/analysis/test_bend.py",  # drag and shear work, muscle lengths, Psi
+    "analysis/errors.py": "tests/analysis/test_bend.py",  # AnalysisError
+    "analysis/metrics.py": "tests/analysis/test_bend.py",  # reach_metrics of a saved and a fresh run
+    "analysis/reach.py": "tests/analysis/test_bend.py",  # straightness, extension time
+    "integration/engine.py": "tests/test_simulate.py",  # every Simulator run goes through it
+    "integration/options.py": "tests/test_simulate.py",  # the step rule, pieces and statistics
+    "model/arm.py": "tests/baseline/test_numpy_model.py",  # every force against the NumPy oracle
+    "optimal_control/curve.py": "tests/optimal_control/test_amplitude.py",  # the amplitude-time curve
+    "optimal_control/freeform.py": "tests/optimal_control/test_free_form_task.py",  # solve_free_form
+    "optimal_control/iterates.py": "tests/test_progress.py",  # IPOPT's iterations on a bar
+    "optimal_control/measure.py": "tests/optimal_control/test_amplitude.py",  # the reach measure
+    "optimal_control/sensitivity.py": "tests/optimal_control/test_amplitude.py",  # exact gradients
+    "optimal_control/shooting.py": None,  # a known gap: no test of the shooting transcriptions yet
+    "optimal_control/task.py": "tests/optimal_control/test_free_form_task.py",  # Task and ControlGrid
+}
+# Test files of no single module: tables across the package, and the repository's other parts.
+CROSS_CUTTING = {
+    "test_bad_input.py",  # bad input, table by table (issue #7)
+    "test_reproduction.py",  # the paper's claims
+    "test_perturbation.py",  # the perturbation through the model, the export, the gradients, the CLI
+    "test_package.py",  # the package's face and rooms
+    "test_docs.py",  # the documentation site
+    "test_examples.py",  # the notebooks in examples/
+    "test_benchmark.py",  # scripts/benchmark.py
+}
+
+
+def _modules() -> list[Path]:
+    package = ROOT / "octo_casadi"
+    return sorted(p.relative_to(package) for p in package.rglob("*.py") if p.name != "__init__.py")
+
+
+def _mirror(module: Path) -> Path:
+    return Path("tests") / module.parent / f"test_{module.name}"
+
+
+def _public_names(path: Path) -> set[str]:
+    tree = ast.parse(path.read_text())
+    names = {n.name for n in tree.body if isinstance(n, ast.FunctionDef | ast.ClassDef)}
+    names |= {t.id for n in tree.body if isinstance(n, ast.Assign) for t in n.targets if isinstance(t, ast.Name)}
+    return {name for name in names if not name.startswith("_")}
+
+
+def test_every_module_has_a_test_module_that_mirrors_it() -> None:
+    missing = [
+        f"octo_casadi/{m}: add {_mirror(m)} (or an entry in NOT_MIRRORED)"
+        for m in _modules()
+        if not (ROOT / _mirror(m)).is_file() and m.as_posix() not in NOT_MIRRORED
+    ]
+    assert not missing, "modules without tests that mirror them:\n" + "\n".join(missing)
+
+
+def test_not_mirrored_entries_are_true() -> None:
+    modules = {m.as_posix(): m for m in _modules()}
+    for name, covering in NOT_MIRRORED.items():
+        assert name in modules, f"NOT_MIRRORED names octo_casadi/{name}, which does not exist"
+        assert not (ROOT / _mirror(modules[name])).is_file(), f"{_mirror(modules[name])} exists: drop {name}"
+        if covering is not None:
+            text = (ROOT / covering).read_text()
+            names = _public_names(ROOT / "octo_casadi" / name) | {Path(name).stem}
+            assert any(re.search(rf"\b{re.escape(n)}\b", text) for n in names), f"{covering} does not test {name}"
+
+
+def test_every_test_module_mirrors_a_module() -> None:
+    modules = {m.as_posix() for m in _modules()}
+    strays = [
+        str(path.relative_to(ROOT))
+        for path in sorted((ROOT / "tests").rglob("test_*.py"))
+        if str(path.relative_to(ROOT / "tests").parent / path.name.removeprefix("test_")).removeprefix("./")
+        not in modules
+        and (path.parent != ROOT / "tests" or path.name not in CROSS_CUTTING)
+    ]
+    assert not strays, (
+        "test files that mirror no module of octo_casadi (move to tests/<sub>/test_<module>.py, or add"
+        " a cross-cutting table to CROSS_CUTTING):\n" + "\n".join(strays)
+    )
+
+
+def test_test_folders_are_packages() -> None:
+    # two test files of one name in two folders (tests/model/test_layout.py, a tests/test_layout.py)
+    # would otherwise collide at collection
+    folders = {p.parent for p in (ROOT / "tests").rglob("test_*.py")}
+    assert all((folder / "__init__.py").is_file() for folder in folders), sorted(map(str, folders))
