@@ -118,7 +118,7 @@ NOT_MIRRORED: dict[str, str | None] = {
     "constants.py": None,  # two numbers
     "bibliography.py": "tests/test_commands.py",  # `octo-arm cite` and oc.citations()
     "calibration.py": "tests/model/test_muscles.py",  # the passive-muscle calibration of Y05 Fig. 4
-    "compare.py": "tests/test_plotting.py",  # plot_comparison and `octo-arm compare`
+    "compare.py": "tests/plotting/test_figures.py",  # plot_comparison and `octo-arm compare`
     "drag_experiment.py": "tests/test_reproduction.py",  # the paper's drag measurement (Fig. 3)
     "files.py": "tests/test_trajectory.py",  # atomic writes; the output checks in test_bad_input
     "import_guard.py": "tests/test_bad_input.py",  # Ctrl-C during the package's import
@@ -137,6 +137,7 @@ NOT_MIRRORED: dict[str, str | None] = {
     "optimal_control/measure.py": "tests/optimal_control/test_amplitude.py",  # the reach measure
     "optimal_control/sensitivity.py": "tests/optimal_control/test_amplitude.py",  # exact gradients
     "optimal_control/shooting.py": None,  # a known gap: no test of the shooting transcriptions yet
+    "plotting/curves.py": "tests/plotting/test_figures.py",  # `octo-arm curves` and its axis units
     "optimal_control/task.py": "tests/optimal_control/test_free_form_task.py",  # Task and ControlGrid
 }
 # Test files of no single module: tables across the package, and the repository's other parts.
@@ -207,3 +208,24 @@ def test_test_folders_are_packages() -> None:
     # would otherwise collide at collection
     folders = {p.parent for p in (ROOT / "tests").rglob("test_*.py")}
     assert all((folder / "__init__.py").is_file() for folder in folders), sorted(map(str, folders))
+
+
+PUBLIC_STDLIB_UNDERSCORE_NAMES = {"os._exit"}
+"""Documented standard-library names that start with an underscore (os._exit: leave at once)."""
+
+
+def test_no_module_reads_another_objects_private_attributes() -> None:
+    """The package's rule against importing underscore names, for attribute access too (e.g. the
+    velocity figure used BendPoint._phase2_start): only self and cls reach their own private names."""
+    import ast
+    from pathlib import Path
+
+    offenders = []
+    for path in sorted(Path(oc.__file__).parent.rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Attribute) and node.attr.startswith("_") and not node.attr.startswith("__"):
+                if not (isinstance(node.value, ast.Name) and node.value.id in ("self", "cls")):
+                    if ast.unparse(node) in PUBLIC_STDLIB_UNDERSCORE_NAMES:
+                        continue
+                    offenders.append(f"{path.name}:{node.lineno} {ast.unparse(node)}")
+    assert offenders == []

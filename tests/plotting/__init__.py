@@ -1,0 +1,1 @@
+"""Tests of octo_casadi.plotting, one file per module."""
