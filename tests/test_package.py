@@ -131,6 +131,7 @@ NOT_MIRRORED: dict[str, str | None] = {
     "integration/engine.py": "tests/test_simulate.py",  # every Simulator run goes through it
     "integration/options.py": "tests/test_simulate.py",  # the step rule, pieces and statistics
     "model/arm.py": "tests/baseline/test_numpy_model.py",  # every force against the NumPy oracle
+    "model/perturbation.py": "tests/test_perturbation.py",  # the perturbation, from the model to the CLI
     "optimal_control/curve.py": "tests/optimal_control/test_amplitude.py",  # the amplitude-time curve
     "optimal_control/freeform.py": "tests/optimal_control/test_free_form_task.py",  # solve_free_form
     "optimal_control/iterates.py": "tests/test_progress.py",  # IPOPT's iterations on a bar
