@@ -120,3 +120,9 @@ def random_state(model: oc.ArmModel, rng: np.random.Generator, dq: float = 1e-3,
 
 F_A_AT_RELAXED = (1.0 - (0.2 / 0.6) ** 2) ** 2
 """F_a(0.8) of the quartic bump with zeros at 0.4 and 1.6 l0, (8/9)^2 [-]."""
+
+
+@cache
+def ci_reach() -> oc.Trajectory:
+    """A CI-sized standard reach: 8 segments, ac_t 0.5 s, 0.8 s simulated."""
+    return oc.simulate(small_params(8), oc.TravellingWave(ac_t=0.5), oc.SolverOptions(duration=0.8))

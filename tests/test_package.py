@@ -124,10 +124,7 @@ NOT_MIRRORED: dict[str, str | None] = {
     "import_guard.py": "tests/test_bad_input.py",  # Ctrl-C during the package's import
     "lazy.py": "tests/test_package.py",  # the lazy names of octo_casadi and octo_casadi.analysis
     "terminal.py": "tests/test_commands.py",  # the solvers' noise held on Ctrl-C
-    "analysis/dynamics.py": "tests/analysis/test_bend.py",  # drag and shear work, muscle lengths, Psi
-    "analysis/errors.py": "tests/analysis/test_bend.py",  # AnalysisError
-    "analysis/metrics.py": "tests/analysis/test_bend.py",  # reach_metrics of a saved and a fresh run
-    "analysis/reach.py": "tests/analysis/test_bend.py",  # straightness, extension time
+    "analysis/errors.py": "tests/analysis/test_metrics.py",  # AnalysisError
     "integration/engine.py": "tests/test_simulate.py",  # every Simulator run goes through it
     "integration/options.py": "tests/test_simulate.py",  # the step rule, pieces and statistics
     "model/arm.py": "tests/baseline/test_numpy_model.py",  # every force against the NumPy oracle

@@ -1,8 +1,9 @@
 """Analysis of any :class:`~octo_casadi.trajectory.Trajectory`, fresh or loaded from a file.
 
 * :mod:`.reach`: centre-line length, straightness, extension time, final length;
-* :mod:`.bend`: curvature of the centre line, the bend point (position along the arm, path in
-  the plane, tangential velocity, disappearance; Y05 Figs. 7-8);
+* :mod:`.centreline`: arc length, turning angles and curvature of the centre line;
+* :mod:`.bend`: the bend point (position along the arm, path in the plane, tangential velocity,
+  disappearance; Y05 Figs. 7-8);
 * :mod:`.dynamics`: what needs the model, rebuilt from the trajectory's metadata: drag forces
   and their work, energies, the shear viscosity's work, muscle lengths as fractions of l0;
 * :mod:`.modes`: the linearised arm's oscillatory modes at a state of a run (what sets the
@@ -27,13 +28,10 @@ _HOMES = {
         "DEFAULT_VELOCITY_POLYORDER",
         "DEFAULT_VELOCITY_WINDOW",
         "BendPoint",
-        "arc_length",
         "bend_point",
-        "curvature",
-        "curvature_arc_length",
         "tangential_velocity",
-        "turning_angles",
     ),
+    "centreline": ("arc_length", "curvature", "curvature_arc_length", "turning_angles"),
     "dynamics": (
         "MUSCLE_GROUPS",
         "DragWork",

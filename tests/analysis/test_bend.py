@@ -1,44 +1,20 @@
-"""Analysis: curvature, the bend point and its velocity, drag work, muscle lengths, Psi, all metrics."""
+"""The bend point (octo_casadi.analysis.bend): located to a fraction of a segment, followed, differentiated,
+gone; Y05 Fig. 7B's nearly straight path."""
 
 from __future__ import annotations
-
-import dataclasses
-import json
-from functools import cache
 
 import numpy as np
 import pytest
 from scipy.integrate import cumulative_trapezoid
 from scipy.special import erf
 
-import octo_casadi as oc
 from octo_casadi.analysis import (
-    AnalysisError,
     arc_length,
     bend_point,
-    centreline_length,
-    curvature,
-    curvature_arc_length,
-    drag_work,
     extension_time,
-    final_length,
-    mechanical_energy,
-    muscle_lengths,
-    psi,
-    reach_metrics,
-    shear_work,
-    straightness,
     tangential_velocity,
 )
-from tests.problems import small_params, standard_reach, straight_relaxed
-
-# --- synthetic centre lines -------------------------------------------------------------------------
-
-
-def circle_points(radius: float, n: int, span: float = 1.5 * np.pi, *, clockwise: bool = False, phase: float = 0.3):
-    """n+1 points on a circle of ``radius``, equally spaced over ``span`` radians, shifted off the origin."""
-    a = phase + np.linspace(0.0, span, n + 1) * (-1.0 if clockwise else 1.0)
-    return np.stack([0.07 + radius * np.cos(a), -0.02 + radius * np.sin(a)], axis=-1)
+from tests.problems import standard_reach
 
 
 def bump_line(n: int, centre: float, width: float, turn: float = 1.5, length: float = 0.24) -> np.ndarray:
@@ -53,41 +29,6 @@ def bump_line(n: int, centre: float, width: float, turn: float = 1.5, length: fl
     y = cumulative_trapezoid(np.sin(theta), s, initial=0.0)
     nodes = np.linspace(0.0, length, n + 1)
     return np.stack([np.interp(nodes, s, x), np.interp(nodes, s, y)], axis=-1)
-
-
-@pytest.mark.parametrize("radius", [0.01, 0.05, 0.3])
-@pytest.mark.parametrize("n", [12, 40])
-def test_curvature_of_a_circle_is_one_over_its_radius(radius: float, n: int) -> None:
-    span = 1.5 * np.pi
-    dtheta = span / n
-    pts = circle_points(radius, n, span)
-    exact = (dtheta / 2) / np.sin(dtheta / 2)  # the documented second-order factor, 1 + dtheta^2 / 24
-    for where, count in (("nodes", n - 1), ("segments", n)):
-        k = curvature(pts, where)
-        inner = k if where == "nodes" else k[1:-1]  # the end segments carry half a turn only
-        assert k.shape == (count,)
-        np.testing.assert_allclose(inner * radius, exact, rtol=1e-12)
-        assert abs(inner[0] * radius - 1.0) < dtheta**2 / 20
-    # clockwise: the same magnitude, the other sign
-    np.testing.assert_allclose(curvature(circle_points(radius, n, span, clockwise=True)) * radius, -exact, rtol=1e-12)
-
-
-def test_curvature_integrates_to_the_total_turning() -> None:
-    rng = np.random.default_rng(3)
-    pts = np.cumsum(
-        rng.uniform(0.005, 0.02, (30, 1))
-        * np.stack([np.cos(np.cumsum(rng.normal(0, 0.3, 30))), np.sin(np.cumsum(rng.normal(0, 0.3, 30)))], -1),
-        axis=0,
-    )
-    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
-    d = np.diff(pts, axis=0)
-    total = np.sum(np.diff(np.unwrap(np.arctan2(d[:, 1], d[:, 0]))))
-    k_nodes, k_segs = curvature(pts, "nodes"), curvature(pts, "segments")
-    assert np.sum(k_nodes * 0.5 * (seg[:-1] + seg[1:])) == pytest.approx(total, rel=1e-12)
-    assert np.sum(k_segs * seg) == pytest.approx(total, rel=1e-12)
-    s = arc_length(pts)
-    assert s[0] == 0.0 and s[-1] == pytest.approx(seg.sum())
-    np.testing.assert_allclose(curvature_arc_length(pts, "segments"), 0.5 * (s[1:] + s[:-1]))
 
 
 @pytest.mark.parametrize("offset", np.linspace(0.0, 1.0, 6))
@@ -148,51 +89,6 @@ def test_tangential_velocity_of_a_point_at_known_speed() -> None:
         tangential_velocity(t**2, circle)
 
 
-# --- runs ------------------------------------------------------------------------------------------
-
-
-@cache
-def ci_reach() -> oc.Trajectory:
-    """A CI-sized standard reach: 8 segments, ac_t 0.5 s, 0.8 s simulated."""
-    return oc.simulate(small_params(8), oc.TravellingWave(ac_t=0.5), oc.SolverOptions(duration=0.8))
-
-
-@pytest.mark.parametrize("threshold", [0.9, 0.95, 0.99])
-def test_extension_time_is_the_first_frame_from_which_the_arm_stays_straight(threshold: float) -> None:
-    """Its definition (docs/analysis.md): S >= threshold at that frame and at every later one, and
-    S < threshold at the frame before."""
-    traj = ci_reach()
-    s = straightness(traj)
-    t = extension_time(traj, threshold)
-    assert t is not None
-    i = int(np.searchsorted(traj.t, t))
-    assert traj.t[i] == t and i > 0
-    assert np.all(s[i:] >= threshold) and s[i - 1] < threshold
-
-
-def test_ci_reach_bend_moves_from_base_to_tip_and_vanishes_as_the_arm_straightens() -> None:
-    traj = ci_reach()
-    m = reach_metrics(traj)
-    assert m["extension_time"] == extension_time(traj)
-    assert m["straightness_final"] == pytest.approx(straightness(traj)[-1])
-    assert m["final_length"] == pytest.approx(final_length(traj)) == pytest.approx(centreline_length(traj)[-1])
-    bend = bend_point(traj)
-    frac = bend.fraction[bend.present]
-    assert frac[0] < 0.3 and frac[-1] > 0.8
-    assert np.all(frac > np.maximum.accumulate(frac) - 0.1)  # never back by more than a tenth of the arm
-    assert m["bend_disappear_time"] is not None and m["extension_time"] is not None
-    assert abs(m["bend_disappear_time"] - m["extension_time"]) < 0.1
-    assert 0.0 < m["bend_peak_velocity"] < 2.0
-    # drag dissipates; the two parts are of one magnitude (Y05: 'almost the same')
-    per, tan = m["drag_work_perpendicular"], m["drag_work_tangential"]
-    assert per < 0 and tan < 0 and 1 / 3 < per / tan < 3
-    r = m["muscle_length_range"]
-    assert set(r) == {"longitudinal_dorsal", "longitudinal_ventral", "longitudinal", "transverse", "all"}
-    for v in r.values():
-        assert 0.3 < v["min"] <= v["p5"] < v["p95"] <= v["max"] < 1.6
-    json.dumps(m, allow_nan=False)
-
-
 def test_standard_reach_bend_path_is_nearly_straight() -> None:
     """Y05 Fig. 7B: 'the path of the bend point is almost straight' (20 segments; on 8 it zigzags node to node)."""
     traj = standard_reach()
@@ -201,68 +97,6 @@ def test_standard_reach_bend_path_is_nearly_straight() -> None:
     assert bend.start_fraction < 0.25 and bend.end_fraction > 0.9
     ext = extension_time(traj)
     assert ext is not None and ext <= bend.disappear_time <= ext + 0.1
-
-
-def test_saved_and_fresh_trajectories_give_the_same_metrics(tmp_path) -> None:
-    traj = ci_reach()
-    again = oc.Trajectory.load(traj.save(tmp_path / "run.npz"))
-    assert reach_metrics(again) == reach_metrics(traj)
-
-
-def test_drag_work_is_dissipative_and_closes_the_energy_balance() -> None:
-    """Passive, undamped muscles: the mechanical energy changes by exactly the drag work."""
-    params = small_params(6, passive_damping=0.0)
-    opts = oc.SolverOptions(duration=0.3, output_step=0.002, rtol=1e-8, atol=1e-10)
-    traj = oc.simulate(params, oc.TravellingWave(ac_a=0.0), opts)
-    drag = drag_work(traj)
-    energy = mechanical_energy(traj)
-    assert np.all(drag.power_perpendicular <= 1e-15) and np.all(drag.power_tangential <= 1e-15)
-    assert drag.total_perpendicular < 0 and drag.total_tangential < 0
-    assert drag.dissipated_perpendicular == -drag.total_perpendicular
-    work = drag.work_perpendicular + drag.work_tangential
-    change = energy["total"] - energy["total"][0]
-    assert abs(work[-1]) > 1e-5  # something happens
-    assert np.max(np.abs(change - work)) < 5e-3 * abs(work[-1])
-    assert drag.force_integral("perpendicular") > 0 and drag.force_integral("tangential") > 0
-
-
-def test_shear_work_is_zero_for_the_paper_model() -> None:
-    shear = shear_work(ci_reach())
-    assert shear.force.shape == (len(ci_reach().t), 4 * ci_reach().n_segments)
-    assert not np.any(shear.force) and shear.dissipated == 0.0
-
-
-def test_muscle_lengths_of_the_relaxed_arm_are_its_relaxed_ratio() -> None:
-    """l0 = relaxed length / 0.8, so every muscle of the straight relaxed arm sits at 0.8 l0."""
-    params = straight_relaxed(5)
-    traj = oc.simulate(params, oc.TravellingWave(ac_a=0.0), oc.SolverOptions(duration=0.02))
-    lengths = muscle_lengths(traj)
-    assert lengths.ratio.shape == (len(traj.t), 16)
-    np.testing.assert_allclose(lengths.ratio[0], params.muscle.relaxed_length_ratio, rtol=1e-9)
-    r = lengths.ranges()["transverse"]
-    assert r["min"] == pytest.approx(0.8, abs=1e-3) and r["max"] == pytest.approx(0.8, abs=1e-3)
-
-
-def test_psi_is_zero_against_itself_and_grows_with_the_difference() -> None:
-    traj = ci_reach()
-    assert psi(traj, traj) == 0.0
-
-    def shifted(d: float) -> oc.Trajectory:
-        return dataclasses.replace(traj, ventral=traj.ventral + d, dorsal=traj.dorsal - d)
-
-    values = [psi(shifted(d), traj) for d in (1e-3, 3e-3, 1e-2)]
-    assert values[0] < values[1] < values[2]
-    count = len(traj.t) * 2 * (traj.n_segments + 1) * 2  # every mass, both coordinates
-    assert values[2] == pytest.approx(np.log1p(count * 1e-4), rel=1e-12)
-    with pytest.raises(AnalysisError, match="output grid"):
-        psi(traj, dataclasses.replace(traj, t=traj.t * 1.01))
-
-
-def test_model_measures_need_the_parameters() -> None:
-    traj = dataclasses.replace(ci_reach(), metadata={})
-    with pytest.raises(AnalysisError, match="params"):
-        drag_work(traj)
-    assert bend_point(traj).present.any()  # geometry alone needs none
 
 
 def test_propagation_samples_start_where_the_initial_decrease_ends() -> None:
