@@ -16,6 +16,13 @@ the ventral points are ``P[:, 0:2]`` and the dorsal points ``P[:, 2:4]``.
 
 Muscles are ordered dorsal longitudinal (n), ventral longitudinal (n), transverse (n+1).
 
+Why one module of about 680 lines (the package keeps modules under about 400): the oracle is one
+class, :class:`NumpyArm`, whose methods share the constants it precomputes (geometry, muscle law,
+drag, added mass, perturbation). It is kept whole so that it reads top to bottom as one
+self-contained implementation of ``docs/model.md``, checked against the specification without
+following imports into the model it checks; split by force law, it would need mixins or functions
+that pass that state around.
+
 Example::
 
     from scipy.integrate import solve_ivp
