@@ -65,3 +65,16 @@ def test_the_site_builds_strictly(tmp_path) -> None:
     )
     assert result.returncode == 0, result.stderr[-3000:]
     assert (tmp_path / "site" / "api" / "index.html").is_file()
+
+
+def test_every_test_the_documentation_names_exists() -> None:
+    """`tests/<file>` and `tests/<file>::<test>` in the README and docs/ name files and tests that exist
+    (the tests mirror the package, and a moved or renamed test must take its references along)."""
+    missing = []
+    for page in [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]:
+        for path, test in re.findall(r"\b(tests/[\w/]+\.(?:py|c))(?:::(\w+))?", page.read_text()):
+            if not (ROOT / path).is_file():
+                missing.append(f"{page.name}: {path}")
+            elif test and not re.search(rf"^def {test}\(", (ROOT / path).read_text(), flags=re.M):
+                missing.append(f"{page.name}: {path}::{test}")
+    assert not missing, missing
