@@ -147,12 +147,13 @@ CROSS_CUTTING = {
     "test_docs.py",  # the documentation site
     "test_examples.py",  # the notebooks in examples/
     "test_benchmark.py",  # scripts/benchmark.py
+    "test_summaries.py",  # the results' .summary() texts, across modules
 }
 
 
 def _modules() -> list[Path]:
     package = ROOT / "octo_casadi"
-    return sorted(p.relative_to(package) for p in package.rglob("*.py") if p.name != "__init__.py")
+    return sorted(p.relative_to(package) for p in package.rglob("*.py") if p.name not in ("__init__.py", "__main__.py"))
 
 
 def _mirror(module: Path) -> Path:
