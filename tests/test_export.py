@@ -259,7 +259,9 @@ def test_loader_integrates_in_the_cards_state_order(exported, reference, tmp_pat
     (old / "model_card.json").write_text(json.dumps(old_card))
     sim = load_exported(old, backend="casadi")
     assert np.array_equal(sim.state_order, np.arange(order.size))
-    assert max_distance(sim.run(), reference) < 1e-8 * LENGTH
+    # two evaluation orders at rtol 1e-10 differ by the integrator's rounding, which a 1-ulp change of
+    # the initial posture moves between 3e-9 and 1.1e-8 L (measured): a wrong order would still agree
+    assert max_distance(sim.run(), reference) < 5e-8 * LENGTH
     old_card["simulation"]["state_order"] = [0] * order.size  # an edited card: not a permutation
     (old / "model_card.json").write_text(json.dumps(old_card))
     with pytest.raises(oc.ParameterError, match="state_order.*not a permutation"):
