@@ -13,7 +13,11 @@ parameters; a sweep holds an exclusive lock on its output directory while it run
 
 Workers reuse one built :class:`~octo_casadi.simulate.Simulator` for every point that shares
 the arm, the command's structure and the solver options (e.g. a sweep over ac_a and ac_t
-builds one integrator per worker). Points run on a local process pool (all cores by
+builds one integrator per worker). Points run on the compiled model when it is cached and
+otherwise on CasADi's virtual machine while it compiles in the background (backend 'auto',
+:attr:`SweepSpec.backend`); the backend is an execution choice like the worker count, not part
+of a point's identity: it changes results only by the integrator's rounding, and a sweep
+directory resumes whichever backend its runs used. Points run on a local process pool (all cores by
 default) or on a Dask cluster (``client=`` a ``dask.distributed.Client`` or a scheduler
 address; needs the ``dask`` extra).
 
@@ -65,6 +69,7 @@ from filelock import FileLock, Timeout
 from tqdm import tqdm
 
 from .analysis import centreline_length, extension_time, straightness
+from .codegen import BACKENDS
 from .config import SECTIONS, ConfigError, RunConfig, config_from_dict, read_toml
 from .parameters import ADDED_LATER, ParameterError, with_added_later
 from .trajectory import Trajectory, atomic_write, check_output_directory
@@ -113,9 +118,18 @@ class SweepPoint:
 
 def run_key(cfg: RunConfig) -> str:
     """The file name of a run's results: a hash of its whole configuration (what a simulation
-    uses: arm, activation, solver). Parameters of :data:`~octo_casadi.parameters.ADDED_LATER` at
-    their earlier value are left out, so adding a parameter to octo_casadi keeps today's keys."""
-    return _key_of(_config_to_dict(cfg))
+    uses: arm, activation, solver) except the backend, which is how it is computed, not what.
+    Parameters of :data:`~octo_casadi.parameters.ADDED_LATER` at their earlier value are left
+    out, so adding a parameter to octo_casadi keeps today's keys."""
+    return _key_of(_identity(_config_to_dict(cfg)))
+
+
+def _identity(config: dict[str, Any]) -> dict[str, Any]:
+    """A configuration (as :func:`_config_to_dict` or a run record gives it) without the backend."""
+    solver = config.get("solver")
+    if not isinstance(solver, dict) or "backend" not in solver:
+        return config
+    return {**config, "solver": {k: v for k, v in solver.items() if k != "backend"}}
 
 
 def _key_of(resolved: dict[str, Any]) -> str:
@@ -146,6 +160,14 @@ class SweepSpec:
     points: tuple[SweepPoint, ...]
     output_dir: Path
     save_trajectories: bool = True
+    backend: str = "auto"
+    """What the points run on (SolverOptions.backend: 'auto', 'compiled' or 'vm'), whatever the
+    base's solver options say: an execution choice, like the worker count, not part of a point's
+    identity. A sweep file's ``[base.solver] backend`` sets it."""
+
+    def __post_init__(self) -> None:
+        if self.backend not in BACKENDS:
+            raise ParameterError(f"backend = {self.backend!r} is not allowed: use one of {', '.join(BACKENDS)}")
 
 
 @dataclass
@@ -174,6 +196,11 @@ def apply_overrides(base: RunConfig, overrides: dict[str, Any]) -> RunConfig:
         parts = name.split(".")
         if parts[0] == "optimize":
             raise ConfigError(f"sweep parameter {name!r}: a sweep runs simulations and does not use [optimize]")
+        if name == "solver.backend":
+            raise ConfigError(
+                f"sweep parameter {name!r}: the backend is how a sweep runs, not a parameter of its points; "
+                "set it once in [base.solver] (or SweepSpec.backend)"
+            )
         if parts[0] not in SWEEP_SECTIONS or len(parts) < 2:
             raise ConfigError(
                 f"sweep parameter {name!r} is unknown: use <table>.<field> with a table of {SWEEP_SECTIONS}"
@@ -249,7 +276,8 @@ def load_sweep(path: str | os.PathLike, output_dir: str | os.PathLike | None = N
         check_output_directory(directory, f"{path} [output] dir")  # --out is checked by the CLI
     else:
         directory = Path(output_dir)
-    return SweepSpec(base, tuple(points), directory, out.get("save_trajectories", True))
+    backend = data.get("base", {}).get("solver", {}).get("backend", "auto")  # validated with the base
+    return SweepSpec(base, tuple(points), directory, out.get("save_trajectories", True), backend)
 
 
 def summarize(traj: Trajectory) -> dict[str, Any]:
@@ -267,31 +295,52 @@ def summarize(traj: Trajectory) -> dict[str, Any]:
 
 
 # ------------------------------------------------------------------ worker side
-_SIMULATORS: dict[Any, Any] = {}
+_SIMULATORS: dict[Any, tuple[Any, float]] = {}
+"""This process's simulators (and when each was built, time.monotonic()), by model configuration."""
+
+SIMULATORS_BUILT = 0
+"""How many simulators this process has built (each run record notes it, with the process id)."""
+
+RECHECK_CACHE_S = 10.0
+"""A worker whose 'auto' simulator runs on the virtual machine (no compiled library yet) looks for
+the library the background build makes after this many seconds [s] (our choice: a rebuild on the
+virtual machine costs a few tenths of a second, a compiled run saves about as much per point)."""
 
 
 def _simulator_for(cfg: RunConfig):
+    from time import monotonic
+
     from .model.activation import TravellingWave
     from .simulate import Simulator
 
+    global SIMULATORS_BUILT
     wave = TravellingWave(cfg.wave)
     key = (cfg.arm, wave.structure(), cfg.solver)
-    if key not in _SIMULATORS:
+    held = _SIMULATORS.get(key)
+    if held is not None and cfg.solver.backend == "auto" and held[0].compiled is None:
+        if monotonic() - held[1] > RECHECK_CACHE_S:
+            held = None  # built on the virtual machine: the background build may have finished
+    if held is None:
         if len(_SIMULATORS) > 32:
             _SIMULATORS.clear()
-        _SIMULATORS[key] = Simulator(cfg.arm, wave, cfg.solver)
-    return _SIMULATORS[key], wave
+        held = _SIMULATORS[key] = (Simulator(cfg.arm, wave, cfg.solver), monotonic())
+        SIMULATORS_BUILT += 1
+    return held[0], wave
 
 
-def run_point(base: dict[str, Any], overrides: dict[str, Any], directory: str, save_trajectory: bool) -> dict[str, Any]:
-    """Run one point and write its results (worker entry point; importable by Dask)."""
+def run_point(
+    base: dict[str, Any], overrides: dict[str, Any], directory: str, save_trajectory: bool, backend: str = "auto"
+) -> dict[str, Any]:
+    """Run one point on ``backend`` and write its results (worker entry point; importable by Dask)."""
     cfg = apply_overrides(config_from_dict(base), overrides)
+    cfg = dataclasses.replace(cfg, solver=cfg.solver.replace(backend=backend))
     key = run_key(cfg)
     sim, wave = _simulator_for(cfg)
     traj = sim.run(wave)
     row = {"key": key, **overrides, **summarize(traj), "message": traj.message}
     runs = Path(directory) / "runs"
-    record = {"overrides": overrides, "config": _config_to_dict(cfg), "row": row}
+    worker = {"pid": os.getpid(), "simulators_built": SIMULATORS_BUILT, "backend": traj.stats.get("backend")}
+    record = {"overrides": overrides, "config": _identity(_config_to_dict(cfg)), "row": row, "worker": worker}
     if save_trajectory:
         record["npz_bytes"] = traj.save(runs / f"{key}.npz").stat().st_size
 
@@ -323,7 +372,7 @@ def _finished(directory: Path, key: str, resolved: Any, need_trajectory: bool) -
         return None
     if not isinstance(record, dict) or not isinstance(record.get("row"), dict):
         return None
-    if "config" in record and _comparable(record["config"]) != resolved:
+    if "config" in record and _comparable(_identity(record["config"])) != resolved:
         return None
     if need_trajectory and not _trajectory_complete(runs / f"{key}.npz", record.get("npz_bytes")):
         return None
@@ -341,18 +390,24 @@ def _trajectory_complete(path: Path, size: Any) -> bool:
         return False
 
 
-MANIFEST_KEYS = "resolved configuration"
+MANIFEST_KEYS = "resolved configuration without the backend"
 """What the run keys of a sweep directory hash (recorded in sweep.json as "keys"); directories
-without the entry were written when keys hashed the overrides only."""
+without the entry were written when keys hashed the overrides only, and those with
+:data:`KEYS_WITH_BACKEND` when they hashed the backend too."""
+
+KEYS_WITH_BACKEND = "resolved configuration"
+"""The "keys" of sweep directories written when run keys and the base hashed the backend as well."""
 
 
-def _claim_directory(directory: Path, base: dict[str, Any]) -> bool:
+def _claim_directory(directory: Path, base: dict[str, Any]) -> str | None:
     """Record the base configuration the runs in ``directory`` belong to; refuse another one.
 
-    Called with the directory's lock held. Returns True for a directory written when run keys
-    hashed the overrides only (its runs are renamed to today's keys as the points are met).
+    Called with the directory's lock held. Returns how an older directory's run keys were made,
+    "overrides" (they hashed the overrides only) or the base's backend (they hashed it too), so
+    that its runs are renamed to today's keys as the points are met; None for today's keys.
     """
     manifest = directory / "sweep.json"
+    base = _identity(base)
     wanted = json.loads(json.dumps({"base": base, "keys": MANIFEST_KEYS}, sort_keys=True, default=str))
     if manifest.is_file():
         try:
@@ -365,7 +420,7 @@ def _claim_directory(directory: Path, base: dict[str, Any]) -> bool:
                 f"{type(held.get('base') if isinstance(held, dict) else held).__name__}); its runs are kept: "
                 "use another output directory ([output] dir or --out)"
             )
-        held_base = with_added_later(held["base"])
+        held_base = with_added_later(_identity(held["base"]))
         if held_base != wanted["base"]:
             changed = sorted(_differences(held_base, wanted["base"]))
             raise ConfigError(
@@ -373,7 +428,11 @@ def _claim_directory(directory: Path, base: dict[str, Any]) -> bool:
                 f"{', '.join(changed[:6])}{', ...' if len(changed) > 6 else ''}); its results are kept: "
                 "give this sweep another output directory ([output] dir or --out)"
             )
-        return held.get("keys") != MANIFEST_KEYS
+        if held.get("keys") == MANIFEST_KEYS:
+            return None
+        if held.get("keys") == KEYS_WITH_BACKEND:
+            return str(held["base"].get("solver", {}).get("backend", "vm"))
+        return "overrides"
     if (directory / "runs").is_dir() and any((directory / "runs").glob("[!.]*.json")):
         raise ConfigError(
             f"{directory} holds sweep runs without a record of their base configuration ({manifest.name}); "
@@ -382,7 +441,7 @@ def _claim_directory(directory: Path, base: dict[str, Any]) -> bool:
     (directory / "runs").mkdir(parents=True, exist_ok=True)
     body = json.dumps(wanted, indent=1, sort_keys=True)
     atomic_write(manifest, lambda tmp: Path(tmp).write_text(body))
-    return False
+    return None
 
 
 def _adopt_legacy_run(runs: Path, old: str, new: str) -> None:
@@ -504,7 +563,7 @@ def _unique_points(spec: SweepSpec) -> dict[str, tuple[SweepPoint, Any]]:
     out: dict[str, tuple[SweepPoint, Any]] = {}
     for p in spec.points:
         cfg = apply_overrides(spec.base, p.as_dict())
-        out.setdefault(run_key(cfg), (p, _comparable(_config_to_dict(cfg))))
+        out.setdefault(run_key(cfg), (p, _comparable(_identity(_config_to_dict(cfg)))))
     return out
 
 
@@ -514,9 +573,14 @@ def _run_claimed(spec: SweepSpec, workers: int | None, client: Any, progress: bo
     base = _config_to_dict(spec.base)
     legacy = _claim_directory(directory, base)
     points = _unique_points(spec)
-    if legacy:
+    if legacy is not None:
         for key, (p, _) in points.items():
-            _adopt_legacy_run(directory / "runs", _legacy_key(p), key)
+            if legacy == "overrides":
+                old = _legacy_key(p)
+            else:  # keys that hashed the backend too
+                cfg = apply_overrides(spec.base, p.as_dict())
+                old = _key_of(_config_to_dict(dataclasses.replace(cfg, solver=cfg.solver.replace(backend=legacy))))
+            _adopt_legacy_run(directory / "runs", old, key)
     names = sorted({name for p in spec.points for name, _ in p.overrides})
     done: dict[str, dict[str, Any]] = {}
     todo: list[str] = []
@@ -545,7 +609,7 @@ def _run_claimed(spec: SweepSpec, workers: int | None, client: Any, progress: bo
 
     crashed: dict[str, dict[str, Any]] = {}
 
-    args = [(base, points[k][0].as_dict(), str(directory), spec.save_trajectories) for k in todo]
+    args = [(base, points[k][0].as_dict(), str(directory), spec.save_trajectories, spec.backend) for k in todo]
     try:
         if client is not None:
             dask_client, owned = _dask_client(client)

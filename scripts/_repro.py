@@ -93,7 +93,7 @@ def arm(n_segments: int = 20, *, model: str = "nonlinear", **drag: float) -> oc.
     return a
 
 
-def run_config(n_segments: int, duration: float, backend: str = "vm", **wave: Any) -> RunConfig:
+def run_config(n_segments: int, duration: float, backend: str = "auto", **wave: Any) -> RunConfig:
     return RunConfig(
         arm=arm(n_segments),
         wave=oc.WaveParameters(**wave),
@@ -186,7 +186,8 @@ def sweep(
     from octo_casadi.sweep import SweepPoint, SweepSpec, run_sweep
 
     directory = Path(args.sweep_dir) / (name + ("_quick" if args.quick else ""))
-    spec = SweepSpec(base, tuple(SweepPoint.from_dict(p) for p in points), directory, save_trajectories=True)
+    points_ = tuple(SweepPoint.from_dict(p) for p in points)
+    spec = SweepSpec(base, points_, directory, save_trajectories=True, backend=base.solver.backend)
     result = run_sweep(spec, workers=args.workers, progress=not args.no_progress)
     if result.interrupted:
         raise KeyboardInterrupt(f"sweep {name} interrupted; run again to resume ({directory})")

@@ -1197,6 +1197,7 @@ def sweep_throughput(n: int, points: int, scratch: Path, env: dict[str, str]) ->
         points=tuple(SweepPoint.from_dict({"activation.ac_a": float(v)}) for v in values),
         output_dir=scratch / f"sweep-{n}",
         save_trajectories=False,
+        backend=options.backend,
     )
     start = time.perf_counter()
     run_sweep(spec, workers=cores, progress=False)

@@ -55,7 +55,7 @@ def _peaks(fam):
 def main(argv=None) -> dict:
     args = _repro.parser(__doc__.splitlines()[0]).parse_args(argv)
     if args.quick:
-        n1, n2, ac_ts, terms, backend = 20, 40, QUICK_AC_T, QUICK_TERMINATIONS, "vm"
+        n1, n2, ac_ts, terms, backend = 20, 40, QUICK_AC_T, QUICK_TERMINATIONS, "auto"
     else:
         n1, n2, ac_ts, terms, backend = 20, 40, AC_T, TERMINATIONS, "compiled"
     duration = max(ac_ts) + 0.6

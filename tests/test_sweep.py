@@ -28,8 +28,9 @@ BASE = RunConfig(
 POINTS = tuple(grid_points({"activation.ac_a": [0.3, 0.9], "activation.ac_t": [0.2, 0.25]}))
 
 
-def spec(tmp_path: Path, points=POINTS, save=True) -> SweepSpec:
-    return SweepSpec(BASE, points, tmp_path / "out", save)
+def spec(tmp_path: Path, points=POINTS, save=True, backend="vm") -> SweepSpec:
+    """The CI-sized sweep, on the virtual machine unless told (results that compare to 1e-12 need one backend)."""
+    return SweepSpec(BASE, points, tmp_path / "out", save, backend)
 
 
 def test_overrides_are_validated() -> None:
@@ -489,3 +490,64 @@ def test_a_damaged_manifest_is_refused_and_the_runs_kept(tmp_path, manifest, mat
     err = capsys.readouterr().err
     assert "sweep.json" in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
     assert sorted(p.name for p in (tmp_path / "out" / "runs").iterdir()) == kept
+
+
+def test_sweeps_run_on_auto_by_default_and_the_backend_is_not_a_point_parameter(tmp_path, monkeypatch) -> None:
+    """A sweep's default backend is 'auto' (compiled when cached), whatever the API's default of the
+    base; a sweep file's [base.solver] backend chooses it; a point cannot vary it."""
+    assert SweepSpec(BASE, POINTS, tmp_path / "out").backend == "auto"
+    path = tmp_path / "s.toml"
+    path.write_text('[base.geometry]\nn_segments = 4\n[grid]\n"activation.ac_t" = [0.5, 0.6]\n')
+    assert load_sweep(path).backend == "auto"
+    path.write_text('[base.solver]\nbackend = "vm"\n[grid]\n"activation.ac_t" = [0.5, 0.6]\n')
+    assert load_sweep(path).backend == "vm"
+    with pytest.raises(ConfigError, match="solver.backend"):
+        apply_overrides(BASE, {"solver.backend": "compiled"})
+    with pytest.raises(ParameterError, match="backend = 'fast'"):
+        SweepSpec(BASE, POINTS, tmp_path / "out", backend="fast")
+    from octo_casadi import codegen
+
+    monkeypatch.setattr(codegen, "find_compiler", lambda: None)  # 'auto' then runs on the VM, builds nothing
+    monkeypatch.setattr(sweep_module, "_SIMULATORS", {})
+    run_sweep(SweepSpec(BASE, POINTS[:1], tmp_path / "out", False), workers=1, progress=False)
+    [(_, _, solver)] = sweep_module._SIMULATORS
+    assert solver.backend == "auto" and BASE.solver.backend == "vm"
+
+
+def test_a_pool_worker_builds_one_simulator_for_the_points_of_one_model(tmp_path) -> None:
+    """Points that differ only in the command's values reuse their worker's simulator: each worker
+    builds one, however many points it runs."""
+    points = tuple(SweepPoint.from_dict({"activation.ac_a": a}) for a in np.linspace(0.3, 0.9, 6))
+    run_sweep(spec(tmp_path, points=points, save=False), workers=2, progress=False)
+    records = [json.loads(p.read_text()) for p in (tmp_path / "out" / "runs").glob("*.json")]
+    assert len(records) == 6
+    built = {r["worker"]["pid"]: r["worker"]["simulators_built"] for r in records}
+    assert set(built.values()) == {1}, built
+    assert sum(1 for r in records if r["worker"]["pid"] in built) == 6
+
+
+def test_a_directory_whose_keys_hashed_the_backend_resumes_on_another_backend(tmp_path) -> None:
+    """Sweep directories written when the backend was part of a run's key and of the base (sweep.json)
+    resume without recomputing, on any backend, and their runs take today's keys."""
+    first = run_sweep(spec(tmp_path), workers=1, progress=False)
+    directory = tmp_path / "out"
+    manifest = json.loads((directory / "sweep.json").read_text())
+    manifest["keys"] = "resolved configuration"  # as the earlier octo_casadi wrote it
+    manifest["base"]["solver"]["backend"] = "vm"
+    (directory / "sweep.json").write_text(json.dumps(manifest))
+    for p in POINTS:
+        cfg = apply_overrides(BASE, p.as_dict())
+        full = sweep_module._config_to_dict(cfg)
+        old = sweep_module._key_of(full)
+        new = p.key_for(BASE)
+        assert old != new
+        record = json.loads((directory / "runs" / f"{new}.json").read_text())
+        record["config"] = json.loads(json.dumps(full, default=str))
+        del record["worker"]
+        record["row"]["key"] = old
+        (directory / "runs" / f"{old}.json").write_text(json.dumps(record))
+        (directory / "runs" / f"{new}.json").unlink()
+        (directory / "runs" / f"{new}.npz").rename(directory / "runs" / f"{old}.npz")
+    again = run_sweep(spec(tmp_path, backend="auto"), workers=1, progress=False)
+    assert again.computed == [] and again.rows == first.rows
+    assert sorted(p.stem for p in (directory / "runs").glob("[!.]*.json")) == sorted(p.key_for(BASE) for p in POINTS)
