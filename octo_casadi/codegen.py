@@ -64,6 +64,11 @@ __all__ = [
 
 BACKENDS = ("vm", "compiled", "auto")
 
+BACKGROUND_NICENESS = 10
+"""How much lower the background build's priority is than its parent's (our choice: the run it was
+started beside comes first, about ten to one for a core, yet on a busy machine the build still
+advances; 19 would leave it about 1 part in 70)."""
+
 DEFAULT_FLAGS = ("-O1",)
 """Our choice for the equations: -O1 compiles faster and runs about as fast. Measured on the 20-segment
 DAE: -O2 and -O3 make one residual call about 6% faster (2.6 against 2.7 us), but residual calls are a fifth
@@ -430,8 +435,17 @@ def build_in_background(
             stderr=subprocess.STDOUT,
             start_new_session=True,  # not killed with this process or by its Ctrl-C
             close_fds=True,
+            preexec_fn=_lower_priority if hasattr(os, "nice") else None,
         )
     return entry.log
+
+
+def _lower_priority() -> None:
+    """In the background build's process before it starts Python: its imports and compilers yield
+    the cores to the user's run from the first instruction (os.nice in the build itself came after
+    a second of imports at full priority, competing with the run it was started beside)."""
+    with contextlib.suppress(OSError):
+        os.nice(BACKGROUND_NICENESS)
 
 
 def resolve_backend(
@@ -468,8 +482,6 @@ def resolve_backend(
 
 def _main(job_path: str) -> int:
     """The detached background build (``python -m octo_casadi.codegen JOB``)."""
-    with contextlib.suppress(OSError):
-        os.nice(10)  # the user's own run comes first
     job = Path(job_path)
     held = json.loads(job.read_text())
     fn = ca.Function.load(str(job.with_suffix(".casadi")))

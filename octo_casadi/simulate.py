@@ -110,8 +110,6 @@ class Simulator:
             check=lambda t, pts: first_problem(t, pts, m.layout, m.muscle_relaxed_length),
         )
         """The integrator on this grid that runs, runs in pieces, recovers and assembles the trajectory."""
-        self.integrator = self.engine.integrator
-        """Called like a CasADi integrator, in the model's state order; ``.function()`` is it as a CasADi function."""
         self.integrator_options = self.engine.integrator_options
         """The SUNDIALS options (integration.options.integrator_options, the perturbation step rule included)."""
         self.pieces = self.engine.pieces
@@ -125,6 +123,12 @@ class Simulator:
             stats["compiled_cached"] = self.compiled.cached
             stats["compiled_library"] = str(self.compiled.library)
         self.engine.extra_stats = stats
+
+    @property
+    def integrator(self):
+        """Called like a CasADi integrator, in the model's state order; ``.function()`` is it as a
+        CasADi function (built on first use: GridIntegrator.integrator)."""
+        return self.engine.integrator
 
     def initial_state(self, q: np.ndarray | None = None, v: np.ndarray | None = None) -> np.ndarray:
         """A consistent initial state x0 = (q, v): the model's posture at rest by default.

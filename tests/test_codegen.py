@@ -249,3 +249,23 @@ def test_octo_arm_compile_builds_the_library_that_auto_then_uses(cache, capsys) 
     traj = oc.Simulator(arm, options=oc.SolverOptions(backend="auto", duration=0.05)).run()
     assert traj.stats["backend"] == "compiled" and traj.stats["compiled_library"] == str(library)
     assert not list(cache.glob("*.log"))  # 'auto' found the library: no background build
+
+
+@pytest.mark.skipif(not hasattr(os, "nice"), reason="needs os.nice")
+def test_the_background_build_runs_at_lower_priority_from_its_start(cache, monkeypatch) -> None:
+    """The detached build's process is lowered before Python starts in it (so its imports yield to
+    the run it was started beside), by BACKGROUND_NICENESS."""
+    started = []
+
+    class Recorder:
+        def __init__(self, cmd, **kwargs) -> None:
+            started.append((cmd, kwargs))
+
+    monkeypatch.setattr(codegen.subprocess, "Popen", Recorder)
+    assert codegen.build_in_background(_tiny()) is not None
+    monkeypatch.undo()  # the real Popen again (codegen.subprocess is the subprocess module)
+    [(cmd, kwargs)] = started
+    assert cmd[1:3] == ["-m", "octo_casadi.codegen"]
+    probe = [sys.executable, "-c", "import os; print(os.nice(0))"]
+    seen = subprocess.run(probe, preexec_fn=kwargs["preexec_fn"], capture_output=True, text=True, check=True)
+    assert int(seen.stdout) == min(os.nice(0) + codegen.BACKGROUND_NICENESS, 19)

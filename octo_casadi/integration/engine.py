@@ -105,10 +105,7 @@ class GridIntegrator:
         self.n_q = order.size // 2
         self.integrator_options = integrator_options(options, self.n_q, n_z, perturbation)
         """The SUNDIALS options of every integrator built here (octo_casadi.integration.options)."""
-        self.integrator = ordered_integrator(
-            "arm", self.solver, dynamics, 0.0, self.grid[1:], self.integrator_options, order
-        )
-        """Called like a CasADi integrator, in the model's state order; ``.function()`` is it as a CasADi function."""
+        self._integrator: OrderedIntegrator | None = None
         self.pieces = pieces(self.grid, options.restart_every)
         """Index ranges of the grid integrated one after the other (SolverOptions.restart_every)."""
         self.extra_stats: dict[str, Any] = {}
@@ -118,6 +115,17 @@ class GridIntegrator:
         if len(self.pieces) > 1:
             for i0, i1 in self.pieces:
                 self.shifted_integrator(self.grid[i0 + 1 : i1 + 1] - self.grid[i0])
+
+    @property
+    def integrator(self) -> OrderedIntegrator:
+        """The integrator over the whole grid, called like a CasADi integrator in the model's state
+        order; ``.function()`` is it as a CasADi function. Built on first use: a run in pieces
+        never needs it (building one takes 0.02 s compiled, 0.3 s on the virtual machine)."""
+        if self._integrator is None:
+            self._integrator = ordered_integrator(
+                "arm", self.solver, self.dynamics, 0.0, self.grid[1:], self.integrator_options, self.order
+            )
+        return self._integrator
 
     # ------------------------------------------------------------------ building blocks
     def pressure_at(self, t: float, x: np.ndarray, theta: np.ndarray, controls: np.ndarray, k: int) -> np.ndarray:
@@ -245,17 +253,18 @@ class _Run:
         args: dict[str, Any] = {"x0": x0, "p": self.theta, "u": self.controls}
         if e.kind == "dae":
             args["z0"] = e.pressure_at(0.0, x0, self.theta, self.controls, 0)
+        integrator = e.integrator  # built before the clock starts (on first use)
         start = time.perf_counter()
         with watch_interrupts(), tqdm(total=1, desc="simulate", unit="piece", disable=not progress) as bar:
             try:
-                out = e.integrator(**args)
+                out = integrator(**args)
             except RuntimeError as exc:
                 check_interrupt()  # Ctrl-C, which CasADi reports as a failed residual, is not a failure
                 return self.recover(str(exc), raise_on_failure)
             bar.update()
         wall = time.perf_counter() - start
         X = np.hstack([x0[:, None], np.asarray(out["xf"])])
-        return self.trajectory(X, self.stats(wall, e.integrator.stats()), "success", "")
+        return self.trajectory(X, self.stats(wall, integrator.stats()), "success", "")
 
     def in_pieces(self, raise_on_failure: bool, progress: bool) -> Trajectory:
         """Piece by piece, each piece a fresh integrator start from where the last one ended.
