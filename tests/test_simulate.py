@@ -824,3 +824,31 @@ def test_one_simulator_shared_by_two_threads_runs_both_and_agrees_with_one_threa
         for traj in results[i]:
             assert traj.success and np.array_equal(traj.points, alone[i].points)
     assert max_dist(alone[0].points, alone[1].points) > 1e-3  # the two threads ran different commands
+
+
+def test_a_simulate_process_without_a_figure_loads_no_plotting_or_scipy_special() -> None:
+    """`octo-arm simulate` without --plot imports neither matplotlib nor scipy.special (0.3 s, once
+    pulled in by the initial posture's erf) nor the analysis stack's scipy modules."""
+    import json
+    import subprocess
+    import sys
+
+    probe = (
+        "import json, sys\nfrom octo_casadi.cli import main\n"
+        "code = main(['simulate', '--segments', '4', '--duration', '0.05', '--backend', 'vm', '--no-progress'])\n"
+        "print(json.dumps([code, sorted(sys.modules)]))"
+    )
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
+    code, loaded = json.loads(out.stdout.splitlines()[-1])
+    assert code == 0
+    heavy = {"matplotlib", "scipy.special", "scipy.signal", "scipy.interpolate"} & set(loaded)
+    assert not heavy, sorted(heavy)
+
+
+def test_a_run_in_pieces_builds_no_whole_grid_integrator() -> None:
+    """The integrator over the whole grid is built on first use: a run in pieces never needs it."""
+    arm = oc.ArmParameters().replace(geometry=oc.GeometryParameters(n_segments=4))
+    sim = oc.Simulator(arm, oc.TravellingWave(), oc.SolverOptions(duration=0.1, restart_every=0.05))
+    assert len(sim.pieces) == 2 and sim.run().success
+    assert sim.engine._integrator is None
+    assert sim.integrator.stats is not None and sim.engine._integrator is not None
