@@ -83,6 +83,9 @@ class Simulator:
         self.activation.check_range(np.append(fine, self.grid[-1]))
         start = time.perf_counter()
         self.compiled: CompiledFunction | None = None
+        self.compile_source: ca.Function | None = None
+        """The function the compiled backend compiles (None with 'vm'): with 'auto' on the virtual
+        machine, ``codegen.find_cached(compile_source)`` says whether its library is ready now."""
         self.state_order = state_order(self.options.state_order, self.model.n_segments)
         """x_solver = x[state_order]: the order in which the integrator sees the state (integration.ordering)."""
         solver_dae = reorder(self.formulation.dae, self.state_order)
@@ -93,7 +96,8 @@ class Simulator:
             if self.options.state_order != "model":
                 name += "_" + self.options.state_order
             what = f"the {self.model.n_segments}-segment model"
-            self.compiled = resolve_backend(dynamics_function(solver_dae, name), self.options.backend, what=what)
+            self.compile_source = dynamics_function(solver_dae, name)
+            self.compiled = resolve_backend(self.compile_source, self.options.backend, what=what)
             if self.compiled is not None:  # None: 'auto' without a cached library runs on the virtual machine
                 self.dynamics = self.compiled.function
         m = self.model

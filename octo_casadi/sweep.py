@@ -69,7 +69,7 @@ from filelock import FileLock, Timeout
 from tqdm import tqdm
 
 from .analysis import centreline_length, extension_time, straightness
-from .codegen import BACKENDS
+from .codegen import BACKENDS, CompilerError, find_cached
 from .config import SECTIONS, ConfigError, RunConfig, config_from_dict, read_toml
 from .parameters import ADDED_LATER, ParameterError, with_added_later
 from .trajectory import Trajectory, atomic_write, check_output_directory
@@ -317,15 +317,26 @@ def _simulator_for(cfg: RunConfig):
     wave = TravellingWave(cfg.wave)
     key = (cfg.arm, wave.structure(), cfg.solver)
     held = _SIMULATORS.get(key)
-    if held is not None and cfg.solver.backend == "auto" and held[0].compiled is None:
-        if monotonic() - held[1] > RECHECK_CACHE_S:
-            held = None  # built on the virtual machine: the background build may have finished
+    if held is not None and held[0].compiled is None and held[0].compile_source is not None:
+        if monotonic() - held[1] > RECHECK_CACHE_S:  # 'auto' on the virtual machine: is the library ready?
+            if _library_ready(held[0].compile_source):
+                held = None
+            else:
+                held = _SIMULATORS[key] = (held[0], monotonic())
     if held is None:
         if len(_SIMULATORS) > 32:
             _SIMULATORS.clear()
         held = _SIMULATORS[key] = (Simulator(cfg.arm, wave, cfg.solver), monotonic())
         SIMULATORS_BUILT += 1
     return held[0], wave
+
+
+def _library_ready(fn) -> bool:
+    """True if the compiled library of ``fn`` is in the cache (an unusable cache: False)."""
+    try:
+        return find_cached(fn) is not None
+    except CompilerError:
+        return False
 
 
 def run_point(

@@ -551,3 +551,34 @@ def test_a_directory_whose_keys_hashed_the_backend_resumes_on_another_backend(tm
     again = run_sweep(spec(tmp_path, backend="auto"), workers=1, progress=False)
     assert again.computed == [] and again.rows == first.rows
     assert sorted(p.stem for p in (directory / "runs").glob("[!.]*.json")) == sorted(p.key_for(BASE) for p in POINTS)
+
+
+@pytest.mark.skipif(__import__("octo_casadi.codegen").codegen.find_compiler() is None, reason="needs a C compiler")
+def test_an_auto_sweep_moves_to_the_compiled_model_once_its_library_is_ready(tmp_path, monkeypatch) -> None:
+    """On a cold cache the first points run on the virtual machine; once the library is in the cache
+    (here compiled between two points, in place of the background build) the worker's next point
+    runs compiled, after one more simulator build."""
+    from octo_casadi import codegen
+
+    monkeypatch.setenv("OCTO_CASADI_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setattr(codegen, "build_in_background", lambda *a, **k: None)
+    monkeypatch.setattr(sweep_module, "_SIMULATORS", {})
+    monkeypatch.setattr(sweep_module, "SIMULATORS_BUILT", 0)
+    monkeypatch.setattr(sweep_module, "RECHECK_CACHE_S", 0.0)
+    ready = sweep_module._library_ready
+
+    def compile_then_look(fn) -> bool:
+        codegen.compile_function(fn, progress=False)
+        return ready(fn)
+
+    monkeypatch.setattr(sweep_module, "_library_ready", compile_then_look)
+    points = tuple(SweepPoint.from_dict({"activation.ac_a": a}) for a in (0.3, 0.5, 0.7))
+    run_sweep(SweepSpec(BASE, points, tmp_path / "out", False), workers=1, progress=False)
+    runs = (tmp_path / "out" / "runs").glob("*.json")
+    records = {r["row"]["activation.ac_a"]: r["worker"] for r in map(_read_json, runs)}
+    assert [records[a]["backend"] for a in (0.3, 0.5, 0.7)] == ["vm", "compiled", "compiled"]
+    assert [records[a]["simulators_built"] for a in (0.3, 0.5, 0.7)] == [1, 2, 2]
+
+
+def _read_json(path: Path) -> dict:
+    return json.loads(path.read_text())
