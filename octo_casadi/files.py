@@ -8,6 +8,7 @@ file); commands check their output paths first with :func:`check_output_file` an
 from __future__ import annotations
 
 import errno
+import functools
 import math
 import os
 import tempfile
@@ -27,6 +28,7 @@ __all__ = [
 ]
 
 
+@functools.cache  # a metadata lookup scans the installed distributions: once per process, not per run
 def package_version() -> str:
     """The installed octo_casadi version ('unknown' when run from a source tree without installing)."""
     try:

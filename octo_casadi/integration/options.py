@@ -155,7 +155,8 @@ def integration_grid(outputs: np.ndarray, switch_times: np.ndarray) -> tuple[np.
     duration = float(outputs[-1])
     switches = np.asarray(switch_times, dtype=float)
     switches = switches[(switches > 0.0) & (switches < duration)]
-    grid = np.unique(np.concatenate([outputs, switches]))
+    grid = np.sort(np.concatenate([outputs, switches]))
+    grid = grid[np.concatenate([[True], np.diff(grid) > 0.0])]  # np.unique, without its import of numpy.ma
     return grid, np.searchsorted(grid, outputs)
 
 
