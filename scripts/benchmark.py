@@ -1132,6 +1132,9 @@ def process_costs(path: Path | None, quick: bool, repeats: int = 3) -> dict[str,
     out: dict[str, Any] = {"machine": machine(), "quick": quick, "repeats": repeats}
     scratch = Path(tempfile.mkdtemp(prefix="octo-bench-"))
     env = {**os.environ, "OCTO_CASADI_CACHE": str(scratch / "warm")}
+    # byte code cached as an installed package has it (PYTHONDONTWRITEBYTECODE made every process compile ~60 modules)
+    env = {k: v for k, v in env.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    env["PYTHONPYCACHEPREFIX"] = str(scratch / "pyc")
     try:
         # import time, interleaved so that the machine's load hits both alike
         oc_t, ca_t = [], []
