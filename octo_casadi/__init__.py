@@ -63,7 +63,7 @@ _LAZY = {
         "reach_metrics",
         "straightness",
     ),
-    "optimal_control": ("AmplitudeResult", "amplitude_curve", "minimal_amplitude"),
+    "optimal_control": ("AmplitudeResult", "ReachTarget", "amplitude_curve", "minimal_amplitude"),
     "formulation": ("build_dae", "Formulation", "build_formulation", "build_ode", "consistent_state"),
     # building blocks, no longer in __all__; the names keep working
     "drag_experiment": (
@@ -119,6 +119,7 @@ __all__ = [
     "straightness",
     # optimal control
     "AmplitudeResult",
+    "ReachTarget",
     "amplitude_curve",
     "minimal_amplitude",
     # export

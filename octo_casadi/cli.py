@@ -430,9 +430,13 @@ def _sweep(args: argparse.Namespace) -> int:
 
 
 def amplitude_setup(args: argparse.Namespace):
+    """(run config, ReachTarget, AmplitudeOptions) of optimize (T* = --target-time) or amplitude-curve (--from)."""
+    from .optimal_control import ReachTarget
+
     cfg = _run_config(args)
     options = cfg.optimize if args.threshold is None else cfg.optimize.replace(threshold=args.threshold)
-    return cfg, options
+    t_star = args.target_time if getattr(args, "target_time", None) is not None else args.t_from
+    return cfg, ReachTarget(t_star, cfg.arm, cfg.wave, ac_t=args.ac_t, free_ac_t=args.free_ac_t), options
 
 
 def _optimize(args: argparse.Namespace) -> int:
@@ -441,17 +445,8 @@ def _optimize(args: argparse.Namespace) -> int:
     from .optimal_control import minimal_amplitude
     from .trajectory import atomic_write
 
-    cfg, options = amplitude_setup(args)
-    result = minimal_amplitude(
-        args.target_time,
-        cfg.arm,
-        cfg.wave,
-        ac_t=args.ac_t,
-        free_ac_t=args.free_ac_t,
-        solver_options=cfg.solver,
-        options=options,
-        backend=_chosen_backend(args, cfg),
-    )
+    cfg, target, options = amplitude_setup(args)
+    result = minimal_amplitude(target, solver_options=cfg.solver, options=options, backend=_chosen_backend(args, cfg))
     print(
         f"octo-arm optimize: {cfg.arm.muscle.model} muscles, {cfg.arm.geometry.n_segments} segments, "
         f"target time {args.target_time:g} s, straightness >= {options.threshold:g}"
@@ -500,15 +495,12 @@ def _amplitude_curve(args: argparse.Namespace) -> int:
     if args.compare and not args.plot:
         raise ParameterError("--compare needs --plot FILE.png (it adds a curve to the figure)")
     compared = _compared_curve(args.compare) if args.compare else None  # read it before computing
-    cfg, options = amplitude_setup(args)
+    cfg, target, options = amplitude_setup(args)
     times = np.linspace(args.t_from, args.t_to, args.points)
     try:
         results = amplitude_curve(
             times,
-            cfg.arm,
-            cfg.wave,
-            ac_t=args.ac_t,
-            free_ac_t=args.free_ac_t,
+            target,
             solver_options=cfg.solver,
             options=options,
             backend=_chosen_backend(args, cfg),

@@ -32,6 +32,7 @@ from octo_casadi.optimal_control import (
     AmplitudeResult,
     CurveFileError,
     ForwardReach,
+    ReachTarget,
     amplitude_curve,
     effort,
     load_curve,
@@ -194,6 +195,43 @@ def test_bad_problem_input_names_the_parameter(kwargs, name):
         if "options" in kwargs:
             kwargs["options"] = AmplitudeOptions(**kwargs["options"])
         AmplitudeProblem(params=small_params(N), backend="vm", **kwargs)
+
+
+@pytest.mark.parametrize(
+    "fields, shown",
+    [
+        ({"target_time": 0.0}, "ReachTarget.target_time = 0 s is out of range: use a number > 0 and <= 60 s"),
+        ({"target_time": 61.0}, "ReachTarget.target_time = 61 s is out of range"),
+        ({"target_time": float("nan")}, "ReachTarget.target_time = nan s is out of range"),
+        ({"target_time": "0.8"}, "ReachTarget.target_time = '0.8' is not a number"),
+        ({"target_time": True}, "ReachTarget.target_time = True is not a number"),
+        ({"target_time": 0.8, "ac_t": -1.0}, "ReachTarget.ac_t = -1 s is out of range: use a number > 0 s"),
+        ({"target_time": 0.8, "params": oc.WaveParameters()}, "ReachTarget.params = WaveParameters"),
+        ({"target_time": 0.8, "wave": small_params(N)}, "ReachTarget.wave = ArmParameters"),
+        ({"target_time": 0.8, "free_ac_t": "yes"}, "ReachTarget.free_ac_t = 'yes' is not allowed"),
+    ],
+)
+def test_reach_target_validation_names_field_value_and_range(fields, shown):
+    with pytest.raises(oc.ParameterError) as err:
+        ReachTarget(**fields)
+    assert shown in str(err.value)
+
+
+def test_reach_target_is_the_problem_the_separate_arguments_describe():
+    wave = oc.TravellingWave(profile="bell", beta=3.0)
+    target = oc.ReachTarget(0.5, small_params(N), wave, ac_t=0.4, free_ac_t=True)
+    assert target.wave == wave.wave and target.travelling_time(AmplitudeOptions()) == 0.4
+    assert ReachTarget(0.5).travelling_time(AmplitudeOptions(ac_t_ratio=0.8)) == pytest.approx(0.4)
+    new = AmplitudeProblem(target, solver_options=OPTIONS, backend="vm")
+    old = AmplitudeProblem(0.5, small_params(N), wave, ac_t=0.4, free_ac_t=True, solver_options=OPTIONS, backend="vm")
+    assert new.target == old.target == target
+    assert (new.target_time, new.free_ac_t, new.wave) == (old.target_time, old.free_ac_t, old.wave)
+    assert new.wave.profile == "bell" and new.wave.ac_t == 0.4 and new.wave.ac_a == 1.0
+    assert target.replace(target_time=0.7).target_time == 0.7 and target.target_time == 0.5  # frozen
+    with pytest.raises(TypeError, match="ac_t in the ReachTarget"):
+        AmplitudeProblem(target, ac_t=0.3)
+    with pytest.raises(TypeError, match="twice"):
+        ReachTarget.of(0.5, target_time=0.6)
 
 
 # ------------------------------------------------------------------ the curve file
@@ -424,8 +462,8 @@ def test_documented_curve_commands_resume_the_committed_curves():
     assert len(commands) == 4
     for command in commands:
         args = build_parser().parse_args(shlex.split(command)[1:])
-        cfg, options = amplitude_setup(args)
-        settings = curve_settings(cfg.arm, cfg.wave, args.ac_t, args.free_ac_t, cfg.solver, options)
+        cfg, target, options = amplitude_setup(args)
+        settings = curve_settings(target, cfg.solver, options)
         stored = load_curve(root / f"{args.out}.json")
         assert settings_match(stored, settings), f"{args.out} was computed with other settings than: {command}"
 
@@ -438,17 +476,17 @@ def test_a_parameter_added_later_keeps_old_curves_resumable_only_at_its_earlier_
 
     from octo_casadi.optimal_control.curve import curve_settings, settings_digest, settings_match
 
-    settings = json.loads(json.dumps(curve_settings(oc.ArmParameters(), oc.WaveParameters(), None, False,
-                                               oc.SolverOptions(), AmplitudeOptions())))  # fmt: skip
+    target = ReachTarget(1.0)
+    settings = json.loads(json.dumps(curve_settings(target, oc.SolverOptions(), AmplitudeOptions())))
     old = json.loads(json.dumps(settings))
     del old["params"]["drag"]["radius"]
     assert settings_match({"settings": old, "digest": settings_digest(old)}, settings)
-    relaxed = curve_settings(oc.ArmParameters(drag=oc.DragParameters(radius="relaxed")), oc.WaveParameters(), None,
-                        False, oc.SolverOptions(), AmplitudeOptions())  # fmt: skip
+    relaxed_arm = oc.ArmParameters(drag=oc.DragParameters(radius="relaxed"))
+    relaxed = curve_settings(target.replace(params=relaxed_arm), oc.SolverOptions(), AmplitudeOptions())
     assert not settings_match({"settings": old}, relaxed)
     older = json.loads(json.dumps(settings))
     del older["solver"]["state_order"]
     assert not settings_match({"settings": older}, settings)
-    assert settings_match({"settings": older}, curve_settings(oc.ArmParameters(), oc.WaveParameters(), None, False,
-                          oc.SolverOptions(state_order="model"), AmplitudeOptions()))  # fmt: skip
+    model_order = curve_settings(target, oc.SolverOptions(state_order="model"), AmplitudeOptions())
+    assert settings_match({"settings": older}, model_order)
     assert asdict(oc.SolverOptions())["state_order"] == "nested_dissection"

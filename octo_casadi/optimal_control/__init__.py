@@ -2,11 +2,13 @@
 amplitude-time curve and free-form activation fields, solved with IPOPT through the
 integrator's exact sensitivities. The physics is the model of :mod:`octo_casadi.model`."""
 
-from .amplitude import AmplitudeOptions, AmplitudeProblem, AmplitudeResult, minimal_amplitude
+from ..parameters import AmplitudeOptions
+from .amplitude import AmplitudeProblem, AmplitudeResult, minimal_amplitude
 from .curve import CurveFileError, amplitude_curve, load_curve
 from .freeform import FreeFormResult, effort, front_times, solve_free_form, wave_field
 from .measure import straightness_function
 from .sensitivity import ForwardReach, reach_function, sensitivity_options
+from .target import ReachTarget
 from .task import ControlGrid, Objective, Task, field_effort, load_field, save_field, status_of
 
 
@@ -21,6 +23,7 @@ __all__ = [
     "AmplitudeProblem",
     "AmplitudeResult",
     "ControlGrid",
+    "ReachTarget",
     "Objective",
     "Task",
     "field_effort",

@@ -32,25 +32,20 @@ import numpy as np
 
 from ..analysis import extension_time, straightness
 from ..codegen import find_compiler
-from ..integration.interrupt import interrupt_requested, interruptible
+from ..integration.interrupt import interruptible
 from ..model.activation import TravellingWave
 from ..model.arm import ArmModel
-from ..parameters import (
-    AmplitudeOptions,
-    ArmParameters,
-    ParameterError,
-    SolverOptions,
-    WaveParameters,
-    check_optional_types,
-)
+from ..parameters import AmplitudeOptions, ParameterError, SolverOptions, check_optional_types
 from ..progress import ipopt_iterations
 from ..simulate import Simulator
 from ..trajectory import Trajectory, json_clean
 from .iterates import IterateRecorder
 from .measure import GAP_EPS, log_gap
+from .reach_constraint import ReachConstraint
 from .sensitivity import ForwardReach
+from .target import ReachTarget
 
-__all__ = ["AmplitudeOptions", "AmplitudeProblem", "AmplitudeResult", "minimal_amplitude"]
+__all__ = ["AmplitudeProblem", "AmplitudeResult", "minimal_amplitude"]
 
 Status = Literal["optimal", "acceptable", "infeasible", "passive", "solver_failed", "not_verified", "simulation_failed"]
 
@@ -96,132 +91,43 @@ class AmplitudeResult:
         return json_clean(data)
 
 
-class _ReachConstraint(ca.Callback):
-    """w -> log gap of S(T*; theta(w)), with the exact gradient from a :class:`ForwardReach`, for IPOPT.
-
-    One augmented integration gives the value and the gradient; it is cached per w, since
-    IPOPT asks for the Jacobian at points whose value it has just evaluated.
-    """
-
-    def __init__(self, reach: ForwardReach, theta_of, n_w: int) -> None:
-        ca.Callback.__init__(self)
-        self.reach, self.theta_of, self.n_w = reach, theta_of, n_w
-        self._last: tuple[tuple[float, ...], float, np.ndarray] | None = None
-        self._jacobian = None
-        self.construct("reach_constraint", {"enable_fd": False})
-
-    def get_n_in(self) -> int:
-        return 1
-
-    def get_n_out(self) -> int:
-        return 1
-
-    def get_sparsity_in(self, i: int) -> ca.Sparsity:
-        return ca.Sparsity.dense(self.n_w, 1)
-
-    def get_sparsity_out(self, i: int) -> ca.Sparsity:
-        return ca.Sparsity.dense(1, 1)
-
-    def value(self, w: np.ndarray) -> tuple[float, np.ndarray]:
-        """(log gap, its gradient with respect to w)."""
-        key = tuple(float(v) for v in w)
-        # After Ctrl-C: no more integrations, and no traceback from this callback; the last value
-        # stands in (NaN before any) and IPOPT stops at its next iteration.
-        if self._last is None or (self._last[0] != key and not interrupt_requested()):
-            try:
-                S, dS = self.reach(self.theta_of(np.asarray(key)))
-            except BaseException:
-                if not interrupt_requested():
-                    raise
-                S, dS = (math.nan, np.full(len(key), math.nan)) if self._last is None else self._last[1:]
-            self._last = (key, S, dS)
-        _, S, dS = self._last
-        return log_gap(S), dS / (1.0 + GAP_EPS - S)
-
-    def eval(self, arg):
-        return [self.value(np.asarray(arg[0]).ravel())[0]]
-
-    def has_jacobian(self) -> bool:
-        return True
-
-    def get_jacobian(self, name, inames, onames, opts):
-        self._jacobian = _ReachConstraintJacobian(name, self, opts)
-        return self._jacobian
-
-
-class _ReachConstraintJacobian(ca.Callback):
-    """(w, g) -> dg/dw of a :class:`_ReachConstraint`."""
-
-    def __init__(self, name: str, parent: _ReachConstraint, opts: dict) -> None:
-        ca.Callback.__init__(self)
-        self.parent = parent
-        self.construct(name, {**opts, "enable_fd": False})
-
-    def get_n_in(self) -> int:
-        return 2
-
-    def get_n_out(self) -> int:
-        return 1
-
-    def get_sparsity_in(self, i: int) -> ca.Sparsity:
-        return ca.Sparsity.dense(self.parent.n_w, 1) if i == 0 else ca.Sparsity.dense(1, 1)
-
-    def get_sparsity_out(self, i: int) -> ca.Sparsity:
-        return ca.Sparsity.dense(1, self.parent.n_w)
-
-    def eval(self, arg):
-        return [ca.DM(self.parent.value(np.asarray(arg[0]).ravel())[1]).T]
-
-
 class AmplitudeProblem:
-    """The minimal-amplitude problem for one arm, wave shape and target time, built once.
+    """The minimal-amplitude problem of one :class:`ReachTarget`, built once.
 
     Parameters
     ----------
-    target_time : T* [s], the time by which the arm must be extended.
-    params : the arm (default: the paper's).
-    wave : the wave's shape (profile, beta, i0, termination), as :class:`WaveParameters` or a
-        :class:`TravellingWave`; its ac_a and ac_t are ignored.
-    ac_t : the travelling time [s]; default ``options.ac_t_ratio * target_time``. With
-        ``free_ac_t`` it is the initial guess.
-    free_ac_t : make ac_t a second decision variable in [ac_t_min, ac_t_max].
-    solver_options : integrator and tolerances (duration and output step: see below).
-    options : problem, IPOPT and verification settings.
+    target : what to reach: a :class:`ReachTarget` (the arm, the wave's shape, T*, ac_t or a
+        free ac_t). The separate arguments of earlier releases still work:
+        ``AmplitudeProblem(0.8, arm, wave, ac_t=..., free_ac_t=...)`` (see :meth:`ReachTarget.of`).
+    solver_options : integrator and tolerances (duration and output step: set from T*).
+    options : bounds, threshold, IPOPT and verification settings.
     backend : 'compiled' (default when a C compiler exists) or 'vm', for the plain
         verification simulations and the variational equations of the gradient.
-    model : a prebuilt model of ``params`` to reuse (then ``params`` is ignored).
+    model : a prebuilt model of the target's arm to reuse.
     """
 
     def __init__(
         self,
-        target_time: float,
-        params: ArmParameters | None = None,
-        wave: WaveParameters | None = None,
-        *,
-        ac_t: float | None = None,
-        free_ac_t: bool = False,
+        target: ReachTarget | float | None = None,
+        *arm_and_wave: Any,
         solver_options: SolverOptions | None = None,
         options: AmplitudeOptions | None = None,
         backend: str | None = None,
         model: ArmModel | None = None,
+        **target_fields: Any,
     ) -> None:
-        if isinstance(target_time, bool) or not isinstance(target_time, (int, float)) or not 0 < target_time <= 60:
-            raise ParameterError(f"target_time = {target_time!r} is out of range: use a number in (0, 60] s")
-        if isinstance(wave, TravellingWave):  # the command simulate() takes: its shape is what matters here
-            wave = wave.wave
+        self.target = ReachTarget.of(target, *arm_and_wave, **target_fields)
         check_optional_types(
             "minimal amplitude",
-            ("params", params, ArmParameters),
-            ("wave", wave, WaveParameters),
             ("solver_options", solver_options, SolverOptions),
             ("options", options, AmplitudeOptions),
         )
         self.options = options or AmplitudeOptions()
-        self.target_time = float(target_time)
-        self.free_ac_t = bool(free_ac_t)
-        ac_t = self.options.ac_t_ratio * self.target_time if ac_t is None else ac_t
-        self.wave = (wave or WaveParameters()).replace(ac_a=self.options.ac_a_max, ac_t=ac_t)  # validates ac_t
-        if free_ac_t and not self.options.ac_t_min <= self.wave.ac_t <= self.options.ac_t_max:
+        self.target_time = self.target.target_time
+        self.free_ac_t = self.target.free_ac_t
+        ac_t = self.target.travelling_time(self.options)
+        self.wave = self.target.wave.replace(ac_a=self.options.ac_a_max, ac_t=ac_t)  # validates ac_t
+        if self.free_ac_t and not self.options.ac_t_min <= self.wave.ac_t <= self.options.ac_t_max:
             raise ParameterError(
                 f"ac_t = {self.wave.ac_t:g} s is out of range: use a value in [ac_t_min, ac_t_max] = "
                 f"[{self.options.ac_t_min:g}, {self.options.ac_t_max:g}] s"
@@ -231,7 +137,7 @@ class AmplitudeProblem:
         self.solver_options = base.replace(duration=self.target_time, output_step=step)
         backend = backend or ("compiled" if find_compiler() else "vm")
         self.simulator = Simulator(
-            params, TravellingWave(self.wave), self.solver_options.replace(backend=backend), model=model
+            self.target.params, TravellingWave(self.wave), self.solver_options.replace(backend=backend), model=model
         )
         self.model = self.simulator.model
         self.x0 = self.simulator.initial_state()
@@ -335,7 +241,7 @@ class AmplitudeProblem:
             def theta_of(v: np.ndarray) -> np.ndarray:
                 return np.array([v[0], self.wave.ac_t])
 
-        self._constraint = _ReachConstraint(reach, theta_of, w.numel())
+        self._constraint = ReachConstraint(reach, theta_of, w.numel())
         self._iterates = IterateRecorder(w.numel(), 1)  # kept alive with the solver; stops IPOPT on Ctrl-C
         nlp = {"x": w, "f": w[0], "g": self._constraint(w)}
         ipopt = {
@@ -486,29 +392,23 @@ class AmplitudeProblem:
 
 
 def minimal_amplitude(
-    target_time: float,
-    params: ArmParameters | None = None,
-    wave: WaveParameters | None = None,
-    *,
-    ac_t: float | None = None,
-    free_ac_t: bool = False,
+    target: ReachTarget | float | None = None,
+    *arm_and_wave: Any,
     solver_options: SolverOptions | None = None,
     options: AmplitudeOptions | None = None,
     initial_guess: float | None = None,
     verify: bool = True,
     backend: str | None = None,
     model: ArmModel | None = None,
+    **target_fields: Any,
 ) -> AmplitudeResult:
-    """The smallest ac_a that extends the arm by ``target_time`` (see :class:`AmplitudeProblem`)."""
+    """The smallest ac_a that extends the arm by the target's T* (see :class:`AmplitudeProblem`).
+
+    ``minimal_amplitude(ReachTarget(0.8, arm, wave))``; the separate arguments of earlier
+    releases (``minimal_amplitude(0.8, arm, wave, ac_t=..., free_ac_t=...)``) still work.
+    """
     problem = AmplitudeProblem(
-        target_time,
-        params,
-        wave,
-        ac_t=ac_t,
-        free_ac_t=free_ac_t,
-        solver_options=solver_options,
-        options=options,
-        backend=backend,
-        model=model,
-    )
+        target, *arm_and_wave, solver_options=solver_options, options=options, backend=backend, model=model,
+        **target_fields,
+    )  # fmt: skip
     return problem.solve(initial_guess, verify=verify)

@@ -23,9 +23,10 @@ import numpy as np
 from tqdm import tqdm
 
 from ..model.arm import build_arm_model
-from ..parameters import ArmParameters, ParameterError, SolverOptions, WaveParameters, with_added_later
+from ..parameters import AmplitudeOptions, ParameterError, SolverOptions, with_added_later
 from ..trajectory import atomic_write, software_versions
-from .amplitude import AmplitudeOptions, AmplitudeProblem, AmplitudeResult
+from .amplitude import AmplitudeProblem, AmplitudeResult
+from .target import MAX_TARGET_TIME, ReachTarget
 
 __all__ = ["CURVE_COLUMNS", "CurveFileError", "amplitude_curve", "load_curve"]
 
@@ -51,12 +52,13 @@ class CurveFileError(ValueError):
     """An existing curve file cannot be resumed (other settings, foreign or corrupt)."""
 
 
-def curve_settings(params, wave, ac_t, free_ac_t, solver_options, options) -> dict[str, Any]:
+def curve_settings(target: ReachTarget, solver_options: SolverOptions, options: AmplitudeOptions) -> dict[str, Any]:
+    """What a curve file's points depend on (its target time aside), as plain data."""
     return {
-        "params": asdict(params),
-        "wave": {k: v for k, v in asdict(wave).items() if k not in ("ac_a", "ac_t")},
-        "ac_t": ac_t,
-        "free_ac_t": free_ac_t,
+        "params": asdict(target.params),
+        "wave": {k: v for k, v in asdict(target.wave).items() if k not in ("ac_a", "ac_t")},
+        "ac_t": target.ac_t,
+        "free_ac_t": target.free_ac_t,
         # the backend (VM or compiled C) computes the same numbers; the problem may also choose it itself
         "solver": {k: v for k, v in asdict(solver_options).items() if k != "backend"},
         "options": asdict(options),
@@ -118,24 +120,25 @@ def _write(csv_path: Path, json_path: Path, header: dict[str, Any], points: list
 
 def amplitude_curve(
     target_times: Sequence[float],
-    params: ArmParameters | None = None,
-    wave: WaveParameters | None = None,
-    *,
-    ac_t: float | None = None,
-    free_ac_t: bool = False,
+    target: ReachTarget | None = None,
+    *arm_and_wave: Any,
     solver_options: SolverOptions | None = None,
     options: AmplitudeOptions | None = None,
     out: str | Path | None = None,
     progress: bool = True,
     backend: str | None = None,
+    **target_fields: Any,
 ) -> list[AmplitudeResult | dict[str, Any]]:
     """a*(T*) for each target time (increasing order), resumable through ``out``.
 
     Parameters
     ----------
     target_times : the target reach times T* [s].
-    ac_t : a fixed travelling time [s] for every point; default: ``options.ac_t_ratio * T*``.
-    free_ac_t : minimise ac_a over (ac_a, ac_t) at each point.
+    target : the arm, the wave's shape and the travelling-time rule, as a :class:`ReachTarget`
+        whose target time is replaced by each of ``target_times`` (default: the paper's arm and
+        wave, ac_t = ``options.ac_t_ratio * T*``). A fixed ``ac_t`` is the same at every point;
+        ``free_ac_t`` minimises ac_a over (ac_a, ac_t) at each point. The separate arguments of
+        earlier releases still work: ``amplitude_curve(times, arm, wave, ac_t=..., free_ac_t=...)``.
     out : the CSV file to write (its JSON twin ``<out>.json`` holds the settings and full
         results); an existing pair with the same settings is resumed, one with other
         settings raises :class:`CurveFileError` and is left untouched.
@@ -144,14 +147,19 @@ def amplitude_curve(
     Returns the points in increasing T*: :class:`AmplitudeResult` for points computed in
     this call, their stored dicts for points resumed from ``out``.
     """
-    params = params or ArmParameters()
-    wave = wave or WaveParameters()
     solver_options = solver_options or SolverOptions()
     options = options or AmplitudeOptions()
     times = sorted({float(t) for t in np.asarray(target_times, dtype=float).ravel()})
-    if not times or any(not (0.0 < t <= 60.0) for t in times):
-        raise ParameterError(f"target_times = {list(target_times)!r} is out of range: use times in (0, 60] s")
-    settings = curve_settings(params, wave, ac_t, free_ac_t, solver_options, options)
+    if not times or any(not (0.0 < t <= MAX_TARGET_TIME) for t in times):
+        raise ParameterError(
+            f"target_times = {list(target_times)!r} is out of range: use times in (0, {MAX_TARGET_TIME:g}] s"
+        )
+    if isinstance(target, ReachTarget):
+        target = ReachTarget.of(target, *arm_and_wave, **target_fields)
+    else:  # the separate arguments of earlier releases: amplitude_curve(times, arm, wave, ac_t=...)
+        arm_and_wave = (target, *arm_and_wave) if target is not None else arm_and_wave
+        target = ReachTarget.of(times[0], *arm_and_wave, **target_fields)
+    settings = curve_settings(target, solver_options, options)
     header = {
         "kind": "amplitude_curve",
         "format_version": CURVE_FORMAT_VERSION,
@@ -172,7 +180,7 @@ def amplitude_curve(
                     f"{csv_path} and {json_path} to start afresh"
                 )
             done = {float(p["target_time"]): p for p in stored.get("points", [])}
-    model = build_arm_model(params)
+    model = build_arm_model(target.params)
     results: dict[float, AmplitudeResult | dict[str, Any]] = {t: done[t] for t in times if t in done}
     todo = [t for t in times if t not in done]
     stored_points = list(done.values())
@@ -183,11 +191,7 @@ def amplitude_curve(
     try:
         for t_star in todo:
             problem = AmplitudeProblem(
-                t_star,
-                params,
-                wave,
-                ac_t=ac_t,
-                free_ac_t=free_ac_t,
+                target.replace(target_time=t_star),
                 solver_options=solver_options,
                 options=options,
                 backend=backend,
