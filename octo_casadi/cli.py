@@ -455,8 +455,8 @@ def _optimize(args: argparse.Namespace) -> int:
     print(f"  ac_a              {_fmt(result.ac_a, '.5g', none='-')}")
     print(f"  ac_t              {result.ac_t:.4g} s{' (optimised)' if args.free_ac_t else ''}")
     print(f"  extended at       {_fmt(result.extension_time, '.3f', ' s')} (verified on a plain simulation)")
-    if result.verification.get("bisection_ac_a") is not None:
-        print(f"  bisection ac_a    {result.verification['bisection_ac_a']:.5g}")
+    if result.verification.get("bracket") is not None:
+        print("  plain runs        a* in [{:.7g}, {:.7g}]".format(*result.verification["bracket"]))
     print(f"  IPOPT             {result.ipopt_status or '-'}, {result.iterations} iterations")
     print(f"  wall time         {result.wall_time:.1f} s")
     print(f"  {result.message}")

@@ -384,20 +384,25 @@ def compile_function(
 
 
 def find_cached(
-    fn: ca.Function, *, with_jacobian: bool = True, directory: Path | None = None
+    fn: ca.Function, *, with_jacobian: bool = True, directory: Path | None = None, jacobian: ca.Function | None = None
 ) -> CompiledFunction | None:
     """``fn`` compiled, if a verified library is cached (never builds); None otherwise or without a compiler.
 
-    Raises :class:`CompilerError` if the cache directory cannot be used.
+    ``jacobian``: as in :func:`compile_function`. Raises :class:`CompilerError` if the cache directory cannot be used.
     """
     if find_compiler() is None:
         return None
-    _, entry = _prepare(fn, with_jacobian, directory, None)
+    _, entry = _prepare(fn, with_jacobian, directory, jacobian)
     return CompiledFunction(_load(fn, entry), entry.library, 0.0, True) if entry.verified() else None
 
 
 def build_in_background(
-    fn: ca.Function, *, with_jacobian: bool = True, directory: Path | None = None, what: str | None = None
+    fn: ca.Function,
+    *,
+    with_jacobian: bool = True,
+    directory: Path | None = None,
+    what: str | None = None,
+    jacobian: ca.Function | None = None,
 ) -> Path | None:
     """Start a detached process that builds ``fn``'s library into the cache; returns its log file.
 
@@ -408,7 +413,7 @@ def build_in_background(
     """
     if find_compiler() is None:
         return None
-    _, entry = _prepare(fn, with_jacobian, directory, None)
+    _, entry = _prepare(fn, with_jacobian, directory, jacobian)
     if entry.verified():
         return None
     with _locked(entry, wait=False) as free:
@@ -417,7 +422,10 @@ def build_in_background(
     job = entry.library.parent / f".job-{entry.stem}-{os.getpid()}.job"
     try:
         fn.save(str(job.with_suffix(".casadi")))
+        if jacobian is not None:  # a Jacobian of our own (compile_function's ``jacobian``)
+            jacobian.save(str(job.with_suffix(".jac.casadi")))
         held = {"with_jacobian": with_jacobian, "what": what or fn.name(), "library": str(entry.library)}
+        held["jacobian"] = jacobian is not None
         job.write_text(json.dumps(held))
         log = open(entry.log, "w")  # noqa: SIM115 (handed to the detached process)
     except OSError as err:
@@ -473,11 +481,14 @@ def _main(job_path: str) -> int:
     job = Path(job_path)
     held = json.loads(job.read_text())
     fn = ca.Function.load(str(job.with_suffix(".casadi")))
+    jac = ca.Function.load(str(job.with_suffix(".jac.casadi"))) if held.get("jacobian") else None
     directory = Path(held["library"]).parent
     try:
-        compiled = compile_function(fn, with_jacobian=held["with_jacobian"], directory=directory, what=held["what"])
+        compiled = compile_function(
+            fn, with_jacobian=held["with_jacobian"], directory=directory, what=held["what"], jacobian=jac
+        )
     finally:
-        for path in (job, job.with_suffix(".casadi")):
+        for path in (job, job.with_suffix(".casadi"), job.with_suffix(".jac.casadi")):
             with contextlib.suppress(OSError):
                 path.unlink()
     if str(compiled.library) != held["library"]:

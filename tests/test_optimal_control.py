@@ -41,6 +41,8 @@ from octo_casadi.optimal_control import (
     straightness_function,
     wave_field,
 )
+from octo_casadi.optimal_control.certify import bracketed_amplitude
+from octo_casadi.optimal_control.plain import START_XTOL
 from tests.problems import small_params
 
 N = 4
@@ -104,20 +106,68 @@ def test_compiled_variational_equations_match_casadi_sensitivities(solver):
         np.testing.assert_allclose(grad, ref_grad, rtol=1e-4)
 
 
-def test_minimal_amplitude_is_feasible_minimal_and_agrees_with_bisection():
+def test_auto_gradients_run_on_the_vm_and_a_later_problem_uses_the_library_built_meanwhile(tmp_path, monkeypatch):
+    """backend 'auto', nothing cached: the gradient comes from the virtual machine with the compiled code's
+    Newton matrix (CasADi's custom_jacobian) and equals the exact-Jacobian VM one; the library is built in
+    the background (with that Newton Jacobian), and a later 'auto' gradient uses it."""
+    import time
+
+    if oc.codegen.find_compiler() is None:
+        pytest.skip("no C compiler")
+    monkeypatch.setenv("OCTO_CASADI_CACHE", str(tmp_path))
+    p = problem(0.5)
+    formulation = p.simulator.formulation
+    theta = np.array([0.04, 0.5])
+    first = ForwardReach(formulation, p.x0, 0.5, p.solver_options, [0], "auto")
+    assert first.compiled is None
+    value, grad = first(theta)
+    exact = ForwardReach(formulation, p.x0, 0.5, p.solver_options, [0], "vm")(theta)
+    assert value == pytest.approx(exact[0], abs=1e-7)
+    np.testing.assert_allclose(grad, exact[1], rtol=1e-4)
+    logs = list(tmp_path.glob("octo_arm_sens1_*.log"))
+    assert len(logs) == 1  # one background build started
+    deadline = time.monotonic() + 900
+    while "ready" not in logs[0].read_text():
+        assert time.monotonic() < deadline and "rror" not in logs[0].read_text(), logs[0].read_text()
+        time.sleep(0.5)
+    later = ForwardReach(formulation, p.x0, 0.5, p.solver_options, [0], "auto")
+    assert later.compiled is not None and later.compiled.cached
+    assert later(theta)[0] == pytest.approx(value, abs=1e-7)
+
+
+def test_minimal_amplitude_is_feasible_minimal_and_certified_by_a_bracket_of_plain_runs():
     r = solved(0.5)
     assert r.status == "optimal", r.message
     assert r.ipopt_status == "Solve_Succeeded"
     p = problem(0.5)
     assert p.straightness(r.ac_a) >= p.options.threshold
     assert p.straightness(r.ac_a - p.options.margin) < p.options.threshold
-    assert r.verification["bisection_agrees"]
-    assert abs(r.verification["bisection_ac_a"] - r.ac_a) <= p.options.verify_tolerance
+    assert r.verification["bracket_agrees"]
+    lo, hi = r.verification["bracket"]
+    assert 0 < hi - lo <= 1e-6 and r.verification["bracketed_ac_a"] == hi
+    assert abs(hi - r.ac_a) <= p.options.verify_tolerance
+    # the bracket holds on fresh simulations (a new problem: nothing cached), and an independent
+    # root finder from the amplitude bounds finds the same a*
+    fresh = AmplitudeProblem(0.5, small_params(N), solver_options=OPTIONS, backend="vm")
+    assert fresh.straightness(lo) < fresh.options.threshold <= fresh.straightness(hi)
+    assert bracketed_amplitude(fresh, xtol=1e-7)["ac_a"] == pytest.approx(hi, abs=1.1e-6)
     assert r.extension_time is not None and r.extension_time <= 0.5 + 1e-12
     assert 0.0 < r.ac_a < 1.0
     # bisection itself returns an extending amplitude with a non-extending one within its tolerance below
     b = p.bisect()
     assert p.extended(b) and not p.extended(b - p.options.verify_tolerance)
+
+
+def test_the_start_brackets_a_star_within_its_width_in_a_few_plain_runs():
+    p = AmplitudeProblem(0.5, small_params(N), solver_options=OPTIONS, backend="vm")
+    lo, hi = p.bracket(START_XTOL)
+    assert 0 < hi - lo <= START_XTOL
+    assert p.straightness(lo) < p.options.threshold <= p.straightness(hi)
+    assert p.plain_runs <= 10  # the two bounds and Brent's steps; bisection from [0, 1] would need 16
+    a_star = bracketed_amplitude(AmplitudeProblem(0.5, small_params(N), solver_options=OPTIONS, backend="vm"))
+    assert lo - 1e-6 <= a_star["ac_a"] <= hi + 1e-6
+    with pytest.raises(ValueError, match="does not bracket"):
+        p.bracket(level=0.1)  # extended already at ac_a = 0
 
 
 def test_faster_reach_needs_more_amplitude():

@@ -13,9 +13,11 @@ constraint's exact gradient. IPOPT solves it
 (:func:`minimal_amplitude`); with ``free_ac_t=True`` the travelling time is a second decision
 variable (minimal ac_a over (ac_a, ac_t)).
 
-Every answer is checked on plain simulations, independently of the optimiser: the arm must
-be extended at T* with a*, not extended with a* - margin, and a bracketing bisection on ac_a
-must agree with IPOPT within ``verify_tolerance``. Targets that no amplitude in range reaches,
+IPOPT starts from a bracket of a* of plain simulations (:mod:`.plain`), and every answer is
+checked on plain simulations, independently of the optimiser: the arm must be extended at T*
+with a*, not extended with a* - margin, and a bracket [lo, hi] of plain simulations 1e-6 wide
+(Brent's method: not extended at lo, extended at hi) must agree with IPOPT within
+``verify_tolerance``. Targets that no amplitude in range reaches,
 or that the arm reaches at the lowest amplitude, are reported as such, with the closest
 achievable reach time, never as a number that looks like an optimum.
 """
@@ -30,17 +32,15 @@ from typing import Any, Literal
 import casadi as ca
 import numpy as np
 
-from ..analysis import extension_time, straightness
-from ..codegen import find_compiler
+from ..analysis import extension_time
 from ..integration.interrupt import interruptible
-from ..model.activation import TravellingWave
 from ..model.arm import ArmModel
-from ..parameters import AmplitudeOptions, ParameterError, SolverOptions, check_optional_types
+from ..parameters import AmplitudeOptions, SolverOptions
 from ..progress import ipopt_iterations
-from ..simulate import Simulator
 from ..trajectory import Trajectory, json_clean
 from .iterates import IterateRecorder
 from .measure import GAP_EPS, log_gap
+from .plain import CERTIFY_XTOL, START_XTOL, ReachSimulations
 from .reach_constraint import ReachConstraint
 from .sensitivity import ForwardReach
 from .target import ReachTarget
@@ -91,7 +91,7 @@ class AmplitudeResult:
         return json_clean(data)
 
 
-class AmplitudeProblem:
+class AmplitudeProblem(ReachSimulations):
     """The minimal-amplitude problem of one :class:`ReachTarget`, built once.
 
     Parameters
@@ -101,8 +101,10 @@ class AmplitudeProblem:
         ``AmplitudeProblem(0.8, arm, wave, ac_t=..., free_ac_t=...)`` (see :meth:`ReachTarget.of`).
     solver_options : integrator and tolerances (duration and output step: set from T*).
     options : bounds, threshold, IPOPT and verification settings.
-    backend : 'compiled' (default when a C compiler exists) or 'vm', for the plain
-        verification simulations and the variational equations of the gradient.
+    backend : for the plain simulations and the variational equations of the gradient:
+        'auto' (default when a C compiler exists: the compiled libraries if cached, else
+        CasADi's virtual machine this run while they are built in the background), 'compiled'
+        (build them now if need be) or 'vm'.
     model : a prebuilt model of the target's arm to reuse.
     """
 
@@ -116,71 +118,9 @@ class AmplitudeProblem:
         model: ArmModel | None = None,
         **target_fields: Any,
     ) -> None:
-        self.target = ReachTarget.of(target, *arm_and_wave, **target_fields)
-        check_optional_types(
-            "minimal amplitude",
-            ("solver_options", solver_options, SolverOptions),
-            ("options", options, AmplitudeOptions),
-        )
-        self.options = options or AmplitudeOptions()
-        self.target_time = self.target.target_time
-        self.free_ac_t = self.target.free_ac_t
-        ac_t = self.target.travelling_time(self.options)
-        self.wave = self.target.wave.replace(ac_a=self.options.ac_a_max, ac_t=ac_t)  # validates ac_t
-        if self.free_ac_t and not self.options.ac_t_min <= self.wave.ac_t <= self.options.ac_t_max:
-            raise ParameterError(
-                f"ac_t = {self.wave.ac_t:g} s is out of range: use a value in [ac_t_min, ac_t_max] = "
-                f"[{self.options.ac_t_min:g}, {self.options.ac_t_max:g}] s"
-            )
-        base = solver_options or SolverOptions()
-        step = min(base.output_step, self.target_time)
-        self.solver_options = base.replace(duration=self.target_time, output_step=step)
-        backend = backend or ("compiled" if find_compiler() else "vm")
-        self.simulator = Simulator(
-            self.target.params, TravellingWave(self.wave), self.solver_options.replace(backend=backend), model=model
-        )
-        self.model = self.simulator.model
-        self.x0 = self.simulator.initial_state()
-        self.backend = backend
+        target = ReachTarget.of(target, *arm_and_wave, **target_fields)
+        super().__init__(target, solver_options=solver_options, options=options, backend=backend, model=model)
         self._sensitivities: dict[tuple[int, ...], ForwardReach] = {}
-        self._runs: dict[tuple[float, float], Trajectory] = {}
-
-    # ---------------------------------------------------------------- measures
-    def command(self, ac_a: float, ac_t: float | None = None) -> TravellingWave:
-        """The wave with the given amplitude (and travelling time)."""
-        return TravellingWave(self.wave.replace(ac_a=float(ac_a), ac_t=float(ac_t or self.wave.ac_t)))
-
-    def run(self, ac_a: float, ac_t: float | None = None) -> Trajectory:
-        """The plain simulation over [0, T*] of a command; cached, so every check reuses it."""
-        key = (float(ac_a), float(ac_t or self.wave.ac_t))
-        if key not in self._runs:
-            self._runs[key] = self.simulator.run(self.command(*key))
-        return self._runs[key]
-
-    def straightness(self, ac_a: float, ac_t: float | None = None) -> float:
-        """S(T*) [-] of the plain simulation (the verification's measure)."""
-        traj = self.run(ac_a, ac_t)
-        if traj.status != "success":
-            raise RuntimeError(
-                f"simulation at ac_a = {ac_a:.6g}, ac_t = {ac_t or self.wave.ac_t:.6g} s failed: {traj.message}"
-            )
-        return float(straightness(traj)[-1])
-
-    def extended(self, ac_a: float, ac_t: float | None = None) -> bool:
-        """Whether the plain simulation is extended at T*."""
-        return self.straightness(ac_a, ac_t) >= self.options.threshold
-
-    def reach_time(self, ac_a: float, ac_t: float | None = None, horizon: float | None = None) -> float | None:
-        """Extension time [s] of a plain simulation over ``horizon`` (default max(2 T*, T* + 1 s))."""
-        horizon = horizon or max(2.0 * self.target_time, self.target_time + 1.0)
-        sim = Simulator(
-            self.model.params,
-            self.command(ac_a, ac_t),
-            self.simulator.options.replace(duration=horizon),
-            model=self.model,
-        )
-        traj = sim.run()
-        return extension_time(traj, self.options.threshold)
 
     def sensitivity(self, directions: tuple[int, ...] = (0, 1)) -> ForwardReach:
         """The forward-sensitivity integrator of S(T*) for theta[directions] (built once, compiled if possible)."""
@@ -195,34 +135,18 @@ class AmplitudeProblem:
         return self.sensitivity((0, 1))([ac_a, ac_t or self.wave.ac_t])
 
     # ------------------------------------------------------------------- solve
-    def bisect(self, lo: float | None = None, hi: float | None = None, ac_t: float | None = None) -> float:
-        """Smallest extending ac_a by bisection on plain simulations, to verify_tolerance / 2.
+    def _start(self, s_hi: float) -> float:
+        """IPOPT's start: the extended end of a bracket of width :data:`START_XTOL` on plain simulations.
 
-        Requires S(lo) < threshold <= S(hi) (default: the amplitude bounds).
+        S(a) saturates near 1 well above the answer, where its gradient is tiny; starting there,
+        IPOPT's first step can overshoot to the infeasible side and end in its restoration
+        phase. A few plain simulations (Brent's method, :meth:`bracket`) put the start within
+        1e-4 of a* on the extended side; its runs are reused by the verification. With a free
+        ac_t and the bound not extended at the initial ac_t, the start is ac_a_max.
         """
-        lo = self.options.ac_a_min if lo is None else lo
-        hi = self.options.ac_a_max if hi is None else hi
-        if self.extended(lo, ac_t) or not self.extended(hi, ac_t):
-            raise ValueError(f"bisection needs a bracket: ac_a = {lo:g} not extended, {hi:g} extended")
-        while hi - lo > 0.5 * self.options.verify_tolerance:
-            mid = 0.5 * (lo + hi)
-            lo, hi = (lo, mid) if self.extended(mid, ac_t) else (mid, hi)
-        return hi
-
-    def _coarse_guess(self, s_lo: float, s_hi: float, steps: int = 3) -> float:
-        """A feasible start for IPOPT: the upper end of a bracket narrowed by a few bisection steps.
-
-        S(a) saturates near 1 well above the answer, where its gradient is tiny; starting
-        there, IPOPT's first step can overshoot to the infeasible side and end in its
-        restoration phase. Three plain simulations put the start within 1/8 of the range.
-        """
-        lo, hi = self.options.ac_a_min, self.options.ac_a_max
         if self.free_ac_t and s_hi < self.options.threshold:
-            return hi
-        for _ in range(steps):
-            mid = 0.5 * (lo + hi)
-            lo, hi = (lo, mid) if self.extended(mid) else (mid, hi)
-        return hi
+            return self.options.ac_a_max
+        return self.bracket(START_XTOL)[1]
 
     def _nlp(self):
         o = self.options
@@ -306,7 +230,7 @@ class AmplitudeProblem:
             return result
 
         solver, lbx, ubx = self._nlp()
-        guess = self._coarse_guess(s_lo, s_hi) if initial_guess is None else float(initial_guess)
+        guess = self._start(s_hi) if initial_guess is None else float(initial_guess)
         guess = min(max(guess, o.ac_a_min), o.ac_a_max)
         x0 = [guess, ac_t] if self.free_ac_t else [guess]
         try:
@@ -360,34 +284,37 @@ class AmplitudeProblem:
             "margin": o.margin,
             "straightness_below": s_below,
             "not_extended_below": True if s_below is None else s_below < o.threshold,
+            "xtol": CERTIFY_XTOL,
         }
+        runs = self.plain_runs
         try:
-            lo = o.ac_a_min
-            if not self.extended(lo, ac_t):
-                a_bis = self.bisect(lo, o.ac_a_max, ac_t)
-                check["bisection_ac_a"] = a_bis
-                check["bisection_agrees"] = abs(a_bis - a) <= o.verify_tolerance
+            if self.extended(o.ac_a_min, ac_t):
+                check["bracket"] = [o.ac_a_min, o.ac_a_min]
             else:
-                check["bisection_ac_a"] = lo
-                check["bisection_agrees"] = abs(lo - a) <= o.verify_tolerance
+                check["bracket"] = list(self.bracket(CERTIFY_XTOL, ac_t))
+            check["bracketed_ac_a"] = check["bracket"][1]
+            check["bracket_agrees"] = abs(check["bracketed_ac_a"] - a) <= o.verify_tolerance
         except (RuntimeError, ValueError) as exc:
-            check["bisection_ac_a"] = None
-            check["bisection_agrees"] = False
-            check["bisection_error"] = str(exc)
+            check["bracket"] = check["bracketed_ac_a"] = None
+            check["bracket_agrees"] = False
+            check["bracket_error"] = str(exc)
+        check["bracket_runs"] = self.plain_runs - runs
         check["tolerance"] = o.verify_tolerance
         result.verification = check
         result.extension_time = extension_time(self.run(a, ac_t), o.threshold)
-        failed = [k for k in ("extended_at_optimum", "not_extended_below", "bisection_agrees") if not check[k]]
+        failed = [k for k in ("extended_at_optimum", "not_extended_below", "bracket_agrees") if not check[k]]
         if failed:
             result.status = "not_verified"
             result.message = (
                 f"IPOPT converged to ac_a = {a:.6g}, but the plain-simulation check(s) {', '.join(failed)} failed "
-                f"(bisection gives {check.get('bisection_ac_a')}); see verification. Try a tighter rtol"
+                f"(the bracketing root finder gives {check.get('bracketed_ac_a')}); see verification. Try a "
+                "tighter rtol"
             )
         else:
+            lo, hi = check["bracket"]
             result.message = (
-                f"minimal ac_a = {a:.5g} extends the arm by T* = {result.target_time:g} s (bisection on plain "
-                f"simulations: {check['bisection_ac_a']:.5g})"
+                f"minimal ac_a = {a:.5g} extends the arm by T* = {result.target_time:g} s (plain simulations: "
+                f"a* in [{lo:.7g}, {hi:.7g}])"
             )
 
 

@@ -37,7 +37,7 @@ CURVE_COLUMNS = (
     "ac_t",
     "extension_time",
     "straightness_at_target",
-    "bisection_ac_a",
+    "bracketed_ac_a",
     "closest_reach_time",
     "iterations",
     "ipopt_status",
@@ -111,7 +111,8 @@ def _write(csv_path: Path, json_path: Path, header: dict[str, Any], points: list
     writer.writeheader()
     for p in points:
         row = {k: p.get(k) for k in CURVE_COLUMNS}
-        row["bisection_ac_a"] = p.get("verification", {}).get("bisection_ac_a")
+        check = p.get("verification", {})
+        row["bracketed_ac_a"] = check.get("bracketed_ac_a", check.get("bisection_ac_a"))  # the latter: older files
         writer.writerow({k: ("" if v is None else v) for k, v in row.items()})
     atomic_write(csv_path, lambda tmp: Path(tmp).write_text(buf.getvalue()))
     body = json.dumps({**header, "points": points}, indent=1)
@@ -197,8 +198,9 @@ def amplitude_curve(
                 backend=backend,
                 model=model,
             )
-            start = guess if (guess is not None and problem.extended(guess)) else None
-            result = problem.solve(start, keep_trajectory=False)
+            if guess is not None:  # a plain run the start's bracket can begin from (the previous a* extends)
+                problem.extended(guess)
+            result = problem.solve(keep_trajectory=False)
             if result.ok and result.ac_a is not None:
                 guess = result.ac_a
             results[t_star] = result

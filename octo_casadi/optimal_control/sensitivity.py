@@ -20,13 +20,14 @@ through the activation at t = 0), so IDAS starts consistently for every theta.
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Sequence
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
-from ..codegen import compile_function, dynamics_function
+from ..codegen import CompilerError, build_in_background, compile_function, dynamics_function, find_cached
 from ..formulation import Formulation
 from ..integration.options import integrator_options
 from ..integration.ordering import ordered_integrator, reorder, state_order
@@ -104,18 +105,25 @@ def _variational_dae(d: dict, directions: Sequence[int]) -> dict:
 
         S_x' = f_x S_x + f_z S_z + f_theta_j,     0 = g_x S_x + g_z S_z + g_theta_j.
 
-    ``d`` is a formulation's equations (CasADi's integrator dict form), in the order the
-    integrator sees its state; returns the augmented equations in the same form.
+    The right-hand sides are forward-mode directional derivatives (``casadi.jtimes``), not the
+    Jacobians f_x, f_z times S: the same numbers (to rounding) in about 2.5 times fewer
+    operations (27k against 69k on the 20-segment DAE), so the C compiles and each residual
+    call runs in a fraction of the time. ``d`` is a formulation's equations (CasADi's integrator
+    dict form), in the order the integrator sees its state; returns the augmented equations in
+    the same form.
     """
     x, p = d["x"], d["p"]
     z = d.get("z", ca.SX(0, 1))
     k = len(directions)
     Sx = ca.SX.sym("Sx", x.numel(), k)
     Sz = ca.SX.sym("Sz", z.numel(), k)
-    sel = list(directions)
+    unit = ca.DM.zeros(p.numel(), k)  # d theta / d theta_j
+    for column, j in enumerate(directions):
+        unit[j, column] = 1.0
+    point, tangent = ca.vertcat(x, z, p), ca.vertcat(Sx, Sz, unit)
 
     def variational(expr):
-        return ca.mtimes(ca.jacobian(expr, x), Sx) + ca.mtimes(ca.jacobian(expr, z), Sz) + ca.jacobian(expr, p)[:, sel]
+        return ca.jtimes(expr, point, tangent)
 
     aug = {
         "x": ca.vertcat(x, ca.vec(Sx)),
@@ -162,6 +170,71 @@ def _newton_jacobian(fn: ca.Function, aug: dict, d: dict, k: int) -> ca.Function
     )
 
 
+_BUILT: dict[tuple, tuple[Any, ...]] = {}
+"""The augmented equations built per (model, kind, directions, state order, backend), so that the points of an
+amplitude curve (one problem each, one shared model) build and load them once."""
+
+
+def _dynamics(formulation: Formulation, dae: dict, options: SolverOptions, directions: list[int], backend: str):
+    """(compiled library or None, the integrator's dynamics) of the augmented DAE for ``backend``.
+
+    'compiled' builds the C now if it is not cached; 'vm' integrates the augmented equations on CasADi's
+    virtual machine with CasADi's exact Jacobian; 'auto' uses the cached library, else the virtual
+    machine with the simplified Newton Jacobian of the compiled code (CasADi's ``custom_jacobian``,
+    the same iteration matrix, about 2.5 times slower than compiled on 20 segments) while a detached
+    process builds the library for later runs (:func:`octo_casadi.codegen.build_in_background`).
+    """
+    if backend not in ("compiled", "vm", "auto"):
+        raise ValueError(f"backend = {backend!r} is not allowed: use 'compiled', 'vm' or 'auto'")
+    model = formulation.model
+    key = (id(model), formulation.kind, tuple(directions), options.state_order, backend)
+    if key in _BUILT and _BUILT[key][0] is model:
+        return _BUILT[key][1:]
+    k = len(directions)
+    aug = _variational_dae(dae, directions)
+    compiled, dynamics = None, aug
+    if backend != "vm":
+        name = f"octo_arm_sens{k}_{formulation.kind}_{model.n_segments}"
+        if options.state_order != "model":
+            name += "_" + options.state_order
+        fn = dynamics_function(aug, name)
+        jacobian = _newton_jacobian(fn, aug, dae, k)
+        what = f"the variational equations of {model.n_segments} segments ({k} direction{'s' * (k > 1)})"
+        if backend == "compiled":
+            compiled = compile_function(fn, jacobian=jacobian, what=what)
+        else:
+            compiled = _cached_or_background(fn, jacobian, what)
+        if compiled is not None:
+            dynamics = compiled.function
+        else:
+            inputs = fn.sx_in()
+            options_vm = {"custom_jacobian": jacobian, "jac_penalty": 0}
+            dynamics = ca.Function(name, inputs, fn(*inputs), fn.name_in(), fn.name_out(), options_vm)
+    if backend != "auto" or compiled is not None:  # an 'auto' fallback looks for the library again next time
+        if len(_BUILT) > 16:
+            _BUILT.clear()
+        _BUILT[key] = (model, compiled, dynamics)
+    return compiled, dynamics
+
+
+def _cached_or_background(fn: ca.Function, jacobian: ca.Function, what: str):
+    """The cached library of ``fn``, or None having started its build for later runs (said on stderr)."""
+    try:
+        found = find_cached(fn, jacobian=jacobian)
+        log = None if found is not None else build_in_background(fn, jacobian=jacobian, what=what)
+    except CompilerError as err:
+        print(f"octo_casadi: {err}; the gradients use CasADi's virtual machine", file=sys.stderr, flush=True)
+        return None
+    if found is None and log is not None:
+        print(
+            f"octo_casadi: the gradients use CasADi's virtual machine this run; {what} are being compiled in "
+            f"the background for later runs (log {log})",
+            file=sys.stderr,
+            flush=True,
+        )
+    return found
+
+
 class ForwardReach:
     """S(x(T)) [-] and its exact gradient with respect to chosen entries of theta.
 
@@ -179,7 +252,8 @@ class ForwardReach:
     t_end : the time T [s] at which S is measured.
     options : solver and tolerances.
     directions : which entries of theta to differentiate with respect to.
-    backend : 'compiled' or 'vm'.
+    backend : 'compiled', 'vm' or 'auto' (the library if cached, else the virtual machine while
+        it is built in the background; see :func:`_dynamics`).
     """
 
     def __init__(
@@ -202,23 +276,12 @@ class ForwardReach:
         # The integrator sees the state, and each sensitivity, in the solver's order (integration.ordering).
         order = state_order(options.state_order, model.n_segments)
         dae = reorder(formulation.dae, order)
-        aug = _variational_dae(dae, self.directions)
         n_z = model.n_segments if formulation.kind == "dae" else 0
         opts = integrator_options(options, model.n_q, n_z, model.params.perturbation)
         if "abstolv" in opts:  # sensitivities per unit parameter get the tolerance of their state
             tol = opts["abstolv"]
             opts["abstolv"] = tol[:n_x] * (1 + k) + tol[n_x:] * (1 + k)
-        self.compiled = None
-        dynamics: Any = aug
-        if backend == "compiled":
-            name = f"octo_arm_sens{k}_{formulation.kind}_{model.n_segments}"
-            if options.state_order != "model":
-                name += "_" + options.state_order
-            fn = dynamics_function(aug, name)
-            self.compiled = compile_function(fn, jacobian=_newton_jacobian(fn, aug, dae, k))
-            dynamics = self.compiled.function
-        elif backend != "vm":
-            raise ValueError(f"backend = {backend!r} is not allowed: use 'compiled' or 'vm'")
+        self.compiled, dynamics = _dynamics(formulation, dae, options, self.directions, backend)
         aug_order = np.concatenate([order + j * n_x for j in range(1 + k)])  # x and each column of S_x
         self.integrator = ordered_integrator(
             "reach_sensitivity", options.solver, dynamics, 0.0, [float(t_end)], opts, aug_order
