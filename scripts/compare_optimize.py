@@ -7,6 +7,8 @@ both sides see the same load. Warm: with the ``OCTO_CASADI_CACHE`` given (fill i
 run with a fresh, empty cache.
 
     python scripts/compare_optimize.py --before /tmp/old [--cold] [--repeats 3] [-- optimize --target-time 0.8]
+    python scripts/compare_optimize.py --before /tmp/old -- amplitude-curve --from 0.6 --to 1.4 --points 4 \
+        --no-progress --out {run}/curve.csv
 """
 
 from __future__ import annotations
@@ -52,7 +54,8 @@ def main() -> int:
         for i in range(args.repeats):
             for label, tree in trees.items():
                 cache = tempfile.mkdtemp(dir=scratch) if args.cold else os.environ.get("OCTO_CASADI_CACHE", scratch)
-                out = [c.replace("{scratch}", scratch) for c in command]
+                fresh = tempfile.mkdtemp(dir=scratch)  # {run}: a folder of this run's own (e.g. for --out)
+                out = [c.replace("{run}", fresh) for c in command]
                 wall, cpu, status = run(tree, out, cache)
                 times[label].append((wall, cpu))
                 print(f"{label:6} run {i + 1}: wall {wall:6.1f} s, CPU {cpu:6.1f} s, exit {status}", flush=True)
@@ -67,4 +70,6 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from octo_casadi.cli import run_guarded
+
+    raise SystemExit(run_guarded("compare_optimize", main))
