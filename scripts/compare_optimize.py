@@ -31,7 +31,9 @@ def run(tree: Path, command: list[str], cache: str) -> tuple[float, float, int]:
     env = {**os.environ, "PYTHONPATH": str(tree), "OCTO_CASADI_CACHE": cache}
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
-    done = subprocess.run([sys.executable, "-m", "octo_casadi.cli", *command], env=env, capture_output=True, text=True)
+    # -P and cwd: the tree's own package, never one in the directory this is started from
+    cmd = [sys.executable, "-P", "-m", "octo_casadi.cli", *command]
+    done = subprocess.run(cmd, env=env, cwd=tree, capture_output=True, text=True)
     wall = time.perf_counter() - start
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
