@@ -23,17 +23,8 @@ def optimize_command(args: argparse.Namespace) -> int:
     from ..optimal_control import minimal_amplitude
     from ..trajectory import atomic_write
 
-    cfg, options = amplitude_setup(args)
-    result = minimal_amplitude(
-        args.target_time,
-        cfg.arm,
-        cfg.wave,
-        ac_t=args.ac_t,
-        free_ac_t=args.free_ac_t,
-        solver_options=cfg.solver,
-        options=options,
-        backend=chosen_backend(args, cfg),
-    )
+    cfg, target, options = amplitude_setup(args)
+    result = minimal_amplitude(target, solver_options=cfg.solver, options=options, backend=chosen_backend(args, cfg))
     print(
         f"octo-arm optimize: {cfg.arm.muscle.model} muscles, {cfg.arm.geometry.n_segments} segments, "
         + result.summary(ac_t_optimised=args.free_ac_t)
@@ -64,14 +55,11 @@ def amplitude_curve_command(args: argparse.Namespace) -> int:
     if args.compare and not args.plot:
         raise ParameterError("--compare needs --plot FILE.png (it adds a curve to the figure)")
     compared = _compared_curve(args.compare) if args.compare else None  # read it before computing
-    cfg, options = amplitude_setup(args)
+    cfg, target, options = amplitude_setup(args)
     try:
         results = amplitude_curve(
             times,
-            cfg.arm,
-            cfg.wave,
-            ac_t=args.ac_t,
-            free_ac_t=args.free_ac_t,
+            target,
             solver_options=cfg.solver,
             options=options,
             backend=chosen_backend(args, cfg),

@@ -10,9 +10,13 @@ import argparse
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import replace
+from typing import TYPE_CHECKING
 
 from ..config import RunConfig, load_config, read_toml
 from ..parameters import AmplitudeOptions, ParameterError
+
+if TYPE_CHECKING:
+    from ..optimal_control import ReachTarget
 
 __all__ = ["CLI_RESTART_EVERY", "amplitude_setup", "chosen_backend", "flags_named", "run_config"]
 
@@ -70,11 +74,15 @@ def run_config(args: argparse.Namespace) -> RunConfig:
     )
 
 
-def amplitude_setup(args: argparse.Namespace) -> tuple[RunConfig, AmplitudeOptions]:
-    """The run configuration and amplitude options of ``optimize`` and ``amplitude-curve``."""
+def amplitude_setup(args: argparse.Namespace) -> tuple[RunConfig, ReachTarget, AmplitudeOptions]:
+    """(run config, ReachTarget, AmplitudeOptions) of ``optimize`` (T* = --target-time) or
+    ``amplitude-curve`` (T* = --from; the curve replaces it with each point's)."""
+    from ..optimal_control import ReachTarget  # noqa: F811 (at run time, not at import: it loads the OCP stack)
+
     cfg = run_config(args)
     options = cfg.optimize if args.threshold is None else cfg.optimize.replace(threshold=args.threshold)
-    return cfg, options
+    t_star = args.target_time if getattr(args, "target_time", None) is not None else args.t_from
+    return cfg, ReachTarget(t_star, cfg.arm, cfg.wave, ac_t=args.ac_t, free_ac_t=args.free_ac_t), options
 
 
 @contextmanager

@@ -8,6 +8,7 @@ from .curve import CurveFileError, amplitude_curve, load_curve
 from .freeform import FreeFormResult, effort, front_times, solve_free_form, wave_field
 from .measure import straightness_function
 from .sensitivity import ForwardReach, reach_function, sensitivity_options
+from .target import ReachTarget
 from .task import ControlGrid, Objective, Task, field_effort, load_field, save_field, status_of
 
 
@@ -22,6 +23,7 @@ __all__ = [
     "AmplitudeProblem",
     "AmplitudeResult",
     "ControlGrid",
+    "ReachTarget",
     "Objective",
     "Task",
     "field_effort",

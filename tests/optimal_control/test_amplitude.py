@@ -32,6 +32,7 @@ from octo_casadi.optimal_control import (
     AmplitudeResult,
     CurveFileError,
     ForwardReach,
+    ReachTarget,
     amplitude_curve,
     effort,
     load_curve,
@@ -40,6 +41,8 @@ from octo_casadi.optimal_control import (
     straightness_function,
     wave_field,
 )
+from octo_casadi.optimal_control.certify import bracketed_amplitude
+from octo_casadi.optimal_control.plain import START_XTOL
 from tests.problems import small_params
 
 N = 4
@@ -103,20 +106,68 @@ def test_compiled_variational_equations_match_casadi_sensitivities(solver):
         np.testing.assert_allclose(grad, ref_grad, rtol=1e-4)
 
 
-def test_minimal_amplitude_is_feasible_minimal_and_agrees_with_bisection():
+def test_auto_gradients_run_on_the_vm_and_a_later_problem_uses_the_library_built_meanwhile(tmp_path, monkeypatch):
+    """backend 'auto', nothing cached: the gradient comes from the virtual machine with the compiled code's
+    Newton matrix (CasADi's custom_jacobian) and equals the exact-Jacobian VM one; the library is built in
+    the background (with that Newton Jacobian), and a later 'auto' gradient uses it."""
+    import time
+
+    if oc.codegen.find_compiler() is None:
+        pytest.skip("no C compiler")
+    monkeypatch.setenv("OCTO_CASADI_CACHE", str(tmp_path))
+    p = problem(0.5)
+    formulation = p.simulator.formulation
+    theta = np.array([0.04, 0.5])
+    first = ForwardReach(formulation, p.x0, 0.5, p.solver_options, [0], "auto")
+    assert first.compiled is None
+    value, grad = first(theta)
+    exact = ForwardReach(formulation, p.x0, 0.5, p.solver_options, [0], "vm")(theta)
+    assert value == pytest.approx(exact[0], abs=1e-7)
+    np.testing.assert_allclose(grad, exact[1], rtol=1e-4)
+    logs = list(tmp_path.glob("octo_arm_sens1_*.log"))
+    assert len(logs) == 1  # one background build started
+    deadline = time.monotonic() + 900
+    while "ready" not in logs[0].read_text():
+        assert time.monotonic() < deadline and "rror" not in logs[0].read_text(), logs[0].read_text()
+        time.sleep(0.5)
+    later = ForwardReach(formulation, p.x0, 0.5, p.solver_options, [0], "auto")
+    assert later.compiled is not None and later.compiled.cached
+    assert later(theta)[0] == pytest.approx(value, abs=1e-7)
+
+
+def test_minimal_amplitude_is_feasible_minimal_and_certified_by_a_bracket_of_plain_runs():
     r = solved(0.5)
     assert r.status == "optimal", r.message
     assert r.ipopt_status == "Solve_Succeeded"
     p = problem(0.5)
     assert p.straightness(r.ac_a) >= p.options.threshold
     assert p.straightness(r.ac_a - p.options.margin) < p.options.threshold
-    assert r.verification["bisection_agrees"]
-    assert abs(r.verification["bisection_ac_a"] - r.ac_a) <= p.options.verify_tolerance
+    assert r.verification["bracket_agrees"]
+    lo, hi = r.verification["bracket"]
+    assert 0 < hi - lo <= 1e-6 and r.verification["bracketed_ac_a"] == hi
+    assert abs(hi - r.ac_a) <= p.options.verify_tolerance
+    # the bracket holds on fresh simulations (a new problem: nothing cached), and an independent
+    # root finder from the amplitude bounds finds the same a*
+    fresh = AmplitudeProblem(0.5, small_params(N), solver_options=OPTIONS, backend="vm")
+    assert fresh.straightness(lo) < fresh.options.threshold <= fresh.straightness(hi)
+    assert bracketed_amplitude(fresh, xtol=1e-7)["ac_a"] == pytest.approx(hi, abs=1.1e-6)
     assert r.extension_time is not None and r.extension_time <= 0.5 + 1e-12
     assert 0.0 < r.ac_a < 1.0
     # bisection itself returns an extending amplitude with a non-extending one within its tolerance below
     b = p.bisect()
     assert p.extended(b) and not p.extended(b - p.options.verify_tolerance)
+
+
+def test_the_start_brackets_a_star_within_its_width_in_a_few_plain_runs():
+    p = AmplitudeProblem(0.5, small_params(N), solver_options=OPTIONS, backend="vm")
+    lo, hi = p.bracket(START_XTOL)
+    assert 0 < hi - lo <= START_XTOL
+    assert p.straightness(lo) < p.options.threshold <= p.straightness(hi)
+    assert p.plain_runs <= 10  # the two bounds and Brent's steps; bisection from [0, 1] would need 16
+    a_star = bracketed_amplitude(AmplitudeProblem(0.5, small_params(N), solver_options=OPTIONS, backend="vm"))
+    assert lo - 1e-6 <= a_star["ac_a"] <= hi + 1e-6
+    with pytest.raises(ValueError, match="does not bracket"):
+        p.bracket(level=0.1)  # extended already at ac_a = 0
 
 
 def test_faster_reach_needs_more_amplitude():
@@ -194,6 +245,43 @@ def test_bad_problem_input_names_the_parameter(kwargs, name):
         if "options" in kwargs:
             kwargs["options"] = AmplitudeOptions(**kwargs["options"])
         AmplitudeProblem(params=small_params(N), backend="vm", **kwargs)
+
+
+@pytest.mark.parametrize(
+    "fields, shown",
+    [
+        ({"target_time": 0.0}, "ReachTarget.target_time = 0 s is out of range: use a number > 0 and <= 60 s"),
+        ({"target_time": 61.0}, "ReachTarget.target_time = 61 s is out of range"),
+        ({"target_time": float("nan")}, "ReachTarget.target_time = nan s is out of range"),
+        ({"target_time": "0.8"}, "ReachTarget.target_time = '0.8' is not a number"),
+        ({"target_time": True}, "ReachTarget.target_time = True is not a number"),
+        ({"target_time": 0.8, "ac_t": -1.0}, "ReachTarget.ac_t = -1 s is out of range: use a number > 0 s"),
+        ({"target_time": 0.8, "params": oc.WaveParameters()}, "ReachTarget.params = WaveParameters"),
+        ({"target_time": 0.8, "wave": small_params(N)}, "ReachTarget.wave = ArmParameters"),
+        ({"target_time": 0.8, "free_ac_t": "yes"}, "ReachTarget.free_ac_t = 'yes' is not allowed"),
+    ],
+)
+def test_reach_target_validation_names_field_value_and_range(fields, shown):
+    with pytest.raises(oc.ParameterError) as err:
+        ReachTarget(**fields)
+    assert shown in str(err.value)
+
+
+def test_reach_target_is_the_problem_the_separate_arguments_describe():
+    wave = oc.TravellingWave(profile="bell", beta=3.0)
+    target = oc.ReachTarget(0.5, small_params(N), wave, ac_t=0.4, free_ac_t=True)
+    assert target.wave == wave.wave and target.travelling_time(AmplitudeOptions()) == 0.4
+    assert ReachTarget(0.5).travelling_time(AmplitudeOptions(ac_t_ratio=0.8)) == pytest.approx(0.4)
+    new = AmplitudeProblem(target, solver_options=OPTIONS, backend="vm")
+    old = AmplitudeProblem(0.5, small_params(N), wave, ac_t=0.4, free_ac_t=True, solver_options=OPTIONS, backend="vm")
+    assert new.target == old.target == target
+    assert (new.target_time, new.free_ac_t, new.wave) == (old.target_time, old.free_ac_t, old.wave)
+    assert new.wave.profile == "bell" and new.wave.ac_t == 0.4 and new.wave.ac_a == 1.0
+    assert target.replace(target_time=0.7).target_time == 0.7 and target.target_time == 0.5  # frozen
+    with pytest.raises(TypeError, match="ac_t in the ReachTarget"):
+        AmplitudeProblem(target, ac_t=0.3)
+    with pytest.raises(TypeError, match="twice"):
+        ReachTarget.of(0.5, target_time=0.6)
 
 
 # ------------------------------------------------------------------ the curve file
@@ -424,8 +512,8 @@ def test_documented_curve_commands_resume_the_committed_curves():
     assert len(commands) == 4
     for command in commands:
         args = build_parser().parse_args(shlex.split(command)[1:])
-        cfg, options = amplitude_setup(args)
-        settings = curve_settings(cfg.arm, cfg.wave, args.ac_t, args.free_ac_t, cfg.solver, options)
+        cfg, target, options = amplitude_setup(args)
+        settings = curve_settings(target, cfg.solver, options)
         stored = load_curve(root / f"{args.out}.json")
         assert settings_match(stored, settings), f"{args.out} was computed with other settings than: {command}"
 
@@ -438,17 +526,17 @@ def test_a_parameter_added_later_keeps_old_curves_resumable_only_at_its_earlier_
 
     from octo_casadi.optimal_control.curve import curve_settings, settings_digest, settings_match
 
-    settings = json.loads(json.dumps(curve_settings(oc.ArmParameters(), oc.WaveParameters(), None, False,
-                                               oc.SolverOptions(), AmplitudeOptions())))  # fmt: skip
+    target = ReachTarget(1.0)
+    settings = json.loads(json.dumps(curve_settings(target, oc.SolverOptions(), AmplitudeOptions())))
     old = json.loads(json.dumps(settings))
     del old["params"]["drag"]["radius"]
     assert settings_match({"settings": old, "digest": settings_digest(old)}, settings)
-    relaxed = curve_settings(oc.ArmParameters(drag=oc.DragParameters(radius="relaxed")), oc.WaveParameters(), None,
-                        False, oc.SolverOptions(), AmplitudeOptions())  # fmt: skip
+    relaxed_arm = oc.ArmParameters(drag=oc.DragParameters(radius="relaxed"))
+    relaxed = curve_settings(target.replace(params=relaxed_arm), oc.SolverOptions(), AmplitudeOptions())
     assert not settings_match({"settings": old}, relaxed)
     older = json.loads(json.dumps(settings))
     del older["solver"]["state_order"]
     assert not settings_match({"settings": older}, settings)
-    assert settings_match({"settings": older}, curve_settings(oc.ArmParameters(), oc.WaveParameters(), None, False,
-                          oc.SolverOptions(state_order="model"), AmplitudeOptions()))  # fmt: skip
+    model_order = curve_settings(target, oc.SolverOptions(state_order="model"), AmplitudeOptions())
+    assert settings_match({"settings": older}, model_order)
     assert asdict(oc.SolverOptions())["state_order"] == "nested_dissection"
