@@ -40,19 +40,19 @@ def test_trajectory_summary_of_a_failed_field_run_says_so() -> None:
 
 
 def test_amplitude_summary_shows_a_missing_answer_as_such() -> None:
-    """No ac_a and no extension for an infeasible target; the bisection check only when one was run."""
+    """No ac_a and no extension for an infeasible target; the certifying bracket only when one was found."""
     from octo_casadi.optimal_control import AmplitudeResult
 
     none = AmplitudeResult("infeasible", 0.4, None, 0.4, 0.95, iterations=0, message="not reachable by 0.4 s")
     lines = none.summary().splitlines()
     assert lines[0] == "target time 0.4 s, straightness >= 0.95"
     assert lines[2].split() == ["ac_a", "-"] and lines[4].split()[:3] == ["extended", "at", "never"]
-    assert "bisection" not in none.summary() and lines[-1] == "  not reachable by 0.4 s"
+    assert "plain runs" not in none.summary() and lines[-1] == "  not reachable by 0.4 s"
     found = dataclasses.replace(none, status="optimal", ac_a=0.61234, extension_time=0.39, verification={})
-    found = dataclasses.replace(found, verification={"bisection_ac_a": 0.6125}, ipopt_status="Solve_Succeeded")
+    found = dataclasses.replace(found, verification={"bracket": [0.6123395, 0.6123405]}, ipopt_status="Solve_Succeeded")
     text = found.summary(ac_t_optimised=True)
     assert "ac_a              0.61234" in text and "0.4 s (optimised)" in text
-    assert "extended at       0.390 s" in text and "bisection ac_a    0.6125" in text
+    assert "extended at       0.390 s" in text and "a* in [0.6123395, 0.6123405]" in text
     assert "IPOPT             Solve_Succeeded, 0 iterations" in text
 
 
