@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from problems import quick_reach
+from tests.problems import quick_reach
 
 from octo_casadi.analysis import extension_time, straightness
 
