@@ -41,9 +41,9 @@ import json
 import sys
 from pathlib import Path
 
-from performance.animate import kept_section
 from performance.common import ROOT, SEPARATE_CASES, shown_path
 from performance.compile_time import compile_costs
+from performance.hand_written import kept_section
 from performance.instructions import instructions
 from performance.markdown import markdown
 from performance.paper_method import baseline_segments

@@ -7,5 +7,6 @@ and the sections: targets, standard (Standard reach), matched (At matched accura
 resolution (Cost against arm resolution, with paper_method for ``--baseline-segments`` and
 instructions for ``--instructions``), process (``--process``), compile_time (``--compile``),
 levers (What each choice buys), steps (Where the steps go), shear (Opt-in: shear viscosity),
-animate (the hand-written section on ``octo-arm animate``, kept when the document is rewritten).
+hand_written (the hand-written sections, on ``octo-arm animate`` and the startup work, kept when
+the document is rewritten).
 """
