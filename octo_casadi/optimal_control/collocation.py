@@ -44,8 +44,8 @@ from ..formulation import build_dae
 from ..model.activation import PiecewiseConstantActivation
 from ..model.arm import ArmModel, build_arm_model
 from ..parameters import ArmParameters, ParameterError
-from .iterates import IterateRecorder
 from .measure import straightness_function
+from .stages import NLP, run_stages
 from .task import ControlGrid, Objective, Task, field_effort
 
 __all__ = ["CollocationSolution", "CollocationTranscription", "radau_matrices"]
@@ -307,76 +307,38 @@ class CollocationTranscription:
         """IPOPT with exact Hessian, one stage per smoothing value, each warm-started from the last."""
         start = time.perf_counter()
         w0 = self.initial_guess(start_field, smoothing[0])
-        lam_g = lam_x = None
-        stages: list[dict[str, Any]] = []
-        total_iter = 0
-        sol = stats = solver = None
-        for k, eps in enumerate(smoothing):
-            w, J, g, lbg, ubg, lbx, ubx, n_eq, _ = self._build(eps)
-            e_ref = max(field_effort(self.t_grid, self.field_of(w0), self.objective), 1e-6)
-            recorder = IterateRecorder(w.numel(), g.numel(), progress=progress)
-            opts = {
-                "ipopt.tol": tol,
-                "ipopt.constr_viol_tol": constr_viol_tol,
-                "ipopt.acceptable_tol": 1e-4,
-                "ipopt.acceptable_constr_viol_tol": 1e-6,
-                "ipopt.acceptable_iter": 15,
-                "ipopt.max_iter": max_iter,
-                "ipopt.print_level": print_level,
-                "ipopt.mu_strategy": mu_strategy,
-                "ipopt.nlp_scaling_method": nlp_scaling,
-                "ipopt.sb": "yes",
-                "print_time": False,
-                "iteration_callback": recorder,
-                "expand": expand,
-            }
-            if lam_g is not None:
-                opts.update(
-                    {
-                        "ipopt.warm_start_init_point": "yes",
-                        "ipopt.mu_init": 1e-6,
-                        "ipopt.warm_start_bound_push": 1e-9,
-                        "ipopt.warm_start_mult_bound_push": 1e-9,
-                    }
-                )
-            solver = ca.nlpsol(f"collocation_{k}", "ipopt", {"x": w, "f": J / e_ref, "g": g}, opts)
-            args: dict[str, Any] = {"x0": w0, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
-            if lam_g is not None:
-                args.update({"lam_g0": lam_g, "lam_x0": lam_x})
-            t_stage = time.perf_counter()
-            sol = solver(**args)
-            stats = solver.stats()
-            w0 = np.asarray(sol["x"]).ravel()
-            lam_g, lam_x = np.asarray(sol["lam_g"]).ravel(), np.asarray(sol["lam_x"]).ravel()
-            it = int(stats.get("iter_count", 0))
-            total_iter += it
-            stages.append(
-                {
-                    "smoothing": eps,
-                    "ipopt_status": str(stats.get("return_status")),
-                    "iterations": it,
-                    "effort": field_effort(self.t_grid, self.field_of(w0), self.objective),
-                    "wall_time": time.perf_counter() - t_stage,
-                }
-            )
-        assert sol is not None and stats is not None and solver is not None
-        it_stats = stats.get("iterations", {})
-        inf_pr = float(it_stats["inf_pr"][-1]) if it_stats.get("inf_pr") else math.nan
-        inf_du = float(it_stats["inf_du"][-1]) if it_stats.get("inf_du") else math.nan
+
+        def build(eps: float) -> NLP:
+            w, J, g, lbg, ubg, lbx, ubx, _, _ = self._build(eps)
+            return NLP(w, J, g, lbg, ubg, lbx, ubx)
+
+        run = run_stages(
+            build,
+            w0,
+            smoothing,
+            effort_of=lambda x: field_effort(self.t_grid, self.field_of(x), self.objective),
+            name="collocation",
+            tol=tol,
+            constr_viol_tol=constr_viol_tol,
+            max_iter=max_iter,
+            print_level=print_level,
+            progress=progress,
+            ipopt_options={"mu_strategy": mu_strategy, "nlp_scaling_method": nlp_scaling},
+            solver_options={"expand": expand},
+        )
+        w0, lam_g, lam_x, stages = run.w, run.lam_g, run.lam_x, run.stages
         w, J, g, lbg, ubg, lbx, ubx, n_eq, _ = self._build(smoothing[-1])
-        g_val = np.asarray(sol["g"]).ravel()
-        viol = float(max(np.max(np.maximum(lbg - g_val, 0.0)), np.max(np.maximum(g_val - ubg, 0.0))))
         jac_nnz = ca.Function("jg", [w], [ca.jacobian(g, w)]).sparsity_out(0).nnz()
         result = CollocationSolution(
-            ipopt_status=str(stats.get("return_status")),
+            ipopt_status=run.ipopt_status,
             t_grid=self.t_grid,
             activation=self.field_of(w0),
             effort=field_effort(self.t_grid, self.field_of(w0), self.objective),
-            iterations=total_iter,
+            iterations=run.iterations,
             mesh_times=self.mesh_times,
             mesh_states=self.mesh_states(w0),
-            kkt_error=max(inf_pr, inf_du),
-            constraint_violation=viol,
+            kkt_error=run.kkt_error,
+            constraint_violation=run.constraint_violation,
             stages=stages,
             size={"variables": int(w.numel()), "constraints": int(g.numel()), "jacobian_nonzeros": int(jac_nnz)},
             w=w0,

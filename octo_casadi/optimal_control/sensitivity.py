@@ -162,6 +162,10 @@ def _newton_jacobian(fn: ca.Function, aug: dict, d: dict, k: int) -> ca.Function
     )
 
 
+newton_jacobian = _newton_jacobian
+"""The simplified Newton Jacobian of a DAE augmented with k variational directions (public name)."""
+
+
 class ForwardReach:
     """S(x(T)) [-] and its exact gradient with respect to chosen entries of theta.
 

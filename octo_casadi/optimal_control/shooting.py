@@ -1,44 +1,218 @@
-"""Single and multiple shooting of the free-form task (same Task, Objective, ControlGrid as collocation).
+"""Multiple and single shooting of the free-form task (same Task, Objective, ControlGrid as collocation).
 
 The plain simulator's equations (the index-1 DAE with its drift control, ``formulation.py``)
 are integrated by IDAS over one mesh interval of length h at a time; the arm's dynamics do not
-depend on time (no perturbation), so one integrator F(x, u) serves every interval.
+depend on time (no perturbation), so one interval map serves every interval:
+
+    F(x_k, u_k) = x_{k+1},   with   A_k = dx_{k+1}/dx_k (8n x 8n),   B_k = dx_{k+1}/du_k (8n x n).
+
+**Derivatives.** :class:`IntervalSensitivity` integrates the DAE together with its forward
+variational equations for the 8n + n directions (x_k, u_k),
+
+    S' = f_x S + f_z S_z + [0 | f_u],   0 = g_x S + g_z S_z + [0 | g_u],   S(0) = [I | 0],
+
+in one IDAS run under the same error control as the state (so A_k and B_k are exact to the
+integration tolerance, not finite differences), the augmented equations compiled to C with a
+simplified block-diagonal Newton Jacobian (:func:`~.sensitivity.newton_jacobian`, as
+:class:`~.sensitivity.ForwardReach` does for the wave). The interval map is a CasADi Function
+whose Jacobian is that integration (``custom_jacobian``), so IPOPT gets the exact first
+derivatives of the continuity conditions.
 
 * **multiple shooting**: the states at the mesh points are decision variables (scaled by L and
-  L/T*), the continuity conditions F(x_k, u_k) - x_{k+1} = 0 are evaluated for all intervals at
-  once through ``F.map(N, 'thread', 2)``;
-* **single shooting**: the mesh states are the chained integrator calls.
+  L/T*); the continuity conditions F(x_k, u_k) - x_{k+1} = 0 of all N intervals are one call
+  of the interval map and one of its Jacobian, each evaluated for all intervals at once through
+  ``map(N, 'thread', 2)``.
+* **single shooting**: the mesh states are the chained interval maps; CasADi chains A_k, B_k.
 
-Derivatives are CasADi's sensitivities of IDAS (forward for the Jacobian, adjoint with
-``quad_err_con`` where it needs them), the Hessian is IPOPT's limited-memory approximation: an
-exact Hessian would need second-order sensitivities of every interval. The task constraints
-are the same functions of the mesh states as in collocation.
+**Hessian.** IPOPT's limited-memory (L-BFGS) approximation of the Lagrangian's Hessian: the exact
+one would need second-order sensitivities of every interval. It is an approximation, and the
+Lagrangian Hessian here is indefinite (docs/optimal_control.md), so convergence is measured,
+not assumed. No reduced-Hessian eigenvalue is computed for shooting (it needs that Hessian).
+
+The task constraints are the same functions of the mesh states as in collocation, and the mesh
+states are by construction the integrator's: a converged multiple-shooting point re-simulated
+by the plain simulator reproduces its states to the integration tolerance.
 """
 
 from __future__ import annotations
 
-import math
 import time
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
+from ..codegen import compile_function, dynamics_function
 from ..formulation import build_dae
+from ..integration.options import integrator_options
+from ..integration.ordering import reorder, state_order
 from ..model.activation import PiecewiseConstantActivation
 from ..model.arm import ArmModel
-from ..parameters import ArmParameters, SolverOptions
+from ..parameters import ArmParameters, ParameterError, SolverOptions
 from .collocation import CollocationSolution, CollocationTranscription
-from .iterates import IterateRecorder
-from .sensitivity import sensitivity_options
+from .sensitivity import newton_jacobian
+from .stages import NLP, run_stages
 from .task import ControlGrid, Objective, Task, field_effort
 
-__all__ = ["ShootingTranscription"]
+__all__ = ["IntervalSensitivity", "ShootingTranscription", "state_control_variational_dae"]
+
+
+def state_control_variational_dae(d: dict) -> dict:
+    """The DAE ``d`` (integrator dict form) augmented with its forward variational equations for
+    the directions (x(0), u): S = dx/d(x0, u) (n_x x (n_x + n_u)), S_z = dz/d(x0, u)."""
+    x, u = d["x"], d["u"]
+    z = d.get("z", ca.SX(0, 1))
+    k = x.numel() + u.numel()
+    Sx = ca.SX.sym("Sx", x.numel(), k)
+    Sz = ca.SX.sym("Sz", z.numel(), k)
+
+    def variational(expr):
+        forcing = ca.horzcat(ca.SX(expr.numel(), x.numel()), ca.jacobian(expr, u))
+        return ca.mtimes(ca.jacobian(expr, x), Sx) + ca.mtimes(ca.jacobian(expr, z), Sz) + forcing
+
+    aug = {
+        "x": ca.vertcat(x, ca.vec(Sx)),
+        "p": d["p"],
+        "u": u,
+        "t": d["t"],
+        "ode": ca.vertcat(d["ode"], ca.vec(variational(d["ode"]))),
+    }
+    if "alg" in d:
+        aug["z"] = ca.vertcat(z, ca.vec(Sz))
+        aug["alg"] = ca.vertcat(d["alg"], ca.vec(variational(d["alg"])))
+    return aug
+
+
+class IntervalSensitivity:
+    """The interval map x(0), u -> x(h) of the arm's DAE and its exact Jacobians.
+
+    ``step``: (x, u) -> xf, the DAE alone; ``sensitivity``: (x, u) -> (xf, A, B), the DAE with
+    its variational equations (module docstring). States in the model's order, unscaled. IDAS
+    starts every interval from the consistent pressures of (x, u) and their derivatives.
+
+    Parameters
+    ----------
+    model : the arm (no external perturbation: the dynamics must not depend on time).
+    h : interval length [s].
+    options : tolerances, state order and linear solver (duration and output step unused).
+    backend : 'compiled' (C, cached) or 'vm'.
+    sensitivity_atol : absolute tolerance of the sensitivities in IDAS's error test; None: each
+        column gets its state's tolerance (A and B accurate to the tolerance in their own right);
+        a larger value lets IDAS take fewer steps (1e10 takes the sensitivities out of the error
+        test: they follow the state's steps); measured in docs/optimal_control.md.
+    """
+
+    def __init__(
+        self,
+        model: ArmModel,
+        h: float,
+        options: SolverOptions,
+        backend: str = "compiled",
+        sensitivity_atol: float | None = None,
+    ) -> None:
+        if model.params.perturbation.kind != "none":
+            raise ParameterError("shooting: an external perturbation is not supported (perturbation.kind)")
+        if backend not in ("compiled", "vm"):
+            raise ParameterError(f"backend = {backend!r} is not allowed: use 'compiled' or 'vm'")
+        self.model, self.h = model, float(h)
+        n, nq = model.n_segments, model.n_q
+        nx = 2 * nq
+        self.nx, self.n = nx, n
+        form = build_dae(model, PiecewiseConstantActivation(np.zeros(1), np.zeros((1, n))))
+        order = state_order(options.state_order, n)
+        inverse = np.argsort(order)
+        dae = reorder(form.dae, order)
+        aug = state_control_variational_dae(dae)
+        k = nx + n
+        base = integrator_options(options, nq, n, model.params.perturbation)
+        tol = np.asarray(base.pop("abstolv"), dtype=float)
+        tol_x, tol_z = tol[:nx][order], tol[nx:]
+        plain_opts = {**base, "abstolv": np.concatenate([tol_x, tol_z]).tolist()}
+        # each column of S gets the tolerance of its state (A: per unit state, B: per unit activation)
+        sens_x = np.tile(tol_x, k) if sensitivity_atol is None else np.full(nx * k, float(sensitivity_atol))
+        aug_tol = np.concatenate([tol_x, sens_x, np.tile(tol_z, 1 + k)])
+        aug_opts = {**base, "abstolv": aug_tol.tolist()}
+        plain: Any = dae
+        augmented: Any = aug
+        self.compile_time = 0.0
+        if backend == "compiled":
+            tag = f"{n}" + ("" if options.state_order == "model" else f"_{options.state_order}")
+            fn = dynamics_function(dae, f"octo_arm_interval_dae_{tag}")
+            compiled = compile_function(fn)
+            plain = compiled.function
+            fa = dynamics_function(aug, f"octo_arm_interval_sens_{tag}")
+            compiled_aug = compile_function(fa, jacobian=newton_jacobian(fa, aug, dae, k))
+            augmented = compiled_aug.function
+            self.compile_time = compiled.compile_time + compiled_aug.compile_time
+        step_int = ca.integrator("interval_step", "idas", plain, 0.0, [self.h], plain_opts)
+        sens_int = ca.integrator("interval_sensitivity", "idas", augmented, 0.0, [self.h], aug_opts)
+
+        x = ca.MX.sym("x", nx)
+        u = ca.MX.sym("u", n)
+        no_theta = ca.DM(0, 1)
+        p0 = form.pressure(0.0, x, no_theta, u)
+        xs = x[order.tolist()]
+        xf_s = step_int(x0=xs, z0=p0, p=no_theta, u=u)["xf"]
+        self.step = ca.Function("interval_step", [x, u], [xf_s[inverse.tolist()]], ["x", "u"], ["xf"])
+
+        xsx = ca.SX.sym("x", nx)
+        usx = ca.SX.sym("u", n)
+        p_sx = form.pressure(0.0, xsx, ca.SX(0, 1), usx)
+        dp = ca.Function(
+            "dp", [xsx, usx], [ca.horzcat(ca.jacobian(p_sx, xsx)[:, order.tolist()], ca.jacobian(p_sx, usx))]
+        )
+        S0 = np.hstack([np.eye(nx), np.zeros((nx, n))])
+        out = sens_int(
+            x0=ca.vertcat(xs, ca.DM(S0.ravel(order="F"))),
+            z0=ca.vertcat(p0, ca.vec(dp(x, u))),
+            p=no_theta,
+            u=u,
+        )["xf"]
+        S = ca.reshape(out[nx:], nx, k)[inverse.tolist(), :]  # rows: the model's order
+        A = S[:, inverse.tolist()]  # columns: directions x0 in the solver's order -> the model's
+        B = S[:, nx:]
+        self.sensitivity = ca.Function(
+            "interval_sensitivity", [x, u], [out[:nx][inverse.tolist()], A, B], ["x", "u"], ["xf", "A", "B"]
+        )
+
+    def function(self) -> ca.Function:
+        """F(x, u) -> xf whose Jacobian is the variational integration (for chained calls)."""
+        x, u, xf = ca.MX.sym("x", self.nx), ca.MX.sym("u", self.n), ca.MX.sym("out_xf", self.nx)
+        _, A, B = self.sensitivity(x, u)
+        jac = ca.Function("jac_F", [x, u, xf], [A, B], ["x", "u", "out_xf"], ["jac_xf_x", "jac_xf_u"])
+        return ca.Function(
+            "F", [x, u], [self.step(x, u)], ["x", "u"], ["xf"],
+            {"custom_jacobian": jac, "jac_penalty": 0, "never_inline": True},
+        )  # fmt: skip
+
+    def mapped(self, N: int, parallelization: str = "thread", workers: int = 2) -> ca.Function:
+        """G(X, U) -> Xf for N intervals at once (columns), the intervals evaluated in parallel
+        (``F.map(N, parallelization, workers)``); its Jacobian is block-diagonal, one (A_k, B_k)
+        per interval, from the mapped variational integration."""
+        nx, n = self.nx, self.n
+        X, U, Xf = ca.MX.sym("X", nx, N), ca.MX.sym("U", n, N), ca.MX.sym("out_Xf", nx, N)
+        step = self.step.map(N, parallelization, workers)
+        sens = self.sensitivity.map(N, parallelization, workers)
+        _, A, B = sens(X, U)
+        JA = ca.diagcat(*ca.horzsplit(A, nx))
+        JB = ca.diagcat(*ca.horzsplit(B, n))
+        jac = ca.Function("jac_G", [X, U, Xf], [JA, JB], ["X", "U", "out_Xf"], ["jac_Xf_X", "jac_Xf_U"])
+        return ca.Function(
+            "G", [X, U], [step(X, U)], ["X", "U"], ["Xf"],
+            {"custom_jacobian": jac, "jac_penalty": 0, "never_inline": True},
+        )  # fmt: skip
 
 
 class ShootingTranscription(CollocationTranscription):
     """Shooting on the mesh of :class:`CollocationTranscription` (whose grid, scaling and task
-    constraints it reuses); ``multiple`` chooses multiple (True) or single (False) shooting."""
+    constraints it reuses); ``multiple`` chooses multiple (True) or single (False) shooting.
+
+    ``rtol``: the interval integrations' relative tolerance (atol 1e-10 m); ``backend``:
+    'compiled' (the variational equations in C) or 'vm'; ``sensitivity_atol``: see
+    :class:`IntervalSensitivity` (our choice: 1e-6, measured on the 4-segment arm at rtol 1e-8:
+    A and B within 3e-4 of an rtol 1e-11 integration in scaled units, where they reach 76,
+    at 0.4 of the cost of the default error control).
+    """
 
     def __init__(
         self,
@@ -50,47 +224,53 @@ class ShootingTranscription(CollocationTranscription):
         mesh: int = 4,
         multiple: bool = True,
         rtol: float = 1e-8,
+        backend: str = "compiled",
+        sensitivity_atol: float | None = 1e-6,
     ) -> None:
         super().__init__(task, params, objective=objective, grid=grid, mesh=mesh)
         self.multiple = bool(multiple)
         self.method = "multiple-shooting" if multiple else "single-shooting"
         self.rtol = rtol
+        self.backend = backend
+        self.sensitivity_atol = sensitivity_atol
+        self._intervals: dict[float, IntervalSensitivity] = {}
 
-    def _step(self, model: ArmModel) -> ca.Function:
-        """(xs, u) -> xs after one mesh interval h, scaled states, IDAS with consistent start pressures."""
-        command = PiecewiseConstantActivation(np.zeros(1), np.zeros((1, self.n)))
-        form = build_dae(model, command)
-        opts = sensitivity_options(SolverOptions(rtol=self.rtol, atol=1e-10), form, "reverse")
-        opts.pop("ad_weight", None)
-        integ = ca.integrator("mesh_step", "idas", form.dae, 0.0, [self.h], opts)
-        xs = ca.MX.sym("xs", self.nx)
-        u = ca.MX.sym("u", self.n)
-        sc = ca.DM(self.xscale)
-        x = xs * sc
-        z0 = form.pressure(0.0, x, ca.DM(0, 1), u)
-        xf = integ(x0=x, z0=z0, p=ca.DM(0, 1), u=u)["xf"]
-        return ca.Function("step", [xs, u], [xf / sc])
+    def interval(self, smoothing: float) -> IntervalSensitivity:
+        """The interval map of the arm with force-velocity smoothing eps (built once per eps)."""
+        key = float(smoothing)
+        if key not in self._intervals:
+            options = SolverOptions(rtol=self.rtol, atol=1e-10)
+            self._intervals[key] = IntervalSensitivity(
+                self.model(key), self.h, options, self.backend, self.sensitivity_atol
+            )
+        return self._intervals[key]
 
-    def _build_shooting(self, smoothing: float):
+    def _build_shooting(self, smoothing: float) -> tuple[NLP, int, ca.Function]:
+        if smoothing in self._nlp_cache:
+            return self._nlp_cache[smoothing]
         model = self.model(smoothing)
         nx, n, N, K = self.nx, self.n, self.N, self.n_controls
-        F = self._step(model)
+        interval = self.interval(smoothing)
+        sc = ca.DM(self.xscale)
         U = ca.MX.sym("U", n, K)
         U_mesh = U[:, np.repeat(np.arange(K), self.mesh).tolist()]
         x0s = ca.DM(self._x0() / self.xscale)
         if self.multiple:
             X = ca.MX.sym("X", nx, N)
             X_start = ca.horzcat(x0s, X[:, : N - 1])
-            cont = F.map(N, "thread", 2)(X_start, U_mesh) - X
+            G = interval.mapped(N)
+            Sc = ca.repmat(sc, 1, N)
+            cont = G(X_start * Sc, U_mesh) / Sc - X
             w = ca.vertcat(ca.vec(U), ca.vec(X))
             g_eq = ca.vec(cont)
             X_end = X
         else:
-            xs = x0s
+            F = interval.function()
+            x = ca.MX(ca.DM(self._x0()))
             cols = []
             for k in range(N):
-                xs = F(xs, U_mesh[:, k])
-                cols.append(xs)
+                x = F(x, U_mesh[:, k])
+                cols.append(x / sc)
             X_end = ca.horzcat(*cols)
             w = ca.vec(U)
             g_eq = ca.MX(0, 1)
@@ -105,19 +285,23 @@ class ShootingTranscription(CollocationTranscription):
         lbx = np.concatenate([np.zeros(n_u), np.full(w.numel() - n_u, -np.inf)])
         ubx = np.concatenate([np.ones(n_u), np.full(w.numel() - n_u, np.inf)])
         mesh_fn = ca.Function("mesh", [w], [X_end])
-        return w, J, g, lbg, ubg, lbx, ubx, n_eq, mesh_fn
+        built = (NLP(w, J, g, lbg, ubg, lbx, ubx), n_eq, mesh_fn)
+        self._nlp_cache[smoothing] = built
+        return built
 
     def initial_guess_shooting(self, a: np.ndarray, smoothing: float) -> np.ndarray:
+        """w of field a (K x n): the controls and, for multiple shooting, the chained interval maps' states."""
         a = np.asarray(a, dtype=float)
+        U = a.T.ravel(order="F")  # vec(U), U = a.T (n x K)
         if not self.multiple:
-            return a.ravel()
-        F = self._step(self.model(smoothing))
-        xs = self._x0() / self.xscale
+            return U
+        step = self.interval(smoothing).step
+        x = self._x0()
         cols = []
         for k in range(self.N):
-            xs = np.asarray(F(xs, a[k // self.mesh])).ravel()
-            cols.append(xs)
-        return np.concatenate([a.ravel(), np.concatenate(cols)])
+            x = np.asarray(step(x, a[k // self.mesh])).ravel()
+            cols.append(x / self.xscale)
+        return np.concatenate([U, np.concatenate(cols)])
 
     def solve(
         self,
@@ -130,65 +314,51 @@ class ShootingTranscription(CollocationTranscription):
         print_level: int = 0,
         reduced_hessian: bool = False,
         progress=None,
+        hessian: str = "limited-memory",
         **_: Any,
     ) -> CollocationSolution:
-        """IPOPT (limited-memory Hessian) on the shooting NLP, one stage per smoothing value."""
+        """IPOPT on the shooting NLP, one stage per smoothing value (``reduced_hessian`` is not
+        available for shooting and ignored). ``hessian``: IPOPT's hessian_approximation;
+        'limited-memory' (L-BFGS) is the only one the shooting NLP supports."""
+        if hessian != "limited-memory":
+            raise ParameterError(f"hessian = {hessian!r} is not available for shooting: use 'limited-memory'")
         start = time.perf_counter()
         w0 = self.initial_guess_shooting(start_field, smoothing[0])
-        stages: list[dict[str, Any]] = []
-        total = 0
-        for k, eps in enumerate(smoothing):
-            w, J, g, lbg, ubg, lbx, ubx, n_eq, mesh_fn = self._build_shooting(eps)
-            e_ref = max(field_effort(self.t_grid, self.field_of(w0), self.objective), 1e-6)
-            recorder = IterateRecorder(w.numel(), g.numel(), progress=progress)
-            opts = {
-                "ipopt.hessian_approximation": "limited-memory",
-                "ipopt.tol": tol,
-                "ipopt.constr_viol_tol": constr_viol_tol,
-                "ipopt.acceptable_tol": 1e-4,
-                "ipopt.acceptable_constr_viol_tol": 1e-6,
-                "ipopt.acceptable_iter": 15,
-                "ipopt.max_iter": max_iter,
-                "ipopt.print_level": print_level,
-                "ipopt.sb": "yes",
-                "print_time": False,
-                "iteration_callback": recorder,
-            }
-            solver = ca.nlpsol(f"shooting_{k}", "ipopt", {"x": w, "f": J / e_ref, "g": g}, opts)
-            t_stage = time.perf_counter()
-            sol = solver(x0=w0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
-            stats = solver.stats()
-            w0 = np.asarray(sol["x"]).ravel()
-            it = int(stats.get("iter_count", 0))
-            total += it
-            stages.append(
-                {
-                    "smoothing": eps,
-                    "ipopt_status": str(stats.get("return_status")),
-                    "iterations": it,
-                    "effort": field_effort(self.t_grid, self.field_of(w0), self.objective),
-                    "wall_time": time.perf_counter() - t_stage,
-                }
-            )
-        it_stats = stats.get("iterations", {})
-        inf_pr = float(it_stats["inf_pr"][-1]) if it_stats.get("inf_pr") else math.nan
-        inf_du = float(it_stats["inf_du"][-1]) if it_stats.get("inf_du") else math.nan
-        g_val = np.asarray(sol["g"]).ravel()
-        viol = float(max(np.max(np.maximum(lbg - g_val, 0.0), initial=0.0), np.max(np.maximum(g_val - ubg, 0.0))))
-        X_end = np.asarray(mesh_fn(w0)) * self.xscale[:, None]
+        run = run_stages(
+            lambda eps: self._build_shooting(eps)[0],
+            w0,
+            smoothing,
+            effort_of=lambda x: field_effort(self.t_grid, self.field_of(x), self.objective),
+            name=self.method.replace("-", "_"),
+            tol=tol,
+            constr_viol_tol=constr_viol_tol,
+            max_iter=max_iter,
+            print_level=print_level,
+            progress=progress,
+            ipopt_options={"hessian_approximation": hessian},
+        )
+        nlp, n_eq, mesh_fn = self._build_shooting(smoothing[-1])
+        X_end = np.asarray(mesh_fn(run.w)) * self.xscale[:, None]
         states = np.vstack([self._x0()[None, :], X_end.T])
+        jac_nnz = ca.Function("jg", [nlp.w], [ca.jacobian(nlp.g, nlp.w)]).sparsity_out(0).nnz()
         return CollocationSolution(
-            ipopt_status=str(stats.get("return_status")),
+            ipopt_status=run.ipopt_status,
             t_grid=self.t_grid,
-            activation=self.field_of(w0),
-            effort=field_effort(self.t_grid, self.field_of(w0), self.objective),
-            iterations=total,
+            activation=self.field_of(run.w),
+            effort=field_effort(self.t_grid, self.field_of(run.w), self.objective),
+            iterations=run.iterations,
             mesh_times=self.mesh_times,
             mesh_states=states,
-            kkt_error=max(inf_pr, inf_du),
-            constraint_violation=viol,
-            stages=stages,
+            kkt_error=run.kkt_error,
+            constraint_violation=run.constraint_violation,
+            stages=run.stages,
             wall_time=time.perf_counter() - start,
-            size={"variables": int(w.numel()), "constraints": int(g.numel())},
-            w=w0,
+            size={
+                "variables": int(nlp.w.numel()),
+                "constraints": int(nlp.g.numel()),
+                "jacobian_nonzeros": int(jac_nnz),
+            },
+            w=run.w,
+            lam_g=run.lam_g,
+            lam_x=run.lam_x,
         )

@@ -1,0 +1,170 @@
+"""IPOPT run in continuation stages, shared by every free-form transcription.
+
+A transcription (collocation, multiple or single shooting) states its NLP once per value of the
+force-velocity smoothing eps; :func:`run_stages` solves the stages in order (e.g. eps = 0.05,
+then 0: the exact model), each started from the last one's point (and, with ``warm_start``,
+its multipliers), records every iterate (:class:`~.iterates.IterateRecorder`, which also stops
+IPOPT on Ctrl-C) and returns what the result needs: the last point and multipliers, IPOPT's
+status, the iterations and wall time of each stage, the KKT error and the constraint violation.
+
+The objective is divided by the effort of each stage's start (``effort_of``), so that IPOPT's
+``tol`` means the same for an effort of 1e-4 s and of 1e-1 s.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from .iterates import IterateRecorder
+
+__all__ = ["NLP", "StageRun", "constraint_violation", "run_stages"]
+
+
+@dataclass
+class NLP:
+    """One stage's NLP: decision vector w, objective J, constraints lbg <= g <= ubg, bounds on w."""
+
+    w: ca.MX
+    J: ca.MX
+    g: ca.MX
+    lbg: np.ndarray
+    ubg: np.ndarray
+    lbx: np.ndarray
+    ubx: np.ndarray
+
+
+@dataclass
+class StageRun:
+    """The outcome of :func:`run_stages`."""
+
+    w: np.ndarray
+    lam_g: np.ndarray
+    lam_x: np.ndarray
+    g: np.ndarray
+    ipopt_status: str
+    iterations: int
+    objective_scale: float
+    """e_ref of the last stage: IPOPT minimised J / e_ref, and its multipliers (lam_g, lam_x) are for that."""
+    kkt_error: float
+    constraint_violation: float
+    stages: list[dict[str, Any]] = field(default_factory=list)
+    iterates: list[tuple[float, np.ndarray, np.ndarray]] = field(default_factory=list, repr=False)
+    """The last stage's iterates (f scaled, w, g), as IPOPT visited them."""
+    wall_time: float = 0.0
+
+
+def constraint_violation(g: np.ndarray, lbg: np.ndarray, ubg: np.ndarray) -> float:
+    """Largest violation of lbg <= g <= ubg (0 if none)."""
+    g = np.asarray(g, dtype=float).ravel()
+    low = np.max(np.maximum(np.asarray(lbg) - g, 0.0), initial=0.0)
+    high = np.max(np.maximum(g - np.asarray(ubg), 0.0), initial=0.0)
+    return float(max(low, high))
+
+
+def run_stages(
+    build: Callable[[float], NLP],
+    w0: np.ndarray,
+    smoothing: Sequence[float],
+    *,
+    effort_of: Callable[[np.ndarray], float],
+    name: str,
+    tol: float = 1e-6,
+    constr_viol_tol: float = 1e-8,
+    max_iter: int = 300,
+    print_level: int = 0,
+    progress: Callable[[int, float], None] | None = None,
+    warm_start: bool = True,
+    ipopt_options: dict[str, Any] | None = None,
+    solver_options: dict[str, Any] | None = None,
+) -> StageRun:
+    """IPOPT on ``build(eps)`` for each eps of ``smoothing``, each stage from the last one's point.
+
+    ``effort_of(w)``: the effort [s] of a point (the objective's scale for its stage).
+    ``ipopt_options``: further IPOPT options (without the 'ipopt.' prefix), e.g. the Hessian
+    approximation; ``solver_options``: further nlpsol options (e.g. ``expand``). The acceptable
+    level (tol 1e-4, constraint violation 1e-6, 15 iterations) is IPOPT's; a stop there is
+    reported as such (``Solved_To_Acceptable_Level``), never as converged.
+    """
+    if not smoothing:
+        raise ValueError("smoothing is empty: give at least one stage (e.g. (0.0,))")
+    start = time.perf_counter()
+    w = np.asarray(w0, dtype=float).ravel()
+    lam_g = lam_x = None
+    stages: list[dict[str, Any]] = []
+    total = 0
+    sol = stats = nlp = recorder = None
+    for k, eps in enumerate(smoothing):
+        nlp = build(eps)
+        e_ref = max(effort_of(w), 1e-6)
+        recorder = IterateRecorder(nlp.w.numel(), nlp.g.numel(), progress=progress)
+        opts: dict[str, Any] = {
+            "ipopt.tol": tol,
+            "ipopt.constr_viol_tol": constr_viol_tol,
+            "ipopt.acceptable_tol": 1e-4,
+            "ipopt.acceptable_constr_viol_tol": 1e-6,
+            "ipopt.acceptable_iter": 15,
+            "ipopt.max_iter": max_iter,
+            "ipopt.print_level": print_level,
+            "ipopt.sb": "yes",
+            "print_time": False,
+            "iteration_callback": recorder,
+            **{f"ipopt.{key}": value for key, value in (ipopt_options or {}).items()},
+            **(solver_options or {}),
+        }
+        warm = warm_start and lam_g is not None
+        if warm:
+            opts.update(
+                {
+                    "ipopt.warm_start_init_point": "yes",
+                    "ipopt.mu_init": 1e-6,
+                    "ipopt.warm_start_bound_push": 1e-9,
+                    "ipopt.warm_start_mult_bound_push": 1e-9,
+                }
+            )
+        solver = ca.nlpsol(f"{name}_{k}", "ipopt", {"x": nlp.w, "f": nlp.J / e_ref, "g": nlp.g}, opts)
+        args: dict[str, Any] = {"x0": w, "lbx": nlp.lbx, "ubx": nlp.ubx, "lbg": nlp.lbg, "ubg": nlp.ubg}
+        if warm:
+            args.update({"lam_g0": lam_g, "lam_x0": lam_x})
+        t_stage = time.perf_counter()
+        sol = solver(**args)
+        stats = solver.stats()
+        w = np.asarray(sol["x"]).ravel()
+        lam_g, lam_x = np.asarray(sol["lam_g"]).ravel(), np.asarray(sol["lam_x"]).ravel()
+        it = int(stats.get("iter_count", 0))
+        total += it
+        stages.append(
+            {
+                "smoothing": eps,
+                "ipopt_status": str(stats.get("return_status")),
+                "iterations": it,
+                "effort": effort_of(w),
+                "wall_time": time.perf_counter() - t_stage,
+                "time_per_iteration": (time.perf_counter() - t_stage) / max(it, 1),
+            }
+        )
+    assert sol is not None and stats is not None and nlp is not None and recorder is not None
+    it_stats = stats.get("iterations", {})
+    inf_pr = float(it_stats["inf_pr"][-1]) if it_stats.get("inf_pr") else math.nan
+    inf_du = float(it_stats["inf_du"][-1]) if it_stats.get("inf_du") else math.nan
+    g_val = np.asarray(sol["g"]).ravel()
+    return StageRun(
+        w=w,
+        lam_g=np.asarray(lam_g),
+        lam_x=np.asarray(lam_x),
+        g=g_val,
+        ipopt_status=str(stats.get("return_status")),
+        iterations=total,
+        objective_scale=e_ref,
+        kkt_error=max(inf_pr, inf_du),
+        constraint_violation=constraint_violation(g_val, nlp.lbg, nlp.ubg),
+        stages=stages,
+        iterates=recorder.iterates,
+        wall_time=time.perf_counter() - start,
+    )
