@@ -1,0 +1,229 @@
+"""Multiple and single shooting of the free-form task (octo_casadi.optimal_control.shooting).
+
+CI-sized (4 segments, horizons of 0.1-0.3 s). What could be wrong and is checked:
+
+* the interval map's Jacobians A = dx(h)/dx(0) and B = dx(h)/du from the compiled forward
+  variational equations are those of the integrated arm (central differences of the plain
+  interval map);
+* the NLP's constraint Jacobian (state scaling, the block-diagonal Jacobian of the mapped
+  intervals through ``custom_jacobian``, single shooting's chained intervals) is that of its
+  constraints (central differences);
+* the start's mesh states are the plain simulator's;
+* Ctrl-C during a later start keeps the best verified earlier one (``solve_task``).
+"""
+
+from __future__ import annotations
+
+from functools import cache
+
+import casadi as ca
+import numpy as np
+import pytest
+
+import octo_casadi as oc
+from octo_casadi.optimal_control import ControlGrid, Task
+from octo_casadi.optimal_control.free_form_task import verify_field, wave_field_on
+from octo_casadi.optimal_control.shooting import ShootingTranscription
+from tests.problems import small_params
+
+N = 4
+
+
+@cache
+def transcription(multiple: bool = True) -> ShootingTranscription:
+    task = Task("hold", 0.2, hold=0.05, report_extra=0.0)
+    return ShootingTranscription(task, small_params(N), grid=ControlGrid(2), mesh=1, multiple=multiple)
+
+
+def start_field(tr: ShootingTranscription) -> np.ndarray:
+    return wave_field_on(oc.WaveParameters(ac_a=0.2, ac_t=0.2), tr.t_grid, N)
+
+
+SMOOTH = 0.05
+"""Force-velocity smoothing for the difference tests: central differences across the exact
+model's corners (F_v at zero muscle velocity) would measure the corner, not the derivative.
+Their steps are 1e-5 (scaled): a state moved off the area constraints is pulled back by the
+simulator's stiff drift control, so larger steps measure that nonlinearity too."""
+
+
+def test_interval_jacobians_match_central_differences():
+    tr = transcription()
+    interval = tr.interval(SMOOTH)
+    a = start_field(tr)
+    x = np.asarray(interval.step(tr._x0(), a[0])).ravel()  # a moving, bent arm
+    u = a[1]
+    xf, A, B = (np.asarray(v) for v in interval.sensitivity(x, u))
+    assert np.allclose(xf.ravel(), np.asarray(interval.step(x, u)).ravel(), rtol=0, atol=1e-5 * tr.L)
+    sc = tr.xscale
+    A_fd = np.zeros_like(A)
+    for j in range(x.size):
+        d = np.zeros(x.size)
+        d[j] = 1e-5 * sc[j]
+        A_fd[:, j] = (np.asarray(interval.step(x + d, u)) - np.asarray(interval.step(x - d, u))).ravel() / (2 * d[j])
+    B_fd = np.zeros_like(B)
+    for j in range(N):
+        d = np.zeros(N)
+        d[j] = 1e-4
+        B_fd[:, j] = (np.asarray(interval.step(x, u + d)) - np.asarray(interval.step(x, u - d))).ravel() / 2e-4
+    # in the NLP's scaled units (q / L, v / (L / T*)), where the entries reach O(10-100)
+    A_s, A_fd_s = A * sc[None, :] / sc[:, None], A_fd * sc[None, :] / sc[:, None]
+    B_s, B_fd_s = B / sc[:, None], B_fd / sc[:, None]
+    assert np.abs(A_s).max() > 1 and np.abs(B_s).max() > 0.1  # not a trivial map
+    assert np.abs(A_s - A_fd_s).max() < 1e-3 * np.abs(A_s).max()
+    assert np.abs(B_s - B_fd_s).max() < 1e-3 * np.abs(B_s).max()
+
+
+@pytest.mark.parametrize("multiple", [True, False])
+def test_nlp_constraint_jacobian_matches_central_differences(multiple):
+    tr = transcription(multiple)
+    nlp, n_eq, _ = tr._build_shooting(SMOOTH)
+    w0 = tr.initial_guess_shooting(start_field(tr), SMOOTH)
+    n_u = tr.n * tr.n_controls
+    rng = np.random.default_rng(1)
+    w0[n_u:] += 1e-3 * rng.standard_normal(w0.size - n_u)  # off the continuity conditions
+    g = ca.Function("g", [nlp.w], [nlp.g])
+    J = np.asarray(ca.Function("J", [nlp.w], [ca.jacobian(nlp.g, nlp.w)])(w0))
+    J_fd = np.zeros_like(J)
+    for j in range(w0.size):
+        d = np.zeros(w0.size)
+        d[j] = 1e-5
+        J_fd[:, j] = (np.asarray(g(w0 + d)) - np.asarray(g(w0 - d))).ravel() / 2e-5
+    assert n_eq == (tr.nx * tr.N if multiple else 0)
+    assert np.abs(J - J_fd).max() < 2e-3 * np.abs(J).max()
+
+
+def test_start_mesh_states_are_the_plain_simulators():
+    tr = transcription()
+    a = start_field(tr)
+    w0 = tr.initial_guess_shooting(a, 0.0)
+    _, _, mesh_fn = tr._build_shooting(0.0)
+    states = np.vstack([tr._x0()[None, :], (np.asarray(mesh_fn(w0)) * tr.xscale[:, None]).T])
+    check, _ = verify_field(
+        tr.task, tr.model(0.0), tr.t_grid, a, step=tr.h, mesh_times=tr.mesh_times, mesh_states=states
+    )
+    assert check["state_difference"] < 1e-5 and check["straightness_difference"] < 1e-6
+    assert check["reproduced"]
+
+
+def test_ctrl_c_during_a_later_start_keeps_the_best_verified_one(monkeypatch):
+    """Ctrl-C while the second start runs: the first start's verified field is the answer, the
+    result says it was interrupted, and the later start and the mesh check are skipped."""
+    import os
+    import signal
+
+    from octo_casadi.optimal_control import free_form_task, shooting
+    from octo_casadi.optimal_control.collocation import CollocationSolution
+    from octo_casadi.optimal_control.task import field_effort
+
+    calls = []
+
+    def solve(self, start_field, **kwargs):
+        calls.append(start_field)
+        if len(calls) == 2:
+            os.kill(os.getpid(), signal.SIGINT)  # Ctrl-C during the second start
+        w = self.initial_guess_shooting(start_field, 0.0)
+        _, _, mesh_fn = self._build_shooting(0.0)
+        states = np.vstack([self._x0()[None, :], (np.asarray(mesh_fn(w)) * self.xscale[:, None]).T])
+        return CollocationSolution(
+            ipopt_status="User_Requested_Stop",
+            t_grid=self.t_grid,
+            activation=np.asarray(start_field),
+            effort=field_effort(self.t_grid, start_field),
+            iterations=3,
+            mesh_times=self.mesh_times,
+            mesh_states=states,
+            kkt_error=float("nan"),
+            constraint_violation=0.0,
+        )
+
+    monkeypatch.setattr(shooting.ShootingTranscription, "solve", solve)
+    task = Task("hold", 0.2, hold=0.05, report_extra=0.0)
+    result = free_form_task.solve_task(
+        task, small_params(N), method="multiple-shooting", grid=ControlGrid(2), mesh=1,
+        starts=("wave", "pulse", "zero"), smoothing=(0.0,),
+    )  # fmt: skip
+    assert len(calls) == 2  # the third start never ran
+    assert result.certification["interrupted"] is True
+    assert result.starts[0]["start"] == "wave" and result.starts[0]["verified"]
+    assert result.status == "feasible"  # a verified point of an interrupted IPOPT: an upper bound only
+    assert np.array_equal(result.activation, calls[0])
+    assert result.mesh_change is None and "interrupted" in result.message
+
+
+@cache
+def tiny_hold_solution():
+    """Multiple shooting of a 0.2 s reach held 0.05 s, from the least wave on its grid."""
+    from octo_casadi.optimal_control.free_form_task import wave_reference
+
+    tr = transcription()
+    ref = wave_reference(tr.task, tr.model(0.0), tr.t_grid, tr.h, xtol=1e-4)
+    return tr, ref, tr.solve(ref["field"], max_iter=150)
+
+
+@pytest.mark.slow
+def test_multiple_shooting_solve_is_reproduced_by_the_plain_simulator():
+    tr, ref, sol = tiny_hold_solution()
+    assert sol.constraint_violation < 1e-6, sol.ipopt_status
+    check, _ = verify_field(
+        tr.task, tr.model(0.0), tr.t_grid, sol.activation, step=tr.h, mesh_times=sol.mesh_times,
+        mesh_states=sol.mesh_states,
+    )  # fmt: skip
+    # the NLP's mesh states are the integrator's: the plain simulator at rtol 1e-8 reproduces them
+    assert check["straightness_difference"] < 1e-4 and check["state_difference"] < 1e-3, check
+    assert check["satisfied"], check
+    assert sol.effort <= ref["effort"] * (1 + 1e-6)  # never worse than the feasible start
+
+
+def _tip_task_solution(kind: str):
+    """A point task at the least wave's own tip at T* (tolerance 1 cm), or a rest task with half
+    of that wave's kinetic energy at T*, solved from that wave."""
+    from octo_casadi.optimal_control.free_form_task import wave_reference
+
+    hold_tr = transcription()
+    model = hold_tr.model(0.0)
+    ref = wave_reference(hold_tr.task, model, hold_tr.t_grid, hold_tr.h, xtol=1e-4)
+    check, _ = verify_field(hold_tr.task, model, hold_tr.t_grid, ref["field"], step=hold_tr.h)
+    if kind == "point":
+        task = Task("point", 0.2, hold=0.05, target=tuple(check["tip_at_target"]), tolerance=0.01, report_extra=0.0)
+    else:
+        task = Task("rest", 0.2, hold=0.05, kinetic_bound=0.5 * check["kinetic_energy_at_target"], report_extra=0.0)
+    tr = ShootingTranscription(task, small_params(N), grid=ControlGrid(2), mesh=1)
+    return tr, tr.solve(ref["field"], max_iter=150)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", ["point", "rest"])
+def test_tip_and_rest_tasks_hold_in_the_plain_simulation(kind):
+    tr, sol = _tip_task_solution(kind)
+    check, _ = verify_field(
+        tr.task, tr.model(0.0), tr.t_grid, sol.activation, step=tr.h, mesh_times=sol.mesh_times,
+        mesh_states=sol.mesh_states,
+    )  # fmt: skip
+    assert sol.ipopt_status in ("Solve_Succeeded", "Solved_To_Acceptable_Level"), sol.ipopt_status
+    assert check["reproduced"], check
+    if kind == "point":
+        assert check["tip_max_distance"] <= tr.task.tolerance * (1 + 1e-6), check
+    else:
+        assert check["kinetic_energy_at_target"] <= tr.task.kinetic_bound * (1 + 1e-4), check
+        assert check["straightness_at_target"] >= tr.task.threshold - 1e-6, check
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(
+    reason="measured: collocation on this mesh (M = 3, h = 42 ms) converges (effort 0.00082079 s) but is not "
+    "certified: the plain simulation differs by 8.3e-4 in S and 0.013 L in the states (docs/optimal_control.md)",
+    strict=False,
+)
+def test_collocation_and_multiple_shooting_agree_on_the_four_segment_optimum():
+    from octo_casadi.optimal_control.free_form_task import solve_task
+    from octo_casadi.parameters import ArmParameters
+
+    arm = ArmParameters()
+    arm = arm.replace(geometry=arm.geometry.replace(n_segments=N))
+    task = Task("hold", 0.5, hold=0.125)
+    common = {"grid": ControlGrid(4), "mesh": 3, "starts": ("wave",)}
+    colloc = solve_task(task, arm, method="collocation", **common)
+    shoot = solve_task(task, arm, method="multiple-shooting", smoothing=(0.0,), **common)
+    assert shoot.certification["certified"], shoot.certification
+    assert colloc.certification["certified"], colloc.certification
+    assert abs(colloc.effort - shoot.effort) <= 0.01 * shoot.effort
