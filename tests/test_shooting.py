@@ -157,7 +157,7 @@ def tiny_hold_solution():
 
     tr = transcription()
     ref = wave_reference(tr.task, tr.model(0.0), tr.t_grid, tr.h, xtol=1e-4)
-    return tr, ref, tr.solve(ref["field"], max_iter=150)
+    return tr, ref, tr.solve(ref["field"], max_iter=100)
 
 
 @pytest.mark.slow
