@@ -235,6 +235,10 @@ def _cached_or_background(fn: ca.Function, jacobian: ca.Function, what: str):
     return found
 
 
+newton_jacobian = _newton_jacobian
+"""The simplified Newton Jacobian of a DAE augmented with k variational directions (public name)."""
+
+
 class ForwardReach:
     """S(x(T)) [-] and its exact gradient with respect to chosen entries of theta.
 
