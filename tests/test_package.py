@@ -134,7 +134,6 @@ NOT_MIRRORED: dict[str, str | None] = {
     "optimal_control/iterates.py": "tests/test_progress.py",  # IPOPT's iterations on a bar
     "optimal_control/measure.py": "tests/optimal_control/test_amplitude.py",  # the reach measure
     "optimal_control/sensitivity.py": "tests/optimal_control/test_amplitude.py",  # exact gradients
-    "optimal_control/shooting.py": None,  # a known gap: no test of the shooting transcriptions yet
     "plotting/curves.py": "tests/plotting/test_figures.py",  # `octo-arm curves` and its axis units
     "optimal_control/task.py": "tests/optimal_control/test_free_form_task.py",  # Task and ControlGrid
 }
