@@ -116,7 +116,7 @@ def test_no_module_imports_another_modules_underscore_name() -> None:
 NOT_MIRRORED: dict[str, str | None] = {
     "_version.py": None,  # the version string, checked by `octo-arm --version` in test_commands
     "constants.py": None,  # two numbers
-    "bibliography.py": "tests/test_commands.py",  # `octo-arm cite` and oc.citations()
+    "bibliography.py": "tests/cli/test_results.py",  # `octo-arm cite` and oc.citations()
     "calibration.py": "tests/model/test_muscles.py",  # the passive-muscle calibration of Y05 Fig. 4
     "compare.py": "tests/plotting/test_figures.py",  # plot_comparison and `octo-arm compare`
     "drag_experiment.py": "tests/test_reproduction.py",  # the paper's drag measurement (Fig. 3)

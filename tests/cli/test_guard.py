@@ -193,7 +193,7 @@ def test_a_step_that_does_not_divide_the_duration_is_reported(tmp_path, capsys) 
 
 
 # ---------------------------------------------------------------- the guard the CLI and the scripts share
-SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
+SCRIPTS = Path(__file__).resolve().parents[2] / "scripts"
 
 
 def test_run_guarded_turns_input_errors_and_interrupts_into_statuses(capsys) -> None:

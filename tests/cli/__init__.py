@@ -1,0 +1,1 @@
+"""Tests of octo_casadi.cli, one file per module."""
