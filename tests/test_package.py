@@ -114,7 +114,7 @@ def test_no_module_imports_another_modules_underscore_name() -> None:
 # mirror of their own: the value names the test file that covers them (it must name the module or
 # one of its public names), or is None when there is no behaviour to test (or a known gap, said so).
 NOT_MIRRORED: dict[str, str | None] = {
-    "_version.py": None,  # the version string, checked by `octo-arm --version` in test_commands
+    "_version.py": None,  # the version string, checked by `octo-arm --version` in tests/cli/test_parser.py
     "constants.py": None,  # two numbers
     "bibliography.py": "tests/cli/test_results.py",  # `octo-arm cite` and oc.citations()
     "calibration.py": "tests/model/test_muscles.py",  # the passive-muscle calibration of Y05 Fig. 4
@@ -123,7 +123,8 @@ NOT_MIRRORED: dict[str, str | None] = {
     "files.py": "tests/test_trajectory.py",  # atomic writes; the output checks in test_bad_input
     "import_guard.py": "tests/test_bad_input.py",  # Ctrl-C during the package's import
     "lazy.py": "tests/test_package.py",  # the lazy names of octo_casadi and octo_casadi.analysis
-    "terminal.py": "tests/test_commands.py",  # the solvers' noise held on Ctrl-C
+    "cli/free_form.py": "tests/optimal_control/test_free_form_task.py",  # `octo-arm free-form` and its files
+    "cli/sweep.py": "tests/test_sweep.py",  # `octo-arm sweep`: its statuses, resuming, Ctrl-C
     "analysis/errors.py": "tests/analysis/test_metrics.py",  # AnalysisError
     "integration/engine.py": "tests/test_simulate.py",  # every Simulator run goes through it
     "integration/options.py": "tests/test_simulate.py",  # the step rule, pieces and statistics

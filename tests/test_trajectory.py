@@ -125,3 +125,14 @@ def test_atomic_write_under_a_file_names_the_file_that_is_in_the_way(tmp_path):
     with pytest.raises(NotADirectoryError, match=f"{blocker} is not a directory"):
         atomic_write(blocker / "deeper" / "run.json", lambda tmp: Path(tmp).write_text("{}"))
     assert blocker.read_text() == "a file, not a directory"
+
+
+def test_written_files_get_the_usual_permissions(tmp_path) -> None:
+    import os
+
+    from octo_casadi.trajectory import atomic_write
+
+    path = atomic_write(tmp_path / "f.txt", lambda tmp: open(tmp, "w").write("x"))
+    umask = os.umask(0)
+    os.umask(umask)
+    assert path.stat().st_mode & 0o777 == 0o666 & ~umask

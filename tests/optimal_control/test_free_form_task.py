@@ -1,4 +1,5 @@
-"""The free-form task layer (octo_casadi.optimal_control.task, .free_form_task) and its files.
+"""The free-form task layer (octo_casadi.optimal_control.task, .free_form_task), its files, and
+``octo-arm free-form`` (octo_casadi.cli.free_form).
 
 CI-sized (4 segments, short horizons). What could be wrong and is checked:
 
