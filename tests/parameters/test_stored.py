@@ -18,7 +18,7 @@ from octo_casadi.parameters import (
     parameters_from_dict,
 )
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_paper_defaults() -> None:

@@ -1,0 +1,1 @@
+"""Tests of octo_casadi.parameters, one file per module."""
