@@ -81,6 +81,27 @@ def test_plotting_and_citations_resolve_on_first_use() -> None:
     assert "matplotlib" in loaded
 
 
+def test_every_parameter_name_is_imported_from_the_package() -> None:
+    """octo_casadi.parameters is a package of small modules; every name it had as one module is still
+    importable from it, and each class has one home (the optimal-control package re-exports the same object)."""
+    import octo_casadi
+    import octo_casadi.optimal_control
+    import octo_casadi.parameters as parameters
+
+    for name in (
+        "ADDED_LATER LARGEST_INTEGER MAX_OUTPUT_TIMES AmplitudeOptions ArmParameters ConstraintParameters "
+        "DragParameters EnvironmentParameters GeometryParameters InitialShapeParameters LinearMuscleParameters "
+        "MuscleParameters NonlinearMuscleParameters ParameterError PerturbationParameters SolverOptions "
+        "WaveParameters check_optional_types describe_parameters param parameters_from_dict with_added_later"
+    ).split():
+        assert name in parameters.__all__ and getattr(parameters, name) is not None, name
+    assert octo_casadi.optimal_control.AmplitudeOptions is parameters.AmplitudeOptions
+    assert octo_casadi.AmplitudeOptions is parameters.AmplitudeOptions
+    assert parameters.AmplitudeOptions.__module__ == "octo_casadi.parameters.options"
+    for path in (ROOT / "octo_casadi" / "parameters").glob("*.py"):
+        assert len(path.read_text().splitlines()) < 400, path.name
+
+
 def underscore_imports(source: str) -> list[tuple[int, str, str]]:
     """(line, module, name) of every ``from module import _name`` in ``source`` (dunder names allowed)."""
     found = []
@@ -130,6 +151,9 @@ NOT_MIRRORED: dict[str, str | None] = {
     "integration/options.py": "tests/test_simulate.py",  # the step rule, pieces and statistics
     "model/arm.py": "tests/baseline/test_numpy_model.py",  # every force against the NumPy oracle
     "model/perturbation.py": "tests/test_perturbation.py",  # the perturbation, from the model to the CLI
+    "parameters/muscles.py": "tests/model/test_muscles.py",  # the muscles at work (Y05 Eqs. 10-11); defaults: test_arm
+    "parameters/options.py": "tests/test_bad_input.py",  # the ranges of WaveParameters, SolverOptions, AmplitudeOptions
+    "parameters/perturbation.py": "tests/test_perturbation.py",  # PerturbationParameters, from the model to the CLI
     "optimal_control/curve.py": "tests/optimal_control/test_amplitude.py",  # the amplitude-time curve
     "optimal_control/freeform.py": "tests/optimal_control/test_free_form_task.py",  # solve_free_form
     "optimal_control/iterates.py": "tests/test_progress.py",  # IPOPT's iterations on a bar
