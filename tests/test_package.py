@@ -81,6 +81,27 @@ def test_plotting_and_citations_resolve_on_first_use() -> None:
     assert "matplotlib" in loaded
 
 
+def test_every_parameter_name_is_imported_from_the_package() -> None:
+    """octo_casadi.parameters is a package of small modules; every name it had as one module is still
+    importable from it, and each class has one home (the optimal-control package re-exports the same object)."""
+    import octo_casadi
+    import octo_casadi.optimal_control
+    import octo_casadi.parameters as parameters
+
+    for name in (
+        "ADDED_LATER LARGEST_INTEGER MAX_OUTPUT_TIMES AmplitudeOptions ArmParameters ConstraintParameters "
+        "DragParameters EnvironmentParameters GeometryParameters InitialShapeParameters LinearMuscleParameters "
+        "MuscleParameters NonlinearMuscleParameters ParameterError PerturbationParameters SolverOptions "
+        "WaveParameters check_optional_types describe_parameters param parameters_from_dict with_added_later"
+    ).split():
+        assert name in parameters.__all__ and getattr(parameters, name) is not None, name
+    assert octo_casadi.optimal_control.AmplitudeOptions is parameters.AmplitudeOptions
+    assert octo_casadi.AmplitudeOptions is parameters.AmplitudeOptions
+    assert parameters.AmplitudeOptions.__module__ == "octo_casadi.parameters.options"
+    for path in (ROOT / "octo_casadi" / "parameters").glob("*.py"):
+        assert len(path.read_text().splitlines()) < 400, path.name
+
+
 def underscore_imports(source: str) -> list[tuple[int, str, str]]:
     """(line, module, name) of every ``from module import _name`` in ``source`` (dunder names allowed)."""
     found = []
@@ -114,21 +135,25 @@ def test_no_module_imports_another_modules_underscore_name() -> None:
 # mirror of their own: the value names the test file that covers them (it must name the module or
 # one of its public names), or is None when there is no behaviour to test (or a known gap, said so).
 NOT_MIRRORED: dict[str, str | None] = {
-    "_version.py": None,  # the version string, checked by `octo-arm --version` in test_commands
+    "_version.py": None,  # the version string, checked by `octo-arm --version` in tests/cli/test_parser.py
     "constants.py": None,  # two numbers
-    "bibliography.py": "tests/test_commands.py",  # `octo-arm cite` and oc.citations()
+    "bibliography.py": "tests/cli/test_results.py",  # `octo-arm cite` and oc.citations()
     "calibration.py": "tests/model/test_muscles.py",  # the passive-muscle calibration of Y05 Fig. 4
     "compare.py": "tests/plotting/test_figures.py",  # plot_comparison and `octo-arm compare`
     "drag_experiment.py": "tests/test_reproduction.py",  # the paper's drag measurement (Fig. 3)
     "files.py": "tests/test_trajectory.py",  # atomic writes; the output checks in test_bad_input
     "import_guard.py": "tests/test_bad_input.py",  # Ctrl-C during the package's import
     "lazy.py": "tests/test_package.py",  # the lazy names of octo_casadi and octo_casadi.analysis
-    "terminal.py": "tests/test_commands.py",  # the solvers' noise held on Ctrl-C
+    "cli/free_form.py": "tests/optimal_control/test_free_form_task.py",  # `octo-arm free-form` and its files
+    "cli/sweep.py": "tests/test_sweep.py",  # `octo-arm sweep`: its statuses, resuming, Ctrl-C
     "analysis/errors.py": "tests/analysis/test_metrics.py",  # AnalysisError
     "integration/engine.py": "tests/test_simulate.py",  # every Simulator run goes through it
     "integration/options.py": "tests/test_simulate.py",  # the step rule, pieces and statistics
     "model/arm.py": "tests/baseline/test_numpy_model.py",  # every force against the NumPy oracle
     "model/perturbation.py": "tests/test_perturbation.py",  # the perturbation, from the model to the CLI
+    "parameters/muscles.py": "tests/model/test_muscles.py",  # the muscles at work (Y05 Eqs. 10-11); defaults: test_arm
+    "parameters/options.py": "tests/test_bad_input.py",  # the ranges of WaveParameters, SolverOptions, AmplitudeOptions
+    "parameters/perturbation.py": "tests/test_perturbation.py",  # PerturbationParameters, from the model to the CLI
     "optimal_control/curve.py": "tests/optimal_control/test_amplitude.py",  # the amplitude-time curve
     "optimal_control/freeform.py": "tests/optimal_control/test_free_form_task.py",  # solve_free_form
     "optimal_control/iterates.py": "tests/test_progress.py",  # IPOPT's iterations on a bar
