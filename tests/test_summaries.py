@@ -6,9 +6,8 @@ from __future__ import annotations
 
 import dataclasses
 
-from tests.problems import quick_reach
-
 from octo_casadi.analysis import extension_time, straightness
+from tests.problems import quick_reach
 
 
 def test_trajectory_summary_says_what_the_run_did() -> None:

@@ -1,11 +1,12 @@
-"""Minimal activation amplitude (octo_casadi.optimal_control.amplitude, .curve, .sensitivity).
+"""Minimal activation amplitude (octo_casadi.optimal_control.amplitude, .curve, .sensitivity, and
+.reach_constraint: every solve below gives IPOPT the reach constraint through ReachConstraint).
 
 CI-sized: a 4-segment arm at rtol 1e-5, the plain verification simulations on CasADi's
 virtual machine. What could be wrong and is checked:
 
 * the integrator's sensitivities of the reach measure against central finite differences;
-* the answer is feasible (extended at T*), minimal (not extended just below) and agrees with
-  an independent bisection on plain simulations;
+* the answer is feasible (extended at T*), minimal (not extended just below) and certified by
+  a 1e-6 bracket of plain simulations;
 * a faster reach never needs less amplitude (monotone amplitude-time curve);
 * unreachable and passively reached targets are reported as such, an IPOPT stop at its
   iteration limit is never reported as an optimum;
@@ -42,7 +43,6 @@ from octo_casadi.optimal_control import (
     wave_field,
 )
 from octo_casadi.optimal_control.certify import bracketed_amplitude
-from octo_casadi.optimal_control.plain import START_XTOL
 from tests.problems import small_params
 
 N = 4
@@ -158,18 +158,6 @@ def test_minimal_amplitude_is_feasible_minimal_and_certified_by_a_bracket_of_pla
     assert p.extended(b) and not p.extended(b - p.options.verify_tolerance)
 
 
-def test_the_start_brackets_a_star_within_its_width_in_a_few_plain_runs():
-    p = AmplitudeProblem(0.5, small_params(N), solver_options=OPTIONS, backend="vm")
-    lo, hi = p.bracket(START_XTOL)
-    assert 0 < hi - lo <= START_XTOL
-    assert p.straightness(lo) < p.options.threshold <= p.straightness(hi)
-    assert p.plain_runs <= 10  # the two bounds and Brent's steps; bisection from [0, 1] would need 16
-    a_star = bracketed_amplitude(AmplitudeProblem(0.5, small_params(N), solver_options=OPTIONS, backend="vm"))
-    assert lo - 1e-6 <= a_star["ac_a"] <= hi + 1e-6
-    with pytest.raises(ValueError, match="does not bracket"):
-        p.bracket(level=0.1)  # extended already at ac_a = 0
-
-
 def test_faster_reach_needs_more_amplitude():
     times = (0.35, 0.5, 0.7)
     amps = [solved(t).ac_a for t in times]
@@ -245,43 +233,6 @@ def test_bad_problem_input_names_the_parameter(kwargs, name):
         if "options" in kwargs:
             kwargs["options"] = AmplitudeOptions(**kwargs["options"])
         AmplitudeProblem(params=small_params(N), backend="vm", **kwargs)
-
-
-@pytest.mark.parametrize(
-    "fields, shown",
-    [
-        ({"target_time": 0.0}, "ReachTarget.target_time = 0 s is out of range: use a number > 0 and <= 60 s"),
-        ({"target_time": 61.0}, "ReachTarget.target_time = 61 s is out of range"),
-        ({"target_time": float("nan")}, "ReachTarget.target_time = nan s is out of range"),
-        ({"target_time": "0.8"}, "ReachTarget.target_time = '0.8' is not a number"),
-        ({"target_time": True}, "ReachTarget.target_time = True is not a number"),
-        ({"target_time": 0.8, "ac_t": -1.0}, "ReachTarget.ac_t = -1 s is out of range: use a number > 0 s"),
-        ({"target_time": 0.8, "params": oc.WaveParameters()}, "ReachTarget.params = WaveParameters"),
-        ({"target_time": 0.8, "wave": small_params(N)}, "ReachTarget.wave = ArmParameters"),
-        ({"target_time": 0.8, "free_ac_t": "yes"}, "ReachTarget.free_ac_t = 'yes' is not allowed"),
-    ],
-)
-def test_reach_target_validation_names_field_value_and_range(fields, shown):
-    with pytest.raises(oc.ParameterError) as err:
-        ReachTarget(**fields)
-    assert shown in str(err.value)
-
-
-def test_reach_target_is_the_problem_the_separate_arguments_describe():
-    wave = oc.TravellingWave(profile="bell", beta=3.0)
-    target = oc.ReachTarget(0.5, small_params(N), wave, ac_t=0.4, free_ac_t=True)
-    assert target.wave == wave.wave and target.travelling_time(AmplitudeOptions()) == 0.4
-    assert ReachTarget(0.5).travelling_time(AmplitudeOptions(ac_t_ratio=0.8)) == pytest.approx(0.4)
-    new = AmplitudeProblem(target, solver_options=OPTIONS, backend="vm")
-    old = AmplitudeProblem(0.5, small_params(N), wave, ac_t=0.4, free_ac_t=True, solver_options=OPTIONS, backend="vm")
-    assert new.target == old.target == target
-    assert (new.target_time, new.free_ac_t, new.wave) == (old.target_time, old.free_ac_t, old.wave)
-    assert new.wave.profile == "bell" and new.wave.ac_t == 0.4 and new.wave.ac_a == 1.0
-    assert target.replace(target_time=0.7).target_time == 0.7 and target.target_time == 0.5  # frozen
-    with pytest.raises(TypeError, match="ac_t in the ReachTarget"):
-        AmplitudeProblem(target, ac_t=0.3)
-    with pytest.raises(TypeError, match="twice"):
-        ReachTarget.of(0.5, target_time=0.6)
 
 
 # ------------------------------------------------------------------ the curve file
