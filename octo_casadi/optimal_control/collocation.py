@@ -48,7 +48,14 @@ from .iterates import IterateRecorder
 from .measure import straightness_function
 from .task import ControlGrid, Objective, Task, field_effort
 
-__all__ = ["CollocationSolution", "CollocationTranscription", "radau_matrices"]
+__all__ = [
+    "CollocationSolution",
+    "CollocationTranscription",
+    "MeshContinuation",
+    "WarmStart",
+    "radau_matrices",
+    "refinement_path",
+]
 
 
 def radau_matrices(degree: int) -> tuple[np.ndarray, np.ndarray]:
@@ -86,6 +93,20 @@ class CollocationSolution:
     w: np.ndarray | None = field(default=None, repr=False)
     lam_g: np.ndarray | None = field(default=None, repr=False)
     lam_x: np.ndarray | None = field(default=None, repr=False)
+    objective_scale: float = 1.0
+    """IPOPT minimised effort / objective_scale; lam_g and lam_x are its multipliers."""
+    pressure_scale: float = 1.0
+    """The pressures in w are p / pressure_scale [Pa]."""
+
+
+@dataclass
+class WarmStart:
+    """A primal-dual point for one mesh (:meth:`CollocationTranscription.warm_start_from`)."""
+
+    w: np.ndarray
+    lam_g: np.ndarray
+    lam_x: np.ndarray
+    objective_scale: float
 
 
 class CollocationTranscription:
@@ -110,6 +131,7 @@ class CollocationTranscription:
         grid: ControlGrid | None = None,
         mesh: int = 4,
         degree: int = 3,
+        models: dict[float, ArmModel] | None = None,
     ) -> None:
         if isinstance(mesh, bool) or not isinstance(mesh, int) or not 1 <= mesh <= 200:
             raise ParameterError(f"mesh = {mesh!r} is out of range: use an integer in [1, 200] (per control interval)")
@@ -128,8 +150,10 @@ class CollocationTranscription:
         self.h = self.dt / mesh
         self.mesh_times = self.h * np.arange(self.N + 1)
         self.tau, self.C = radau_matrices(degree)
-        self._models: dict[float, ArmModel] = {}
+        self._models: dict[float, ArmModel] = {} if models is None else models  # shared by a mesh continuation
         self._nlp_cache: dict[float, tuple] = {}
+        self.projection_status = ""
+        """IPOPT status of the last warm start's projection (:meth:`warm_start_from`)."""
         base = self.model(0.0)
         self.n = base.n_segments
         self.nx = 2 * base.n_q
@@ -288,6 +312,110 @@ class CollocationTranscription:
         ends = X[:, self.degree - 1 :: self.degree] * self.xscale[:, None]
         return np.vstack([self._x0()[None, :], ends.T])
 
+    # ------------------------------------------------------------------ mesh refinement
+    def task_row_times(self) -> np.ndarray:
+        """The time [s] of each task constraint row (the mesh point it is imposed at)."""
+        t0, t1 = self.task.window
+        idx = [k for k in range(1, self.N + 1) if t0 - 1e-9 <= self.mesh_times[k] <= t1 + 1e-9]
+        if self.task.kind == "rest":
+            return np.array([t0, t0])
+        return self.mesh_times[idx]
+
+    def project(self, w: np.ndarray, smoothing: float = 0.0, tol: float = 1e-10) -> tuple[np.ndarray, str]:
+        """w with its controls kept and its states and pressures solving this mesh's collocation
+        equations (Newton by IPOPT on the square system, objective 0); returns (w, IPOPT status)."""
+        wv, J, g, lbg, ubg, lbx, ubx, n_eq, _ = self._build(smoothing)
+        n_u = self.n * self.n_controls
+        lo, hi = lbx.copy(), ubx.copy()
+        lo[:n_u] = hi[:n_u] = np.clip(w[:n_u], 0.0, 1.0)
+        opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.tol": tol}
+        solver = ca.nlpsol("collocation_projection", "ipopt", {"x": wv, "f": 0, "g": g[:n_eq]}, opts)
+        out = solver(x0=w, lbx=lo, ubx=hi, lbg=0, ubg=0)
+        return np.asarray(out["x"]).ravel(), str(solver.stats().get("return_status"))
+
+    def warm_start_from(
+        self, coarse: CollocationTranscription, sol: CollocationSolution, *, project: bool = True
+    ) -> WarmStart:
+        """The coarse solve's primal-dual point carried onto this (finer) mesh, for :meth:`solve`.
+
+        The states are the coarse collocation polynomials evaluated at this mesh's collocation
+        points (exact: they are the coarse solution's own continuous states), the pressures the
+        polynomials through the coarse pressures; the controls are kept (same control grid).
+        The multipliers of the collocation equations approximate the adjoint times the mesh
+        step, so each new one is the multiplier of the coarse point it falls on (same Radau
+        index) times h_fine / h_coarse; a task constraint keeps its multiplier where its mesh
+        point is a coarse one and starts at 0 where it is new. Sets this mesh's pressure scale
+        to the coarse one's, so the scaled pressures carry over.
+
+        With ``project`` (the default) the primal point is instead made to satisfy this mesh's
+        collocation equations exactly for the coarse controls (:meth:`project`, started from a
+        plain simulation of the coarse field sampled on this mesh). Measured on the 4-segment
+        arm (3 -> 6 mesh intervals per control interval): the interpolated polynomials violate
+        the fine equations by 1.5e3 (scaled; the stiff constraint forces and fast modes), and
+        IPOPT from there made steps of 1e-4 of its direction and stopped at its iteration limit.
+        """
+        if sol.w is None or sol.lam_g is None or sol.lam_x is None:
+            raise ValueError("warm_start_from: the coarse solution keeps no primal-dual point")
+        if not np.allclose(coarse.t_grid, self.t_grid) or coarse.task != self.task:
+            raise ParameterError("warm_start_from: the coarse mesh is for another task or control grid")
+        self.pscale = float(sol.pressure_scale)
+        self._nlp_cache.clear()
+        dc, Nc, nx, n = coarse.degree, coarse.N, coarse.nx, coarse.n
+        n_u = n * coarse.n_controls
+        Xc = np.asarray(sol.w[n_u : n_u + nx * dc * Nc]).reshape(dc * Nc, nx).T
+        Zc = np.asarray(sol.w[n_u + nx * dc * Nc :]).reshape(dc * Nc, n).T
+        x0s = self._x0() / self.xscale
+        starts = np.hstack([x0s[:, None], Xc[:, dc - 1 :: dc][:, : Nc - 1]])
+        t_new = self.collocation_times()
+        k_old = np.clip(((t_new - 1e-12) // coarse.h).astype(int), 0, Nc - 1)
+        s_loc = (t_new - coarse.mesh_times[k_old]) / coarse.h
+
+        def basis(nodes: np.ndarray, s: np.ndarray) -> np.ndarray:
+            out = np.ones((len(s), len(nodes)))
+            for r in range(len(nodes)):
+                for q in range(len(nodes)):
+                    if q != r:
+                        out[:, r] *= (s - nodes[q]) / (nodes[r] - nodes[q])
+            return out
+
+        Bx = basis(coarse.tau, s_loc)  # (points, d + 1)
+        Bz = basis(coarse.tau[1:], s_loc)
+        X = np.empty((nx, len(t_new)))
+        Z = np.empty((n, len(t_new)))
+        for i, k in enumerate(k_old):
+            nodes_x = np.hstack([starts[:, [k]], Xc[:, k * dc : (k + 1) * dc]])
+            X[:, i] = nodes_x @ Bx[i]
+            Z[:, i] = Zc[:, k * dc : (k + 1) * dc] @ Bz[i]
+        w = np.concatenate([np.asarray(sol.w[:n_u]), X.ravel(order="F"), Z.ravel(order="F")])
+        # multipliers: the coarse point of the same Radau index in the coarse interval that holds
+        # the fine one (nearest index when the degrees differ), scaled by the step ratio
+        d = self.degree
+        j_new = np.tile(np.arange(d), self.N)
+        j_old = np.rint(j_new * (dc - 1) / max(d - 1, 1)).astype(int) if dc != d else j_new
+        k_fine = np.clip(((self.mesh_times[:-1] + 0.5 * self.h) // coarse.h).astype(int), 0, Nc - 1)
+        k_pt = np.repeat(k_fine, d)
+        ratio = self.h / coarse.h
+        n_dyn_c, n_alg_c = nx * dc * Nc, n * dc * Nc
+        lam_dyn_c = np.asarray(sol.lam_g[:n_dyn_c]).reshape(Nc, dc, nx)
+        lam_alg_c = np.asarray(sol.lam_g[n_dyn_c : n_dyn_c + n_alg_c]).reshape(Nc, dc, n)
+        lam_task_c = np.asarray(sol.lam_g[n_dyn_c + n_alg_c :])
+        # velocity-form rows stay velocity-form rows, position rows position rows
+        j_alg = np.where(j_new == d - 1, dc - 1, np.minimum(j_old, dc - 2) if dc > 1 else 0)
+        lam_dyn = ratio * lam_dyn_c[k_pt, j_old]
+        lam_alg = ratio * lam_alg_c[k_pt, j_alg]
+        t_task_c, t_task = coarse.task_row_times(), self.task_row_times()
+        lam_task = np.zeros(len(t_task))
+        for i, t in enumerate(t_task):
+            hit = np.flatnonzero(np.abs(t_task_c - t) < 1e-9 * max(1.0, t))
+            if hit.size:
+                lam_task[i] = lam_task_c[hit[0] if self.task.kind != "rest" else i]
+        lam_g = np.concatenate([lam_dyn.ravel(), lam_alg.ravel(), lam_task])
+        lam_x = np.concatenate([np.asarray(sol.lam_x[:n_u]), np.zeros(len(w) - n_u)])
+        if project:
+            w_sim = self.initial_guess(self.field_of(w))  # sets this mesh's pressure scale
+            w, self.projection_status = self.project(w_sim)
+        return WarmStart(w, lam_g, lam_x, float(sol.objective_scale))
+
     # ------------------------------------------------------------------ solve
     def solve(
         self,
@@ -303,17 +431,26 @@ class CollocationTranscription:
         expand: bool = True,
         mu_strategy: str = "adaptive",
         nlp_scaling: str = "gradient-based",
+        warm: WarmStart | None = None,
+        warm_mu_init: float = 1e-6,
     ) -> CollocationSolution:
-        """IPOPT with exact Hessian, one stage per smoothing value, each warm-started from the last."""
+        """IPOPT with exact Hessian, one stage per smoothing value, each warm-started from the last.
+
+        ``warm``: a primal-dual point on this mesh (:meth:`warm_start_from`, a coarser solve
+        interpolated); then ``start_field`` is not simulated and the first stage is warm-started too.
+        """
         start = time.perf_counter()
-        w0 = self.initial_guess(start_field, smoothing[0])
-        lam_g = lam_x = None
+        if warm is None:
+            w0 = self.initial_guess(start_field, smoothing[0])
+            lam_g = lam_x = None
+            e_ref = max(field_effort(self.t_grid, self.field_of(w0), self.objective), 1e-6)
+        else:
+            w0, lam_g, lam_x, e_ref = warm.w, warm.lam_g, warm.lam_x, warm.objective_scale
         stages: list[dict[str, Any]] = []
         total_iter = 0
         sol = stats = solver = None
         for k, eps in enumerate(smoothing):
             w, J, g, lbg, ubg, lbx, ubx, n_eq, _ = self._build(eps)
-            e_ref = max(field_effort(self.t_grid, self.field_of(w0), self.objective), 1e-6)
             recorder = IterateRecorder(w.numel(), g.numel(), progress=progress)
             opts = {
                 "ipopt.tol": tol,
@@ -334,7 +471,7 @@ class CollocationTranscription:
                 opts.update(
                     {
                         "ipopt.warm_start_init_point": "yes",
-                        "ipopt.mu_init": 1e-6,
+                        "ipopt.mu_init": warm_mu_init,
                         "ipopt.warm_start_bound_push": 1e-9,
                         "ipopt.warm_start_mult_bound_push": 1e-9,
                     }
@@ -382,13 +519,17 @@ class CollocationTranscription:
             w=w0,
             lam_g=lam_g,
             lam_x=lam_x,
+            objective_scale=e_ref,
+            pressure_scale=self.pscale,
         )
         if reduced_hessian:
-            result.reduced_hessian_min_eig = self.reduced_hessian_min_eig(smoothing[-1], w0, lam_g, lam_x)
+            result.reduced_hessian_min_eig = self.reduced_hessian_min_eig(smoothing[-1], w0, lam_g, lam_x, e_ref)
         result.wall_time = time.perf_counter() - start
         return result
 
-    def reduced_hessian_min_eig(self, smoothing: float, w0: np.ndarray, lam_g: np.ndarray, lam_x: np.ndarray) -> float:
+    def reduced_hessian_min_eig(
+        self, smoothing: float, w0: np.ndarray, lam_g: np.ndarray, lam_x: np.ndarray, e_ref: float | None = None
+    ) -> float:
         """Smallest eigenvalue of the Lagrangian's Hessian on the null space of the active constraints.
 
         The equality constraints (collocation) determine the states from the controls, so the
@@ -404,7 +545,8 @@ class CollocationTranscription:
         lam = ca.MX.sym("lam", g.numel())
         Lag = J + ca.dot(lam, g)  # the objective scale does not change the sign of eigenvalues; f unscaled here
         Hf = ca.Function("H", [w, lam], [ca.hessian(Lag, w)[0], ca.jacobian(g, w)])
-        e_ref = max(field_effort(self.t_grid, self.field_of(w0), self.objective), 1e-6)
+        if e_ref is None:
+            e_ref = max(field_effort(self.t_grid, self.field_of(w0), self.objective), 1e-6)
         Hd, Jd = Hf(w0, lam_g * e_ref)  # IPOPT's multipliers are for f / e_ref
         H = sp.csc_matrix(Hd.sparse()) if hasattr(Hd, "sparse") else sp.csc_matrix(np.asarray(Hd))
         Jg = sp.csr_matrix(Jd.sparse()) if hasattr(Jd, "sparse") else sp.csr_matrix(np.asarray(Jd))
@@ -427,3 +569,95 @@ class CollocationTranscription:
             return math.nan
         R = Zm.T @ (H @ Zm)
         return float(np.linalg.eigvalsh(0.5 * (R + R.T)).min())
+
+
+def refinement_path(mesh: int, coarsest: int = 3) -> tuple[int, ...]:
+    """The meshes of a continuation ending at ``mesh``: halved while even and not below ``coarsest``
+    (12 -> (3, 6, 12), 8 -> (4, 8), 3 -> (3,))."""
+    path = [mesh]
+    while path[-1] % 2 == 0 and path[-1] // 2 >= coarsest:
+        path.append(path[-1] // 2)
+    return tuple(reversed(path))
+
+
+class MeshContinuation:
+    """Collocation on a fine mesh reached by continuation over meshes (:func:`refinement_path`).
+
+    The coarsest mesh is solved from a simulated start field with the smoothing continuation;
+    each finer mesh starts from the previous optimum's primal-dual point interpolated onto it
+    (:meth:`CollocationTranscription.warm_start_from`) and is solved with the exact model only.
+    A fine mesh is never started cold: measured on the 4-segment arm, a cold start at 8 mesh
+    intervals per control interval ends in IPOPT's restoration (docs/optimal_control.md).
+    Same interface as :class:`CollocationTranscription` for :func:`.free_form_task.solve_task`.
+    """
+
+    method = "collocation"
+
+    def __init__(
+        self,
+        task: Task,
+        params: ArmParameters,
+        *,
+        objective: Objective | None = None,
+        grid: ControlGrid | None = None,
+        mesh: int = 12,
+        degree: int = 3,
+        coarsest: int = 3,
+    ) -> None:
+        self.task, self.params, self.objective, self.grid, self.degree = task, params, objective, grid, degree
+        self.meshes = refinement_path(mesh, coarsest)
+        first = CollocationTranscription(
+            task, params, objective=objective, grid=grid, mesh=self.meshes[0], degree=degree
+        )
+        self.levels = [first] + [
+            CollocationTranscription(
+                task, params, objective=objective, grid=grid, mesh=m, degree=degree, models=first._models
+            )
+            for m in self.meshes[1:]
+        ]
+        self.final = self.levels[-1]
+        self.mesh, self.t_grid, self.h = self.final.mesh, self.final.t_grid, self.final.h
+
+    def model(self, smoothing: float) -> ArmModel:
+        return self.final.model(smoothing)
+
+    def solve(
+        self, start_field: np.ndarray, *, smoothing: tuple[float, ...] = (0.05, 0.0), reduced_hessian: bool = True, **kw
+    ) -> CollocationSolution:
+        """The continuation; the result is the finest mesh's, with every level's stages (key ``mesh``)."""
+        start = time.perf_counter()
+        stages: list[dict[str, Any]] = []
+        iterations = 0
+        sol: CollocationSolution | None = None
+        prev: CollocationTranscription | None = None
+        for level in self.levels:
+            last = level is self.final
+            if sol is None:
+                sol = level.solve(start_field, smoothing=smoothing, reduced_hessian=reduced_hessian and last, **kw)
+            else:
+                assert prev is not None
+                warm = level.warm_start_from(prev, sol)
+                sol = level.solve(
+                    None, smoothing=(smoothing[-1],), warm=warm, reduced_hessian=reduced_hessian and last, **kw
+                )
+            stages += [{**st, "mesh": level.mesh} for st in sol.stages]
+            iterations += sol.iterations
+            prev = level
+        assert sol is not None
+        sol.stages, sol.iterations, sol.wall_time = stages, iterations, time.perf_counter() - start
+        return sol
+
+    def doubled(self, sol: CollocationSolution, **kw) -> CollocationSolution:
+        """The same problem on twice the final mesh, warm-started from ``sol`` (the mesh check)."""
+        finer = CollocationTranscription(
+            self.task,
+            self.params,
+            objective=self.objective,
+            grid=self.grid,
+            mesh=2 * self.mesh,
+            degree=self.degree,
+            models=self.final._models,
+        )
+        warm = finer.warm_start_from(self.final, sol)
+        kw.setdefault("smoothing", (0.0,))
+        return finer.solve(None, warm=warm, reduced_hessian=False, **kw)

@@ -251,9 +251,9 @@ def solve_task(
             task, params, objective=objective, grid=grid, mesh=mesh, multiple=(method == "multiple-shooting")
         )
     else:
-        from .collocation import CollocationTranscription
+        from .collocation import MeshContinuation
 
-        transcription = CollocationTranscription(task, params, objective=objective, grid=grid, mesh=mesh)
+        transcription = MeshContinuation(task, params, objective=objective, grid=grid, mesh=mesh)
     model = transcription.model(smoothing[-1])
     t_grid, h = transcription.t_grid, transcription.h
     wave = wave_reference(task, model, t_grid, h)
@@ -341,12 +341,15 @@ def solve_task(
     sol, rec, traj, check = best
     mesh_change = None
     if check_mesh and not interrupted and rec["status"] in ("optimal", "acceptable"):
-        finer_cls = type(transcription)
-        kwargs = {"multiple": transcription.multiple} if method != "collocation" else {}
-        finer = finer_cls(task, params, objective=objective, grid=grid, mesh=2 * mesh, **kwargs)
-        fine = finer.solve(
-            sol.activation, smoothing=(smoothing[-1],), max_iter=max_iter, progress=tick, reduced_hessian=False
-        )
+        if method == "collocation":  # warm-started from the optimum's primal-dual point
+            fine = transcription.doubled(sol, smoothing=(smoothing[-1],), max_iter=max_iter, progress=tick)
+        else:
+            finer = type(transcription)(
+                task, params, objective=objective, grid=grid, mesh=2 * mesh, multiple=transcription.multiple
+            )
+            fine = finer.solve(
+                sol.activation, smoothing=(smoothing[-1],), max_iter=max_iter, progress=tick, reduced_hessian=False
+            )
         mesh_change = abs(fine.effort - sol.effort) / max(sol.effort, 1e-300)
         if fine.ipopt_status != "Solve_Succeeded":
             mesh_change = math.nan
