@@ -20,7 +20,12 @@ import pytest
 
 import octo_casadi as oc
 from octo_casadi.optimal_control import ControlGrid, Task
-from octo_casadi.optimal_control.collocation import CollocationTranscription, radau_matrices
+from octo_casadi.optimal_control.collocation import (
+    CollocationSolution,
+    CollocationTranscription,
+    radau_matrices,
+    refinement_path,
+)
 from octo_casadi.optimal_control.free_form_task import wave_field_on
 from tests.problems import small_params
 
@@ -77,3 +82,86 @@ def test_hold_constraints_are_at_the_window_mesh_points_and_follow_the_straightn
     value = np.asarray(ca.Function("g", [X_end], [g])(np.tile((straight / tr.xscale)[:, None], (1, tr.N)))).ravel()
     assert np.allclose(value, (S - 0.95) / 0.05)
     assert np.all(lb == 0) and np.all(np.isinf(ub))
+
+
+def test_refinement_path_halves_the_mesh_down_to_the_coarsest():
+    assert refinement_path(12) == (3, 6, 12)
+    assert refinement_path(8) == (4, 8)
+    assert refinement_path(3) == (3,)
+    assert refinement_path(24, coarsest=6) == (6, 12, 24)
+
+
+@cache
+def small_transcription(mesh: int) -> CollocationTranscription:
+    return CollocationTranscription(Task("hold", 0.2, hold=0.05), small_params(N), grid=ControlGrid(2), mesh=mesh)
+
+
+def _fake_solution(tr: CollocationTranscription, w: np.ndarray, seed: int = 0) -> CollocationSolution:
+    rng = np.random.default_rng(seed)
+    _, _, g, *_ = tr._build(0.0)
+    return CollocationSolution(
+        ipopt_status="Solve_Succeeded",
+        t_grid=tr.t_grid,
+        activation=tr.field_of(w),
+        effort=1.0,
+        iterations=0,
+        mesh_times=tr.mesh_times,
+        mesh_states=tr.mesh_states(w),
+        kkt_error=0.0,
+        constraint_violation=0.0,
+        w=w,
+        lam_g=rng.normal(size=g.numel()),
+        lam_x=rng.normal(size=len(w)),
+        objective_scale=2.0,
+        pressure_scale=tr.pscale,
+    )
+
+
+def test_warm_start_onto_a_doubled_mesh_carries_polynomial_states_and_scales_the_multipliers():
+    coarse, fine = (
+        small_transcription(2),
+        CollocationTranscription(
+            small_transcription(2).task,
+            small_params(N),
+            grid=ControlGrid(2),
+            mesh=4,
+            models=small_transcription(2)._models,
+        ),
+    )
+    a = wave_field_on(oc.WaveParameters(ac_a=0.2, ac_t=0.2), coarse.t_grid, N)
+    w = coarse.initial_guess(a)
+    # states that are a cubic in time through the initial state (degree 3: the collocation
+    # polynomial represents them exactly) and pressures that are a quadratic
+    x0 = coarse._x0() / coarse.xscale
+    rng = np.random.default_rng(1)
+    c1, c3, p0, p2 = (rng.normal(size=k) for k in (coarse.nx, coarse.nx, N, N))
+
+    def states(t):
+        return x0[:, None] + np.outer(c1, t) + np.outer(c3, t**3)
+
+    def pressures(t):
+        return p0[:, None] + np.outer(p2, t**2)
+
+    n_u = N * coarse.n_controls
+    tc = coarse.collocation_times()
+    w = np.concatenate([w[:n_u], states(tc).ravel(order="F"), pressures(tc).ravel(order="F")])
+    sol = _fake_solution(coarse, w)
+    warm = fine.warm_start_from(coarse, sol, project=False)
+    tf = fine.collocation_times()
+    nX = fine.nx * fine.degree * fine.N
+    assert np.allclose(warm.w[:n_u], w[:n_u])
+    assert np.allclose(warm.w[n_u : n_u + nX], states(tf).ravel(order="F"), atol=1e-10)
+    assert np.allclose(warm.w[n_u + nX :], pressures(tf).ravel(order="F"), atol=1e-10)
+    # dynamics multipliers ~ adjoint x step: each fine interval takes its coarse one's, halved
+    d, nx = coarse.degree, coarse.nx
+    lam_c = sol.lam_g[: nx * d * coarse.N].reshape(coarse.N, d, nx)
+    lam_f = warm.lam_g[: nx * d * fine.N].reshape(fine.N, d, nx)
+    assert np.allclose(lam_f[0::2], 0.5 * lam_c) and np.allclose(lam_f[1::2], 0.5 * lam_c)
+    # task rows: kept on the coarse mesh points, zero on the new ones
+    t_c, t_f = coarse.task_row_times(), fine.task_row_times()
+    lam_task_c, lam_task_f = sol.lam_g[-len(t_c) :], warm.lam_g[-len(t_f) :]
+    for t, lam in zip(t_f, lam_task_f, strict=True):
+        hit = np.flatnonzero(np.isclose(t_c, t))
+        assert lam == (lam_task_c[hit[0]] if hit.size else 0.0)
+    assert np.allclose(warm.lam_x[:n_u], sol.lam_x[:n_u]) and not np.any(warm.lam_x[n_u:])
+    assert warm.objective_scale == 2.0

@@ -321,7 +321,7 @@ class CollocationTranscription:
             return np.array([t0, t0])
         return self.mesh_times[idx]
 
-    def project(self, w: np.ndarray, smoothing: float = 0.0, tol: float = 1e-10) -> tuple[np.ndarray, str]:
+    def project(self, w: np.ndarray, smoothing: float = 0.0, tol: float = 1e-8) -> tuple[np.ndarray, str]:
         """w with its controls kept and its states and pressures solving this mesh's collocation
         equations (Newton by IPOPT on the square system, objective 0); returns (w, IPOPT status)."""
         wv, J, g, lbg, ubg, lbx, ubx, n_eq, _ = self._build(smoothing)
@@ -329,6 +329,7 @@ class CollocationTranscription:
         lo, hi = lbx.copy(), ubx.copy()
         lo[:n_u] = hi[:n_u] = np.clip(w[:n_u], 0.0, 1.0)
         opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.tol": tol}
+        opts["ipopt.constr_viol_tol"] = tol  # a square system stops at this violation (default 1e-4)
         solver = ca.nlpsol("collocation_projection", "ipopt", {"x": wv, "f": 0, "g": g[:n_eq]}, opts)
         out = solver(x0=w, lbx=lo, ubx=hi, lbg=0, ubg=0)
         return np.asarray(out["x"]).ravel(), str(solver.stats().get("return_status"))
@@ -414,6 +415,8 @@ class CollocationTranscription:
         if project:
             w_sim = self.initial_guess(self.field_of(w))  # sets this mesh's pressure scale
             w, self.projection_status = self.project(w_sim)
+            if self.projection_status not in ("Solve_Succeeded", "Feasible_Point_Found"):
+                w = w_sim  # IPOPT's last iterate of a failed projection is no better a start
         return WarmStart(w, lam_g, lam_x, float(sol.objective_scale))
 
     # ------------------------------------------------------------------ solve
@@ -476,6 +479,8 @@ class CollocationTranscription:
                         "ipopt.warm_start_mult_bound_push": 1e-9,
                     }
                 )
+            elif warm is not None:  # a primal start without multipliers: IPOPT estimates them
+                opts["ipopt.mu_init"] = warm_mu_init
             solver = ca.nlpsol(f"collocation_{k}", "ipopt", {"x": w, "f": J / e_ref, "g": g}, opts)
             args: dict[str, Any] = {"x0": w0, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
             if lam_g is not None:
