@@ -436,11 +436,14 @@ class CollocationTranscription:
         nlp_scaling: str = "gradient-based",
         warm: WarmStart | None = None,
         warm_mu_init: float = 1e-6,
+        ipopt_options: dict[str, Any] | None = None,
     ) -> CollocationSolution:
         """IPOPT with exact Hessian, one stage per smoothing value, each warm-started from the last.
 
         ``warm``: a primal-dual point on this mesh (:meth:`warm_start_from`, a coarser solve
-        interpolated); then ``start_field`` is not simulated and the first stage is warm-started too.
+        interpolated); then ``start_field`` is not simulated and the first stage is warm-started too,
+        with barrier parameter ``warm_mu_init``. ``ipopt_options``: more IPOPT options (without the
+        ``ipopt.`` prefix), e.g. for a trial.
         """
         start = time.perf_counter()
         if warm is None:
@@ -480,7 +483,8 @@ class CollocationTranscription:
                     }
                 )
             elif warm is not None:  # a primal start without multipliers: IPOPT estimates them
-                opts["ipopt.mu_init"] = warm_mu_init
+                opts.update({"ipopt.mu_init": warm_mu_init, "ipopt.bound_push": 1e-9, "ipopt.bound_frac": 1e-9})
+            opts.update({f"ipopt.{k}": v for k, v in (ipopt_options or {}).items()})
             solver = ca.nlpsol(f"collocation_{k}", "ipopt", {"x": w, "f": J / e_ref, "g": g}, opts)
             args: dict[str, Any] = {"x0": w0, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
             if lam_g is not None:

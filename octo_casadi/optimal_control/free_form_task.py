@@ -13,6 +13,9 @@ and keeps the best verified one. The certification (:class:`TaskResult`) holds:
 * the least travelling wave (ac_t = T*, sampled on the same control grid) that does the task,
   found by a bracketing root finder on plain simulations, and its effort;
 * every start's outcome and the distinct local minima found.
+
+The answer's status is that of :func:`.task.status_of`, except that ``optimal`` becomes
+``not_certified`` unless every check above passed (and all three starts ran).
 """
 
 from __future__ import annotations
@@ -340,6 +343,7 @@ def solve_task(
         raise FreeFormFailure("every start failed: " + "; ".join(r.get("message", "") for r in records))
     sol, rec, traj, check = best
     mesh_change = None
+    doubled: dict[str, Any] | None = None
     if check_mesh and not interrupted and rec["status"] in ("optimal", "acceptable"):
         if method == "collocation":  # warm-started from the optimum's primal-dual point
             fine = transcription.doubled(sol, smoothing=(smoothing[-1],), max_iter=max_iter, progress=tick)
@@ -351,6 +355,12 @@ def solve_task(
                 sol.activation, smoothing=(smoothing[-1],), max_iter=max_iter, progress=tick, reduced_hessian=False
             )
         mesh_change = abs(fine.effort - sol.effort) / max(sol.effort, 1e-300)
+        doubled = {
+            "mesh": 2 * mesh,
+            "ipopt_status": fine.ipopt_status,
+            "effort": fine.effort,
+            "iterations": fine.iterations,
+        }
         if fine.ipopt_status != "Solve_Succeeded":
             mesh_change = math.nan
     wave_effort = wave.get("effort")
@@ -367,6 +377,7 @@ def solve_task(
         "state_agreement_in_L": STATE_AGREEMENT,
         "mesh_change": mesh_change,
         "mesh_agreement": MESH_AGREEMENT,
+        "mesh_doubled": doubled,
         "mesh_converged": None if mesh_change is None else bool(mesh_change < MESH_AGREEMENT),
         "reduced_hessian_min_eig": sol.reduced_hessian_min_eig,
         "at_or_below_wave": None if wave_effort is None else bool(sol.effort <= wave_effort),
@@ -379,10 +390,14 @@ def solve_task(
         and bool(cert["reproduced_by_plain_simulation"])
         and bool(cert["mesh_converged"])
         and (sol.reduced_hessian_min_eig is None or sol.reduced_hessian_min_eig > 0)
+        and cert["at_or_below_wave"] is True
+        and cert["starts"] >= len(START_KINDS)
     )
     cert["certified"] = bool(certified)
     minima = [{"start": r["start"], "effort": r["effort"], "status": r["status"]} for r in _distinct(records)]
     status = rec["status"]
+    if status == "optimal" and not certified:
+        status = "not_certified"  # 'optimal' only when every certification check passed
     msg = (
         f"{method}: IPOPT {sol.ipopt_status} after {sol.iterations} iterations; effort {sol.effort:.6g} s "
         f"(least wave {'n/a' if wave_effort is None else f'{wave_effort:.6g}'} s); plain simulation at rtol "
@@ -395,7 +410,7 @@ def solve_task(
         )
     if interrupted:
         msg += "; interrupted (Ctrl-C): the best verified start so far is kept, later starts and checks were skipped"
-    if status == "optimal" and not certified:
+    if status == "not_certified":
         msg += "; optimal for its NLP, but not every certification check passed (see certification)"
     if status == "acceptable":
         msg += "; stopped at IPOPT's acceptable level (tol 1e-4, constraint violation 1e-6), not optimal"
