@@ -34,7 +34,7 @@ from octo_casadi.optimal_control import (
     solve_free_form,
     status_of,
 )
-from octo_casadi.optimal_control.free_form_task import verify_field, wave_field_on, wave_reference
+from octo_casadi.optimal_control.free_form_task import is_certified, verify_field, wave_field_on, wave_reference
 from octo_casadi.parameters import ParameterError
 from tests.problems import small_params
 
@@ -232,3 +232,30 @@ def test_cli_free_form_whose_every_start_fails_says_so_in_one_line(tmp_path, mon
     err = capsys.readouterr().err.strip().splitlines()
     assert status == 1
     assert err[-1].startswith("octo-arm: free-form failed: every start failed: wave: IDA_TOO_MUCH_WORK. Try:")
+
+
+def test_certified_only_when_every_item_passes():
+    passing = {
+        "ipopt_solve_succeeded": True,
+        "task_satisfied_in_plain_simulation": True,
+        "reproduced_by_plain_simulation": True,
+        "mesh_converged": True,
+        "reduced_hessian_min_eig": 0.1,
+        "at_or_below_wave": True,
+        "starts": 3,
+        "interrupted": False,
+    }
+    assert is_certified(passing)
+    assert is_certified({**passing, "reduced_hessian_min_eig": None})  # not computed (shooting)
+    failing = {
+        "ipopt_solve_succeeded": False,
+        "task_satisfied_in_plain_simulation": False,
+        "reproduced_by_plain_simulation": None,
+        "mesh_converged": None,  # the mesh check was not run
+        "reduced_hessian_min_eig": -1e-3,
+        "at_or_below_wave": None,  # no wave does the task
+        "starts": 2,
+        "interrupted": True,
+    }
+    for key, value in failing.items():
+        assert not is_certified({**passing, key: value}), key

@@ -36,7 +36,7 @@ from ..simulate import Simulator
 from ..trajectory import Trajectory, json_clean
 from .task import ControlGrid, Objective, Task, field_effort, status_of, task_measures
 
-__all__ = ["METHODS", "START_KINDS", "TaskResult", "solve_task", "verify_field", "wave_reference"]
+__all__ = ["METHODS", "START_KINDS", "TaskResult", "is_certified", "solve_task", "verify_field", "wave_reference"]
 
 METHODS = ("collocation", "multiple-shooting", "single-shooting")
 START_KINDS = ("wave", "pulse", "zero")
@@ -212,6 +212,24 @@ class TaskResult:
         return json_clean(data)
 
 
+def is_certified(cert: dict[str, Any]) -> bool:
+    """Whether every item of a certification (``TaskResult.certification``) passed: IPOPT
+    ``Solve_Succeeded``, the task done and the NLP's states reproduced by the plain simulation,
+    the mesh converged, the reduced Hessian positive definite (when computed), the effort at or
+    below the least wave's, and all three starts run."""
+    eig = cert.get("reduced_hessian_min_eig")
+    return bool(
+        cert.get("ipopt_solve_succeeded") is True
+        and cert.get("task_satisfied_in_plain_simulation") is True
+        and cert.get("reproduced_by_plain_simulation") is True
+        and cert.get("mesh_converged") is True
+        and (eig is None or eig > 0)
+        and cert.get("at_or_below_wave") is True
+        and int(cert.get("starts") or 0) >= len(START_KINDS)
+        and not cert.get("interrupted")
+    )
+
+
 def _distinct(minima: list[dict[str, Any]], rel: float = 1e-3) -> list[dict[str, Any]]:
     """The verified starts' answers, one per distinct effort (within ``rel``), lowest first."""
     out: list[dict[str, Any]] = []
@@ -384,16 +402,8 @@ def solve_task(
         "starts": len([r for r in records if r.get("start") in START_KINDS]),
         "interrupted": interrupted,
     }
-    certified = (
-        cert["ipopt_solve_succeeded"]
-        and cert["task_satisfied_in_plain_simulation"]
-        and bool(cert["reproduced_by_plain_simulation"])
-        and bool(cert["mesh_converged"])
-        and (sol.reduced_hessian_min_eig is None or sol.reduced_hessian_min_eig > 0)
-        and cert["at_or_below_wave"] is True
-        and cert["starts"] >= len(START_KINDS)
-    )
-    cert["certified"] = bool(certified)
+    certified = is_certified(cert)
+    cert["certified"] = certified
     minima = [{"start": r["start"], "effort": r["effort"], "status": r["status"]} for r in _distinct(records)]
     status = rec["status"]
     if status == "optimal" and not certified:
