@@ -334,6 +334,21 @@ class CollocationTranscription:
         out = solver(x0=w, lbx=lo, ubx=hi, lbg=0, ubg=0)
         return np.asarray(out["x"]).ravel(), str(solver.stats().get("return_status"))
 
+    def adjoint_multipliers(self, w: np.ndarray, lam_task: np.ndarray, objective_scale: float) -> np.ndarray:
+        """The collocation equations' multipliers that make the Lagrangian stationary in the states
+        and pressures at w, given the task constraints' multipliers: one sparse LU of the
+        collocation Jacobian's transpose (the discrete adjoint). For f = effort / objective_scale."""
+        import scipy.sparse as sp
+        import scipy.sparse.linalg as spla
+
+        wv, J, g, lbg, ubg, lbx, ubx, n_eq, _ = self._build(0.0)
+        n_u = self.n * self.n_controls
+        fn = ca.Function("adjoint_parts", [wv], [ca.gradient(J / objective_scale, wv), ca.jacobian(g, wv)])
+        grad, jac = fn(w)
+        Jg = sp.csc_matrix(jac.sparse())
+        rhs = np.asarray(grad).ravel()[n_u:] + Jg[n_eq:, n_u:].T @ lam_task
+        return spla.splu(sp.csc_matrix(Jg[:n_eq, n_u:].T)).solve(-rhs)
+
     def warm_start_from(
         self, coarse: CollocationTranscription, sol: CollocationSolution, *, project: bool = True
     ) -> WarmStart:
@@ -354,6 +369,10 @@ class CollocationTranscription:
         arm (3 -> 6 mesh intervals per control interval): the interpolated polynomials violate
         the fine equations by 1.5e3 (scaled; the stiff constraint forces and fast modes), and
         IPOPT from there made steps of 1e-4 of its direction and stopped at its iteration limit.
+        After a successful projection, the collocation multipliers are the discrete adjoint of
+        the fine mesh (:meth:`adjoint_multipliers`, given the carried task multipliers), so that
+        the Lagrangian is stationary in the states and pressures; interpolated, they left a dual
+        infeasibility of 5.5 there (measured, the same transfer).
         """
         if sol.w is None or sol.lam_g is None or sol.lam_x is None:
             raise ValueError("warm_start_from: the coarse solution keeps no primal-dual point")
@@ -417,6 +436,10 @@ class CollocationTranscription:
             w, self.projection_status = self.project(w_sim)
             if self.projection_status not in ("Solve_Succeeded", "Feasible_Point_Found"):
                 w = w_sim  # IPOPT's last iterate of a failed projection is no better a start
+            else:
+                lam_g[: len(lam_dyn.ravel()) + len(lam_alg.ravel())] = self.adjoint_multipliers(
+                    w, lam_task, float(sol.objective_scale)
+                )
         return WarmStart(w, lam_g, lam_x, float(sol.objective_scale))
 
     # ------------------------------------------------------------------ solve
