@@ -603,6 +603,13 @@ class CollocationTranscription:
         return float(np.linalg.eigvalsh(0.5 * (R + R.T)).min())
 
 
+WARM_IPOPT_OPTIONS = {"mumps_pivtol": 1e-4, "mumps_pivtolmax": 0.1}
+"""IPOPT options of a warm-started finer mesh. Measured (4-segment arm, M = 3 -> 6): with MUMPS's
+default pivot tolerance (1e-6) IPOPT's inertia test asked for a Hessian regularisation of 1e3-1e11
+although the reduced Hessian was positive (+0.19), and it crawled (stopped after 40-180 iterations
+at a dual infeasibility of 3.7e-3); with 1e-4 it needed no regularisation and converged in 52."""
+
+
 def refinement_path(mesh: int, coarsest: int = 3) -> tuple[int, ...]:
     """The meshes of a continuation ending at ``mesh``: halved while even and not below ``coarsest``
     (12 -> (3, 6, 12), 8 -> (4, 8), 3 -> (3,))."""
@@ -670,7 +677,12 @@ class MeshContinuation:
                 assert prev is not None
                 warm = level.warm_start_from(prev, sol)
                 sol = level.solve(
-                    None, smoothing=(smoothing[-1],), warm=warm, reduced_hessian=reduced_hessian and last, **kw
+                    None,
+                    smoothing=(smoothing[-1],),
+                    warm=warm,
+                    reduced_hessian=reduced_hessian and last,
+                    ipopt_options=WARM_IPOPT_OPTIONS,
+                    **kw,
                 )
             stages += [{**st, "mesh": level.mesh} for st in sol.stages]
             iterations += sol.iterations
@@ -692,4 +704,4 @@ class MeshContinuation:
         )
         warm = finer.warm_start_from(self.final, sol)
         kw.setdefault("smoothing", (0.0,))
-        return finer.solve(None, warm=warm, reduced_hessian=False, **kw)
+        return finer.solve(None, warm=warm, reduced_hessian=False, ipopt_options=WARM_IPOPT_OPTIONS, **kw)
