@@ -284,7 +284,9 @@ class CollocationTranscription:
         times = self.collocation_times().reshape(N, d)
         x = self._x0()
         Xs, Zs = [], []
-        opts = {"reltol": rtol, "abstol": 1e-10, "calc_ic": True}
+        # max_num_steps: IDAS's default (500 steps per output time) ended the M = 12 start of the
+        # 4-segment optimum with IDA_TOO_MUCH_WORK (measured)
+        opts = {"reltol": rtol, "abstol": 1e-10, "calc_ic": True, "max_num_steps": 100000}
         for k in range(self.n_controls):
             rows = times[k * self.mesh : (k + 1) * self.mesh].ravel()
             integ = ca.integrator(f"start_{k}", "idas", form.dae, float(self.t_grid[k]), rows.tolist(), opts)
@@ -432,7 +434,11 @@ class CollocationTranscription:
         lam_g = np.concatenate([lam_dyn.ravel(), lam_alg.ravel(), lam_task])
         lam_x = np.concatenate([np.asarray(sol.lam_x[:n_u]), np.zeros(len(w) - n_u)])
         if project:
-            w_sim = self.initial_guess(self.field_of(w))  # sets this mesh's pressure scale
+            try:
+                w_sim = self.initial_guess(self.field_of(w))  # sets this mesh's pressure scale
+            except RuntimeError as exc:  # the plain simulation failed: keep the interpolated point
+                self.projection_status = f"simulation failed: {str(exc).splitlines()[-1][:120]}"
+                return WarmStart(w, lam_g, lam_x, float(sol.objective_scale))
             w, self.projection_status = self.project(w_sim)
             if self.projection_status not in ("Solve_Succeeded", "Feasible_Point_Found"):
                 w = w_sim  # IPOPT's last iterate of a failed projection is no better a start
