@@ -13,6 +13,9 @@ and keeps the best verified one. The certification (:class:`TaskResult`) holds:
 * the least travelling wave (ac_t = T*, sampled on the same control grid) that does the task,
   found by a bracketing root finder on plain simulations, and its effort;
 * every start's outcome and the distinct local minima found.
+
+The answer's status is that of :func:`.task.status_of`, except that ``optimal`` becomes
+``not_certified`` unless every check above passed (and all three starts ran).
 """
 
 from __future__ import annotations
@@ -33,7 +36,7 @@ from ..simulate import Simulator
 from ..trajectory import Trajectory, json_clean
 from .task import ControlGrid, Objective, Task, field_effort, status_of, task_measures
 
-__all__ = ["METHODS", "START_KINDS", "TaskResult", "solve_task", "verify_field", "wave_reference"]
+__all__ = ["METHODS", "START_KINDS", "TaskResult", "is_certified", "solve_task", "verify_field", "wave_reference"]
 
 METHODS = ("collocation", "multiple-shooting", "single-shooting")
 START_KINDS = ("wave", "pulse", "zero")
@@ -229,6 +232,24 @@ class TaskResult:
         )
 
 
+def is_certified(cert: dict[str, Any]) -> bool:
+    """Whether every item of a certification (``TaskResult.certification``) passed: IPOPT
+    ``Solve_Succeeded``, the task done and the NLP's states reproduced by the plain simulation,
+    the mesh converged, the reduced Hessian positive definite (when computed), the effort at or
+    below the least wave's, and all three starts run."""
+    eig = cert.get("reduced_hessian_min_eig")
+    return bool(
+        cert.get("ipopt_solve_succeeded") is True
+        and cert.get("task_satisfied_in_plain_simulation") is True
+        and cert.get("reproduced_by_plain_simulation") is True
+        and cert.get("mesh_converged") is True
+        and (eig is None or eig > 0)
+        and cert.get("at_or_below_wave") is True
+        and int(cert.get("starts") or 0) >= len(START_KINDS)
+        and not cert.get("interrupted")
+    )
+
+
 def _distinct(minima: list[dict[str, Any]], rel: float = 1e-3) -> list[dict[str, Any]]:
     """The verified starts' answers, one per distinct effort (within ``rel``), lowest first."""
     out: list[dict[str, Any]] = []
@@ -271,9 +292,9 @@ def solve_task(
             task, params, objective=objective, grid=grid, mesh=mesh, multiple=(method == "multiple-shooting")
         )
     else:
-        from .collocation import CollocationTranscription
+        from .collocation import MeshContinuation
 
-        transcription = CollocationTranscription(task, params, objective=objective, grid=grid, mesh=mesh)
+        transcription = MeshContinuation(task, params, objective=objective, grid=grid, mesh=mesh)
     model = transcription.model(smoothing[-1])
     t_grid, h = transcription.t_grid, transcription.h
     wave = wave_reference(task, model, t_grid, h)
@@ -360,14 +381,24 @@ def solve_task(
         raise FreeFormFailure("every start failed: " + "; ".join(r.get("message", "") for r in records))
     sol, rec, traj, check = best
     mesh_change = None
+    doubled: dict[str, Any] | None = None
     if check_mesh and not interrupted and rec["status"] in ("optimal", "acceptable"):
-        finer_cls = type(transcription)
-        kwargs = {"multiple": transcription.multiple} if method != "collocation" else {}
-        finer = finer_cls(task, params, objective=objective, grid=grid, mesh=2 * mesh, **kwargs)
-        fine = finer.solve(
-            sol.activation, smoothing=(smoothing[-1],), max_iter=max_iter, progress=tick, reduced_hessian=False
-        )
+        if method == "collocation":  # warm-started from the optimum's primal-dual point
+            fine = transcription.doubled(sol, smoothing=(smoothing[-1],), max_iter=max_iter, progress=tick)
+        else:
+            finer = type(transcription)(
+                task, params, objective=objective, grid=grid, mesh=2 * mesh, multiple=transcription.multiple
+            )
+            fine = finer.solve(
+                sol.activation, smoothing=(smoothing[-1],), max_iter=max_iter, progress=tick, reduced_hessian=False
+            )
         mesh_change = abs(fine.effort - sol.effort) / max(sol.effort, 1e-300)
+        doubled = {
+            "mesh": 2 * mesh,
+            "ipopt_status": fine.ipopt_status,
+            "effort": fine.effort,
+            "iterations": fine.iterations,
+        }
         if fine.ipopt_status != "Solve_Succeeded":
             mesh_change = math.nan
     wave_effort = wave.get("effort")
@@ -384,22 +415,19 @@ def solve_task(
         "state_agreement_in_L": STATE_AGREEMENT,
         "mesh_change": mesh_change,
         "mesh_agreement": MESH_AGREEMENT,
+        "mesh_doubled": doubled,
         "mesh_converged": None if mesh_change is None else bool(mesh_change < MESH_AGREEMENT),
         "reduced_hessian_min_eig": sol.reduced_hessian_min_eig,
         "at_or_below_wave": None if wave_effort is None else bool(sol.effort <= wave_effort),
         "starts": len([r for r in records if r.get("start") in START_KINDS]),
         "interrupted": interrupted,
     }
-    certified = (
-        cert["ipopt_solve_succeeded"]
-        and cert["task_satisfied_in_plain_simulation"]
-        and bool(cert["reproduced_by_plain_simulation"])
-        and bool(cert["mesh_converged"])
-        and (sol.reduced_hessian_min_eig is None or sol.reduced_hessian_min_eig > 0)
-    )
-    cert["certified"] = bool(certified)
+    certified = is_certified(cert)
+    cert["certified"] = certified
     minima = [{"start": r["start"], "effort": r["effort"], "status": r["status"]} for r in _distinct(records)]
     status = rec["status"]
+    if status == "optimal" and not certified:
+        status = "not_certified"  # 'optimal' only when every certification check passed
     msg = (
         f"{method}: IPOPT {sol.ipopt_status} after {sol.iterations} iterations; effort {sol.effort:.6g} s "
         f"(least wave {'n/a' if wave_effort is None else f'{wave_effort:.6g}'} s); plain simulation at rtol "
@@ -412,7 +440,7 @@ def solve_task(
         )
     if interrupted:
         msg += "; interrupted (Ctrl-C): the best verified start so far is kept, later starts and checks were skipped"
-    if status == "optimal" and not certified:
+    if status == "not_certified":
         msg += "; optimal for its NLP, but not every certification check passed (see certification)"
     if status == "acceptable":
         msg += "; stopped at IPOPT's acceptable level (tol 1e-4, constraint violation 1e-6), not optimal"

@@ -7,8 +7,10 @@ its multipliers), records every iterate (:class:`~.iterates.IterateRecorder`, wh
 IPOPT on Ctrl-C) and returns what the result needs: the last point and multipliers, IPOPT's
 status, the iterations and wall time of each stage, the KKT error and the constraint violation.
 
-The objective is divided by the effort of each stage's start (``effort_of``), so that IPOPT's
-``tol`` means the same for an effort of 1e-4 s and of 1e-1 s.
+The objective is divided by one scale, the effort of the first stage's start (``effort_of``) unless
+``objective_scale`` is given, so that IPOPT's ``tol`` means the same for an effort of 1e-4 s and of
+1e-1 s; it is the same for every stage so that the multipliers carried from one stage to the next
+(and from a coarser mesh, ``lam_g0``/``lam_x0``) are for the same objective.
 """
 
 from __future__ import annotations
@@ -83,6 +85,11 @@ def run_stages(
     warm_start: bool = True,
     ipopt_options: dict[str, Any] | None = None,
     solver_options: dict[str, Any] | None = None,
+    lam_g0: np.ndarray | None = None,
+    lam_x0: np.ndarray | None = None,
+    objective_scale: float | None = None,
+    warm_mu_init: float = 1e-6,
+    primal_warm: bool = False,
 ) -> StageRun:
     """IPOPT on ``build(eps)`` for each eps of ``smoothing``, each stage from the last one's point.
 
@@ -91,18 +98,24 @@ def run_stages(
     approximation; ``solver_options``: further nlpsol options (e.g. ``expand``). The acceptable
     level (tol 1e-4, constraint violation 1e-6, 15 iterations) is IPOPT's; a stop there is
     reported as such (``Solved_To_Acceptable_Level``), never as converged.
+
+    A warm start of the first stage: ``lam_g0``, ``lam_x0`` (multipliers for the scaled objective,
+    e.g. a coarser mesh's, interpolated) and ``objective_scale`` (the scale they were computed for);
+    ``primal_warm``: ``w0`` is close to the answer but has no multipliers (IPOPT estimates them, with
+    the bounds pushed by only 1e-9). Every warm start begins at the barrier parameter ``warm_mu_init``.
     """
     if not smoothing:
         raise ValueError("smoothing is empty: give at least one stage (e.g. (0.0,))")
     start = time.perf_counter()
     w = np.asarray(w0, dtype=float).ravel()
-    lam_g = lam_x = None
+    lam_g = None if lam_g0 is None else np.asarray(lam_g0, dtype=float).ravel()
+    lam_x = None if lam_x0 is None else np.asarray(lam_x0, dtype=float).ravel()
+    e_ref = float(objective_scale) if objective_scale is not None else max(effort_of(w), 1e-6)
     stages: list[dict[str, Any]] = []
     total = 0
     sol = stats = nlp = recorder = None
     for k, eps in enumerate(smoothing):
         nlp = build(eps)
-        e_ref = max(effort_of(w), 1e-6)
         recorder = IterateRecorder(nlp.w.numel(), nlp.g.numel(), progress=progress)
         opts: dict[str, Any] = {
             "ipopt.tol": tol,
@@ -118,16 +131,18 @@ def run_stages(
             **{f"ipopt.{key}": value for key, value in (ipopt_options or {}).items()},
             **(solver_options or {}),
         }
-        warm = warm_start and lam_g is not None
+        warm = lam_g is not None and (warm_start or k == 0)
         if warm:
             opts.update(
                 {
                     "ipopt.warm_start_init_point": "yes",
-                    "ipopt.mu_init": 1e-6,
+                    "ipopt.mu_init": warm_mu_init,
                     "ipopt.warm_start_bound_push": 1e-9,
                     "ipopt.warm_start_mult_bound_push": 1e-9,
                 }
             )
+        elif primal_warm and k == 0:
+            opts.update({"ipopt.mu_init": warm_mu_init, "ipopt.bound_push": 1e-9, "ipopt.bound_frac": 1e-9})
         solver = ca.nlpsol(f"{name}_{k}", "ipopt", {"x": nlp.w, "f": nlp.J / e_ref, "g": nlp.g}, opts)
         args: dict[str, Any] = {"x0": w, "lbx": nlp.lbx, "ubx": nlp.ubx, "lbg": nlp.lbg, "ubg": nlp.ubg}
         if warm:
