@@ -150,7 +150,7 @@ class CollocationTranscription:
         self.h = self.dt / mesh
         self.mesh_times = self.h * np.arange(self.N + 1)
         self.tau, self.C = radau_matrices(degree)
-        self._models: dict[float, ArmModel] = {} if models is None else models  # shared by a mesh continuation
+        self.built_models: dict[float, ArmModel] = {} if models is None else models  # shared by a mesh continuation
         self._nlp_cache: dict[float, tuple] = {}
         self.projection_status = ""
         """IPOPT status of the last warm start's projection (:meth:`warm_start_from`)."""
@@ -168,11 +168,11 @@ class CollocationTranscription:
     def model(self, smoothing: float) -> ArmModel:
         """The arm with the force-velocity smoothing eps [vmax] (built once per eps)."""
         key = float(smoothing)
-        if key not in self._models:
+        if key not in self.built_models:
             m = self.params.muscle
             params = self.params.replace(muscle=m.replace(nonlinear=m.nonlinear.replace(force_velocity_smoothing=key)))
-            self._models[key] = build_arm_model(params)
-        return self._models[key]
+            self.built_models[key] = build_arm_model(params)
+        return self.built_models[key]
 
     def _interval_function(self, model: ArmModel) -> ca.Function:
         """Scaled residuals of one mesh interval: (xs0, Xs, Zs, u) -> (dynamics, constraints)."""
@@ -622,7 +622,7 @@ class MeshContinuation:
         )
         self.levels = [first] + [
             CollocationTranscription(
-                task, params, objective=objective, grid=grid, mesh=m, degree=degree, models=first._models
+                task, params, objective=objective, grid=grid, mesh=m, degree=degree, models=first.built_models
             )
             for m in self.meshes[1:]
         ]
@@ -672,7 +672,7 @@ class MeshContinuation:
             grid=self.grid,
             mesh=2 * self.mesh,
             degree=self.degree,
-            models=self.final._models,
+            models=self.final.built_models,
         )
         warm = finer.warm_start_from(self.final, sol)
         kw.setdefault("smoothing", (0.0,))
