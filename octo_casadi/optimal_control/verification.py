@@ -1,0 +1,165 @@
+"""The plain-simulation checks of a free-form field (what certifies an NLP's answer) and the
+reference fields it is compared with.
+
+:func:`verify_field` simulates a piecewise-constant field with the plain simulator at
+:data:`VERIFY_RTOL` over the task window and beyond, and compares the NLP's mesh states and
+straightness with it; :func:`wave_reference` finds the least travelling wave on the same control
+grid that does the task (a bracketing root finder on plain simulations); :func:`pulse_field` and
+:func:`wave_field_on` give the other starts.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from scipy.optimize import brentq
+
+from ..model.activation import PiecewiseConstantActivation
+from ..model.arm import ArmModel
+from ..parameters import SolverOptions, WaveParameters
+from ..simulate import Simulator
+from ..trajectory import Trajectory
+from .task import Task, field_effort, task_measures
+
+__all__ = [
+    "MESH_AGREEMENT",
+    "STATE_AGREEMENT",
+    "S_AGREEMENT",
+    "VERIFY_RTOL",
+    "pulse_field",
+    "verify_field",
+    "wave_field_on",
+    "wave_reference",
+]
+
+VERIFY_RTOL = 1.0e-8
+"""The certification's plain simulation: rtol (atol 1e-10 m)."""
+S_AGREEMENT = 1.0e-4
+"""The NLP's straightness at the mesh points in the window must match the plain simulation's this closely."""
+STATE_AGREEMENT = 1.0e-3
+"""... and its mesh states within this many arm lengths."""
+MESH_AGREEMENT = 0.01
+"""Relative change of the effort when the mesh is doubled, at most."""
+
+
+def _states(traj: Trajectory) -> np.ndarray:
+    """x = (q, v) at every output time (T, 8n), in the model's order."""
+    n_t = len(traj.t)
+    q = traj.points[:, 2:].reshape(n_t, -1)
+    vel = np.empty_like(traj.points)
+    vel[:, 0::2] = traj.ventral_velocity
+    vel[:, 1::2] = traj.dorsal_velocity
+    return np.concatenate([q, vel[:, 2:].reshape(n_t, -1)], axis=1)
+
+
+def verify_field(
+    task: Task,
+    model: ArmModel,
+    t_grid: np.ndarray,
+    a: np.ndarray,
+    *,
+    step: float,
+    mesh_times: np.ndarray | None = None,
+    mesh_states: np.ndarray | None = None,
+    rtol: float = VERIFY_RTOL,
+) -> tuple[dict[str, Any], Trajectory]:
+    """The plain simulation of field a on t_grid over [0, T* + hold + report_extra], judged.
+
+    ``step``: output step [s]; every mesh time must be a multiple of it. After t_grid[-1] the
+    last activation holds. With ``mesh_times``/``mesh_states`` (the NLP's states), also the
+    largest differences of S and of the states (in arm lengths) on the window's mesh points.
+    """
+    horizon = task.horizon + task.report_extra
+    duration = step * math.ceil(horizon / step - 1e-9)
+    opts = SolverOptions(rtol=rtol, atol=1e-10, duration=duration, output_step=step, backend="vm")
+    command = PiecewiseConstantActivation(np.asarray(t_grid)[:-1], np.clip(a, 0.0, 1.0))
+    traj = Simulator(model.params, command, opts, model=model).run()
+    out: dict[str, Any] = {"rtol": rtol, "end_time": duration, "simulation": traj.status}
+    if traj.status != "success":
+        out.update({"satisfied": False, "message": traj.message})
+        return out, traj
+    X = _states(traj)
+    out.update(task_measures(task, model, traj.t, X))
+    if mesh_times is not None and mesh_states is not None:
+        from .measure import straightness_function
+
+        idx = np.rint(np.asarray(mesh_times) / step).astype(int)
+        Xs = X[idx]
+        t0, t1 = task.window
+        win = (mesh_times >= t0 - 1e-9) & (mesh_times <= t1 + 1e-9)
+        S_fn = straightness_function(model).map(len(idx))
+        S_sim = np.asarray(S_fn(Xs.T)).ravel()
+        S_nlp = np.asarray(S_fn(np.asarray(mesh_states).T)).ravel()
+        L = float(model.params.geometry.length)
+        out["straightness_difference"] = float(np.max(np.abs(S_sim - S_nlp)[win]))
+        out["state_difference"] = float(np.max(np.abs(Xs[:, : model.n_q] - mesh_states[:, : model.n_q])) / L)
+        out["reproduced"] = bool(
+            out["straightness_difference"] <= S_AGREEMENT and out["state_difference"] <= STATE_AGREEMENT
+        )
+    return out, traj
+
+
+def _margin(task: Task, check: dict[str, Any]) -> float:
+    """How well a verified field does the task (>= 0: done): in units of the task's own bound."""
+    if not check.get("simulation") == "success":
+        return -1.0
+    if task.kind == "hold":
+        return (check["hold_min_straightness"] - task.threshold) / (1 - task.threshold)
+    if task.kind == "rest":
+        return min(
+            (check["straightness_at_target"] - task.threshold) / (1 - task.threshold),
+            1.0 - check["kinetic_energy_at_target"] / task.kinetic_bound,
+        )
+    return 1.0 - check["tip_max_distance"] / task.tolerance
+
+
+def wave_field_on(wave: WaveParameters, t_grid: np.ndarray, n: int) -> np.ndarray:
+    """The travelling wave sampled at the midpoints of the control intervals (K x n)."""
+    from .freeform import wave_field
+
+    t_grid = np.asarray(t_grid)
+    return wave_field(wave, t_grid[:-1], float(t_grid[1] - t_grid[0]), n)
+
+
+def wave_reference(task: Task, model: ArmModel, t_grid: np.ndarray, step: float, xtol: float = 1e-6) -> dict[str, Any]:
+    """The least wave amplitude (ac_t = T*, sampled on the control grid) that does the task.
+
+    A bracketing root finder (brentq) on the task margin of plain simulations at rtol 1e-8;
+    ``None`` entries when even ac_a = 1 does not do it.
+    """
+    n = model.n_segments
+
+    def margin(ac_a: float) -> float:
+        a = wave_field_on(WaveParameters(ac_a=ac_a, ac_t=task.target_time), t_grid, n)
+        return _margin(task, verify_field(task, model, t_grid, a, step=step)[0])
+
+    runs = [0]
+
+    def counted(ac_a: float) -> float:
+        runs[0] += 1
+        return margin(ac_a)
+
+    hi = counted(1.0)
+    if hi < 0:
+        return {"ac_a": None, "effort": None, "runs": runs[0], "message": "no wave with ac_a <= 1 does the task"}
+    lo = counted(1e-3)
+    if lo >= 0:
+        a_star = 1e-3
+    else:
+        a_star = brentq(counted, 1e-3, 1.0, xtol=xtol)
+        # brentq's root may sit just inside the infeasible side: step to the feasible one
+        while counted(a_star) < 0:
+            a_star += xtol
+    a = wave_field_on(WaveParameters(ac_a=a_star, ac_t=task.target_time), t_grid, n)
+    return {"ac_a": a_star, "effort": field_effort(t_grid, a), "runs": runs[0], "field": a, "xtol": xtol}
+
+
+def pulse_field(t_grid: np.ndarray, n: int, task: Task, amplitude: float = 0.3) -> np.ndarray:
+    """A travelling pulse: segment i is on (``amplitude``) during the control interval when a front
+    moving from base to tip in T* passes it, off otherwise (K x n)."""
+    t_mid = 0.5 * (np.asarray(t_grid)[:-1] + np.asarray(t_grid)[1:])
+    passing = (np.arange(n) + 0.5) / n * task.target_time
+    width = max(float(t_grid[1] - t_grid[0]), task.target_time / n)
+    return amplitude * (np.abs(t_mid[:, None] - passing[None, :]) <= width).astype(float)
