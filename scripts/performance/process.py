@@ -118,7 +118,10 @@ def process_costs(path: Path | None, quick: bool, repeats: int = 3) -> dict[str,
         if not quick:
             opt = [*OCTO_ARM, "optimize", "--target-time", "0.8"]
             cold_env = {**env, "OCTO_CASADI_CACHE": str(scratch / "optimize")}
-            out["optimize"] = {"cold_s": _timed(opt, cold_env)[0], "warm_s": _timed(opt, cold_env)[0]}
+            cold_s = _timed(opt, cold_env)[0]
+            # 'auto' ran the cold process on the virtual machine and left the libraries building: warm means built
+            ready_s = _wait_for_library(scratch / "optimize", 1800)
+            out["optimize"] = {"cold_s": cold_s, "libraries_ready_after_s": ready_s, "warm_s": _timed(opt, cold_env)[0]}
             curve = [*OCTO_ARM, "amplitude-curve", "--from", "0.6", "--to", "1.4", "--points", "12"]
             curve += ["--no-progress", "--out", str(scratch / "curve.csv")]
             out["amplitude_curve"] = {"points": 12, "warm_s": _timed(curve, cold_env)[0]}
