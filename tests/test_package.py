@@ -145,7 +145,7 @@ NOT_MIRRORED: dict[str, str | None] = {
     "import_guard.py": "tests/test_bad_input.py",  # Ctrl-C during the package's import
     "lazy.py": "tests/test_package.py",  # the lazy names of octo_casadi and octo_casadi.analysis
     "cli/free_form.py": "tests/optimal_control/test_free_form_task.py",  # `octo-arm free-form` and its files
-    "cli/sweep.py": "tests/test_sweep.py",  # `octo-arm sweep`: its statuses, resuming, Ctrl-C
+    "cli/sweep.py": "tests/sweep/test_run.py",  # `octo-arm sweep`: its statuses, resuming, Ctrl-C
     "analysis/errors.py": "tests/analysis/test_metrics.py",  # AnalysisError
     "integration/engine.py": "tests/test_simulate.py",  # every Simulator run goes through it
     "integration/options.py": "tests/test_simulate.py",  # the step rule, pieces and statistics
