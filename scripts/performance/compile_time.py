@@ -92,17 +92,17 @@ def compile_costs(path: Path | None, quick: bool, timeout: float = 900.0, repeat
 def flag_run_cost(n: int, scratch: Path, quick: bool, repeats: int) -> dict[str, Any]:
     """The standard reach at ``n`` segments on libraries whose Jacobian is compiled -O0 (ours) and -O1:
     median wall time and CPU time inside the residual and Jacobian calls (IDAS's statistics)."""
-    from octo_casadi import codegen
+    from octo_casadi.codegen import compiling  # the module whose JACOBIAN_FLAGS a build reads
 
     sims = {}
     os.environ["OCTO_CASADI_CACHE"] = str(scratch / f"run-{n}")
     for label, flags in (("jacobian -O0 (ours)", ("-O0",)), ("jacobian -O1", ("-O1",))):
-        codegen.JACOBIAN_FLAGS = flags
+        compiling.JACOBIAN_FLAGS = flags
         try:
             opts = oc.SolverOptions(backend="compiled", duration=0.6 if quick else 1.5)
             sims[label] = oc.Simulator(arm("nonlinear", n), oc.TravellingWave(), opts)
         finally:
-            codegen.JACOBIAN_FLAGS = ("-O0",)
+            compiling.JACOBIAN_FLAGS = ("-O0",)
     stats: dict[str, list[dict[str, Any]]] = {label: [] for label in sims}
     for _ in range(repeats):
         for label, sim in sims.items():

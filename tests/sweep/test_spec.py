@@ -86,9 +86,10 @@ def test_sweeps_run_on_auto_by_default_and_the_backend_is_not_a_point_parameter(
         apply_overrides(BASE, {"solver.backend": "compiled"})
     with pytest.raises(ParameterError, match="backend = 'fast'"):
         SweepSpec(BASE, POINTS, tmp_path / "out", backend="fast")
-    from octo_casadi import codegen
+    from octo_casadi.codegen import background, compiling
 
-    monkeypatch.setattr(codegen, "find_compiler", lambda: None)  # 'auto' then runs on the VM, builds nothing
+    monkeypatch.setattr(compiling, "find_compiler", lambda: None)  # 'auto' then runs on the VM, builds nothing
+    monkeypatch.setattr(background, "find_compiler", lambda: None)
     monkeypatch.setattr(worker_module, "_SIMULATORS", {})
     run_sweep(SweepSpec(BASE, POINTS[:1], tmp_path / "out", False), workers=1, progress=False)
     [(_, _, solver)] = worker_module._SIMULATORS

@@ -32,9 +32,10 @@ def test_an_auto_sweep_moves_to_the_compiled_model_once_its_library_is_ready(tmp
     (here compiled between two points, in place of the background build) the worker's next point
     runs compiled, after one more simulator build."""
     from octo_casadi import codegen
+    from octo_casadi.codegen import backend
 
     monkeypatch.setenv("OCTO_CASADI_CACHE", str(tmp_path / "cache"))
-    monkeypatch.setattr(codegen, "build_in_background", lambda *a, **k: None)
+    monkeypatch.setattr(backend, "build_in_background", lambda *a, **k: None)
     monkeypatch.setattr(worker_module, "_SIMULATORS", {})
     monkeypatch.setattr(worker_module, "SIMULATORS_BUILT", 0)
     monkeypatch.setattr(worker_module, "RECHECK_CACHE_S", 0.0)

@@ -1,0 +1,98 @@
+"""The background build of backend 'auto': a detached, low-priority process (``python -m
+octo_casadi.codegen JOB``, :func:`main`) that builds a library into the cache for later runs."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import casadi as ca
+
+from .cache import cache_error, locked
+from .compiling import compile_function, find_compiler, prepare
+
+BACKGROUND_NICENESS = 10
+"""How much lower the background build's priority is than its parent's (our choice: the run it was
+started beside comes first, about ten to one for a core, yet on a busy machine the build still
+advances; 19 would leave it about 1 part in 70)."""
+
+
+def build_in_background(
+    fn: ca.Function,
+    *,
+    with_jacobian: bool = True,
+    directory: Path | None = None,
+    what: str | None = None,
+    jacobian: ca.Function | None = None,
+) -> Path | None:
+    """Start a detached process that builds ``fn``'s library into the cache; returns its log file.
+
+    None if the library is already cached, another process is building it, or there is no compiler;
+    :class:`CompilerError` if the cache directory cannot be used. The build runs at low priority,
+    outlives this process, and is atomic and lock-protected like :func:`compile_function`; a later
+    run finds the library.
+    """
+    if find_compiler() is None:
+        return None
+    _, entry = prepare(fn, with_jacobian, directory, jacobian)
+    if entry.verified():
+        return None
+    with locked(entry, wait=False) as free:
+        if not free:
+            return None  # being built
+    job = entry.library.parent / f".job-{entry.stem}-{os.getpid()}.job"
+    try:
+        fn.save(str(job.with_suffix(".casadi")))
+        if jacobian is not None:  # a Jacobian of our own (compile_function's ``jacobian``)
+            jacobian.save(str(job.with_suffix(".jac.casadi")))
+        held = {"with_jacobian": with_jacobian, "what": what or fn.name(), "library": str(entry.library)}
+        held["jacobian"] = jacobian is not None
+        job.write_text(json.dumps(held))
+        log = open(entry.log, "w")  # noqa: SIM115 (handed to the detached process)
+    except OSError as err:
+        raise cache_error(entry.library.parent, "cannot be used", err) from err
+    with log:
+        subprocess.Popen(
+            [sys.executable, "-m", "octo_casadi.codegen", str(job)],
+            stdin=subprocess.DEVNULL,
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,  # not killed with this process or by its Ctrl-C
+            close_fds=True,
+            preexec_fn=_lower_priority if hasattr(os, "nice") else None,
+        )
+    return entry.log
+
+
+def _lower_priority() -> None:
+    """In the background build's process before it starts Python: its imports and compilers yield
+    the cores to the user's run from the first instruction (os.nice in the build itself came after
+    a second of imports at full priority, competing with the run it was started beside)."""
+    with contextlib.suppress(OSError):
+        os.nice(BACKGROUND_NICENESS)
+
+
+def main(job_path: str) -> int:
+    """The detached background build (``python -m octo_casadi.codegen JOB``)."""
+    job = Path(job_path)
+    held = json.loads(job.read_text())
+    fn = ca.Function.load(str(job.with_suffix(".casadi")))
+    jac = ca.Function.load(str(job.with_suffix(".jac.casadi"))) if held.get("jacobian") else None
+    directory = Path(held["library"]).parent
+    try:
+        compiled = compile_function(
+            fn, with_jacobian=held["with_jacobian"], directory=directory, what=held["what"], jacobian=jac
+        )
+    finally:
+        for path in (job, job.with_suffix(".casadi"), job.with_suffix(".jac.casadi")):
+            with contextlib.suppress(OSError):
+                path.unlink()
+    if str(compiled.library) != held["library"]:
+        print(f"octo_casadi: built {compiled.library}, but {held['library']} was asked for", flush=True)
+        return 1
+    print(f"octo_casadi: {compiled.library} ready ({compiled.compile_time:.1f} s)", flush=True)
+    return 0

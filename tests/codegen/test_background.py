@@ -1,0 +1,67 @@
+"""The background build of 'auto': detached, at lower priority, found by a later run
+(octo_casadi.codegen.background)."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+import octo_casadi as oc
+from octo_casadi import codegen
+from octo_casadi.codegen import background
+from tests.codegen.helpers import ARM, tiny
+
+pytestmark = pytest.mark.skipif(codegen.find_compiler() is None, reason="needs a C compiler")
+
+
+def test_auto_runs_on_the_vm_and_a_later_run_uses_the_library_built_meanwhile(cache) -> None:
+    opts = oc.SolverOptions(duration=0.05, backend="auto")
+    cold = oc.Simulator(ARM, options=opts)
+    assert cold.compiled is None
+    first = cold.run()
+    assert first.stats["backend"] == "vm"
+    logs = list(cache.glob("*.log"))
+    assert len(logs) == 1  # one background build started
+    deadline = time.monotonic() + 600
+    while not list(cache.glob("*.json")):  # the record lands when the library is complete
+        assert time.monotonic() < deadline, logs[0].read_text()
+        time.sleep(0.2)
+    assert "ready" in _wait_for_text(logs[0], "ready", deadline)
+    warm = oc.Simulator(ARM, options=opts)
+    assert warm.compiled is not None and warm.compiled.cached
+    second = warm.run()
+    assert second.stats["backend"] == "compiled"
+    assert np.max(np.abs(second.points - first.points)) < 1e-5 * ARM.geometry.length
+    assert not list(cache.glob(".job-*")) and not list(cache.glob(".build-*"))
+
+
+def _wait_for_text(path, text: str, deadline: float) -> str:
+    while text not in path.read_text():
+        assert time.monotonic() < deadline, path.read_text()
+        time.sleep(0.1)
+    return path.read_text()
+
+
+@pytest.mark.skipif(not hasattr(os, "nice"), reason="needs os.nice")
+def test_the_background_build_runs_at_lower_priority_from_its_start(cache, monkeypatch) -> None:
+    """The detached build's process is lowered before Python starts in it (so its imports yield to
+    the run it was started beside), by BACKGROUND_NICENESS."""
+    started = []
+
+    class Recorder:
+        def __init__(self, cmd, **kwargs) -> None:
+            started.append((cmd, kwargs))
+
+    monkeypatch.setattr(background.subprocess, "Popen", Recorder)
+    assert codegen.build_in_background(tiny()) is not None
+    monkeypatch.undo()  # the real Popen again (background.subprocess is the subprocess module)
+    [(cmd, kwargs)] = started
+    assert cmd[1:3] == ["-m", "octo_casadi.codegen"]
+    probe = [sys.executable, "-c", "import os; print(os.nice(0))"]
+    seen = subprocess.run(probe, preexec_fn=kwargs["preexec_fn"], capture_output=True, text=True, check=True)
+    assert int(seen.stdout) == min(os.nice(0) + codegen.BACKGROUND_NICENESS, 19)
