@@ -125,7 +125,7 @@ def test_warm_start_onto_a_doubled_mesh_carries_polynomial_states_and_scales_the
             small_params(N),
             grid=ControlGrid(2),
             mesh=4,
-            models=small_transcription(2)._models,
+            models=small_transcription(2).built_models,
         ),
     )
     a = wave_field_on(oc.WaveParameters(ac_a=0.2, ac_t=0.2), coarse.t_grid, N)
