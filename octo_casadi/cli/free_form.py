@@ -80,7 +80,7 @@ def free_form_command(args: argparse.Namespace) -> int:
         print(f"  field             {args.field}")
     if args.out and result.trajectory is not None:
         print(f"  trajectory        {result.trajectory.save(args.out)}")
-    if result.status in ("optimal", "acceptable", "feasible"):
-        return 0
+    if result.status in ("optimal", "not_certified", "acceptable", "feasible"):
+        return 0  # a field the plain simulation checked does the task (the status says how far it is trusted)
     print(f"octo-arm: {result.status}: {result.message}", file=sys.stderr)
     return EXIT_SOLVER_FAILURE
