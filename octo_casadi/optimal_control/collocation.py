@@ -336,6 +336,50 @@ class CollocationTranscription:
         out = solver(x0=w, lbx=lo, ubx=hi, lbg=0, ubg=0)
         return np.asarray(out["x"]).ravel(), str(solver.stats().get("return_status"))
 
+    def march(self, w: np.ndarray, smoothing: float = 0.0, tol: float = 1e-10) -> tuple[np.ndarray, str]:
+        """w with its controls kept and its states and pressures solving this mesh's collocation
+        equations, one mesh interval after the other (Radau IIA as a time stepper: Newton on each
+        interval's 9n d equations, started from w's own values there); returns (w, status).
+
+        The whole square system at once (:meth:`project`) can fail where this does not: measured on
+        the 4-segment arm, IPOPT on the 6,480 equations of M = 12, started from a plain simulation of
+        the M = 6 optimum's field, ended in ``Infeasible_Problem_Detected``."""
+        model = self.model(smoothing)
+        d, nx, n, N = self.degree, self.nx, self.n, self.N
+        F = self._interval_function(model)
+        xs0, u = ca.SX.sym("xs0", nx), ca.SX.sym("u", n)
+        V = ca.SX.sym("V", nx * d + n * d)
+        Xs, Zs = ca.reshape(V[: nx * d], nx, d), ca.reshape(V[nx * d :], n, d)
+        dyn, alg = F(xs0, Xs, Zs, u)
+        res = ca.Function("interval_residual", [V, ca.vertcat(xs0, u)], [ca.vertcat(ca.vec(dyn), ca.vec(alg))])
+        newton = ca.rootfinder(
+            "collocation_march", "newton", res, {"abstol": tol, "max_iter": 50, "error_on_fail": False}
+        )
+        searched = ca.rootfinder(
+            "collocation_march_ls", "kinsol", res, {"abstol": tol, "strategy": "linesearch", "error_on_fail": False}
+        )
+        n_u = n * self.n_controls
+        U = np.asarray(w[:n_u]).reshape(self.n_controls, n)
+        X = np.asarray(w[n_u : n_u + nx * d * N]).reshape(d * N, nx).T.copy()
+        Z = np.asarray(w[n_u + nx * d * N :]).reshape(d * N, n).T.copy()
+        x = self._x0() / self.xscale
+        for k in range(N):
+            cols = slice(k * d, (k + 1) * d)
+            guess = np.concatenate([X[:, cols].ravel(order="F"), Z[:, cols].ravel(order="F")])
+            par = np.concatenate([x, U[k // self.mesh]])
+            v = np.asarray(newton(guess, par)).ravel()
+            if not newton.stats().get("success", False):  # a line search, from the last interval's end
+                prev = k * d - 1
+                guess = np.concatenate([np.tile(x, d), np.tile(Z[:, prev] if prev >= 0 else Z[:, 0], d)])
+                v = np.asarray(searched(guess, par)).ravel()
+                r = float(np.max(np.abs(np.asarray(res(v, par)))))
+                if not searched.stats().get("success", False) and r > 1e3 * tol:
+                    return w, f"Newton failed on mesh interval {k} (t = {self.mesh_times[k]:.4g} s, residual {r:.2g})"
+            X[:, cols] = v[: nx * d].reshape(d, nx).T
+            Z[:, cols] = v[nx * d :].reshape(d, n).T
+            x = X[:, (k + 1) * d - 1]
+        return np.concatenate([np.asarray(w[:n_u]), X.ravel(order="F"), Z.ravel(order="F")]), "Solve_Succeeded"
+
     def adjoint_multipliers(self, w: np.ndarray, lam_task: np.ndarray, objective_scale: float) -> np.ndarray:
         """The collocation equations' multipliers that make the Lagrangian stationary in the states
         and pressures at w, given the task constraints' multipliers: one sparse LU of the
@@ -439,8 +483,12 @@ class CollocationTranscription:
             except RuntimeError as exc:  # the plain simulation failed: keep the interpolated point
                 self.projection_status = f"simulation failed: {str(exc).splitlines()[-1][:120]}"
                 return WarmStart(w, lam_g, lam_x, float(sol.objective_scale))
-            w, self.projection_status = self.project(w_sim)
-            if self.projection_status not in ("Solve_Succeeded", "Feasible_Point_Found"):
+            w, self.projection_status = self.march(w_sim)
+            if self.projection_status != "Solve_Succeeded":  # the whole system at once, as a last resort
+                march_status = self.projection_status
+                w, self.projection_status = self.project(w_sim)
+                self.projection_status += f" (after the march: {march_status})"
+            if not self.projection_status.startswith(("Solve_Succeeded", "Feasible_Point_Found")):
                 w = w_sim  # IPOPT's last iterate of a failed projection is no better a start
             else:
                 lam_g[: len(lam_dyn.ravel()) + len(lam_alg.ravel())] = self.adjoint_multipliers(

@@ -125,7 +125,7 @@ def test_warm_start_onto_a_doubled_mesh_carries_polynomial_states_and_scales_the
             small_params(N),
             grid=ControlGrid(2),
             mesh=4,
-            models=small_transcription(2)._models,
+            models=small_transcription(2).built_models,
         ),
     )
     a = wave_field_on(oc.WaveParameters(ac_a=0.2, ac_t=0.2), coarse.t_grid, N)
@@ -165,3 +165,24 @@ def test_warm_start_onto_a_doubled_mesh_carries_polynomial_states_and_scales_the
         assert lam == (lam_task_c[hit[0]] if hit.size else 0.0)
     assert np.allclose(warm.lam_x[:n_u], sol.lam_x[:n_u]) and not np.any(warm.lam_x[n_u:])
     assert warm.objective_scale == 2.0
+
+
+def test_march_solves_the_collocation_equations_interval_by_interval_and_keeps_the_controls():
+    task = Task("hold", 0.2, hold=0.05)
+    # mesh 16: at mesh 8 this field's Radau equations have no solution near the simulation from
+    # mesh interval 3 on (measured; the march then says where it failed)
+    tr = CollocationTranscription(task, small_params(N), grid=ControlGrid(2), mesh=16)
+    a = wave_field_on(oc.WaveParameters(ac_a=0.2, ac_t=0.2), tr.t_grid, N)
+    w_sim = tr.initial_guess(a)
+    w_m, status = tr.march(w_sim)
+    assert status == "Solve_Succeeded"
+    w, J, g, lbg, ubg, lbx, ubx, n_eq, _ = tr._build(0.0)
+    g_of = ca.Function("g", [w], [g[:n_eq]])
+    # the sampled simulation misses the equations in the boundary layers; the march meets them all
+    assert np.abs(np.asarray(g_of(w_sim))).max() > 1e-4
+    assert np.abs(np.asarray(g_of(w_m))).max() < 1e-7
+    n_u = tr.n * tr.n_controls
+    assert np.array_equal(w_m[:n_u], w_sim[:n_u])
+    # and it is the simulated motion, to the scheme's error (positions, relative to L)
+    nq = tr.nx // 2
+    assert np.abs(tr.mesh_states(w_m)[:, :nq] - tr.mesh_states(w_sim)[:, :nq]).max() / tr.L < 1e-2
