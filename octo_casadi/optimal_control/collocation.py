@@ -410,8 +410,9 @@ class CollocationTranscription:
         to the coarse one's, so the scaled pressures carry over.
 
         With ``project`` (the default) the primal point is instead made to satisfy this mesh's
-        collocation equations exactly for the coarse controls (:meth:`project`, started from a
-        plain simulation of the coarse field sampled on this mesh). Measured on the 4-segment
+        collocation equations exactly for the coarse controls (:meth:`march`, else :meth:`project`,
+        started from a plain simulation of the coarse field sampled on this mesh; ``projection_status``
+        says which succeeded, or where the march failed). Measured on the 4-segment
         arm (3 -> 6 mesh intervals per control interval): the interpolated polynomials violate
         the fine equations by 1.5e3 (scaled; the stiff constraint forces and fast modes), and
         IPOPT from there made steps of 1e-4 of its direction and stopped at its iteration limit.
