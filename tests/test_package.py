@@ -158,6 +158,8 @@ NOT_MIRRORED: dict[str, str | None] = {
     "optimal_control/freeform.py": "tests/optimal_control/test_free_form_task.py",  # solve_free_form
     "optimal_control/reach_constraint.py": "tests/optimal_control/test_amplitude.py",  # IPOPT's reach callbacks
     "optimal_control/verification.py": "tests/optimal_control/test_free_form_task.py",  # verify_field, wave_reference
+    "optimal_control/mesh_continuation.py": "tests/optimal_control/test_collocation.py",  # refinement_path
+    "optimal_control/warm_start.py": "tests/optimal_control/test_collocation.py",  # the mesh transfer, the march
     "optimal_control/iterates.py": "tests/test_progress.py",  # IPOPT's iterations on a bar
     "optimal_control/measure.py": "tests/optimal_control/test_amplitude.py",  # the reach measure
     "optimal_control/sensitivity.py": "tests/optimal_control/test_amplitude.py",  # exact gradients

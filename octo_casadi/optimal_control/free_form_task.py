@@ -168,7 +168,7 @@ def solve_task(
             task, params, objective=objective, grid=grid, mesh=mesh, multiple=(method == "multiple-shooting")
         )
     else:
-        from .collocation import MeshContinuation
+        from .mesh_continuation import MeshContinuation
 
         transcription = MeshContinuation(task, params, objective=objective, grid=grid, mesh=mesh)
     model = transcription.model(smoothing[-1])

@@ -1,4 +1,5 @@
-"""Radau IIA collocation of the free-form task (octo_casadi.optimal_control.collocation).
+"""Radau IIA collocation of the free-form task (octo_casadi.optimal_control.collocation, its warm starts
+in .warm_start: WarmStarting, and the continuation over meshes in .mesh_continuation).
 
 No IPOPT here (a solve takes minutes on the 4-segment arm; docs/optimal_control.md). What could
 be wrong and is checked:
@@ -20,13 +21,9 @@ import pytest
 
 import octo_casadi as oc
 from octo_casadi.optimal_control import ControlGrid, Task
-from octo_casadi.optimal_control.collocation import (
-    CollocationSolution,
-    CollocationTranscription,
-    radau_matrices,
-    refinement_path,
-)
+from octo_casadi.optimal_control.collocation import CollocationSolution, CollocationTranscription, radau_matrices
 from octo_casadi.optimal_control.free_form_task import wave_field_on
+from octo_casadi.optimal_control.mesh_continuation import refinement_path
 from tests.problems import small_params
 
 N = 4
