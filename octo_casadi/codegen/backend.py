@@ -15,30 +15,36 @@ BACKENDS = ("vm", "compiled", "auto")
 
 
 def resolve_backend(
-    fn: ca.Function, backend: str, *, what: str | None = None, progress: bool = True
+    fn: ca.Function,
+    backend: str,
+    *,
+    what: str | None = None,
+    progress: bool = True,
+    jacobian: ca.Function | None = None,
 ) -> CompiledFunction | None:
     """The compiled function the backend asks for, or None for CasADi's virtual machine.
 
     'vm': None. 'compiled': :func:`compile_function` (builds now if need be). 'auto': the cached
     library if there is one, else None, having started a background build for later runs
-    (:func:`build_in_background`; a line on stderr says so unless not ``progress``).
+    (:func:`build_in_background`; a line on stderr says so unless not ``progress``). ``jacobian``:
+    a Jacobian of our own for the library (:func:`compile_function`'s).
     """
     if backend == "vm":
         return None
     if backend == "compiled":
-        return compile_function(fn, what=what, progress=progress)
+        return compile_function(fn, what=what, progress=progress, jacobian=jacobian)
     if backend != "auto":
         raise ValueError(f"backend = {backend!r} is not allowed: use one of {', '.join(BACKENDS)}")
     try:
-        found = find_cached(fn)
-        log = build_in_background(fn, what=what) if found is None else None
+        found = find_cached(fn, jacobian=jacobian)
+        log = build_in_background(fn, what=what, jacobian=jacobian) if found is None else None
     except CompilerError as err:  # an unusable cache: 'auto' still runs, and says why it cannot compile
         print(f"octo_casadi: {err}; this run uses CasADi's virtual machine", file=sys.stderr, flush=True)
         return None
     if found is None:
         if log is not None and progress:
             print(
-                f"octo_casadi: this run uses CasADi's virtual machine; {what or fn.name()} is being compiled in the "
+                f"octo_casadi: this run uses CasADi's virtual machine; {what or fn.name()}: compiling in the "
                 f"background for later runs (log {log})",
                 file=sys.stderr,
                 flush=True,

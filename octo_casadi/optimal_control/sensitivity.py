@@ -20,14 +20,13 @@ through the activation at t = 0), so IDAS starts consistently for every theta.
 
 from __future__ import annotations
 
-import sys
 from collections.abc import Sequence
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
-from ..codegen import CompilerError, build_in_background, compile_function, dynamics_function, find_cached
+from ..codegen import dynamics_function, resolve_backend
 from ..formulation import Formulation
 from ..integration.options import integrator_options
 from ..integration.ordering import ordered_integrator, reorder, state_order
@@ -138,7 +137,7 @@ def _variational_dae(d: dict, directions: Sequence[int]) -> dict:
     return aug
 
 
-def _newton_jacobian(fn: ca.Function, aug: dict, d: dict, k: int) -> ca.Function:
+def newton_jacobian(fn: ca.Function, aug: dict, d: dict, k: int) -> ca.Function:
     """jac_<fn>: a block-diagonal Jacobian of the augmented DAE for the integrator's Newton iteration.
 
     It keeps the diagonal blocks (the model's own Jacobian, once per direction) and drops the
@@ -198,12 +197,9 @@ def _dynamics(formulation: Formulation, dae: dict, options: SolverOptions, direc
         if options.state_order != "model":
             name += "_" + options.state_order
         fn = dynamics_function(aug, name)
-        jacobian = _newton_jacobian(fn, aug, dae, k)
+        jacobian = newton_jacobian(fn, aug, dae, k)
         what = f"the variational equations of {model.n_segments} segments ({k} direction{'s' * (k > 1)})"
-        if backend == "compiled":
-            compiled = compile_function(fn, jacobian=jacobian, what=what)
-        else:
-            compiled = _cached_or_background(fn, jacobian, what)
+        compiled = resolve_backend(fn, backend, what=what, jacobian=jacobian)
         if compiled is not None:
             dynamics = compiled.function
         else:
@@ -215,28 +211,6 @@ def _dynamics(formulation: Formulation, dae: dict, options: SolverOptions, direc
             _BUILT.clear()
         _BUILT[key] = (model, compiled, dynamics)
     return compiled, dynamics
-
-
-def _cached_or_background(fn: ca.Function, jacobian: ca.Function, what: str):
-    """The cached library of ``fn``, or None having started its build for later runs (said on stderr)."""
-    try:
-        found = find_cached(fn, jacobian=jacobian)
-        log = None if found is not None else build_in_background(fn, jacobian=jacobian, what=what)
-    except CompilerError as err:
-        print(f"octo_casadi: {err}; the gradients use CasADi's virtual machine", file=sys.stderr, flush=True)
-        return None
-    if found is None and log is not None:
-        print(
-            f"octo_casadi: the gradients use CasADi's virtual machine this run; {what} are being compiled in "
-            f"the background for later runs (log {log})",
-            file=sys.stderr,
-            flush=True,
-        )
-    return found
-
-
-newton_jacobian = _newton_jacobian
-"""The simplified Newton Jacobian of a DAE augmented with k variational directions (public name)."""
 
 
 class ForwardReach:
