@@ -30,6 +30,7 @@ _HOMES = {
         "BendPoint",
         "bend_point",
         "tangential_velocity",
+        "velocity_profile_difference",
     ),
     "centreline": ("arc_length", "curvature", "curvature_arc_length", "turning_angles"),
     "dynamics": (

@@ -29,6 +29,7 @@ __all__ = [
     "curvature_arc_length",
     "tangential_velocity",
     "turning_angles",
+    "velocity_profile_difference",
 ]
 
 DEFAULT_BEND_CURVATURE_THRESHOLD = 2.0
@@ -334,3 +335,32 @@ def bend_point(
         sign=int(sign),
         window=w,
     )
+
+
+def velocity_profile_difference(
+    bend: BendPoint, reference: BendPoint, *, time_scale: float = 1.0, reference_time_scale: float = 1.0
+) -> float:
+    """Relative RMS difference of two bend-point velocity profiles (Y05 Fig. 8's curves) [-].
+
+    Each profile is taken on its normalised time t / time_scale (e.g. the run's extension time, so
+    that a faster reach of the same shape compares equal); ``bend``'s profile is interpolated onto
+    ``reference``'s samples where both bends are present, and the result is
+    ||V - V_ref|| / ||V_ref|| over those samples. NaN if the two are never present together.
+    """
+    if not time_scale > 0 or not reference_time_scale > 0:
+        raise AnalysisError(
+            f"time scales = ({time_scale}, {reference_time_scale}) are out of range: use positive values [s]"
+        )
+    tau = bend.t[bend.present] / time_scale
+    v = bend.velocity[bend.present]
+    tau_ref = reference.t[reference.present] / reference_time_scale
+    v_ref = reference.velocity[reference.present]
+    keep = np.isfinite(v)
+    tau, v = tau[keep], v[keep]
+    if tau.size < 2:
+        return float("nan")
+    both = np.isfinite(v_ref) & (tau_ref >= tau[0]) & (tau_ref <= tau[-1])
+    if not both.any():
+        return float("nan")
+    diff = np.interp(tau_ref[both], tau, v) - v_ref[both]
+    return float(np.linalg.norm(diff) / np.linalg.norm(v_ref[both]))

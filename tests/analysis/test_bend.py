@@ -115,3 +115,35 @@ def test_propagation_samples_start_where_the_initial_decrease_ends() -> None:
     assert bend.peak_velocity == pytest.approx(0.6) and bend.peak_velocity_time == pytest.approx(0.4)
     none = BendPoint(t, np.zeros(8, bool), np.zeros(8, int), nan, nan, nan, nan, v, None, 0.0, None, 1, 5)
     assert none.propagation_samples is None and none.propagation_start_time is None
+
+
+def _profile(t: np.ndarray, v: np.ndarray):
+    from octo_casadi.analysis.bend import BendPoint
+
+    nan = np.full(t.size, np.nan)
+    return BendPoint(
+        t=t, present=np.isfinite(v), node=np.zeros(t.size, int), arc_length=nan, fraction=nan,
+        position=np.zeros((t.size, 2)), curvature=nan, velocity=v, disappear_time=None, threshold=1.0,
+        tip_fraction=None, sign=1, window=5,
+    )  # fmt: skip
+
+
+def test_velocity_profile_difference_compares_shapes_on_normalised_time() -> None:
+    from octo_casadi.analysis import velocity_profile_difference
+
+    t = np.linspace(0.0, 1.0, 201)
+    bell = np.sin(np.pi * t) ** 2
+    ref = _profile(t, bell)
+    assert velocity_profile_difference(ref, ref) == 0.0
+    # the same shape played twice as fast compares equal on t / (its own duration), not on t
+    t_fast = np.linspace(0.0, 0.5, 201)
+    fast = _profile(t_fast, np.sin(np.pi * t_fast / 0.5) ** 2)
+    assert velocity_profile_difference(fast, ref, time_scale=0.5) < 1e-3
+    assert velocity_profile_difference(fast, ref) > 0.5
+    # twice the speed at every instant: a relative difference of exactly 1
+    assert abs(velocity_profile_difference(_profile(t, 2 * bell), ref) - 1.0) < 1e-12
+    # only where both bends are present
+    absent = bell.copy()
+    absent[:100] = np.nan
+    assert velocity_profile_difference(_profile(t, absent), ref) < 1e-12
+    assert np.isnan(velocity_profile_difference(_profile(t, np.full(t.size, np.nan)), ref))
