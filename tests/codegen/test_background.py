@@ -65,3 +65,16 @@ def test_the_background_build_runs_at_lower_priority_from_its_start(cache, monke
     probe = [sys.executable, "-c", "import os; print(os.nice(0))"]
     seen = subprocess.run(probe, preexec_fn=kwargs["preexec_fn"], capture_output=True, text=True, check=True)
     assert int(seen.stdout) == min(os.nice(0) + codegen.BACKGROUND_NICENESS, 19)
+
+
+@pytest.mark.skipif(not background.AUTOGROUP.exists(), reason="needs Linux's autogroup scheduler")
+def test_the_background_builds_own_session_is_lowered_too_and_never_the_callers(cache) -> None:
+    """Where the scheduler groups by session, the build's new session is a group as heavy as the
+    user's whole session unless its niceness is lowered as well; the caller's group stays as it was."""
+    probe = [sys.executable, "-c", "print(open('/proc/self/autogroup').read(), end='')"]
+    mine = background.AUTOGROUP.read_text()
+    run = dict(preexec_fn=background._lower_priority, capture_output=True, text=True, check=True)
+    detached = subprocess.run(probe, start_new_session=True, **run).stdout
+    assert detached.split()[-1] == str(codegen.BACKGROUND_NICENESS) and detached.split()[0] != mine.split()[0]
+    same_session = subprocess.run(probe, **run).stdout
+    assert same_session == mine and background.AUTOGROUP.read_text() == mine
