@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from ..codegen import deferred_builds
 from ..config import RunConfig
 from ..integration.interrupt import partial_path
 from ..model.activation import TravellingWave
@@ -40,7 +41,8 @@ def simulate_command(args: argparse.Namespace) -> int:
         figure_format(args.plot)  # refuse an unknown image type before simulating
     cfg = run_config(args)
     try:
-        traj = simulate(cfg.arm, _activation(args, cfg), cfg.solver, progress=not args.no_progress)
+        with deferred_builds():  # 'auto' on a cold cache: the build starts once the run is done, not beside it
+            traj = simulate(cfg.arm, _activation(args, cfg), cfg.solver, progress=not args.no_progress)
     except SimulationInterrupted as interrupted:
         raise KeyboardInterrupt(_keep_interrupted(interrupted, args.out)) from None
     print(f"octo-arm simulate: {traj.summary()}")

@@ -26,7 +26,9 @@ Backends (``SolverOptions.backend``, resolved by :func:`resolve_backend`):
 * 'compiled': build the library now if it is not cached (saying what, and about how long), then use it;
 * 'auto': the library if it is cached; otherwise run on the virtual machine and build the library
   for later runs in a detached background process (lock-protected and atomic, as above; its output
-  goes to ``<name>_<digest>.log``). Without a C compiler 'auto' is the virtual machine.
+  goes to ``<name>_<digest>.log``). Without a C compiler 'auto' is the virtual machine. In a
+  :func:`deferred_builds` block (``octo-arm simulate``'s run) the build starts as the block ends,
+  so that it never competes with the run the user waits for.
 
 The package: :mod:`~octo_casadi.codegen.cache` (the cache and its records),
 :mod:`~octo_casadi.codegen.compiling` (the compiler, its flags, building a library),
@@ -37,7 +39,7 @@ The package: :mod:`~octo_casadi.codegen.cache` (the cache and its records),
 from __future__ import annotations
 
 from .backend import BACKENDS, resolve_backend
-from .background import BACKGROUND_NICENESS, build_in_background
+from .background import BACKGROUND_NICENESS, build_in_background, deferred_builds
 from .cache import STALE_AFTER, CompiledFunction, CompilerError, cache_dir
 from .compiling import (
     DEFAULT_FLAGS,
@@ -54,6 +56,7 @@ __all__ = [
     "CompiledFunction",
     "CompilerError",
     "build_in_background",
+    "deferred_builds",
     "cache_dir",
     "compile_function",
     "dynamics_function",

@@ -7,7 +7,7 @@ import sys
 
 import casadi as ca
 
-from .background import build_in_background
+from .background import build_in_background, builds_deferred
 from .cache import CompiledFunction, CompilerError
 from .compiling import compile_function, find_cached
 
@@ -45,7 +45,7 @@ def resolve_backend(
         if log is not None and progress:
             print(
                 f"octo_casadi: this run uses CasADi's virtual machine; {what or fn.name()}: compiling in the "
-                f"background for later runs (log {log})",
+                f"background{' after this run' if builds_deferred() else ''} for later runs (log {log})",
                 file=sys.stderr,
                 flush=True,
             )

@@ -4,15 +4,17 @@ octo_casadi.codegen JOB``, :func:`main`) that builds a library into the cache fo
 from __future__ import annotations
 
 import contextlib
+import functools
 import json
 import os
 import subprocess
 import sys
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import casadi as ca
 
-from .cache import cache_error, locked
+from .cache import CompilerError, Entry, cache_error, locked
 from .compiling import compile_function, find_compiler, prepare
 
 BACKGROUND_NICENESS = 10
@@ -34,16 +36,58 @@ def build_in_background(
     None if the library is already cached, another process is building it, or there is no compiler;
     :class:`CompilerError` if the cache directory cannot be used. The build runs at low priority,
     outlives this process, and is atomic and lock-protected like :func:`compile_function`; a later
-    run finds the library.
+    run finds the library. In a :func:`deferred_builds` block the process starts as the block ends.
     """
+    build = functools.partial(_start_build, fn, with_jacobian, directory, what, jacobian)
+    if _DEFERRED is None:
+        return build()
+    entry = _wanted(fn, with_jacobian, directory, jacobian)
+    if entry is None:
+        return None
+    _DEFERRED.append(build)
+    return entry.log
+
+
+def _wanted(fn: ca.Function, with_jacobian: bool, directory: Path | None, jacobian: ca.Function | None) -> Entry | None:
+    """The cache entry of ``fn`` if its build is to start (a compiler, no library, no build under way), else None."""
     if find_compiler() is None:
         return None
     _, entry = prepare(fn, with_jacobian, directory, jacobian)
     if entry.verified():
         return None
     with locked(entry, wait=False) as free:
-        if not free:
-            return None  # being built
+        return entry if free else None  # not free: being built
+
+
+def _start_build(
+    fn: ca.Function, with_jacobian: bool, directory: Path | None, what: str | None, jacobian: ca.Function | None
+) -> Path | None:
+    """:func:`build_in_background` now."""
+    entry = _wanted(fn, with_jacobian, directory, jacobian)
+    if entry is None:
+        return None
+    job = entry.library.parent / f".job-{entry.stem}-{os.getpid()}.job"
+    try:
+        fn.save(str(job.with_suffix(".casadi")))
+        if jacobian is not None:  # a Jacobian of our own (compile_function's ``jacobian``)
+            jacobian.save(str(job.with_suffix(".jac.casadi")))
+        held = {"with_jacobian": with_jacobian, "what": what or fn.name(), "library": str(entry.library)}
+        held["jacobian"] = jacobian is not None
+        job.write_text(json.dumps(held))
+        log = open(entry.log, "w")  # noqa: SIM115 (handed to the detached process)
+    except OSError as err:
+        raise cache_error(entry.library.parent, "cannot be used", err) from err
+    with log:
+        subprocess.Popen(
+            [sys.executable, "-m", "octo_casadi.codegen", str(job)],
+            stdin=subprocess.DEVNULL,
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,  # not killed with this process or by its Ctrl-C
+            close_fds=True,
+            preexec_fn=_lower_priority if hasattr(os, "nice") else None,
+        )
+    return entry.log
     job = entry.library.parent / f".job-{entry.stem}-{os.getpid()}.job"
     try:
         fn.save(str(job.with_suffix(".casadi")))
@@ -70,6 +114,40 @@ def build_in_background(
 
 AUTOGROUP = Path("/proc/self/autogroup")
 """Where Linux's autogroup scheduler keeps the niceness of this process's session."""
+
+
+_DEFERRED: list[Callable[[], Path | None]] | None = None
+"""The builds asked for in a :func:`deferred_builds` block, started as it ends (None: outside, at once)."""
+
+
+@contextlib.contextmanager
+def deferred_builds() -> Iterator[None]:
+    """Background builds asked for in the block start as the block ends (however it ends), not at once.
+
+    Around the run the user waits for (``octo-arm simulate``): the build then never shares the
+    cores, the memory bandwidth or the caches with it, and is still detached (the command returns
+    at once). Each build is checked again when it starts, so a library built meanwhile by another
+    process is not built twice. Blocks nest: the outermost one starts them.
+    """
+    global _DEFERRED
+    outer = _DEFERRED
+    if outer is None:
+        _DEFERRED = []
+    try:
+        yield
+    finally:
+        if outer is None:
+            pending, _DEFERRED = _DEFERRED, None
+            for build in pending:
+                try:
+                    build()
+                except CompilerError as err:  # the cache became unusable meanwhile: the next run says so again
+                    print(f"octo_casadi: no background build: {err}", file=sys.stderr, flush=True)
+
+
+def builds_deferred() -> bool:
+    """True inside a :func:`deferred_builds` block."""
+    return _DEFERRED is not None
 
 
 def _lower_priority() -> None:

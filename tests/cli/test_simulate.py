@@ -7,11 +7,13 @@ import signal
 import subprocess
 import sys
 import time
+import types
 
 import numpy as np
 import pytest
 
 from octo_casadi.cli import main
+from octo_casadi.codegen import find_compiler
 from octo_casadi.trajectory import Trajectory, TrajectoryFileError
 
 
@@ -28,6 +30,24 @@ def test_simulate_writes_trajectory_and_figure(tmp_path, capsys) -> None:
     assert traj.metadata["params"]["geometry"]["n_segments"] == 6
     assert traj.metadata["activation"]["wave"]["ac_t"] == 0.3
     assert fig.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.skipif(find_compiler() is None, reason="needs a C compiler")
+def test_a_cold_simulate_starts_its_background_build_after_the_run_not_beside_it(tmp_path, monkeypatch, capsys) -> None:
+    """Backend 'auto' on an empty cache: the run is on the virtual machine, and the build of the
+    library for later runs starts once it is done (so the two never compete for the cores)."""
+    from octo_casadi.cli import simulate as command
+    from octo_casadi.codegen import background
+
+    monkeypatch.setenv("OCTO_CASADI_CACHE", str(tmp_path / "cache"))
+    events: list[str] = []
+    record = types.SimpleNamespace(**{**vars(subprocess), "Popen": lambda cmd, **kwargs: events.append("build")})
+    monkeypatch.setattr(background, "subprocess", record)
+    real = command.simulate
+    monkeypatch.setattr(command, "simulate", lambda *a, **k: (real(*a, **k), events.append("run"))[0])
+    assert main(["simulate", "--segments", "4", "--duration", "0.1", "--no-progress"]) == 0
+    assert events == ["run", "build"]
+    assert "virtual machine" in capsys.readouterr().err
 
 
 def test_solver_failure_exits_1_and_keeps_partial_run(tmp_path, capsys) -> None:

@@ -7,6 +7,7 @@ import os
 import subprocess
 import sys
 import time
+import types
 
 import numpy as np
 import pytest
@@ -14,7 +15,7 @@ import pytest
 import octo_casadi as oc
 from octo_casadi import codegen
 from octo_casadi.codegen import background
-from tests.codegen.helpers import ARM, tiny
+from tests.codegen.helpers import ARM, build_elsewhere, tiny
 
 pytestmark = pytest.mark.skipif(codegen.find_compiler() is None, reason="needs a C compiler")
 
@@ -78,3 +79,20 @@ def test_the_background_builds_own_session_is_lowered_too_and_never_the_callers(
     assert detached.split()[-1] == str(codegen.BACKGROUND_NICENESS) and detached.split()[0] != mine.split()[0]
     same_session = subprocess.run(probe, **run).stdout
     assert same_session == mine and background.AUTOGROUP.read_text() == mine
+
+
+def test_builds_asked_for_in_a_deferred_block_start_as_it_ends_each_checked_again(cache, monkeypatch) -> None:
+    """In a deferred_builds block a build is promised (its log) but started only as the block ends,
+    and not at all if another process built the library meanwhile; outside, builds start at once."""
+    started: list[str] = []
+    record = types.SimpleNamespace(**{**vars(subprocess), "Popen": lambda cmd, **kwargs: started.append(cmd[-1])})
+    monkeypatch.setattr(background, "subprocess", record)  # the build's Popen only (build_elsewhere runs one)
+    with codegen.deferred_builds():
+        assert codegen.build_in_background(tiny()) is not None
+        with codegen.deferred_builds():  # nested: the outer block starts them
+            assert codegen.build_in_background(tiny("other")) is not None
+        assert started == []
+        build_elsewhere()  # tiny's library, built by another process while the block ran
+    assert len(started) == 1 and "/.job-other_" in started[0]
+    assert codegen.build_in_background(tiny("third")) is not None
+    assert len(started) == 2 and "/.job-third_" in started[1]
