@@ -15,7 +15,7 @@ from ..parameters import ParameterError
 from .directory import adopt_legacy_run, claim_directory, directory_lock, finished, write_summary
 from .keys import comparable, config_to_dict, identity, key_of, legacy_key, run_key
 from .pool import CRASHED, run_on_pool
-from .spec import SweepPoint, SweepResult, SweepSpec, apply_overrides
+from .spec import SweepPoint, SweepResult, SweepSpec, apply_overrides, overrides_applied
 from .worker import run_point
 
 SCHEDULER_TIMEOUT = "20s"
@@ -69,8 +69,9 @@ def _unique_points(spec: SweepSpec) -> dict[str, tuple[SweepPoint, Any]]:
     """The spec's points by key, each with its resolved configuration (as stored), duplicates dropped
     (points equal once resolved, e.g. ``1`` and ``1.0``, are one point), in the spec's order."""
     out: dict[str, tuple[SweepPoint, Any]] = {}
+    base = config_to_dict(spec.base)
     for p in spec.points:
-        cfg = apply_overrides(spec.base, p.as_dict())
+        cfg = overrides_applied(base, p.as_dict())
         out.setdefault(run_key(cfg), (p, comparable(identity(config_to_dict(cfg)))))
     return out
 

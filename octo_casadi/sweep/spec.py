@@ -94,7 +94,13 @@ SWEEP_SECTIONS = tuple(s for s in SECTIONS if s != "optimize")
 
 def apply_overrides(base: RunConfig, overrides: dict[str, Any]) -> RunConfig:
     """A new configuration with dotted-name overrides applied and validated."""
-    data = config_to_dict(base)
+    return overrides_applied(config_to_dict(base), overrides)
+
+
+def overrides_applied(data: dict[str, Any], overrides: dict[str, Any]) -> RunConfig:
+    """:func:`apply_overrides` on a configuration as :func:`config_to_dict` gives it (which stays as it is:
+    the tables on each override's path are copied)."""
+    data = dict(data)
     for name, value in overrides.items():
         parts = name.split(".")
         if parts[0] == "optimize":
@@ -112,6 +118,7 @@ def apply_overrides(base: RunConfig, overrides: dict[str, Any]) -> RunConfig:
         for part in parts[:-1]:
             if not isinstance(node.get(part), dict):
                 raise ConfigError(f"sweep parameter {name!r} is unknown: {part!r} is not a table")
+            node[part] = dict(node[part])
             node = node[part]
         if parts[-1] not in node:
             raise ConfigError(f"sweep parameter {name!r} is unknown: allowed fields {', '.join(sorted(node))}")

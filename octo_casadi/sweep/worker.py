@@ -13,8 +13,8 @@ from ..analysis import centreline_length, extension_time, straightness
 from ..codegen import CompilerError, find_cached
 from ..config import RunConfig, config_from_dict
 from ..trajectory import Trajectory, atomic_write
-from .keys import config_to_dict, identity, run_key
-from .spec import apply_overrides
+from .keys import config_to_dict, identity, key_of
+from .spec import overrides_applied
 
 
 def summarize(traj: Trajectory) -> dict[str, Any]:
@@ -75,25 +75,44 @@ def _library_ready(fn) -> bool:
         return False
 
 
+_BASES: dict[str, dict[str, Any]] = {}
+"""This process's base configurations by their JSON text, each complete (as config_to_dict gives it):
+every point of a sweep parses and validates its base once per worker, not once per point."""
+
+
+def _complete(base: dict[str, Any]) -> dict[str, Any]:
+    """``base`` with every field (config_from_dict's defaults filled in), to apply a point's overrides to
+    (:func:`overrides_applied` leaves it as it is)."""
+    text = json.dumps(base, sort_keys=True, default=str)
+    if text not in _BASES:
+        if len(_BASES) > 32:
+            _BASES.clear()
+        _BASES[text] = config_to_dict(config_from_dict(base))
+    return _BASES[text]
+
+
 def run_point(
     base: dict[str, Any], overrides: dict[str, Any], directory: str, save_trajectory: bool, backend: str = "auto"
 ) -> dict[str, Any]:
     """Run one point on ``backend`` and write its results (worker entry point; importable by Dask)."""
-    cfg = apply_overrides(config_from_dict(base), overrides)
+    cfg = overrides_applied(_complete(base), overrides)
     cfg = dataclasses.replace(cfg, solver=cfg.solver.replace(backend=backend))
-    key = run_key(cfg)
+    resolved = identity(config_to_dict(cfg))
+    key = key_of(resolved)  # run_key(cfg)
     sim, wave = _simulator_for(cfg)
     traj = sim.run(wave)
     row = {"key": key, **overrides, **summarize(traj), "message": traj.message}
     runs = Path(directory) / "runs"
     worker = {"pid": os.getpid(), "simulators_built": SIMULATORS_BUILT, "backend": traj.stats.get("backend")}
-    record = {"overrides": overrides, "config": identity(config_to_dict(cfg)), "row": row, "worker": worker}
+    record = {"overrides": overrides, "config": resolved, "row": row, "worker": worker}
     if save_trajectory:
         record["npz_bytes"] = traj.save(runs / f"{key}.npz").stat().st_size
 
+    text = json.dumps(record, default=float)  # one string: json.dump would encode in Python, piece by piece
+
     def write(tmp: str) -> None:
         with open(tmp, "w") as fh:
-            json.dump(record, fh, default=float)
+            fh.write(text)
 
     atomic_write(runs / f"{key}.json", write)  # written last: marks the point done
     return row

@@ -4,6 +4,7 @@ amplitude curve, against the targets of issue 20."""
 
 from __future__ import annotations
 
+import json
 import os
 import statistics
 import subprocess
@@ -131,12 +132,30 @@ def process_costs(path: Path | None, quick: bool, repeats: int = 3) -> dict[str,
     return out
 
 
+SWEEP_DRIVER = (
+    "import json, sys\n"
+    "sys.path.insert(0, {scripts!r})\n"
+    "from performance.process import sweep_here\n"
+    "print(json.dumps(sweep_here({n}, {points}, {out!r})))\n"
+)
+"""The sweep's driver process: ``python -c``, whose workers import octo_casadi and nothing else, as those
+of ``octo-arm sweep`` do (spawned workers import the driver's main script: this benchmark's would add its
+own imports, SciPy's integrators among them, about 1 s of CPU, to every worker's start)."""
+
+
 def sweep_throughput(n: int, points: int, scratch: Path, env: dict[str, str]) -> dict[str, Any]:
-    """Runs per second of a ``points``-point sweep on all cores against cores / one run's integration time."""
+    """Runs per second of a ``points``-point sweep on all cores against cores / one run's integration
+    time, both measured in one fresh driver process (:data:`SWEEP_DRIVER`)."""
+    code = SWEEP_DRIVER.format(scripts=str(ROOT / "scripts"), n=n, points=points, out=str(scratch / f"sweep-{n}"))
+    _, output = _timed([sys.executable, "-c", code], env)
+    return json.loads(next(line for line in reversed(output.splitlines()) if line.startswith("{")))
+
+
+def sweep_here(n: int, points: int, out: str) -> dict[str, Any]:
+    """:func:`sweep_throughput` in this process (its driver)."""
     from octo_casadi.config import RunConfig
     from octo_casadi.sweep import SweepPoint, SweepSpec, run_sweep
 
-    os.environ["OCTO_CASADI_CACHE"] = env["OCTO_CASADI_CACHE"]
     params = arm("nonlinear", n)
     options = oc.SolverOptions(backend="compiled" if find_compiler() else "vm")
     sim = oc.Simulator(params, oc.TravellingWave(), options)
@@ -146,7 +165,7 @@ def sweep_throughput(n: int, points: int, scratch: Path, env: dict[str, str]) ->
     spec = SweepSpec(
         base=RunConfig(arm=params, solver=options),
         points=tuple(SweepPoint.from_dict({"activation.ac_a": float(v)}) for v in values),
-        output_dir=scratch / f"sweep-{n}",
+        output_dir=Path(out),
         save_trajectories=False,
         backend=options.backend,
     )
@@ -163,6 +182,7 @@ def sweep_throughput(n: int, points: int, scratch: Path, env: dict[str, str]) ->
         "runs_per_s": points / wall,
         "ideal_runs_per_s": ideal,
         "efficiency": points / wall / ideal,
+        "driver": "python -c (a fresh process)",
     }
 
 
