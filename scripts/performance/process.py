@@ -169,11 +169,12 @@ def sweep_here(n: int, points: int, out: str) -> dict[str, Any]:
         save_trajectories=False,
         backend=options.backend,
     )
-    start = time.perf_counter()
+    began, start = time.time(), time.perf_counter()
     run_sweep(spec, workers=cores, progress=False)
     wall = time.perf_counter() - start
     ideal = cores / single
     return {
+        **_sweep_timeline(Path(out) / "runs", began),
         "segments": n,
         "points": points,
         "cores": cores,
@@ -184,6 +185,22 @@ def sweep_here(n: int, points: int, out: str) -> dict[str, Any]:
         "efficiency": points / wall / ideal,
         "driver": "python -c (a fresh process)",
     }
+
+
+def _sweep_timeline(runs: Path, began: float) -> dict[str, float]:
+    """From a sweep's run records: the median integration time of a point in a worker [s] (against the
+    single run's: what running all cores at once costs each run) and the longest worker start [s]
+    (its first record's time after the sweep began, less that point's integration)."""
+    first: dict[int, tuple[float, float]] = {}  # by worker: (its first record's time, that point's integration)
+    integration = []
+    for path in runs.glob("*.json"):
+        record = json.loads(path.read_text())
+        integration.append(record["row"]["wall_time"])
+        end, pid = path.stat().st_mtime, record["worker"]["pid"]
+        if pid not in first or end < first[pid][0]:
+            first[pid] = (end, record["row"]["wall_time"])
+    start = max(end - began - integrated for end, integrated in first.values())
+    return {"worker_integration_s": statistics.median(integration), "worker_start_s": start}
 
 
 def process_targets(p: dict[str, Any]) -> list[str]:
@@ -223,7 +240,7 @@ def process_targets(p: dict[str, Any]) -> list[str]:
         row(
             f"{sw['points']}-point sweep on {sw['cores']} cores >= {t['sweep_efficiency']:.0%} of cores / one run",
             f"{sw['efficiency']:.0%} ({sw['runs_per_s']:.2f} against {sw['ideal_runs_per_s']:.2f} runs/s, "
-            f"{sw['segments']} segments)",
+            f"{sw['segments']} segments{_sweep_detail(sw)})",
             sw["efficiency"] >= t["sweep_efficiency"],
         )
     if "optimize" in p:
@@ -246,6 +263,17 @@ def process_targets(p: dict[str, Any]) -> list[str]:
             a["warm_s"] <= t["curve_warm_s"],
         )
     return rows
+
+
+def _sweep_detail(sw: dict[str, Any]) -> str:
+    """Where a sweep's time went beyond its runs, if measured: a run's integration in a worker against
+    the single run's, and the workers' start."""
+    if "worker_integration_s" not in sw:
+        return ""
+    return (
+        f"; a point integrates in {sw['worker_integration_s']:.2f} s in a worker against "
+        f"{sw['single_integration_s']:.2f} s alone, the workers start in {sw['worker_start_s']:.1f} s"
+    )
 
 
 def process_section(data: dict[str, Any]) -> list[str]:

@@ -8,6 +8,8 @@ from octo_casadi.config import ConfigError
 from octo_casadi.parameters import ParameterError
 from octo_casadi.sweep import SweepSpec, apply_overrides, load_sweep, run_sweep
 from octo_casadi.sweep import worker as worker_module
+from octo_casadi.sweep.keys import config_to_dict, run_key
+from octo_casadi.sweep.spec import overrides_applied
 from tests.sweep.helpers import BASE, POINTS
 
 
@@ -18,6 +20,21 @@ def test_overrides_are_validated() -> None:
         apply_overrides(BASE, {"drag.c_tn": 0.1})
     with pytest.raises(ConfigError, match="ac_a = 2"):
         apply_overrides(BASE, {"activation.ac_a": 2.0})
+
+
+def test_points_applied_to_one_base_dictionary_leave_it_as_it_was(tmp_path) -> None:
+    """Each worker applies every point to its base's dictionary made once: a point must not leave
+    its values (a nested table's included) in it for the next point."""
+    base = config_to_dict(BASE)
+    kept = repr(base)
+    first = overrides_applied(base, {"muscle.linear.damping": 1.0, "activation.ac_a": 0.5})
+    second = overrides_applied(base, {"drag.c_tan": 0.1})
+    assert repr(base) == kept
+    assert (first.arm.muscle.linear.damping, first.wave.ac_a) == (1.0, 0.5)
+    assert (second.arm.muscle.linear.damping, second.wave.ac_a) == (BASE.arm.muscle.linear.damping, BASE.wave.ac_a)
+    assert run_key(second) == run_key(apply_overrides(BASE, {"drag.c_tan": 0.1}))
+    rows = [worker_module.run_point(base, p, str(tmp_path), False, "vm") for p in ({"activation.ac_a": 0.3}, {})]
+    assert [r["key"] for r in rows] == [run_key(apply_overrides(BASE, p)) for p in ({"activation.ac_a": 0.3}, {})]
 
 
 def test_sweep_file(tmp_path) -> None:
