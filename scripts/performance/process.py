@@ -4,6 +4,7 @@ amplitude curve, against the targets of issue 20."""
 
 from __future__ import annotations
 
+import json
 import os
 import statistics
 import subprocess
@@ -131,12 +132,30 @@ def process_costs(path: Path | None, quick: bool, repeats: int = 3) -> dict[str,
     return out
 
 
+SWEEP_DRIVER = (
+    "import json, sys\n"
+    "sys.path.insert(0, {scripts!r})\n"
+    "from performance.process import sweep_here\n"
+    "print(json.dumps(sweep_here({n}, {points}, {out!r})))\n"
+)
+"""The sweep's driver process: ``python -c``, whose workers import octo_casadi and nothing else, as those
+of ``octo-arm sweep`` do (spawned workers import the driver's main script: this benchmark's would add its
+own imports, SciPy's integrators among them, about 1 s of CPU, to every worker's start)."""
+
+
 def sweep_throughput(n: int, points: int, scratch: Path, env: dict[str, str]) -> dict[str, Any]:
-    """Runs per second of a ``points``-point sweep on all cores against cores / one run's integration time."""
+    """Runs per second of a ``points``-point sweep on all cores against cores / one run's integration
+    time, both measured in one fresh driver process (:data:`SWEEP_DRIVER`)."""
+    code = SWEEP_DRIVER.format(scripts=str(ROOT / "scripts"), n=n, points=points, out=str(scratch / f"sweep-{n}"))
+    _, output = _timed([sys.executable, "-c", code], env)
+    return json.loads(next(line for line in reversed(output.splitlines()) if line.startswith("{")))
+
+
+def sweep_here(n: int, points: int, out: str) -> dict[str, Any]:
+    """:func:`sweep_throughput` in this process (its driver)."""
     from octo_casadi.config import RunConfig
     from octo_casadi.sweep import SweepPoint, SweepSpec, run_sweep
 
-    os.environ["OCTO_CASADI_CACHE"] = env["OCTO_CASADI_CACHE"]
     params = arm("nonlinear", n)
     options = oc.SolverOptions(backend="compiled" if find_compiler() else "vm")
     sim = oc.Simulator(params, oc.TravellingWave(), options)
@@ -146,15 +165,16 @@ def sweep_throughput(n: int, points: int, scratch: Path, env: dict[str, str]) ->
     spec = SweepSpec(
         base=RunConfig(arm=params, solver=options),
         points=tuple(SweepPoint.from_dict({"activation.ac_a": float(v)}) for v in values),
-        output_dir=scratch / f"sweep-{n}",
+        output_dir=Path(out),
         save_trajectories=False,
         backend=options.backend,
     )
-    start = time.perf_counter()
+    began, start = time.time(), time.perf_counter()
     run_sweep(spec, workers=cores, progress=False)
     wall = time.perf_counter() - start
     ideal = cores / single
     return {
+        **_sweep_timeline(Path(out) / "runs", began),
         "segments": n,
         "points": points,
         "cores": cores,
@@ -163,7 +183,24 @@ def sweep_throughput(n: int, points: int, scratch: Path, env: dict[str, str]) ->
         "runs_per_s": points / wall,
         "ideal_runs_per_s": ideal,
         "efficiency": points / wall / ideal,
+        "driver": "python -c (a fresh process)",
     }
+
+
+def _sweep_timeline(runs: Path, began: float) -> dict[str, float]:
+    """From a sweep's run records: the median integration time of a point in a worker [s] (against the
+    single run's: what running all cores at once costs each run) and the longest worker start [s]
+    (its first record's time after the sweep began, less that point's integration)."""
+    first: dict[int, tuple[float, float]] = {}  # by worker: (its first record's time, that point's integration)
+    integration = []
+    for path in runs.glob("*.json"):
+        record = json.loads(path.read_text())
+        integration.append(record["row"]["wall_time"])
+        end, pid = path.stat().st_mtime, record["worker"]["pid"]
+        if pid not in first or end < first[pid][0]:
+            first[pid] = (end, record["row"]["wall_time"])
+    start = max(end - began - integrated for end, integrated in first.values())
+    return {"worker_integration_s": statistics.median(integration), "worker_start_s": start}
 
 
 def process_targets(p: dict[str, Any]) -> list[str]:
@@ -203,7 +240,7 @@ def process_targets(p: dict[str, Any]) -> list[str]:
         row(
             f"{sw['points']}-point sweep on {sw['cores']} cores >= {t['sweep_efficiency']:.0%} of cores / one run",
             f"{sw['efficiency']:.0%} ({sw['runs_per_s']:.2f} against {sw['ideal_runs_per_s']:.2f} runs/s, "
-            f"{sw['segments']} segments)",
+            f"{sw['segments']} segments{_sweep_detail(sw)})",
             sw["efficiency"] >= t["sweep_efficiency"],
         )
     if "optimize" in p:
@@ -226,6 +263,17 @@ def process_targets(p: dict[str, Any]) -> list[str]:
             a["warm_s"] <= t["curve_warm_s"],
         )
     return rows
+
+
+def _sweep_detail(sw: dict[str, Any]) -> str:
+    """Where a sweep's time went beyond its runs, if measured: a run's integration in a worker against
+    the single run's, and the workers' start."""
+    if "worker_integration_s" not in sw:
+        return ""
+    return (
+        f"; a point integrates in {sw['worker_integration_s']:.2f} s in a worker against "
+        f"{sw['single_integration_s']:.2f} s alone, the workers start in {sw['worker_start_s']:.1f} s"
+    )
 
 
 def process_section(data: dict[str, Any]) -> list[str]:
