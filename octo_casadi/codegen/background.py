@@ -88,28 +88,6 @@ def _start_build(
             preexec_fn=_lower_priority if hasattr(os, "nice") else None,
         )
     return entry.log
-    job = entry.library.parent / f".job-{entry.stem}-{os.getpid()}.job"
-    try:
-        fn.save(str(job.with_suffix(".casadi")))
-        if jacobian is not None:  # a Jacobian of our own (compile_function's ``jacobian``)
-            jacobian.save(str(job.with_suffix(".jac.casadi")))
-        held = {"with_jacobian": with_jacobian, "what": what or fn.name(), "library": str(entry.library)}
-        held["jacobian"] = jacobian is not None
-        job.write_text(json.dumps(held))
-        log = open(entry.log, "w")  # noqa: SIM115 (handed to the detached process)
-    except OSError as err:
-        raise cache_error(entry.library.parent, "cannot be used", err) from err
-    with log:
-        subprocess.Popen(
-            [sys.executable, "-m", "octo_casadi.codegen", str(job)],
-            stdin=subprocess.DEVNULL,
-            stdout=log,
-            stderr=subprocess.STDOUT,
-            start_new_session=True,  # not killed with this process or by its Ctrl-C
-            close_fds=True,
-            preexec_fn=_lower_priority if hasattr(os, "nice") else None,
-        )
-    return entry.log
 
 
 AUTOGROUP = Path("/proc/self/autogroup")
