@@ -51,6 +51,7 @@ from ..model.arm import ArmModel
 from ..parameters import ArmParameters, ParameterError, SolverOptions
 from .collocation import CollocationSolution, CollocationTranscription
 from .sensitivity import newton_jacobian
+from .shooting_hessian import SingleShootingHessian, reduced_hessian_min_eig
 from .stages import NLP, run_stages
 from .task import ControlGrid, Objective, Task, field_effort
 
@@ -127,7 +128,14 @@ class IntervalSensitivity:
         base = integrator_options(options, nq, n, model.params.perturbation)
         tol = np.asarray(base.pop("abstolv"), dtype=float)
         tol_x, tol_z = tol[:nx][order], tol[nx:]
-        plain_opts = {**base, "abstolv": np.concatenate([tol_x, tol_z]).tolist()}
+        # the error-control options only act on derivatives: single shooting differentiates the
+        # chained plain steps in reverse mode (the adjoint's quadratures must be under error control)
+        plain_opts = {
+            **base,
+            "abstolv": np.concatenate([tol_x, tol_z]).tolist(),
+            "fsens_err_con": True,
+            "quad_err_con": True,
+        }
         # each column of S gets the tolerance of its state (A: per unit state, B: per unit activation)
         sens_x = np.tile(tol_x, k) if sensitivity_atol is None else np.full(nx * k, float(sensitivity_atol))
         aug_tol = np.concatenate([tol_x, sens_x, np.tile(tol_z, 1 + k)])
@@ -265,11 +273,11 @@ class ShootingTranscription(CollocationTranscription):
             g_eq = ca.vec(cont)
             X_end = X
         else:
-            F = interval.function()
+            step = interval.step  # differentiated by CasADi's adjoint of IDAS (module docstring)
             x = ca.MX(ca.DM(self._x0()))
             cols = []
             for k in range(N):
-                x = F(x, U_mesh[:, k])
+                x = step(x, U_mesh[:, k])
                 cols.append(x / sc)
             X_end = ca.horzcat(*cols)
             w = ca.vec(U)
@@ -312,35 +320,81 @@ class ShootingTranscription(CollocationTranscription):
         constr_viol_tol: float = 1e-8,
         max_iter: int = 300,
         print_level: int = 0,
-        reduced_hessian: bool = False,
+        reduced_hessian: bool = True,
         progress=None,
-        hessian: str = "limited-memory",
+        hessian: str | None = None,
         **_: Any,
     ) -> CollocationSolution:
-        """IPOPT on the shooting NLP, one stage per smoothing value (``reduced_hessian`` is not
-        available for shooting and ignored). ``hessian``: IPOPT's hessian_approximation;
-        'limited-memory' (L-BFGS) is the only one the shooting NLP supports."""
-        if hessian != "limited-memory":
-            raise ParameterError(f"hessian = {hessian!r} is not available for shooting: use 'limited-memory'")
+        """IPOPT on the shooting NLP, one stage per smoothing value.
+
+        ``hessian``: 'exact' (single shooting only: :class:`~.shooting_hessian.SingleShootingHessian`,
+        central differences of the exact adjoint gradient) or 'limited-memory' (IPOPT's L-BFGS);
+        None: 'exact' for single shooting, 'limited-memory' for multiple shooting.
+        ``reduced_hessian``: with the exact Hessian, the smallest eigenvalue of the reduced
+        Hessian at the answer (one more Hessian); not available with L-BFGS.
+        """
+        if hessian is None:
+            hessian = "limited-memory" if self.multiple else "exact"
+        allowed = ("limited-memory",) if self.multiple else ("exact", "limited-memory")
+        if hessian not in allowed:
+            raise ParameterError(
+                f"hessian = {hessian!r} is not available for {self.method}: use {' or '.join(map(repr, allowed))}"
+            )
         start = time.perf_counter()
         w0 = self.initial_guess_shooting(start_field, smoothing[0])
-        run = run_stages(
-            lambda eps: self._build_shooting(eps)[0],
-            w0,
-            smoothing,
-            effort_of=lambda x: field_effort(self.t_grid, self.field_of(x), self.objective),
-            name=self.method.replace("-", "_"),
-            tol=tol,
-            constr_viol_tol=constr_viol_tol,
-            max_iter=max_iter,
-            print_level=print_level,
-            progress=progress,
-            ipopt_options={"hessian_approximation": hessian},
-        )
+        effort_of = lambda x: field_effort(self.t_grid, self.field_of(x), self.objective)  # noqa: E731
+        common: dict[str, Any] = {
+            "effort_of": effort_of,
+            "name": self.method.replace("-", "_"),
+            "tol": tol,
+            "constr_viol_tol": constr_viol_tol,
+            "max_iter": max_iter,
+            "print_level": print_level,
+            "progress": progress,
+        }
+        hess = None
+        if hessian == "limited-memory":
+            run = run_stages(
+                lambda eps: self._build_shooting(eps)[0],
+                w0,
+                smoothing,
+                ipopt_options={"hessian_approximation": hessian},
+                **common,
+            )
+        else:
+            # one run per stage: each stage's hess_lag is that stage's model
+            e_ref = max(effort_of(w0), 1e-6)
+            w, lam_g, lam_x = w0, None, None
+            stages: list[dict[str, Any]] = []
+            total = 0
+            for eps in smoothing:
+                hess = SingleShootingHessian(self, eps, e_ref)
+                run = run_stages(
+                    lambda e: self._build_shooting(e)[0],
+                    w,
+                    (eps,),
+                    ipopt_options={"hessian_approximation": "exact"},
+                    solver_options={"hess_lag": hess.function()},
+                    lam_g0=lam_g,
+                    lam_x0=lam_x,
+                    objective_scale=e_ref,
+                    **common,
+                )
+                w, lam_g, lam_x = run.w, run.lam_g, run.lam_x
+                for st in run.stages:
+                    st["hessians"] = hess.calls
+                stages += run.stages
+                total += run.iterations
+            run.stages, run.iterations = stages, total
         nlp, n_eq, mesh_fn = self._build_shooting(smoothing[-1])
         X_end = np.asarray(mesh_fn(run.w)) * self.xscale[:, None]
         states = np.vstack([self._x0()[None, :], X_end.T])
-        jac_nnz = ca.Function("jg", [nlp.w], [ca.jacobian(nlp.g, nlp.w)]).sparsity_out(0).nnz()
+        jac_fn = ca.Function("jg", [nlp.w], [ca.jacobian(nlp.g, nlp.w)])
+        jac_nnz = jac_fn.sparsity_out(0).nnz()
+        eig = None
+        if hess is not None and reduced_hessian and not run.ipopt_status.startswith("User_"):
+            H = hess.hessian(run.w, 1.0, run.lam_g)
+            eig = reduced_hessian_min_eig(H, np.asarray(jac_fn(run.w)), run.lam_g, run.lam_x)
         return CollocationSolution(
             ipopt_status=run.ipopt_status,
             t_grid=self.t_grid,
@@ -358,7 +412,9 @@ class ShootingTranscription(CollocationTranscription):
                 "constraints": int(nlp.g.numel()),
                 "jacobian_nonzeros": int(jac_nnz),
             },
+            reduced_hessian_min_eig=eig,
             w=run.w,
             lam_g=run.lam_g,
             lam_x=run.lam_x,
+            objective_scale=run.objective_scale,
         )
