@@ -9,6 +9,10 @@ CI-sized (4 segments, horizons of 0.1-0.3 s). What could be wrong and is checked
   intervals through ``custom_jacobian``, single shooting's chained intervals) is that of its
   constraints (central differences);
 * the start's mesh states are the plain simulator's;
+* single shooting's Hessian (forward differences of the exact adjoint gradient, assembled block
+  by block from restarted chains) is that of its Lagrangian, and multiple shooting refuses it;
+* (slow) single shooting with it certifies the CI hold optimum, which the plain simulator
+  reproduces and whose effort is below the least wave's;
 * Ctrl-C during a later start keeps the best verified earlier one (``solve_task``).
 """
 
@@ -233,3 +237,77 @@ def test_collocation_and_multiple_shooting_agree_on_the_four_segment_optimum():
     assert shoot.certification["certified"], shoot.certification
     assert colloc.certification["certified"], colloc.certification
     assert abs(colloc.effort - shoot.effort) <= 0.01 * shoot.effort
+
+
+@cache
+def tiny_single_shooting() -> ShootingTranscription:
+    """Single shooting of a 0.1 s reach (two intervals of 0.05 s and one held; the hold's one
+    constrained mesh point is T*): the Hessian checks."""
+    task = Task("hold", 0.1, hold=0.04, report_extra=0.0)
+    return ShootingTranscription(task, small_params(N), grid=ControlGrid(2), mesh=1, multiple=False)
+
+
+def test_single_shooting_hessian_is_the_lagrangians_second_derivative():
+    """The causal, block-by-block forward differences (the chains restarted at x_{cM}, the
+    block-upper triangle filled by symmetry, the objective's part exact) against plain central
+    differences of the whole NLP's exact Lagrangian gradient."""
+    from octo_casadi.optimal_control.shooting_hessian import SingleShootingHessian
+
+    tr = tiny_single_shooting()
+    nlp, _, _ = tr._build_shooting(SMOOTH)
+    a = wave_field_on(oc.WaveParameters(ac_a=0.3, ac_t=0.1), tr.t_grid, N)
+    w0 = tr.initial_guess_shooting(a, SMOOTH)
+    e_ref, lam_f = 0.02, 0.7
+    lam_g = np.linspace(0.5, 1.5, nlp.g.numel())
+    hess = SingleShootingHessian(tr, SMOOTH, e_ref)
+    H = hess.hessian(w0, lam_f, lam_g)
+    lam = ca.MX.sym("lam", nlp.g.numel())
+    grad = ca.Function("grad", [nlp.w, lam], [ca.gradient(lam_f * nlp.J / e_ref + ca.dot(lam, nlp.g), nlp.w)])
+    g0 = np.asarray(grad(w0, lam_g)).ravel()
+    m = tr.n * (tr.n_controls - 1)  # the controls that reach a constrained mesh point
+    H_fd = np.zeros((w0.size, m))
+    for j in range(m):  # the whole chain and gradient each time, every row
+        d = np.zeros(w0.size)
+        d[j] = 1e-4
+        H_fd[:, j] = (np.asarray(grad(w0 + d, lam_g)).ravel() - g0) / 1e-4
+    assert np.allclose(H, H.T)
+    block = 0.5 * (H_fd[:m] + H_fd[:m].T)
+    assert np.abs(block - np.diag(np.diag(block))).max() > 10  # the constraints' curvature, not only the effort's
+    assert np.abs(H[:m, :m] - block).max() < 3e-2 * np.abs(block).max()
+    assert np.abs(H[m:, :m]).max() < 1e-6 * np.abs(block).max()  # the held controls move no constraint
+    # and the held interval's own block is the effort's curvature alone
+    assert np.allclose(H[m:, m:], np.diag(lam_f * 2 * tr.dt * tr.weights / e_ref))
+
+
+def test_exact_hessian_is_refused_for_multiple_shooting():
+    with pytest.raises(oc.ParameterError, match="hessian"):
+        transcription(True).solve(start_field(transcription(True)), hessian="exact")
+
+
+@cache
+def ci_single_shooting_solution():
+    """Single shooting with the exact Hessian of the CI hold task, from the least wave on its grid."""
+    from octo_casadi.optimal_control.free_form_task import wave_reference
+
+    tr = transcription(False)
+    ref = wave_reference(tr.task, tr.model(0.0), tr.t_grid, tr.h, xtol=1e-4)
+    return tr, ref, tr.solve(ref["field"], max_iter=40)
+
+
+@pytest.mark.slow
+def test_single_shooting_optimum_is_certified_and_reproduced_by_the_plain_simulator():
+    """Measured (docs/optimal_control.md): Solve_Succeeded after 11 iterations at an effort of 0.336 of
+    the least wave's, the reduced Hessian positive definite, and the plain simulation at rtol 1e-8
+    reproduces S to 2e-10 and the states to 5e-9 L (L-BFGS wandered for 100 iterations here)."""
+    tr, ref, sol = ci_single_shooting_solution()
+    assert sol.ipopt_status == "Solve_Succeeded", sol.ipopt_status
+    assert sol.kkt_error < 1e-6 and sol.constraint_violation < 1e-8
+    assert sol.reduced_hessian_min_eig is not None and sol.reduced_hessian_min_eig > 0
+    check, _ = verify_field(
+        tr.task, tr.model(0.0), tr.t_grid, sol.activation, step=tr.h, mesh_times=sol.mesh_times,
+        mesh_states=sol.mesh_states,
+    )  # fmt: skip
+    assert check["satisfied"] and check["hold_min_straightness"] >= tr.task.threshold - 1e-6, check
+    assert check["straightness_difference"] < 1e-4 and check["state_difference"] < 1e-3, check
+    assert sol.effort <= ref["effort"], (sol.effort, ref["effort"])
+    assert sol.effort < 0.5 * ref["effort"]  # a real improvement on the wave, not the start returned
