@@ -22,12 +22,18 @@ derivatives of the continuity conditions.
   L/T*); the continuity conditions F(x_k, u_k) - x_{k+1} = 0 of all N intervals are one call
   of the interval map and one of its Jacobian, each evaluated for all intervals at once through
   ``map(N, 'thread', 2)``.
-* **single shooting**: the mesh states are the chained interval maps; CasADi chains A_k, B_k.
+* **single shooting**: the mesh states are the chained plain interval steps, differentiated by
+  CasADi's adjoint (reverse mode) of IDAS (``quad_err_con=True``): the NLP has few constraints
+  and n K controls, and one adjoint sweep costs about what three plain integrations do, against
+  the 20-50 of the forward variational equations.
 
-**Hessian.** IPOPT's limited-memory (L-BFGS) approximation of the Lagrangian's Hessian: the exact
-one would need second-order sensitivities of every interval. It is an approximation, and the
-Lagrangian Hessian here is indefinite (docs/optimal_control.md), so convergence is measured,
-not assumed. No reduced-Hessian eigenvalue is computed for shooting (it needs that Hessian).
+**Hessian.** Single shooting: the Lagrangian's Hessian by forward differences of its exact
+adjoint gradient (:mod:`.shooting_hessian`), IPOPT's ``hess_lag``; with it IPOPT converges
+(Solve_Succeeded in 11-12 iterations on the CI problem, where L-BFGS wandered for 100: the
+Lagrangian Hessian is indefinite, dominated by lambda times the curvature of S), and the reduced
+Hessian's smallest eigenvalue is computed. Multiple shooting: IPOPT's limited-memory (L-BFGS)
+approximation, since the exact one would need second-order sensitivities of every interval; its
+convergence is measured, not assumed (docs/optimal_control.md).
 
 The task constraints are the same functions of the mesh states as in collocation, and the mesh
 states are by construction the integrator's: a converged multiple-shooting point re-simulated
