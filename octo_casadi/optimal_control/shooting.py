@@ -337,7 +337,7 @@ class ShootingTranscription(CollocationTranscription):
         central differences of the exact adjoint gradient) or 'limited-memory' (IPOPT's L-BFGS);
         None: 'exact' for single shooting, 'limited-memory' for multiple shooting.
         ``reduced_hessian``: with the exact Hessian, the smallest eigenvalue of the reduced
-        Hessian at the answer (one more Hessian); not available with L-BFGS.
+        Hessian at a converged answer (one more Hessian); not available with L-BFGS.
         """
         if hessian is None:
             hessian = "limited-memory" if self.multiple else "exact"
@@ -398,7 +398,8 @@ class ShootingTranscription(CollocationTranscription):
         jac_fn = ca.Function("jg", [nlp.w], [ca.jacobian(nlp.g, nlp.w)])
         jac_nnz = jac_fn.sparsity_out(0).nnz()
         eig = None
-        if hess is not None and reduced_hessian and not run.ipopt_status.startswith("User_"):
+        converged = run.ipopt_status in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+        if hess is not None and reduced_hessian and converged:
             H = hess.hessian(run.w, 1.0, run.lam_g)
             eig = reduced_hessian_min_eig(H, np.asarray(jac_fn(run.w)), run.lam_g, run.lam_x)
         return CollocationSolution(
