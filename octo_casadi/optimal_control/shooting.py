@@ -42,6 +42,7 @@ by the plain simulator reproduces its states to the integration tolerance.
 
 from __future__ import annotations
 
+import functools
 import time
 from typing import Any
 
@@ -142,23 +143,41 @@ class IntervalSensitivity:
             "fsens_err_con": True,
             "quad_err_con": True,
         }
+        self._order, self._inverse, self._form, self._tag = order, inverse, form, None
+        self._aug, self._base, self._tol_x, self._tol_z, self._k = aug, base, tol_x, tol_z, k
+        self._backend, self._sensitivity_atol, self._dae = backend, sensitivity_atol, dae
+        plain: Any = dae
+        self.compile_time = 0.0
+        if backend == "compiled":
+            self._tag = f"{n}" + ("" if options.state_order == "model" else f"_{options.state_order}")
+            compiled = compile_function(dynamics_function(dae, f"octo_arm_interval_dae_{self._tag}"))
+            plain = compiled.function
+            self.compile_time = compiled.compile_time
+        step_int = ca.integrator("interval_step", "idas", plain, 0.0, [self.h], plain_opts)
+
+        x = ca.MX.sym("x", nx)
+        u = ca.MX.sym("u", n)
+        p0 = form.pressure(0.0, x, ca.DM(0, 1), u)
+        xf_s = step_int(x0=x[order.tolist()], z0=p0, p=ca.DM(0, 1), u=u)["xf"]
+        self.step = ca.Function("interval_step", [x, u], [xf_s[inverse.tolist()]], ["x", "u"], ["xf"])
+
+    @functools.cached_property
+    def sensitivity(self) -> ca.Function:
+        """(x, u) -> (xf, A, B): the DAE with its variational equations, built (and compiled) when
+        first used: single shooting differentiates the plain steps in reverse mode instead."""
+        nx, n, k, order, inverse = self.nx, self.n, self._k, self._order, self._inverse
+        aug, form = self._aug, self._form
+        tol_x, tol_z, sensitivity_atol = self._tol_x, self._tol_z, self._sensitivity_atol
         # each column of S gets the tolerance of its state (A: per unit state, B: per unit activation)
         sens_x = np.tile(tol_x, k) if sensitivity_atol is None else np.full(nx * k, float(sensitivity_atol))
         aug_tol = np.concatenate([tol_x, sens_x, np.tile(tol_z, 1 + k)])
-        aug_opts = {**base, "abstolv": aug_tol.tolist()}
-        plain: Any = dae
+        aug_opts = {**self._base, "abstolv": aug_tol.tolist()}
         augmented: Any = aug
-        self.compile_time = 0.0
-        if backend == "compiled":
-            tag = f"{n}" + ("" if options.state_order == "model" else f"_{options.state_order}")
-            fn = dynamics_function(dae, f"octo_arm_interval_dae_{tag}")
-            compiled = compile_function(fn)
-            plain = compiled.function
-            fa = dynamics_function(aug, f"octo_arm_interval_sens_{tag}")
-            compiled_aug = compile_function(fa, jacobian=newton_jacobian(fa, aug, dae, k))
+        if self._backend == "compiled":
+            fa = dynamics_function(aug, f"octo_arm_interval_sens_{self._tag}")
+            compiled_aug = compile_function(fa, jacobian=newton_jacobian(fa, aug, self._dae, k))
             augmented = compiled_aug.function
-            self.compile_time = compiled.compile_time + compiled_aug.compile_time
-        step_int = ca.integrator("interval_step", "idas", plain, 0.0, [self.h], plain_opts)
+            self.compile_time += compiled_aug.compile_time
         sens_int = ca.integrator("interval_sensitivity", "idas", augmented, 0.0, [self.h], aug_opts)
 
         x = ca.MX.sym("x", nx)
@@ -166,8 +185,6 @@ class IntervalSensitivity:
         no_theta = ca.DM(0, 1)
         p0 = form.pressure(0.0, x, no_theta, u)
         xs = x[order.tolist()]
-        xf_s = step_int(x0=xs, z0=p0, p=no_theta, u=u)["xf"]
-        self.step = ca.Function("interval_step", [x, u], [xf_s[inverse.tolist()]], ["x", "u"], ["xf"])
 
         xsx = ca.SX.sym("x", nx)
         usx = ca.SX.sym("u", n)
@@ -185,7 +202,7 @@ class IntervalSensitivity:
         S = ca.reshape(out[nx:], nx, k)[inverse.tolist(), :]  # rows: the model's order
         A = S[:, inverse.tolist()]  # columns: directions x0 in the solver's order -> the model's
         B = S[:, nx:]
-        self.sensitivity = ca.Function(
+        return ca.Function(
             "interval_sensitivity", [x, u], [out[:nx][inverse.tolist()], A, B], ["x", "u"], ["xf", "A", "B"]
         )
 

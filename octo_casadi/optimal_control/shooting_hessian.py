@@ -1,4 +1,4 @@
-"""The Hessian of single shooting's Lagrangian, by central differences of its exact gradient.
+"""The Hessian of single shooting's Lagrangian, by forward differences of its exact gradient.
 
 Single shooting's decision variables are the controls U (n x K) alone; the mesh states are the
 chained interval maps x_{k+1} = F(x_k, u_k) of :class:`~.shooting.IntervalSensitivity` (IDAS
