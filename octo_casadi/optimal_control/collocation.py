@@ -54,7 +54,24 @@ from .stages import NLP, run_stages
 from .task import ControlGrid, Objective, Task, field_effort
 from .warm_start import WARM_IPOPT_OPTIONS, WarmStart, WarmStarting
 
-__all__ = ["WARM_IPOPT_OPTIONS", "CollocationSolution", "CollocationTranscription", "WarmStart", "radau_matrices"]
+__all__ = [
+    "CONSTRAINT_FORMS",
+    "WARM_IPOPT_OPTIONS",
+    "CollocationSolution",
+    "CollocationTranscription",
+    "WarmStart",
+    "radau_matrices",
+]
+
+CONSTRAINT_FORMS = ("mixed", "index3", "ggl")
+"""How the area constraints s(q) = s_c enter the Radau equations (``CollocationTranscription(constraints=...)``):
+
+* ``mixed``: s(q) = s_c at each mesh point (the last Radau point), G(q) v = 0 at the interior points;
+* ``index3``: s(q) = s_c at every collocation point, the pressures its multipliers (Radau IIA on the
+  index-3 DAE, Hairer & Wanner, Solving ODEs II, ch. VII.4);
+* ``ggl``: q' = v + G(q)^T mu with both s(q) = s_c and G(q) v = 0 at every collocation point, mu an
+  extra algebraic variable (the stabilised index-2 form of Gear, Gupta & Leimkuhler 1985).
+"""
 
 
 def radau_matrices(degree: int) -> tuple[np.ndarray, np.ndarray]:
@@ -107,6 +124,7 @@ class CollocationTranscription(WarmStarting):
     params : the arm; its force-velocity smoothing is overridden stage by stage.
     mesh : mesh intervals per control interval (>= 1).
     degree : Radau IIA points per mesh interval (3 or more).
+    constraints : how the area constraints are imposed, one of :data:`CONSTRAINT_FORMS`.
     """
 
     method = "collocation"
@@ -121,17 +139,22 @@ class CollocationTranscription(WarmStarting):
         mesh: int = 4,
         degree: int = 3,
         models: dict[float, ArmModel] | None = None,
+        constraints: str = "mixed",
     ) -> None:
         if isinstance(mesh, bool) or not isinstance(mesh, int) or not 1 <= mesh <= 200:
             raise ParameterError(f"mesh = {mesh!r} is out of range: use an integer in [1, 200] (per control interval)")
         if isinstance(degree, bool) or not isinstance(degree, int) or not 3 <= degree <= 9:
             raise ParameterError(f"degree = {degree!r} is out of range: use an integer in [3, 9]")
+        if constraints not in CONSTRAINT_FORMS:
+            raise ParameterError(
+                f"constraints = {constraints!r} is not allowed: use one of {', '.join(CONSTRAINT_FORMS)}"
+            )
         if params.perturbation.kind != "none":
             raise ParameterError("free-form collocation: an external perturbation is not supported (perturbation.kind)")
         self.task, self.params = task, params
         self.objective = objective or Objective()
         self.grid = grid or ControlGrid()
-        self.mesh, self.degree = mesh, degree
+        self.mesh, self.degree, self.constraints = mesh, degree, constraints
         self.t_grid = self.grid.times(task)
         self.n_controls = len(self.t_grid) - 1
         self.N = self.n_controls * mesh
@@ -143,8 +166,12 @@ class CollocationTranscription(WarmStarting):
         self._nlp_cache: dict[float, tuple] = {}
         self.projection_status = ""
         """IPOPT status of the last warm start's projection (:meth:`warm_start_from`)."""
+        self.march_continued: list[int] = []
+        """The mesh intervals the last :meth:`march` solved by its continuation in the step."""
         base = self.model(0.0)
         self.n = base.n_segments
+        self.nz = 2 * self.n if constraints == "ggl" else self.n
+        """Algebraic variables per collocation point: the pressures (and the GGL multipliers)."""
         self.nx = 2 * base.n_q
         self.L = float(params.geometry.length)
         T = task.target_time
@@ -163,36 +190,49 @@ class CollocationTranscription(WarmStarting):
             self.built_models[key] = build_arm_model(params)
         return self.built_models[key]
 
-    def _interval_function(self, model: ArmModel) -> ca.Function:
-        """Scaled residuals of one mesh interval: (xs0, Xs, Zs, u) -> (dynamics, constraints)."""
+    def _interval_function(self, model: ArmModel, variable_step: bool = False) -> ca.Function:
+        """Scaled residuals of one mesh interval: (xs0, Xs, Zs, u) -> (dynamics, constraints).
+
+        With ``variable_step`` the step is a fifth input, hs = h' / T* (the march's continuation in
+        the step); otherwise it is this mesh's h. Zs holds the scaled pressures p / pscale (rows
+        0..n-1) and, for ``constraints = "ggl"``, the scaled stabilising multipliers mu (rows
+        n..2n-1, mu = mu_s L / (T G_s) [1/s] with G_s = s_c / L the size of G)."""
         d, nx, n, nq = self.degree, self.nx, self.n, model.n_q
-        T = self.task.target_time
+        T, form = self.task.target_time, self.constraints
         xs0 = ca.SX.sym("xs0", nx)
         Xs = ca.SX.sym("Xs", nx, d)
-        Zs = ca.SX.sym("Zs", n, d)
+        Zs = ca.SX.sym("Zs", self.nz, d)
         u = ca.SX.sym("u", n)
         xsc = ca.DM(self.xscale)
-        inv_m = ca.DM(1.0 / model.mass)
         p = ca.SX.sym("p", n)
-        acc = inv_m * (model.force + ca.mtimes(model.jacobian.T, p))
+        acc = model.inverse_mass(model.force + ca.mtimes(model.jacobian.T, p))
         f = ca.Function("f", [model.q, model.v, model.a, p], [ca.vertcat(model.v, acc)])
         vel = ca.Function("vel", [model.q, model.v], [ca.mtimes(model.jacobian, model.v)])
         pos = ca.Function("pos", [model.q], [model.areas - ca.DM(model.target_area)])
-        h_scaled = self.h / T
+        mu = ca.SX.sym("mu", n)
+        # the GGL term G^T mu in scaled units: (G L / s_c)^T mu_s, in L / T per scaled time
+        drift = ca.Function("drift", [model.q, mu], [ca.mtimes(model.jacobian.T, mu) * (self.L / self.area_scale)])
+        h_scaled = ca.SX.sym("hs") if variable_step else self.h / T
         pts = [xs0] + [Xs[:, j] for j in range(d)]
         dyn, alg = [], []
         for j in range(d):
             xp = sum(float(self.C[r, j]) * pts[r] for r in range(d + 1)) / h_scaled
             xj = Xs[:, j] * xsc
             q, v = xj[:nq], xj[nq:]
-            dyn.append(xp - f(q, v, u, Zs[:, j] * self.pscale) * T / xsc)
-            if j < d - 1:
-                alg.append(vel(q, v) * (T / self.area_scale))
-            else:
+            rhs = f(q, v, u, Zs[:n, j] * self.pscale) * T / xsc
+            if form == "ggl":
+                rhs = rhs + ca.vertcat(drift(q, Zs[n:, j]), ca.DM.zeros(nq))
+            dyn.append(xp - rhs)
+            if form == "ggl":
+                alg.append(ca.vertcat(pos(q) / self.area_scale, vel(q, v) * (T / self.area_scale)))
+            elif form == "index3" or j == d - 1:
                 alg.append(pos(q) / self.area_scale)
-        return ca.Function(
-            "interval", [xs0, Xs, Zs, u], [ca.vertcat(*dyn), ca.vertcat(*alg)], ["xs0", "Xs", "Zs", "u"], ["dyn", "alg"]
-        )
+            else:
+                alg.append(vel(q, v) * (T / self.area_scale))
+        ins, names = [xs0, Xs, Zs, u], ["xs0", "Xs", "Zs", "u"]
+        if variable_step:
+            ins, names = [*ins, h_scaled], [*names, "hs"]
+        return ca.Function("interval", ins, [ca.vertcat(*dyn), ca.vertcat(*alg)], names, ["dyn", "alg"])
 
     def _task_constraints(self, model: ArmModel, X_end: ca.MX) -> tuple[ca.MX, np.ndarray, np.ndarray]:
         """Task constraints on the (scaled) mesh-point states X_end (nx, N): g, lbg, ubg."""
@@ -230,7 +270,7 @@ class CollocationTranscription(WarmStarting):
         F = self._interval_function(model).map(N, "thread", 2)
         U = ca.MX.sym("U", n, K)
         X = ca.MX.sym("X", nx, d * N)
-        Z = ca.MX.sym("Z", n, d * N)
+        Z = ca.MX.sym("Z", self.nz, d * N)
         x0s = ca.DM(self._x0() / self.xscale)
         X_end = X[:, d - 1 :: d]  # (nx, N): the state at each mesh point 1..N
         X_start = ca.horzcat(x0s, X_end[:, : N - 1])
@@ -288,6 +328,7 @@ class CollocationTranscription(WarmStarting):
         X = np.hstack(Xs)
         Z = np.hstack(Zs)
         self.pscale = float(max(np.sqrt(np.mean(Z**2)), 1e-6))
+        Z = np.vstack([Z, np.zeros((self.nz - self.n, Z.shape[1]))])  # GGL: mu = 0 on the exact motion
         self._nlp_cache.clear()  # the scaled pressures changed
         return np.concatenate(
             [a.T.ravel(order="F"), (X / self.xscale[:, None]).ravel(order="F"), (Z / self.pscale).ravel(order="F")]

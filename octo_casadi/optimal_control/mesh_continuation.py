@@ -52,15 +52,24 @@ class MeshContinuation:
         mesh: int = 12,
         degree: int = 3,
         coarsest: int = 3,
+        constraints: str = "mixed",
     ) -> None:
         self.task, self.params, self.objective, self.grid, self.degree = task, params, objective, grid, degree
+        self.constraints = constraints
         self.meshes = refinement_path(mesh, coarsest)
         first = CollocationTranscription(
-            task, params, objective=objective, grid=grid, mesh=self.meshes[0], degree=degree
+            task, params, objective=objective, grid=grid, mesh=self.meshes[0], degree=degree, constraints=constraints
         )
         self.levels = [first] + [
             CollocationTranscription(
-                task, params, objective=objective, grid=grid, mesh=m, degree=degree, models=first.built_models
+                task,
+                params,
+                objective=objective,
+                grid=grid,
+                mesh=m,
+                degree=degree,
+                models=first.built_models,
+                constraints=constraints,
             )
             for m in self.meshes[1:]
         ]
@@ -111,6 +120,7 @@ class MeshContinuation:
             mesh=2 * self.mesh,
             degree=self.degree,
             models=self.final.built_models,
+            constraints=self.constraints,
         )
         warm = finer.warm_start_from(self.final, sol)
         kw.setdefault("smoothing", (0.0,))

@@ -60,45 +60,70 @@ class WarmStarting:
 
     def march(self, w: np.ndarray, smoothing: float = 0.0, tol: float = 1e-10) -> tuple[np.ndarray, str]:
         """w with its controls kept and its states and pressures solving this mesh's collocation
-        equations, one mesh interval after the other (Radau IIA as a time stepper: Newton on each
-        interval's 9n d equations, started from w's own values there); returns (w, status).
+        equations, one mesh interval after the other (Radau IIA as a time stepper); returns (w, status).
+
+        On each interval, Newton on its (8n + nz) d equations, started from w's own values there.
+        Where that fails, a continuation in the step: the interval's equations solved for the step
+        lambda h, lambda from 0.05 to 1 (the step shortened where Newton fails, lengthened where it
+        succeeds), from the interval's start state, which solves them at lambda = 0. That follows
+        the branch of discrete solutions that the Radau step is, and says where it folds (the
+        status names the interval and the fraction of h). Measured on the 4-segment arm: the
+        least wave marches at M = 12, 18 and 24 with 1-5 intervals continued (Newton and a line
+        search from the interval's start failed there); the M = 6 optimum's field folds at M = 12 on
+        the interval from 62.5 ms, at 0.80 h, where the linearised arm has a real unstable
+        eigenvalue of up to 181 1/s (docs/optimal_control.md).
 
         The whole square system at once (:meth:`project`) can fail where this does not: measured on
         the 4-segment arm, IPOPT on the 6,480 equations of M = 12, started from a plain simulation of
         the M = 6 optimum's field, ended in ``Infeasible_Problem_Detected``."""
         model = self.model(smoothing)
-        d, nx, n, N = self.degree, self.nx, self.n, self.N
-        F = self._interval_function(model)
-        xs0, u = ca.SX.sym("xs0", nx), ca.SX.sym("u", n)
-        V = ca.SX.sym("V", nx * d + n * d)
-        Xs, Zs = ca.reshape(V[: nx * d], nx, d), ca.reshape(V[nx * d :], n, d)
-        dyn, alg = F(xs0, Xs, Zs, u)
-        res = ca.Function("interval_residual", [V, ca.vertcat(xs0, u)], [ca.vertcat(ca.vec(dyn), ca.vec(alg))])
+        d, nx, n, nz, N = self.degree, self.nx, self.n, self.nz, self.N
+        F = self._interval_function(model, variable_step=True)
+        xs0, u, hs = ca.SX.sym("xs0", nx), ca.SX.sym("u", n), ca.SX.sym("hs")
+        V = ca.SX.sym("V", nx * d + nz * d)
+        Xs, Zs = ca.reshape(V[: nx * d], nx, d), ca.reshape(V[nx * d :], nz, d)
+        dyn, alg = F(xs0, Xs, Zs, u, hs)
+        res = ca.Function("interval_residual", [V, ca.vertcat(xs0, u, hs)], [ca.vertcat(ca.vec(dyn), ca.vec(alg))])
         newton = ca.rootfinder(
-            "collocation_march", "newton", res, {"abstol": tol, "max_iter": 50, "error_on_fail": False}
+            "collocation_march", "newton", res, {"abstol": tol, "max_iter": 30, "error_on_fail": False}
         )
-        searched = ca.rootfinder(
-            "collocation_march_ls", "kinsol", res, {"abstol": tol, "strategy": "linesearch", "error_on_fail": False}
-        )
+        h_s = self.h / self.task.target_time
+
+        def solve(guess: np.ndarray, par: np.ndarray) -> np.ndarray | None:
+            v = np.asarray(newton(guess, par)).ravel()
+            return v if newton.stats().get("success", False) and np.all(np.isfinite(v)) else None
+
         n_u = n * self.n_controls
         U = np.asarray(w[:n_u]).reshape(self.n_controls, n)
         X = np.asarray(w[n_u : n_u + nx * d * N]).reshape(d * N, nx).T.copy()
-        Z = np.asarray(w[n_u + nx * d * N :]).reshape(d * N, n).T.copy()
+        Z = np.asarray(w[n_u + nx * d * N :]).reshape(d * N, nz).T.copy()
         x = self._x0() / self.xscale
+        self.march_continued = []
         for k in range(N):
             cols = slice(k * d, (k + 1) * d)
             guess = np.concatenate([X[:, cols].ravel(order="F"), Z[:, cols].ravel(order="F")])
             par = np.concatenate([x, U[k // self.mesh]])
-            v = np.asarray(newton(guess, par)).ravel()
-            if not newton.stats().get("success", False):  # a line search, from the last interval's end
+            v = solve(guess, np.append(par, h_s))
+            if v is None:  # continuation in the step from the interval's start
                 prev = k * d - 1
-                guess = np.concatenate([np.tile(x, d), np.tile(Z[:, prev] if prev >= 0 else Z[:, 0], d)])
-                v = np.asarray(searched(guess, par)).ravel()
-                r = float(np.max(np.abs(np.asarray(res(v, par)))))
-                if not searched.stats().get("success", False) and r > 1e3 * tol:
-                    return w, f"Newton failed on mesh interval {k} (t = {self.mesh_times[k]:.4g} s, residual {r:.2g})"
+                v = np.concatenate([np.tile(x, d), np.tile(Z[:, prev] if prev >= 0 else Z[:, 0], d)])
+                lam, step = 0.0, 0.05
+                while lam < 1.0:
+                    trial = min(lam + step, 1.0)
+                    v_new = solve(v, np.append(par, trial * h_s))
+                    if v_new is None:
+                        step /= 4.0
+                        if step < 1e-4:
+                            r = float(np.max(np.abs(np.asarray(res(v, np.append(par, trial * h_s))))))
+                            return w, (
+                                f"Newton failed on mesh interval {k} (t = {self.mesh_times[k]:.4g} s): the "
+                                f"continuation in the step stalls at {lam:.4f} h (residual {r:.2g})"
+                            )
+                        continue
+                    v, lam, step = v_new, trial, min(2.0 * step, 0.5)
+                self.march_continued.append(k)
             X[:, cols] = v[: nx * d].reshape(d, nx).T
-            Z[:, cols] = v[nx * d :].reshape(d, n).T
+            Z[:, cols] = v[nx * d :].reshape(d, nz).T
             x = X[:, (k + 1) * d - 1]
         return np.concatenate([np.asarray(w[:n_u]), X.ravel(order="F"), Z.ravel(order="F")]), "Solve_Succeeded"
 
@@ -147,12 +172,17 @@ class WarmStarting:
             raise ValueError("warm_start_from: the coarse solution keeps no primal-dual point")
         if not np.allclose(coarse.t_grid, self.t_grid) or coarse.task != self.task:
             raise ParameterError("warm_start_from: the coarse mesh is for another task or control grid")
+        if coarse.constraints != self.constraints:
+            raise ParameterError(
+                f"warm_start_from: the coarse mesh imposes the constraints as {coarse.constraints!r}, "
+                f"this one as {self.constraints!r}"
+            )
         self.pscale = float(sol.pressure_scale)
         self._nlp_cache.clear()
-        dc, Nc, nx, n = coarse.degree, coarse.N, coarse.nx, coarse.n
+        dc, Nc, nx, n, nz = coarse.degree, coarse.N, coarse.nx, coarse.n, coarse.nz
         n_u = n * coarse.n_controls
         Xc = np.asarray(sol.w[n_u : n_u + nx * dc * Nc]).reshape(dc * Nc, nx).T
-        Zc = np.asarray(sol.w[n_u + nx * dc * Nc :]).reshape(dc * Nc, n).T
+        Zc = np.asarray(sol.w[n_u + nx * dc * Nc :]).reshape(dc * Nc, nz).T
         x0s = self._x0() / self.xscale
         starts = np.hstack([x0s[:, None], Xc[:, dc - 1 :: dc][:, : Nc - 1]])
         t_new = self.collocation_times()
@@ -170,7 +200,7 @@ class WarmStarting:
         Bx = basis(coarse.tau, s_loc)  # (points, d + 1)
         Bz = basis(coarse.tau[1:], s_loc)
         X = np.empty((nx, len(t_new)))
-        Z = np.empty((n, len(t_new)))
+        Z = np.empty((nz, len(t_new)))
         for i, k in enumerate(k_old):
             nodes_x = np.hstack([starts[:, [k]], Xc[:, k * dc : (k + 1) * dc]])
             X[:, i] = nodes_x @ Bx[i]
@@ -184,12 +214,14 @@ class WarmStarting:
         k_fine = np.clip(((self.mesh_times[:-1] + 0.5 * self.h) // coarse.h).astype(int), 0, Nc - 1)
         k_pt = np.repeat(k_fine, d)
         ratio = self.h / coarse.h
-        n_dyn_c, n_alg_c = nx * dc * Nc, n * dc * Nc
+        n_dyn_c, n_alg_c = nx * dc * Nc, nz * dc * Nc  # nz constraint rows per point, like its variables
         lam_dyn_c = np.asarray(sol.lam_g[:n_dyn_c]).reshape(Nc, dc, nx)
-        lam_alg_c = np.asarray(sol.lam_g[n_dyn_c : n_dyn_c + n_alg_c]).reshape(Nc, dc, n)
+        lam_alg_c = np.asarray(sol.lam_g[n_dyn_c : n_dyn_c + n_alg_c]).reshape(Nc, dc, nz)
         lam_task_c = np.asarray(sol.lam_g[n_dyn_c + n_alg_c :])
-        # velocity-form rows stay velocity-form rows, position rows position rows
-        j_alg = np.where(j_new == d - 1, dc - 1, np.minimum(j_old, dc - 2) if dc > 1 else 0)
+        if self.constraints == "mixed":  # velocity-form rows stay velocity-form rows, position rows position rows
+            j_alg = np.where(j_new == d - 1, dc - 1, np.minimum(j_old, dc - 2) if dc > 1 else 0)
+        else:
+            j_alg = j_old
         lam_dyn = ratio * lam_dyn_c[k_pt, j_old]
         lam_alg = ratio * lam_alg_c[k_pt, j_alg]
         t_task_c, t_task = coarse.task_row_times(), self.task_row_times()

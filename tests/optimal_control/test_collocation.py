@@ -40,18 +40,29 @@ def test_radau_matrix_differentiates_polynomials_exactly(degree):
 
 
 @cache
-def residuals(mesh: int) -> tuple[np.ndarray, float, float]:
-    """Scaled dynamics residuals per mesh interval, and the largest velocity-form and position-level
-    constraint residuals, of a plain simulation sampled at the collocation points."""
+def sampled_residuals(mesh: int, constraints: str = "mixed") -> tuple[np.ndarray, np.ndarray]:
+    """Scaled dynamics residuals per mesh interval (N,) and the constraint rows (N, d, rows per
+    point) of a plain simulation sampled at the collocation points."""
     task = Task("hold", 0.2, hold=0.05)
-    tr = CollocationTranscription(task, small_params(N), grid=ControlGrid(2), mesh=mesh)
+    tr = CollocationTranscription(
+        task, small_params(N), grid=ControlGrid(2), mesh=mesh, constraints=constraints, models=shared_models
+    )
     a = wave_field_on(oc.WaveParameters(ac_a=0.2, ac_t=0.2), tr.t_grid, N)
     w0 = tr.initial_guess(a, rtol=1e-10)
     w, J, g, lbg, ubg, lbx, ubx, n_eq, _ = tr._build(0.0)
     gv = np.asarray(ca.Function("g", [w], [g])(w0)).ravel()
     n_dyn = tr.nx * tr.degree * tr.N
     dyn = np.abs(gv[:n_dyn].reshape(tr.N, tr.degree * tr.nx)).max(axis=1)
-    alg = gv[n_dyn:n_eq].reshape(tr.N, tr.degree, N)
+    return dyn, gv[n_dyn:n_eq].reshape(tr.N, tr.degree, tr.nz)
+
+
+shared_models: dict = {}
+
+
+def residuals(mesh: int) -> tuple[np.ndarray, float, float]:
+    """Scaled dynamics residuals per mesh interval, and the largest velocity-form and position-level
+    constraint residuals, of a plain simulation sampled at the collocation points (mixed form)."""
+    dyn, alg = sampled_residuals(mesh)
     return dyn, float(np.abs(alg[:, :-1]).max()), float(np.abs(alg[:, -1]).max())
 
 
@@ -64,6 +75,25 @@ def test_simulated_arm_satisfies_the_collocation_equations():
     # modes ring (measured: from rest, through all of the first 0.1 s), small once it has decayed
     per_control = dyn.reshape(-1, 8)
     assert np.all(per_control[1:, -1] < 0.05 * per_control[1:, 0]), per_control
+
+
+@pytest.mark.parametrize("constraints", ["index3", "ggl"])
+def test_simulated_arm_satisfies_each_constraint_form_at_every_collocation_point(constraints):
+    dyn, alg = sampled_residuals(8, constraints)
+    # index3: s(q) = s_c at every point; ggl: that (rows 0..n-1) and G v = 0 (rows n..2n-1) at every
+    # point; the simulated arm meets both to its drift control (relative to the areas)
+    assert alg.shape[-1] == (2 * N if constraints == "ggl" else N)
+    assert np.abs(alg).max() < 1e-6
+    # the start has mu = 0, so the dynamics rows are the mixed form's, boundary layers and all
+    dyn_mixed, _ = sampled_residuals(8)
+    assert np.allclose(dyn, dyn_mixed, rtol=1e-9, atol=1e-12) and dyn.max() > 1e-3
+
+
+def test_unknown_constraint_form_is_refused_by_name():
+    with pytest.raises(oc.ParameterError, match="constraints = 'index2'"):
+        CollocationTranscription(
+            Task("hold", 0.2, hold=0.05), small_params(N), grid=ControlGrid(2), constraints="index2"
+        )
 
 
 def test_hold_constraints_are_at_the_window_mesh_points_and_follow_the_straightness():
@@ -88,11 +118,6 @@ def test_refinement_path_halves_the_mesh_down_to_the_coarsest():
     assert refinement_path(24, coarsest=6) == (6, 12, 24)
 
 
-@cache
-def small_transcription(mesh: int) -> CollocationTranscription:
-    return CollocationTranscription(Task("hold", 0.2, hold=0.05), small_params(N), grid=ControlGrid(2), mesh=mesh)
-
-
 def _fake_solution(tr: CollocationTranscription, w: np.ndarray, seed: int = 0) -> CollocationSolution:
     rng = np.random.default_rng(seed)
     _, _, g, *_ = tr._build(0.0)
@@ -114,16 +139,18 @@ def _fake_solution(tr: CollocationTranscription, w: np.ndarray, seed: int = 0) -
     )
 
 
-def test_warm_start_onto_a_doubled_mesh_carries_polynomial_states_and_scales_the_multipliers():
+@pytest.mark.parametrize("constraints", ["mixed", "ggl"])
+def test_warm_start_onto_a_doubled_mesh_carries_polynomial_states_and_scales_the_multipliers(constraints):
     coarse, fine = (
-        small_transcription(2),
         CollocationTranscription(
-            small_transcription(2).task,
+            Task("hold", 0.2, hold=0.05),
             small_params(N),
             grid=ControlGrid(2),
-            mesh=4,
-            models=small_transcription(2).built_models,
-        ),
+            mesh=m,
+            constraints=constraints,
+            models=shared_models,
+        )
+        for m in (2, 4)
     )
     a = wave_field_on(oc.WaveParameters(ac_a=0.2, ac_t=0.2), coarse.t_grid, N)
     w = coarse.initial_guess(a)
@@ -131,7 +158,7 @@ def test_warm_start_onto_a_doubled_mesh_carries_polynomial_states_and_scales_the
     # polynomial represents them exactly) and pressures that are a quadratic
     x0 = coarse._x0() / coarse.xscale
     rng = np.random.default_rng(1)
-    c1, c3, p0, p2 = (rng.normal(size=k) for k in (coarse.nx, coarse.nx, N, N))
+    c1, c3, p0, p2 = (rng.normal(size=k) for k in (coarse.nx, coarse.nx, coarse.nz, coarse.nz))
 
     def states(t):
         return x0[:, None] + np.outer(c1, t) + np.outer(c3, t**3)
@@ -166,13 +193,16 @@ def test_warm_start_onto_a_doubled_mesh_carries_polynomial_states_and_scales_the
 
 def test_march_solves_the_collocation_equations_interval_by_interval_and_keeps_the_controls():
     task = Task("hold", 0.2, hold=0.05)
-    # mesh 16: at mesh 8 this field's Radau equations have no solution near the simulation from
-    # mesh interval 3 on (measured; the march then says where it failed)
-    tr = CollocationTranscription(task, small_params(N), grid=ControlGrid(2), mesh=16)
+    # mesh 16: at mesh 8 the branch of this field's Radau step folds on mesh interval 3 (measured;
+    # the march then says where it failed)
+    tr = CollocationTranscription(task, small_params(N), grid=ControlGrid(2), mesh=16, models=shared_models)
     a = wave_field_on(oc.WaveParameters(ac_a=0.2, ac_t=0.2), tr.t_grid, N)
     w_sim = tr.initial_guess(a)
     w_m, status = tr.march(w_sim)
     assert status == "Solve_Succeeded"
+    # Newton from the sampled simulation fails in the second boundary layer (measured: intervals
+    # 9-11); the continuation in the step solved them
+    assert tr.march_continued and min(tr.march_continued) >= 8
     w, J, g, lbg, ubg, lbx, ubx, n_eq, _ = tr._build(0.0)
     g_of = ca.Function("g", [w], [g[:n_eq]])
     # the sampled simulation misses the equations in the boundary layers; the march meets them all
@@ -183,3 +213,28 @@ def test_march_solves_the_collocation_equations_interval_by_interval_and_keeps_t
     # and it is the simulated motion, to the scheme's error (positions, relative to L)
     nq = tr.nx // 2
     assert np.abs(tr.mesh_states(w_m)[:, :nq] - tr.mesh_states(w_sim)[:, :nq]).max() / tr.L < 1e-2
+
+
+def test_position_level_forms_march_where_the_mixed_form_folds():
+    """The small arm's wave on 4 mesh intervals per control interval (h = 25 ms): the mixed form's
+    step has no solution on its branch past 0.71 h of the first interval (measured); with s(q) = s_c
+    at every collocation point (index3, ggl) every interval solves, and the two agree."""
+    task = Task("hold", 0.2, hold=0.05)
+    states = {}
+    for form in ("mixed", "index3", "ggl"):
+        tr = CollocationTranscription(
+            task, small_params(N), grid=ControlGrid(2), mesh=4, constraints=form, models=shared_models
+        )
+        a = wave_field_on(oc.WaveParameters(ac_a=0.2, ac_t=0.2), tr.t_grid, N)
+        w_sim = tr.initial_guess(a)
+        w_m, status = tr.march(w_sim)
+        if form == "mixed":
+            assert "mesh interval 0" in status and "stalls" in status
+            continue
+        assert status == "Solve_Succeeded"
+        w, J, g, lbg, ubg, lbx, ubx, n_eq, _ = tr._build(0.0)
+        assert np.abs(np.asarray(ca.Function("g", [w], [g[:n_eq]])(w_m))).max() < 1e-7
+        states[form] = tr.mesh_states(w_m)[:, : tr.nx // 2]
+        sim = tr.mesh_states(w_sim)[:, : tr.nx // 2]
+        assert np.abs(states[form] - sim).max() / tr.L < 1e-2  # the scheme's error on h = 25 ms (2.3e-3)
+    assert np.abs(states["index3"] - states["ggl"]).max() / tr.L < 1e-3
