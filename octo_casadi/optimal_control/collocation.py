@@ -60,6 +60,7 @@ __all__ = [
     "CollocationSolution",
     "CollocationTranscription",
     "WarmStart",
+    "graded_mesh_times",
     "radau_matrices",
 ]
 
@@ -86,6 +87,38 @@ def radau_matrices(degree: int) -> tuple[np.ndarray, np.ndarray]:
                 basis *= np.poly1d([1.0, -tau[s]]) / (tau[r] - tau[s])
         C[r] = np.polyder(basis)(tau)
     return tau, C[:, 1:]
+
+
+def graded_mesh_times(
+    t_grid: np.ndarray, mesh: int, fine: int, layer: int, fine_after: float | None = None
+) -> np.ndarray:
+    """Mesh times [s] of a graded mesh: each control interval of ``t_grid`` cut into ``mesh`` equal
+    steps, of which the first ``layer`` after every switch (the boundary layer where the arm's
+    fast modes ring) and every step from ``fine_after`` [s] on (e.g. the hold window) are cut
+    again into ``fine`` equal steps. Every mesh time is a multiple of dt / (mesh fine)."""
+    for name, value, low in (("mesh", mesh, 1), ("fine", fine, 1), ("layer", layer, 0)):
+        if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= 200:
+            raise ParameterError(f"{name} = {value!r} is out of range: use an integer in [{low}, 200]")
+    t_grid = np.asarray(t_grid, dtype=float)
+    times = [float(t_grid[0])]
+    for t0, t1 in zip(t_grid[:-1], t_grid[1:], strict=True):
+        h = (t1 - t0) / mesh
+        for i in range(mesh):
+            a = t0 + i * h
+            cut = fine if i < layer or (fine_after is not None and a >= fine_after - 1e-12) else 1
+            times += [a + (j + 1) * h / cut for j in range(cut)]
+    return np.array(times)
+
+
+def _checked_mesh_times(mesh_times: np.ndarray, t_grid: np.ndarray) -> np.ndarray:
+    times = np.asarray(mesh_times, dtype=float).ravel()
+    ok = times.size >= 2 and np.all(np.diff(times) > 0) and abs(times[0] - t_grid[0]) < 1e-12
+    ok = ok and abs(times[-1] - t_grid[-1]) < 1e-9 and all(np.min(np.abs(times - t)) < 1e-9 for t in t_grid)
+    if not ok:
+        raise ParameterError(
+            "mesh_times: use increasing times from 0 to the end of the task window that include every control switch"
+        )
+    return times
 
 
 @dataclass
@@ -125,6 +158,9 @@ class CollocationTranscription(WarmStarting):
     mesh : mesh intervals per control interval (>= 1).
     degree : Radau IIA points per mesh interval (3 or more).
     constraints : how the area constraints are imposed, one of :data:`CONSTRAINT_FORMS`.
+    mesh_times : a mesh of its own [s] (e.g. :func:`graded_mesh_times`) instead of ``mesh`` equal
+        steps per control interval: increasing, from 0 to the window's end, through every control
+        switch, every time a multiple of the shortest step.
     """
 
     method = "collocation"
@@ -140,6 +176,7 @@ class CollocationTranscription(WarmStarting):
         degree: int = 3,
         models: dict[float, ArmModel] | None = None,
         constraints: str = "mixed",
+        mesh_times: np.ndarray | None = None,
     ) -> None:
         if isinstance(mesh, bool) or not isinstance(mesh, int) or not 1 <= mesh <= 200:
             raise ParameterError(f"mesh = {mesh!r} is out of range: use an integer in [1, 200] (per control interval)")
@@ -157,10 +194,20 @@ class CollocationTranscription(WarmStarting):
         self.mesh, self.degree, self.constraints = mesh, degree, constraints
         self.t_grid = self.grid.times(task)
         self.n_controls = len(self.t_grid) - 1
-        self.N = self.n_controls * mesh
         self.dt = float(self.t_grid[1] - self.t_grid[0])
-        self.h = self.dt / mesh
-        self.mesh_times = self.h * np.arange(self.N + 1)
+        if mesh_times is None:
+            self.mesh_times = (self.dt / mesh) * np.arange(self.n_controls * mesh + 1)
+        else:
+            self.mesh_times = _checked_mesh_times(mesh_times, self.t_grid)
+        self.N = len(self.mesh_times) - 1
+        self.steps = np.diff(self.mesh_times)
+        """The length of each mesh interval (N,) [s]."""
+        self.h = float(self.steps.min())
+        """The shortest mesh step [s]; every mesh time is a multiple of it (the plain simulation's output step)."""
+        if not np.allclose(self.mesh_times / self.h, np.rint(self.mesh_times / self.h), rtol=0, atol=1e-6):
+            raise ParameterError("mesh_times: every mesh time must be a multiple of the shortest step")
+        self.control_of = np.clip(np.searchsorted(self.t_grid, self.mesh_times[:-1] + 1e-12, "right") - 1, 0, None)
+        """The control interval of each mesh interval (N,)."""
         self.tau, self.C = radau_matrices(degree)
         self.built_models: dict[float, ArmModel] = {} if models is None else models  # shared by a mesh continuation
         self._nlp_cache: dict[float, tuple] = {}
@@ -212,7 +259,7 @@ class CollocationTranscription(WarmStarting):
         mu = ca.SX.sym("mu", n)
         # the GGL term G^T mu in scaled units: (G L / s_c)^T mu_s, in L / T per scaled time
         drift = ca.Function("drift", [model.q, mu], [ca.mtimes(model.jacobian.T, mu) * (self.L / self.area_scale)])
-        h_scaled = ca.SX.sym("hs") if variable_step else self.h / T
+        h_scaled = ca.SX.sym("hs") if variable_step else float(self.steps[0]) / T
         pts = [xs0] + [Xs[:, j] for j in range(d)]
         dyn, alg = [], []
         for j in range(d):
@@ -239,7 +286,7 @@ class CollocationTranscription(WarmStarting):
         task = self.task
         t0, t1 = task.window
         idx = [k for k in range(1, self.N + 1) if t0 - 1e-9 <= self.mesh_times[k] <= t1 + 1e-9]
-        k_T = int(round(t0 / self.h))
+        k_T = int(np.argmin(np.abs(self.mesh_times - t0)))
         xsc = ca.DM(self.xscale)
         S_fn = straightness_function(model)
         x = ca.SX.sym("x", self.nx)
@@ -267,15 +314,15 @@ class CollocationTranscription(WarmStarting):
             return self._nlp_cache[smoothing]
         model = self.model(smoothing)
         d, nx, n, N, K = self.degree, self.nx, self.n, self.N, self.n_controls
-        F = self._interval_function(model).map(N, "thread", 2)
+        F = self._interval_function(model, variable_step=True).map(N, "thread", 2)
         U = ca.MX.sym("U", n, K)
         X = ca.MX.sym("X", nx, d * N)
         Z = ca.MX.sym("Z", self.nz, d * N)
         x0s = ca.DM(self._x0() / self.xscale)
         X_end = X[:, d - 1 :: d]  # (nx, N): the state at each mesh point 1..N
         X_start = ca.horzcat(x0s, X_end[:, : N - 1])
-        U_mesh = U[:, np.repeat(np.arange(K), self.mesh).tolist()]
-        dyn, alg = F(X_start, X, Z, U_mesh)
+        U_mesh = U[:, self.control_of.tolist()]
+        dyn, alg = F(X_start, X, Z, U_mesh, ca.DM(self.steps[None, :] / self.task.target_time))
         g_task, lbt, ubt = self._task_constraints(model, X_end)
         w = ca.vertcat(ca.vec(U), ca.vec(X), ca.vec(Z))
         W = ca.DM(self.weights)
@@ -301,7 +348,7 @@ class CollocationTranscription(WarmStarting):
     # ------------------------------------------------------------------ start
     def collocation_times(self) -> np.ndarray:
         """Times of the collocation points, mesh interval by mesh interval (N d,) [s]."""
-        return (self.mesh_times[:-1, None] + self.h * self.tau[None, 1:]).ravel()
+        return (self.mesh_times[:-1, None] + self.steps[:, None] * self.tau[None, 1:]).ravel()
 
     def initial_guess(self, a: np.ndarray, smoothing: float = 0.0, rtol: float = 1e-8) -> np.ndarray:
         """w from a plain IDAS simulation of field a (K x n), sampled at the collocation points,
@@ -317,7 +364,7 @@ class CollocationTranscription(WarmStarting):
         # 4-segment optimum with IDA_TOO_MUCH_WORK (measured)
         opts = {"reltol": rtol, "abstol": 1e-10, "calc_ic": True, "max_num_steps": 100000}
         for k in range(self.n_controls):
-            rows = times[k * self.mesh : (k + 1) * self.mesh].ravel()
+            rows = times[self.control_of == k].ravel()
             integ = ca.integrator(f"start_{k}", "idas", form.dae, float(self.t_grid[k]), rows.tolist(), opts)
             z0 = np.asarray(form.pressure(self.t_grid[k], x, ca.DM(0, 1), a[k])).ravel()
             out = integ(x0=x, z0=z0, p=ca.DM(0, 1), u=a[k])

@@ -87,7 +87,6 @@ class WarmStarting:
         newton = ca.rootfinder(
             "collocation_march", "newton", res, {"abstol": tol, "max_iter": 30, "error_on_fail": False}
         )
-        h_s = self.h / self.task.target_time
 
         def solve(guess: np.ndarray, par: np.ndarray) -> np.ndarray | None:
             v = np.asarray(newton(guess, par)).ravel()
@@ -102,7 +101,8 @@ class WarmStarting:
         for k in range(N):
             cols = slice(k * d, (k + 1) * d)
             guess = np.concatenate([X[:, cols].ravel(order="F"), Z[:, cols].ravel(order="F")])
-            par = np.concatenate([x, U[k // self.mesh]])
+            par = np.concatenate([x, U[self.control_of[k]]])
+            h_s = float(self.steps[k]) / self.task.target_time
             v = solve(guess, np.append(par, h_s))
             if v is None:  # continuation in the step from the interval's start
                 prev = k * d - 1
@@ -186,8 +186,8 @@ class WarmStarting:
         x0s = self._x0() / self.xscale
         starts = np.hstack([x0s[:, None], Xc[:, dc - 1 :: dc][:, : Nc - 1]])
         t_new = self.collocation_times()
-        k_old = np.clip(((t_new - 1e-12) // coarse.h).astype(int), 0, Nc - 1)
-        s_loc = (t_new - coarse.mesh_times[k_old]) / coarse.h
+        k_old = np.clip(np.searchsorted(coarse.mesh_times, t_new - 1e-12, "right") - 1, 0, Nc - 1)
+        s_loc = (t_new - coarse.mesh_times[k_old]) / coarse.steps[k_old]
 
         def basis(nodes: np.ndarray, s: np.ndarray) -> np.ndarray:
             out = np.ones((len(s), len(nodes)))
@@ -211,9 +211,10 @@ class WarmStarting:
         d = self.degree
         j_new = np.tile(np.arange(d), self.N)
         j_old = np.rint(j_new * (dc - 1) / max(d - 1, 1)).astype(int) if dc != d else j_new
-        k_fine = np.clip(((self.mesh_times[:-1] + 0.5 * self.h) // coarse.h).astype(int), 0, Nc - 1)
+        mid = self.mesh_times[:-1] + 0.5 * self.steps
+        k_fine = np.clip(np.searchsorted(coarse.mesh_times, mid, "right") - 1, 0, Nc - 1)
         k_pt = np.repeat(k_fine, d)
-        ratio = self.h / coarse.h
+        ratio = np.repeat(self.steps / coarse.steps[k_fine], d)[:, None]
         n_dyn_c, n_alg_c = nx * dc * Nc, nz * dc * Nc  # nz constraint rows per point, like its variables
         lam_dyn_c = np.asarray(sol.lam_g[:n_dyn_c]).reshape(Nc, dc, nx)
         lam_alg_c = np.asarray(sol.lam_g[n_dyn_c : n_dyn_c + n_alg_c]).reshape(Nc, dc, nz)

@@ -21,7 +21,12 @@ import pytest
 
 import octo_casadi as oc
 from octo_casadi.optimal_control import ControlGrid, Task
-from octo_casadi.optimal_control.collocation import CollocationSolution, CollocationTranscription, radau_matrices
+from octo_casadi.optimal_control.collocation import (
+    CollocationSolution,
+    CollocationTranscription,
+    graded_mesh_times,
+    radau_matrices,
+)
 from octo_casadi.optimal_control.free_form_task import wave_field_on
 from octo_casadi.optimal_control.mesh_continuation import refinement_path
 from tests.problems import small_params
@@ -238,3 +243,54 @@ def test_position_level_forms_march_where_the_mixed_form_folds():
         sim = tr.mesh_states(w_sim)[:, : tr.nx // 2]
         assert np.abs(states[form] - sim).max() / tr.L < 1e-2  # the scheme's error on h = 25 ms (2.3e-3)
     assert np.abs(states["index3"] - states["ggl"]).max() / tr.L < 1e-3
+
+
+def test_graded_mesh_is_fine_after_each_switch_and_over_the_hold():
+    t_grid = np.array([0.0, 0.1, 0.2, 0.3])  # two control intervals and the hold's
+    times = graded_mesh_times(t_grid, 4, 3, 1, fine_after=0.2)
+    steps = np.diff(times)
+    assert times[0] == 0.0 and times[-1] == pytest.approx(0.3)
+    assert all(np.min(np.abs(times - t)) < 1e-12 for t in t_grid)
+    # per control interval: 3 fine steps of 25/3 ms then 3 of 25 ms; the hold's interval all fine
+    assert np.allclose(steps[:6], [0.025 / 3] * 3 + [0.025] * 3)
+    assert np.allclose(steps[6:12], steps[:6])
+    assert np.allclose(steps[12:], 0.025 / 3) and len(steps[12:]) == 12
+    with pytest.raises(oc.ParameterError, match="fine = 0"):
+        graded_mesh_times(t_grid, 4, 0, 1)
+
+
+def test_graded_mesh_transcription_marches_the_simulated_arm_and_carries_a_warm_start():
+    task = Task("hold", 0.2, hold=0.05)
+    coarse = CollocationTranscription(task, small_params(N), grid=ControlGrid(2), mesh=4, models=shared_models)
+    times = graded_mesh_times(coarse.t_grid, 4, 4, 2, fine_after=0.2)
+    fine = CollocationTranscription(
+        task, small_params(N), grid=ControlGrid(2), mesh=4, mesh_times=times, models=shared_models
+    )
+    assert fine.h == pytest.approx(0.1 / 16) and fine.N == 2 * (2 * 4 + 2) + 16
+    assert np.array_equal(fine.control_of, np.repeat([0, 1, 2], [10, 10, 16]))
+    a = wave_field_on(oc.WaveParameters(ac_a=0.2, ac_t=0.2), fine.t_grid, N)
+    w_sim = fine.initial_guess(a)
+    # the hold rows sit on the window's mesh points, every one fine
+    assert np.allclose(fine.task_row_times(), 0.2 + 0.1 / 16 * np.arange(9))
+    w_m, status = fine.march(w_sim)
+    assert status == "Solve_Succeeded"
+    w, J, g, lbg, ubg, lbx, ubx, n_eq, _ = fine._build(0.0)
+    assert np.abs(np.asarray(ca.Function("g", [w], [g[:n_eq]])(w_m))).max() < 1e-7
+    nq = fine.nx // 2
+    assert np.abs(fine.mesh_states(w_m)[:, :nq] - fine.mesh_states(w_sim)[:, :nq]).max() / fine.L < 1e-2
+    # a uniform mesh's polynomial states carry onto the graded one exactly, and each fine
+    # multiplier is its coarse interval's times the ratio of the steps
+    x0 = coarse._x0() / coarse.xscale
+    c1 = np.random.default_rng(2).normal(size=coarse.nx)
+    n_u = N * coarse.n_controls
+    tc, tf = coarse.collocation_times(), fine.collocation_times()
+    w_c = np.concatenate([a.ravel(), (x0[:, None] + np.outer(c1, tc**2)).ravel(order="F"), np.ones(N * len(tc))])
+    sol = _fake_solution(coarse, w_c)
+    warm = fine.warm_start_from(coarse, sol, project=False)
+    nX = fine.nx * fine.degree * fine.N
+    assert np.allclose(warm.w[n_u : n_u + nX], (x0[:, None] + np.outer(c1, tf**2)).ravel(order="F"), atol=1e-10)
+    d, nx = coarse.degree, coarse.nx
+    lam_c = sol.lam_g[: nx * d * coarse.N].reshape(coarse.N, d, nx)
+    lam_f = warm.lam_g[: nx * d * fine.N].reshape(fine.N, d, nx)
+    assert np.allclose(lam_f[0], 0.25 * lam_c[0]) and np.allclose(lam_f[4], 0.25 * lam_c[1])
+    assert np.allclose(lam_f[8], lam_c[2]) and np.allclose(lam_f[9], lam_c[3])
