@@ -142,6 +142,53 @@ class WarmStarting:
         rhs = np.asarray(grad).ravel()[n_u:] + Jg[n_eq:, n_u:].T @ lam_task
         return spla.splu(sp.csc_matrix(Jg[:n_eq, n_u:].T)).solve(-rhs)
 
+    def estimated_multipliers(
+        self, w: np.ndarray, objective_scale: float, active_margin: float = 0.2
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Multipliers (lam_g, lam_x) for a primal point w that has none (CasADi's signs, for f =
+        effort / objective_scale): the task rows' and the control bounds' by nonnegative least squares
+        on the reduced gradient, the collocation equations' by the discrete adjoint.
+
+        With the states following the controls through the collocation equations, the Lagrangian
+        is stationary in the controls when grad_u f + R^T lam_task + lam_u = 0, R the reduced
+        Jacobian of the task rows (one sparse LU of the collocation Jacobian). Only task rows within
+        ``active_margin`` (scaled) of their bound, and controls within 1e-6 of a bound, may carry a
+        multiplier, with the sign of an active bound (scipy.optimize.nnls). Zero multipliers
+        instead (no estimate) make IPOPT's first direction switch every control off: measured on
+        the 4-segment arm at M = 18 and 30, a direction of norm 4-5 (scaled), and the constraint
+        violation rose from 1e-2 to 60-100 on a step of 0.03 of it.
+        """
+        import scipy.sparse as sp
+        import scipy.sparse.linalg as spla
+        from scipy.optimize import nnls
+
+        wv, J, g, lbg, ubg, lbx, ubx, n_eq, _ = self._build(0.0)
+        n_u = self.n * self.n_controls
+        fn = ca.Function("multiplier_parts", [wv], [ca.gradient(J / objective_scale, wv), ca.jacobian(g, wv), g])
+        grad, jac, gval = fn(w)
+        grad, gval = np.asarray(grad).ravel(), np.asarray(gval).ravel()
+        Jg = sp.csc_matrix(jac.sparse())
+        lu_t = spla.splu(sp.csc_matrix(Jg[:n_eq, n_u:].T))
+        G_task = Jg[n_eq:]
+        Y = lu_t.solve(np.asarray(G_task[:, n_u:].T.todense()))  # Jx^-T Gx^T
+        R = np.asarray(G_task[:, :n_u].todense()) - Y.T @ np.asarray(Jg[:n_eq, :n_u].todense())
+        lo, hi = lbg[n_eq:], ubg[n_eq:]
+        near_lo = np.flatnonzero(np.isfinite(lo) & (gval[n_eq:] - lo < active_margin))
+        near_hi = np.flatnonzero(np.isfinite(hi) & (hi - gval[n_eq:] < active_margin))
+        u = np.asarray(w[:n_u])
+        at_lo, at_hi = np.flatnonzero(u <= lbx[:n_u] + 1e-6), np.flatnonzero(u >= ubx[:n_u] - 1e-6)
+        eye = np.eye(n_u)
+        # columns: -R^T (lower task bounds, lam <= 0), +R^T (upper), -e_i (lower control bounds), +e_i
+        A = np.hstack([-R[near_lo].T, R[near_hi].T, -eye[:, at_lo], eye[:, at_hi]])
+        coef, _ = nnls(A, -grad[:n_u]) if A.shape[1] else (np.zeros(0), 0.0)
+        k1, k2, k3 = len(near_lo), len(near_lo) + len(near_hi), len(near_lo) + len(near_hi) + len(at_lo)
+        lam_task = np.zeros(len(lo))
+        lam_task[near_lo], lam_task[near_hi] = -coef[:k1], coef[k1:k2]
+        lam_x = np.zeros(len(w))
+        lam_x[at_lo], lam_x[at_hi] = -coef[k2:k3], coef[k3:]
+        lam_eq = lu_t.solve(-(grad[n_u:] + G_task[:, n_u:].T @ lam_task))
+        return np.concatenate([lam_eq, lam_task]), lam_x
+
     def warm_start_from(
         self, coarse: CollocationTranscription, sol: CollocationSolution, *, project: bool = True
     ) -> WarmStart:

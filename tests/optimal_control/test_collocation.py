@@ -294,3 +294,27 @@ def test_graded_mesh_transcription_marches_the_simulated_arm_and_carries_a_warm_
     lam_f = warm.lam_g[: nx * d * fine.N].reshape(fine.N, d, nx)
     assert np.allclose(lam_f[0], 0.25 * lam_c[0]) and np.allclose(lam_f[4], 0.25 * lam_c[1])
     assert np.allclose(lam_f[8], lam_c[2]) and np.allclose(lam_f[9], lam_c[3])
+
+
+def test_estimated_multipliers_make_the_lagrangian_stationary_in_the_states_with_the_bounds_signs():
+    task = Task("hold", 0.2, hold=0.05)
+    tr = CollocationTranscription(
+        task, small_params(N), grid=ControlGrid(2), mesh=4, constraints="index3", models=shared_models
+    )
+    a = wave_field_on(oc.WaveParameters(ac_a=0.2, ac_t=0.2), tr.t_grid, N)
+    w, status = tr.march(tr.initial_guess(a))
+    assert status == "Solve_Succeeded"
+    wv, J, g, lbg, ubg, lbx, ubx, n_eq, _ = tr._build(0.0)
+    lam_g, lam_x = tr.estimated_multipliers(w, 0.1, active_margin=1e3)  # every hold row may be active
+    grad_fn = ca.Function("L", [wv], [ca.gradient(J / 0.1, wv), ca.jacobian(g, wv)])
+    grad, jac = (np.asarray(v) for v in grad_fn(w))
+    dL = grad.ravel() + jac.T @ lam_g + lam_x
+    n_u = tr.n * tr.n_controls
+    assert np.abs(dL[n_u:]).max() < 1e-8 * max(1.0, np.abs(lam_g).max())  # the discrete adjoint
+    # hold rows are lower bounds (g >= 0): CasADi's multipliers are <= 0 there, and only controls
+    # at 0 may carry a bound multiplier (<= 0)
+    assert np.all(lam_g[n_eq:] <= 0) and np.any(lam_g[n_eq:] < 0)
+    assert np.all(lam_x[n_u:] == 0) and np.all(lam_x[:n_u] <= 0)
+    assert np.all(lam_x[:n_u][w[:n_u] > 1e-6] == 0)
+    # least squares: the controls' residual is at most the objective gradient's own size
+    assert np.linalg.norm(dL[:n_u]) <= np.linalg.norm(grad.ravel()[:n_u]) + 1e-12
