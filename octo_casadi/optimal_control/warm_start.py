@@ -83,14 +83,35 @@ class WarmStarting:
         V = ca.SX.sym("V", nx * d + nz * d)
         Xs, Zs = ca.reshape(V[: nx * d], nx, d), ca.reshape(V[nx * d :], nz, d)
         dyn, alg = F(xs0, Xs, Zs, u, hs)
-        res = ca.Function("interval_residual", [V, ca.vertcat(xs0, u, hs)], [ca.vertcat(ca.vec(dyn), ca.vec(alg))])
-        newton = ca.rootfinder(
-            "collocation_march", "newton", res, {"abstol": tol, "max_iter": 30, "error_on_fail": False}
+        r = ca.vertcat(ca.vec(dyn), ca.vec(alg))
+        res = ca.Function("interval_residual", [V, ca.vertcat(xs0, u, hs)], [r, ca.jacobian(r, V)])
+        fast = ca.rootfinder(
+            "collocation_march",
+            "newton",
+            ca.Function("interval_r", [V, ca.vertcat(xs0, u, hs)], [r]),
+            {"abstol": tol, "max_iter": 30, "error_on_fail": False},
         )
 
-        def solve(guess: np.ndarray, par: np.ndarray) -> np.ndarray | None:
-            v = np.asarray(newton(guess, par)).ravel()
-            return v if newton.stats().get("success", False) and np.all(np.isfinite(v)) else None
+        def solve(guess: np.ndarray, par: np.ndarray, max_iter: int = 40) -> np.ndarray | None:
+            v = np.asarray(fast(guess, par)).ravel()
+            if fast.stats().get("success", False) and np.all(np.isfinite(v)):
+                return v
+            # then plain Newton with a dense LU of the interval's Jacobian (108 x 108 at 4
+            # segments), slower: measured, CasADi's 'newton' rootfinder failed on intervals that
+            # this solves (the 4-segment arm's M = 6 field at M = 12 and 36)
+            v = np.asarray(guess, dtype=float).copy()
+            for _ in range(max_iter):
+                rv, Jv = res(v, par)
+                rv = np.asarray(rv).ravel()
+                if not np.all(np.isfinite(rv)):
+                    return None
+                if np.abs(rv).max() < tol:
+                    return v
+                try:
+                    v = v - np.linalg.solve(np.asarray(Jv), rv)
+                except np.linalg.LinAlgError:
+                    return None
+            return None
 
         n_u = n * self.n_controls
         U = np.asarray(w[:n_u]).reshape(self.n_controls, n)
@@ -114,7 +135,7 @@ class WarmStarting:
                     if v_new is None:
                         step /= 4.0
                         if step < 1e-4:
-                            r = float(np.max(np.abs(np.asarray(res(v, np.append(par, trial * h_s))))))
+                            r = float(np.max(np.abs(np.asarray(res(v, np.append(par, trial * h_s))[0]))))
                             return w, (
                                 f"Newton failed on mesh interval {k} (t = {self.mesh_times[k]:.4g} s): the "
                                 f"continuation in the step stalls at {lam:.4f} h (residual {r:.2g})"

@@ -198,16 +198,13 @@ def test_warm_start_onto_a_doubled_mesh_carries_polynomial_states_and_scales_the
 
 def test_march_solves_the_collocation_equations_interval_by_interval_and_keeps_the_controls():
     task = Task("hold", 0.2, hold=0.05)
-    # mesh 16: at mesh 8 the branch of this field's Radau step folds on mesh interval 3 (measured;
-    # the march then says where it failed)
-    tr = CollocationTranscription(task, small_params(N), grid=ControlGrid(2), mesh=16, models=shared_models)
+    # mesh 8: the march of Newton by CasADi's rootfinder and a KINSOL line search failed here on
+    # mesh interval 3 (measured); plain Newton with the continuation in the step solves it
+    tr = CollocationTranscription(task, small_params(N), grid=ControlGrid(2), mesh=8, models=shared_models)
     a = wave_field_on(oc.WaveParameters(ac_a=0.2, ac_t=0.2), tr.t_grid, N)
     w_sim = tr.initial_guess(a)
     w_m, status = tr.march(w_sim)
     assert status == "Solve_Succeeded"
-    # Newton from the sampled simulation fails in the second boundary layer (measured: intervals
-    # 9-11); the continuation in the step solved them
-    assert tr.march_continued and min(tr.march_continued) >= 8
     w, J, g, lbg, ubg, lbx, ubx, n_eq, _ = tr._build(0.0)
     g_of = ca.Function("g", [w], [g[:n_eq]])
     # the sampled simulation misses the equations in the boundary layers; the march meets them all
@@ -220,10 +217,10 @@ def test_march_solves_the_collocation_equations_interval_by_interval_and_keeps_t
     assert np.abs(tr.mesh_states(w_m)[:, :nq] - tr.mesh_states(w_sim)[:, :nq]).max() / tr.L < 1e-2
 
 
-def test_position_level_forms_march_where_the_mixed_form_folds():
-    """The small arm's wave on 4 mesh intervals per control interval (h = 25 ms): the mixed form's
-    step has no solution on its branch past 0.71 h of the first interval (measured); with s(q) = s_c
-    at every collocation point (index3, ggl) every interval solves, and the two agree."""
+def test_every_constraint_form_marches_the_coarse_mesh_and_they_agree():
+    """The small arm's wave on 4 mesh intervals per control interval (h = 25 ms): Newton from the
+    sampled simulation fails on the mixed form's first interval, and the continuation in the step
+    solves it (measured); the three forms' discrete trajectories agree to the scheme's error."""
     task = Task("hold", 0.2, hold=0.05)
     states = {}
     for form in ("mixed", "index3", "ggl"):
@@ -233,16 +230,16 @@ def test_position_level_forms_march_where_the_mixed_form_folds():
         a = wave_field_on(oc.WaveParameters(ac_a=0.2, ac_t=0.2), tr.t_grid, N)
         w_sim = tr.initial_guess(a)
         w_m, status = tr.march(w_sim)
-        if form == "mixed":
-            assert "mesh interval 0" in status and "stalls" in status
-            continue
         assert status == "Solve_Succeeded"
+        if form == "mixed":
+            assert tr.march_continued == [0]
         w, J, g, lbg, ubg, lbx, ubx, n_eq, _ = tr._build(0.0)
         assert np.abs(np.asarray(ca.Function("g", [w], [g[:n_eq]])(w_m))).max() < 1e-7
         states[form] = tr.mesh_states(w_m)[:, : tr.nx // 2]
         sim = tr.mesh_states(w_sim)[:, : tr.nx // 2]
         assert np.abs(states[form] - sim).max() / tr.L < 1e-2  # the scheme's error on h = 25 ms (2.3e-3)
     assert np.abs(states["index3"] - states["ggl"]).max() / tr.L < 1e-3
+    assert np.abs(states["mixed"] - states["ggl"]).max() / tr.L < 2e-3  # measured 1.2e-3
 
 
 def test_graded_mesh_is_fine_after_each_switch_and_over_the_hold():
