@@ -5,14 +5,17 @@ The transcription of a :class:`~octo_casadi.optimal_control.task.Task` (what mus
 :class:`~octo_casadi.optimal_control.task.ControlGrid` into one sparse NLP for IPOPT:
 
 * **Mesh.** Every control interval (length dt) is cut into ``mesh`` equal mesh intervals of
-  length h; on each, the state x = (q, v) and the pressures p are collocated at the ``degree``
-  Radau IIA points (degree 3: order 5 for the differential states). The last Radau point is
-  the interval's end, so continuity is built in: it is the next interval's start.
+  length h (or the mesh is given, ``mesh_times``, e.g. :func:`graded_mesh_times`); on each, the
+  state x = (q, v) and the pressures p are collocated at the ``degree`` Radau IIA points
+  (degree 3: order 5 for the differential states). The last Radau point is the interval's end,
+  so continuity is built in: it is the next interval's start.
 * **The DAE, without drift gains.** At every collocation point q' = v and
   M v' = f(q, v, a) + G(q)^T p (Y05 Eq. 1). The area constraints s(q) = s_c are imposed at
   position level at every mesh point (the last Radau point) and in their velocity form
   G(q) v = 0 at the interior points: as many equations as pressures, so the system is square,
-  and no Baumgarte gain (stiff, k_p ~ 1e4-1e6 1/s^2 in the simulator) enters the NLP.
+  and no Baumgarte gain (stiff, k_p ~ 1e4-1e6 1/s^2 in the simulator) enters the NLP. That is
+  the default form; :data:`CONSTRAINT_FORMS` lists the others (measured alike on the 4-segment
+  arm, docs/optimal_control.md).
 * **Scaling.** q is scaled by the arm length L, v by L/T*, p by the typical pressure of the
   start, time by T*; the dynamics residuals are those of the scaled states in scaled time, the
   constraints are relative to the target areas.
