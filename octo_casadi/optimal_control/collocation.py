@@ -203,7 +203,8 @@ class CollocationTranscription(WarmStarting):
         else:
             self.mesh_times = _checked_mesh_times(mesh_times, self.t_grid)
         self.N = len(self.mesh_times) - 1
-        self.steps = np.diff(self.mesh_times)
+        # a uniform mesh keeps h = dt / mesh exactly (np.diff of the times differs from it by ulps)
+        self.steps = np.diff(self.mesh_times) if mesh_times is not None else np.full(self.N, self.dt / mesh)
         """The length of each mesh interval (N,) [s]."""
         self.h = float(self.steps.min())
         """The shortest mesh step [s]; every mesh time is a multiple of it (the plain simulation's output step)."""
@@ -243,10 +244,11 @@ class CollocationTranscription(WarmStarting):
     def _interval_function(self, model: ArmModel, variable_step: bool = False) -> ca.Function:
         """Scaled residuals of one mesh interval: (xs0, Xs, Zs, u) -> (dynamics, constraints).
 
-        With ``variable_step`` the step is a fifth input, hs = h' / T* (the march's continuation in
-        the step); otherwise it is this mesh's h. Zs holds the scaled pressures p / pscale (rows
-        0..n-1) and, for ``constraints = "ggl"``, the scaled stabilising multipliers mu (rows
-        n..2n-1, mu = mu_s L / (T G_s) [1/s] with G_s = s_c / L the size of G)."""
+        With ``variable_step`` the step is a fifth input, hs = h' / T* (each mesh interval's own,
+        or the march's continuation in the step); otherwise it is this mesh's first step (every
+        step, on a uniform mesh). Zs holds the scaled pressures p / pscale (rows 0..n-1) and, for
+        ``constraints = "ggl"``, the scaled stabilising multipliers mu (rows n..2n-1,
+        mu = mu_s L / (T G_s) [1/s] with G_s = s_c / L the size of G)."""
         d, nx, n, nq = self.degree, self.nx, self.n, model.n_q
         T, form = self.task.target_time, self.constraints
         xs0 = ca.SX.sym("xs0", nx)
