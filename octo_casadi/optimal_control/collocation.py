@@ -5,14 +5,17 @@ The transcription of a :class:`~octo_casadi.optimal_control.task.Task` (what mus
 :class:`~octo_casadi.optimal_control.task.ControlGrid` into one sparse NLP for IPOPT:
 
 * **Mesh.** Every control interval (length dt) is cut into ``mesh`` equal mesh intervals of
-  length h; on each, the state x = (q, v) and the pressures p are collocated at the ``degree``
-  Radau IIA points (degree 3: order 5 for the differential states). The last Radau point is
-  the interval's end, so continuity is built in: it is the next interval's start.
+  length h (or the mesh is given, ``mesh_times``, e.g. :func:`graded_mesh_times`); on each, the
+  state x = (q, v) and the pressures p are collocated at the ``degree`` Radau IIA points
+  (degree 3: order 5 for the differential states). The last Radau point is the interval's end,
+  so continuity is built in: it is the next interval's start.
 * **The DAE, without drift gains.** At every collocation point q' = v and
   M v' = f(q, v, a) + G(q)^T p (Y05 Eq. 1). The area constraints s(q) = s_c are imposed at
   position level at every mesh point (the last Radau point) and in their velocity form
   G(q) v = 0 at the interior points: as many equations as pressures, so the system is square,
-  and no Baumgarte gain (stiff, k_p ~ 1e4-1e6 1/s^2 in the simulator) enters the NLP.
+  and no Baumgarte gain (stiff, k_p ~ 1e4-1e6 1/s^2 in the simulator) enters the NLP. That is
+  the default form; :data:`CONSTRAINT_FORMS` lists the others (measured alike on the 4-segment
+  arm, docs/optimal_control.md).
 * **Scaling.** q is scaled by the arm length L, v by L/T*, p by the typical pressure of the
   start, time by T*; the dynamics residuals are those of the scaled states in scaled time, the
   constraints are relative to the target areas.
@@ -54,7 +57,25 @@ from .stages import NLP, run_stages
 from .task import ControlGrid, Objective, Task, field_effort
 from .warm_start import WARM_IPOPT_OPTIONS, WarmStart, WarmStarting
 
-__all__ = ["WARM_IPOPT_OPTIONS", "CollocationSolution", "CollocationTranscription", "WarmStart", "radau_matrices"]
+__all__ = [
+    "CONSTRAINT_FORMS",
+    "WARM_IPOPT_OPTIONS",
+    "CollocationSolution",
+    "CollocationTranscription",
+    "WarmStart",
+    "graded_mesh_times",
+    "radau_matrices",
+]
+
+CONSTRAINT_FORMS = ("mixed", "index3", "ggl")
+"""How the area constraints s(q) = s_c enter the Radau equations (``CollocationTranscription(constraints=...)``):
+
+* ``mixed``: s(q) = s_c at each mesh point (the last Radau point), G(q) v = 0 at the interior points;
+* ``index3``: s(q) = s_c at every collocation point, the pressures its multipliers (Radau IIA on the
+  index-3 DAE, Hairer & Wanner, Solving ODEs II, ch. VII.4);
+* ``ggl``: q' = v + G(q)^T mu with both s(q) = s_c and G(q) v = 0 at every collocation point, mu an
+  extra algebraic variable (the stabilised index-2 form of Gear, Gupta & Leimkuhler 1985).
+"""
 
 
 def radau_matrices(degree: int) -> tuple[np.ndarray, np.ndarray]:
@@ -69,6 +90,38 @@ def radau_matrices(degree: int) -> tuple[np.ndarray, np.ndarray]:
                 basis *= np.poly1d([1.0, -tau[s]]) / (tau[r] - tau[s])
         C[r] = np.polyder(basis)(tau)
     return tau, C[:, 1:]
+
+
+def graded_mesh_times(
+    t_grid: np.ndarray, mesh: int, fine: int, layer: int, fine_after: float | None = None
+) -> np.ndarray:
+    """Mesh times [s] of a graded mesh: each control interval of ``t_grid`` cut into ``mesh`` equal
+    steps, of which the first ``layer`` after every switch (the boundary layer where the arm's
+    fast modes ring) and every step from ``fine_after`` [s] on (e.g. the hold window) are cut
+    again into ``fine`` equal steps. Every mesh time is a multiple of dt / (mesh fine)."""
+    for name, value, low in (("mesh", mesh, 1), ("fine", fine, 1), ("layer", layer, 0)):
+        if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= 200:
+            raise ParameterError(f"{name} = {value!r} is out of range: use an integer in [{low}, 200]")
+    t_grid = np.asarray(t_grid, dtype=float)
+    times = [float(t_grid[0])]
+    for t0, t1 in zip(t_grid[:-1], t_grid[1:], strict=True):
+        h = (t1 - t0) / mesh
+        for i in range(mesh):
+            a = t0 + i * h
+            cut = fine if i < layer or (fine_after is not None and a >= fine_after - 1e-12) else 1
+            times += [a + (j + 1) * h / cut for j in range(cut)]
+    return np.array(times)
+
+
+def _checked_mesh_times(mesh_times: np.ndarray, t_grid: np.ndarray) -> np.ndarray:
+    times = np.asarray(mesh_times, dtype=float).ravel()
+    ok = times.size >= 2 and np.all(np.diff(times) > 0) and abs(times[0] - t_grid[0]) < 1e-12
+    ok = ok and abs(times[-1] - t_grid[-1]) < 1e-9 and all(np.min(np.abs(times - t)) < 1e-9 for t in t_grid)
+    if not ok:
+        raise ParameterError(
+            "mesh_times: use increasing times from 0 to the end of the task window that include every control switch"
+        )
+    return times
 
 
 @dataclass
@@ -107,6 +160,10 @@ class CollocationTranscription(WarmStarting):
     params : the arm; its force-velocity smoothing is overridden stage by stage.
     mesh : mesh intervals per control interval (>= 1).
     degree : Radau IIA points per mesh interval (3 or more).
+    constraints : how the area constraints are imposed, one of :data:`CONSTRAINT_FORMS`.
+    mesh_times : a mesh of its own [s] (e.g. :func:`graded_mesh_times`) instead of ``mesh`` equal
+        steps per control interval: increasing, from 0 to the window's end, through every control
+        switch, every time a multiple of the shortest step.
     """
 
     method = "collocation"
@@ -121,30 +178,51 @@ class CollocationTranscription(WarmStarting):
         mesh: int = 4,
         degree: int = 3,
         models: dict[float, ArmModel] | None = None,
+        constraints: str = "mixed",
+        mesh_times: np.ndarray | None = None,
     ) -> None:
         if isinstance(mesh, bool) or not isinstance(mesh, int) or not 1 <= mesh <= 200:
             raise ParameterError(f"mesh = {mesh!r} is out of range: use an integer in [1, 200] (per control interval)")
         if isinstance(degree, bool) or not isinstance(degree, int) or not 3 <= degree <= 9:
             raise ParameterError(f"degree = {degree!r} is out of range: use an integer in [3, 9]")
+        if constraints not in CONSTRAINT_FORMS:
+            raise ParameterError(
+                f"constraints = {constraints!r} is not allowed: use one of {', '.join(CONSTRAINT_FORMS)}"
+            )
         if params.perturbation.kind != "none":
             raise ParameterError("free-form collocation: an external perturbation is not supported (perturbation.kind)")
         self.task, self.params = task, params
         self.objective = objective or Objective()
         self.grid = grid or ControlGrid()
-        self.mesh, self.degree = mesh, degree
+        self.mesh, self.degree, self.constraints = mesh, degree, constraints
         self.t_grid = self.grid.times(task)
         self.n_controls = len(self.t_grid) - 1
-        self.N = self.n_controls * mesh
         self.dt = float(self.t_grid[1] - self.t_grid[0])
-        self.h = self.dt / mesh
-        self.mesh_times = self.h * np.arange(self.N + 1)
+        if mesh_times is None:
+            self.mesh_times = (self.dt / mesh) * np.arange(self.n_controls * mesh + 1)
+        else:
+            self.mesh_times = _checked_mesh_times(mesh_times, self.t_grid)
+        self.N = len(self.mesh_times) - 1
+        # a uniform mesh keeps h = dt / mesh exactly (np.diff of the times differs from it by ulps)
+        self.steps = np.diff(self.mesh_times) if mesh_times is not None else np.full(self.N, self.dt / mesh)
+        """The length of each mesh interval (N,) [s]."""
+        self.h = float(self.steps.min())
+        """The shortest mesh step [s]; every mesh time is a multiple of it (the plain simulation's output step)."""
+        if not np.allclose(self.mesh_times / self.h, np.rint(self.mesh_times / self.h), rtol=0, atol=1e-6):
+            raise ParameterError("mesh_times: every mesh time must be a multiple of the shortest step")
+        self.control_of = np.clip(np.searchsorted(self.t_grid, self.mesh_times[:-1] + 1e-12, "right") - 1, 0, None)
+        """The control interval of each mesh interval (N,)."""
         self.tau, self.C = radau_matrices(degree)
         self.built_models: dict[float, ArmModel] = {} if models is None else models  # shared by a mesh continuation
         self._nlp_cache: dict[float, tuple] = {}
         self.projection_status = ""
         """IPOPT status of the last warm start's projection (:meth:`warm_start_from`)."""
+        self.march_continued: list[int] = []
+        """The mesh intervals the last :meth:`march` solved by its continuation in the step."""
         base = self.model(0.0)
         self.n = base.n_segments
+        self.nz = 2 * self.n if constraints == "ggl" else self.n
+        """Algebraic variables per collocation point: the pressures (and the GGL multipliers)."""
         self.nx = 2 * base.n_q
         self.L = float(params.geometry.length)
         T = task.target_time
@@ -163,43 +241,57 @@ class CollocationTranscription(WarmStarting):
             self.built_models[key] = build_arm_model(params)
         return self.built_models[key]
 
-    def _interval_function(self, model: ArmModel) -> ca.Function:
-        """Scaled residuals of one mesh interval: (xs0, Xs, Zs, u) -> (dynamics, constraints)."""
+    def _interval_function(self, model: ArmModel, variable_step: bool = False) -> ca.Function:
+        """Scaled residuals of one mesh interval: (xs0, Xs, Zs, u) -> (dynamics, constraints).
+
+        With ``variable_step`` the step is a fifth input, hs = h' / T* (each mesh interval's own,
+        or the march's continuation in the step); otherwise it is this mesh's first step (every
+        step, on a uniform mesh). Zs holds the scaled pressures p / pscale (rows 0..n-1) and, for
+        ``constraints = "ggl"``, the scaled stabilising multipliers mu (rows n..2n-1,
+        mu = mu_s L / (T G_s) [1/s] with G_s = s_c / L the size of G)."""
         d, nx, n, nq = self.degree, self.nx, self.n, model.n_q
-        T = self.task.target_time
+        T, form = self.task.target_time, self.constraints
         xs0 = ca.SX.sym("xs0", nx)
         Xs = ca.SX.sym("Xs", nx, d)
-        Zs = ca.SX.sym("Zs", n, d)
+        Zs = ca.SX.sym("Zs", self.nz, d)
         u = ca.SX.sym("u", n)
         xsc = ca.DM(self.xscale)
-        inv_m = ca.DM(1.0 / model.mass)
         p = ca.SX.sym("p", n)
-        acc = inv_m * (model.force + ca.mtimes(model.jacobian.T, p))
+        acc = model.inverse_mass(model.force + ca.mtimes(model.jacobian.T, p))
         f = ca.Function("f", [model.q, model.v, model.a, p], [ca.vertcat(model.v, acc)])
         vel = ca.Function("vel", [model.q, model.v], [ca.mtimes(model.jacobian, model.v)])
         pos = ca.Function("pos", [model.q], [model.areas - ca.DM(model.target_area)])
-        h_scaled = self.h / T
+        mu = ca.SX.sym("mu", n)
+        # the GGL term G^T mu in scaled units: (G L / s_c)^T mu_s, in L / T per scaled time
+        drift = ca.Function("drift", [model.q, mu], [ca.mtimes(model.jacobian.T, mu) * (self.L / self.area_scale)])
+        h_scaled = ca.SX.sym("hs") if variable_step else float(self.steps[0]) / T
         pts = [xs0] + [Xs[:, j] for j in range(d)]
         dyn, alg = [], []
         for j in range(d):
             xp = sum(float(self.C[r, j]) * pts[r] for r in range(d + 1)) / h_scaled
             xj = Xs[:, j] * xsc
             q, v = xj[:nq], xj[nq:]
-            dyn.append(xp - f(q, v, u, Zs[:, j] * self.pscale) * T / xsc)
-            if j < d - 1:
-                alg.append(vel(q, v) * (T / self.area_scale))
-            else:
+            rhs = f(q, v, u, Zs[:n, j] * self.pscale) * T / xsc
+            if form == "ggl":
+                rhs = rhs + ca.vertcat(drift(q, Zs[n:, j]), ca.DM.zeros(nq))
+            dyn.append(xp - rhs)
+            if form == "ggl":
+                alg.append(ca.vertcat(pos(q) / self.area_scale, vel(q, v) * (T / self.area_scale)))
+            elif form == "index3" or j == d - 1:
                 alg.append(pos(q) / self.area_scale)
-        return ca.Function(
-            "interval", [xs0, Xs, Zs, u], [ca.vertcat(*dyn), ca.vertcat(*alg)], ["xs0", "Xs", "Zs", "u"], ["dyn", "alg"]
-        )
+            else:
+                alg.append(vel(q, v) * (T / self.area_scale))
+        ins, names = [xs0, Xs, Zs, u], ["xs0", "Xs", "Zs", "u"]
+        if variable_step:
+            ins, names = [*ins, h_scaled], [*names, "hs"]
+        return ca.Function("interval", ins, [ca.vertcat(*dyn), ca.vertcat(*alg)], names, ["dyn", "alg"])
 
     def _task_constraints(self, model: ArmModel, X_end: ca.MX) -> tuple[ca.MX, np.ndarray, np.ndarray]:
         """Task constraints on the (scaled) mesh-point states X_end (nx, N): g, lbg, ubg."""
         task = self.task
         t0, t1 = task.window
         idx = [k for k in range(1, self.N + 1) if t0 - 1e-9 <= self.mesh_times[k] <= t1 + 1e-9]
-        k_T = int(round(t0 / self.h))
+        k_T = int(np.argmin(np.abs(self.mesh_times - t0)))
         xsc = ca.DM(self.xscale)
         S_fn = straightness_function(model)
         x = ca.SX.sym("x", self.nx)
@@ -227,15 +319,15 @@ class CollocationTranscription(WarmStarting):
             return self._nlp_cache[smoothing]
         model = self.model(smoothing)
         d, nx, n, N, K = self.degree, self.nx, self.n, self.N, self.n_controls
-        F = self._interval_function(model).map(N, "thread", 2)
+        F = self._interval_function(model, variable_step=True).map(N, "thread", 2)
         U = ca.MX.sym("U", n, K)
         X = ca.MX.sym("X", nx, d * N)
-        Z = ca.MX.sym("Z", n, d * N)
+        Z = ca.MX.sym("Z", self.nz, d * N)
         x0s = ca.DM(self._x0() / self.xscale)
         X_end = X[:, d - 1 :: d]  # (nx, N): the state at each mesh point 1..N
         X_start = ca.horzcat(x0s, X_end[:, : N - 1])
-        U_mesh = U[:, np.repeat(np.arange(K), self.mesh).tolist()]
-        dyn, alg = F(X_start, X, Z, U_mesh)
+        U_mesh = U[:, self.control_of.tolist()]
+        dyn, alg = F(X_start, X, Z, U_mesh, ca.DM(self.steps[None, :] / self.task.target_time))
         g_task, lbt, ubt = self._task_constraints(model, X_end)
         w = ca.vertcat(ca.vec(U), ca.vec(X), ca.vec(Z))
         W = ca.DM(self.weights)
@@ -261,7 +353,7 @@ class CollocationTranscription(WarmStarting):
     # ------------------------------------------------------------------ start
     def collocation_times(self) -> np.ndarray:
         """Times of the collocation points, mesh interval by mesh interval (N d,) [s]."""
-        return (self.mesh_times[:-1, None] + self.h * self.tau[None, 1:]).ravel()
+        return (self.mesh_times[:-1, None] + self.steps[:, None] * self.tau[None, 1:]).ravel()
 
     def initial_guess(self, a: np.ndarray, smoothing: float = 0.0, rtol: float = 1e-8) -> np.ndarray:
         """w from a plain IDAS simulation of field a (K x n), sampled at the collocation points,
@@ -277,7 +369,7 @@ class CollocationTranscription(WarmStarting):
         # 4-segment optimum with IDA_TOO_MUCH_WORK (measured)
         opts = {"reltol": rtol, "abstol": 1e-10, "calc_ic": True, "max_num_steps": 100000}
         for k in range(self.n_controls):
-            rows = times[k * self.mesh : (k + 1) * self.mesh].ravel()
+            rows = times[self.control_of == k].ravel()
             integ = ca.integrator(f"start_{k}", "idas", form.dae, float(self.t_grid[k]), rows.tolist(), opts)
             z0 = np.asarray(form.pressure(self.t_grid[k], x, ca.DM(0, 1), a[k])).ravel()
             out = integ(x0=x, z0=z0, p=ca.DM(0, 1), u=a[k])
@@ -288,6 +380,7 @@ class CollocationTranscription(WarmStarting):
         X = np.hstack(Xs)
         Z = np.hstack(Zs)
         self.pscale = float(max(np.sqrt(np.mean(Z**2)), 1e-6))
+        Z = np.vstack([Z, np.zeros((self.nz - self.n, Z.shape[1]))])  # GGL: mu = 0 on the exact motion
         self._nlp_cache.clear()  # the scaled pressures changed
         return np.concatenate(
             [a.T.ravel(order="F"), (X / self.xscale[:, None]).ravel(order="F"), (Z / self.pscale).ravel(order="F")]

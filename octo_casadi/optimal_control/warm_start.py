@@ -60,45 +60,91 @@ class WarmStarting:
 
     def march(self, w: np.ndarray, smoothing: float = 0.0, tol: float = 1e-10) -> tuple[np.ndarray, str]:
         """w with its controls kept and its states and pressures solving this mesh's collocation
-        equations, one mesh interval after the other (Radau IIA as a time stepper: Newton on each
-        interval's 9n d equations, started from w's own values there); returns (w, status).
+        equations, one mesh interval after the other (Radau IIA as a time stepper); returns (w, status).
+
+        On each interval, Newton on its (8n + nz) d equations, started from w's own values there.
+        Where that fails, a continuation in the step: the interval's equations solved for the step
+        lambda h, lambda from 0.05 to 1 (the step shortened where Newton fails, lengthened where it
+        succeeds), from the interval's start state, which solves them at lambda = 0. That follows
+        the branch of discrete solutions that the Radau step is, and says where it folds (the
+        status names the interval and the fraction of h). Measured on the 4-segment arm: the
+        least wave marches at M = 12, 18 and 24 with 1-5 intervals continued (Newton and a line
+        search from the interval's start failed there); the M = 6 optimum's field folds at M = 12 on
+        the interval from 62.5 ms, at 0.80 h, where the linearised arm has a real unstable
+        eigenvalue of up to 181 1/s (docs/optimal_control.md).
 
         The whole square system at once (:meth:`project`) can fail where this does not: measured on
         the 4-segment arm, IPOPT on the 6,480 equations of M = 12, started from a plain simulation of
         the M = 6 optimum's field, ended in ``Infeasible_Problem_Detected``."""
         model = self.model(smoothing)
-        d, nx, n, N = self.degree, self.nx, self.n, self.N
-        F = self._interval_function(model)
-        xs0, u = ca.SX.sym("xs0", nx), ca.SX.sym("u", n)
-        V = ca.SX.sym("V", nx * d + n * d)
-        Xs, Zs = ca.reshape(V[: nx * d], nx, d), ca.reshape(V[nx * d :], n, d)
-        dyn, alg = F(xs0, Xs, Zs, u)
-        res = ca.Function("interval_residual", [V, ca.vertcat(xs0, u)], [ca.vertcat(ca.vec(dyn), ca.vec(alg))])
-        newton = ca.rootfinder(
-            "collocation_march", "newton", res, {"abstol": tol, "max_iter": 50, "error_on_fail": False}
+        d, nx, n, nz, N = self.degree, self.nx, self.n, self.nz, self.N
+        F = self._interval_function(model, variable_step=True)
+        xs0, u, hs = ca.SX.sym("xs0", nx), ca.SX.sym("u", n), ca.SX.sym("hs")
+        V = ca.SX.sym("V", nx * d + nz * d)
+        Xs, Zs = ca.reshape(V[: nx * d], nx, d), ca.reshape(V[nx * d :], nz, d)
+        dyn, alg = F(xs0, Xs, Zs, u, hs)
+        r = ca.vertcat(ca.vec(dyn), ca.vec(alg))
+        res = ca.Function("interval_residual", [V, ca.vertcat(xs0, u, hs)], [r, ca.jacobian(r, V)])
+        fast = ca.rootfinder(
+            "collocation_march",
+            "newton",
+            ca.Function("interval_r", [V, ca.vertcat(xs0, u, hs)], [r]),
+            {"abstol": tol, "max_iter": 30, "error_on_fail": False},
         )
-        searched = ca.rootfinder(
-            "collocation_march_ls", "kinsol", res, {"abstol": tol, "strategy": "linesearch", "error_on_fail": False}
-        )
+
+        def solve(guess: np.ndarray, par: np.ndarray, max_iter: int = 40) -> np.ndarray | None:
+            v = np.asarray(fast(guess, par)).ravel()
+            if fast.stats().get("success", False) and np.all(np.isfinite(v)):
+                return v
+            # then plain Newton with a dense LU of the interval's Jacobian (108 x 108 at 4
+            # segments), slower: measured, CasADi's 'newton' rootfinder failed on intervals that
+            # this solves (the 4-segment arm's M = 6 field at M = 12 and 36)
+            v = np.asarray(guess, dtype=float).copy()
+            for _ in range(max_iter):
+                rv, Jv = res(v, par)
+                rv = np.asarray(rv).ravel()
+                if not np.all(np.isfinite(rv)):
+                    return None
+                if np.abs(rv).max() < tol:
+                    return v
+                try:
+                    v = v - np.linalg.solve(np.asarray(Jv), rv)
+                except np.linalg.LinAlgError:
+                    return None
+            return None
+
         n_u = n * self.n_controls
         U = np.asarray(w[:n_u]).reshape(self.n_controls, n)
         X = np.asarray(w[n_u : n_u + nx * d * N]).reshape(d * N, nx).T.copy()
-        Z = np.asarray(w[n_u + nx * d * N :]).reshape(d * N, n).T.copy()
+        Z = np.asarray(w[n_u + nx * d * N :]).reshape(d * N, nz).T.copy()
         x = self._x0() / self.xscale
+        self.march_continued = []
         for k in range(N):
             cols = slice(k * d, (k + 1) * d)
             guess = np.concatenate([X[:, cols].ravel(order="F"), Z[:, cols].ravel(order="F")])
-            par = np.concatenate([x, U[k // self.mesh]])
-            v = np.asarray(newton(guess, par)).ravel()
-            if not newton.stats().get("success", False):  # a line search, from the last interval's end
+            par = np.concatenate([x, U[self.control_of[k]]])
+            h_s = float(self.steps[k]) / self.task.target_time
+            v = solve(guess, np.append(par, h_s))
+            if v is None:  # continuation in the step from the interval's start
                 prev = k * d - 1
-                guess = np.concatenate([np.tile(x, d), np.tile(Z[:, prev] if prev >= 0 else Z[:, 0], d)])
-                v = np.asarray(searched(guess, par)).ravel()
-                r = float(np.max(np.abs(np.asarray(res(v, par)))))
-                if not searched.stats().get("success", False) and r > 1e3 * tol:
-                    return w, f"Newton failed on mesh interval {k} (t = {self.mesh_times[k]:.4g} s, residual {r:.2g})"
+                v = np.concatenate([np.tile(x, d), np.tile(Z[:, prev] if prev >= 0 else Z[:, 0], d)])
+                lam, step = 0.0, 0.05
+                while lam < 1.0:
+                    trial = min(lam + step, 1.0)
+                    v_new = solve(v, np.append(par, trial * h_s))
+                    if v_new is None:
+                        step /= 4.0
+                        if step < 1e-4:
+                            r = float(np.max(np.abs(np.asarray(res(v, np.append(par, trial * h_s))[0]))))
+                            return w, (
+                                f"Newton failed on mesh interval {k} (t = {self.mesh_times[k]:.4g} s): the "
+                                f"continuation in the step stalls at {lam:.4f} h (residual {r:.2g})"
+                            )
+                        continue
+                    v, lam, step = v_new, trial, min(2.0 * step, 0.5)
+                self.march_continued.append(k)
             X[:, cols] = v[: nx * d].reshape(d, nx).T
-            Z[:, cols] = v[nx * d :].reshape(d, n).T
+            Z[:, cols] = v[nx * d :].reshape(d, nz).T
             x = X[:, (k + 1) * d - 1]
         return np.concatenate([np.asarray(w[:n_u]), X.ravel(order="F"), Z.ravel(order="F")]), "Solve_Succeeded"
 
@@ -116,6 +162,53 @@ class WarmStarting:
         Jg = sp.csc_matrix(jac.sparse())
         rhs = np.asarray(grad).ravel()[n_u:] + Jg[n_eq:, n_u:].T @ lam_task
         return spla.splu(sp.csc_matrix(Jg[:n_eq, n_u:].T)).solve(-rhs)
+
+    def estimated_multipliers(
+        self, w: np.ndarray, objective_scale: float, active_margin: float = 0.2
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Multipliers (lam_g, lam_x) for a primal point w that has none (CasADi's signs, for f =
+        effort / objective_scale): the task rows' and the control bounds' by nonnegative least squares
+        on the reduced gradient, the collocation equations' by the discrete adjoint.
+
+        With the states following the controls through the collocation equations, the Lagrangian
+        is stationary in the controls when grad_u f + R^T lam_task + lam_u = 0, R the reduced
+        Jacobian of the task rows (one sparse LU of the collocation Jacobian). Only task rows within
+        ``active_margin`` (scaled) of their bound, and controls within 1e-6 of a bound, may carry a
+        multiplier, with the sign of an active bound (scipy.optimize.nnls). Zero multipliers
+        instead (no estimate) make IPOPT's first direction switch every control off: measured on
+        the 4-segment arm at M = 18 and 30, a direction of norm 4-5 (scaled), and the constraint
+        violation rose from 1e-2 to 60-100 on a step of 0.03 of it.
+        """
+        import scipy.sparse as sp
+        import scipy.sparse.linalg as spla
+        from scipy.optimize import nnls
+
+        wv, J, g, lbg, ubg, lbx, ubx, n_eq, _ = self._build(0.0)
+        n_u = self.n * self.n_controls
+        fn = ca.Function("multiplier_parts", [wv], [ca.gradient(J / objective_scale, wv), ca.jacobian(g, wv), g])
+        grad, jac, gval = fn(w)
+        grad, gval = np.asarray(grad).ravel(), np.asarray(gval).ravel()
+        Jg = sp.csc_matrix(jac.sparse())
+        lu_t = spla.splu(sp.csc_matrix(Jg[:n_eq, n_u:].T))
+        G_task = Jg[n_eq:]
+        Y = lu_t.solve(np.asarray(G_task[:, n_u:].T.todense()))  # Jx^-T Gx^T
+        R = np.asarray(G_task[:, :n_u].todense()) - Y.T @ np.asarray(Jg[:n_eq, :n_u].todense())
+        lo, hi = lbg[n_eq:], ubg[n_eq:]
+        near_lo = np.flatnonzero(np.isfinite(lo) & (gval[n_eq:] - lo < active_margin))
+        near_hi = np.flatnonzero(np.isfinite(hi) & (hi - gval[n_eq:] < active_margin))
+        u = np.asarray(w[:n_u])
+        at_lo, at_hi = np.flatnonzero(u <= lbx[:n_u] + 1e-6), np.flatnonzero(u >= ubx[:n_u] - 1e-6)
+        eye = np.eye(n_u)
+        # columns: -R^T (lower task bounds, lam <= 0), +R^T (upper), -e_i (lower control bounds), +e_i
+        A = np.hstack([-R[near_lo].T, R[near_hi].T, -eye[:, at_lo], eye[:, at_hi]])
+        coef, _ = nnls(A, -grad[:n_u]) if A.shape[1] else (np.zeros(0), 0.0)
+        k1, k2, k3 = len(near_lo), len(near_lo) + len(near_hi), len(near_lo) + len(near_hi) + len(at_lo)
+        lam_task = np.zeros(len(lo))
+        lam_task[near_lo], lam_task[near_hi] = -coef[:k1], coef[k1:k2]
+        lam_x = np.zeros(len(w))
+        lam_x[at_lo], lam_x[at_hi] = -coef[k2:k3], coef[k3:]
+        lam_eq = lu_t.solve(-(grad[n_u:] + G_task[:, n_u:].T @ lam_task))
+        return np.concatenate([lam_eq, lam_task]), lam_x
 
     def warm_start_from(
         self, coarse: CollocationTranscription, sol: CollocationSolution, *, project: bool = True
@@ -147,17 +240,22 @@ class WarmStarting:
             raise ValueError("warm_start_from: the coarse solution keeps no primal-dual point")
         if not np.allclose(coarse.t_grid, self.t_grid) or coarse.task != self.task:
             raise ParameterError("warm_start_from: the coarse mesh is for another task or control grid")
+        if coarse.constraints != self.constraints:
+            raise ParameterError(
+                f"warm_start_from: the coarse mesh imposes the constraints as {coarse.constraints!r}, "
+                f"this one as {self.constraints!r}"
+            )
         self.pscale = float(sol.pressure_scale)
         self._nlp_cache.clear()
-        dc, Nc, nx, n = coarse.degree, coarse.N, coarse.nx, coarse.n
+        dc, Nc, nx, n, nz = coarse.degree, coarse.N, coarse.nx, coarse.n, coarse.nz
         n_u = n * coarse.n_controls
         Xc = np.asarray(sol.w[n_u : n_u + nx * dc * Nc]).reshape(dc * Nc, nx).T
-        Zc = np.asarray(sol.w[n_u + nx * dc * Nc :]).reshape(dc * Nc, n).T
+        Zc = np.asarray(sol.w[n_u + nx * dc * Nc :]).reshape(dc * Nc, nz).T
         x0s = self._x0() / self.xscale
         starts = np.hstack([x0s[:, None], Xc[:, dc - 1 :: dc][:, : Nc - 1]])
         t_new = self.collocation_times()
-        k_old = np.clip(((t_new - 1e-12) // coarse.h).astype(int), 0, Nc - 1)
-        s_loc = (t_new - coarse.mesh_times[k_old]) / coarse.h
+        k_old = np.clip(np.searchsorted(coarse.mesh_times, t_new - 1e-12, "right") - 1, 0, Nc - 1)
+        s_loc = (t_new - coarse.mesh_times[k_old]) / coarse.steps[k_old]
 
         def basis(nodes: np.ndarray, s: np.ndarray) -> np.ndarray:
             out = np.ones((len(s), len(nodes)))
@@ -170,7 +268,7 @@ class WarmStarting:
         Bx = basis(coarse.tau, s_loc)  # (points, d + 1)
         Bz = basis(coarse.tau[1:], s_loc)
         X = np.empty((nx, len(t_new)))
-        Z = np.empty((n, len(t_new)))
+        Z = np.empty((nz, len(t_new)))
         for i, k in enumerate(k_old):
             nodes_x = np.hstack([starts[:, [k]], Xc[:, k * dc : (k + 1) * dc]])
             X[:, i] = nodes_x @ Bx[i]
@@ -181,15 +279,18 @@ class WarmStarting:
         d = self.degree
         j_new = np.tile(np.arange(d), self.N)
         j_old = np.rint(j_new * (dc - 1) / max(d - 1, 1)).astype(int) if dc != d else j_new
-        k_fine = np.clip(((self.mesh_times[:-1] + 0.5 * self.h) // coarse.h).astype(int), 0, Nc - 1)
+        mid = self.mesh_times[:-1] + 0.5 * self.steps
+        k_fine = np.clip(np.searchsorted(coarse.mesh_times, mid, "right") - 1, 0, Nc - 1)
         k_pt = np.repeat(k_fine, d)
-        ratio = self.h / coarse.h
-        n_dyn_c, n_alg_c = nx * dc * Nc, n * dc * Nc
+        ratio = np.repeat(self.steps / coarse.steps[k_fine], d)[:, None]
+        n_dyn_c, n_alg_c = nx * dc * Nc, nz * dc * Nc  # nz constraint rows per point, like its variables
         lam_dyn_c = np.asarray(sol.lam_g[:n_dyn_c]).reshape(Nc, dc, nx)
-        lam_alg_c = np.asarray(sol.lam_g[n_dyn_c : n_dyn_c + n_alg_c]).reshape(Nc, dc, n)
+        lam_alg_c = np.asarray(sol.lam_g[n_dyn_c : n_dyn_c + n_alg_c]).reshape(Nc, dc, nz)
         lam_task_c = np.asarray(sol.lam_g[n_dyn_c + n_alg_c :])
-        # velocity-form rows stay velocity-form rows, position rows position rows
-        j_alg = np.where(j_new == d - 1, dc - 1, np.minimum(j_old, dc - 2) if dc > 1 else 0)
+        if self.constraints == "mixed":  # velocity-form rows stay velocity-form rows, position rows position rows
+            j_alg = np.where(j_new == d - 1, dc - 1, np.minimum(j_old, dc - 2) if dc > 1 else 0)
+        else:
+            j_alg = j_old
         lam_dyn = ratio * lam_dyn_c[k_pt, j_old]
         lam_alg = ratio * lam_alg_c[k_pt, j_alg]
         t_task_c, t_task = coarse.task_row_times(), self.task_row_times()

@@ -21,7 +21,12 @@ import pytest
 
 import octo_casadi as oc
 from octo_casadi.optimal_control import ControlGrid, Task
-from octo_casadi.optimal_control.collocation import CollocationSolution, CollocationTranscription, radau_matrices
+from octo_casadi.optimal_control.collocation import (
+    CollocationSolution,
+    CollocationTranscription,
+    graded_mesh_times,
+    radau_matrices,
+)
 from octo_casadi.optimal_control.free_form_task import wave_field_on
 from octo_casadi.optimal_control.mesh_continuation import refinement_path
 from tests.problems import small_params
@@ -40,18 +45,29 @@ def test_radau_matrix_differentiates_polynomials_exactly(degree):
 
 
 @cache
-def residuals(mesh: int) -> tuple[np.ndarray, float, float]:
-    """Scaled dynamics residuals per mesh interval, and the largest velocity-form and position-level
-    constraint residuals, of a plain simulation sampled at the collocation points."""
+def sampled_residuals(mesh: int, constraints: str = "mixed") -> tuple[np.ndarray, np.ndarray]:
+    """Scaled dynamics residuals per mesh interval (N,) and the constraint rows (N, d, rows per
+    point) of a plain simulation sampled at the collocation points."""
     task = Task("hold", 0.2, hold=0.05)
-    tr = CollocationTranscription(task, small_params(N), grid=ControlGrid(2), mesh=mesh)
+    tr = CollocationTranscription(
+        task, small_params(N), grid=ControlGrid(2), mesh=mesh, constraints=constraints, models=shared_models
+    )
     a = wave_field_on(oc.WaveParameters(ac_a=0.2, ac_t=0.2), tr.t_grid, N)
     w0 = tr.initial_guess(a, rtol=1e-10)
     w, J, g, lbg, ubg, lbx, ubx, n_eq, _ = tr._build(0.0)
     gv = np.asarray(ca.Function("g", [w], [g])(w0)).ravel()
     n_dyn = tr.nx * tr.degree * tr.N
     dyn = np.abs(gv[:n_dyn].reshape(tr.N, tr.degree * tr.nx)).max(axis=1)
-    alg = gv[n_dyn:n_eq].reshape(tr.N, tr.degree, N)
+    return dyn, gv[n_dyn:n_eq].reshape(tr.N, tr.degree, tr.nz)
+
+
+shared_models: dict = {}
+
+
+def residuals(mesh: int) -> tuple[np.ndarray, float, float]:
+    """Scaled dynamics residuals per mesh interval, and the largest velocity-form and position-level
+    constraint residuals, of a plain simulation sampled at the collocation points (mixed form)."""
+    dyn, alg = sampled_residuals(mesh)
     return dyn, float(np.abs(alg[:, :-1]).max()), float(np.abs(alg[:, -1]).max())
 
 
@@ -64,6 +80,25 @@ def test_simulated_arm_satisfies_the_collocation_equations():
     # modes ring (measured: from rest, through all of the first 0.1 s), small once it has decayed
     per_control = dyn.reshape(-1, 8)
     assert np.all(per_control[1:, -1] < 0.05 * per_control[1:, 0]), per_control
+
+
+@pytest.mark.parametrize("constraints", ["index3", "ggl"])
+def test_simulated_arm_satisfies_each_constraint_form_at_every_collocation_point(constraints):
+    dyn, alg = sampled_residuals(8, constraints)
+    # index3: s(q) = s_c at every point; ggl: that (rows 0..n-1) and G v = 0 (rows n..2n-1) at every
+    # point; the simulated arm meets both to its drift control (relative to the areas)
+    assert alg.shape[-1] == (2 * N if constraints == "ggl" else N)
+    assert np.abs(alg).max() < 1e-6
+    # the start has mu = 0, so the dynamics rows are the mixed form's, boundary layers and all
+    dyn_mixed, _ = sampled_residuals(8)
+    assert np.allclose(dyn, dyn_mixed, rtol=1e-9, atol=1e-12) and dyn.max() > 1e-3
+
+
+def test_unknown_constraint_form_is_refused_by_name():
+    with pytest.raises(oc.ParameterError, match="constraints = 'index2'"):
+        CollocationTranscription(
+            Task("hold", 0.2, hold=0.05), small_params(N), grid=ControlGrid(2), constraints="index2"
+        )
 
 
 def test_hold_constraints_are_at_the_window_mesh_points_and_follow_the_straightness():
@@ -88,11 +123,6 @@ def test_refinement_path_halves_the_mesh_down_to_the_coarsest():
     assert refinement_path(24, coarsest=6) == (6, 12, 24)
 
 
-@cache
-def small_transcription(mesh: int) -> CollocationTranscription:
-    return CollocationTranscription(Task("hold", 0.2, hold=0.05), small_params(N), grid=ControlGrid(2), mesh=mesh)
-
-
 def _fake_solution(tr: CollocationTranscription, w: np.ndarray, seed: int = 0) -> CollocationSolution:
     rng = np.random.default_rng(seed)
     _, _, g, *_ = tr._build(0.0)
@@ -114,16 +144,18 @@ def _fake_solution(tr: CollocationTranscription, w: np.ndarray, seed: int = 0) -
     )
 
 
-def test_warm_start_onto_a_doubled_mesh_carries_polynomial_states_and_scales_the_multipliers():
+@pytest.mark.parametrize("constraints", ["mixed", "ggl"])
+def test_warm_start_onto_a_doubled_mesh_carries_polynomial_states_and_scales_the_multipliers(constraints):
     coarse, fine = (
-        small_transcription(2),
         CollocationTranscription(
-            small_transcription(2).task,
+            Task("hold", 0.2, hold=0.05),
             small_params(N),
             grid=ControlGrid(2),
-            mesh=4,
-            models=small_transcription(2).built_models,
-        ),
+            mesh=m,
+            constraints=constraints,
+            models=shared_models,
+        )
+        for m in (2, 4)
     )
     a = wave_field_on(oc.WaveParameters(ac_a=0.2, ac_t=0.2), coarse.t_grid, N)
     w = coarse.initial_guess(a)
@@ -131,7 +163,7 @@ def test_warm_start_onto_a_doubled_mesh_carries_polynomial_states_and_scales_the
     # polynomial represents them exactly) and pressures that are a quadratic
     x0 = coarse._x0() / coarse.xscale
     rng = np.random.default_rng(1)
-    c1, c3, p0, p2 = (rng.normal(size=k) for k in (coarse.nx, coarse.nx, N, N))
+    c1, c3, p0, p2 = (rng.normal(size=k) for k in (coarse.nx, coarse.nx, coarse.nz, coarse.nz))
 
     def states(t):
         return x0[:, None] + np.outer(c1, t) + np.outer(c3, t**3)
@@ -166,9 +198,9 @@ def test_warm_start_onto_a_doubled_mesh_carries_polynomial_states_and_scales_the
 
 def test_march_solves_the_collocation_equations_interval_by_interval_and_keeps_the_controls():
     task = Task("hold", 0.2, hold=0.05)
-    # mesh 16: at mesh 8 this field's Radau equations have no solution near the simulation from
-    # mesh interval 3 on (measured; the march then says where it failed)
-    tr = CollocationTranscription(task, small_params(N), grid=ControlGrid(2), mesh=16)
+    # mesh 8: the march of Newton by CasADi's rootfinder and a KINSOL line search failed here on
+    # mesh interval 3 (measured); plain Newton with the continuation in the step solves it
+    tr = CollocationTranscription(task, small_params(N), grid=ControlGrid(2), mesh=8, models=shared_models)
     a = wave_field_on(oc.WaveParameters(ac_a=0.2, ac_t=0.2), tr.t_grid, N)
     w_sim = tr.initial_guess(a)
     w_m, status = tr.march(w_sim)
@@ -183,3 +215,103 @@ def test_march_solves_the_collocation_equations_interval_by_interval_and_keeps_t
     # and it is the simulated motion, to the scheme's error (positions, relative to L)
     nq = tr.nx // 2
     assert np.abs(tr.mesh_states(w_m)[:, :nq] - tr.mesh_states(w_sim)[:, :nq]).max() / tr.L < 1e-2
+
+
+def test_every_constraint_form_marches_the_coarse_mesh_and_they_agree():
+    """The small arm's wave on 4 mesh intervals per control interval (h = 25 ms): Newton from the
+    sampled simulation fails on the mixed form's first interval, and the continuation in the step
+    solves it (measured); the three forms' discrete trajectories agree to the scheme's error."""
+    task = Task("hold", 0.2, hold=0.05)
+    states = {}
+    for form in ("mixed", "index3", "ggl"):
+        tr = CollocationTranscription(
+            task, small_params(N), grid=ControlGrid(2), mesh=4, constraints=form, models=shared_models
+        )
+        a = wave_field_on(oc.WaveParameters(ac_a=0.2, ac_t=0.2), tr.t_grid, N)
+        w_sim = tr.initial_guess(a)
+        w_m, status = tr.march(w_sim)
+        assert status == "Solve_Succeeded"
+        if form == "mixed":
+            assert tr.march_continued == [0]
+        w, J, g, lbg, ubg, lbx, ubx, n_eq, _ = tr._build(0.0)
+        assert np.abs(np.asarray(ca.Function("g", [w], [g[:n_eq]])(w_m))).max() < 1e-7
+        states[form] = tr.mesh_states(w_m)[:, : tr.nx // 2]
+        sim = tr.mesh_states(w_sim)[:, : tr.nx // 2]
+        assert np.abs(states[form] - sim).max() / tr.L < 1e-2  # the scheme's error on h = 25 ms (2.3e-3)
+    assert np.abs(states["index3"] - states["ggl"]).max() / tr.L < 1e-3
+    assert np.abs(states["mixed"] - states["ggl"]).max() / tr.L < 2e-3  # measured 1.2e-3
+
+
+def test_graded_mesh_is_fine_after_each_switch_and_over_the_hold():
+    t_grid = np.array([0.0, 0.1, 0.2, 0.3])  # two control intervals and the hold's
+    times = graded_mesh_times(t_grid, 4, 3, 1, fine_after=0.2)
+    steps = np.diff(times)
+    assert times[0] == 0.0 and times[-1] == pytest.approx(0.3)
+    assert all(np.min(np.abs(times - t)) < 1e-12 for t in t_grid)
+    # per control interval: 3 fine steps of 25/3 ms then 3 of 25 ms; the hold's interval all fine
+    assert np.allclose(steps[:6], [0.025 / 3] * 3 + [0.025] * 3)
+    assert np.allclose(steps[6:12], steps[:6])
+    assert np.allclose(steps[12:], 0.025 / 3) and len(steps[12:]) == 12
+    with pytest.raises(oc.ParameterError, match="fine = 0"):
+        graded_mesh_times(t_grid, 4, 0, 1)
+
+
+def test_graded_mesh_transcription_marches_the_simulated_arm_and_carries_a_warm_start():
+    task = Task("hold", 0.2, hold=0.05)
+    coarse = CollocationTranscription(task, small_params(N), grid=ControlGrid(2), mesh=4, models=shared_models)
+    times = graded_mesh_times(coarse.t_grid, 4, 4, 2, fine_after=0.2)
+    fine = CollocationTranscription(
+        task, small_params(N), grid=ControlGrid(2), mesh=4, mesh_times=times, models=shared_models
+    )
+    assert fine.h == pytest.approx(0.1 / 16) and fine.N == 2 * (2 * 4 + 2) + 16
+    assert np.array_equal(fine.control_of, np.repeat([0, 1, 2], [10, 10, 16]))
+    a = wave_field_on(oc.WaveParameters(ac_a=0.2, ac_t=0.2), fine.t_grid, N)
+    w_sim = fine.initial_guess(a)
+    # the hold rows sit on the window's mesh points, every one fine
+    assert np.allclose(fine.task_row_times(), 0.2 + 0.1 / 16 * np.arange(9))
+    w_m, status = fine.march(w_sim)
+    assert status == "Solve_Succeeded"
+    w, J, g, lbg, ubg, lbx, ubx, n_eq, _ = fine._build(0.0)
+    assert np.abs(np.asarray(ca.Function("g", [w], [g[:n_eq]])(w_m))).max() < 1e-7
+    nq = fine.nx // 2
+    assert np.abs(fine.mesh_states(w_m)[:, :nq] - fine.mesh_states(w_sim)[:, :nq]).max() / fine.L < 1e-2
+    # a uniform mesh's polynomial states carry onto the graded one exactly, and each fine
+    # multiplier is its coarse interval's times the ratio of the steps
+    x0 = coarse._x0() / coarse.xscale
+    c1 = np.random.default_rng(2).normal(size=coarse.nx)
+    n_u = N * coarse.n_controls
+    tc, tf = coarse.collocation_times(), fine.collocation_times()
+    w_c = np.concatenate([a.ravel(), (x0[:, None] + np.outer(c1, tc**2)).ravel(order="F"), np.ones(N * len(tc))])
+    sol = _fake_solution(coarse, w_c)
+    warm = fine.warm_start_from(coarse, sol, project=False)
+    nX = fine.nx * fine.degree * fine.N
+    assert np.allclose(warm.w[n_u : n_u + nX], (x0[:, None] + np.outer(c1, tf**2)).ravel(order="F"), atol=1e-10)
+    d, nx = coarse.degree, coarse.nx
+    lam_c = sol.lam_g[: nx * d * coarse.N].reshape(coarse.N, d, nx)
+    lam_f = warm.lam_g[: nx * d * fine.N].reshape(fine.N, d, nx)
+    assert np.allclose(lam_f[0], 0.25 * lam_c[0]) and np.allclose(lam_f[4], 0.25 * lam_c[1])
+    assert np.allclose(lam_f[8], lam_c[2]) and np.allclose(lam_f[9], lam_c[3])
+
+
+def test_estimated_multipliers_make_the_lagrangian_stationary_in_the_states_with_the_bounds_signs():
+    task = Task("hold", 0.2, hold=0.05)
+    tr = CollocationTranscription(
+        task, small_params(N), grid=ControlGrid(2), mesh=4, constraints="index3", models=shared_models
+    )
+    a = wave_field_on(oc.WaveParameters(ac_a=0.2, ac_t=0.2), tr.t_grid, N)
+    w, status = tr.march(tr.initial_guess(a))
+    assert status == "Solve_Succeeded"
+    wv, J, g, lbg, ubg, lbx, ubx, n_eq, _ = tr._build(0.0)
+    lam_g, lam_x = tr.estimated_multipliers(w, 0.1, active_margin=1e3)  # every hold row may be active
+    grad_fn = ca.Function("L", [wv], [ca.gradient(J / 0.1, wv), ca.jacobian(g, wv)])
+    grad, jac = (np.asarray(v) for v in grad_fn(w))
+    dL = grad.ravel() + jac.T @ lam_g + lam_x
+    n_u = tr.n * tr.n_controls
+    assert np.abs(dL[n_u:]).max() < 1e-8 * max(1.0, np.abs(lam_g).max())  # the discrete adjoint
+    # hold rows are lower bounds (g >= 0): CasADi's multipliers are <= 0 there, and only controls
+    # at 0 may carry a bound multiplier (<= 0)
+    assert np.all(lam_g[n_eq:] <= 0) and np.any(lam_g[n_eq:] < 0)
+    assert np.all(lam_x[n_u:] == 0) and np.all(lam_x[:n_u] <= 0)
+    assert np.all(lam_x[:n_u][w[:n_u] > 1e-6] == 0)
+    # least squares: the controls' residual is at most the objective gradient's own size
+    assert np.linalg.norm(dL[:n_u]) <= np.linalg.norm(grad.ravel()[:n_u]) + 1e-12
