@@ -10,6 +10,7 @@ from pathlib import Path
 from ..parameters import ParameterError
 from ..trajectory import check_output_file
 from .guard import EXIT_SOLVER_FAILURE
+from .settings import flags_named
 
 __all__ = ["free_form_command"]
 
@@ -18,7 +19,7 @@ def free_form_command(args: argparse.Namespace) -> int:
     import json
     import math
 
-    from ..optimal_control.free_form_task import START_KINDS, FreeFormFailure, solve_task
+    from ..optimal_control.free_form_task import START_KINDS, FreeFormFailure, arm_variant, solve_task
     from ..optimal_control.task import ControlGrid, Task, save_field
     from ..parameters import ArmParameters
     from ..trajectory import atomic_write
@@ -53,7 +54,11 @@ def free_form_command(args: argparse.Namespace) -> int:
         raise ParameterError(f"--{str(exc).split(' ')[0].replace('_', '-')}: {exc}") from None
     arm = ArmParameters()
     arm = arm.replace(geometry=arm.geometry.replace(n_segments=args.segments))
-    print(f"octo-arm free-form: {args.segments} segments, {task.describe()}, {args.method}, starts {','.join(starts)}")
+    if args.shear_viscosity is not None:
+        with flags_named(**{"MuscleParameters.shear_viscosity": "--shear-viscosity"}):
+            arm = arm.replace(muscle=arm.muscle.replace(shear_viscosity=args.shear_viscosity))
+    arm_text = arm_variant(arm)["description"]
+    print(f"octo-arm free-form: {arm_text}, {task.describe()}, {args.method}, starts {','.join(starts)}")
     try:
         result = solve_task(
             task,
@@ -76,7 +81,12 @@ def free_form_command(args: argparse.Namespace) -> int:
         atomic_write(args.json, lambda tmp: open(tmp, "w").write(body))
         print(f"  result            {args.json}")
     if args.field:
-        save_field(args.field, result.t_grid, result.activation, {"task": result.task, "status": result.status})
+        save_field(
+            args.field,
+            result.t_grid,
+            result.activation,
+            {"task": result.task, "status": result.status, "arm": result.arm},
+        )
         print(f"  field             {args.field}")
     if args.out and result.trajectory is not None:
         print(f"  trajectory        {result.trajectory.save(args.out)}")

@@ -243,6 +243,7 @@ def _add_free_form_parser(sub) -> None:
     ffp.add_argument("--tolerance", type=float, default=0.01, metavar="D", help="point task tolerance [m]")
     ffp.add_argument("--threshold", type=float, default=0.95, metavar="S", help="straightness to hold (default 0.95)")
     ffp.add_argument("--segments", type=int, default=4, metavar="N", help="number of compartments, >= 3 (default 4)")
+    _add_shear_option(ffp)
     ffp.add_argument("--intervals", type=positive_int, default=4, metavar="K", help="control intervals on [0, T*]")
     ffp.add_argument("--mesh", type=positive_int, default=3, metavar="M", help="mesh intervals per control interval")
     ffp.add_argument("--method", choices=("collocation", "multiple-shooting", "single-shooting"), default="collocation")

@@ -42,7 +42,16 @@ from .verification import (
     wave_reference,
 )
 
-__all__ = ["METHODS", "START_KINDS", "TaskResult", "is_certified", "solve_task", "verify_field", "wave_reference"]
+__all__ = [
+    "METHODS",
+    "START_KINDS",
+    "TaskResult",
+    "arm_variant",
+    "is_certified",
+    "solve_task",
+    "verify_field",
+    "wave_reference",
+]
 
 METHODS = ("collocation", "multiple-shooting", "single-shooting")
 START_KINDS = ("wave", "pulse", "zero")
@@ -79,6 +88,8 @@ class TaskResult:
     smoothing_stages: list[dict[str, Any]] = field(default_factory=list)
     reduced_hessian_min_eig: float | None = None
     message: str = ""
+    arm: dict[str, Any] = field(default_factory=dict)
+    """Which arm was solved (:func:`arm_variant`): segments, shear viscosity, and whether it is Y05's model."""
     trajectory: Trajectory | None = field(default=None, repr=False)
 
     def to_dict(self) -> dict[str, Any]:
@@ -102,10 +113,31 @@ class TaskResult:
                 f"  KKT error         {shown(self.kkt_error, '.2e')}; mesh change {shown(self.mesh_change, '.2e')}",
                 f"  certified         {self.certification['certified']}",
                 "  minima            " + ", ".join(f"{m['start']}: {m['effort']:.6g} s" for m in self.minima),
+                f"  arm               {self.arm.get('description', '-')}",
                 f"  wall time         {self.wall_time:.1f} s",
                 f"  {self.message}",
             ]
         )
+
+
+def arm_variant(params: ArmParameters) -> dict[str, Any]:
+    """Which arm a free-form answer is for, so that no reader takes a changed model for Y05's:
+    its segments, muscle model, shear viscosity [N s/m^2] (0 is Y05's model; > 0 is the opt-in
+    damped variant, a model change, docs/model.md "Shear viscosity") and a one-line description."""
+    alpha = float(params.muscle.shear_viscosity)
+    n = int(params.geometry.n_segments)
+    faithful = alpha == 0.0
+    if faithful:
+        text = f"{n} segments, Y05's model (no shear viscosity)"
+    else:
+        text = f"{n} segments, damped variant: shear viscosity {alpha:g} N s/m^2 (a model change, not Y05's model)"
+    return {
+        "n_segments": n,
+        "muscle_model": params.muscle.model,
+        "shear_viscosity": alpha,
+        "variant": "faithful" if faithful else "damped",
+        "description": text,
+    }
 
 
 def is_certified(cert: dict[str, Any]) -> bool:
@@ -314,6 +346,9 @@ def solve_task(
             f", but it does not reproduce the NLP's states (S differs by {check['straightness_difference']:.2g}, "
             f"states by {check['state_difference']:.2g} L; a finer --mesh resolves the arm better)"
         )
+    if params.muscle.shear_viscosity > 0:
+        alpha = params.muscle.shear_viscosity
+        msg += f"; the arm is the damped variant (shear viscosity {alpha:g} N s/m^2), not Y05's model"
     if interrupted:
         msg += "; interrupted (Ctrl-C): the best verified start so far is kept, later starts and checks were skipped"
     if status == "not_certified":
@@ -346,5 +381,6 @@ def solve_task(
         smoothing_stages=sol.stages,
         reduced_hessian_min_eig=sol.reduced_hessian_min_eig,
         message=msg,
+        arm={**arm_variant(params), "force_velocity_smoothing": float(smoothing[-1])},
         trajectory=traj,
     )

@@ -35,7 +35,13 @@ from octo_casadi.optimal_control import (
     solve_free_form,
     status_of,
 )
-from octo_casadi.optimal_control.free_form_task import is_certified, verify_field, wave_field_on, wave_reference
+from octo_casadi.optimal_control.free_form_task import (
+    arm_variant,
+    is_certified,
+    verify_field,
+    wave_field_on,
+    wave_reference,
+)
 from octo_casadi.parameters import ParameterError
 from tests.problems import small_params
 
@@ -45,6 +51,12 @@ N = 4
 @cache
 def model4():
     return oc.build_arm_model(small_params(N))
+
+
+def damped_params(n: int = N, alpha: float = 9.0) -> oc.ArmParameters:
+    """The damped variant: the paper's arm with the opt-in shear viscosity alpha [N s/m^2] (a model change)."""
+    p = small_params(n)
+    return p.replace(muscle=p.muscle.replace(shear_viscosity=alpha))
 
 
 @pytest.mark.parametrize(
@@ -196,8 +208,11 @@ def test_cli_free_form_writes_the_documented_json_and_field(tmp_path):
     out_json, out_field = tmp_path / "ff.json", tmp_path / "ff.npz"
     argv = ["free-form", "--target-time", "0.2", "--hold", "0.05", "--segments", str(N), "--intervals", "2"]
     argv += ["--mesh", "1", "--starts", "zero", "--max-iter", "3", "--no-mesh-check", "--no-progress"]
-    status = main([*argv, "--json", str(out_json), "--field", str(out_field)])
+    status = main([*argv, "--shear-viscosity", "9", "--json", str(out_json), "--field", str(out_field)])
     data = json.loads(out_json.read_text())
+    # the arm solved is named: the damped variant, not Y05's model
+    assert data["arm"]["shear_viscosity"] == 9.0 and data["arm"]["variant"] == "damped"
+    assert "not Y05's model" in data["arm"]["description"] and "damped variant" in data["message"]
     for key in (
         "status",
         "ipopt_status",
@@ -219,6 +234,23 @@ def test_cli_free_form_writes_the_documented_json_and_field(tmp_path):
     assert status == (0 if data["status"] in ("acceptable", "feasible") else 1)
     t_grid, a = load_field(out_field)
     assert np.allclose(t_grid, [0.0, 0.1, 0.2, 0.3]) and np.allclose(a, np.asarray(data["activation"]))
+    with np.load(out_field) as saved:
+        assert json.loads(str(saved["metadata"]))["arm"]["shear_viscosity"] == 9.0
+
+
+def test_the_arm_variant_says_whether_it_is_the_papers_model():
+    faithful = arm_variant(small_params(N))
+    assert faithful["variant"] == "faithful" and faithful["shear_viscosity"] == 0.0
+    damped = arm_variant(damped_params(N))
+    assert damped["variant"] == "damped" and damped["shear_viscosity"] == 9.0 and damped["n_segments"] == N
+
+
+@pytest.mark.parametrize("value", ["-1", "nan", "1e9"])
+def test_cli_free_form_refuses_a_bad_shear_viscosity_in_one_line(value, capsys):
+    """Exit status 2 before any solve, one line naming --shear-viscosity and its range."""
+    assert main(["free-form", "--target-time", "0.5", "--shear-viscosity", value, "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("octo-arm: error: --shear-viscosity = ") and ">= 0" in err[0]
 
 
 def test_cli_free_form_whose_every_start_fails_says_so_in_one_line(tmp_path, monkeypatch, capsys):
