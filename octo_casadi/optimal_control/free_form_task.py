@@ -55,6 +55,7 @@ __all__ = [
 
 METHODS = ("collocation", "multiple-shooting", "single-shooting")
 START_KINDS = ("wave", "pulse", "zero")
+CONTINUATIONS = ("mesh", "reduced-space")
 
 
 class FreeFormFailure(RuntimeError):
@@ -181,10 +182,19 @@ def solve_task(
     check_mesh: bool = True,
     progress: bool = False,
     print_level: int = 0,
+    continuation: str = "mesh",
 ) -> TaskResult:
-    """Least-effort field for ``task`` by ``method``; see the module docstring for what is checked."""
+    """Least-effort field for ``task`` by ``method``; see the module docstring for what is checked.
+
+    ``continuation`` (collocation): how the final mesh is reached. ``'mesh'``: over coarser meshes
+    (:class:`.mesh_continuation.MeshContinuation`); ``'reduced-space'``: an SQP in the controls alone
+    with the states marched on the final mesh, then IPOPT on the full NLP from that point
+    (:class:`.reduced_space.ReducedSpaceCollocation`; the exact model only: ``smoothing`` is not used).
+    """
     if method not in METHODS:
         raise ParameterError(f"method = {method!r} is not allowed: use one of {', '.join(METHODS)}")
+    if continuation not in CONTINUATIONS:
+        raise ParameterError(f"continuation = {continuation!r} is not allowed: use one of {', '.join(CONTINUATIONS)}")
     bad = [s for s in starts if s not in START_KINDS]
     if bad or not starts:
         raise ParameterError(
@@ -199,6 +209,11 @@ def solve_task(
         transcription: Any = ShootingTranscription(
             task, params, objective=objective, grid=grid, mesh=mesh, multiple=(method == "multiple-shooting")
         )
+    elif continuation == "reduced-space":
+        from .reduced_space import ReducedSpaceCollocation
+
+        transcription = ReducedSpaceCollocation(task, params, objective=objective, grid=grid, mesh=mesh)
+        smoothing = (0.0,)
     else:
         from .mesh_continuation import MeshContinuation
 

@@ -292,3 +292,50 @@ def test_certified_only_when_every_item_passes():
     }
     for key, value in failing.items():
         assert not is_certified({**passing, key: value}), key
+
+
+@pytest.mark.slow
+def test_reduced_space_optimum_is_a_kkt_point_that_ipopt_accepts():
+    """The SQP in the controls (states marched on the mesh) ends at a point of the full collocation NLP
+    that IPOPT, warm-started there with the fitted multipliers, accepts as optimal at tol 1e-6 at once;
+    it is below the least wave's effort and a strict local minimum (on a mesh too coarse to be certified).
+    6.5 minutes at a load average of 14 on 2 cores, hence slow."""
+    from octo_casadi.optimal_control.reduced_space import ReducedSpaceCollocation
+
+    task = Task("hold", 0.2, hold=0.05)
+    rs = ReducedSpaceCollocation(task, damped_params(), grid=ControlGrid(2), mesh=2)
+    wave = wave_reference(task, rs.model(0.0), rs.t_grid, rs.h, xtol=1e-5)
+    sol = rs.solve(wave["field"], max_iter=20)
+    assert rs.reduced["sqp_success"], rs.reduced
+    assert sol.ipopt_status == "Solve_Succeeded" and sol.iterations <= 3, (sol.ipopt_status, sol.iterations)
+    assert sol.kkt_error <= 1e-6 and sol.constraint_violation <= 1e-8
+    assert sol.effort < 0.9 * wave["effort"]  # the free field is well below the wave on this grid
+    assert sol.reduced_hessian_min_eig is not None and sol.reduced_hessian_min_eig > 0
+    assert sol.stages[0]["reduced_space"]["effort"] == pytest.approx(sol.effort, rel=1e-6)
+
+
+@pytest.mark.slow
+def test_a_certified_optimum_of_the_damped_variant_holds_in_the_plain_simulation():
+    """The CI-sized hold task on the damped variant (shear viscosity 9, a model change), collocation
+    reached in the reduced space (h = 6.25 ms, the mesh the fixed-control check needs): every
+    certification item passes; the plain simulation of the field, by itself, holds S >= 0.95 over
+    the window; the effort is at most the least wave's on the same grid. Minutes on 2 cores."""
+    from octo_casadi.optimal_control import solve_task
+
+    task = Task("hold", 0.2, hold=0.05)
+    params = damped_params()
+    r = solve_task(task, params, grid=ControlGrid(2), mesh=16, continuation="reduced-space")
+    assert r.certification["certified"], r.certification
+    assert r.status == "optimal" and r.ipopt_status == "Solve_Succeeded"
+    assert r.arm["variant"] == "damped" and r.arm["shear_viscosity"] == 9.0
+    assert r.wave_effort is not None and r.effort <= r.wave_effort
+    # the plain simulation of the returned field alone, run past the window
+    model = oc.build_arm_model(params)
+    check, traj = verify_field(task, model, r.t_grid, r.activation, step=0.0125)
+    assert check["satisfied"] and check["hold_min_straightness"] >= 0.95
+    S = oc.straightness(traj)
+    inside = (traj.t >= 0.2 - 1e-9) & (traj.t <= 0.25 + 1e-9)
+    assert S[inside].min() >= 0.95
+    assert r.certification["state_difference_in_L"] <= 1e-3 and r.certification["straightness_difference"] <= 1e-4
+    assert r.mesh_change is not None and r.mesh_change < 0.01
+    assert len(r.starts) == 3

@@ -1,0 +1,251 @@
+"""Collocation on a fine mesh reached in the controls' space, then certified by IPOPT on the full NLP.
+
+A fine collocation mesh started from a coarser optimum makes IPOPT's first full-space steps throw
+a feasible start far off the collocation equations (measured on the 4-segment arm:
+docs/optimal_control.md, "Mesh continuation"). Here the fine mesh is reached without them:
+
+1. **Reduced space.** For controls u, the states and pressures X(u) solve the mesh's collocation
+   equations, one mesh interval after the other (Radau IIA as a time stepper:
+   :meth:`~.warm_start.WarmStarting.march`, each interval's Newton started from the last X). The
+   task rows g(X(u)) and their gradients dg/du = g_u + g_X dX/du, dX/du = -C_X^{-1} C_u (one sparse
+   LU of the collocation Jacobian C), and the effort's, go to an SQP method in the controls alone
+   (SciPy's SLSQP: some 20-40 variables, a BFGS Hessian).
+2. **Certification.** The reduced optimum, with the task rows' multipliers fitted to its reduced
+   gradient (non-negative least squares on the active rows) and the collocation multipliers the
+   discrete adjoint (:meth:`~.warm_start.WarmStarting.adjoint_multipliers`), is a primal-dual start
+   of IPOPT on the full NLP (exact Hessian, tol 1e-6, constraint violation 1e-8). Its status is
+   what the result reports: the reduced solve only finds the point, IPOPT certifies it.
+
+Same interface as :class:`~.mesh_continuation.MeshContinuation` for :func:`.free_form_task.solve_task`
+(``continuation="reduced-space"``).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from ..model.arm import ArmModel
+from ..parameters import ArmParameters
+from .collocation import CollocationSolution, CollocationTranscription
+from .task import ControlGrid, Objective, Task, field_effort
+from .warm_start import WARM_IPOPT_OPTIONS, WarmStart
+
+__all__ = ["ReducedSpaceCollocation"]
+
+CERTIFY_IPOPT_OPTIONS = {
+    "warm_start_bound_frac": 1e-9,
+    "warm_start_slack_bound_push": 1e-9,
+    "warm_start_slack_bound_frac": 1e-9,
+}
+"""IPOPT's warm start from the reduced optimum keeps it where it is: with IPOPT's default slack push
+(measured: the active hold row's slack moved to 1e-2), the start's complementarity was 2.3e-3 and
+IPOPT's first step left the point; with 1e-9 its KKT error there is the reduced solve's (8.6e-8 on
+the CI problem) and IPOPT stops at iteration 0 with ``Solve_Succeeded``."""
+
+ACTIVE_MARGIN = 1e-6
+"""A task row within this (scaled) margin of its bound counts as active when its multiplier is fitted."""
+
+
+class ReducedSpaceCollocation:
+    """Collocation on one mesh, found in the controls' space and certified on the full NLP.
+
+    Parameters as :class:`~.collocation.CollocationTranscription`; ``sqp_iterations``: SLSQP's limit.
+    """
+
+    method = "collocation"
+
+    def __init__(
+        self,
+        task: Task,
+        params: ArmParameters,
+        *,
+        objective: Objective | None = None,
+        grid: ControlGrid | None = None,
+        mesh: int = 24,
+        degree: int = 3,
+        sqp_iterations: int = 100,
+        models: dict[float, ArmModel] | None = None,
+    ) -> None:
+        self.task, self.params, self.objective, self.grid, self.degree = task, params, objective, grid, degree
+        self.sqp_iterations = sqp_iterations
+        self.final = CollocationTranscription(
+            task, params, objective=objective, grid=grid, mesh=mesh, degree=degree, models=models
+        )
+        self.mesh, self.t_grid, self.h = self.final.mesh, self.final.t_grid, self.final.h
+        self.reduced: dict[str, Any] = {}
+        """The last reduced-space solve: SLSQP's status, iterations, evaluations, effort, time."""
+
+    def model(self, smoothing: float) -> ArmModel:
+        return self.final.model(smoothing)
+
+    # ------------------------------------------------------------------ the reduced problem
+    def _parts(self, tr: CollocationTranscription, eps: float):
+        """(g, its Jacobian, the effort's gradient) as functions of w, and the NLP's pieces."""
+        w, J, g, lbg, ubg, lbx, ubx, n_eq, _ = tr._build(eps)
+        fg = ca.Function("reduced_g", [w], [g[n_eq:]])
+        jac = ca.Function("reduced_jac", [w], [ca.jacobian(g, w)])
+        grad = ca.Function("reduced_grad", [w], [ca.gradient(J, w)])
+        return fg, jac, grad, np.asarray(lbg[n_eq:]), np.asarray(ubg[n_eq:]), n_eq
+
+    def reduced_solve(
+        self, tr: CollocationTranscription, start_field: np.ndarray, eps: float = 0.0
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, dict[str, Any]]:
+        """SLSQP in the controls: (w, lam_task, lam_x, e_ref, info), the multipliers in IPOPT's sign
+        convention for the objective effort / e_ref."""
+        import scipy.sparse as sp
+        import scipy.sparse.linalg as spla
+        from scipy.optimize import minimize, nnls
+
+        t0 = time.perf_counter()
+        w = tr.initial_guess(start_field, eps)  # a plain simulation sampled on the mesh; sets the pressure scale
+        fg, jac, grad, lbt, ubt, n_eq = self._parts(tr, eps)
+        n_u = tr.n * tr.n_controls
+        e_ref = max(field_effort(tr.t_grid, tr.field_of(w), tr.objective), 1e-6)
+        lower, upper = np.isfinite(lbt), np.isfinite(ubt)
+        cache: dict[bytes, dict[str, Any]] = {}
+        state = {"w": w, "evaluations": 0, "march_failures": 0}
+
+        def at(u: np.ndarray) -> dict[str, Any]:
+            key = np.asarray(u, dtype=float).tobytes()
+            if key in cache:
+                return cache[key]
+            guess = state["w"].copy()
+            guess[:n_u] = np.clip(u, 0.0, 1.0)
+            wk, status = tr.march(guess, eps)
+            if status != "Solve_Succeeded":
+                state["march_failures"] += 1
+                wk, status = tr.project(guess, eps)
+            state["evaluations"] += 1
+            gt = np.asarray(fg(wk)).ravel()
+            c = np.concatenate([(gt - lbt)[lower], (ubt - gt)[upper]])
+            entry = {"w": wk, "g": gt, "c": c, "ok": status.startswith("Solve_Succeeded")}
+            if entry["ok"]:
+                state["w"] = wk
+            cache.clear()
+            cache[key] = entry
+            return entry
+
+        def derivatives(entry: dict[str, Any]) -> dict[str, Any]:
+            if "dc" not in entry:
+                Jg = sp.csr_matrix(jac(entry["w"]).sparse())
+                Jeq = Jg[:n_eq]
+                dX = -spla.splu(sp.csc_matrix(Jeq[:, n_u:])).solve(Jeq[:, :n_u].toarray())
+                Jt = Jg[n_eq:]
+                dg = Jt[:, :n_u].toarray() + Jt[:, n_u:] @ dX
+                entry["dg"] = dg
+                entry["dc"] = np.vstack([dg[lower], -dg[upper]])
+                entry["df"] = np.asarray(grad(entry["w"])).ravel()[:n_u] / e_ref  # the effort needs no states
+            return entry
+
+        def effort(u: np.ndarray) -> float:
+            return field_effort(tr.t_grid, np.clip(u, 0, 1).reshape(tr.n_controls, tr.n), tr.objective) / e_ref
+
+        def effort_grad(u: np.ndarray) -> np.ndarray:
+            return derivatives(at(u))["df"]
+
+        def cons(u: np.ndarray) -> np.ndarray:
+            entry = at(u)
+            return entry["c"] if entry["ok"] else np.full(entry["c"].shape, -1.0)
+
+        def cons_jac(u: np.ndarray) -> np.ndarray:
+            return derivatives(at(u))["dc"]
+
+        u0 = np.asarray(w[:n_u], dtype=float)
+        res = minimize(
+            effort,
+            u0,
+            jac=effort_grad,
+            method="SLSQP",
+            bounds=[(0.0, 1.0)] * n_u,
+            constraints=[{"type": "ineq", "fun": cons, "jac": cons_jac}],
+            options={"maxiter": self.sqp_iterations, "ftol": 1e-12},
+        )
+        u = np.clip(res.x, 0.0, 1.0)
+        entry = derivatives(at(u))
+        # the march meets each interval's equations to 1e-10; IPOPT's constraint violation test is
+        # 1e-8 on its unscaled rows, so the whole system is polished once more (controls fixed)
+        polished, polish_status = tr.project(entry["w"], eps, tol=1e-12)
+        if polish_status == "Solve_Succeeded":
+            entry = derivatives({"w": polished, "g": np.asarray(fg(polished)).ravel(), "ok": True})
+            entry["c"] = np.concatenate([(entry["g"] - lbt)[lower], (ubt - entry["g"])[upper]])
+        # the task rows' multipliers from the reduced gradient, on the free controls and active rows
+        free = (u > 1e-7) & (u < 1 - 1e-7)
+        act = np.flatnonzero(entry["c"] < ACTIVE_MARGIN)
+        n_low = int(lower.sum())
+        rows = np.concatenate([np.flatnonzero(lower), np.flatnonzero(upper)])[act]
+        sign = np.where(act < n_low, -1.0, 1.0)  # IPOPT: lam <= 0 on an active lower bound, >= 0 on an upper one
+        lam_task = np.zeros(len(lbt))
+        if act.size and free.any():
+            A = (sign[:, None] * entry["dg"][rows])[:, free].T
+            mu, _ = nnls(A, -entry["df"][free])
+            np.add.at(lam_task, rows, sign * mu)
+        lam_xu = -(entry["df"] + entry["dg"].T @ lam_task)
+        lam_xu[free] = 0.0
+        lam_x = np.concatenate([lam_xu, np.zeros(len(entry["w"]) - n_u)])
+        info = {
+            "sqp_status": str(res.message),
+            "sqp_success": bool(res.success),
+            "sqp_iterations": int(res.nit),
+            "evaluations": state["evaluations"],
+            "march_failures": state["march_failures"],
+            "effort": field_effort(tr.t_grid, tr.field_of(entry["w"]), tr.objective),
+            "smallest_task_margin": float(entry["c"].min()) if entry["c"].size else math.nan,
+            "polish": polish_status,
+            "reduced_gradient": float(np.max(np.abs((entry["df"] + entry["dg"].T @ lam_task)[free]), initial=0.0)),
+            "wall_time": time.perf_counter() - t0,
+        }
+        return entry["w"], lam_task, lam_x, e_ref, info
+
+    def _certified_solve(
+        self, tr: CollocationTranscription, start_field: np.ndarray, *, reduced_hessian: bool, **kw
+    ) -> CollocationSolution:
+        eps = 0.0
+        w, lam_task, lam_x, e_ref, info = self.reduced_solve(tr, start_field, eps)
+        self.reduced = info
+        lam_g = np.concatenate([tr.adjoint_multipliers(w, lam_task, e_ref), lam_task])
+        kw.pop("smoothing", None)
+        sol = tr.solve(
+            None,
+            smoothing=(eps,),
+            warm=WarmStart(w, lam_g, lam_x, e_ref),
+            reduced_hessian=reduced_hessian,
+            ipopt_options={**WARM_IPOPT_OPTIONS, **CERTIFY_IPOPT_OPTIONS},
+            warm_mu_init=1e-9,
+            **kw,
+        )
+        sol.stages = [{"reduced_space": info, "mesh": tr.mesh}, *({**st, "mesh": tr.mesh} for st in sol.stages)]
+        return sol
+
+    def solve(
+        self,
+        start_field: np.ndarray,
+        *,
+        smoothing: tuple[float, ...] = (0.0,),
+        reduced_hessian: bool = True,
+        **kw,
+    ) -> CollocationSolution:
+        """The reduced-space SQP from ``start_field``, then IPOPT on the full NLP from its point.
+
+        The exact model only (``smoothing`` is ignored but for its last value, which must be 0: the
+        march needs no smoothing, and a smoothed answer would be another model's)."""
+        if smoothing and smoothing[-1] != 0.0:
+            raise ValueError("ReducedSpaceCollocation solves the exact model: end the smoothing at 0")
+        return self._certified_solve(self.final, start_field, reduced_hessian=reduced_hessian, **kw)
+
+    def doubled(self, sol: CollocationSolution, **kw) -> CollocationSolution:
+        """The same problem on twice the mesh, from ``sol``'s field (the mesh check)."""
+        finer = CollocationTranscription(
+            self.task,
+            self.params,
+            objective=self.objective,
+            grid=self.grid,
+            mesh=2 * self.mesh,
+            degree=self.degree,
+            models=self.final.built_models,
+        )
+        return self._certified_solve(finer, sol.activation, reduced_hessian=False, **kw)
