@@ -51,6 +51,65 @@ ACTIVE_MARGIN = 1e-6
 """A task row within this (scaled) margin of its bound counts as active when its multiplier is fitted."""
 
 
+class ReducedProblem:
+    """The task rows and the effort of one collocation mesh as functions of the controls u alone.
+
+    ``at(u)``: the states and pressures marched for u (started from the last ones), the task rows g
+    and the margins c >= 0 (lower-bounded rows g - lb, then upper-bounded ub - g); ``derivatives``
+    adds dg/du = g_u + g_X dX/du (dX/du = -C_X^{-1} C_u by one sparse LU of the collocation Jacobian),
+    dc/du and the gradient of effort / e_ref.
+    """
+
+    def __init__(self, tr: CollocationTranscription, w0: np.ndarray, e_ref: float, eps: float = 0.0) -> None:
+        wv, J, g, lbg, ubg, lbx, ubx, n_eq, _ = tr._build(eps)
+        self.tr, self.eps, self.e_ref, self.n_eq = tr, eps, e_ref, n_eq
+        self.fg = ca.Function("reduced_g", [wv], [g[n_eq:]])
+        self.jac = ca.Function("reduced_jac", [wv], [ca.jacobian(g, wv)])
+        self.grad = ca.Function("reduced_grad", [wv], [ca.gradient(J, wv)])
+        self.lbt, self.ubt = np.asarray(lbg[n_eq:]), np.asarray(ubg[n_eq:])
+        self.lower, self.upper = np.isfinite(self.lbt), np.isfinite(self.ubt)
+        self.n_u = tr.n * tr.n_controls
+        self.state: dict[str, Any] = {"w": np.asarray(w0, dtype=float), "evaluations": 0, "march_failures": 0}
+        self._cache: dict[bytes, dict[str, Any]] = {}
+
+    def margins(self, g: np.ndarray) -> np.ndarray:
+        return np.concatenate([(g - self.lbt)[self.lower], (self.ubt - g)[self.upper]])
+
+    def at(self, u: np.ndarray) -> dict[str, Any]:
+        key = np.asarray(u, dtype=float).tobytes()
+        if key in self._cache:
+            return self._cache[key]
+        guess = self.state["w"].copy()
+        guess[: self.n_u] = np.clip(u, 0.0, 1.0)
+        wk, status = self.tr.march(guess, self.eps)
+        if status != "Solve_Succeeded":
+            self.state["march_failures"] += 1
+            wk, status = self.tr.project(guess, self.eps)
+        self.state["evaluations"] += 1
+        gt = np.asarray(self.fg(wk)).ravel()
+        entry = {"w": wk, "g": gt, "c": self.margins(gt), "ok": status.startswith("Solve_Succeeded")}
+        if entry["ok"]:
+            self.state["w"] = wk
+        self._cache = {key: entry}
+        return entry
+
+    def derivatives(self, entry: dict[str, Any]) -> dict[str, Any]:
+        import scipy.sparse as sp
+        import scipy.sparse.linalg as spla
+
+        if "dc" not in entry:
+            n_u, n_eq = self.n_u, self.n_eq
+            Jg = sp.csr_matrix(self.jac(entry["w"]).sparse())
+            Jeq = Jg[:n_eq]
+            dX = -spla.splu(sp.csc_matrix(Jeq[:, n_u:])).solve(Jeq[:, :n_u].toarray())
+            Jt = Jg[n_eq:]
+            dg = Jt[:, :n_u].toarray() + Jt[:, n_u:] @ dX
+            entry["dg"] = dg
+            entry["dc"] = np.vstack([dg[self.lower], -dg[self.upper]])
+            entry["df"] = np.asarray(self.grad(entry["w"])).ravel()[:n_u] / self.e_ref  # the effort needs no states
+        return entry
+
+
 class ReducedSpaceCollocation:
     """Collocation on one mesh, found in the controls' space and certified on the full NLP.
 
@@ -84,63 +143,19 @@ class ReducedSpaceCollocation:
         return self.final.model(smoothing)
 
     # ------------------------------------------------------------------ the reduced problem
-    def _parts(self, tr: CollocationTranscription, eps: float):
-        """(g, its Jacobian, the effort's gradient) as functions of w, and the NLP's pieces."""
-        w, J, g, lbg, ubg, lbx, ubx, n_eq, _ = tr._build(eps)
-        fg = ca.Function("reduced_g", [w], [g[n_eq:]])
-        jac = ca.Function("reduced_jac", [w], [ca.jacobian(g, w)])
-        grad = ca.Function("reduced_grad", [w], [ca.gradient(J, w)])
-        return fg, jac, grad, np.asarray(lbg[n_eq:]), np.asarray(ubg[n_eq:]), n_eq
-
     def reduced_solve(
         self, tr: CollocationTranscription, start_field: np.ndarray, eps: float = 0.0
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, dict[str, Any]]:
         """SLSQP in the controls: (w, lam_task, lam_x, e_ref, info), the multipliers in IPOPT's sign
         convention for the objective effort / e_ref."""
-        import scipy.sparse as sp
-        import scipy.sparse.linalg as spla
         from scipy.optimize import minimize, nnls
 
         t0 = time.perf_counter()
         w = tr.initial_guess(start_field, eps)  # a plain simulation sampled on the mesh; sets the pressure scale
-        fg, jac, grad, lbt, ubt, n_eq = self._parts(tr, eps)
-        n_u = tr.n * tr.n_controls
         e_ref = max(field_effort(tr.t_grid, tr.field_of(w), tr.objective), 1e-6)
-        lower, upper = np.isfinite(lbt), np.isfinite(ubt)
-        cache: dict[bytes, dict[str, Any]] = {}
-        state = {"w": w, "evaluations": 0, "march_failures": 0}
-
-        def at(u: np.ndarray) -> dict[str, Any]:
-            key = np.asarray(u, dtype=float).tobytes()
-            if key in cache:
-                return cache[key]
-            guess = state["w"].copy()
-            guess[:n_u] = np.clip(u, 0.0, 1.0)
-            wk, status = tr.march(guess, eps)
-            if status != "Solve_Succeeded":
-                state["march_failures"] += 1
-                wk, status = tr.project(guess, eps)
-            state["evaluations"] += 1
-            gt = np.asarray(fg(wk)).ravel()
-            c = np.concatenate([(gt - lbt)[lower], (ubt - gt)[upper]])
-            entry = {"w": wk, "g": gt, "c": c, "ok": status.startswith("Solve_Succeeded")}
-            if entry["ok"]:
-                state["w"] = wk
-            cache.clear()
-            cache[key] = entry
-            return entry
-
-        def derivatives(entry: dict[str, Any]) -> dict[str, Any]:
-            if "dc" not in entry:
-                Jg = sp.csr_matrix(jac(entry["w"]).sparse())
-                Jeq = Jg[:n_eq]
-                dX = -spla.splu(sp.csc_matrix(Jeq[:, n_u:])).solve(Jeq[:, :n_u].toarray())
-                Jt = Jg[n_eq:]
-                dg = Jt[:, :n_u].toarray() + Jt[:, n_u:] @ dX
-                entry["dg"] = dg
-                entry["dc"] = np.vstack([dg[lower], -dg[upper]])
-                entry["df"] = np.asarray(grad(entry["w"])).ravel()[:n_u] / e_ref  # the effort needs no states
-            return entry
+        problem = ReducedProblem(tr, w, e_ref, eps)
+        n_u, lower, upper, lbt, ubt = problem.n_u, problem.lower, problem.upper, problem.lbt, problem.ubt
+        at, derivatives, state = problem.at, problem.derivatives, problem.state
 
         def effort(u: np.ndarray) -> float:
             return field_effort(tr.t_grid, np.clip(u, 0, 1).reshape(tr.n_controls, tr.n), tr.objective) / e_ref
@@ -171,7 +186,7 @@ class ReducedSpaceCollocation:
         # 1e-8 on its unscaled rows, so the whole system is polished once more (controls fixed)
         polished, polish_status = tr.project(entry["w"], eps, tol=1e-12)
         if polish_status == "Solve_Succeeded":
-            entry = derivatives({"w": polished, "g": np.asarray(fg(polished)).ravel(), "ok": True})
+            entry = derivatives({"w": polished, "g": np.asarray(problem.fg(polished)).ravel(), "ok": True})
             entry["c"] = np.concatenate([(entry["g"] - lbt)[lower], (ubt - entry["g"])[upper]])
         # the task rows' multipliers from the reduced gradient, on the free controls and active rows
         free = (u > 1e-7) & (u < 1 - 1e-7)

@@ -339,3 +339,27 @@ def test_a_certified_optimum_of_the_damped_variant_holds_in_the_plain_simulation
     assert r.certification["state_difference_in_L"] <= 1e-3 and r.certification["straightness_difference"] <= 1e-4
     assert r.mesh_change is not None and r.mesh_change < 0.01
     assert len(r.starts) == 3
+
+
+def test_reduced_space_gradients_match_central_differences_of_the_marched_mesh():
+    """dg/du of the task rows through the marched collocation states (one sparse LU) against central
+    differences of the march itself, on the damped variant; the effort's gradient against 2 dt a."""
+    from octo_casadi.optimal_control.collocation import CollocationTranscription
+    from octo_casadi.optimal_control.reduced_space import ReducedProblem
+
+    task = Task("hold", 0.2, hold=0.05)
+    tr = CollocationTranscription(task, damped_params(), grid=ControlGrid(2), mesh=1)
+    rng = np.random.default_rng(7)
+    a = rng.uniform(0.2, 0.5, size=(tr.n_controls, N))
+    w0 = tr.initial_guess(a)
+    problem = ReducedProblem(tr, w0, e_ref=1.0)
+    u = w0[: problem.n_u].copy()
+    entry = problem.derivatives(problem.at(u))
+    assert entry["ok"] and entry["dg"].shape == (len(problem.lbt), problem.n_u)
+    step = 1e-5
+    for j in (0, 5, problem.n_u - 1):
+        du = np.zeros_like(u)
+        du[j] = step
+        fd = (problem.at(u + du)["g"] - problem.at(u - du)["g"]) / (2 * step)
+        assert np.allclose(entry["dg"][:, j], fd, rtol=1e-3, atol=1e-5 * max(1.0, np.abs(fd).max())), j
+    assert np.allclose(entry["df"], 2 * tr.dt * u)  # effort = dt sum a^2, controls ordered as w's
