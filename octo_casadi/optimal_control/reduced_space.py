@@ -83,8 +83,10 @@ class ReducedProblem:
         guess[: self.n_u] = np.clip(u, 0.0, 1.0)
         wk, status = self.tr.march(guess, self.eps)
         if status != "Solve_Succeeded":
+            # no discrete trajectory near the last one for these controls (the march names the mesh
+            # interval): a failed point, from which the SQP steps back. IPOPT on the whole square
+            # system instead (``project``) took minutes per call and failed as well (measured)
             self.state["march_failures"] += 1
-            wk, status = self.tr.project(guess, self.eps)
         self.state["evaluations"] += 1
         gt = np.asarray(self.fg(wk)).ravel()
         entry = {"w": wk, "g": gt, "c": self.margins(gt), "ok": status.startswith("Solve_Succeeded")}
