@@ -85,7 +85,7 @@ class ReducedProblem:
         if status != "Solve_Succeeded":
             # no discrete trajectory near the last one for these controls (the march names the mesh
             # interval): a failed point, from which the SQP steps back. IPOPT on the whole square
-            # system instead (``project``) took minutes per call and failed as well (measured)
+            # system instead (``project``) took minutes per call on a loaded machine (measured)
             self.state["march_failures"] += 1
         self.state["evaluations"] += 1
         gt = np.asarray(self.fg(wk)).ravel()
