@@ -70,6 +70,7 @@ def free_form_command(args: argparse.Namespace) -> int:
             max_iter=args.max_iter,
             check_mesh=not args.no_mesh_check,
             progress=not args.no_progress,
+            continuation=args.continuation,
         )
     except FreeFormFailure as exc:
         advice = "Try: other --starts, more --max-iter or a coarser --mesh"

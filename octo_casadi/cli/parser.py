@@ -247,6 +247,12 @@ def _add_free_form_parser(sub) -> None:
     ffp.add_argument("--intervals", type=positive_int, default=4, metavar="K", help="control intervals on [0, T*]")
     ffp.add_argument("--mesh", type=positive_int, default=3, metavar="M", help="mesh intervals per control interval")
     ffp.add_argument("--method", choices=("collocation", "multiple-shooting", "single-shooting"), default="collocation")
+    ffp.add_argument(
+        "--continuation",
+        choices=("mesh", "reduced-space"),
+        default="mesh",
+        help="collocation: reach --mesh over coarser meshes (default), or by an SQP in the controls then IPOPT",
+    )
     ffp.add_argument("--starts", default="wave,pulse,zero", metavar="LIST", help="comma list of wave, pulse, zero")
     ffp.add_argument("--max-iter", type=positive_int, default=300, metavar="K", help="IPOPT iterations per stage")
     ffp.add_argument("--no-mesh-check", action="store_true", help="skip the mesh-doubling check")

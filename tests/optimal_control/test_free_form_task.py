@@ -253,6 +253,14 @@ def test_cli_free_form_refuses_a_bad_shear_viscosity_in_one_line(value, capsys):
     assert len(err) == 1 and err[0].startswith("octo-arm: error: --shear-viscosity = ") and ">= 0" in err[0]
 
 
+def test_cli_free_form_refuses_an_unknown_continuation_in_one_line(capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main(["free-form", "--target-time", "0.5", "--continuation", "coarse", "--no-progress"])
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--continuation" in err[0] and "'coarse'" in err[0]
+
+
 def test_cli_free_form_whose_every_start_fails_says_so_in_one_line(tmp_path, monkeypatch, capsys):
     """No start gave a point: a solver failure (status 1) with the reasons and advice, no traceback."""
     from octo_casadi.optimal_control import free_form_task
