@@ -325,9 +325,8 @@ def test_reduced_space_optimum_is_a_kkt_point_that_ipopt_accepts():
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
-    reason="measured (docs/optimal_control.md, damped variant): at M = 16 the optimum converges (IPOPT Solve_Succeeded,"
-    " "
-    "0.337 of the least wave) but the plain simulation misses it by 7.7e-3 L and its hold by 1.9e-6 in S",
+    reason="measured (docs/optimal_control.md, damped variant): at M = 16 the optimum converges (IPOPT "
+    "Solve_Succeeded, 0.337 of the least wave) but the plain simulation misses it by 7.7e-3 L and its hold by 1.9e-6",
 )
 def test_a_certified_optimum_of_the_damped_variant_holds_in_the_plain_simulation():
     """The CI-sized hold task on the damped variant (shear viscosity 9, a model change), collocation
