@@ -42,10 +42,20 @@ from .verification import (
     wave_reference,
 )
 
-__all__ = ["METHODS", "START_KINDS", "TaskResult", "is_certified", "solve_task", "verify_field", "wave_reference"]
+__all__ = [
+    "METHODS",
+    "START_KINDS",
+    "TaskResult",
+    "arm_variant",
+    "is_certified",
+    "solve_task",
+    "verify_field",
+    "wave_reference",
+]
 
 METHODS = ("collocation", "multiple-shooting", "single-shooting")
 START_KINDS = ("wave", "pulse", "zero")
+CONTINUATIONS = ("mesh", "reduced-space")
 
 
 class FreeFormFailure(RuntimeError):
@@ -79,6 +89,8 @@ class TaskResult:
     smoothing_stages: list[dict[str, Any]] = field(default_factory=list)
     reduced_hessian_min_eig: float | None = None
     message: str = ""
+    arm: dict[str, Any] = field(default_factory=dict)
+    """Which arm was solved (:func:`arm_variant`): segments, shear viscosity, and whether it is Y05's model."""
     trajectory: Trajectory | None = field(default=None, repr=False)
 
     def to_dict(self) -> dict[str, Any]:
@@ -102,10 +114,31 @@ class TaskResult:
                 f"  KKT error         {shown(self.kkt_error, '.2e')}; mesh change {shown(self.mesh_change, '.2e')}",
                 f"  certified         {self.certification['certified']}",
                 "  minima            " + ", ".join(f"{m['start']}: {m['effort']:.6g} s" for m in self.minima),
+                f"  arm               {self.arm.get('description', '-')}",
                 f"  wall time         {self.wall_time:.1f} s",
                 f"  {self.message}",
             ]
         )
+
+
+def arm_variant(params: ArmParameters) -> dict[str, Any]:
+    """Which arm a free-form answer is for, so that no reader takes a changed model for Y05's:
+    its segments, muscle model, shear viscosity [N s/m^2] (0 is Y05's model; > 0 is the opt-in
+    damped variant, a model change, docs/model.md "Shear viscosity") and a one-line description."""
+    alpha = float(params.muscle.shear_viscosity)
+    n = int(params.geometry.n_segments)
+    faithful = alpha == 0.0
+    if faithful:
+        text = f"{n} segments, Y05's model (no shear viscosity)"
+    else:
+        text = f"{n} segments, damped variant: shear viscosity {alpha:g} N s/m^2 (a model change, not Y05's model)"
+    return {
+        "n_segments": n,
+        "muscle_model": params.muscle.model,
+        "shear_viscosity": alpha,
+        "variant": "faithful" if faithful else "damped",
+        "description": text,
+    }
 
 
 def is_certified(cert: dict[str, Any]) -> bool:
@@ -149,10 +182,19 @@ def solve_task(
     check_mesh: bool = True,
     progress: bool = False,
     print_level: int = 0,
+    continuation: str = "mesh",
 ) -> TaskResult:
-    """Least-effort field for ``task`` by ``method``; see the module docstring for what is checked."""
+    """Least-effort field for ``task`` by ``method``; see the module docstring for what is checked.
+
+    ``continuation`` (collocation): how the final mesh is reached. ``'mesh'``: over coarser meshes
+    (:class:`.mesh_continuation.MeshContinuation`); ``'reduced-space'``: an SQP in the controls alone
+    with the states marched on the final mesh, then IPOPT on the full NLP from that point
+    (:class:`.reduced_space.ReducedSpaceCollocation`; the exact model only: ``smoothing`` is not used).
+    """
     if method not in METHODS:
         raise ParameterError(f"method = {method!r} is not allowed: use one of {', '.join(METHODS)}")
+    if continuation not in CONTINUATIONS:
+        raise ParameterError(f"continuation = {continuation!r} is not allowed: use one of {', '.join(CONTINUATIONS)}")
     bad = [s for s in starts if s not in START_KINDS]
     if bad or not starts:
         raise ParameterError(
@@ -167,6 +209,11 @@ def solve_task(
         transcription: Any = ShootingTranscription(
             task, params, objective=objective, grid=grid, mesh=mesh, multiple=(method == "multiple-shooting")
         )
+    elif continuation == "reduced-space":
+        from .reduced_space import ReducedSpaceCollocation
+
+        transcription = ReducedSpaceCollocation(task, params, objective=objective, grid=grid, mesh=mesh)
+        smoothing = (0.0,)
     else:
         from .mesh_continuation import MeshContinuation
 
@@ -314,6 +361,9 @@ def solve_task(
             f", but it does not reproduce the NLP's states (S differs by {check['straightness_difference']:.2g}, "
             f"states by {check['state_difference']:.2g} L; a finer --mesh resolves the arm better)"
         )
+    if params.muscle.shear_viscosity > 0:
+        alpha = params.muscle.shear_viscosity
+        msg += f"; the arm is the damped variant (shear viscosity {alpha:g} N s/m^2), not Y05's model"
     if interrupted:
         msg += "; interrupted (Ctrl-C): the best verified start so far is kept, later starts and checks were skipped"
     if status == "not_certified":
@@ -346,5 +396,6 @@ def solve_task(
         smoothing_stages=sol.stages,
         reduced_hessian_min_eig=sol.reduced_hessian_min_eig,
         message=msg,
+        arm={**arm_variant(params), "force_velocity_smoothing": float(smoothing[-1])},
         trajectory=traj,
     )

@@ -35,7 +35,13 @@ from octo_casadi.optimal_control import (
     solve_free_form,
     status_of,
 )
-from octo_casadi.optimal_control.free_form_task import is_certified, verify_field, wave_field_on, wave_reference
+from octo_casadi.optimal_control.free_form_task import (
+    arm_variant,
+    is_certified,
+    verify_field,
+    wave_field_on,
+    wave_reference,
+)
 from octo_casadi.parameters import ParameterError
 from tests.problems import small_params
 
@@ -45,6 +51,12 @@ N = 4
 @cache
 def model4():
     return oc.build_arm_model(small_params(N))
+
+
+def damped_params(n: int = N, alpha: float = 9.0) -> oc.ArmParameters:
+    """The damped variant: the paper's arm with the opt-in shear viscosity alpha [N s/m^2] (a model change)."""
+    p = small_params(n)
+    return p.replace(muscle=p.muscle.replace(shear_viscosity=alpha))
 
 
 @pytest.mark.parametrize(
@@ -196,8 +208,11 @@ def test_cli_free_form_writes_the_documented_json_and_field(tmp_path):
     out_json, out_field = tmp_path / "ff.json", tmp_path / "ff.npz"
     argv = ["free-form", "--target-time", "0.2", "--hold", "0.05", "--segments", str(N), "--intervals", "2"]
     argv += ["--mesh", "1", "--starts", "zero", "--max-iter", "3", "--no-mesh-check", "--no-progress"]
-    status = main([*argv, "--json", str(out_json), "--field", str(out_field)])
+    status = main([*argv, "--shear-viscosity", "9", "--json", str(out_json), "--field", str(out_field)])
     data = json.loads(out_json.read_text())
+    # the arm solved is named: the damped variant, not Y05's model
+    assert data["arm"]["shear_viscosity"] == 9.0 and data["arm"]["variant"] == "damped"
+    assert "not Y05's model" in data["arm"]["description"] and "damped variant" in data["message"]
     for key in (
         "status",
         "ipopt_status",
@@ -219,6 +234,31 @@ def test_cli_free_form_writes_the_documented_json_and_field(tmp_path):
     assert status == (0 if data["status"] in ("acceptable", "feasible") else 1)
     t_grid, a = load_field(out_field)
     assert np.allclose(t_grid, [0.0, 0.1, 0.2, 0.3]) and np.allclose(a, np.asarray(data["activation"]))
+    with np.load(out_field) as saved:
+        assert json.loads(str(saved["metadata"]))["arm"]["shear_viscosity"] == 9.0
+
+
+def test_the_arm_variant_says_whether_it_is_the_papers_model():
+    faithful = arm_variant(small_params(N))
+    assert faithful["variant"] == "faithful" and faithful["shear_viscosity"] == 0.0
+    damped = arm_variant(damped_params(N))
+    assert damped["variant"] == "damped" and damped["shear_viscosity"] == 9.0 and damped["n_segments"] == N
+
+
+@pytest.mark.parametrize("value", ["-1", "nan", "1e9"])
+def test_cli_free_form_refuses_a_bad_shear_viscosity_in_one_line(value, capsys):
+    """Exit status 2 before any solve, one line naming --shear-viscosity and its range."""
+    assert main(["free-form", "--target-time", "0.5", "--shear-viscosity", value, "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("octo-arm: error: --shear-viscosity = ") and ">= 0" in err[0]
+
+
+def test_cli_free_form_refuses_an_unknown_continuation_in_one_line(capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main(["free-form", "--target-time", "0.5", "--continuation", "coarse", "--no-progress"])
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--continuation" in err[0] and "'coarse'" in err[0]
 
 
 def test_cli_free_form_whose_every_start_fails_says_so_in_one_line(tmp_path, monkeypatch, capsys):
@@ -260,3 +300,79 @@ def test_certified_only_when_every_item_passes():
     }
     for key, value in failing.items():
         assert not is_certified({**passing, key: value}), key
+
+
+@pytest.mark.slow
+def test_reduced_space_optimum_is_a_kkt_point_that_ipopt_accepts():
+    """The SQP in the controls (states marched on the mesh) ends at a point of the full collocation NLP
+    that IPOPT, warm-started there with the fitted multipliers, accepts as optimal at tol 1e-6 at once;
+    it is below the least wave's effort and a strict local minimum (on a mesh too coarse to be certified).
+    6.5 minutes at a load average of 14 on 2 cores, hence slow."""
+    from octo_casadi.optimal_control.reduced_space import ReducedSpaceCollocation
+
+    task = Task("hold", 0.2, hold=0.05)
+    rs = ReducedSpaceCollocation(task, damped_params(), grid=ControlGrid(2), mesh=2)
+    wave = wave_reference(task, rs.model(0.0), rs.t_grid, rs.h, xtol=1e-5)
+    sol = rs.solve(wave["field"], max_iter=20)
+    assert rs.reduced["sqp_success"], rs.reduced
+    assert sol.ipopt_status == "Solve_Succeeded" and sol.iterations <= 3, (sol.ipopt_status, sol.iterations)
+    assert sol.kkt_error <= 1e-6 and sol.constraint_violation <= 1e-8
+    assert sol.effort < 0.9 * wave["effort"]  # the free field is well below the wave on this grid
+    assert sol.reduced_hessian_min_eig is not None and sol.reduced_hessian_min_eig > 0
+    assert sol.stages[0]["reduced_space"]["effort"] == pytest.approx(sol.effort, rel=1e-6)
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(
+    strict=True,
+    reason="measured (docs/optimal_control.md, damped variant): at M = 16 the optimum converges (IPOPT "
+    "Solve_Succeeded, 0.337 of the least wave) but the plain simulation misses it by 7.7e-3 L and its hold by 1.9e-6",
+)
+def test_a_certified_optimum_of_the_damped_variant_holds_in_the_plain_simulation():
+    """The CI-sized hold task on the damped variant (shear viscosity 9, a model change), collocation
+    reached in the reduced space (h = 6.25 ms, the mesh the fixed-control check needs): every
+    certification item passes; the plain simulation of the field, by itself, holds S >= 0.95 over
+    the window; the effort is at most the least wave's on the same grid. Minutes on 2 cores."""
+    from octo_casadi.optimal_control import solve_task
+
+    task = Task("hold", 0.2, hold=0.05)
+    params = damped_params()
+    r = solve_task(task, params, grid=ControlGrid(2), mesh=16, continuation="reduced-space")
+    assert r.certification["certified"], r.certification
+    assert r.status == "optimal" and r.ipopt_status == "Solve_Succeeded"
+    assert r.arm["variant"] == "damped" and r.arm["shear_viscosity"] == 9.0
+    assert r.wave_effort is not None and r.effort <= r.wave_effort
+    # the plain simulation of the returned field alone, run past the window
+    model = oc.build_arm_model(params)
+    check, traj = verify_field(task, model, r.t_grid, r.activation, step=0.0125)
+    assert check["satisfied"] and check["hold_min_straightness"] >= 0.95
+    S = oc.straightness(traj)
+    inside = (traj.t >= 0.2 - 1e-9) & (traj.t <= 0.25 + 1e-9)
+    assert S[inside].min() >= 0.95
+    assert r.certification["state_difference_in_L"] <= 1e-3 and r.certification["straightness_difference"] <= 1e-4
+    assert r.mesh_change is not None and r.mesh_change < 0.01
+    assert len(r.starts) == 3
+
+
+def test_reduced_space_gradients_match_central_differences_of_the_marched_mesh():
+    """dg/du of the task rows through the marched collocation states (one sparse LU) against central
+    differences of the march itself, on the damped variant; the effort's gradient against 2 dt a."""
+    from octo_casadi.optimal_control.collocation import CollocationTranscription
+    from octo_casadi.optimal_control.reduced_space import ReducedProblem
+
+    task = Task("hold", 0.2, hold=0.05)
+    tr = CollocationTranscription(task, damped_params(), grid=ControlGrid(2), mesh=1)
+    rng = np.random.default_rng(7)
+    a = rng.uniform(0.2, 0.5, size=(tr.n_controls, N))
+    w0 = tr.initial_guess(a)
+    problem = ReducedProblem(tr, w0, e_ref=1.0)
+    u = w0[: problem.n_u].copy()
+    entry = problem.derivatives(problem.at(u))
+    assert entry["ok"] and entry["dg"].shape == (len(problem.lbt), problem.n_u)
+    step = 1e-5
+    for j in (0, 5, problem.n_u - 1):
+        du = np.zeros_like(u)
+        du[j] = step
+        fd = (problem.at(u + du)["g"] - problem.at(u - du)["g"]) / (2 * step)
+        assert np.allclose(entry["dg"][:, j], fd, rtol=1e-3, atol=1e-5 * max(1.0, np.abs(fd).max())), j
+    assert np.allclose(entry["df"], 2 * tr.dt * u)  # effort = dt sum a^2, controls ordered as w's
