@@ -286,7 +286,7 @@ class CollocationTranscription(WarmStarting):
             ins, names = [*ins, h_scaled], [*names, "hs"]
         return ca.Function("interval", ins, [ca.vertcat(*dyn), ca.vertcat(*alg)], names, ["dyn", "alg"])
 
-    def _task_constraints(self, model: ArmModel, X_end: ca.MX) -> tuple[ca.MX, np.ndarray, np.ndarray]:
+    def task_constraints(self, model: ArmModel, X_end: ca.MX) -> tuple[ca.MX, np.ndarray, np.ndarray]:
         """Task constraints on the (scaled) mesh-point states X_end (nx, N): g, lbg, ubg."""
         task = self.task
         t0, t1 = task.window
@@ -314,7 +314,8 @@ class CollocationTranscription(WarmStarting):
         g = gp.map(len(idx))(X_end[:, [k - 1 for k in idx]]).T
         return g, np.full(len(idx), -np.inf), np.ones(len(idx))
 
-    def _build(self, smoothing: float):
+    def build_nlp(self, smoothing: float):
+        """The NLP at force-velocity smoothing eps (cached): (w, J, g, lbg, ubg, lbx, ubx, n_eq, mesh function)."""
         if smoothing in self._nlp_cache:
             return self._nlp_cache[smoothing]
         model = self.model(smoothing)
@@ -323,12 +324,12 @@ class CollocationTranscription(WarmStarting):
         U = ca.MX.sym("U", n, K)
         X = ca.MX.sym("X", nx, d * N)
         Z = ca.MX.sym("Z", self.nz, d * N)
-        x0s = ca.DM(self._x0() / self.xscale)
+        x0s = ca.DM(self.initial_state() / self.xscale)
         X_end = X[:, d - 1 :: d]  # (nx, N): the state at each mesh point 1..N
         X_start = ca.horzcat(x0s, X_end[:, : N - 1])
         U_mesh = U[:, self.control_of.tolist()]
         dyn, alg = F(X_start, X, Z, U_mesh, ca.DM(self.steps[None, :] / self.task.target_time))
-        g_task, lbt, ubt = self._task_constraints(model, X_end)
+        g_task, lbt, ubt = self.task_constraints(model, X_end)
         w = ca.vertcat(ca.vec(U), ca.vec(X), ca.vec(Z))
         W = ca.DM(self.weights)
         if self.objective.kind == "squared":
@@ -346,7 +347,8 @@ class CollocationTranscription(WarmStarting):
         self._nlp_cache[smoothing] = built
         return built
 
-    def _x0(self) -> np.ndarray:
+    def initial_state(self) -> np.ndarray:
+        """The arm's state at t = 0 (q0 and zero velocities; unscaled, the model's order)."""
         m = self.model(0.0)
         return np.concatenate([m.q0, np.zeros(m.n_q)])
 
@@ -363,7 +365,7 @@ class CollocationTranscription(WarmStarting):
         form = build_dae(model, PiecewiseConstantActivation(self.t_grid[:-1], a))
         d, N = self.degree, self.N
         times = self.collocation_times().reshape(N, d)
-        x = self._x0()
+        x = self.initial_state()
         Xs, Zs = [], []
         # max_num_steps: IDAS's default (500 steps per output time) ended the M = 12 start of the
         # 4-segment optimum with IDA_TOO_MUCH_WORK (measured)
@@ -394,7 +396,7 @@ class CollocationTranscription(WarmStarting):
         n_u = self.n * self.n_controls
         X = np.asarray(w[n_u : n_u + self.nx * self.degree * self.N]).reshape(self.degree * self.N, self.nx).T
         ends = X[:, self.degree - 1 :: self.degree] * self.xscale[:, None]
-        return np.vstack([self._x0()[None, :], ends.T])
+        return np.vstack([self.initial_state()[None, :], ends.T])
 
     # ------------------------------------------------------------------ mesh refinement
     def task_row_times(self) -> np.ndarray:
@@ -439,7 +441,7 @@ class CollocationTranscription(WarmStarting):
             w0, lam_g0, lam_x0, e_ref = warm.w, warm.lam_g, warm.lam_x, warm.objective_scale
 
         def build(eps: float) -> NLP:
-            w, J, g, lbg, ubg, lbx, ubx, _, _ = self._build(eps)
+            w, J, g, lbg, ubg, lbx, ubx, _, _ = self.build_nlp(eps)
             return NLP(w, J, g, lbg, ubg, lbx, ubx)
 
         run = run_stages(
@@ -462,7 +464,7 @@ class CollocationTranscription(WarmStarting):
             primal_warm=warm is not None,
         )
         w0, lam_g, lam_x, stages = run.w, run.lam_g, run.lam_x, run.stages
-        w, J, g, lbg, ubg, lbx, ubx, n_eq, _ = self._build(smoothing[-1])
+        w, J, g, lbg, ubg, lbx, ubx, n_eq, _ = self.build_nlp(smoothing[-1])
         jac_nnz = ca.Function("jg", [w], [ca.jacobian(g, w)]).sparsity_out(0).nnz()
         result = CollocationSolution(
             ipopt_status=run.ipopt_status,
@@ -501,7 +503,7 @@ class CollocationTranscription(WarmStarting):
         import scipy.sparse as sp
         import scipy.sparse.linalg as spla
 
-        w, J, g, lbg, ubg, lbx, ubx, n_eq, _ = self._build(smoothing)
+        w, J, g, lbg, ubg, lbx, ubx, n_eq, _ = self.build_nlp(smoothing)
         lam = ca.MX.sym("lam", g.numel())
         Lag = J + ca.dot(lam, g)  # the objective scale does not change the sign of eigenvalues; f unscaled here
         Hf = ca.Function("H", [w, lam], [ca.hessian(Lag, w)[0], ca.jacobian(g, w)])

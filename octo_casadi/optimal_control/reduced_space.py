@@ -61,7 +61,7 @@ class ReducedProblem:
     """
 
     def __init__(self, tr: CollocationTranscription, w0: np.ndarray, e_ref: float, eps: float = 0.0) -> None:
-        wv, J, g, lbg, ubg, lbx, ubx, n_eq, _ = tr._build(eps)
+        wv, J, g, lbg, ubg, lbx, ubx, n_eq, _ = tr.build_nlp(eps)
         self.tr, self.eps, self.e_ref, self.n_eq = tr, eps, e_ref, n_eq
         self.fg = ca.Function("reduced_g", [wv], [g[n_eq:]])
         self.jac = ca.Function("reduced_jac", [wv], [ca.jacobian(g, wv)])

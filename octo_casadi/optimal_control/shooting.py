@@ -276,7 +276,9 @@ class ShootingTranscription(CollocationTranscription):
             )
         return self._intervals[key]
 
-    def _build_shooting(self, smoothing: float) -> tuple[NLP, int, ca.Function]:
+    def build_shooting(self, smoothing: float) -> tuple[NLP, int, ca.Function]:
+        """The shooting NLP at force-velocity smoothing eps (cached): the NLP, its number of
+        continuity rows, and w -> the scaled mesh states (nx, N)."""
         if smoothing in self._nlp_cache:
             return self._nlp_cache[smoothing]
         model = self.model(smoothing)
@@ -285,7 +287,7 @@ class ShootingTranscription(CollocationTranscription):
         sc = ca.DM(self.xscale)
         U = ca.MX.sym("U", n, K)
         U_mesh = U[:, np.repeat(np.arange(K), self.mesh).tolist()]
-        x0s = ca.DM(self._x0() / self.xscale)
+        x0s = ca.DM(self.initial_state() / self.xscale)
         if self.multiple:
             X = ca.MX.sym("X", nx, N)
             X_start = ca.horzcat(x0s, X[:, : N - 1])
@@ -297,7 +299,7 @@ class ShootingTranscription(CollocationTranscription):
             X_end = X
         else:
             step = interval.step  # differentiated by CasADi's adjoint of IDAS (module docstring)
-            x = ca.MX(ca.DM(self._x0()))
+            x = ca.MX(ca.DM(self.initial_state()))
             cols = []
             for k in range(N):
                 x = step(x, U_mesh[:, k])
@@ -305,7 +307,7 @@ class ShootingTranscription(CollocationTranscription):
             X_end = ca.horzcat(*cols)
             w = ca.vec(U)
             g_eq = ca.MX(0, 1)
-        g_task, lbt, ubt = self._task_constraints(model, X_end)
+        g_task, lbt, ubt = self.task_constraints(model, X_end)
         W = ca.DM(self.weights)
         J = self.dt * ca.sum2(ca.mtimes(W.T, U**2 if self.objective.kind == "squared" else U))
         n_eq = g_eq.numel()
@@ -327,7 +329,7 @@ class ShootingTranscription(CollocationTranscription):
         if not self.multiple:
             return U
         step = self.interval(smoothing).step
-        x = self._x0()
+        x = self.initial_state()
         cols = []
         for k in range(self.N):
             x = np.asarray(step(x, a[k // self.mesh])).ravel()
@@ -378,7 +380,7 @@ class ShootingTranscription(CollocationTranscription):
         hess = None
         if hessian == "limited-memory":
             run = run_stages(
-                lambda eps: self._build_shooting(eps)[0],
+                lambda eps: self.build_shooting(eps)[0],
                 w0,
                 smoothing,
                 ipopt_options={"hessian_approximation": hessian},
@@ -393,7 +395,7 @@ class ShootingTranscription(CollocationTranscription):
             for eps in smoothing:
                 hess = SingleShootingHessian(self, eps, e_ref)
                 run = run_stages(
-                    lambda e: self._build_shooting(e)[0],
+                    lambda e: self.build_shooting(e)[0],
                     w,
                     (eps,),
                     ipopt_options={"hessian_approximation": "exact"},
@@ -409,9 +411,9 @@ class ShootingTranscription(CollocationTranscription):
                 stages += run.stages
                 total += run.iterations
             run.stages, run.iterations = stages, total
-        nlp, n_eq, mesh_fn = self._build_shooting(smoothing[-1])
+        nlp, n_eq, mesh_fn = self.build_shooting(smoothing[-1])
         X_end = np.asarray(mesh_fn(run.w)) * self.xscale[:, None]
-        states = np.vstack([self._x0()[None, :], X_end.T])
+        states = np.vstack([self.initial_state()[None, :], X_end.T])
         jac_fn = ca.Function("jg", [nlp.w], [ca.jacobian(nlp.g, nlp.w)])
         jac_nnz = jac_fn.sparsity_out(0).nnz()
         eig = None

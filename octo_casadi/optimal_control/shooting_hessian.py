@@ -72,7 +72,7 @@ class SingleShootingHessian:
         step_fn = tr.interval(smoothing).step
         sc = ca.DM(tr.xscale)
         Xs = ca.MX.sym("Xs", nx, N)
-        g_fn_expr, _, _ = tr._task_constraints(model, Xs)
+        g_fn_expr, _, _ = tr.task_constraints(model, Xs)
         self.n_g = int(g_fn_expr.numel())
         dep = ca.Function("g", [Xs], [g_fn_expr]).sparsity_jac(0, 0)
         cols = sorted({j // nx for j in dep.get_col()}) if dep.nnz() else []
@@ -92,13 +92,13 @@ class SingleShootingHessian:
                 chain.append(xk / sc)
             rest = ca.MX.zeros(nx, N - self.k_last)
             X_end = ca.horzcat(X_before, *chain, rest)
-            g, _, _ = tr._task_constraints(model, X_end)
+            g, _, _ = tr.task_constraints(model, X_end)
             grad = ca.gradient(ca.dot(lam, g), U_tail)
             f = ca.Function(f"hess_grad_{c}", [x, X_before, U_tail, lam], [grad])
             self._grad[c] = f.map(n, "thread", 2)
             if c == 0:
                 self._grad_one = f
-        self._mesh = tr._build_shooting(smoothing)[2]  # vec(U) -> the scaled mesh states (nx, N)
+        self._mesh = tr.build_shooting(smoothing)[2]  # vec(U) -> the scaled mesh states (nx, N)
         W = np.asarray(tr.weights, dtype=float)
         self._J_diag = (
             np.tile(2.0 * tr.dt * W, K) if tr.objective.kind == "squared" else np.zeros(n * K)
@@ -116,7 +116,7 @@ class SingleShootingHessian:
         H = np.zeros((n * K, n * K))
         if self.c_active and np.any(lam_g != 0.0):
             X_end = np.asarray(self._mesh(u)) * self.tr.xscale[:, None]  # (nx, N), unscaled
-            x0 = self.tr._x0()
+            x0 = self.tr.initial_state()
             base = None
             for c in self.c_active:
                 k0 = c * M

@@ -48,7 +48,7 @@ class WarmStarting:
     def project(self, w: np.ndarray, smoothing: float = 0.0, tol: float = 1e-8) -> tuple[np.ndarray, str]:
         """w with its controls kept and its states and pressures solving this mesh's collocation
         equations (Newton by IPOPT on the square system, objective 0); returns (w, IPOPT status)."""
-        wv, J, g, lbg, ubg, lbx, ubx, n_eq, _ = self._build(smoothing)
+        wv, J, g, lbg, ubg, lbx, ubx, n_eq, _ = self.build_nlp(smoothing)
         n_u = self.n * self.n_controls
         lo, hi = lbx.copy(), ubx.copy()
         lo[:n_u] = hi[:n_u] = np.clip(w[:n_u], 0.0, 1.0)
@@ -117,7 +117,7 @@ class WarmStarting:
         U = np.asarray(w[:n_u]).reshape(self.n_controls, n)
         X = np.asarray(w[n_u : n_u + nx * d * N]).reshape(d * N, nx).T.copy()
         Z = np.asarray(w[n_u + nx * d * N :]).reshape(d * N, nz).T.copy()
-        x = self._x0() / self.xscale
+        x = self.initial_state() / self.xscale
         self.march_continued = []
         for k in range(N):
             cols = slice(k * d, (k + 1) * d)
@@ -155,7 +155,7 @@ class WarmStarting:
         import scipy.sparse as sp
         import scipy.sparse.linalg as spla
 
-        wv, J, g, lbg, ubg, lbx, ubx, n_eq, _ = self._build(0.0)
+        wv, J, g, lbg, ubg, lbx, ubx, n_eq, _ = self.build_nlp(0.0)
         n_u = self.n * self.n_controls
         fn = ca.Function("adjoint_parts", [wv], [ca.gradient(J / objective_scale, wv), ca.jacobian(g, wv)])
         grad, jac = fn(w)
@@ -183,7 +183,7 @@ class WarmStarting:
         import scipy.sparse.linalg as spla
         from scipy.optimize import nnls
 
-        wv, J, g, lbg, ubg, lbx, ubx, n_eq, _ = self._build(0.0)
+        wv, J, g, lbg, ubg, lbx, ubx, n_eq, _ = self.build_nlp(0.0)
         n_u = self.n * self.n_controls
         fn = ca.Function("multiplier_parts", [wv], [ca.gradient(J / objective_scale, wv), ca.jacobian(g, wv), g])
         grad, jac, gval = fn(w)
@@ -251,7 +251,7 @@ class WarmStarting:
         n_u = n * coarse.n_controls
         Xc = np.asarray(sol.w[n_u : n_u + nx * dc * Nc]).reshape(dc * Nc, nx).T
         Zc = np.asarray(sol.w[n_u + nx * dc * Nc :]).reshape(dc * Nc, nz).T
-        x0s = self._x0() / self.xscale
+        x0s = self.initial_state() / self.xscale
         starts = np.hstack([x0s[:, None], Xc[:, dc - 1 :: dc][:, : Nc - 1]])
         t_new = self.collocation_times()
         k_old = np.clip(np.searchsorted(coarse.mesh_times, t_new - 1e-12, "right") - 1, 0, Nc - 1)

@@ -54,7 +54,7 @@ def sampled_residuals(mesh: int, constraints: str = "mixed") -> tuple[np.ndarray
     )
     a = wave_field_on(oc.WaveParameters(ac_a=0.2, ac_t=0.2), tr.t_grid, N)
     w0 = tr.initial_guess(a, rtol=1e-10)
-    w, J, g, lbg, ubg, lbx, ubx, n_eq, _ = tr._build(0.0)
+    w, J, g, lbg, ubg, lbx, ubx, n_eq, _ = tr.build_nlp(0.0)
     gv = np.asarray(ca.Function("g", [w], [g])(w0)).ravel()
     n_dyn = tr.nx * tr.degree * tr.N
     dyn = np.abs(gv[:n_dyn].reshape(tr.N, tr.degree * tr.nx)).max(axis=1)
@@ -106,7 +106,7 @@ def test_hold_constraints_are_at_the_window_mesh_points_and_follow_the_straightn
     tr = CollocationTranscription(task, small_params(N), grid=ControlGrid(2), mesh=2)
     model = tr.model(0.0)
     X_end = ca.MX.sym("X", tr.nx, tr.N)
-    g, lb, ub = tr._task_constraints(model, X_end)
+    g, lb, ub = tr.task_constraints(model, X_end)
     in_window = [k for k in range(1, tr.N + 1) if 0.2 - 1e-9 <= tr.mesh_times[k] <= 0.3 + 1e-9]
     assert g.numel() == len(in_window) == 3
     straight = np.concatenate([model.q0, np.zeros(model.n_q)])
@@ -125,7 +125,7 @@ def test_refinement_path_halves_the_mesh_down_to_the_coarsest():
 
 def _fake_solution(tr: CollocationTranscription, w: np.ndarray, seed: int = 0) -> CollocationSolution:
     rng = np.random.default_rng(seed)
-    _, _, g, *_ = tr._build(0.0)
+    _, _, g, *_ = tr.build_nlp(0.0)
     return CollocationSolution(
         ipopt_status="Solve_Succeeded",
         t_grid=tr.t_grid,
@@ -161,7 +161,7 @@ def test_warm_start_onto_a_doubled_mesh_carries_polynomial_states_and_scales_the
     w = coarse.initial_guess(a)
     # states that are a cubic in time through the initial state (degree 3: the collocation
     # polynomial represents them exactly) and pressures that are a quadratic
-    x0 = coarse._x0() / coarse.xscale
+    x0 = coarse.initial_state() / coarse.xscale
     rng = np.random.default_rng(1)
     c1, c3, p0, p2 = (rng.normal(size=k) for k in (coarse.nx, coarse.nx, coarse.nz, coarse.nz))
 
@@ -205,7 +205,7 @@ def test_march_solves_the_collocation_equations_interval_by_interval_and_keeps_t
     w_sim = tr.initial_guess(a)
     w_m, status = tr.march(w_sim)
     assert status == "Solve_Succeeded"
-    w, J, g, lbg, ubg, lbx, ubx, n_eq, _ = tr._build(0.0)
+    w, J, g, lbg, ubg, lbx, ubx, n_eq, _ = tr.build_nlp(0.0)
     g_of = ca.Function("g", [w], [g[:n_eq]])
     # the sampled simulation misses the equations in the boundary layers; the march meets them all
     assert np.abs(np.asarray(g_of(w_sim))).max() > 1e-4
@@ -233,7 +233,7 @@ def test_every_constraint_form_marches_the_coarse_mesh_and_they_agree():
         assert status == "Solve_Succeeded"
         if form == "mixed":
             assert tr.march_continued == [0]
-        w, J, g, lbg, ubg, lbx, ubx, n_eq, _ = tr._build(0.0)
+        w, J, g, lbg, ubg, lbx, ubx, n_eq, _ = tr.build_nlp(0.0)
         assert np.abs(np.asarray(ca.Function("g", [w], [g[:n_eq]])(w_m))).max() < 1e-7
         states[form] = tr.mesh_states(w_m)[:, : tr.nx // 2]
         sim = tr.mesh_states(w_sim)[:, : tr.nx // 2]
@@ -271,13 +271,13 @@ def test_graded_mesh_transcription_marches_the_simulated_arm_and_carries_a_warm_
     assert np.allclose(fine.task_row_times(), 0.2 + 0.1 / 16 * np.arange(9))
     w_m, status = fine.march(w_sim)
     assert status == "Solve_Succeeded"
-    w, J, g, lbg, ubg, lbx, ubx, n_eq, _ = fine._build(0.0)
+    w, J, g, lbg, ubg, lbx, ubx, n_eq, _ = fine.build_nlp(0.0)
     assert np.abs(np.asarray(ca.Function("g", [w], [g[:n_eq]])(w_m))).max() < 1e-7
     nq = fine.nx // 2
     assert np.abs(fine.mesh_states(w_m)[:, :nq] - fine.mesh_states(w_sim)[:, :nq]).max() / fine.L < 1e-2
     # a uniform mesh's polynomial states carry onto the graded one exactly, and each fine
     # multiplier is its coarse interval's times the ratio of the steps
-    x0 = coarse._x0() / coarse.xscale
+    x0 = coarse.initial_state() / coarse.xscale
     c1 = np.random.default_rng(2).normal(size=coarse.nx)
     n_u = N * coarse.n_controls
     tc, tf = coarse.collocation_times(), fine.collocation_times()
@@ -301,7 +301,7 @@ def test_estimated_multipliers_make_the_lagrangian_stationary_in_the_states_with
     a = wave_field_on(oc.WaveParameters(ac_a=0.2, ac_t=0.2), tr.t_grid, N)
     w, status = tr.march(tr.initial_guess(a))
     assert status == "Solve_Succeeded"
-    wv, J, g, lbg, ubg, lbx, ubx, n_eq, _ = tr._build(0.0)
+    wv, J, g, lbg, ubg, lbx, ubx, n_eq, _ = tr.build_nlp(0.0)
     lam_g, lam_x = tr.estimated_multipliers(w, 0.1, active_margin=1e3)  # every hold row may be active
     grad_fn = ca.Function("L", [wv], [ca.gradient(J / 0.1, wv), ca.jacobian(g, wv)])
     grad, jac = (np.asarray(v) for v in grad_fn(w))

@@ -54,7 +54,7 @@ def test_interval_jacobians_match_central_differences():
     tr = transcription()
     interval = tr.interval(SMOOTH)
     a = start_field(tr)
-    x = np.asarray(interval.step(tr._x0(), a[0])).ravel()  # a moving, bent arm
+    x = np.asarray(interval.step(tr.initial_state(), a[0])).ravel()  # a moving, bent arm
     u = a[1]
     xf, A, B = (np.asarray(v) for v in interval.sensitivity(x, u))
     assert np.allclose(xf.ravel(), np.asarray(interval.step(x, u)).ravel(), rtol=0, atol=1e-5 * tr.L)
@@ -80,7 +80,7 @@ def test_interval_jacobians_match_central_differences():
 @pytest.mark.parametrize("multiple", [True, False])
 def test_nlp_constraint_jacobian_matches_central_differences(multiple):
     tr = transcription(multiple)
-    nlp, n_eq, _ = tr._build_shooting(SMOOTH)
+    nlp, n_eq, _ = tr.build_shooting(SMOOTH)
     w0 = tr.initial_guess_shooting(start_field(tr), SMOOTH)
     n_u = tr.n * tr.n_controls
     rng = np.random.default_rng(1)
@@ -100,8 +100,8 @@ def test_start_mesh_states_are_the_plain_simulators():
     tr = transcription()
     a = start_field(tr)
     w0 = tr.initial_guess_shooting(a, 0.0)
-    _, _, mesh_fn = tr._build_shooting(0.0)
-    states = np.vstack([tr._x0()[None, :], (np.asarray(mesh_fn(w0)) * tr.xscale[:, None]).T])
+    _, _, mesh_fn = tr.build_shooting(0.0)
+    states = np.vstack([tr.initial_state()[None, :], (np.asarray(mesh_fn(w0)) * tr.xscale[:, None]).T])
     check, _ = verify_field(
         tr.task, tr.model(0.0), tr.t_grid, a, step=tr.h, mesh_times=tr.mesh_times, mesh_states=states
     )
@@ -126,8 +126,8 @@ def test_ctrl_c_during_a_later_start_keeps_the_best_verified_one(monkeypatch):
         if len(calls) == 2:
             os.kill(os.getpid(), signal.SIGINT)  # Ctrl-C during the second start
         w = self.initial_guess_shooting(start_field, 0.0)
-        _, _, mesh_fn = self._build_shooting(0.0)
-        states = np.vstack([self._x0()[None, :], (np.asarray(mesh_fn(w)) * self.xscale[:, None]).T])
+        _, _, mesh_fn = self.build_shooting(0.0)
+        states = np.vstack([self.initial_state()[None, :], (np.asarray(mesh_fn(w)) * self.xscale[:, None]).T])
         return CollocationSolution(
             ipopt_status="User_Requested_Stop",
             t_grid=self.t_grid,
@@ -254,7 +254,7 @@ def test_single_shooting_hessian_is_the_lagrangians_second_derivative():
     from octo_casadi.optimal_control.shooting_hessian import SingleShootingHessian
 
     tr = tiny_single_shooting()
-    nlp, _, _ = tr._build_shooting(SMOOTH)
+    nlp, _, _ = tr.build_shooting(SMOOTH)
     a = wave_field_on(oc.WaveParameters(ac_a=0.3, ac_t=0.1), tr.t_grid, N)
     w0 = tr.initial_guess_shooting(a, SMOOTH)
     e_ref, lam_f = 0.02, 0.7
