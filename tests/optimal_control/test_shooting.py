@@ -200,7 +200,7 @@ def _tip_task_solution(kind: str):
 @pytest.mark.xfail(
     reason="measured on the hold task of the same problem: IPOPT with L-BFGS wanders and stops at its iteration limit "
     "(docs/optimal_control.md); the point and rest tasks have not been run to the end",
-    strict=False,
+    strict=True,
 )
 @pytest.mark.parametrize("kind", ["point", "rest"])
 def test_tip_and_rest_tasks_hold_in_the_plain_simulation(kind):
@@ -222,7 +222,7 @@ def test_tip_and_rest_tasks_hold_in_the_plain_simulation(kind):
 @pytest.mark.xfail(
     reason="measured: collocation on this mesh (M = 3, h = 42 ms) converges (effort 0.00082079 s) but is not "
     "certified: the plain simulation differs by 8.3e-4 in S and 0.013 L in the states (docs/optimal_control.md)",
-    strict=False,
+    strict=True,
 )
 def test_collocation_and_multiple_shooting_agree_on_the_four_segment_optimum():
     from octo_casadi.optimal_control.free_form_task import solve_task
