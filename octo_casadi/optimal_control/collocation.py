@@ -33,7 +33,7 @@ The answer is checked like every other transcription's (:mod:`.task`): a plain s
 the field at rtol 1e-8 over the task window and beyond it. Warm starts from a coarser mesh are in
 :mod:`.warm_start`, the continuation over meshes in :mod:`.mesh_continuation`.
 
-Why one module of about 430 lines (the package keeps modules under about 400): the NLP's
+Why one module of about 530 lines (the package keeps modules under about 400): the NLP's
 statement (mesh, scaling, residuals, task rows) and its solve and reduced Hessian share every
 index of the decision vector, and read together.
 """
