@@ -161,7 +161,7 @@ class AmplitudeProblem(ReachSimulations):
         S(a) saturates near 1 well above the answer, where its gradient is tiny; starting there,
         IPOPT's first step can overshoot to the infeasible side and end in its restoration
         phase. A few plain simulations (Brent's method, :meth:`bracket`) put the start within
-        1e-4 of a* on the extended side; its runs are reused by the verification. With a free
+        START_XTOL of a* on the extended side; its runs are reused by the verification. With a free
         ac_t and the bound not extended at the initial ac_t, the start is ac_a_max.
         """
         if self.free_ac_t and s_hi < self.options.threshold:

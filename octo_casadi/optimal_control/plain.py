@@ -24,13 +24,15 @@ from .target import ReachTarget
 
 __all__ = ["CERTIFY_XTOL", "START_XTOL", "ReachSimulations"]
 
-START_XTOL = 1.0e-4
-"""Width of the plain-simulation bracket IPOPT starts from (our choice: 3-6 runs; IPOPT then needs a few
-iterations)."""
-
 CERTIFY_XTOL = 1.0e-6
 """Width of the bracket [lo, hi] of plain simulations, not extended at lo and extended at hi, that the
 verification pins a* into (our choice: far below the agreement asked of IPOPT, verify_tolerance)."""
+
+START_XTOL = CERTIFY_XTOL
+"""Width of the plain-simulation bracket IPOPT starts from (our choice: the verification's own, so its
+bracket costs no further run. Measured on `octo-arm optimize --target-time 0.8`, warm, three rounds
+alternated with 1e-4: 0.3-1.2 s less per process (Brent's last steps cost 0.15 s each and the
+verification's bracket reuses them; IPOPT takes 4 iterations from either start)."""
 
 EPS = float(np.finfo(float).eps)
 

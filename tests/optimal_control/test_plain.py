@@ -20,7 +20,8 @@ def test_the_start_brackets_a_star_within_its_width_in_a_few_plain_runs():
     lo, hi = p.bracket(START_XTOL)
     assert 0 < hi - lo <= START_XTOL
     assert p.straightness(lo) < p.options.threshold <= p.straightness(hi)
-    assert p.plain_runs <= 10  # the two bounds and Brent's steps; bisection from [0, 1] would need 16
+    # the two bounds and Brent's steps (12 measured); bisection from [0, 1] would need log2(1 / START_XTOL) + 2 = 22
+    assert p.plain_runs <= 14
     a_star = bracketed_amplitude(AmplitudeProblem(0.5, small_params(N), solver_options=OPTIONS, backend="vm"))
     assert lo - 1e-6 <= a_star["ac_a"] <= hi + 1e-6
     with pytest.raises(ValueError, match="does not bracket"):
