@@ -157,6 +157,7 @@ NOT_MIRRORED: dict[str, str | None] = {
     "optimal_control/curve.py": "tests/optimal_control/test_amplitude.py",  # the amplitude-time curve
     "optimal_control/freeform.py": "tests/optimal_control/test_free_form_task.py",  # solve_free_form
     "optimal_control/reach_constraint.py": "tests/optimal_control/test_amplitude.py",  # IPOPT's reach callbacks
+    "optimal_control/reduced_space.py": "tests/optimal_control/test_free_form_task.py",  # the reduced-space route
     "optimal_control/shooting_hessian.py": "tests/optimal_control/test_shooting.py",  # single shooting's Hessian
     "optimal_control/verification.py": "tests/optimal_control/test_free_form_task.py",  # verify_field, wave_reference
     "optimal_control/mesh_continuation.py": "tests/optimal_control/test_collocation.py",  # refinement_path
