@@ -24,6 +24,8 @@ import numpy as np
 
 import octo_casadi as oc
 from octo_casadi.analysis.modes import lightly_damped_modes
+from octo_casadi.cli import run_guarded
+from octo_casadi.files import atomic_write
 from octo_casadi.optimal_control import ControlGrid, Task
 from octo_casadi.optimal_control.collocation import CollocationTranscription
 from octo_casadi.optimal_control.verification import verify_field, wave_reference
@@ -101,9 +103,9 @@ def main() -> None:
         task = Task("hold", args.target_time, hold=args.hold)
         result = {a: mesh(a, [int(m) for m in args.meshes.split(",")], task, args.intervals) for a in alphas}
     if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(result, fh, indent=1, default=str)
+        body = json.dumps(result, indent=1, default=str)
+        atomic_write(args.json, lambda tmp: open(tmp, "w").write(body))
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(run_guarded("damped_variant", main))
