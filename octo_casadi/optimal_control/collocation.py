@@ -53,7 +53,7 @@ from ..model.activation import PiecewiseConstantActivation
 from ..model.arm import ArmModel, build_arm_model
 from ..parameters import ArmParameters, ParameterError
 from .measure import straightness_function
-from .stages import NLP, run_stages
+from .stages import NLP, free_variables, projected_min_eig, run_stages
 from .task import ControlGrid, Objective, Task, field_effort
 from .warm_start import WARM_IPOPT_OPTIONS, WarmStart, WarmStarting
 
@@ -499,7 +499,6 @@ class CollocationTranscription(WarmStarting):
         (dX/du = -J_X^{-1} J_u, one sparse LU); active task constraints are projected out
         of that space. Controls at a bound (|lam_x| > 0) are fixed.
         """
-        import scipy.linalg as sla
         import scipy.sparse as sp
         import scipy.sparse.linalg as spla
 
@@ -515,19 +514,10 @@ class CollocationTranscription(WarmStarting):
         n_u = self.n * self.n_controls
         Jeq = Jg[:n_eq]
         Ju, Jx = Jeq[:, :n_u].toarray(), sp.csc_matrix(Jeq[:, n_u:])
-        free = np.flatnonzero(np.abs(lam_x[:n_u]) < 1e-6 * max(1.0, np.abs(lam_x).max()))
+        free = free_variables(lam_x, n_u)
         if free.size == 0:
             return math.nan
-        dX = -spla.splu(Jx).solve(Ju[:, free])
         Zm = np.zeros((w.numel(), free.size))
         Zm[free, np.arange(free.size)] = 1.0
-        Zm[n_u:, :] = dX
-        active = np.flatnonzero(np.abs(lam_g[n_eq:]) > 1e-8 * max(1.0, np.abs(lam_g[n_eq:]).max()))
-        if active.size:
-            A = Jg[n_eq:][active] @ Zm
-            ns = sla.null_space(np.atleast_2d(A))
-            Zm = Zm @ ns
-        if Zm.shape[1] == 0:
-            return math.nan
-        R = Zm.T @ (H @ Zm)
-        return float(np.linalg.eigvalsh(0.5 * (R + R.T)).min())
+        Zm[n_u:, :] = -spla.splu(Jx).solve(Ju[:, free])
+        return projected_min_eig(H, Zm, Jg[n_eq:], lam_g[n_eq:])

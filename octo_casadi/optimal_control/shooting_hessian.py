@@ -40,6 +40,8 @@ from typing import TYPE_CHECKING, Any
 import casadi as ca
 import numpy as np
 
+from .stages import free_variables, projected_min_eig
+
 if TYPE_CHECKING:
     from .shooting import ShootingTranscription
 
@@ -190,18 +192,7 @@ class _HessLag(ca.Callback):
 def reduced_hessian_min_eig(H: np.ndarray, Jg: np.ndarray, lam_g: np.ndarray, lam_x: np.ndarray) -> float:
     """Smallest eigenvalue of H on the free controls (|lam_x| small), with the active constraints
     (|lam_g| > 0) projected out; NaN if that space is empty. H and Jg in the NLP's variables."""
-    import scipy.linalg as sla
-
-    lam_x = np.asarray(lam_x, dtype=float).ravel()
-    lam_g = np.asarray(lam_g, dtype=float).ravel()
-    free = np.flatnonzero(np.abs(lam_x) < 1e-6 * max(1.0, np.abs(lam_x).max(initial=0.0)))
+    free = free_variables(lam_x)
     if free.size == 0:
         return math.nan
-    Z = np.eye(H.shape[0])[:, free]
-    active = np.flatnonzero(np.abs(lam_g) > 1e-8 * max(1.0, np.abs(lam_g).max(initial=0.0)))
-    if active.size:
-        Z = Z @ sla.null_space(np.atleast_2d(np.asarray(Jg)[active] @ Z))
-    if Z.shape[1] == 0:
-        return math.nan
-    R = Z.T @ H @ Z
-    return float(np.linalg.eigvalsh(0.5 * (R + R.T)).min())
+    return projected_min_eig(H, np.eye(H.shape[0])[:, free], np.asarray(Jg), lam_g)

@@ -26,7 +26,7 @@ import numpy as np
 
 from .iterates import IterateRecorder
 
-__all__ = ["NLP", "StageRun", "constraint_violation", "run_stages"]
+__all__ = ["NLP", "StageRun", "constraint_violation", "free_variables", "projected_min_eig", "run_stages"]
 
 
 @dataclass
@@ -60,6 +60,34 @@ class StageRun:
     iterates: list[tuple[float, np.ndarray, np.ndarray]] = field(default_factory=list, repr=False)
     """The last stage's iterates (f scaled, w, g), as IPOPT visited them."""
     wall_time: float = 0.0
+
+
+def free_variables(lam_x: np.ndarray, n: int | None = None) -> np.ndarray:
+    """Indices among the first ``n`` variables (all by default) off their bounds: |lam_x| below
+    1e-6 of the largest bound multiplier (at least 1e-6)."""
+    lam_x = np.asarray(lam_x, dtype=float).ravel()
+    scale = max(1.0, np.abs(lam_x).max(initial=0.0))
+    return np.flatnonzero(np.abs(lam_x[:n]) < 1e-6 * scale)
+
+
+def projected_min_eig(H, Z: np.ndarray, J_task, lam_task: np.ndarray) -> float:
+    """Smallest eigenvalue of the reduced Hessian Z^T H Z, on the null space of the active task rows.
+
+    ``Z``: a basis of the directions the equality constraints and bounds leave free (columns);
+    ``J_task``, ``lam_task``: the task rows' Jacobian and IPOPT's multipliers, a row active when
+    |lam| exceeds 1e-8 of the largest (at least 1e-8). H and J_task may be sparse. NaN if no
+    direction is left.
+    """
+    import scipy.linalg as sla
+
+    lam_task = np.asarray(lam_task, dtype=float).ravel()
+    active = np.flatnonzero(np.abs(lam_task) > 1e-8 * max(1.0, np.abs(lam_task).max(initial=0.0)))
+    if active.size and Z.shape[1]:
+        Z = Z @ sla.null_space(np.atleast_2d(np.asarray(J_task[active] @ Z)))
+    if Z.shape[1] == 0:
+        return math.nan
+    R = Z.T @ (H @ Z)
+    return float(np.linalg.eigvalsh(0.5 * (R + R.T)).min())
 
 
 def constraint_violation(g: np.ndarray, lbg: np.ndarray, ubg: np.ndarray) -> float:
