@@ -58,6 +58,30 @@ class WarmStarting:
         out = solver(x0=w, lbx=lo, ubx=hi, lbg=0, ubg=0)
         return np.asarray(out["x"]).ravel(), str(solver.stats().get("return_status"))
 
+    def _march_functions(self, smoothing: float, tol: float) -> tuple[ca.Function, ca.Function]:
+        """One mesh interval's residual with its Jacobian, and CasADi's Newton rootfinder on it, for
+        :meth:`march` (built once per smoothing and tolerance: the reduced-space route marches at
+        every trial point)."""
+        cache = self.__dict__.setdefault("_march_cache", {})
+        key = (float(smoothing), float(tol))
+        if key not in cache:
+            d, nx, n, nz = self.degree, self.nx, self.n, self.nz
+            F = self._interval_function(self.model(smoothing), variable_step=True)
+            xs0, u, hs = ca.SX.sym("xs0", nx), ca.SX.sym("u", n), ca.SX.sym("hs")
+            V = ca.SX.sym("V", nx * d + nz * d)
+            Xs, Zs = ca.reshape(V[: nx * d], nx, d), ca.reshape(V[nx * d :], nz, d)
+            dyn, alg = F(xs0, Xs, Zs, u, hs)
+            r = ca.vertcat(ca.vec(dyn), ca.vec(alg))
+            res = ca.Function("interval_residual", [V, ca.vertcat(xs0, u, hs)], [r, ca.jacobian(r, V)])
+            fast = ca.rootfinder(
+                "collocation_march",
+                "newton",
+                ca.Function("interval_r", [V, ca.vertcat(xs0, u, hs)], [r]),
+                {"abstol": tol, "max_iter": 30, "error_on_fail": False},
+            )
+            cache[key] = (res, fast)
+        return cache[key]
+
     def march(self, w: np.ndarray, smoothing: float = 0.0, tol: float = 1e-10) -> tuple[np.ndarray, str]:
         """w with its controls kept and its states and pressures solving this mesh's collocation
         equations, one mesh interval after the other (Radau IIA as a time stepper); returns (w, status).
@@ -76,21 +100,8 @@ class WarmStarting:
         The whole square system at once (:meth:`project`) can fail where this does not: measured on
         the 4-segment arm, IPOPT on the 6,480 equations of M = 12, started from a plain simulation of
         the M = 6 optimum's field, ended in ``Infeasible_Problem_Detected``."""
-        model = self.model(smoothing)
         d, nx, n, nz, N = self.degree, self.nx, self.n, self.nz, self.N
-        F = self._interval_function(model, variable_step=True)
-        xs0, u, hs = ca.SX.sym("xs0", nx), ca.SX.sym("u", n), ca.SX.sym("hs")
-        V = ca.SX.sym("V", nx * d + nz * d)
-        Xs, Zs = ca.reshape(V[: nx * d], nx, d), ca.reshape(V[nx * d :], nz, d)
-        dyn, alg = F(xs0, Xs, Zs, u, hs)
-        r = ca.vertcat(ca.vec(dyn), ca.vec(alg))
-        res = ca.Function("interval_residual", [V, ca.vertcat(xs0, u, hs)], [r, ca.jacobian(r, V)])
-        fast = ca.rootfinder(
-            "collocation_march",
-            "newton",
-            ca.Function("interval_r", [V, ca.vertcat(xs0, u, hs)], [r]),
-            {"abstol": tol, "max_iter": 30, "error_on_fail": False},
-        )
+        res, fast = self._march_functions(smoothing, tol)
 
         def solve(guess: np.ndarray, par: np.ndarray, max_iter: int = 40) -> np.ndarray | None:
             v = np.asarray(fast(guess, par)).ravel()
