@@ -74,6 +74,8 @@ def test_the_background_builds_own_session_is_lowered_too_and_never_the_callers(
     user's whole session unless its niceness is lowered as well; the caller's group stays as it was."""
     probe = [sys.executable, "-c", "print(open('/proc/self/autogroup').read(), end='')"]
     mine = background.AUTOGROUP.read_text()
+    if len(mine.split()) != 3:  # some sandboxed kernels show the file but keep it empty
+        pytest.skip(f"/proc/self/autogroup reads {mine!r}, not '/autogroup-N nice K'")
     run = dict(preexec_fn=background._lower_priority, capture_output=True, text=True, check=True)
     detached = subprocess.run(probe, start_new_session=True, **run).stdout
     assert detached.split()[-1] == str(codegen.BACKGROUND_NICENESS) and detached.split()[0] != mine.split()[0]
