@@ -47,6 +47,24 @@ from .target import ReachTarget
 
 __all__ = ["AmplitudeProblem", "AmplitudeResult", "minimal_amplitude"]
 
+WARM_START_OPTIONS: dict[str, Any] = {
+    "ipopt.mu_strategy": "monotone",
+    "ipopt.mu_init": 1e-9,
+    "ipopt.bound_push": 1e-9,
+    "ipopt.bound_frac": 1e-9,
+    "ipopt.slack_bound_push": 1e-9,
+    "ipopt.slack_bound_frac": 1e-9,
+}
+"""IPOPT's options when it starts from the extended end of a plain-run bracket of a* (fixed ac_t).
+
+Our choice: that start is within START_XTOL of the answer. With IPOPT's defaults (a barrier of
+0.1, the start and the constraint's slack pushed 1% into the interior) its first iterations
+walk away from it and back: 4-5 iterations, each a forward-sensitivity integration. With a tiny
+fixed barrier and no push it takes 2, to the same a* (1.5e-7 apart at most, measured at T* =
+0.5, 0.65, 0.8, 1.0 and 1.4 s on the 20-segment arm), saving about 1 s of a warm ``optimize``.
+A start far from the answer (ac_a_max with a free ac_t, or a user's guess) keeps the defaults.
+"""
+
 Status = Literal["optimal", "acceptable", "infeasible", "passive", "solver_failed", "not_verified", "simulation_failed"]
 
 
@@ -168,7 +186,8 @@ class AmplitudeProblem(ReachSimulations):
             return self.options.ac_a_max
         return self.bracket(START_XTOL)[1]
 
-    def _nlp(self):
+    def _nlp(self, warm: bool = False):
+        """IPOPT on the reach constraint; ``warm``: the start is a bracket end (:data:`WARM_START_OPTIONS`)."""
         o = self.options
         if self.free_ac_t:
             w = ca.MX.sym("w", 2)
@@ -197,6 +216,7 @@ class AmplitudeProblem(ReachSimulations):
             "ipopt.sb": "yes",
             "print_time": False,
             "iteration_callback": self._iterates,
+            **(WARM_START_OPTIONS if warm else {}),
         }
         solver = ca.nlpsol("minimal_amplitude", "ipopt", nlp, ipopt)
         return solver, lbx, ubx
@@ -249,8 +269,8 @@ class AmplitudeProblem(ReachSimulations):
             result.wall_time = time.perf_counter() - start
             return result
 
-        solver, lbx, ubx = self._nlp()
         guess = self._start(s_hi) if initial_guess is None else float(initial_guess)
+        solver, lbx, ubx = self._nlp(warm=initial_guess is None and not self.free_ac_t)
         guess = min(max(guess, o.ac_a_min), o.ac_a_max)
         x0 = [guess, ac_t] if self.free_ac_t else [guess]
         try:
