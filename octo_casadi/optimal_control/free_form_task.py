@@ -7,7 +7,8 @@ and keeps the best verified one. The certification (:class:`TaskResult`) holds:
 
 * IPOPT's status and its tolerances (tol, constraint violation), the KKT error;
 * the plain simulation at rtol 1e-8 over [0, T* + hold + report_extra]: the window's smallest
-  straightness, and how far the NLP's mesh states and straightness are from it;
+  straightness, how far the NLP's mesh states and straightness are from it, and whether the
+  motion is physically possible (no compartment folded inside out, checked every 1 ms);
 * the change of the effort when the mesh is doubled (``mesh_change``);
 * the smallest eigenvalue of the reduced Hessian (collocation);
 * the least travelling wave (ac_t = T*, sampled on the same control grid) that does the task,
@@ -99,6 +100,15 @@ class TaskResult:
         data["activation"] = np.asarray(self.activation).tolist()
         return json_clean(data)
 
+    def _motion(self) -> str:
+        """Whether the plain simulation's motion is physically possible (the certification's check)."""
+        possible = self.certification.get("physically_possible_in_plain_simulation")
+        if possible is None:
+            return "-"
+        if possible:
+            return "physically possible (plain simulation checked every 1 ms)"
+        return f"NOT physically possible: {self.certification.get('impossible_state')}"
+
     def summary(self) -> str:
         """A few lines for the command line: status, effort against the wave's, the checks, the minima."""
 
@@ -112,6 +122,7 @@ class TaskResult:
                 f"  effort            {self.effort:.6g} s (least wave on the same grid: {wave})",
                 f"  hold min S        {shown(self.hold_min_straightness, '.5f')} (plain simulation, rtol 1e-8)",
                 f"  KKT error         {shown(self.kkt_error, '.2e')}; mesh change {shown(self.mesh_change, '.2e')}",
+                f"  motion            {self._motion()}",
                 f"  certified         {self.certification['certified']}",
                 "  minima            " + ", ".join(f"{m['start']}: {m['effort']:.6g} s" for m in self.minima),
                 f"  arm               {self.arm.get('description', '-')}",
@@ -145,12 +156,14 @@ def is_certified(cert: dict[str, Any]) -> bool:
     """Whether every item of a certification (``TaskResult.certification``) passed: IPOPT
     ``Solve_Succeeded``, the task done and the NLP's states reproduced by the plain simulation,
     the mesh converged, the reduced Hessian positive definite (when computed), the effort at or
-    below the least wave's, and all three starts run."""
+    below the least wave's, all three starts run, and the plain simulation's motion physically
+    possible (no compartment folded inside out, no muscle collapsed)."""
     eig = cert.get("reduced_hessian_min_eig")
     return bool(
         cert.get("ipopt_solve_succeeded") is True
         and cert.get("task_satisfied_in_plain_simulation") is True
         and cert.get("reproduced_by_plain_simulation") is True
+        and cert.get("physically_possible_in_plain_simulation") is True
         and cert.get("mesh_converged") is True
         and (eig is None or eig > 0)
         and cert.get("at_or_below_wave") is True
@@ -332,6 +345,9 @@ def solve_task(
         "constraint_violation": sol.constraint_violation,
         "task_satisfied_in_plain_simulation": bool(check.get("satisfied")),
         "reproduced_by_plain_simulation": check.get("reproduced"),
+        "physically_possible_in_plain_simulation": check.get("physically_possible"),
+        "impossible_state": check.get("impossible_state"),
+        "folded_time": check.get("folded_time"),
         "straightness_difference": check.get("straightness_difference"),
         "straightness_agreement": S_AGREEMENT,
         "state_difference_in_L": check.get("state_difference"),
@@ -360,6 +376,11 @@ def solve_task(
         msg += (
             f", but it does not reproduce the NLP's states (S differs by {check['straightness_difference']:.2g}, "
             f"states by {check['state_difference']:.2g} L; a finer --mesh resolves the arm better)"
+        )
+    if check.get("impossible_state"):
+        msg += (
+            f"; the motion is not physically possible: {check['impossible_state']} (folded for "
+            f"{1e3 * check['folded_time']:.1f} ms in all; a blunter tip or more segments avoid it)"
         )
     if params.muscle.shear_viscosity > 0:
         alpha = params.muscle.shear_viscosity

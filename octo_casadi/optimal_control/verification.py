@@ -10,12 +10,14 @@ grid that does the task (a bracketing root finder on plain simulations); :func:`
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any
 
 import numpy as np
 from scipy.optimize import brentq
 
+from ..integration.diagnostics import first_problem, folded_compartments
 from ..model.activation import PiecewiseConstantActivation
 from ..model.arm import ArmModel
 from ..parameters import SolverOptions, WaveParameters
@@ -42,6 +44,11 @@ STATE_AGREEMENT = 1.0e-3
 """... and its mesh states within this many arm lengths."""
 MESH_AGREEMENT = 0.01
 """Relative change of the effort when the mesh is doubled, at most."""
+STATE_CHECK_STEP = 1.0e-3
+"""Our choice: the plain simulation's states are checked for impossible shapes (a compartment folded
+inside out or self-intersecting, a collapsed muscle: :mod:`octo_casadi.integration.diagnostics`)
+at least this often [s]. The folds measured on the 4-segment arm's tip compartment last 5-29 ms,
+between the mesh points of any transcription (42-100 ms apart on the documented grids)."""
 
 
 def _states(traj: Trajectory) -> np.ndarray:
@@ -70,13 +77,19 @@ def verify_field(
     ``step``: output step [s]; every mesh time must be a multiple of it. After t_grid[-1] the
     last activation holds. With ``mesh_times``/``mesh_states`` (the NLP's states), also the
     largest differences of S and of the states (in arm lengths) on the window's mesh points.
+    The task is judged, and the trajectory returned, at the output step; whether the motion is
+    physically possible (``physically_possible``, ``impossible_state``, ``folded_time``: how
+    long some compartment is folded [s]) on a grid at least :data:`STATE_CHECK_STEP` fine.
     """
     horizon = task.horizon + task.report_extra
     duration = step * math.ceil(horizon / step - 1e-9)
-    opts = SolverOptions(rtol=rtol, atol=1e-10, duration=duration, output_step=step, backend="vm")
+    sub = max(1, math.ceil(step / STATE_CHECK_STEP - 1e-9))
+    opts = SolverOptions(rtol=rtol, atol=1e-10, duration=duration, output_step=step / sub, backend="vm")
     command = PiecewiseConstantActivation(np.asarray(t_grid)[:-1], np.clip(a, 0.0, 1.0))
-    traj = Simulator(model.params, command, opts, model=model).run()
-    out: dict[str, Any] = {"rtol": rtol, "end_time": duration, "simulation": traj.status}
+    fine = Simulator(model.params, command, opts, model=model).run()
+    out: dict[str, Any] = {"rtol": rtol, "end_time": duration, "simulation": fine.status}
+    out.update(_physical_check(model, fine))
+    traj = _every(fine, sub)
     if traj.status != "success":
         out.update({"satisfied": False, "message": traj.message})
         return out, traj
@@ -99,6 +112,36 @@ def verify_field(
             out["straightness_difference"] <= S_AGREEMENT and out["state_difference"] <= STATE_AGREEMENT
         )
     return out, traj
+
+
+def _physical_check(model: ArmModel, traj: Trajectory) -> dict[str, Any]:
+    """The first impossible state of a plain simulation (None if none) and how long a compartment is folded [s]."""
+    points = traj.points
+    problem = first_problem(traj.t, points, model.layout, model.muscle_relaxed_length)
+    folded = folded_compartments(points[..., 0], points[..., 1], model.layout.compartment_corners).any(axis=1)
+    dt = float(traj.t[1] - traj.t[0]) if len(traj.t) > 1 else 0.0
+    return {
+        "physically_possible": problem is None,
+        "impossible_state": None if problem is None else problem.message,
+        "folded_time": float(folded.sum()) * dt,
+    }
+
+
+def _every(traj: Trajectory, sub: int) -> Trajectory:
+    """Every ``sub``-th output of a trajectory (the first and, on a whole number of steps, the last kept)."""
+    if sub == 1:
+        return traj
+    keep = slice(None, None, sub)
+    return dataclasses.replace(
+        traj,
+        t=traj.t[keep],
+        ventral=traj.ventral[keep],
+        dorsal=traj.dorsal[keep],
+        ventral_velocity=traj.ventral_velocity[keep],
+        dorsal_velocity=traj.dorsal_velocity[keep],
+        pressure=traj.pressure[keep],
+        activation=traj.activation[keep],
+    )
 
 
 def _margin(task: Task, check: dict[str, Any]) -> float:

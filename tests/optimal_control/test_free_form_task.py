@@ -148,6 +148,21 @@ def test_verification_runs_over_the_whole_window_and_judges_each_task():
     assert not verify_field(far, model, t_grid[:4], strong[:3], step=0.05)[0]["satisfied"]
 
 
+def test_verification_finds_the_thin_tip_folding_between_mesh_points():
+    """The CI hold task's least wave (ac_a = 0.378) folds the 4-segment arm's 1 mm tip compartment
+    inside out for some 25 ms between the mesh points 0.1 s apart; a 3 mm tip does not fold. The
+    task is still judged (and the trajectory returned) on the mesh step."""
+    task = Task("hold", 0.2, hold=0.05, report_extra=0.0)
+    t_grid = ControlGrid(2).times(task)
+    wave = wave_field_on(oc.WaveParameters(ac_a=0.378, ac_t=0.2), t_grid, N)
+    thin, traj = verify_field(task, model4(), t_grid, wave, step=0.1)
+    assert np.allclose(np.diff(traj.t), 0.1)
+    assert not thin["physically_possible"] and "compartment 3 is folded" in thin["impossible_state"]
+    assert 0.01 < thin["folded_time"] < 0.05
+    blunt, _ = verify_field(task, oc.build_arm_model(small_params(N, tip_width=0.003)), t_grid, wave, step=0.1)
+    assert blunt["physically_possible"] and blunt["impossible_state"] is None and blunt["folded_time"] == 0.0
+
+
 def test_least_wave_on_the_grid_does_the_task_and_a_smaller_one_does_not():
     task = Task("hold", 0.4, hold=0.1, report_extra=0.0)
     t_grid = ControlGrid(4).times(task)
@@ -280,6 +295,7 @@ def test_certified_only_when_every_item_passes():
         "ipopt_solve_succeeded": True,
         "task_satisfied_in_plain_simulation": True,
         "reproduced_by_plain_simulation": True,
+        "physically_possible_in_plain_simulation": True,
         "mesh_converged": True,
         "reduced_hessian_min_eig": 0.1,
         "at_or_below_wave": True,
@@ -292,6 +308,7 @@ def test_certified_only_when_every_item_passes():
         "ipopt_solve_succeeded": False,
         "task_satisfied_in_plain_simulation": False,
         "reproduced_by_plain_simulation": None,
+        "physically_possible_in_plain_simulation": False,  # a compartment folded inside out
         "mesh_converged": None,  # the mesh check was not run
         "reduced_hessian_min_eig": -1e-3,
         "at_or_below_wave": None,  # no wave does the task
