@@ -358,6 +358,7 @@ def solve_task(
         "mesh_converged": None if mesh_change is None else bool(mesh_change < MESH_AGREEMENT),
         "reduced_hessian_min_eig": sol.reduced_hessian_min_eig,
         "at_or_below_wave": None if wave_effort is None else bool(sol.effort <= wave_effort),
+        "wave_physically_possible": wave.get("physically_possible"),
         "starts": len([r for r in records if r.get("start") in START_KINDS]),
         "interrupted": interrupted,
     }
@@ -382,6 +383,8 @@ def solve_task(
             f"; the motion is not physically possible: {check['impossible_state']} (folded for "
             f"{1e3 * check['folded_time']:.1f} ms in all; a blunter tip or more segments avoid it)"
         )
+    if wave.get("physically_possible") is False:
+        msg += f"; the least wave compared with is not physically possible either: {wave['impossible_state']}"
     if params.muscle.shear_viscosity > 0:
         alpha = params.muscle.shear_viscosity
         msg += f"; the arm is the damped variant (shear viscosity {alpha:g} N s/m^2), not Y05's model"

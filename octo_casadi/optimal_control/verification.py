@@ -170,13 +170,16 @@ def wave_reference(task: Task, model: ArmModel, t_grid: np.ndarray, step: float,
     """The least wave amplitude (ac_t = T*, sampled on the control grid) that does the task.
 
     A bracketing root finder (brentq) on the task margin of plain simulations at rtol 1e-8;
-    ``None`` entries when even ac_a = 1 does not do it.
+    ``None`` entries when even ac_a = 1 does not do it. ``physically_possible`` and
+    ``impossible_state``: :func:`verify_field`'s check of the least wave's motion.
     """
     n = model.n_segments
+    checks: dict[float, dict[str, Any]] = {}
 
     def margin(ac_a: float) -> float:
         a = wave_field_on(WaveParameters(ac_a=ac_a, ac_t=task.target_time), t_grid, n)
-        return _margin(task, verify_field(task, model, t_grid, a, step=step)[0])
+        checks[ac_a] = verify_field(task, model, t_grid, a, step=step)[0]
+        return _margin(task, checks[ac_a])
 
     runs = [0]
 
@@ -196,7 +199,8 @@ def wave_reference(task: Task, model: ArmModel, t_grid: np.ndarray, step: float,
         while counted(a_star) < 0:
             a_star += xtol
     a = wave_field_on(WaveParameters(ac_a=a_star, ac_t=task.target_time), t_grid, n)
-    return {"ac_a": a_star, "effort": field_effort(t_grid, a), "runs": runs[0], "field": a, "xtol": xtol}
+    physical = {k: checks[a_star].get(k) for k in ("physically_possible", "impossible_state")}
+    return {"ac_a": a_star, "effort": field_effort(t_grid, a), "runs": runs[0], "field": a, "xtol": xtol} | physical
 
 
 def pulse_field(t_grid: np.ndarray, n: int, task: Task, amplitude: float = 0.3) -> np.ndarray:

@@ -170,8 +170,11 @@ def test_least_wave_on_the_grid_does_the_task_and_a_smaller_one_does_not():
     ref = wave_reference(task, model, t_grid, 0.05, xtol=1e-4)
     assert ref["ac_a"] is not None and 0 < ref["ac_a"] < 1
     assert ref["effort"] == pytest.approx(field_effort(t_grid, ref["field"]))
+    check = verify_field(task, model, t_grid, ref["field"], step=0.05)[0]
+    assert ref["physically_possible"] == check["physically_possible"]
+    assert ref["impossible_state"] == check["impossible_state"]
     below = wave_field_on(oc.WaveParameters(ac_a=ref["ac_a"] - 2e-3, ac_t=0.4), t_grid, N)
-    assert verify_field(task, model, t_grid, ref["field"], step=0.05)[0]["satisfied"]
+    assert check["satisfied"]
     assert not verify_field(task, model, t_grid, below, step=0.05)[0]["satisfied"]
 
 
