@@ -122,7 +122,13 @@ def process_costs(path: Path | None, quick: bool, repeats: int = 3) -> dict[str,
             cold_s = _timed(opt, cold_env)[0]
             # 'auto' ran the cold process on the virtual machine and left the libraries building: warm means built
             ready_s = _wait_for_library(scratch / "optimize", 1800)
-            out["optimize"] = {"cold_s": cold_s, "libraries_ready_after_s": ready_s, "warm_s": _timed(opt, cold_env)[0]}
+            warm = [_timed(opt, cold_env)[0] for _ in range(repeats)]  # the median: one run is at the host's mercy
+            out["optimize"] = {
+                "cold_s": cold_s,
+                "libraries_ready_after_s": ready_s,
+                "warm_s": statistics.median(warm),
+                "warm_runs_s": warm,
+            }
             curve = [*OCTO_ARM, "amplitude-curve", "--from", "0.6", "--to", "1.4", "--points", "12"]
             curve += ["--no-progress", "--out", str(scratch / "curve.csv")]
             out["amplitude_curve"] = {"points": 12, "warm_s": _timed(curve, cold_env)[0]}
@@ -251,7 +257,7 @@ def process_targets(p: dict[str, Any]) -> list[str]:
             o["cold_s"] <= t["optimize_cold_s"],
         )
         row(
-            f"... warm <= {t['optimize_warm_s']:g} s",
+            f"... warm <= {t['optimize_warm_s']:g} s" + (" (median of 3)" if len(o.get("warm_runs_s", ())) == 3 else ""),
             f"{o['warm_s']:.1f} s",
             o["warm_s"] <= t["optimize_warm_s"],
         )
