@@ -256,8 +256,9 @@ def process_targets(p: dict[str, Any]) -> list[str]:
             f"{o['cold_s']:.1f} s",
             o["cold_s"] <= t["optimize_cold_s"],
         )
+        runs = len(o.get("warm_runs_s", ()))
         row(
-            f"... warm <= {t['optimize_warm_s']:g} s" + (" (median of 3)" if len(o.get("warm_runs_s", ())) == 3 else ""),
+            f"... warm <= {t['optimize_warm_s']:g} s" + (f" (median of {runs})" if runs > 1 else ""),
             f"{o['warm_s']:.1f} s",
             o["warm_s"] <= t["optimize_warm_s"],
         )
