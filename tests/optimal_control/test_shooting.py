@@ -181,7 +181,8 @@ def test_multiple_shooting_solve_is_reproduced_by_the_plain_simulator():
 
 def _tip_task_solution(kind: str):
     """A point task at the least wave's own tip at T* (tolerance 1 cm), or a rest task with half
-    of that wave's kinetic energy at T*, solved from that wave."""
+    of that wave's kinetic energy at T*, solved from that wave by single shooting with its exact
+    Hessian (measured: Solve_Succeeded in 19 and 17 iterations, 157 s and 90 s at a load of 6)."""
     from octo_casadi.optimal_control.free_form_task import wave_reference
 
     hold_tr = transcription()
@@ -192,25 +193,23 @@ def _tip_task_solution(kind: str):
         task = Task("point", 0.2, hold=0.05, target=tuple(check["tip_at_target"]), tolerance=0.01, report_extra=0.0)
     else:
         task = Task("rest", 0.2, hold=0.05, kinetic_bound=0.5 * check["kinetic_energy_at_target"], report_extra=0.0)
-    tr = ShootingTranscription(task, small_params(N), grid=ControlGrid(2), mesh=1)
-    return tr, tr.solve(ref["field"], max_iter=150)
+    tr = ShootingTranscription(task, small_params(N), grid=ControlGrid(2), mesh=1, multiple=False)
+    return tr, tr.solve(ref["field"], max_iter=60), ref
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    reason="measured on the hold task of the same problem: IPOPT with L-BFGS wanders and stops at its iteration limit "
-    "(docs/optimal_control.md); the point and rest tasks have not been run to the end",
-    strict=True,
-)
 @pytest.mark.parametrize("kind", ["point", "rest"])
 def test_tip_and_rest_tasks_hold_in_the_plain_simulation(kind):
-    tr, sol = _tip_task_solution(kind)
+    """The target-point and rest tasks converge, the plain simulation does them (the tip within its
+    tolerance; the kinetic energy at T* within its bound) without a fold, for less than the wave's effort."""
+    tr, sol, ref = _tip_task_solution(kind)
     check, _ = verify_field(
         tr.task, tr.model(0.0), tr.t_grid, sol.activation, step=tr.h, mesh_times=sol.mesh_times,
         mesh_states=sol.mesh_states,
     )  # fmt: skip
-    assert sol.ipopt_status in ("Solve_Succeeded", "Solved_To_Acceptable_Level"), sol.ipopt_status
-    assert check["reproduced"], check
+    assert sol.ipopt_status == "Solve_Succeeded", sol.ipopt_status
+    assert check["reproduced"] and check["physically_possible"], check
+    assert sol.effort < ref["effort"]
     if kind == "point":
         assert check["tip_max_distance"] <= tr.task.tolerance * (1 + 1e-6), check
     else:
