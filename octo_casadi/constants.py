@@ -13,3 +13,7 @@ STANDARD_GRAVITY = 9.81
 DEFAULT_STRAIGHTNESS_THRESHOLD = 0.95
 """Straightness above which the arm counts as extended (our choice, used by the reach metrics and the
 optimal-control problems)."""
+
+PLOT_KINDS = ("snapshots", "bend-path", "velocity", "activation", "muscle-lengths")
+"""The figures of one run by name (:func:`octo_casadi.plotting.plot_kind`, ``octo-arm plot --kind``);
+here, not in the plotting package, so that the command line knows them without importing matplotlib."""

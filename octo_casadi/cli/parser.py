@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from ..constants import PLOT_KINDS
 from ..parameters import LARGEST_INTEGER
 from .guard import EXIT_INPUT_ERROR
 from .settings import CLI_RESTART_EVERY
@@ -167,9 +168,6 @@ def build_parser() -> argparse.ArgumentParser:
     for command in sub.choices.values():
         command.add_argument("--mkdir", action="store_true", help="create the output's missing parent folders")
     return parser
-
-
-PLOT_KINDS = ("snapshots", "bend-path", "velocity", "activation", "muscle-lengths")
 
 
 def _add_shear_option(parser: argparse.ArgumentParser) -> None:

@@ -5,12 +5,10 @@ from __future__ import annotations
 from matplotlib.figure import Figure
 
 from ..analysis import bend_point
+from ..constants import PLOT_KINDS
 from ..trajectory import Trajectory
 from .snapshots import plot_bend_path, plot_snapshots
 from .time_series import plot_activation, plot_bend_velocity, plot_muscle_lengths
-
-PLOT_KINDS = ("snapshots", "bend-path", "velocity", "activation", "muscle-lengths")
-"""The figures :func:`plot_kind` draws of one run (``octo-arm plot --kind``)."""
 
 
 def plot_kind(trajectory: Trajectory, kind: str, *, n_snapshots: int = 8, bend_options: dict | None = None) -> Figure:
