@@ -340,8 +340,12 @@ class AmplitudeProblem(ReachSimulations):
             check["bracket_error"] = str(exc)
         check["bracket_runs"] = self.plain_runs - runs
         check["tolerance"] = o.verify_tolerance
+        run = self.run(a, ac_t)
+        impossible = [w.removeprefix("impossible state: ") for w in run.warnings if w.startswith("impossible state")]
+        check["physically_possible"] = not impossible  # at the output step: a* is the model's answer either way
+        check["impossible_state"] = impossible[0] if impossible else None
         result.verification = check
-        result.extension_time = extension_time(self.run(a, ac_t), o.threshold)
+        result.extension_time = extension_time(run, o.threshold)
         failed = [k for k in ("extended_at_optimum", "not_extended_below", "bracket_agrees") if not check[k]]
         if failed:
             result.status = "not_verified"
@@ -355,6 +359,11 @@ class AmplitudeProblem(ReachSimulations):
             result.message = (
                 f"minimal ac_a = {a:.5g} extends the arm by T* = {result.target_time:g} s (plain simulations: "
                 f"a* in [{lo:.7g}, {hi:.7g}])"
+            )
+        if impossible:
+            result.message += (
+                f"; its motion is not physically possible ({impossible[0]}, seen at the output step of "
+                f"{self.simulator.options.output_step:g} s): a* is the model's answer, not a real arm's"
             )
 
 

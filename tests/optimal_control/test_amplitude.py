@@ -135,6 +135,18 @@ def test_auto_gradients_run_on_the_vm_and_a_later_problem_uses_the_library_built
     assert later(theta)[0] == pytest.approx(value, abs=1e-7)
 
 
+def test_the_answer_says_when_its_motion_folds_the_thin_tip():
+    """The 4-segment arm's 1 mm tip compartment turns inside out at a* (T* = 0.5 s); a* is still
+    the model's answer, and says so; with a 3 mm tip the motion at its own a* is possible."""
+    r = solved(0.5)
+    assert r.status == "optimal"
+    assert r.verification["physically_possible"] is False
+    assert "compartment 3 is folded" in r.verification["impossible_state"] and "not physically possible" in r.message
+    blunt = AmplitudeProblem(0.5, small_params(N, tip_width=0.003), solver_options=OPTIONS, backend="vm").solve()
+    assert blunt.status == "optimal" and blunt.ac_a > r.ac_a  # the fold made the reach easier
+    assert blunt.verification["physically_possible"] and blunt.verification["impossible_state"] is None
+
+
 def test_minimal_amplitude_is_feasible_minimal_and_certified_by_a_bracket_of_plain_runs():
     r = solved(0.5)
     assert r.status == "optimal", r.message
