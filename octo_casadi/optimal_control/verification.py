@@ -65,13 +65,16 @@ def verify_field(
     mesh_states: np.ndarray | None = None,
     rtol: float = VERIFY_RTOL,
 ) -> tuple[dict[str, Any], Trajectory]:
-    """The plain simulation of field a on t_grid over [0, T* + hold + report_extra], judged.
+    """The plain simulation of field a on t_grid over [0, T* + hold + report_extra] (or to the last
+    of ``mesh_times``, if later), judged.
 
     ``step``: output step [s]; every mesh time must be a multiple of it. After t_grid[-1] the
     last activation holds. With ``mesh_times``/``mesh_states`` (the NLP's states), also the
     largest differences of S and of the states (in arm lengths) on the window's mesh points.
     """
     horizon = task.horizon + task.report_extra
+    if mesh_times is not None:  # the controls may end after the window (ControlGrid): compare every mesh state
+        horizon = max(horizon, float(np.asarray(mesh_times)[-1]))
     duration = step * math.ceil(horizon / step - 1e-9)
     opts = SolverOptions(rtol=rtol, atol=1e-10, duration=duration, output_step=step, backend="vm")
     command = PiecewiseConstantActivation(np.asarray(t_grid)[:-1], np.clip(a, 0.0, 1.0))

@@ -315,3 +315,25 @@ def test_estimated_multipliers_make_the_lagrangian_stationary_in_the_states_with
     assert np.all(lam_x[:n_u][w[:n_u] > 1e-6] == 0)
     # least squares: the controls' residual is at most the objective gradient's own size
     assert np.linalg.norm(dL[:n_u]) <= np.linalg.norm(grad.ravel()[:n_u]) + 1e-12
+
+
+def test_verification_compares_every_mesh_state_when_the_controls_outlast_the_window():
+    """The CI hold task's controls run to 0.3 s, past its window's end (0.25 s, no report_extra):
+    the plain simulation must cover the mesh's last point, or the comparison ran off its end."""
+    from octo_casadi.optimal_control.verification import verify_field
+
+    task = Task("hold", 0.2, hold=0.05, report_extra=0.0)
+    tr = CollocationTranscription(task, small_params(N), grid=ControlGrid(2), mesh=4, models=shared_models)
+    assert tr.mesh_times[-1] > task.horizon + 1e-9
+    a = wave_field_on(oc.WaveParameters(ac_a=0.2, ac_t=0.2), tr.t_grid, N)
+    w = tr.initial_guess(a)  # the plain simulation sampled on the mesh: its own states
+    check, traj = verify_field(
+        task, tr.model(0.0), tr.t_grid, a, step=tr.h, mesh_times=tr.mesh_times, mesh_states=tr.mesh_states(w)
+    )
+    assert traj.t[-1] == pytest.approx(tr.mesh_times[-1])
+    assert check["state_difference"] < 1e-6 and check["straightness_difference"] < 1e-6, check
+    # and a wrong state at the last mesh point, after the window, is seen
+    wrong = tr.mesh_states(w).copy()
+    wrong[-1, 0] += 0.01 * tr.L
+    check, _ = verify_field(task, tr.model(0.0), tr.t_grid, a, step=tr.h, mesh_times=tr.mesh_times, mesh_states=wrong)
+    assert check["state_difference"] == pytest.approx(0.01, rel=1e-3) and not check["reproduced"]
