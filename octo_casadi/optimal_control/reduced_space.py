@@ -28,6 +28,7 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from ..model.arm import ArmModel
 from ..parameters import ArmParameters
@@ -222,7 +223,8 @@ class ReducedSpaceCollocation:
         self, tr: CollocationTranscription, start_field: np.ndarray, *, reduced_hessian: bool, **kw
     ) -> CollocationSolution:
         eps = 0.0
-        w, lam_task, lam_x, e_ref, info = self.reduced_solve(tr, start_field, eps)
+        with threadpool_limits(1, user_api="blas"):  # small dense solves: OpenBLAS's threads only contend (march)
+            w, lam_task, lam_x, e_ref, info = self.reduced_solve(tr, start_field, eps)
         self.reduced = info
         lam_g = np.concatenate([tr.adjoint_multipliers(w, lam_task, e_ref), lam_task])
         kw.pop("smoothing", None)

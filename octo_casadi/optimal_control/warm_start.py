@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from ..parameters import ParameterError
 
@@ -99,7 +100,15 @@ class WarmStarting:
 
         The whole square system at once (:meth:`project`) can fail where this does not: measured on
         the 4-segment arm, IPOPT on the 6,480 equations of M = 12, started from a plain simulation of
-        the M = 6 optimum's field, ended in ``Infeasible_Problem_Detected``."""
+        the M = 6 optimum's field, ended in ``Infeasible_Problem_Detected``.
+
+        The dense solves run with one BLAS thread: measured on the 2-core machine under a load
+        of 4-5, a 108 x 108 ``numpy.linalg.solve`` took 18.8 ms with OpenBLAS's threads against
+        0.2 ms with one, and made 94% of a reduced-space solve's time."""
+        with threadpool_limits(1, user_api="blas"):
+            return self._march(w, smoothing, tol)
+
+    def _march(self, w: np.ndarray, smoothing: float, tol: float) -> tuple[np.ndarray, str]:
         d, nx, n, nz, N = self.degree, self.nx, self.n, self.nz, self.N
         res, fast = self._march_functions(smoothing, tol)
 
