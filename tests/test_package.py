@@ -159,6 +159,7 @@ NOT_MIRRORED: dict[str, str | None] = {
     "optimal_control/reach_constraint.py": "tests/optimal_control/test_amplitude.py",  # IPOPT's reach callbacks
     "optimal_control/reduced_space.py": "tests/optimal_control/test_free_form_task.py",  # the reduced-space route
     "optimal_control/shooting_hessian.py": "tests/optimal_control/test_shooting.py",  # single shooting's Hessian
+    "optimal_control/multiple_shooting_hessian.py": "tests/optimal_control/test_shooting.py",  # its Hessian
     "optimal_control/verification.py": "tests/optimal_control/test_free_form_task.py",  # verify_field, wave_reference
     "optimal_control/mesh_continuation.py": "tests/optimal_control/test_collocation.py",  # refinement_path
     "optimal_control/warm_start.py": "tests/optimal_control/test_collocation.py",  # the mesh transfer, the march

@@ -57,6 +57,7 @@ from ..model.activation import PiecewiseConstantActivation
 from ..model.arm import ArmModel
 from ..parameters import ArmParameters, ParameterError, SolverOptions
 from .collocation import CollocationSolution, CollocationTranscription
+from .multiple_shooting_hessian import MultipleShootingHessian, multiple_shooting_reduced_min_eig
 from .sensitivity import newton_jacobian
 from .shooting_hessian import SingleShootingHessian, reduced_hessian_min_eig
 from .stages import NLP, run_stages
@@ -360,7 +361,7 @@ class ShootingTranscription(CollocationTranscription):
         """
         if hessian is None:
             hessian = "limited-memory" if self.multiple else "exact"
-        allowed = ("limited-memory",) if self.multiple else ("exact", "limited-memory")
+        allowed = ("exact", "limited-memory")
         if hessian not in allowed:
             raise ParameterError(
                 f"hessian = {hessian!r} is not available for {self.method}: use {' or '.join(map(repr, allowed))}"
@@ -393,7 +394,7 @@ class ShootingTranscription(CollocationTranscription):
             stages: list[dict[str, Any]] = []
             total = 0
             for eps in smoothing:
-                hess = SingleShootingHessian(self, eps, e_ref)
+                hess = (MultipleShootingHessian if self.multiple else SingleShootingHessian)(self, eps, e_ref)
                 run = run_stages(
                     lambda e: self.build_shooting(e)[0],
                     w,
@@ -420,7 +421,11 @@ class ShootingTranscription(CollocationTranscription):
         converged = run.ipopt_status in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
         if hess is not None and reduced_hessian and converged:
             H = hess.hessian(run.w, 1.0, run.lam_g)
-            eig = reduced_hessian_min_eig(H, np.asarray(jac_fn(run.w)), run.lam_g, run.lam_x)
+            Jg = np.asarray(jac_fn(run.w))
+            if self.multiple:
+                eig = multiple_shooting_reduced_min_eig(H, Jg, run.lam_g, run.lam_x, self.n * self.n_controls, n_eq)
+            else:
+                eig = reduced_hessian_min_eig(H, Jg, run.lam_g, run.lam_x)
         return CollocationSolution(
             ipopt_status=run.ipopt_status,
             t_grid=self.t_grid,

@@ -45,7 +45,7 @@ from .stages import free_variables, projected_min_eig
 if TYPE_CHECKING:
     from .shooting import ShootingTranscription
 
-__all__ = ["SingleShootingHessian", "reduced_hessian_min_eig"]
+__all__ = ["LagrangianHessian", "SingleShootingHessian", "effort_hessian_diagonal", "reduced_hessian_min_eig"]
 
 FD_STEP = 1e-4
 """Forward-difference step in the activations (dimensionless, in [0, 1]); our choice: the gradient
@@ -53,7 +53,34 @@ is exact to about 1e-7 relative at rtol 1e-8, so the noise is ~1e-3 relative and
 error ~1e-4 relative for a smooth gradient."""
 
 
-class SingleShootingHessian:
+def effort_hessian_diagonal(tr: ShootingTranscription) -> np.ndarray:
+    """d^2 J / d vec(U)^2 (n K,), the effort's curvature [s]: 2 dt w_i for sum w_i a_i^2, 0 for sum w_i a_i."""
+    W = np.asarray(tr.weights, dtype=float)
+    return np.tile(2.0 * tr.dt * W, tr.n_controls) if tr.objective.kind == "squared" else np.zeros(tr.n * tr.n_controls)
+
+
+class LagrangianHessian:
+    """What a shooting Hessian gives IPOPT: ``hessian(w, lam_f, lam_g)`` (dense, n_w x n_w, for the
+    NLP's variables and IPOPT's multipliers), its upper-triangle ``sparsity``, ``n_w`` and ``n_g``;
+    ``function()`` wraps it as the CasADi Function for nlpsol's ``hess_lag``."""
+
+    n_w: int
+    n_g: int
+    sparsity: ca.Sparsity
+    calls: int
+    _callback: _HessLag | None = None
+
+    def hessian(self, w: np.ndarray, lam_f: float, lam_g: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def function(self) -> ca.Function:
+        """(x, p, lam_f, lam_g) -> triu_hess_gamma_x_x, for nlpsol's ``hess_lag``."""
+        if self._callback is None:
+            self._callback = _HessLag(self)
+        return self._callback
+
+
+class SingleShootingHessian(LagrangianHessian):
     """hess_lag for IPOPT on a single-shooting NLP (``ShootingTranscription(multiple=False)``).
 
     ``tr``: the transcription; ``smoothing``: its stage's force-velocity smoothing;
@@ -101,12 +128,10 @@ class SingleShootingHessian:
             if c == 0:
                 self._grad_one = f
         self._mesh = tr.build_shooting(smoothing)[2]  # vec(U) -> the scaled mesh states (nx, N)
-        W = np.asarray(tr.weights, dtype=float)
-        self._J_diag = (
-            np.tile(2.0 * tr.dt * W, K) if tr.objective.kind == "squared" else np.zeros(n * K)
-        )  # d^2 J / d vec(U)^2
+        self._J_diag = effort_hessian_diagonal(tr)
+        self.n_w = n * K
+        self.sparsity = ca.Sparsity.upper(self.n_w)
         self.calls = 0
-        self._callback: _HessLag | None = None
 
     def hessian(self, u: np.ndarray, lam_f: float, lam_g: np.ndarray) -> np.ndarray:
         """The Lagrangian's Hessian (n K x n K, in vec(U) order: U[:, 0], U[:, 1], ...)."""
@@ -149,21 +174,15 @@ class SingleShootingHessian:
         H[np.diag_indices_from(H)] += float(lam_f) * self._J_diag / self.e_ref
         return H
 
-    def function(self) -> ca.Function:
-        """(x, p, lam_f, lam_g) -> triu_hess_gamma_x_x, for nlpsol's ``hess_lag``."""
-        if self._callback is None:
-            self._callback = _HessLag(self)
-        return self._callback
-
 
 class _HessLag(ca.Callback):
-    """The CasADi face of :meth:`SingleShootingHessian.hessian` (kept alive by its owner)."""
+    """The CasADi face of :meth:`LagrangianHessian.hessian` (kept alive by its owner)."""
 
-    def __init__(self, owner: SingleShootingHessian) -> None:
+    def __init__(self, owner: LagrangianHessian) -> None:
         ca.Callback.__init__(self)
         self.owner = owner
-        self.n_w = owner.n * owner.K
-        self.construct("single_shooting_hess_lag", {})
+        self.n_w = owner.n_w
+        self.construct(f"{type(owner).__name__}_hess_lag", {})
 
     def get_n_in(self) -> int:
         return 4
@@ -182,11 +201,11 @@ class _HessLag(ca.Callback):
         return ca.Sparsity.dense(sizes[i], 1)
 
     def get_sparsity_out(self, i: int) -> ca.Sparsity:
-        return ca.Sparsity.upper(self.n_w)
+        return self.owner.sparsity
 
     def eval(self, arg: list[Any]) -> list[Any]:
         H = self.owner.hessian(np.asarray(arg[0]).ravel(), float(arg[2]), np.asarray(arg[3]).ravel())
-        return [ca.project(ca.DM(H), ca.Sparsity.upper(self.n_w))]
+        return [ca.project(ca.DM(H), self.owner.sparsity)]
 
 
 def reduced_hessian_min_eig(H: np.ndarray, Jg: np.ndarray, lam_g: np.ndarray, lam_x: np.ndarray) -> float:

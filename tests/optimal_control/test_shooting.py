@@ -10,7 +10,8 @@ CI-sized (4 segments, horizons of 0.1-0.3 s). What could be wrong and is checked
   constraints (central differences);
 * the start's mesh states are the plain simulator's;
 * single shooting's Hessian (forward differences of the exact adjoint gradient, assembled block
-  by block from restarted chains) is that of its Lagrangian, and multiple shooting refuses it;
+  by block from restarted chains) is that of its Lagrangian, and so is multiple shooting's (one
+  block per mesh interval, the task rows' symbolic Hessian, the effort's);
 * (slow) single shooting with it certifies the CI hold optimum, which the plain simulator
   reproduces and whose effort is below the least wave's;
 * Ctrl-C during a later start keeps the best verified earlier one (``solve_task``).
@@ -279,9 +280,44 @@ def test_single_shooting_hessian_is_the_lagrangians_second_derivative():
     assert np.allclose(H[m:, m:], np.diag(lam_f * 2 * tr.dt * tr.weights / e_ref))
 
 
-def test_exact_hessian_is_refused_for_multiple_shooting():
-    with pytest.raises(oc.ParameterError, match="hessian"):
-        transcription(True).solve(start_field(transcription(True)), hessian="exact")
+def test_multiple_shooting_hessian_is_the_lagrangians_second_derivative():
+    """The interval blocks (forward differences of each interval's adjoint gradient, all mapped in
+    one call), the task rows' symbolic Hessian and the effort's, placed in the NLP's variables,
+    against central differences of the whole NLP's Lagrangian gradient, whose derivatives come
+    from the forward variational equations instead, along random directions. The last interval's
+    multipliers are zero (nothing after T* is constrained), so it is left out."""
+    from octo_casadi.optimal_control.multiple_shooting_hessian import MultipleShootingHessian
+
+    task = tiny_single_shooting().task
+    # every sensitivity under full error control: the reference differences its gradient
+    tr = ShootingTranscription(task, small_params(N), grid=ControlGrid(2), mesh=1, sensitivity_atol=None)
+    nx, n, n_u = tr.nx, tr.n, tr.n * tr.n_controls
+    nlp, n_eq, _ = tr.build_shooting(SMOOTH)
+    a = wave_field_on(oc.WaveParameters(ac_a=0.3, ac_t=0.1), tr.t_grid, N)
+    w0 = tr.initial_guess_shooting(a, SMOOTH)
+    rng = np.random.default_rng(0)
+    w0[n_u:] += 1e-3 * rng.standard_normal(w0.size - n_u)  # off the continuity conditions
+    e_ref, lam_f = 0.02, 0.7
+    lam_g = rng.uniform(0.5, 1.5, nlp.g.numel())
+    lam_g[2 * nx : 3 * nx] = 0.0
+    hess = MultipleShootingHessian(tr, SMOOTH, e_ref)
+    H = hess.hessian(w0, lam_f, lam_g)
+    assert hess.gradients == (1 + n) + (1 + nx + n)  # the first interval starts at the fixed x0; the last is out
+    lam = ca.MX.sym("lam", nlp.g.numel())
+    grad = ca.Function("grad", [nlp.w, lam], [ca.gradient(lam_f * nlp.J / e_ref + ca.dot(lam, nlp.g), nlp.w)])
+    V = rng.standard_normal((w0.size, 2))
+    d = 1e-5
+    HV = np.column_stack(
+        [(np.asarray(grad(w0 + d * v, lam_g)) - np.asarray(grad(w0 - d * v, lam_g))).ravel() / (2 * d) for v in V.T]
+    )
+    assert np.array_equal(H, H.T)
+    for c in range(V.shape[1]):
+        assert np.abs(H @ V[:, c] - HV[:, c]).max() < 3e-2 * np.abs(HV[:, c]).max()
+    X = [slice(n_u + nx * k, n_u + nx * (k + 1)) for k in range(tr.N)]  # the scaled mesh states X_1, X_2, X_3
+    assert not H[X[0], X[1]].any() and not H[X[2], :].any()  # no term couples them
+    assert np.abs(H[X[1], X[1]]).max() > 1  # the curvature of S at T*: the task rows' own Hessian
+    held = slice(n * (tr.n_controls - 1), n_u)  # enter the effort and the (left-out) last interval only
+    assert np.array_equal(H[held, held], np.diag(lam_f * 2 * tr.dt * tr.weights / e_ref))
 
 
 @cache
