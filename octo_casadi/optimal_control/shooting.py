@@ -31,9 +31,11 @@ derivatives of the continuity conditions.
 adjoint gradient (:mod:`.shooting_hessian`), IPOPT's ``hess_lag``; with it IPOPT converges
 (Solve_Succeeded in 11-12 iterations on the CI problem, where L-BFGS wandered for 100: the
 Lagrangian Hessian is indefinite, dominated by lambda times the curvature of S), and the reduced
-Hessian's smallest eigenvalue is computed. Multiple shooting: IPOPT's limited-memory (L-BFGS)
-approximation, since the exact one would need second-order sensitivities of every interval; its
-convergence is measured, not assumed (docs/optimal_control.md).
+Hessian's smallest eigenvalue is computed. Multiple shooting: one block per mesh interval,
+forward differences of that interval's adjoint gradient, all intervals in one mapped call, plus
+the task rows' symbolic Hessian and the effort's (:mod:`.multiple_shooting_hessian`). IPOPT's
+limited-memory (L-BFGS) approximation, which wandered on both problems tried, is an option.
+Convergence is measured, not assumed (docs/optimal_control.md).
 
 The task constraints are the same functions of the mesh states as in collocation, and the mesh
 states are by construction the integrator's: a converged multiple-shooting point re-simulated
@@ -239,7 +241,12 @@ class ShootingTranscription(CollocationTranscription):
     """Shooting on the mesh of :class:`CollocationTranscription` (whose grid, scaling and task
     constraints it reuses); ``multiple`` chooses multiple (True) or single (False) shooting.
 
-    ``rtol``: the interval integrations' relative tolerance (atol 1e-10 m); ``backend``:
+    ``rtol``, ``atol``: the interval integrations' tolerances (atol in m; velocities atol / T_v);
+    None: 1e-8 and 1e-10 for single shooting, 1e-10 and 1e-12 for multiple shooting, whose
+    continuity rows must vanish to the constraint-violation tolerance 1e-8 and are only as smooth
+    as the interval map (measured on the CI problem at the optimum: the map's noise about a smooth
+    curve is 2e-8 in scaled states at 1e-8 / 1e-10, and IPOPT's constraint violation stayed at
+    3e-8-2e-7; 2.7e-10 at 1e-10 / 1e-12, for 1.75 times the steps); ``backend``:
     'compiled' (the variational equations in C) or 'vm'; ``sensitivity_atol``: see
     :class:`IntervalSensitivity` (our choice: 1e-6, measured on the 4-segment arm at rtol 1e-8:
     A and B within 3e-4 of an rtol 1e-11 integration in scaled units, where they reach 76,
@@ -255,14 +262,16 @@ class ShootingTranscription(CollocationTranscription):
         grid: ControlGrid | None = None,
         mesh: int = 4,
         multiple: bool = True,
-        rtol: float = 1e-8,
+        rtol: float | None = None,
+        atol: float | None = None,
         backend: str = "compiled",
         sensitivity_atol: float | None = 1e-6,
     ) -> None:
         super().__init__(task, params, objective=objective, grid=grid, mesh=mesh)
         self.multiple = bool(multiple)
         self.method = "multiple-shooting" if multiple else "single-shooting"
-        self.rtol = rtol
+        self.rtol = float(rtol) if rtol is not None else (1e-10 if multiple else 1e-8)
+        self.atol = float(atol) if atol is not None else (1e-12 if multiple else 1e-10)
         self.backend = backend
         self.sensitivity_atol = sensitivity_atol
         self._intervals: dict[float, IntervalSensitivity] = {}
@@ -271,7 +280,7 @@ class ShootingTranscription(CollocationTranscription):
         """The interval map of the arm with force-velocity smoothing eps (built once per eps)."""
         key = float(smoothing)
         if key not in self._intervals:
-            options = SolverOptions(rtol=self.rtol, atol=1e-10)
+            options = SolverOptions(rtol=self.rtol, atol=self.atol)
             self._intervals[key] = IntervalSensitivity(
                 self.model(key), self.h, options, self.backend, self.sensitivity_atol
             )
@@ -353,14 +362,15 @@ class ShootingTranscription(CollocationTranscription):
     ) -> CollocationSolution:
         """IPOPT on the shooting NLP, one stage per smoothing value.
 
-        ``hessian``: 'exact' (single shooting only: :class:`~.shooting_hessian.SingleShootingHessian`,
-        central differences of the exact adjoint gradient) or 'limited-memory' (IPOPT's L-BFGS);
-        None: 'exact' for single shooting, 'limited-memory' for multiple shooting.
+        ``hessian``: 'exact' (forward differences of exact adjoint gradients:
+        :class:`~.shooting_hessian.SingleShootingHessian` of the chained intervals,
+        :class:`~.multiple_shooting_hessian.MultipleShootingHessian` interval by interval) or
+        'limited-memory' (IPOPT's L-BFGS, which wandered on every problem tried); None: 'exact'.
         ``reduced_hessian``: with the exact Hessian, the smallest eigenvalue of the reduced
         Hessian at a converged answer (one more Hessian); not available with L-BFGS.
         """
         if hessian is None:
-            hessian = "limited-memory" if self.multiple else "exact"
+            hessian = "exact"
         allowed = ("exact", "limited-memory")
         if hessian not in allowed:
             raise ParameterError(

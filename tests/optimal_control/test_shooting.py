@@ -157,12 +157,12 @@ def test_ctrl_c_during_a_later_start_keeps_the_best_verified_one(monkeypatch):
 
 @cache
 def tiny_hold_solution():
-    """Multiple shooting of a 0.2 s reach held 0.05 s, from the least wave on its grid."""
+    """Multiple shooting with L-BFGS of a 0.2 s reach held 0.05 s, from the least wave on its grid."""
     from octo_casadi.optimal_control.free_form_task import wave_reference
 
     tr = transcription()
     ref = wave_reference(tr.task, tr.model(0.0), tr.t_grid, tr.h, xtol=1e-4)
-    return tr, ref, tr.solve(ref["field"], max_iter=100)
+    return tr, ref, tr.solve(ref["field"], max_iter=100, hessian="limited-memory")
 
 
 @pytest.mark.slow
@@ -194,7 +194,7 @@ def _tip_task_solution(kind: str):
     else:
         task = Task("rest", 0.2, hold=0.05, kinetic_bound=0.5 * check["kinetic_energy_at_target"], report_extra=0.0)
     tr = ShootingTranscription(task, small_params(N), grid=ControlGrid(2), mesh=1)
-    return tr, tr.solve(ref["field"], max_iter=150)
+    return tr, tr.solve(ref["field"], max_iter=150, hessian="limited-memory")
 
 
 @pytest.mark.slow
@@ -289,8 +289,11 @@ def test_multiple_shooting_hessian_is_the_lagrangians_second_derivative():
     from octo_casadi.optimal_control.multiple_shooting_hessian import MultipleShootingHessian
 
     task = tiny_single_shooting().task
-    # every sensitivity under full error control: the reference differences its gradient
-    tr = ShootingTranscription(task, small_params(N), grid=ControlGrid(2), mesh=1, sensitivity_atol=None)
+    # every sensitivity under full error control: the reference differences its gradient (single
+    # shooting's tolerances: what is checked is the differentiation, and they halve the cost)
+    tr = ShootingTranscription(
+        task, small_params(N), grid=ControlGrid(2), mesh=1, sensitivity_atol=None, rtol=1e-8, atol=1e-10
+    )
     nx, n, n_u = tr.nx, tr.n, tr.n * tr.n_controls
     nlp, n_eq, _ = tr.build_shooting(SMOOTH)
     a = wave_field_on(oc.WaveParameters(ac_a=0.3, ac_t=0.1), tr.t_grid, N)
@@ -320,6 +323,12 @@ def test_multiple_shooting_hessian_is_the_lagrangians_second_derivative():
     assert np.array_equal(H[held, held], np.diag(lam_f * 2 * tr.dt * tr.weights / e_ref))
 
 
+def test_an_unknown_hessian_is_refused_naming_it():
+    tr = transcription(True)
+    with pytest.raises(oc.ParameterError, match="hessian = 'newton'.*'exact' or 'limited-memory'"):
+        tr.solve(start_field(tr), hessian="newton")
+
+
 @cache
 def ci_single_shooting_solution():
     """Single shooting with the exact Hessian of the CI hold task, from the least wave on its grid."""
@@ -347,3 +356,35 @@ def test_single_shooting_optimum_is_certified_and_reproduced_by_the_plain_simula
     assert check["straightness_difference"] < 1e-4 and check["state_difference"] < 1e-3, check
     assert sol.effort <= ref["effort"], (sol.effort, ref["effort"])
     assert sol.effort < 0.5 * ref["effort"]  # a real improvement on the wave, not the start returned
+
+
+@cache
+def ci_multiple_shooting_solution():
+    """Multiple shooting with the exact Hessian of the CI hold task, from the least wave on its grid."""
+    from octo_casadi.optimal_control.free_form_task import wave_reference
+
+    tr = transcription(True)
+    ref = wave_reference(tr.task, tr.model(0.0), tr.t_grid, tr.h, xtol=1e-4)
+    return tr, ref, tr.solve(ref["field"], hessian="exact", max_iter=40)
+
+
+@pytest.mark.slow
+def test_multiple_shooting_optimum_is_certified_and_agrees_with_single_shooting():
+    """The same NLP optimum in other variables: multiple shooting with its interval-block Hessian
+    converges (Solve_Succeeded; measured in docs/optimal_control.md), the plain simulation reproduces
+    it, and its effort and reduced-Hessian eigenvalue agree with single shooting's, computed here."""
+    tr, ref, sol = ci_multiple_shooting_solution()
+    assert sol.ipopt_status == "Solve_Succeeded", sol.ipopt_status
+    assert sol.kkt_error < 1e-6 and sol.constraint_violation < 1e-8
+    check, _ = verify_field(
+        tr.task, tr.model(0.0), tr.t_grid, sol.activation, step=tr.h, mesh_times=sol.mesh_times,
+        mesh_states=sol.mesh_states,
+    )  # fmt: skip
+    assert check["satisfied"] and check["hold_min_straightness"] >= tr.task.threshold - 1e-6, check
+    assert check["straightness_difference"] < 1e-4 and check["state_difference"] < 1e-3, check
+    _, _, single = ci_single_shooting_solution()
+    assert single.ipopt_status == "Solve_Succeeded", single.ipopt_status
+    assert abs(sol.effort - single.effort) <= 0.01 * single.effort, (sol.effort, single.effort)
+    assert sol.effort < 0.5 * ref["effort"]  # a real improvement on the wave, not the start returned
+    eig, eig_single = sol.reduced_hessian_min_eig, single.reduced_hessian_min_eig
+    assert eig is not None and eig > 0 and abs(eig - eig_single) <= 0.1 * eig_single, (eig, eig_single)
