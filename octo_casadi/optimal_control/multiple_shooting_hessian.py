@@ -25,6 +25,10 @@ with d_j = :data:`CONTROL_STEP` in the activations and :data:`STATE_STEP` in the
 base and perturbed gradients are independent: they are one call of the gradient Function mapped
 over all of them (``map(P, 'thread', 2)``). An interval whose multipliers are negligible
 (:data:`SKIP_MULTIPLIER`; as IPOPT gives them when nothing downstream is constrained) costs nothing.
+An interval whose adjoint integration fails is left out of that Hessian and recorded
+(``failed_blocks``): seen once, IDAS's backward initial conditions (``IDACalcICB``) at the third
+iterate of a cold-started 6-interval solve, with activations of 0.004 and multipliers of 650; the
+step is then IPOPT's on a partial Hessian, and its optimality test still the exact gradient's.
 
 Against single shooting's Hessian (:class:`~.shooting_hessian.SingleShootingHessian`) this one
 differentiates each interval apart, so a change of the controls never runs through a chain of
@@ -121,6 +125,8 @@ class MultipleShootingHessian(LagrangianHessian):
         self.calls = 0
         self.gradients = 0
         """Interval gradients evaluated so far (the cost: each is about three plain interval integrations)."""
+        self.failed_blocks: list[tuple[int, int]] = []
+        """(Hessian call, mesh interval) of every block left out because an integration failed."""
 
     def variables(self, k: int) -> np.ndarray:
         """Indices in w of mesh interval k's (x_k, u_k), in z's order; x_0 is fixed (no index)."""
@@ -159,9 +165,22 @@ class MultipleShootingHessian(LagrangianHessian):
                 points.append(zp)
             lams += [lam_c[:, k]] * (1 + dirs.size)
         if points:
-            G = np.asarray(self._mapped(len(points))(np.column_stack(points), np.column_stack(lams)))
+            Z, L = np.column_stack(points), np.column_stack(lams)
             self.gradients += len(points)
+            try:
+                G = np.asarray(self._mapped(len(points))(Z, L))
+            except RuntimeError:  # IDAS failed somewhere: interval by interval, to keep the others
+                G = np.full((nx + n, len(points)), np.nan)
+                for _, i0, dirs in plan:
+                    cols = slice(i0, i0 + 1 + dirs.size)
+                    try:
+                        G[:, cols] = np.asarray(self._mapped(1 + dirs.size)(Z[:, cols], L[:, cols]))
+                    except RuntimeError:
+                        pass
             for k, i0, dirs in plan:
+                if not np.isfinite(G[:, i0 : i0 + 1 + dirs.size]).all():
+                    self.failed_blocks.append((self.calls, k))
+                    continue  # left out: IPOPT's optimality test is still the exact gradient's
                 cols = (G[:, i0 + 1 : i0 + 1 + dirs.size] - G[:, [i0]]) / self.steps[dirs]
                 block = cols[dirs, :]
                 idx = self.variables(k)

@@ -323,6 +323,39 @@ def test_multiple_shooting_hessian_is_the_lagrangians_second_derivative():
     assert np.array_equal(H[held, held], np.diag(lam_f * 2 * tr.dt * tr.weights / e_ref))
 
 
+def test_a_failed_interval_integration_leaves_out_only_its_block():
+    """One interval's adjoint fails (IDAS raises): the map is retried interval by interval, that
+    block is left out and recorded, the others are kept. The interval gradient is replaced by a
+    linear one, grad = Q z, whose differences are Q, so no integration runs."""
+    from octo_casadi.optimal_control.multiple_shooting_hessian import MultipleShootingHessian
+
+    tr = transcription(True)
+    hess = MultipleShootingHessian(tr, 0.0, 1.0)
+    nx, n = tr.nx, tr.n
+    rng = np.random.default_rng(2)
+    Q = rng.standard_normal((nx + n, nx + n))
+    Q = Q + Q.T
+    w = tr.initial_guess_shooting(start_field(tr), 0.0)
+    failing = w[hess.variables(1)[:nx]]  # the start of the second mesh interval, X_1
+
+    def mapped(P):
+        def call(Z, L):
+            if np.any(np.all(np.isclose(Z[:nx], failing[:, None], rtol=0, atol=1e-4), axis=0)):
+                raise RuntimeError("IDACalcICB returned IDA_LINESEARCH_FAIL")
+            return Q @ Z
+
+        return call
+
+    hess._mapped = mapped
+    H = hess.hessian(w, 0.0, np.ones(hess.n_g))
+    assert hess.failed_blocks == [(1, 1)]  # the interval of the second control interval
+    u0, x1u1, x2u2 = hess.variables(0), hess.variables(1), hess.variables(2)
+    assert np.allclose(H[np.ix_(u0, u0)], Q[nx:, nx:], rtol=1e-6, atol=1e-6)
+    assert np.allclose(H[np.ix_(x2u2[:nx], x2u2[:nx])] - H[np.ix_(x2u2[:nx], x2u2[:nx])].T, 0.0)
+    assert np.allclose(H[np.ix_(x2u2[nx:], x2u2[nx:])], Q[nx:, nx:], rtol=1e-6, atol=1e-6)
+    assert not H[np.ix_(x1u1, x1u1)].any()  # X_1 and U_1 enter no task row, no effort (lam_f = 0): only that block
+
+
 def test_an_unknown_hessian_is_refused_naming_it():
     tr = transcription(True)
     with pytest.raises(oc.ParameterError, match="hessian = 'newton'.*'exact' or 'limited-memory'"):
