@@ -358,6 +358,7 @@ class ShootingTranscription(CollocationTranscription):
         reduced_hessian: bool = True,
         progress=None,
         hessian: str | None = None,
+        primal_warm: bool = False,
         **_: Any,
     ) -> CollocationSolution:
         """IPOPT on the shooting NLP, one stage per smoothing value.
@@ -368,6 +369,9 @@ class ShootingTranscription(CollocationTranscription):
         'limited-memory' (IPOPT's L-BFGS, which wandered on every problem tried); None: 'exact'.
         ``reduced_hessian``: with the exact Hessian, the smallest eigenvalue of the reduced
         Hessian at a converged answer (one more Hessian); not available with L-BFGS.
+        ``primal_warm``: ``start_field`` is close to the answer (e.g. a coarser mesh's optimum): the
+        first stage starts at barrier parameter 1e-6 with the bounds pushed by 1e-9 only
+        (:func:`~.stages.run_stages`), instead of IPOPT's cold start at 0.1.
         """
         if hessian is None:
             hessian = "exact"
@@ -387,6 +391,7 @@ class ShootingTranscription(CollocationTranscription):
             "max_iter": max_iter,
             "print_level": print_level,
             "progress": progress,
+            "primal_warm": primal_warm,
         }
         hess = None
         if hessian == "limited-memory":
@@ -419,6 +424,7 @@ class ShootingTranscription(CollocationTranscription):
                 w, lam_g, lam_x = run.w, run.lam_g, run.lam_x
                 for st in run.stages:
                     st["hessians"] = hess.calls
+                    st["hessian_blocks_left_out"] = len(getattr(hess, "failed_blocks", ()))
                 stages += run.stages
                 total += run.iterations
             run.stages, run.iterations = stages, total
