@@ -10,7 +10,8 @@ CI-sized (4 segments, horizons of 0.1-0.3 s). What could be wrong and is checked
   constraints (central differences);
 * the start's mesh states are the plain simulator's;
 * single shooting's Hessian (forward differences of the exact adjoint gradient, assembled block
-  by block from restarted chains) is that of its Lagrangian, and multiple shooting refuses it;
+  by block from restarted chains) is that of its Lagrangian, and so is multiple shooting's (one
+  block per mesh interval, the task rows' symbolic Hessian, the effort's);
 * (slow) single shooting with it certifies the CI hold optimum, which the plain simulator
   reproduces and whose effort is below the least wave's;
 * Ctrl-C during a later start keeps the best verified earlier one (``solve_task``).
@@ -156,12 +157,12 @@ def test_ctrl_c_during_a_later_start_keeps_the_best_verified_one(monkeypatch):
 
 @cache
 def tiny_hold_solution():
-    """Multiple shooting of a 0.2 s reach held 0.05 s, from the least wave on its grid."""
+    """Multiple shooting with L-BFGS of a 0.2 s reach held 0.05 s, from the least wave on its grid."""
     from octo_casadi.optimal_control.free_form_task import wave_reference
 
     tr = transcription()
     ref = wave_reference(tr.task, tr.model(0.0), tr.t_grid, tr.h, xtol=1e-4)
-    return tr, ref, tr.solve(ref["field"], max_iter=100)
+    return tr, ref, tr.solve(ref["field"], max_iter=100, hessian="limited-memory")
 
 
 @pytest.mark.slow
@@ -278,9 +279,86 @@ def test_single_shooting_hessian_is_the_lagrangians_second_derivative():
     assert np.allclose(H[m:, m:], np.diag(lam_f * 2 * tr.dt * tr.weights / e_ref))
 
 
-def test_exact_hessian_is_refused_for_multiple_shooting():
-    with pytest.raises(oc.ParameterError, match="hessian"):
-        transcription(True).solve(start_field(transcription(True)), hessian="exact")
+def test_multiple_shooting_hessian_is_the_lagrangians_second_derivative():
+    """The interval blocks (forward differences of each interval's adjoint gradient, all mapped in
+    one call), the task rows' symbolic Hessian and the effort's, placed in the NLP's variables,
+    against central differences of the whole NLP's Lagrangian gradient, whose derivatives come
+    from the forward variational equations instead, along random directions. The last interval's
+    multipliers are zero (nothing after T* is constrained), so it is left out."""
+    from octo_casadi.optimal_control.multiple_shooting_hessian import MultipleShootingHessian
+
+    task = tiny_single_shooting().task
+    # every sensitivity under full error control: the reference differences its gradient (single
+    # shooting's tolerances: what is checked is the differentiation, and they halve the cost)
+    tr = ShootingTranscription(
+        task, small_params(N), grid=ControlGrid(2), mesh=1, sensitivity_atol=None, rtol=1e-8, atol=1e-10
+    )
+    nx, n, n_u = tr.nx, tr.n, tr.n * tr.n_controls
+    nlp, n_eq, _ = tr.build_shooting(SMOOTH)
+    a = wave_field_on(oc.WaveParameters(ac_a=0.3, ac_t=0.1), tr.t_grid, N)
+    w0 = tr.initial_guess_shooting(a, SMOOTH)
+    rng = np.random.default_rng(0)
+    w0[n_u:] += 1e-3 * rng.standard_normal(w0.size - n_u)  # off the continuity conditions
+    e_ref, lam_f = 0.02, 0.7
+    lam_g = rng.uniform(0.5, 1.5, nlp.g.numel())
+    lam_g[2 * nx : 3 * nx] = 0.0
+    hess = MultipleShootingHessian(tr, SMOOTH, e_ref)
+    H = hess.hessian(w0, lam_f, lam_g)
+    assert hess.gradients == (1 + n) + (1 + nx + n)  # the first interval starts at the fixed x0; the last is out
+    lam = ca.MX.sym("lam", nlp.g.numel())
+    grad = ca.Function("grad", [nlp.w, lam], [ca.gradient(lam_f * nlp.J / e_ref + ca.dot(lam, nlp.g), nlp.w)])
+    V = rng.standard_normal((w0.size, 2))
+    d = 1e-5
+    HV = np.column_stack(
+        [(np.asarray(grad(w0 + d * v, lam_g)) - np.asarray(grad(w0 - d * v, lam_g))).ravel() / (2 * d) for v in V.T]
+    )
+    assert np.array_equal(H, H.T)
+    for c in range(V.shape[1]):
+        assert np.abs(H @ V[:, c] - HV[:, c]).max() < 3e-2 * np.abs(HV[:, c]).max()
+    X = [slice(n_u + nx * k, n_u + nx * (k + 1)) for k in range(tr.N)]  # the scaled mesh states X_1, X_2, X_3
+    assert not H[X[0], X[1]].any() and not H[X[2], :].any()  # no term couples them
+    assert np.abs(H[X[1], X[1]]).max() > 1  # the curvature of S at T*: the task rows' own Hessian
+    held = slice(n * (tr.n_controls - 1), n_u)  # enter the effort and the (left-out) last interval only
+    assert np.array_equal(H[held, held], np.diag(lam_f * 2 * tr.dt * tr.weights / e_ref))
+
+
+def test_a_failed_interval_integration_leaves_out_only_its_block():
+    """One interval's adjoint fails (IDAS raises): the map is retried interval by interval, that
+    block is left out and recorded, the others are kept. The interval gradient is replaced by a
+    linear one, grad = Q z, whose differences are Q, so no integration runs."""
+    from octo_casadi.optimal_control.multiple_shooting_hessian import MultipleShootingHessian
+
+    tr = transcription(True)
+    hess = MultipleShootingHessian(tr, 0.0, 1.0)
+    nx, n = tr.nx, tr.n
+    rng = np.random.default_rng(2)
+    Q = rng.standard_normal((nx + n, nx + n))
+    Q = Q + Q.T
+    w = tr.initial_guess_shooting(start_field(tr), 0.0)
+    failing = w[hess.variables(1)[:nx]]  # the start of the second mesh interval, X_1
+
+    def mapped(P):
+        def call(Z, L):
+            if np.any(np.all(np.isclose(Z[:nx], failing[:, None], rtol=0, atol=1e-4), axis=0)):
+                raise RuntimeError("IDACalcICB returned IDA_LINESEARCH_FAIL")
+            return Q @ Z
+
+        return call
+
+    hess._mapped = mapped
+    H = hess.hessian(w, 0.0, np.ones(hess.n_g))
+    assert hess.failed_blocks == [(1, 1)]  # the interval of the second control interval
+    u0, x1u1, x2u2 = hess.variables(0), hess.variables(1), hess.variables(2)
+    assert np.allclose(H[np.ix_(u0, u0)], Q[nx:, nx:], rtol=1e-6, atol=1e-6)
+    assert np.allclose(H[np.ix_(x2u2[:nx], x2u2[:nx])] - H[np.ix_(x2u2[:nx], x2u2[:nx])].T, 0.0)
+    assert np.allclose(H[np.ix_(x2u2[nx:], x2u2[nx:])], Q[nx:, nx:], rtol=1e-6, atol=1e-6)
+    assert not H[np.ix_(x1u1, x1u1)].any()  # X_1 and U_1 enter no task row, no effort (lam_f = 0): only that block
+
+
+def test_an_unknown_hessian_is_refused_naming_it():
+    tr = transcription(True)
+    with pytest.raises(oc.ParameterError, match="hessian = 'newton'.*'exact' or 'limited-memory'"):
+        tr.solve(start_field(tr), hessian="newton")
 
 
 @cache
@@ -310,3 +388,35 @@ def test_single_shooting_optimum_is_certified_and_reproduced_by_the_plain_simula
     assert check["straightness_difference"] < 1e-4 and check["state_difference"] < 1e-3, check
     assert sol.effort <= ref["effort"], (sol.effort, ref["effort"])
     assert sol.effort < 0.5 * ref["effort"]  # a real improvement on the wave, not the start returned
+
+
+@cache
+def ci_multiple_shooting_solution():
+    """Multiple shooting with the exact Hessian of the CI hold task, from the least wave on its grid."""
+    from octo_casadi.optimal_control.free_form_task import wave_reference
+
+    tr = transcription(True)
+    ref = wave_reference(tr.task, tr.model(0.0), tr.t_grid, tr.h, xtol=1e-4)
+    return tr, ref, tr.solve(ref["field"], hessian="exact", max_iter=40)
+
+
+@pytest.mark.slow
+def test_multiple_shooting_optimum_is_certified_and_agrees_with_single_shooting():
+    """The same NLP optimum in other variables: multiple shooting with its interval-block Hessian
+    converges (Solve_Succeeded; measured in docs/optimal_control.md), the plain simulation reproduces
+    it, and its effort and reduced-Hessian eigenvalue agree with single shooting's, computed here."""
+    tr, ref, sol = ci_multiple_shooting_solution()
+    assert sol.ipopt_status == "Solve_Succeeded", sol.ipopt_status
+    assert sol.kkt_error < 1e-6 and sol.constraint_violation < 1e-8
+    check, _ = verify_field(
+        tr.task, tr.model(0.0), tr.t_grid, sol.activation, step=tr.h, mesh_times=sol.mesh_times,
+        mesh_states=sol.mesh_states,
+    )  # fmt: skip
+    assert check["satisfied"] and check["hold_min_straightness"] >= tr.task.threshold - 1e-6, check
+    assert check["straightness_difference"] < 1e-4 and check["state_difference"] < 1e-3, check
+    _, _, single = ci_single_shooting_solution()
+    assert single.ipopt_status == "Solve_Succeeded", single.ipopt_status
+    assert abs(sol.effort - single.effort) <= 0.01 * single.effort, (sol.effort, single.effort)
+    assert sol.effort < 0.5 * ref["effort"]  # a real improvement on the wave, not the start returned
+    eig, eig_single = sol.reduced_hessian_min_eig, single.reduced_hessian_min_eig
+    assert eig is not None and eig > 0 and abs(eig - eig_single) <= 0.1 * eig_single, (eig, eig_single)
