@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 import octo_casadi as oc
-from octo_casadi.optimal_control import ControlGrid, Task
+from octo_casadi.optimal_control import ControlGrid, Task, field_effort
 from octo_casadi.optimal_control.collocation import (
     CollocationSolution,
     CollocationTranscription,
@@ -337,3 +337,66 @@ def test_verification_compares_every_mesh_state_when_the_controls_outlast_the_wi
     wrong[-1, 0] += 0.01 * tr.L
     check, _ = verify_field(task, tr.model(0.0), tr.t_grid, a, step=tr.h, mesh_times=tr.mesh_times, mesh_states=wrong)
     assert check["state_difference"] == pytest.approx(0.01, rel=1e-3) and not check["reproduced"]
+
+
+CI_TASK = Task("hold", 0.2, hold=0.05, report_extra=0.0)
+"""The CI hold task (4 segments, two control intervals of 0.1 s and one held), which single shooting certifies."""
+CI_MESH = 32
+"""h = 3.125 ms: measured, the least mesh of 8, 16, 32, 64 on which the plain simulation reproduces the optimum's
+states (the single-shooting field marched: 6.5e-3, 3.5e-3, 2.5e-4, 2.3e-5 L)."""
+
+
+@pytest.mark.slow
+def test_collocation_optimum_of_the_ci_task_is_converged_and_reproduced_by_the_plain_simulator():
+    """The reduced-space route on M = 32 from the least wave on the grid (brentq, as ``solve_task``'s
+    start; measured: SLSQP converged in 78 iterations, where from the wave ac_a = 0.4 it stopped at
+    its 100): IPOPT on the full NLP accepts the point at tol 1e-6 and constraint violation 1e-8, the
+    plain simulation at rtol 1e-8 does the task and reproduces the NLP's S and states, and the reduced
+    Hessian is positive definite. (The mesh check and the three starts: the certification test below.)"""
+    from octo_casadi.optimal_control.reduced_space import ReducedSpaceCollocation
+    from octo_casadi.optimal_control.verification import verify_field, wave_reference
+
+    rs = ReducedSpaceCollocation(CI_TASK, small_params(N), grid=ControlGrid(2), mesh=CI_MESH, models=shared_models)
+    start = wave_reference(CI_TASK, rs.model(0.0), rs.t_grid, rs.h)["field"]
+    sol = rs.solve(start, max_iter=60)
+    assert sol.ipopt_status == "Solve_Succeeded", (sol.ipopt_status, rs.reduced)
+    assert sol.kkt_error < 1e-6 and sol.constraint_violation < 1e-8
+    assert sol.reduced_hessian_min_eig is not None and sol.reduced_hessian_min_eig > 0
+    check, _ = verify_field(
+        CI_TASK, rs.model(0.0), rs.t_grid, sol.activation, step=rs.h, mesh_times=sol.mesh_times,
+        mesh_states=sol.mesh_states,
+    )  # fmt: skip
+    assert check["satisfied"], check
+    assert check["straightness_difference"] <= 1e-4 and check["state_difference"] <= 1e-3, check
+    assert sol.effort < 0.5 * field_effort(rs.t_grid, start)  # not the start returned
+
+
+@cache
+def ci_collocation_result():
+    """``solve_task`` by collocation on the CI task: three starts, the mesh check on M = 64."""
+    from octo_casadi.optimal_control.free_form_task import solve_task
+
+    return solve_task(
+        CI_TASK, small_params(N), method="collocation", grid=ControlGrid(2), mesh=CI_MESH,
+        continuation="reduced-space", smoothing=(0.0,), max_iter=60,
+    )  # fmt: skip
+
+
+@pytest.mark.slow
+def test_collocation_certifies_the_ci_hold_optimum_and_agrees_with_single_shooting():
+    """Every certification item (IPOPT Solve_Succeeded, the plain simulation doing the task and
+    reproducing the NLP, the doubled mesh within 1%, the reduced Hessian positive definite, at or
+    below the least wave, three starts), and the effort within 1% of single shooting's certified
+    optimum of the same task (another transcription: the integrator's states, mesh M = 1)."""
+    from tests.optimal_control.test_shooting import ci_single_shooting_solution
+
+    res = ci_collocation_result()
+    cert = res.certification
+    assert cert["certified"] and res.status == "optimal", cert
+    assert res.kkt_error < 1e-6 and res.constraint_violation < 1e-8
+    assert cert["straightness_difference"] <= 1e-4 and cert["state_difference_in_L"] <= 1e-3, cert
+    assert res.mesh_change is not None and res.mesh_change < 0.01, cert["mesh_doubled"]
+    assert res.reduced_hessian_min_eig > 0
+    _, _, shooting = ci_single_shooting_solution()
+    assert shooting.ipopt_status == "Solve_Succeeded"
+    assert abs(res.effort - shooting.effort) <= 0.01 * shooting.effort, (res.effort, shooting.effort)
