@@ -13,7 +13,9 @@ CI-sized (4 segments, horizons of 0.1-0.3 s). What could be wrong and is checked
   by block from restarted chains) is that of its Lagrangian, and so is multiple shooting's (one
   block per mesh interval, the task rows' symbolic Hessian, the effort's);
 * (slow) single shooting with it certifies the CI hold optimum, which the plain simulator
-  reproduces and whose effort is below the least wave's;
+  reproduces and whose effort is below the least wave's; multiple shooting with its own converges
+  (Solve_Succeeded) to the same effort and reduced-Hessian eigenvalue;
+* a failed interval integration leaves out only its block of multiple shooting's Hessian;
 * Ctrl-C during a later start keeps the best verified earlier one (``solve_task``).
 """
 
