@@ -326,7 +326,12 @@ def solve_task(
                 task, params, objective=objective, grid=grid, mesh=2 * mesh, multiple=transcription.multiple
             )
             fine = finer.solve(
-                sol.activation, smoothing=(smoothing[-1],), max_iter=max_iter, progress=tick, reduced_hessian=False
+                sol.activation,
+                smoothing=(smoothing[-1],),
+                max_iter=max_iter,
+                progress=tick,
+                reduced_hessian=False,
+                primal_warm=transcription.multiple,  # measured: the cold doubled multiple-shooting solve failed in IDAS
             )
         mesh_change = abs(fine.effort - sol.effort) / max(sol.effort, 1e-300)
         doubled = {
