@@ -71,8 +71,14 @@ def test_free_form_summary_lists_effort_checks_and_minima() -> None:
     assert lines[0].split() == ["status", "feasible", "(IPOPT", "Solve_Succeeded)"]
     assert lines[1].endswith("(least wave on the same grid: -)")
     assert "0.95120" in lines[2] and lines[3].split()[2:] == ["-;", "mesh", "change", "3.00e-04"]
-    assert lines[4].split() == ["certified", "False"]
-    assert lines[5].split(None, 1)[1] == "wave: 0.012 s, zero: 0.0131 s"
+    assert lines[4].split() == ["motion", "-"]  # not checked
+    assert lines[5].split() == ["certified", "False"]
+    assert lines[6].split(None, 1)[1] == "wave: 0.012 s, zero: 0.0131 s"
+    folded = {"certified": False, "physically_possible_in_plain_simulation": False, "impossible_state": "at t = 0.03 s"}
+    text = dataclasses.replace(result, certification=folded).summary()
+    assert "motion            NOT physically possible: at t = 0.03 s" in text
+    possible = {"certified": False, "physically_possible_in_plain_simulation": True}
+    assert "motion            physically possible" in dataclasses.replace(result, certification=possible).summary()
 
 
 def test_sweep_summary_counts_what_was_done_now_found_and_failed() -> None:
