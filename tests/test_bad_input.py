@@ -524,8 +524,19 @@ CLI_CASES = [
         id="free-form-target-without-point",
     ),
     pytest.param(
-        ["free-form", "--target-time", "0.5", "--task", "point", "--target-x", "0.1", "--target-y", "0", "--tolerance",
-         "0"],
+        [
+            "free-form",
+            "--target-time",
+            "0.5",
+            "--task",
+            "point",
+            "--target-x",
+            "0.1",
+            "--target-y",
+            "0",
+            "--tolerance",
+            "0",
+        ],
         ["tolerance = 0"],
         id="free-form-tolerance-0",
     ),
@@ -540,7 +551,8 @@ CLI_CASES = [
     pytest.param(["free-form", "--target-time", "0.5", "--intervals", HUGE], ["--intervals", "digits"], id="ff-k-huge"),
     pytest.param(["sweep", "--config", "s.toml", "--workers", HUGE], ["--workers", "400 digits"], id="workers-huge"),
     pytest.param(
-        ["free-form", "--target-time", "0.5", "--field", "f.json", "--json", "f.json"], ["--json", "--field"],
+        ["free-form", "--target-time", "0.5", "--field", "f.json", "--json", "f.json"],
+        ["--json", "--field"],
         id="free-form-field-is-json",
     ),
     pytest.param(

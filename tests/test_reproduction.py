@@ -303,8 +303,17 @@ def test_calibrate_passive_keeps_its_finished_fits_on_ctrl_c(tmp_path, monkeypat
         calls.append(curve)
         if len(calls) == 2:
             raise KeyboardInterrupt
-        return {"n_segments": n, "duration": duration, "passive_curve": curve, "shape": shape, "scale": 1.5,
-                "standard_error": 0.1, "interval": [1.0, 2.0], "distance": 0.07, "distance_at_default": 0.1}
+        return {
+            "n_segments": n,
+            "duration": duration,
+            "passive_curve": curve,
+            "shape": shape,
+            "scale": 1.5,
+            "standard_error": 0.1,
+            "interval": [1.0, 2.0],
+            "distance": 0.07,
+            "distance_at_default": 0.1,
+        }
 
     monkeypatch.setattr(script, "fit", fit)
     out = tmp_path / "json"

@@ -18,6 +18,7 @@ def solve_task(*args, **kwargs):
 
     return _solve(*args, **kwargs)
 
+
 __all__ = [
     "AmplitudeOptions",
     "AmplitudeProblem",

@@ -22,7 +22,7 @@ with the reason but not recorded as finished, so the next call computes it again
 POOL_BROKE = (
     "the worker process pool broke while this point ran (a worker process died: killed, e.g. by the "
     "out-of-memory killer, or crashed in native code, or failed to start: a script that runs a sweep must "
-    "do so under `if __name__ == \"__main__\":`); it is not recorded as finished: run the sweep again to "
+    'do so under `if __name__ == "__main__":`); it is not recorded as finished: run the sweep again to '
     "compute it"
 )
 

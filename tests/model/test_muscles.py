@@ -536,4 +536,3 @@ def test_calibration_on_a_linear_toy_reports_its_standard_error_as_the_curvature
     expected = fit.scale * math.sqrt(sigma2 / float(jac @ jac))
     assert fit.standard_error == pytest.approx(expected, rel=0.05)
     assert fit.distance == pytest.approx(math.sqrt(np.mean(dist**2)), rel=1e-3)
-

@@ -67,8 +67,11 @@ def test_sweep_file(tmp_path) -> None:
         ('[points]\n"activation.ac_a" = 0.5\n', "array of tables"),
         ("[output]\ndir = 3\n", "dir = 3"),
         (  # a grid too large to run: refused with its size before its points are built
-            '[grid]\n"activation.ac_t" = [' + ", ".join(["0.5"] * 10000) + ']\n"activation.ac_a" = ['
-            + ", ".join(["0.5"] * 10000) + "]\n",
+            '[grid]\n"activation.ac_t" = ['
+            + ", ".join(["0.5"] * 10000)
+            + ']\n"activation.ac_a" = ['
+            + ", ".join(["0.5"] * 10000)
+            + "]\n",
             r"has 100,000,000 points \(\[grid\] 10000 x 10000 and 0 \[\[points\]\]\); a sweep takes at most 100,000",
         ),
         ('[output]\nsave_trajectories = "false"\n', "save_trajectories = 'false'"),
