@@ -403,7 +403,7 @@ def ci_multiple_shooting_solution():
 
 
 @pytest.mark.slow
-def test_multiple_shooting_optimum_is_certified_and_agrees_with_single_shooting():
+def test_multiple_shooting_converges_is_reproduced_and_agrees_with_single_shooting():
     """The same NLP optimum in other variables: multiple shooting with its interval-block Hessian
     converges (Solve_Succeeded; measured in docs/optimal_control.md), the plain simulation reproduces
     it, and its effort and reduced-Hessian eigenvalue agree with single shooting's, computed here."""
