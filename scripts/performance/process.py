@@ -298,8 +298,8 @@ def process_section(data: dict[str, Any]) -> list[str]:
         "the library compiles in the background); eager: `--backend compiled` with an empty cache (the "
         "command line's default before 'auto'). Library ready: seconds after the cold run ended until the "
         f"background build's library was in the cache. Load: `import casadi` took {p['import']['casadi_s']:.2f} s "
-        "in this run (0.17 s on the idle machine of issue 20), so the absolute times here are that much slower "
-        "than on an idle machine; the ratios are measured in the same run.",
+        "in this run (0.17 s on the idle machine of issue 20), a measure of how fast the host ran: the "
+        "absolute times move with it; the ratios are measured in the same run.",
         "",
         "| segments | cached: whole [s] | integration [s] | VM whole [s] | cold whole [s] | library ready [s] "
         "| next run [s] | eager compile, whole [s] |",
