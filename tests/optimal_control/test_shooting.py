@@ -364,13 +364,31 @@ def test_an_unknown_hessian_is_refused_naming_it():
 
 
 @cache
-def ci_single_shooting_solution():
-    """Single shooting with the exact Hessian of the CI hold task, from the least wave on its grid."""
+def ci_solution(multiple: bool):
+    """Single or multiple shooting with the exact Hessian of the CI hold task, from the least wave on its grid."""
     from octo_casadi.optimal_control.free_form_task import wave_reference
 
-    tr = transcription(False)
+    tr = transcription(multiple)
     ref = wave_reference(tr.task, tr.model(0.0), tr.t_grid, tr.h, xtol=1e-4)
-    return tr, ref, tr.solve(ref["field"], max_iter=40)
+    return tr, ref, tr.solve(ref["field"], hessian="exact", max_iter=40)
+
+
+def ci_single_shooting_solution():
+    return ci_solution(False)
+
+
+def assert_converged_and_reproduced(tr: ShootingTranscription, sol, ref: dict) -> None:
+    """IPOPT Solve_Succeeded to tol, the plain simulation does the task and reproduces the NLP's
+    S and states, at well under half the least wave's effort."""
+    assert sol.ipopt_status == "Solve_Succeeded", sol.ipopt_status
+    assert sol.kkt_error < 1e-6 and sol.constraint_violation < 1e-8
+    check, _ = verify_field(
+        tr.task, tr.model(0.0), tr.t_grid, sol.activation, step=tr.h, mesh_times=sol.mesh_times,
+        mesh_states=sol.mesh_states,
+    )  # fmt: skip
+    assert check["satisfied"] and check["hold_min_straightness"] >= tr.task.threshold - 1e-6, check
+    assert check["straightness_difference"] < 1e-4 and check["state_difference"] < 1e-3, check
+    assert sol.effort < 0.5 * ref["effort"]  # a real improvement on the wave, not the start returned
 
 
 @pytest.mark.slow
@@ -379,27 +397,8 @@ def test_single_shooting_optimum_is_certified_and_reproduced_by_the_plain_simula
     the least wave's, the reduced Hessian positive definite, and the plain simulation at rtol 1e-8
     reproduces S to 2e-10 and the states to 5e-9 L (L-BFGS wandered for 100 iterations here)."""
     tr, ref, sol = ci_single_shooting_solution()
-    assert sol.ipopt_status == "Solve_Succeeded", sol.ipopt_status
-    assert sol.kkt_error < 1e-6 and sol.constraint_violation < 1e-8
+    assert_converged_and_reproduced(tr, sol, ref)
     assert sol.reduced_hessian_min_eig is not None and sol.reduced_hessian_min_eig > 0
-    check, _ = verify_field(
-        tr.task, tr.model(0.0), tr.t_grid, sol.activation, step=tr.h, mesh_times=sol.mesh_times,
-        mesh_states=sol.mesh_states,
-    )  # fmt: skip
-    assert check["satisfied"] and check["hold_min_straightness"] >= tr.task.threshold - 1e-6, check
-    assert check["straightness_difference"] < 1e-4 and check["state_difference"] < 1e-3, check
-    assert sol.effort <= ref["effort"], (sol.effort, ref["effort"])
-    assert sol.effort < 0.5 * ref["effort"]  # a real improvement on the wave, not the start returned
-
-
-@cache
-def ci_multiple_shooting_solution():
-    """Multiple shooting with the exact Hessian of the CI hold task, from the least wave on its grid."""
-    from octo_casadi.optimal_control.free_form_task import wave_reference
-
-    tr = transcription(True)
-    ref = wave_reference(tr.task, tr.model(0.0), tr.t_grid, tr.h, xtol=1e-4)
-    return tr, ref, tr.solve(ref["field"], hessian="exact", max_iter=40)
 
 
 @pytest.mark.slow
@@ -407,18 +406,10 @@ def test_multiple_shooting_converges_is_reproduced_and_agrees_with_single_shooti
     """The same NLP optimum in other variables: multiple shooting with its interval-block Hessian
     converges (Solve_Succeeded; measured in docs/optimal_control.md), the plain simulation reproduces
     it, and its effort and reduced-Hessian eigenvalue agree with single shooting's, computed here."""
-    tr, ref, sol = ci_multiple_shooting_solution()
-    assert sol.ipopt_status == "Solve_Succeeded", sol.ipopt_status
-    assert sol.kkt_error < 1e-6 and sol.constraint_violation < 1e-8
-    check, _ = verify_field(
-        tr.task, tr.model(0.0), tr.t_grid, sol.activation, step=tr.h, mesh_times=sol.mesh_times,
-        mesh_states=sol.mesh_states,
-    )  # fmt: skip
-    assert check["satisfied"] and check["hold_min_straightness"] >= tr.task.threshold - 1e-6, check
-    assert check["straightness_difference"] < 1e-4 and check["state_difference"] < 1e-3, check
+    tr, ref, sol = ci_solution(True)
+    assert_converged_and_reproduced(tr, sol, ref)
     _, _, single = ci_single_shooting_solution()
     assert single.ipopt_status == "Solve_Succeeded", single.ipopt_status
     assert abs(sol.effort - single.effort) <= 0.01 * single.effort, (sol.effort, single.effort)
-    assert sol.effort < 0.5 * ref["effort"]  # a real improvement on the wave, not the start returned
     eig, eig_single = sol.reduced_hessian_min_eig, single.reduced_hessian_min_eig
     assert eig is not None and eig > 0 and abs(eig - eig_single) <= 0.1 * eig_single, (eig, eig_single)
