@@ -78,6 +78,11 @@ def _check_headers(path: Path, data: np.lib.npyio.NpzFile, names: tuple[str, ...
             )
 
 
+IMPOSSIBLE_STATE = "impossible state: "
+"""How a run's warning (or, for non-finite numbers, its failure message) names the first physically
+impossible state the simulator found at its output times (:mod:`octo_casadi.integration.diagnostics`)."""
+
+
 @dataclass(frozen=True)
 class Trajectory:
     """Arm motion sampled at output times.
@@ -133,6 +138,15 @@ class Trajectory:
     def warnings(self) -> list[str]:
         """Problems a run met without stopping, e.g. a compartment that crossed itself (with time and place)."""
         return list(self.metadata.get("warnings", []))
+
+    @property
+    def impossible_state(self) -> str | None:
+        """The first physically impossible state the run met at its output times (a folded compartment, a
+        collapsed muscle, non-finite numbers), with time and place; None if none."""
+        for text in (*self.warnings, self.message):
+            if text.startswith(IMPOSSIBLE_STATE):
+                return text.removeprefix(IMPOSSIBLE_STATE).split(". Try:")[0]
+        return None
 
     @property
     def stats(self) -> dict[str, Any]:

@@ -29,7 +29,7 @@ from tqdm import tqdm
 
 from ..files import software_versions
 from ..parameters import PerturbationParameters, SolverOptions
-from ..trajectory import Trajectory
+from ..trajectory import IMPOSSIBLE_STATE, Trajectory
 from .diagnostics import StateProblem
 from .interrupt import check_interrupt, watch_interrupts
 from .options import add_stats, advice, integrator_options, pieces, run_stats, sundials_flag
@@ -210,13 +210,13 @@ class GridIntegrator:
         if problem is not None and problem.kind == "geometry":
             # reported, not fatal: the paper's model does not forbid it (e.g. a coarse arm's long tip
             # compartment can cross itself while it whips), but no real arm can do it
-            warnings.append(f"impossible state: {problem.message}")
+            warnings.append(IMPOSSIBLE_STATE + problem.message)
         elif problem is not None:  # non-finite numbers: keep the sound part, say where and when
             k = problem.index
             t, pts, vel, P, A = t[:k], pts[:k], vel[:k], P[:, :k], A[:, :k]
             status = "failed"
             message = (
-                f"impossible state: {problem.message}. Try: a smaller ac_a, a gentler initial posture, or a "
+                f"{IMPOSSIBLE_STATE}{problem.message}. Try: a smaller ac_a, a gentler initial posture, or a "
                 f"tighter rtol. The trajectory up to the last sound output time is kept."
                 + (f" ({message})" if message else "")
             )

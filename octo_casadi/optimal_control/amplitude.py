@@ -341,9 +341,9 @@ class AmplitudeProblem(ReachSimulations):
         check["bracket_runs"] = self.plain_runs - runs
         check["tolerance"] = o.verify_tolerance
         run = self.run(a, ac_t)
-        impossible = [w.removeprefix("impossible state: ") for w in run.warnings if w.startswith("impossible state")]
-        check["physically_possible"] = not impossible  # at the output step: a* is the model's answer either way
-        check["impossible_state"] = impossible[0] if impossible else None
+        impossible = run.impossible_state  # at the output step: a* is the model's answer either way
+        check["physically_possible"] = impossible is None
+        check["impossible_state"] = impossible
         result.verification = check
         result.extension_time = extension_time(run, o.threshold)
         failed = [k for k in ("extended_at_optimum", "not_extended_below", "bracket_agrees") if not check[k]]
@@ -362,7 +362,7 @@ class AmplitudeProblem(ReachSimulations):
             )
         if impossible:
             result.message += (
-                f"; its motion is not physically possible ({impossible[0]}, seen at the output step of "
+                f"; its motion is not physically possible ({impossible}, seen at the output step of "
                 f"{self.simulator.options.output_step:g} s): a* is the model's answer, not a real arm's"
             )
 

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 from scipy.optimize import brentq
 
-from ..integration.diagnostics import first_problem, folded_compartments
+from ..integration.diagnostics import folded_compartments
 from ..model.activation import PiecewiseConstantActivation
 from ..model.arm import ArmModel
 from ..parameters import SolverOptions, WaveParameters
@@ -118,14 +118,14 @@ def verify_field(
 
 
 def _physical_check(model: ArmModel, traj: Trajectory) -> dict[str, Any]:
-    """The first impossible state of a plain simulation (None if none) and how long a compartment is folded [s]."""
+    """The first impossible state of a plain simulation (the simulator's own check at its output
+    times; None if none) and how long a compartment is folded [s]."""
     points = traj.points
-    problem = first_problem(traj.t, points, model.layout, model.muscle_relaxed_length)
     folded = folded_compartments(points[..., 0], points[..., 1], model.layout.compartment_corners).any(axis=1)
     dt = float(traj.t[1] - traj.t[0]) if len(traj.t) > 1 else 0.0
     return {
-        "physically_possible": problem is None,
-        "impossible_state": None if problem is None else problem.message,
+        "physically_possible": traj.impossible_state is None,
+        "impossible_state": traj.impossible_state,
         "folded_time": float(folded.sum()) * dt,
     }
 

@@ -91,6 +91,8 @@ def test_simulation_from_an_impossible_state_reports_it(model) -> None:
     traj = sim.run(x0=x0)
     assert traj.warnings and "compartment 5" in traj.warnings[0] and "t = 0 s" in traj.warnings[0]
     assert np.all(np.isfinite(traj.ventral)) and np.all(np.isfinite(traj.dorsal))
+    assert traj.impossible_state.startswith("at t = 0 s compartment 5 is folded")
+    assert sim.run().impossible_state is None  # the rest posture itself is possible
 
 
 def test_a_coarse_arm_whipping_its_tip_is_reported() -> None:
@@ -157,4 +159,5 @@ def test_non_finite_state_cuts_the_trajectory_at_the_last_sound_frame(model) -> 
     assert np.array_equal(traj.t, sim.grid[:3])
     assert traj.metadata["stats"]["impossible_state_time"] == pytest.approx(sim.grid[3])
     assert "non-finite" in traj.message and "last sound output time is kept" in traj.message
+    assert "non-finite position" in traj.impossible_state and "Try" not in traj.impossible_state
     assert np.all(np.isfinite(traj.points))
