@@ -53,7 +53,7 @@ from ..model.activation import PiecewiseConstantActivation
 from ..model.arm import ArmModel, build_arm_model
 from ..parameters import ArmParameters, ParameterError
 from .measure import straightness_function
-from .stages import NLP, free_variables, projected_min_eig, run_stages
+from .stages import NLP, free_variables, objective_scale_of, projected_min_eig, run_stages
 from .task import ControlGrid, Objective, Task, field_effort
 from .warm_start import WARM_IPOPT_OPTIONS, WarmStart, WarmStarting
 
@@ -424,19 +424,21 @@ class CollocationTranscription(WarmStarting):
         warm: WarmStart | None = None,
         warm_mu_init: float = 1e-6,
         ipopt_options: dict[str, Any] | None = None,
+        objective_scale: float | None = None,
     ) -> CollocationSolution:
         """IPOPT with exact Hessian, one stage per smoothing value, each warm-started from the last.
 
         ``warm``: a primal-dual point on this mesh (:meth:`warm_start_from`, a coarser solve
         interpolated); then ``start_field`` is not simulated and the first stage is warm-started too,
         with barrier parameter ``warm_mu_init``. ``ipopt_options``: more IPOPT options (without the
-        ``ipopt.`` prefix), e.g. for a trial.
+        ``ipopt.`` prefix), e.g. for a trial. ``objective_scale`` [s] (a cold start): IPOPT
+        minimises effort / objective_scale; None: the start's own effort (:func:`~.stages.objective_scale_of`).
         """
         start = time.perf_counter()
         if warm is None:
             w0 = self.initial_guess(start_field, smoothing[0])
             lam_g0 = lam_x0 = None
-            e_ref = max(field_effort(self.t_grid, self.field_of(w0), self.objective), 1e-6)
+            e_ref = objective_scale_of(field_effort(self.t_grid, self.field_of(w0), self.objective), objective_scale)
         else:
             w0, lam_g0, lam_x0, e_ref = warm.w, warm.lam_g, warm.lam_x, warm.objective_scale
 

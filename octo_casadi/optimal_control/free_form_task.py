@@ -241,6 +241,8 @@ def solve_task(
         "pulse": pulse_field(t_grid, model.n_segments, task),
         "zero": np.zeros((len(t_grid) - 1, model.n_segments)),
     }
+    # one objective scale for every start: the zero start's own effort is 0 (stages.objective_scale_of)
+    scale = wave["effort"] if wave.get("effort") else None
     bar = None
     if progress:
         from tqdm import tqdm
@@ -265,7 +267,12 @@ def solve_task(
             t0 = time.perf_counter()
             try:
                 sol = transcription.solve(
-                    fields[name], smoothing=smoothing, max_iter=max_iter, progress=tick, print_level=print_level
+                    fields[name],
+                    smoothing=smoothing,
+                    max_iter=max_iter,
+                    progress=tick,
+                    print_level=print_level,
+                    objective_scale=scale,
                 )
             except RuntimeError as exc:
                 records.append(
@@ -332,6 +339,7 @@ def solve_task(
                 progress=tick,
                 reduced_hessian=False,
                 primal_warm=transcription.multiple,  # measured: the cold doubled multiple-shooting solve failed in IDAS
+                objective_scale=sol.objective_scale,
             )
         mesh_change = abs(fine.effort - sol.effort) / max(sol.effort, 1e-300)
         doubled = {

@@ -33,6 +33,7 @@ from threadpoolctl import threadpool_limits
 from ..model.arm import ArmModel
 from ..parameters import ArmParameters
 from .collocation import CollocationSolution, CollocationTranscription
+from .stages import objective_scale_of
 from .task import ControlGrid, Objective, Task, field_effort
 from .warm_start import WARM_IPOPT_OPTIONS, WarmStart
 
@@ -147,7 +148,11 @@ class ReducedSpaceCollocation:
 
     # ------------------------------------------------------------------ the reduced problem
     def reduced_solve(
-        self, tr: CollocationTranscription, start_field: np.ndarray, eps: float = 0.0
+        self,
+        tr: CollocationTranscription,
+        start_field: np.ndarray,
+        eps: float = 0.0,
+        objective_scale: float | None = None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, dict[str, Any]]:
         """SLSQP in the controls: (w, lam_task, lam_x, e_ref, info), the multipliers in IPOPT's sign
         convention for the objective effort / e_ref."""
@@ -155,7 +160,7 @@ class ReducedSpaceCollocation:
 
         t0 = time.perf_counter()
         w = tr.initial_guess(start_field, eps)  # a plain simulation sampled on the mesh; sets the pressure scale
-        e_ref = max(field_effort(tr.t_grid, tr.field_of(w), tr.objective), 1e-6)
+        e_ref = objective_scale_of(field_effort(tr.t_grid, tr.field_of(w), tr.objective), objective_scale)
         problem = ReducedProblem(tr, w, e_ref, eps)
         n_u, lower, upper, lbt, ubt = problem.n_u, problem.lower, problem.upper, problem.lbt, problem.ubt
         at, derivatives, state = problem.at, problem.derivatives, problem.state
@@ -224,7 +229,7 @@ class ReducedSpaceCollocation:
     ) -> CollocationSolution:
         eps = 0.0
         with threadpool_limits(1, user_api="blas"):  # small dense solves: OpenBLAS's threads only contend (march)
-            w, lam_task, lam_x, e_ref, info = self.reduced_solve(tr, start_field, eps)
+            w, lam_task, lam_x, e_ref, info = self.reduced_solve(tr, start_field, eps, kw.pop("objective_scale", None))
         self.reduced = info
         lam_g = np.concatenate([tr.adjoint_multipliers(w, lam_task, e_ref), lam_task])
         kw.pop("smoothing", None)

@@ -62,7 +62,7 @@ from .collocation import CollocationSolution, CollocationTranscription
 from .multiple_shooting_hessian import MultipleShootingHessian, multiple_shooting_reduced_min_eig
 from .sensitivity import newton_jacobian
 from .shooting_hessian import SingleShootingHessian, reduced_hessian_min_eig
-from .stages import NLP, run_stages
+from .stages import NLP, objective_scale_of, run_stages
 from .task import ControlGrid, Objective, Task, field_effort
 
 __all__ = ["IntervalSensitivity", "ShootingTranscription", "state_control_variational_dae"]
@@ -359,6 +359,7 @@ class ShootingTranscription(CollocationTranscription):
         progress=None,
         hessian: str | None = None,
         primal_warm: bool = False,
+        objective_scale: float | None = None,
         **_: Any,
     ) -> CollocationSolution:
         """IPOPT on the shooting NLP, one stage per smoothing value.
@@ -372,6 +373,8 @@ class ShootingTranscription(CollocationTranscription):
         ``primal_warm``: ``start_field`` is close to the answer (e.g. a coarser mesh's optimum): the
         first stage starts at barrier parameter 1e-6 with the bounds pushed by 1e-9 only
         (:func:`~.stages.run_stages`), instead of IPOPT's cold start at 0.1.
+        ``objective_scale`` [s]: IPOPT minimises effort / objective_scale; None: the start's own
+        effort (at least 1e-6), see :func:`~.stages.objective_scale_of`.
         """
         if hessian is None:
             hessian = "exact"
@@ -400,11 +403,12 @@ class ShootingTranscription(CollocationTranscription):
                 w0,
                 smoothing,
                 ipopt_options={"hessian_approximation": hessian},
+                objective_scale=objective_scale,
                 **common,
             )
         else:
             # one run per stage: each stage's hess_lag is that stage's model
-            e_ref = max(effort_of(w0), 1e-6)
+            e_ref = objective_scale_of(effort_of(w0), objective_scale)
             w, lam_g, lam_x = w0, None, None
             stages: list[dict[str, Any]] = []
             total = 0

@@ -26,7 +26,33 @@ import numpy as np
 
 from .iterates import IterateRecorder
 
-__all__ = ["NLP", "StageRun", "constraint_violation", "free_variables", "projected_min_eig", "run_stages"]
+__all__ = [
+    "NLP",
+    "StageRun",
+    "constraint_violation",
+    "free_variables",
+    "objective_scale_of",
+    "projected_min_eig",
+    "run_stages",
+]
+
+MIN_OBJECTIVE_SCALE = 1e-6
+"""The smallest effort [s] an objective is divided by: our choice, far below any effort that does a
+task (the CI task's least wave is 0.11 s, the documented problem's 0.0044 s)."""
+
+
+def objective_scale_of(start_effort: float, objective_scale: float | None = None) -> float:
+    """The scale [s] IPOPT's objective is divided by: ``objective_scale`` if given, else the
+    start's own effort, at least :data:`MIN_OBJECTIVE_SCALE`.
+
+    A start of no activation has effort 0, so its own scale would be the floor and the scaled
+    objective 1e4-1e5 times steeper than a wave's against the same constraints: ``solve_task``
+    therefore gives every start the least wave's effort."""
+    if objective_scale is not None:
+        if not (math.isfinite(objective_scale) and objective_scale > 0):
+            raise ValueError(f"objective_scale = {objective_scale!r} is not allowed: use a finite effort > 0 [s]")
+        return float(objective_scale)
+    return max(float(start_effort), MIN_OBJECTIVE_SCALE)
 
 
 @dataclass
@@ -138,7 +164,7 @@ def run_stages(
     w = np.asarray(w0, dtype=float).ravel()
     lam_g = None if lam_g0 is None else np.asarray(lam_g0, dtype=float).ravel()
     lam_x = None if lam_x0 is None else np.asarray(lam_x0, dtype=float).ravel()
-    e_ref = float(objective_scale) if objective_scale is not None else max(effort_of(w), 1e-6)
+    e_ref = objective_scale_of(effort_of(w), objective_scale)
     stages: list[dict[str, Any]] = []
     total = 0
     sol = stats = nlp = recorder = None

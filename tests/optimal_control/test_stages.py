@@ -71,3 +71,25 @@ def test_constraint_violation_is_the_largest_bound_excess():
     assert constraint_violation(np.zeros(0), np.zeros(0), np.zeros(0)) == 0.0
     with pytest.raises(ValueError, match="smoothing"):
         run_stages(build, np.zeros(2), (), effort_of=effort, name="toy")
+
+
+def test_the_objective_scale_is_the_given_one_and_its_multipliers_follow_it():
+    # IPOPT minimises J / scale, so the multipliers of the same optimum are divided by the scale
+    runs = {
+        s: run_stages(build, np.array([2.5, 2.5]), (0.0,), effort_of=effort, name="toy", objective_scale=s)
+        for s in (1.0, 4.0)
+    }
+    assert runs[4.0].objective_scale == 4.0
+    assert np.allclose(runs[4.0].w, runs[1.0].w, atol=1e-6)
+    assert runs[4.0].lam_g[0] == pytest.approx(runs[1.0].lam_g[0] / 4.0, rel=1e-4)
+
+
+def test_a_start_without_effort_is_scaled_by_the_floor_unless_given_a_scale():
+    from octo_casadi.optimal_control.stages import MIN_OBJECTIVE_SCALE, objective_scale_of
+
+    assert objective_scale_of(0.0) == MIN_OBJECTIVE_SCALE
+    assert objective_scale_of(0.02) == 0.02
+    assert objective_scale_of(0.0, 0.11) == 0.11
+    for bad in (0.0, -1.0, float("nan")):
+        with pytest.raises(ValueError, match="objective_scale"):
+            objective_scale_of(0.0, bad)
