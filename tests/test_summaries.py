@@ -72,13 +72,22 @@ def test_free_form_summary_lists_effort_checks_and_minima() -> None:
     assert lines[1].endswith("(least wave on the same grid: -)")
     assert "0.95120" in lines[2] and lines[3].split()[2:] == ["-;", "mesh", "change", "3.00e-04"]
     assert lines[4].split() == ["motion", "-"]  # not checked
-    assert lines[5].split() == ["certified", "False"]
-    assert lines[6].split(None, 1)[1] == "wave: 0.012 s, zero: 0.0131 s"
+    assert lines[5].split() == ["front", "-"]  # no shape given
+    assert lines[6].split() == ["certified", "False"]
+    assert lines[7].split(None, 1)[1] == "wave: 0.012 s, zero: 0.0131 s"
     folded = {"certified": False, "physically_possible_in_plain_simulation": False, "impossible_state": "at t = 0.03 s"}
     text = dataclasses.replace(result, certification=folded).summary()
     assert "motion            NOT physically possible: at t = 0.03 s" in text
     possible = {"certified": False, "physically_possible_in_plain_simulation": True}
     assert "motion            physically possible" in dataclasses.replace(result, certification=possible).summary()
+    from octo_casadi.optimal_control.field_shape import field_shape
+
+    t_grid = np.array([0.0, 0.1, 0.2, 0.3])
+    shaped = dataclasses.replace(result, shape=field_shape(t_grid, np.eye(3)[:, [0, 1, 2, 2]] * 0.3, target_time=0.3))
+    front = shaped.summary().splitlines()[5]  # slope of 1..4 on the onsets: 0.35 / 0.0275
+    assert front.split(None, 1)[1] == (
+        "onsets [0.05, 0.15, 0.25, 0.25] s; 12.7 segments/s (correlation 0.94); the wave's front 13.3 segments/s"
+    )
 
 
 def test_sweep_summary_counts_what_was_done_now_found_and_failed() -> None:

@@ -13,7 +13,9 @@ and keeps the best verified one. The certification (:class:`TaskResult`) holds:
 * the smallest eigenvalue of the reduced Hessian (collocation);
 * the least travelling wave (ac_t = T*, sampled on the same control grid) that does the task,
   found by a bracketing root finder on plain simulations, and its effort;
-* every start's outcome and the distinct local minima found.
+* every start's outcome and the distinct local minima found;
+* the answer's shape: whether its activity moves from base to tip, and how fast
+  (:func:`~.field_shape.field_shape`).
 
 The answer's status is that of :func:`.task.status_of`, except that ``optimal`` becomes
 ``not_certified`` unless every check above passed (and all three starts ran).
@@ -31,6 +33,7 @@ import numpy as np
 from ..integration.interrupt import interrupt_requested, watch_interrupts
 from ..parameters import ArmParameters, ParameterError, WaveParameters
 from ..trajectory import Trajectory, json_clean
+from .field_shape import field_shape
 from .task import ControlGrid, Objective, Task, status_of
 from .verification import (
     MESH_AGREEMENT,
@@ -92,6 +95,9 @@ class TaskResult:
     message: str = ""
     arm: dict[str, Any] = field(default_factory=dict)
     """Which arm was solved (:func:`arm_variant`): segments, shear viscosity, and whether it is Y05's model."""
+    shape: dict[str, Any] = field(default_factory=dict)
+    """The field's front (:func:`~.field_shape.field_shape`): onsets, active times, front speed and
+    correlation, against the wave's front speed n / T*."""
     trajectory: Trajectory | None = field(default=None, repr=False)
 
     def to_dict(self) -> dict[str, Any]:
@@ -109,6 +115,20 @@ class TaskResult:
             return "physically possible (plain simulation checked every 1 ms)"
         return f"NOT physically possible: {self.certification.get('impossible_state')}"
 
+    def _front(self) -> str:
+        """The field's front against the wave's (:func:`~.field_shape.field_shape`)."""
+        sh = self.shape
+        if not sh:
+            return "-"
+        onsets = ", ".join("-" if not math.isfinite(x) else f"{x:.3g}" for x in sh["onset"])
+        speed = sh.get("front_speed")
+        fit = (
+            "no fit (fewer than 3 active segments with distinct onsets)"
+            if speed is None
+            else f"{speed:.3g} segments/s (correlation {sh['front_correlation']:.2f})"
+        )
+        return f"onsets [{onsets}] s; {fit}; the wave's front {sh.get('wave_front_speed', math.nan):.3g} segments/s"
+
     def summary(self) -> str:
         """A few lines for the command line: status, effort against the wave's, the checks, the minima."""
 
@@ -123,6 +143,7 @@ class TaskResult:
                 f"  hold min S        {shown(self.hold_min_straightness, '.5f')} (plain simulation, rtol 1e-8)",
                 f"  KKT error         {shown(self.kkt_error, '.2e')}; mesh change {shown(self.mesh_change, '.2e')}",
                 f"  motion            {self._motion()}",
+                f"  front             {self._front()}",
                 f"  certified         {self.certification['certified']}",
                 "  minima            " + ", ".join(f"{m['start']}: {m['effort']:.6g} s" for m in self.minima),
                 f"  arm               {self.arm.get('description', '-')}",
@@ -434,5 +455,6 @@ def solve_task(
         reduced_hessian_min_eig=sol.reduced_hessian_min_eig,
         message=msg,
         arm={**arm_variant(params), "force_velocity_smoothing": float(smoothing[-1])},
+        shape=field_shape(t_grid, sol.activation, target_time=task.target_time),
         trajectory=traj,
     )

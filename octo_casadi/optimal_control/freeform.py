@@ -35,6 +35,7 @@ from ..model.arm import ArmModel, build_arm_model
 from ..parameters import AmplitudeOptions, ArmParameters, ParameterError, SolverOptions, WaveParameters
 from ..simulate import Simulator
 from ..trajectory import Trajectory
+from .field_shape import field_shape
 from .iterates import IterateRecorder
 from .measure import log_gap
 from .sensitivity import reach_function
@@ -124,13 +125,10 @@ def wave_field(wave: WaveParameters, times: np.ndarray, dt: float, n_segments: i
 
 
 def front_times(activation: np.ndarray, times: np.ndarray, dt: float) -> np.ndarray:
-    """When each segment's activation first reaches half its own maximum (n,) [s] (NaN if never active)."""
-    out = np.full(activation.shape[1], np.nan)
-    for i in range(activation.shape[1]):
-        col = activation[:, i]
-        if col.max() > 1e-3:
-            out[i] = times[np.argmax(col >= 0.5 * col.max())] + 0.5 * dt
-    return out
+    """When each segment's activation first reaches half its own maximum (n,) [s] (NaN if never active):
+    the midpoint of that interval (:func:`~.field_shape.field_shape`'s ``onset``)."""
+    t_grid = np.append(np.asarray(times, dtype=float), float(times[-1]) + dt)
+    return np.asarray(field_shape(t_grid, activation)["onset"])
 
 
 @interruptible
@@ -263,13 +261,8 @@ def solve_free_form(
             S_long = straightness(longer)
             window = longer.t >= target_time - 1e-9
             after = {"min": float(S_long[window].min()), "end": float(S_long[-1]), "end_time": float(longer.t[-1])}
-    ft = front_times(field_, times, dt)
-    good = np.isfinite(ft)
-    speed = corr = None
-    if good.sum() >= 3 and np.ptp(ft[good]) > 0:
-        seg = np.arange(1, n + 1)[good]
-        speed = float(np.polyfit(ft[good], seg, 1)[0])
-        corr = float(np.corrcoef(ft[good], seg)[0, 1])
+    shape = field_shape(np.append(times, times[-1] + dt), field_)
+    ft, speed, corr = np.asarray(shape["onset"]), shape["front_speed"], shape["front_correlation"]
     message = (
         f"IPOPT {stats.get('return_status')} after {stats.get('iter_count')} iterations: effort "
         f"{effort(field_, dt):.4g} s against {effort(guess, dt):.4g} s of the start wave; plain simulation "
