@@ -1,0 +1,160 @@
+"""The free-form answer staged over segment counts: certified or not, its effort against the wave's, its shape.
+
+Each stage is one ``solve_task`` (all three starts and the mesh check unless told otherwise),
+written as the JSON of ``octo-arm free-form --json`` (``TaskResult.to_dict()``) with the stage's
+name, the machine's load and the process's CPU time added:
+
+    python scripts/free_form_stages.py run ci4          # 4 segments, the CI hold task (minutes)
+    python scripts/free_form_stages.py run doc8         # 8 segments, the documented task (about an hour)
+    python scripts/free_form_stages.py run doc20 --starts wave --no-mesh-check   # 20 segments (hours)
+    python scripts/free_form_stages.py report           # the markdown table of every stage on disk
+
+Results go to docs/optimal_control/free_form_stage_<name>.json (written atomically); a stage already
+on disk is not rerun unless ``--force``. Ctrl-C during a stage keeps solve_task's best verified start
+(status ``feasible``, ``certification.interrupted``) and writes it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+import octo_casadi as oc
+from octo_casadi.cli import run_guarded
+from octo_casadi.files import atomic_write
+from octo_casadi.optimal_control import ControlGrid, Task, solve_task
+from octo_casadi.optimal_control.field_shape import field_shape
+
+OUT = Path(__file__).resolve().parents[1] / "docs" / "optimal_control"
+
+
+@dataclass(frozen=True)
+class Stage:
+    segments: int
+    task: Task
+    intervals: int
+    mesh: int
+    method: str = "single-shooting"
+    why: str = ""
+
+
+STAGES = {
+    "ci4": Stage(
+        4,
+        Task("hold", 0.2, hold=0.05, report_extra=0.0),
+        2,
+        1,
+        why="the CI hold task: the 4-segment problem whose optimum does not fold the tip",
+    ),
+    "doc4": Stage(
+        4, Task("hold", 0.5, hold=0.125), 4, 3, why="the documented task on 4 segments: its least wave folds the tip"
+    ),
+    "doc8": Stage(
+        8, Task("hold", 0.5, hold=0.125), 4, 3, why="the documented task; no wave measured on 8 segments folds"
+    ),
+    "doc20": Stage(20, Task("hold", 0.5, hold=0.125), 4, 3, why="the documented task on the paper's arm"),
+}
+"""The staged problems (docs/optimal_control.md, "The answer staged over segment counts")."""
+
+
+def arm(n: int) -> oc.ArmParameters:
+    p = oc.ArmParameters()
+    return p.replace(geometry=p.geometry.replace(n_segments=n))
+
+
+def path_of(name: str) -> Path:
+    return OUT / f"free_form_stage_{name}.json"
+
+
+def run(name: str, starts: tuple[str, ...], check_mesh: bool, max_iter: int) -> dict:
+    st = STAGES[name]
+    load0 = os.getloadavg()
+    cpu0 = time.process_time()
+    print(f"stage {name}: {st.segments} segments, {st.task.describe()}, {st.method}, K = {st.intervals}, M = {st.mesh}")
+    result = solve_task(
+        st.task,
+        arm(st.segments),
+        method=st.method,
+        grid=ControlGrid(st.intervals),
+        mesh=st.mesh,
+        smoothing=(0.0,),
+        starts=starts,
+        check_mesh=check_mesh,
+        max_iter=max_iter,
+        progress=True,
+    )
+    print(result.summary())
+    data = result.to_dict() | {
+        "stage": name,
+        "stage_why": st.why,
+        "intervals": st.intervals,
+        "mesh": st.mesh,
+        "cpu_time": time.process_time() - cpu0,
+        "load_average": {"start": load0[0], "end": os.getloadavg()[0]},
+        "octo_casadi": oc.__version__,
+    }
+    body = json.dumps(data, indent=1)
+    atomic_write(path_of(name), lambda tmp: Path(tmp).write_text(body))
+    print(f"wrote {path_of(name)}")
+    return data
+
+
+def row(data: dict) -> str:
+    shape = data.get("shape") or field_shape(
+        data["t_grid"], np.array(data["activation"]), target_time=data["task"]["target_time"]
+    )
+    cert = data["certification"]
+    ratio = data["effort"] / data["wave_effort"] if data.get("wave_effort") else math.nan
+    starts = ", ".join(f"{s['start']} {s['status']} ({s.get('iterations') or 0} it)" for s in data["starts"])
+    speed = shape.get("front_speed")
+    front = "-" if speed is None else f"{speed:.3g} ({shape['front_correlation']:.2f})"
+    size = data.get("size") or {}
+    return (
+        f"| {data.get('stage', '-')} | {data['arm'].get('segments', '-')} | {data['status']} | {cert.get('certified')} "
+        f"| {data['effort']:.6g} | {ratio:.3f} | {front} | {shape.get('wave_front_speed', math.nan):.3g} "
+        f"| {size.get('variables', '-')} | {data['iterations']} | {data['wall_time']:.0f} | {starts} |"
+    )
+
+
+def report() -> str:
+    head = (
+        "| stage | segments | status | certified | effort [s] | / least wave | front [segments/s] (correlation) "
+        "| wave's front | variables | iterations | wall [s] | starts |\n"
+        "| --- | ---: | --- | --- | ---: | ---: | --- | ---: | ---: | ---: | ---: | --- |"
+    )
+    rows = [row(json.loads(path_of(name).read_text())) for name in STAGES if path_of(name).exists()]
+    return "\n".join([head, *rows])
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sub = ap.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("run", help="solve one stage and write its JSON")
+    r.add_argument("stage", choices=sorted(STAGES))
+    r.add_argument("--starts", default="wave,pulse,zero", help="comma list of wave, pulse, zero")
+    r.add_argument("--no-mesh-check", action="store_true")
+    r.add_argument("--max-iter", type=int, default=80)
+    r.add_argument("--force", action="store_true", help="rerun a stage already on disk")
+    sub.add_parser("report", help="the markdown table of the stages on disk")
+    args = ap.parse_args(argv)
+    if args.command == "report":
+        print(report())
+        return 0
+    if path_of(args.stage).exists() and not args.force:
+        print(f"{path_of(args.stage)} exists: not rerun (--force reruns it)")
+        return 0
+    starts = tuple(s.strip() for s in args.starts.split(",") if s.strip())
+    run(args.stage, starts, not args.no_mesh_check, args.max_iter)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(run_guarded("free_form_stages", main))
