@@ -118,7 +118,7 @@ def row(data: dict) -> str:
     front = "-" if speed is None else f"{speed:.3g} ({shape['front_correlation']:.2f})"
     size = data.get("size") or {}
     return (
-        f"| {data.get('stage', '-')} | {data['arm'].get('segments', '-')} | {data['status']} | {cert.get('certified')} "
+        f"| {data.get('stage', '-')} | {data['arm'].get('n_segments', '-')} | {data['status']} | {cert.get('certified')} "
         f"| {data['effort']:.6g} | {ratio:.3f} | {front} | {shape.get('wave_front_speed', math.nan):.3g} "
         f"| {size.get('variables', '-')} | {data['iterations']} | {data['wall_time']:.0f} | {starts} |"
     )
