@@ -92,6 +92,9 @@ class TaskResult:
     message: str = ""
     arm: dict[str, Any] = field(default_factory=dict)
     """Which arm was solved (:func:`arm_variant`): segments, shear viscosity, and whether it is Y05's model."""
+    timing: dict[str, Any] = field(default_factory=dict)
+    """Where the wall time went [s]: the least wave's search, the reduced Hessian, the mesh check
+    (each start's own, with its plain-simulation check and Hessians, is in ``starts``)."""
     trajectory: Trajectory | None = field(default=None, repr=False)
 
     def to_dict(self) -> dict[str, Any]:
@@ -233,7 +236,11 @@ def solve_task(
         transcription = MeshContinuation(task, params, objective=objective, grid=grid, mesh=mesh)
     model = transcription.model(smoothing[-1])
     t_grid, h = transcription.t_grid, transcription.h
+    t_wave = time.perf_counter()
     wave = wave_reference(task, model, t_grid, h)
+    timing: dict[str, Any] = {"wave_reference": time.perf_counter() - t_wave, "wave_simulations": wave.get("runs")}
+    # shooting: the reduced Hessian (one more Hessian, the costly part of a shooting iteration) of the kept start only
+    deferred_eig = method != "collocation"
     fields = {
         "wave": wave["field"]
         if wave.get("field") is not None
@@ -273,6 +280,7 @@ def solve_task(
                     progress=tick,
                     print_level=print_level,
                     objective_scale=scale,
+                    **({"reduced_hessian": False} if deferred_eig else {}),
                 )
             except RuntimeError as exc:
                 records.append(
@@ -287,9 +295,11 @@ def solve_task(
                     }
                 )
                 continue
+            t_verify = time.perf_counter()
             check, traj = verify_field(
                 task, model, t_grid, sol.activation, step=h, mesh_times=sol.mesh_times, mesh_states=sol.mesh_states
             )
+            t_verify = time.perf_counter() - t_verify
             verified = bool(check.get("satisfied"))
             status = status_of(sol.ipopt_status, verified and bool(check.get("reproduced", True)))
             rec = {
@@ -303,6 +313,9 @@ def solve_task(
                 "hold_min_straightness": check.get("hold_min_straightness"),
                 "kkt_error": sol.kkt_error,
                 "wall_time": time.perf_counter() - t0,
+                "verify_time": t_verify,
+                "hessians": sum(int(st.get("hessians") or 0) for st in sol.stages),
+                "hessian_time": sum(float(st.get("hessian_time") or 0.0) for st in sol.stages),
             }
             records.append(rec)
             rank = {"optimal": 0, "acceptable": 1, "feasible": 2, "not_verified": 3, "solver_failed": 4}
@@ -323,30 +336,27 @@ def solve_task(
     if best is None:
         raise FreeFormFailure("every start failed: " + "; ".join(r.get("message", "") for r in records))
     sol, rec, traj, check = best
+    if deferred_eig and not interrupted and sol.ipopt_status in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
+        t_eig = time.perf_counter()
+        sol.reduced_hessian_min_eig = transcription.reduced_hessian_min_eig(
+            smoothing[-1], sol.w, sol.lam_g, sol.lam_x, sol.objective_scale
+        )
+        timing["reduced_hessian"] = time.perf_counter() - t_eig
     mesh_change = None
     doubled: dict[str, Any] | None = None
     if check_mesh and not interrupted and rec["status"] in ("optimal", "acceptable"):
-        if method == "collocation":  # warm-started from the optimum's primal-dual point
-            fine = transcription.doubled(sol, smoothing=(smoothing[-1],), max_iter=max_iter, progress=tick)
-        else:
-            finer = type(transcription)(
-                task, params, objective=objective, grid=grid, mesh=2 * mesh, multiple=transcription.multiple
-            )
-            fine = finer.solve(
-                sol.activation,
-                smoothing=(smoothing[-1],),
-                max_iter=max_iter,
-                progress=tick,
-                reduced_hessian=False,
-                primal_warm=transcription.multiple,  # measured: the cold doubled multiple-shooting solve failed in IDAS
-                objective_scale=sol.objective_scale,
-            )
+        # warm-started from the optimum (each transcription's ``doubled``)
+        fine = transcription.doubled(sol, smoothing=(smoothing[-1],), max_iter=max_iter, progress=tick)
         mesh_change = abs(fine.effort - sol.effort) / max(sol.effort, 1e-300)
+        timing["mesh_check"] = fine.wall_time
         doubled = {
             "mesh": 2 * mesh,
             "ipopt_status": fine.ipopt_status,
             "effort": fine.effort,
             "iterations": fine.iterations,
+            "wall_time": fine.wall_time,
+            "hessians": sum(int(st.get("hessians") or 0) for st in fine.stages),
+            "hessian_time": sum(float(st.get("hessian_time") or 0.0) for st in fine.stages),
         }
         if fine.ipopt_status != "Solve_Succeeded":
             mesh_change = math.nan
@@ -434,5 +444,6 @@ def solve_task(
         reduced_hessian_min_eig=sol.reduced_hessian_min_eig,
         message=msg,
         arm={**arm_variant(params), "force_velocity_smoothing": float(smoothing[-1])},
+        timing=timing,
         trajectory=traj,
     )

@@ -61,7 +61,7 @@ from ..parameters import ArmParameters, ParameterError, SolverOptions
 from .collocation import CollocationSolution, CollocationTranscription
 from .multiple_shooting_hessian import MultipleShootingHessian, multiple_shooting_reduced_min_eig
 from .sensitivity import newton_jacobian
-from .shooting_hessian import SingleShootingHessian, reduced_hessian_min_eig
+from .shooting_hessian import LagrangianHessian, SingleShootingHessian, reduced_hessian_min_eig
 from .stages import NLP, objective_scale_of, run_stages
 from .task import ControlGrid, Objective, Task, field_effort
 
@@ -266,8 +266,9 @@ class ShootingTranscription(CollocationTranscription):
         atol: float | None = None,
         backend: str = "compiled",
         sensitivity_atol: float | None = 1e-6,
+        models: dict[float, ArmModel] | None = None,
     ) -> None:
-        super().__init__(task, params, objective=objective, grid=grid, mesh=mesh)
+        super().__init__(task, params, objective=objective, grid=grid, mesh=mesh, models=models)
         self.multiple = bool(multiple)
         self.method = "multiple-shooting" if multiple else "single-shooting"
         self.rtol = float(rtol) if rtol is not None else (1e-10 if multiple else 1e-8)
@@ -285,6 +286,41 @@ class ShootingTranscription(CollocationTranscription):
                 self.model(key), self.h, options, self.backend, self.sensitivity_atol
             )
         return self._intervals[key]
+
+    def doubled(self, sol: CollocationSolution, **kw: Any) -> CollocationSolution:
+        """The same problem on twice the mesh (the mesh check), started from ``sol``, this mesh's answer.
+
+        Single shooting: the NLP's variables are the same controls on both meshes and the finer
+        mesh only adds task rows (at its new mesh points), so the start is ``sol``'s primal-dual
+        point: its controls and bound multipliers, each task row's multiplier where its mesh point
+        is one of this mesh's, 0 where it is new (measured on the CI hold task: Solve_Succeeded in
+        2 iterations instead of 10 from the controls alone). Multiple shooting: the controls,
+        with the states of their own chained interval maps (``primal_warm``: the cold start of
+        the doubled problem failed in IDAS, measured). ``kw``: :meth:`solve`'s options.
+        """
+        finer = ShootingTranscription(
+            self.task,
+            self.params,
+            objective=self.objective,
+            grid=self.grid,
+            mesh=2 * self.mesh,
+            multiple=self.multiple,
+            rtol=self.rtol,
+            atol=self.atol,
+            backend=self.backend,
+            sensitivity_atol=self.sensitivity_atol,
+            models=self.built_models,
+        )
+        kw = {"reduced_hessian": False, "objective_scale": sol.objective_scale, **kw}
+        if self.multiple or sol.lam_g is None or sol.lam_x is None:
+            return finer.solve(sol.activation, primal_warm=True, **kw)
+        t_coarse, t_fine = self.task_row_times(), finer.task_row_times()
+        lam_g = np.zeros(len(t_fine))
+        for i, t in enumerate(t_fine):
+            hit = np.flatnonzero(np.abs(t_coarse - t) < 1e-9 * max(1.0, t))
+            if hit.size:
+                lam_g[i] = sol.lam_g[hit[0] if self.task.kind != "rest" else i]
+        return finer.solve(sol.activation, lam_g0=lam_g, lam_x0=np.asarray(sol.lam_x), **kw)
 
     def build_shooting(self, smoothing: float) -> tuple[NLP, int, ca.Function]:
         """The shooting NLP at force-velocity smoothing eps (cached): the NLP, its number of
@@ -332,6 +368,32 @@ class ShootingTranscription(CollocationTranscription):
         self._nlp_cache[smoothing] = built
         return built
 
+    def reduced_hessian_min_eig(
+        self,
+        smoothing: float,
+        w0: np.ndarray,
+        lam_g: np.ndarray,
+        lam_x: np.ndarray,
+        e_ref: float | None = None,
+        hess: LagrangianHessian | None = None,
+    ) -> float:
+        """Smallest eigenvalue of the Lagrangian's Hessian at (w0, lam_g, lam_x), IPOPT's point and
+        multipliers for the objective J / e_ref, on the directions the active constraints and
+        bounds leave free (:func:`~.shooting_hessian.reduced_hessian_min_eig`,
+        :func:`~.multiple_shooting_hessian.multiple_shooting_reduced_min_eig`): one more Hessian
+        (``hess``, or a new one of this stage); NaN if no direction is free."""
+        w0 = np.asarray(w0, dtype=float).ravel()
+        if e_ref is None:
+            e_ref = objective_scale_of(field_effort(self.t_grid, self.field_of(w0), self.objective))
+        if hess is None:
+            hess = (MultipleShootingHessian if self.multiple else SingleShootingHessian)(self, smoothing, e_ref)
+        nlp, n_eq, _ = self.build_shooting(smoothing)
+        H = hess.hessian(w0, 1.0, lam_g)
+        Jg = np.asarray(ca.Function("jg", [nlp.w], [ca.jacobian(nlp.g, nlp.w)])(w0))
+        if self.multiple:
+            return multiple_shooting_reduced_min_eig(H, Jg, lam_g, lam_x, self.n * self.n_controls, n_eq)
+        return reduced_hessian_min_eig(H, Jg, lam_g, lam_x)
+
     def initial_guess_shooting(self, a: np.ndarray, smoothing: float) -> np.ndarray:
         """w of field a (K x n): the controls and, for multiple shooting, the chained interval maps' states."""
         a = np.asarray(a, dtype=float)
@@ -360,6 +422,8 @@ class ShootingTranscription(CollocationTranscription):
         hessian: str | None = None,
         primal_warm: bool = False,
         objective_scale: float | None = None,
+        lam_g0: np.ndarray | None = None,
+        lam_x0: np.ndarray | None = None,
         **_: Any,
     ) -> CollocationSolution:
         """IPOPT on the shooting NLP, one stage per smoothing value.
@@ -375,6 +439,9 @@ class ShootingTranscription(CollocationTranscription):
         (:func:`~.stages.run_stages`), instead of IPOPT's cold start at 0.1.
         ``objective_scale`` [s]: IPOPT minimises effort / objective_scale; None: the start's own
         effort (at least 1e-6), see :func:`~.stages.objective_scale_of`.
+        ``lam_g0``, ``lam_x0``: multipliers of this NLP's rows and variables for the scaled
+        objective (``objective_scale``), e.g. a coarser mesh's (:meth:`doubled`): the
+        first stage is warm-started from the primal-dual point at barrier parameter 1e-6.
         """
         if hessian is None:
             hessian = "exact"
@@ -404,12 +471,14 @@ class ShootingTranscription(CollocationTranscription):
                 smoothing,
                 ipopt_options={"hessian_approximation": hessian},
                 objective_scale=objective_scale,
+                lam_g0=lam_g0,
+                lam_x0=lam_x0,
                 **common,
             )
         else:
             # one run per stage: each stage's hess_lag is that stage's model
             e_ref = objective_scale_of(effort_of(w0), objective_scale)
-            w, lam_g, lam_x = w0, None, None
+            w, lam_g, lam_x = w0, lam_g0, lam_x0
             stages: list[dict[str, Any]] = []
             total = 0
             for eps in smoothing:
@@ -428,6 +497,7 @@ class ShootingTranscription(CollocationTranscription):
                 w, lam_g, lam_x = run.w, run.lam_g, run.lam_x
                 for st in run.stages:
                     st["hessians"] = hess.calls
+                    st["hessian_time"] = hess.seconds
                     st["hessian_blocks_left_out"] = len(getattr(hess, "failed_blocks", ()))
                 stages += run.stages
                 total += run.iterations
@@ -440,12 +510,9 @@ class ShootingTranscription(CollocationTranscription):
         eig = None
         converged = run.ipopt_status in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
         if hess is not None and reduced_hessian and converged:
-            H = hess.hessian(run.w, 1.0, run.lam_g)
-            Jg = np.asarray(jac_fn(run.w))
-            if self.multiple:
-                eig = multiple_shooting_reduced_min_eig(H, Jg, run.lam_g, run.lam_x, self.n * self.n_controls, n_eq)
-            else:
-                eig = reduced_hessian_min_eig(H, Jg, run.lam_g, run.lam_x)
+            t_eig = time.perf_counter()
+            eig = self.reduced_hessian_min_eig(smoothing[-1], run.w, run.lam_g, run.lam_x, run.objective_scale, hess)
+            run.stages[-1]["reduced_hessian_time"] = time.perf_counter() - t_eig
         return CollocationSolution(
             ipopt_status=run.ipopt_status,
             t_grid=self.t_grid,

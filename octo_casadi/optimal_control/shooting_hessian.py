@@ -35,6 +35,7 @@ solves: docs/optimal_control.md, "Shooting".
 from __future__ import annotations
 
 import math
+import time
 from typing import TYPE_CHECKING, Any
 
 import casadi as ca
@@ -68,6 +69,8 @@ class LagrangianHessian:
     n_g: int
     sparsity: ca.Sparsity
     calls: int
+    seconds: float = 0.0
+    """Wall time [s] of the Hessians IPOPT asked for (``function()``'s calls)."""
     _callback: _HessLag | None = None
 
     def hessian(self, w: np.ndarray, lam_f: float, lam_g: np.ndarray) -> np.ndarray:
@@ -204,7 +207,9 @@ class _HessLag(ca.Callback):
         return self.owner.sparsity
 
     def eval(self, arg: list[Any]) -> list[Any]:
+        start = time.perf_counter()
         H = self.owner.hessian(np.asarray(arg[0]).ravel(), float(arg[2]), np.asarray(arg[3]).ravel())
+        self.owner.seconds += time.perf_counter() - start
         return [ca.project(ca.DM(H), self.owner.sparsity)]
 
 
