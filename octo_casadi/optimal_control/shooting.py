@@ -61,7 +61,12 @@ from ..parameters import ArmParameters, ParameterError, SolverOptions
 from .collocation import CollocationSolution, CollocationTranscription
 from .multiple_shooting_hessian import MultipleShootingHessian, multiple_shooting_reduced_min_eig
 from .sensitivity import newton_jacobian
-from .shooting_hessian import LagrangianHessian, SingleShootingHessian, reduced_hessian_min_eig
+from .shooting_hessian import (
+    ADJOINT_ATOL,
+    LagrangianHessian,
+    SingleShootingHessian,
+    reduced_hessian_min_eig,
+)
 from .stages import NLP, objective_scale_of, run_stages
 from .task import ControlGrid, Objective, Task, field_effort
 
@@ -156,13 +161,27 @@ class IntervalSensitivity:
             compiled = compile_function(dynamics_function(dae, f"octo_arm_interval_dae_{self._tag}"))
             plain = compiled.function
             self.compile_time = compiled.compile_time
-        step_int = ca.integrator("interval_step", "idas", plain, 0.0, [self.h], plain_opts)
+        self._plain, self._plain_opts = plain, plain_opts
+        self._steps: dict[float, ca.Function] = {}
+        self.step = self._step_function("interval_step", plain_opts)
 
-        x = ca.MX.sym("x", nx)
-        u = ca.MX.sym("u", n)
-        p0 = form.pressure(0.0, x, ca.DM(0, 1), u)
-        xf_s = step_int(x0=x[order.tolist()], z0=p0, p=ca.DM(0, 1), u=u)["xf"]
-        self.step = ca.Function("interval_step", [x, u], [xf_s[inverse.tolist()]], ["x", "u"], ["xf"])
+    def _step_function(self, name: str, opts: dict[str, Any]) -> ca.Function:
+        step_int = ca.integrator(name, "idas", self._plain, 0.0, [self.h], opts)
+        x = ca.MX.sym("x", self.nx)
+        u = ca.MX.sym("u", self.n)
+        p0 = self._form.pressure(0.0, x, ca.DM(0, 1), u)
+        xf_s = step_int(x0=x[self._order.tolist()], z0=p0, p=ca.DM(0, 1), u=u)["xf"]
+        return ca.Function(name, [x, u], [xf_s[self._inverse.tolist()]], ["x", "u"], ["xf"])
+
+    def adjoint_step(self, adjoint_atol: float) -> ca.Function:
+        """``step`` whose reverse mode (the adjoint sweep and its quadratures) has the absolute
+        tolerance ``adjoint_atol`` instead of the state's atol; the forward integration is the
+        same (its per-component tolerances are ``abstolv``'s, which IDAS's adjoint does not use).
+        For gradients that are differenced (:class:`~.shooting_hessian.SingleShootingHessian`)."""
+        key = float(adjoint_atol)
+        if key not in self._steps:
+            self._steps[key] = self._step_function("interval_step_adjoint", {**self._plain_opts, "abstol": key})
+        return self._steps[key]
 
     @functools.cached_property
     def sensitivity(self) -> ca.Function:
@@ -482,7 +501,10 @@ class ShootingTranscription(CollocationTranscription):
             stages: list[dict[str, Any]] = []
             total = 0
             for eps in smoothing:
-                hess = (MultipleShootingHessian if self.multiple else SingleShootingHessian)(self, eps, e_ref)
+                if self.multiple:
+                    hess = MultipleShootingHessian(self, eps, e_ref)
+                else:
+                    hess = SingleShootingHessian(self, eps, e_ref, adjoint_atol=ADJOINT_ATOL)
                 run = run_stages(
                     lambda e: self.build_shooting(e)[0],
                     w,
@@ -511,7 +533,10 @@ class ShootingTranscription(CollocationTranscription):
         converged = run.ipopt_status in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
         if hess is not None and reduced_hessian and converged:
             t_eig = time.perf_counter()
-            eig = self.reduced_hessian_min_eig(smoothing[-1], run.w, run.lam_g, run.lam_x, run.objective_scale, hess)
+            # single shooting: the certificate's Hessian of exact gradients, not the faster one IPOPT stepped with
+            eig = self.reduced_hessian_min_eig(
+                smoothing[-1], run.w, run.lam_g, run.lam_x, run.objective_scale, hess if self.multiple else None
+            )
             run.stages[-1]["reduced_hessian_time"] = time.perf_counter() - t_eig
         return CollocationSolution(
             ipopt_status=run.ipopt_status,

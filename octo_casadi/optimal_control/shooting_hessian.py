@@ -21,9 +21,15 @@ exploiting causality: a change of the controls of control interval c moves the s
 from mesh interval c M on, so its column is taken from a chain that starts at the stored state
 x_{cM} and gives the gradient with respect to the controls of intervals c, ..., K-1 only (the
 block-lower triangle); the rest follows by symmetry. Controls after the last constrained mesh
-point enter the objective alone (their block is J's own). The n perturbed gradients of one
-control interval are evaluated in parallel (``map(n, 'thread', 2)``). The objective's part is
-exact (J is quadratic or linear in U).
+point enter the objective alone (their block is J's own). The gradients of one
+Hessian (the unperturbed one and the n perturbed ones of every control interval) are the columns
+of one mapped call on two threads, ordered so that the two threads' shares of chained intervals
+are equal (:func:`balanced_order`). The objective's part is exact (J is quadratic or linear in U).
+
+The differenced gradients' adjoint sweeps have a looser absolute tolerance than the state's
+(:data:`ADJOINT_ATOL`, for multipliers scaled to at most 1; the forward integrations are the same):
+the sweeps take half the steps, and the Hessian's noise grows from about 1e-3 to 1e-2 relative,
+which only IPOPT's steps see. The reduced Hessian of the certificate is taken at the state's.
 
 A forward difference (not a central one) halves the cost and steps into the bounds' interior
 at a = 0; its O(d) truncation error only slows IPOPT's Newton steps, while IPOPT's optimality
@@ -46,7 +52,22 @@ from .stages import free_variables, projected_min_eig
 if TYPE_CHECKING:
     from .shooting import ShootingTranscription
 
-__all__ = ["LagrangianHessian", "SingleShootingHessian", "effort_hessian_diagonal", "reduced_hessian_min_eig"]
+__all__ = [
+    "ADJOINT_ATOL",
+    "LagrangianHessian",
+    "SingleShootingHessian",
+    "balanced_order",
+    "effort_hessian_diagonal",
+    "reduced_hessian_min_eig",
+]
+
+ADJOINT_ATOL = 1e-6
+"""Absolute tolerance of the adjoint sweeps of the differenced gradients IPOPT's Hessians are made
+of, the multipliers scaled to at most 1 (the task rows are of unit size); our choice, measured
+on the CI hold task at its optimum: the two-interval gradient 1.7 times faster than at the state's
+atol 1e-10, within 7e-7 (relative) of an rtol 1e-11 integration, against 7e-8; so the Hessian's
+noise grows from ~1e-3 to ~1e-2 relative, which only IPOPT's steps see (its optimality test uses
+the exact gradient). The certificate's reduced Hessian is taken at the state's atol."""
 
 FD_STEP = 1e-4
 """Forward-difference step in the activations (dimensionless, in [0, 1]); our choice: the gradient
@@ -87,21 +108,38 @@ class SingleShootingHessian(LagrangianHessian):
     """hess_lag for IPOPT on a single-shooting NLP (``ShootingTranscription(multiple=False)``).
 
     ``tr``: the transcription; ``smoothing``: its stage's force-velocity smoothing;
-    ``objective_scale``: e_ref, IPOPT minimises J / e_ref; ``step``: the forward-difference step.
+    ``objective_scale``: e_ref, IPOPT minimises J / e_ref; ``step``: the forward-difference step;
+    ``workers``: the threads the gradients are evaluated on; ``adjoint_atol``: the absolute
+    tolerance of the gradients' adjoint sweeps for multipliers scaled to at most 1 (e.g.
+    :data:`ADJOINT_ATOL`); None: the state's, so that they are IPOPT's exact gradients.
     ``function()`` is the CasADi Function (x, p, lam_f, lam_g) -> triu(H) for nlpsol's
     ``hess_lag`` option; ``hessian(U, lam_f, lam_g)`` the dense matrix (vec(U) order).
+
+    Every gradient of one Hessian (the unperturbed one and the n perturbed ones of each
+    control interval, whose chains differ in length) is one column of a single mapped call of a
+    switch over the intervals' gradient functions, the columns ordered so that each thread's
+    contiguous share costs about the same (:func:`balanced_order`).
     """
 
     def __init__(
-        self, tr: ShootingTranscription, smoothing: float, objective_scale: float, step: float = FD_STEP
+        self,
+        tr: ShootingTranscription,
+        smoothing: float,
+        objective_scale: float,
+        step: float = FD_STEP,
+        workers: int = 2,
+        adjoint_atol: float | None = None,
     ) -> None:
         if tr.multiple:
             raise ValueError("SingleShootingHessian needs a single-shooting transcription (multiple=False)")
         self.tr, self.smoothing, self.e_ref, self.d = tr, float(smoothing), float(objective_scale), float(step)
+        self.workers = int(workers)
         model = tr.model(smoothing)
         nx, n, N, K, M = tr.nx, tr.n, tr.N, tr.n_controls, tr.mesh
         self.nx, self.n, self.N, self.K, self.M = nx, n, N, K, M
-        step_fn = tr.interval(smoothing).step
+        self.adjoint_atol = adjoint_atol
+        interval = tr.interval(smoothing)
+        step_fn = interval.step if adjoint_atol is None else interval.adjoint_step(adjoint_atol)
         sc = ca.DM(tr.xscale)
         Xs = ca.MX.sym("Xs", nx, N)
         g_fn_expr, _, _ = tr.task_constraints(model, Xs)
@@ -111,30 +149,42 @@ class SingleShootingHessian(LagrangianHessian):
         self.k_last = cols[-1] + 1 if cols else 0  # last mesh point (1-based) any constraint uses
         # control intervals whose controls reach a constrained mesh point
         self.c_active = [c for c in range(K) if c * M < self.k_last]
-        self._grad: dict[int, ca.Function] = {}
+        cases = []
         for c in self.c_active:
+            # the chain restarted at the stored state x_{cM}: the gradient with respect to U[:, c:]
             k0 = c * M
             x = ca.MX.sym("x", nx)
-            X_before = ca.MX.sym("X_before", nx, k0)
-            U_tail = ca.MX.sym("U_tail", n, K - c)
+            X_before = ca.MX.sym("X_before", nx, N)
+            U = ca.MX.sym("U", n, K)
             lam = ca.MX.sym("lam", self.n_g)
             xk, chain = x, []
             for k in range(k0, self.k_last):
-                xk = step_fn(xk, U_tail[:, k // M - c])
+                xk = step_fn(xk, U[:, k // M])
                 chain.append(xk / sc)
-            rest = ca.MX.zeros(nx, N - self.k_last)
-            X_end = ca.horzcat(X_before, *chain, rest)
+            X_end = ca.horzcat(X_before[:, :k0], *chain, ca.MX.zeros(nx, N - self.k_last))
             g, _, _ = tr.task_constraints(model, X_end)
-            grad = ca.gradient(ca.dot(lam, g), U_tail)
-            f = ca.Function(f"hess_grad_{c}", [x, X_before, U_tail, lam], [grad])
-            self._grad[c] = f.map(n, "thread", 2)
-            if c == 0:
-                self._grad_one = f
+            grad = ca.densify(ca.gradient(ca.dot(lam, g), U))
+            cases.append(ca.Function(f"hess_gradient_{c}", [x, X_before, U, lam], [grad]))
+        self._cost = [self.k_last - c * M for c in self.c_active]
+        """Mesh intervals each case integrates (its cost, for the threads' shares)."""
+        self._switch = None
+        if cases:
+            x, Xb, U, lam = cases[0].mx_in()
+            none = ca.Function("hess_gradient_none", [x, Xb, U, lam], [ca.DM.zeros(n, K)])
+            self._switch = ca.Function.conditional("hess_gradients", cases, none)
+        self._maps: dict[int, ca.Function] = {}
         self._mesh = tr.build_shooting(smoothing)[2]  # vec(U) -> the scaled mesh states (nx, N)
         self._J_diag = effort_hessian_diagonal(tr)
         self.n_w = n * K
         self.sparsity = ca.Sparsity.upper(self.n_w)
         self.calls = 0
+        self.gradients = 0
+        """Chained gradients evaluated so far (the cost: each about three plain integrations of its chain)."""
+
+    def _mapped(self, P: int) -> ca.Function:
+        if P not in self._maps:
+            self._maps[P] = self._switch.map(P, "thread", self.workers)
+        return self._maps[P]
 
     def hessian(self, u: np.ndarray, lam_f: float, lam_g: np.ndarray) -> np.ndarray:
         """The Lagrangian's Hessian (n K x n K, in vec(U) order: U[:, 0], U[:, 1], ...)."""
@@ -145,30 +195,39 @@ class SingleShootingHessian(LagrangianHessian):
         U = u.reshape(n, K, order="F")
         H = np.zeros((n * K, n * K))
         if self.c_active and np.any(lam_g != 0.0):
-            X_end = np.asarray(self._mesh(u)) * self.tr.xscale[:, None]  # (nx, N), unscaled
+            Xs = np.asarray(self._mesh(u))  # (nx, N), scaled
+            X_end = Xs * self.tr.xscale[:, None]
             x0 = self.tr.initial_state()
-            base = None
-            for c in self.c_active:
-                k0 = c * M
-                xs = x0 if k0 == 0 else X_end[:, k0 - 1]
-                X_before = X_end[:, :k0] / self.tr.xscale[:, None]
-                tail = U[:, c:]
-                if base is None:  # the unperturbed gradient, with respect to every control
-                    base = np.asarray(self._grad_one(xs, X_before, tail, lam_g)).ravel(order="F")
-                cols = []
+            # (case, perturbed control or None): the unperturbed gradient first, then each interval's n
+            items: list[tuple[int, int | None]] = [(0, None)]
+            items += [(i, j) for i in range(len(self.c_active)) for j in range(n)]
+            order = balanced_order([self._cost[i] for i, _ in items], self.workers)
+            P = len(order)
+            which = np.full(P, len(self.c_active), dtype=float)  # padding: the zero case
+            xs = np.zeros((self.nx, P))
+            Us = np.tile(U, (1, P))
+            for col, item in enumerate(order):
+                if item < 0:
+                    continue
+                i, j = items[item]
+                c = self.c_active[i]
+                which[col] = i
+                xs[:, col] = x0 if c == 0 else X_end[:, c * M - 1]
+                if j is not None:
+                    Us[j, col * K + c] += d
+            self.gradients += len(items)
+            scale = np.abs(lam_g).max()  # the adjoint sweeps' tolerance is for multipliers of at most 1
+            lam = np.tile(lam_g[:, None] / scale, (1, P))
+            G = scale * np.asarray(self._mapped(P)(which[None, :], xs, np.tile(Xs, (1, P)), Us, lam))
+            # (n, K P): one gradient with respect to U per column
+            grads = {}
+            for col, item in enumerate(order):
+                if item >= 0:
+                    grads[items[item]] = G[:, col * K : (col + 1) * K].ravel(order="F")
+            base = grads[(0, None)]
+            for i, c in enumerate(self.c_active):
                 for j in range(n):
-                    t = tail.copy()
-                    t[j, 0] += d
-                    cols.append(t)
-                G = np.asarray(
-                    self._grad[c](np.tile(xs[:, None], (1, n)), np.tile(X_before, (1, n)), np.hstack(cols),
-                                  np.tile(lam_g[:, None], (1, n)))
-                )  # fmt: skip
-                # (n, (K - c) n): the gradient with respect to U_tail, one block per perturbed control
-                rows = slice(c * n, K * n)
-                for j in range(n):
-                    gp = G[:, j * (K - c) : (j + 1) * (K - c)].ravel(order="F")
-                    H[rows, c * n + j] = (gp - base[c * n :]) / d
+                    H[c * n :, c * n + j] = (grads[(i, j)][c * n :] - base[c * n :]) / d
             # the block-lower triangle was computed; the block-upper one is its transpose
             blocks = np.repeat(np.arange(K), n)
             strict = np.where(blocks[:, None] > blocks[None, :], H, 0.0)
@@ -176,6 +235,21 @@ class SingleShootingHessian(LagrangianHessian):
             H = strict + strict.T + 0.5 * (diag + diag.T)
         H[np.diag_indices_from(H)] += float(lam_f) * self._J_diag / self.e_ref
         return H
+
+
+def balanced_order(costs: list[float], workers: int) -> list[int]:
+    """The items (indices into ``costs``) in the order that gives each of ``workers`` threads of a
+    mapped call about the same cost: CasADi's ``map(P, 'thread', workers)`` gives each thread a
+    contiguous run of P / workers evaluations (P a multiple of ``workers``; -1 marks a padding
+    evaluation of no cost). Largest first, each to the least loaded thread with room."""
+    workers = max(1, int(workers))
+    per = -(-len(costs) // workers)  # ceil
+    loads, shares = [0.0] * workers, [[] for _ in range(workers)]
+    for item in sorted(range(len(costs)), key=lambda k: -costs[k]):
+        t = min((t for t in range(workers) if len(shares[t]) < per), key=lambda t: loads[t])
+        shares[t].append(item)
+        loads[t] += costs[item]
+    return [k for share in shares for k in share + [-1] * (per - len(share))]
 
 
 class _HessLag(ca.Callback):

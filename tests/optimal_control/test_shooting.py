@@ -10,11 +10,14 @@ CI-sized (4 segments, horizons of 0.1-0.3 s). What could be wrong and is checked
   constraints (central differences);
 * the start's mesh states are the plain simulator's;
 * single shooting's Hessian (forward differences of the exact adjoint gradient, assembled block
-  by block from restarted chains) is that of its Lagrangian, and so is multiple shooting's (one
-  block per mesh interval, the task rows' symbolic Hessian, the effort's);
+  by block from restarted chains, all in one mapped call) is that of its Lagrangian, also with the
+  looser adjoint tolerance IPOPT steps with, and so is multiple shooting's (one block per mesh
+  interval, the task rows' symbolic Hessian, the effort's);
 * (slow) single shooting with it certifies the CI hold optimum, which the plain simulator
   reproduces and whose effort is below the least wave's; multiple shooting with its own converges
-  (Solve_Succeeded) to the same effort and reduced-Hessian eigenvalue;
+  (Solve_Succeeded) to the same effort and reduced-Hessian eigenvalue; (slow) ``solve_task``
+  certifies it by single shooting from all three starts, which reach the same minimum, with the
+  mesh check passed;
 * a failed interval integration leaves out only its block of multiple shooting's Hessian;
 * Ctrl-C during a later start keeps the best verified earlier one (``solve_task``).
 """
@@ -253,7 +256,7 @@ def test_single_shooting_hessian_is_the_lagrangians_second_derivative():
     """The causal, block-by-block forward differences (the chains restarted at x_{cM}, the
     block-upper triangle filled by symmetry, the objective's part exact) against plain central
     differences of the whole NLP's exact Lagrangian gradient."""
-    from octo_casadi.optimal_control.shooting_hessian import SingleShootingHessian
+    from octo_casadi.optimal_control.shooting_hessian import ADJOINT_ATOL, SingleShootingHessian
 
     tr = tiny_single_shooting()
     nlp, _, _ = tr.build_shooting(SMOOTH)
@@ -279,6 +282,9 @@ def test_single_shooting_hessian_is_the_lagrangians_second_derivative():
     assert np.abs(H[m:, :m]).max() < 1e-6 * np.abs(block).max()  # the held controls move no constraint
     # and the held interval's own block is the effort's curvature alone
     assert np.allclose(H[m:, m:], np.diag(lam_f * 2 * tr.dt * tr.weights / e_ref))
+    # the Hessian IPOPT steps with (adjoint sweeps at a looser tolerance) is the same matrix
+    fast = SingleShootingHessian(tr, SMOOTH, e_ref, adjoint_atol=ADJOINT_ATOL).hessian(w0, lam_f, lam_g)
+    assert np.abs(fast - H).max() < 1e-2 * np.abs(block).max()
 
 
 def test_multiple_shooting_hessian_is_the_lagrangians_second_derivative():
@@ -413,3 +419,29 @@ def test_multiple_shooting_converges_is_reproduced_and_agrees_with_single_shooti
     assert abs(sol.effort - single.effort) <= 0.01 * single.effort, (sol.effort, single.effort)
     eig, eig_single = sol.reduced_hessian_min_eig, single.reduced_hessian_min_eig
     assert eig is not None and eig > 0 and abs(eig - eig_single) <= 0.1 * eig_single, (eig, eig_single)
+
+
+@pytest.mark.slow
+def test_single_shooting_solve_task_certifies_the_ci_hold_optimum_from_every_start():
+    """The certified solve of issue #16's speed target, through ``solve_task``: the three starts
+    (least wave, pulse, zero) each converge (Solve_Succeeded, verified by the plain simulation)
+    to the same minimum, the kept start's reduced Hessian is positive definite, and the effort
+    changes by less than 1% when the mesh is doubled (the warm-started mesh check)."""
+    from octo_casadi.optimal_control.free_form_task import solve_task
+
+    task = Task("hold", 0.2, hold=0.05, report_extra=0.0)
+    result = solve_task(
+        task, small_params(N), method="single-shooting", grid=ControlGrid(2), mesh=1, smoothing=(0.0,),
+        max_iter=60,
+    )  # fmt: skip
+    cert = result.certification
+    assert cert["certified"], cert
+    assert cert["starts"] == 3 and [r["start"] for r in result.starts] == ["wave", "pulse", "zero"]
+    assert all(r["status"] == "optimal" and r["verified"] and r["reproduced"] for r in result.starts), result.starts
+    efforts = np.array([r["effort"] for r in result.starts])
+    assert np.ptp(efforts) <= 1e-4 * efforts.min(), efforts
+    assert len(result.minima) == 1
+    assert cert["mesh_doubled"]["ipopt_status"] == "Solve_Succeeded" and cert["mesh_converged"], cert["mesh_doubled"]
+    assert cert["mesh_change"] < 1e-2
+    assert result.reduced_hessian_min_eig is not None and result.reduced_hessian_min_eig > 0
+    assert result.effort < 0.5 * result.wave_effort  # well below the least wave's: not a start returned
