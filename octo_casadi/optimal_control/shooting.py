@@ -63,6 +63,7 @@ from .multiple_shooting_hessian import MultipleShootingHessian, multiple_shootin
 from .sensitivity import newton_jacobian
 from .shooting_hessian import (
     ADJOINT_ATOL,
+    ConstraintJacobian,
     LagrangianHessian,
     SingleShootingHessian,
     reduced_hessian_min_eig,
@@ -501,16 +502,19 @@ class ShootingTranscription(CollocationTranscription):
             stages: list[dict[str, Any]] = []
             total = 0
             for eps in smoothing:
+                solver_options: dict[str, Any] = {}
                 if self.multiple:
                     hess = MultipleShootingHessian(self, eps, e_ref)
-                else:
-                    hess = SingleShootingHessian(self, eps, e_ref, adjoint_atol=ADJOINT_ATOL)
+                else:  # the Jacobian IPOPT asks for first gives the Hessian's unperturbed gradient
+                    jac_g = ConstraintJacobian(self, eps)
+                    hess = SingleShootingHessian(self, eps, e_ref, adjoint_atol=ADJOINT_ATOL, jacobian=jac_g)
+                    solver_options["jac_g"] = jac_g.callback
                 run = run_stages(
                     lambda e: self.build_shooting(e)[0],
                     w,
                     (eps,),
                     ipopt_options={"hessian_approximation": "exact"},
-                    solver_options={"hess_lag": hess.function()},
+                    solver_options={"hess_lag": hess.function(), **solver_options},
                     lam_g0=lam_g,
                     lam_x0=lam_x,
                     objective_scale=e_ref,

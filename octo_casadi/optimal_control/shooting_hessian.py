@@ -54,6 +54,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "ADJOINT_ATOL",
+    "ConstraintJacobian",
     "LagrangianHessian",
     "SingleShootingHessian",
     "balanced_order",
@@ -111,7 +112,9 @@ class SingleShootingHessian(LagrangianHessian):
     ``objective_scale``: e_ref, IPOPT minimises J / e_ref; ``step``: the forward-difference step;
     ``workers``: the threads the gradients are evaluated on; ``adjoint_atol``: the absolute
     tolerance of the gradients' adjoint sweeps for multipliers scaled to at most 1 (e.g.
-    :data:`ADJOINT_ATOL`); None: the state's, so that they are IPOPT's exact gradients.
+    :data:`ADJOINT_ATOL`); None: the state's, so that they are IPOPT's exact gradients;
+    ``jacobian``: IPOPT's ``jac_g`` (:class:`ConstraintJacobian`), whose Jacobian and mesh
+    states at the same point give the unperturbed gradient and the chains' starts.
     ``function()`` is the CasADi Function (x, p, lam_f, lam_g) -> triu(H) for nlpsol's
     ``hess_lag`` option; ``hessian(U, lam_f, lam_g)`` the dense matrix (vec(U) order).
 
@@ -129,6 +132,7 @@ class SingleShootingHessian(LagrangianHessian):
         step: float = FD_STEP,
         workers: int = 2,
         adjoint_atol: float | None = None,
+        jacobian: ConstraintJacobian | None = None,
     ) -> None:
         if tr.multiple:
             raise ValueError("SingleShootingHessian needs a single-shooting transcription (multiple=False)")
@@ -137,7 +141,7 @@ class SingleShootingHessian(LagrangianHessian):
         model = tr.model(smoothing)
         nx, n, N, K, M = tr.nx, tr.n, tr.N, tr.n_controls, tr.mesh
         self.nx, self.n, self.N, self.K, self.M = nx, n, N, K, M
-        self.adjoint_atol = adjoint_atol
+        self.adjoint_atol, self.jacobian = adjoint_atol, jacobian
         interval = tr.interval(smoothing)
         step_fn = interval.step if adjoint_atol is None else interval.adjoint_step(adjoint_atol)
         sc = ca.DM(tr.xscale)
@@ -195,11 +199,12 @@ class SingleShootingHessian(LagrangianHessian):
         U = u.reshape(n, K, order="F")
         H = np.zeros((n * K, n * K))
         if self.c_active and np.any(lam_g != 0.0):
-            Xs = np.asarray(self._mesh(u))  # (nx, N), scaled
+            known = None if self.jacobian is None else self.jacobian.at(u)
+            Xs = np.asarray(self._mesh(u)) if known is None else known[1]  # (nx, N), scaled
             X_end = Xs * self.tr.xscale[:, None]
             x0 = self.tr.initial_state()
-            # (case, perturbed control or None): the unperturbed gradient first, then each interval's n
-            items: list[tuple[int, int | None]] = [(0, None)]
+            # (case, perturbed control or None): the unperturbed gradient (unless known), each interval's n
+            items: list[tuple[int, int | None]] = [] if known is not None else [(0, None)]
             items += [(i, j) for i in range(len(self.c_active)) for j in range(n)]
             order = balanced_order([self._cost[i] for i, _ in items], self.workers)
             P = len(order)
@@ -224,7 +229,7 @@ class SingleShootingHessian(LagrangianHessian):
             for col, item in enumerate(order):
                 if item >= 0:
                     grads[items[item]] = G[:, col * K : (col + 1) * K].ravel(order="F")
-            base = grads[(0, None)]
+            base = grads[(0, None)] if known is None else known[0].T @ lam_g
             for i, c in enumerate(self.c_active):
                 for j in range(n):
                     H[c * n :, c * n + j] = (grads[(i, j)][c * n :] - base[c * n :]) / d
@@ -250,6 +255,66 @@ def balanced_order(costs: list[float], workers: int) -> list[int]:
         shares[t].append(item)
         loads[t] += costs[item]
     return [k for share in shares for k in share + [-1] * (per - len(share))]
+
+
+class ConstraintJacobian:
+    """nlpsol's ``jac_g`` for a single-shooting NLP, (x, p) -> (g, jac_g_x), which keeps the last
+    point's Jacobian and mesh states: IPOPT asks for the Jacobian and then the Hessian at each
+    iterate, and the Hessian's unperturbed gradient, J^T lam_g, and the states its chains restart
+    from are then already known (:class:`SingleShootingHessian` ``jacobian``)."""
+
+    def __init__(self, tr: ShootingTranscription, smoothing: float) -> None:
+        nlp, _, mesh_fn = tr.build_shooting(smoothing)
+        w = ca.MX.sym("w", nlp.w.numel())
+        X = mesh_fn(w)  # the scaled mesh states (nx, N)
+        g, _, _ = tr.task_constraints(tr.model(smoothing), X)
+        self._fn = ca.Function("jac_g_states", [w], [g, ca.jacobian(g, w), X])
+        self.x: np.ndarray | None = None
+        self.jac: np.ndarray | None = None
+        self.states: np.ndarray | None = None
+        """The last point's Jacobian (dense, n_g x n_w) and scaled mesh states (nx, N)."""
+        self.callback = _JacG(self)
+
+    def evaluate(self, x: np.ndarray) -> tuple[ca.DM, ca.DM]:
+        g, jac, X = self._fn(x)
+        self.x, self.jac, self.states = np.array(x, dtype=float), np.asarray(ca.densify(jac)), np.asarray(X)
+        return g, jac
+
+    def at(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """(Jacobian, scaled mesh states) if the last evaluation was at ``x``, else None."""
+        if self.x is None or self.x.shape != np.shape(x) or not np.array_equal(self.x, x):
+            return None
+        return self.jac, self.states
+
+
+class _JacG(ca.Callback):
+    """The CasADi face of :meth:`ConstraintJacobian.evaluate` (kept alive by its owner)."""
+
+    def __init__(self, owner: ConstraintJacobian) -> None:
+        ca.Callback.__init__(self)
+        self.owner = owner
+        self.construct("single_shooting_jac_g", {})
+
+    def get_n_in(self) -> int:
+        return 2
+
+    def get_n_out(self) -> int:
+        return 2
+
+    def get_name_in(self, i: int) -> str:
+        return ("x", "p")[i]
+
+    def get_name_out(self, i: int) -> str:
+        return ("g", "jac_g_x")[i]
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        return ca.Sparsity.dense(self.owner._fn.size1_in(0), 1) if i == 0 else ca.Sparsity.dense(0, 1)
+
+    def get_sparsity_out(self, i: int) -> ca.Sparsity:
+        return self.owner._fn.sparsity_out(i)
+
+    def eval(self, arg: list[Any]) -> list[Any]:
+        return list(self.owner.evaluate(np.asarray(arg[0]).ravel()))
 
 
 class _HessLag(ca.Callback):

@@ -256,7 +256,7 @@ def test_single_shooting_hessian_is_the_lagrangians_second_derivative():
     """The causal, block-by-block forward differences (the chains restarted at x_{cM}, the
     block-upper triangle filled by symmetry, the objective's part exact) against plain central
     differences of the whole NLP's exact Lagrangian gradient."""
-    from octo_casadi.optimal_control.shooting_hessian import ADJOINT_ATOL, SingleShootingHessian
+    from octo_casadi.optimal_control.shooting_hessian import ADJOINT_ATOL, ConstraintJacobian, SingleShootingHessian
 
     tr = tiny_single_shooting()
     nlp, _, _ = tr.build_shooting(SMOOTH)
@@ -282,9 +282,13 @@ def test_single_shooting_hessian_is_the_lagrangians_second_derivative():
     assert np.abs(H[m:, :m]).max() < 1e-6 * np.abs(block).max()  # the held controls move no constraint
     # and the held interval's own block is the effort's curvature alone
     assert np.allclose(H[m:, m:], np.diag(lam_f * 2 * tr.dt * tr.weights / e_ref))
-    # the Hessian IPOPT steps with (adjoint sweeps at a looser tolerance) is the same matrix
-    fast = SingleShootingHessian(tr, SMOOTH, e_ref, adjoint_atol=ADJOINT_ATOL).hessian(w0, lam_f, lam_g)
-    assert np.abs(fast - H).max() < 1e-2 * np.abs(block).max()
+    # the Hessian IPOPT steps with (adjoint sweeps at a looser tolerance, the unperturbed gradient
+    # from IPOPT's Jacobian at the same point) is the same matrix
+    jac = ConstraintJacobian(tr, SMOOTH)
+    jac.evaluate(w0)
+    fast = SingleShootingHessian(tr, SMOOTH, e_ref, adjoint_atol=ADJOINT_ATOL, jacobian=jac)
+    assert np.abs(fast.hessian(w0, lam_f, lam_g) - H).max() < 1e-2 * np.abs(block).max()
+    assert fast.gradients == hess.gradients - 1  # the unperturbed one was known
 
 
 def test_multiple_shooting_hessian_is_the_lagrangians_second_derivative():
