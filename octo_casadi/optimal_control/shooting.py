@@ -405,14 +405,16 @@ class ShootingTranscription(CollocationTranscription):
         w0 = np.asarray(w0, dtype=float).ravel()
         if e_ref is None:
             e_ref = objective_scale_of(field_effort(self.t_grid, self.field_of(w0), self.objective))
-        if hess is None:
-            hess = (MultipleShootingHessian if self.multiple else SingleShootingHessian)(self, smoothing, e_ref)
         nlp, n_eq, _ = self.build_shooting(smoothing)
-        H = hess.hessian(w0, 1.0, lam_g)
-        Jg = np.asarray(ca.Function("jg", [nlp.w], [ca.jacobian(nlp.g, nlp.w)])(w0))
         if self.multiple:
+            hess = hess or MultipleShootingHessian(self, smoothing, e_ref)
+            H = hess.hessian(w0, 1.0, lam_g)
+            Jg = np.asarray(ca.Function("jg", [nlp.w], [ca.jacobian(nlp.g, nlp.w)])(w0))
             return multiple_shooting_reduced_min_eig(H, Jg, lam_g, lam_x, self.n * self.n_controls, n_eq)
-        return reduced_hessian_min_eig(H, Jg, lam_g, lam_x)
+        jac = ConstraintJacobian(self, smoothing)  # its Jacobian is also the Hessian's unperturbed gradient
+        jac.evaluate(w0)
+        hess = hess or SingleShootingHessian(self, smoothing, e_ref, jacobian=jac)
+        return reduced_hessian_min_eig(hess.hessian(w0, 1.0, lam_g), jac.jac, lam_g, lam_x)
 
     def initial_guess_shooting(self, a: np.ndarray, smoothing: float) -> np.ndarray:
         """w of field a (K x n): the controls and, for multiple shooting, the chained interval maps' states."""
