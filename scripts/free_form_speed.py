@@ -133,10 +133,11 @@ def table(data: dict[str, Any]) -> str:
         f"| **total** (CPU {data['cpu_time']:.1f} s) | {data['iterations']} | {data['hessian_calls']} | "
         f"{data['hessian_time']:.1f} | {data['wall_time']:.1f} | {data['time_per_iteration']:.2f} |"
     )
+    change = "-" if data["mesh_change"] is None else f"{data['mesh_change']:.2g}"
     head = (
         f"{data['method']}, {data['segments']} segments: {data['variables']} variables, {data['constraints']} "
-        f"constraints, {data['jacobian_nonzeros']} Jacobian nonzeros; certified {data['certified']}, effort "
-        f"{data['effort']:.7g} s, mesh change {data['mesh_change']:.2g}; load average "
+        f"constraints, {data['jacobian_nonzeros']} Jacobian nonzeros; {data['status']}, certified "
+        f"{data['certified']}, effort {data['effort']:.7g} s, mesh change {change}; load average "
         f"{data['load_average_start'][0]:.2f} -> {data['load_average_end'][0]:.2f}"
     )
     return head + "\n\n" + "\n".join(rows)
