@@ -98,6 +98,9 @@ class TaskResult:
     shape: dict[str, Any] = field(default_factory=dict)
     """The field's front (:func:`~.field_shape.field_shape`): onsets, active times, front speed and
     correlation, against the wave's front speed n / T*."""
+    timing: dict[str, Any] = field(default_factory=dict)
+    """Where the wall time went [s]: the least wave's search, the reduced Hessian, the mesh check
+    (each start's own, with its plain-simulation check and Hessians, is in ``starts``)."""
     trajectory: Trajectory | None = field(default=None, repr=False)
 
     def to_dict(self) -> dict[str, Any]:
@@ -254,7 +257,11 @@ def solve_task(
         transcription = MeshContinuation(task, params, objective=objective, grid=grid, mesh=mesh)
     model = transcription.model(smoothing[-1])
     t_grid, h = transcription.t_grid, transcription.h
+    t_wave = time.perf_counter()
     wave = wave_reference(task, model, t_grid, h)
+    timing: dict[str, Any] = {"wave_reference": time.perf_counter() - t_wave, "wave_simulations": wave.get("runs")}
+    # shooting: the reduced Hessian (one more Hessian, the costly part of a shooting iteration) of the kept start only
+    deferred_eig = method != "collocation"
     fields = {
         "wave": wave["field"]
         if wave.get("field") is not None
@@ -294,6 +301,7 @@ def solve_task(
                     progress=tick,
                     print_level=print_level,
                     objective_scale=scale,
+                    **({"reduced_hessian": False} if deferred_eig else {}),
                 )
             except RuntimeError as exc:
                 records.append(
@@ -308,9 +316,11 @@ def solve_task(
                     }
                 )
                 continue
+            t_verify = time.perf_counter()
             check, traj = verify_field(
                 task, model, t_grid, sol.activation, step=h, mesh_times=sol.mesh_times, mesh_states=sol.mesh_states
             )
+            t_verify = time.perf_counter() - t_verify
             verified = bool(check.get("satisfied"))
             status = status_of(sol.ipopt_status, verified and bool(check.get("reproduced", True)))
             rec = {
@@ -324,6 +334,9 @@ def solve_task(
                 "hold_min_straightness": check.get("hold_min_straightness"),
                 "kkt_error": sol.kkt_error,
                 "wall_time": time.perf_counter() - t0,
+                "verify_time": t_verify,
+                "hessians": sum(int(st.get("hessians") or 0) for st in sol.stages),
+                "hessian_time": sum(float(st.get("hessian_time") or 0.0) for st in sol.stages),
             }
             records.append(rec)
             rank = {"optimal": 0, "acceptable": 1, "feasible": 2, "not_verified": 3, "solver_failed": 4}
@@ -344,30 +357,27 @@ def solve_task(
     if best is None:
         raise FreeFormFailure("every start failed: " + "; ".join(r.get("message", "") for r in records))
     sol, rec, traj, check = best
+    if deferred_eig and not interrupted and sol.ipopt_status in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
+        t_eig = time.perf_counter()
+        sol.reduced_hessian_min_eig = transcription.reduced_hessian_min_eig(
+            smoothing[-1], sol.w, sol.lam_g, sol.lam_x, sol.objective_scale
+        )
+        timing["reduced_hessian"] = time.perf_counter() - t_eig
     mesh_change = None
     doubled: dict[str, Any] | None = None
     if check_mesh and not interrupted and rec["status"] in ("optimal", "acceptable"):
-        if method == "collocation":  # warm-started from the optimum's primal-dual point
-            fine = transcription.doubled(sol, smoothing=(smoothing[-1],), max_iter=max_iter, progress=tick)
-        else:
-            finer = type(transcription)(
-                task, params, objective=objective, grid=grid, mesh=2 * mesh, multiple=transcription.multiple
-            )
-            fine = finer.solve(
-                sol.activation,
-                smoothing=(smoothing[-1],),
-                max_iter=max_iter,
-                progress=tick,
-                reduced_hessian=False,
-                primal_warm=transcription.multiple,  # measured: the cold doubled multiple-shooting solve failed in IDAS
-                objective_scale=sol.objective_scale,
-            )
+        # warm-started from the optimum (each transcription's ``doubled``)
+        fine = transcription.doubled(sol, smoothing=(smoothing[-1],), max_iter=max_iter, progress=tick)
         mesh_change = abs(fine.effort - sol.effort) / max(sol.effort, 1e-300)
+        timing["mesh_check"] = fine.wall_time
         doubled = {
             "mesh": 2 * mesh,
             "ipopt_status": fine.ipopt_status,
             "effort": fine.effort,
             "iterations": fine.iterations,
+            "wall_time": fine.wall_time,
+            "hessians": sum(int(st.get("hessians") or 0) for st in fine.stages),
+            "hessian_time": sum(float(st.get("hessian_time") or 0.0) for st in fine.stages),
         }
         if fine.ipopt_status != "Solve_Succeeded":
             mesh_change = math.nan
@@ -456,5 +466,6 @@ def solve_task(
         message=msg,
         arm={**arm_variant(params), "force_velocity_smoothing": float(smoothing[-1])},
         shape=field_shape(t_grid, sol.activation, target_time=task.target_time),
+        timing=timing,
         trajectory=traj,
     )

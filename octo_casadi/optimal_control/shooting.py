@@ -61,7 +61,13 @@ from ..parameters import ArmParameters, ParameterError, SolverOptions
 from .collocation import CollocationSolution, CollocationTranscription
 from .multiple_shooting_hessian import MultipleShootingHessian, multiple_shooting_reduced_min_eig
 from .sensitivity import newton_jacobian
-from .shooting_hessian import SingleShootingHessian, reduced_hessian_min_eig
+from .shooting_hessian import (
+    ADJOINT_ATOL,
+    ConstraintJacobian,
+    LagrangianHessian,
+    SingleShootingHessian,
+    reduced_hessian_min_eig,
+)
 from .stages import NLP, objective_scale_of, run_stages
 from .task import ControlGrid, Objective, Task, field_effort
 
@@ -156,13 +162,27 @@ class IntervalSensitivity:
             compiled = compile_function(dynamics_function(dae, f"octo_arm_interval_dae_{self._tag}"))
             plain = compiled.function
             self.compile_time = compiled.compile_time
-        step_int = ca.integrator("interval_step", "idas", plain, 0.0, [self.h], plain_opts)
+        self._plain, self._plain_opts = plain, plain_opts
+        self._steps: dict[float, ca.Function] = {}
+        self.step = self._step_function("interval_step", plain_opts)
 
-        x = ca.MX.sym("x", nx)
-        u = ca.MX.sym("u", n)
-        p0 = form.pressure(0.0, x, ca.DM(0, 1), u)
-        xf_s = step_int(x0=x[order.tolist()], z0=p0, p=ca.DM(0, 1), u=u)["xf"]
-        self.step = ca.Function("interval_step", [x, u], [xf_s[inverse.tolist()]], ["x", "u"], ["xf"])
+    def _step_function(self, name: str, opts: dict[str, Any]) -> ca.Function:
+        step_int = ca.integrator(name, "idas", self._plain, 0.0, [self.h], opts)
+        x = ca.MX.sym("x", self.nx)
+        u = ca.MX.sym("u", self.n)
+        p0 = self._form.pressure(0.0, x, ca.DM(0, 1), u)
+        xf_s = step_int(x0=x[self._order.tolist()], z0=p0, p=ca.DM(0, 1), u=u)["xf"]
+        return ca.Function(name, [x, u], [xf_s[self._inverse.tolist()]], ["x", "u"], ["xf"])
+
+    def adjoint_step(self, adjoint_atol: float) -> ca.Function:
+        """``step`` whose reverse mode (the adjoint sweep and its quadratures) has the absolute
+        tolerance ``adjoint_atol`` instead of the state's atol; the forward integration is the
+        same (its per-component tolerances are ``abstolv``'s, which IDAS's adjoint does not use).
+        For gradients that are differenced (:class:`~.shooting_hessian.SingleShootingHessian`)."""
+        key = float(adjoint_atol)
+        if key not in self._steps:
+            self._steps[key] = self._step_function("interval_step_adjoint", {**self._plain_opts, "abstol": key})
+        return self._steps[key]
 
     @functools.cached_property
     def sensitivity(self) -> ca.Function:
@@ -266,8 +286,9 @@ class ShootingTranscription(CollocationTranscription):
         atol: float | None = None,
         backend: str = "compiled",
         sensitivity_atol: float | None = 1e-6,
+        models: dict[float, ArmModel] | None = None,
     ) -> None:
-        super().__init__(task, params, objective=objective, grid=grid, mesh=mesh)
+        super().__init__(task, params, objective=objective, grid=grid, mesh=mesh, models=models)
         self.multiple = bool(multiple)
         self.method = "multiple-shooting" if multiple else "single-shooting"
         self.rtol = float(rtol) if rtol is not None else (1e-10 if multiple else 1e-8)
@@ -285,6 +306,41 @@ class ShootingTranscription(CollocationTranscription):
                 self.model(key), self.h, options, self.backend, self.sensitivity_atol
             )
         return self._intervals[key]
+
+    def doubled(self, sol: CollocationSolution, **kw: Any) -> CollocationSolution:
+        """The same problem on twice the mesh (the mesh check), started from ``sol``, this mesh's answer.
+
+        Single shooting: the NLP's variables are the same controls on both meshes and the finer
+        mesh only adds task rows (at its new mesh points), so the start is ``sol``'s primal-dual
+        point: its controls and bound multipliers, each task row's multiplier where its mesh point
+        is one of this mesh's, 0 where it is new (measured on the CI hold task: Solve_Succeeded in
+        2 iterations instead of 10 from the controls alone). Multiple shooting: the controls,
+        with the states of their own chained interval maps (``primal_warm``: the cold start of
+        the doubled problem failed in IDAS, measured). ``kw``: :meth:`solve`'s options.
+        """
+        finer = ShootingTranscription(
+            self.task,
+            self.params,
+            objective=self.objective,
+            grid=self.grid,
+            mesh=2 * self.mesh,
+            multiple=self.multiple,
+            rtol=self.rtol,
+            atol=self.atol,
+            backend=self.backend,
+            sensitivity_atol=self.sensitivity_atol,
+            models=self.built_models,
+        )
+        kw = {"reduced_hessian": False, "objective_scale": sol.objective_scale, **kw}
+        if self.multiple or sol.lam_g is None or sol.lam_x is None:
+            return finer.solve(sol.activation, primal_warm=True, **kw)
+        t_coarse, t_fine = self.task_row_times(), finer.task_row_times()
+        lam_g = np.zeros(len(t_fine))
+        for i, t in enumerate(t_fine):
+            hit = np.flatnonzero(np.abs(t_coarse - t) < 1e-9 * max(1.0, t))
+            if hit.size:
+                lam_g[i] = sol.lam_g[hit[0] if self.task.kind != "rest" else i]
+        return finer.solve(sol.activation, lam_g0=lam_g, lam_x0=np.asarray(sol.lam_x), **kw)
 
     def build_shooting(self, smoothing: float) -> tuple[NLP, int, ca.Function]:
         """The shooting NLP at force-velocity smoothing eps (cached): the NLP, its number of
@@ -332,6 +388,34 @@ class ShootingTranscription(CollocationTranscription):
         self._nlp_cache[smoothing] = built
         return built
 
+    def reduced_hessian_min_eig(
+        self,
+        smoothing: float,
+        w0: np.ndarray,
+        lam_g: np.ndarray,
+        lam_x: np.ndarray,
+        e_ref: float | None = None,
+        hess: LagrangianHessian | None = None,
+    ) -> float:
+        """Smallest eigenvalue of the Lagrangian's Hessian at (w0, lam_g, lam_x), IPOPT's point and
+        multipliers for the objective J / e_ref, on the directions the active constraints and
+        bounds leave free (:func:`~.shooting_hessian.reduced_hessian_min_eig`,
+        :func:`~.multiple_shooting_hessian.multiple_shooting_reduced_min_eig`): one more Hessian
+        (``hess``, or a new one of this stage); NaN if no direction is free."""
+        w0 = np.asarray(w0, dtype=float).ravel()
+        if e_ref is None:
+            e_ref = objective_scale_of(field_effort(self.t_grid, self.field_of(w0), self.objective))
+        nlp, n_eq, _ = self.build_shooting(smoothing)
+        if self.multiple:
+            hess = hess or MultipleShootingHessian(self, smoothing, e_ref)
+            H = hess.hessian(w0, 1.0, lam_g)
+            Jg = np.asarray(ca.Function("jg", [nlp.w], [ca.jacobian(nlp.g, nlp.w)])(w0))
+            return multiple_shooting_reduced_min_eig(H, Jg, lam_g, lam_x, self.n * self.n_controls, n_eq)
+        jac = ConstraintJacobian(self, smoothing)  # its Jacobian is also the Hessian's unperturbed gradient
+        jac.evaluate(w0)
+        hess = hess or SingleShootingHessian(self, smoothing, e_ref, jacobian=jac)
+        return reduced_hessian_min_eig(hess.hessian(w0, 1.0, lam_g), jac.jac, lam_g, lam_x)
+
     def initial_guess_shooting(self, a: np.ndarray, smoothing: float) -> np.ndarray:
         """w of field a (K x n): the controls and, for multiple shooting, the chained interval maps' states."""
         a = np.asarray(a, dtype=float)
@@ -360,6 +444,8 @@ class ShootingTranscription(CollocationTranscription):
         hessian: str | None = None,
         primal_warm: bool = False,
         objective_scale: float | None = None,
+        lam_g0: np.ndarray | None = None,
+        lam_x0: np.ndarray | None = None,
         **_: Any,
     ) -> CollocationSolution:
         """IPOPT on the shooting NLP, one stage per smoothing value.
@@ -375,6 +461,9 @@ class ShootingTranscription(CollocationTranscription):
         (:func:`~.stages.run_stages`), instead of IPOPT's cold start at 0.1.
         ``objective_scale`` [s]: IPOPT minimises effort / objective_scale; None: the start's own
         effort (at least 1e-6), see :func:`~.stages.objective_scale_of`.
+        ``lam_g0``, ``lam_x0``: multipliers of this NLP's rows and variables for the scaled
+        objective (``objective_scale``), e.g. a coarser mesh's (:meth:`doubled`): the
+        first stage is warm-started from the primal-dual point at barrier parameter 1e-6.
         """
         if hessian is None:
             hessian = "exact"
@@ -404,22 +493,30 @@ class ShootingTranscription(CollocationTranscription):
                 smoothing,
                 ipopt_options={"hessian_approximation": hessian},
                 objective_scale=objective_scale,
+                lam_g0=lam_g0,
+                lam_x0=lam_x0,
                 **common,
             )
         else:
             # one run per stage: each stage's hess_lag is that stage's model
             e_ref = objective_scale_of(effort_of(w0), objective_scale)
-            w, lam_g, lam_x = w0, None, None
+            w, lam_g, lam_x = w0, lam_g0, lam_x0
             stages: list[dict[str, Any]] = []
             total = 0
             for eps in smoothing:
-                hess = (MultipleShootingHessian if self.multiple else SingleShootingHessian)(self, eps, e_ref)
+                solver_options: dict[str, Any] = {}
+                if self.multiple:
+                    hess = MultipleShootingHessian(self, eps, e_ref)
+                else:  # the Jacobian IPOPT asks for first gives the Hessian's unperturbed gradient
+                    jac_g = ConstraintJacobian(self, eps)
+                    hess = SingleShootingHessian(self, eps, e_ref, adjoint_atol=ADJOINT_ATOL, jacobian=jac_g)
+                    solver_options["jac_g"] = jac_g.callback
                 run = run_stages(
                     lambda e: self.build_shooting(e)[0],
                     w,
                     (eps,),
                     ipopt_options={"hessian_approximation": "exact"},
-                    solver_options={"hess_lag": hess.function()},
+                    solver_options={"hess_lag": hess.function(), **solver_options},
                     lam_g0=lam_g,
                     lam_x0=lam_x,
                     objective_scale=e_ref,
@@ -428,6 +525,7 @@ class ShootingTranscription(CollocationTranscription):
                 w, lam_g, lam_x = run.w, run.lam_g, run.lam_x
                 for st in run.stages:
                     st["hessians"] = hess.calls
+                    st["hessian_time"] = hess.seconds
                     st["hessian_blocks_left_out"] = len(getattr(hess, "failed_blocks", ()))
                 stages += run.stages
                 total += run.iterations
@@ -440,12 +538,12 @@ class ShootingTranscription(CollocationTranscription):
         eig = None
         converged = run.ipopt_status in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
         if hess is not None and reduced_hessian and converged:
-            H = hess.hessian(run.w, 1.0, run.lam_g)
-            Jg = np.asarray(jac_fn(run.w))
-            if self.multiple:
-                eig = multiple_shooting_reduced_min_eig(H, Jg, run.lam_g, run.lam_x, self.n * self.n_controls, n_eq)
-            else:
-                eig = reduced_hessian_min_eig(H, Jg, run.lam_g, run.lam_x)
+            t_eig = time.perf_counter()
+            # single shooting: the certificate's Hessian of exact gradients, not the faster one IPOPT stepped with
+            eig = self.reduced_hessian_min_eig(
+                smoothing[-1], run.w, run.lam_g, run.lam_x, run.objective_scale, hess if self.multiple else None
+            )
+            run.stages[-1]["reduced_hessian_time"] = time.perf_counter() - t_eig
         return CollocationSolution(
             ipopt_status=run.ipopt_status,
             t_grid=self.t_grid,
