@@ -259,7 +259,8 @@ def solve_task(
     def tick(k: int, f: float) -> None:
         if bar is not None:
             bar.update()
-            bar.set_postfix_str(f"effort/start {f:.4g}")
+            # IPOPT's objective: the effort over the scale every start shares (the least wave's)
+            bar.set_postfix_str(f"effort/{'wave' if scale else 'start'} {f:.4g}")
 
     records: list[dict[str, Any]] = []
     best: tuple[Any, dict[str, Any], Trajectory, dict[str, Any]] | None = None
