@@ -48,12 +48,6 @@ def _smoothing(text: str) -> tuple[float, ...]:
     return values
 
 
-def _cpu_time() -> float:
-    """CPU seconds of this process and of its ended helper processes (single shooting's Hessian forks one)."""
-    t = os.times()
-    return t.user + t.system + t.children_user + t.children_system
-
-
 def _seconds(value: float | None) -> str:
     return "-" if value is None else f"{value:.1f}"
 
@@ -177,7 +171,7 @@ def main() -> None:
     arm = arm.replace(geometry=arm.geometry.replace(n_segments=args.segments))
     load_start = list(os.getloadavg())
     print(f"{args.method}, {args.segments} segments, {task.describe()}; load average {load_start[0]:.2f}", flush=True)
-    wall, cpu = time.perf_counter(), _cpu_time()
+    wall, cpu = time.perf_counter(), time.process_time()
     result = solve_task(
         task,
         arm,
@@ -188,7 +182,7 @@ def main() -> None:
         max_iter=args.max_iter,
         progress=True,
     )
-    wall, cpu = time.perf_counter() - wall, _cpu_time() - cpu
+    wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
     data = summary(result, wall, cpu, (load_start, list(os.getloadavg())))
     data["mesh"] = args.mesh
     data["intervals"] = args.intervals

@@ -413,14 +413,8 @@ class ShootingTranscription(CollocationTranscription):
             return multiple_shooting_reduced_min_eig(H, Jg, lam_g, lam_x, self.n * self.n_controls, n_eq)
         jac = ConstraintJacobian(self, smoothing)  # its Jacobian is also the Hessian's unperturbed gradient
         jac.evaluate(w0)
-        own = hess is None
         hess = hess or SingleShootingHessian(self, smoothing, e_ref, jacobian=jac)
-        try:
-            H = hess.hessian(w0, 1.0, lam_g)
-        finally:
-            if own:
-                hess.close()
-        return reduced_hessian_min_eig(H, jac.jac, lam_g, lam_x)
+        return reduced_hessian_min_eig(hess.hessian(w0, 1.0, lam_g), jac.jac, lam_g, lam_x)
 
     def initial_guess_shooting(self, a: np.ndarray, smoothing: float) -> np.ndarray:
         """w of field a (K x n): the controls and, for multiple shooting, the chained interval maps' states."""
@@ -517,20 +511,17 @@ class ShootingTranscription(CollocationTranscription):
                     jac_g = ConstraintJacobian(self, eps)
                     hess = SingleShootingHessian(self, eps, e_ref, adjoint_atol=ADJOINT_ATOL, jacobian=jac_g)
                     solver_options["jac_g"] = jac_g.callback
-                try:
-                    run = run_stages(
-                        lambda e: self.build_shooting(e)[0],
-                        w,
-                        (eps,),
-                        ipopt_options={"hessian_approximation": "exact"},
-                        solver_options={"hess_lag": hess.function(), **solver_options},
-                        lam_g0=lam_g,
-                        lam_x0=lam_x,
-                        objective_scale=e_ref,
-                        **common,
-                    )
-                finally:
-                    getattr(hess, "close", lambda: None)()
+                run = run_stages(
+                    lambda e: self.build_shooting(e)[0],
+                    w,
+                    (eps,),
+                    ipopt_options={"hessian_approximation": "exact"},
+                    solver_options={"hess_lag": hess.function(), **solver_options},
+                    lam_g0=lam_g,
+                    lam_x0=lam_x,
+                    objective_scale=e_ref,
+                    **common,
+                )
                 w, lam_g, lam_x = run.w, run.lam_g, run.lam_x
                 for st in run.stages:
                     st["hessians"] = hess.calls

@@ -22,11 +22,9 @@ from mesh interval c M on, so its column is taken from a chain that starts at th
 x_{cM} and gives the gradient with respect to the controls of intervals c, ..., K-1 only (the
 block-lower triangle); the rest follows by symmetry. Controls after the last constrained mesh
 point enter the objective alone (their block is J's own). The gradients of one
-Hessian (the unperturbed one, unless IPOPT's Jacobian at the same point gave it, and the n
-perturbed ones of every control interval) are the columns of one call, half of them evaluated at
-the same time by a forked helper process (:mod:`.forked`: CasADi's thread map ran serially here),
-ordered so that both halves integrate as many intervals (:func:`balanced_order`). The objective's
-part is exact (J is quadratic or linear in U).
+Hessian (the unperturbed one and the n perturbed ones of every control interval) are the columns
+of one mapped call on two threads, ordered so that the two threads' shares of chained intervals
+are equal (:func:`balanced_order`). The objective's part is exact (J is quadratic or linear in U).
 
 The differenced gradients' adjoint sweeps have a looser absolute tolerance than the state's
 (:data:`ADJOINT_ATOL`, for multipliers scaled to at most 1; the forward integrations are the same):
@@ -49,7 +47,6 @@ from typing import TYPE_CHECKING, Any
 import casadi as ca
 import numpy as np
 
-from .forked import ForkedColumns
 from .stages import free_variables, projected_min_eig
 
 if TYPE_CHECKING:
@@ -113,8 +110,7 @@ class SingleShootingHessian(LagrangianHessian):
 
     ``tr``: the transcription; ``smoothing``: its stage's force-velocity smoothing;
     ``objective_scale``: e_ref, IPOPT minimises J / e_ref; ``step``: the forward-difference step;
-    ``workers``: 2 (a forked helper process evaluates half of the gradients, :mod:`.forked`) or 1
-    (all here); ``adjoint_atol``: the absolute
+    ``workers``: the threads the gradients are evaluated on; ``adjoint_atol``: the absolute
     tolerance of the gradients' adjoint sweeps for multipliers scaled to at most 1 (e.g.
     :data:`ADJOINT_ATOL`); None: the state's, so that they are IPOPT's exact gradients;
     ``jacobian``: IPOPT's ``jac_g`` (:class:`ConstraintJacobian`), whose Jacobian and mesh
@@ -123,10 +119,9 @@ class SingleShootingHessian(LagrangianHessian):
     ``hess_lag`` option; ``hessian(U, lam_f, lam_g)`` the dense matrix (vec(U) order).
 
     Every gradient of one Hessian (the unperturbed one and the n perturbed ones of each
-    control interval, whose chains differ in length) is one column of a switch over the
-    intervals' gradient functions, half of the columns evaluated by a forked helper process, the
-    columns ordered so that both halves cost about the same (:func:`balanced_order`). ``close()``
-    ends the helper.
+    control interval, whose chains differ in length) is one column of a single mapped call of a
+    switch over the intervals' gradient functions, the columns ordered so that each thread's
+    contiguous share costs about the same (:func:`balanced_order`).
     """
 
     def __init__(
@@ -181,10 +176,7 @@ class SingleShootingHessian(LagrangianHessian):
             x, Xb, U, lam = cases[0].mx_in()
             none = ca.Function("hess_gradient_none", [x, Xb, U, lam], [ca.DM.zeros(n, K)])
             self._switch = ca.Function.conditional("hess_gradients", cases, none)
-        self._columns = None
-        if self._switch is not None:
-            # one column each: the case, x, X_before (N), U (K), lam; out: the gradient (K)
-            self._columns = ForkedColumns(self._switch, [1, 1, N, K, 1], K, helper=self.workers >= 2)
+        self._maps: dict[int, ca.Function] = {}
         self._mesh = tr.build_shooting(smoothing)[2]  # vec(U) -> the scaled mesh states (nx, N)
         self._J_diag = effort_hessian_diagonal(tr)
         self.n_w = n * K
@@ -193,10 +185,10 @@ class SingleShootingHessian(LagrangianHessian):
         self.gradients = 0
         """Chained gradients evaluated so far (the cost: each about three plain integrations of its chain)."""
 
-    def close(self) -> None:
-        """End the helper process that evaluates half of the gradients (:mod:`.forked`)."""
-        if self._columns is not None:
-            self._columns.close()
+    def _mapped(self, P: int) -> ca.Function:
+        if P not in self._maps:
+            self._maps[P] = self._switch.map(P, "thread", self.workers)
+        return self._maps[P]
 
     def hessian(self, u: np.ndarray, lam_f: float, lam_g: np.ndarray) -> np.ndarray:
         """The Lagrangian's Hessian (n K x n K, in vec(U) order: U[:, 0], U[:, 1], ...)."""
@@ -214,8 +206,7 @@ class SingleShootingHessian(LagrangianHessian):
             # (case, perturbed control or None): the unperturbed gradient (unless known), each interval's n
             items: list[tuple[int, int | None]] = [] if known is not None else [(0, None)]
             items += [(i, j) for i in range(len(self.c_active)) for j in range(n)]
-            shares = 2 if self._columns.parallel else 1
-            order = balanced_order([self._cost[i] for i, _ in items], shares)
+            order = balanced_order([self._cost[i] for i, _ in items], self.workers)
             P = len(order)
             which = np.full(P, len(self.c_active), dtype=float)  # padding: the zero case
             xs = np.zeros((self.nx, P))
@@ -232,8 +223,7 @@ class SingleShootingHessian(LagrangianHessian):
             self.gradients += len(items)
             scale = np.abs(lam_g).max()  # the adjoint sweeps' tolerance is for multipliers of at most 1
             lam = np.tile(lam_g[:, None] / scale, (1, P))
-            args = [which[None, :], xs, np.tile(Xs, (1, P)), Us, lam]
-            G = scale * self._columns.evaluate(P, args, P // shares if shares > 1 else 0)
+            G = scale * np.asarray(self._mapped(P)(which[None, :], xs, np.tile(Xs, (1, P)), Us, lam))
             # (n, K P): one gradient with respect to U per column
             grads = {}
             for col, item in enumerate(order):
@@ -253,9 +243,10 @@ class SingleShootingHessian(LagrangianHessian):
 
 
 def balanced_order(costs: list[float], workers: int) -> list[int]:
-    """The items (indices into ``costs``) in the order that gives each of ``workers`` contiguous,
-    equally long runs of columns about the same cost (-1 marks a padding column of no cost):
-    largest first, each to the least loaded run with room."""
+    """The items (indices into ``costs``) in the order that gives each of ``workers`` threads of a
+    mapped call about the same cost: CasADi's ``map(P, 'thread', workers)`` gives each thread a
+    contiguous run of P / workers evaluations (P a multiple of ``workers``; -1 marks a padding
+    evaluation of no cost). Largest first, each to the least loaded thread with room."""
     workers = max(1, int(workers))
     per = -(-len(costs) // workers)  # ceil
     loads, shares = [0.0] * workers, [[] for _ in range(workers)]

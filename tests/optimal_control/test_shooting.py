@@ -10,8 +10,7 @@ CI-sized (4 segments, horizons of 0.1-0.3 s). What could be wrong and is checked
   constraints (central differences);
 * the start's mesh states are the plain simulator's;
 * single shooting's Hessian (forward differences of the exact adjoint gradient, assembled block
-  by block from restarted chains, half of them in a forked helper process, reproducibly) is that
-  of its Lagrangian, also with the
+  by block from restarted chains, all in one mapped call) is that of its Lagrangian, also with the
   looser adjoint tolerance IPOPT steps with, and so is multiple shooting's (one block per mesh
   interval, the task rows' symbolic Hessian, the effort's);
 * (slow) single shooting with it certifies the CI hold optimum, which the plain simulator
@@ -267,14 +266,6 @@ def test_single_shooting_hessian_is_the_lagrangians_second_derivative():
     lam_g = np.linspace(0.5, 1.5, nlp.g.numel())
     hess = SingleShootingHessian(tr, SMOOTH, e_ref)
     H = hess.hessian(w0, lam_f, lam_g)
-    # half of the gradients evaluated by the forked helper: reproducible to the last bit, and the
-    # same matrix as all of them here (to the differences' noise: an IDAS run depends a little on
-    # the one before it in the same process)
-    assert hess._columns.parallel and np.array_equal(hess.hessian(w0, lam_f, lam_g), H)
-    serial = SingleShootingHessian(tr, SMOOTH, e_ref, workers=1)
-    assert not serial._columns.parallel
-    assert np.abs(serial.hessian(w0, lam_f, lam_g) - H).max() < 1e-2 * np.abs(H).max()
-    hess.close()
     lam = ca.MX.sym("lam", nlp.g.numel())
     grad = ca.Function("grad", [nlp.w, lam], [ca.gradient(lam_f * nlp.J / e_ref + ca.dot(lam, nlp.g), nlp.w)])
     g0 = np.asarray(grad(w0, lam_g)).ravel()
@@ -297,7 +288,7 @@ def test_single_shooting_hessian_is_the_lagrangians_second_derivative():
     jac.evaluate(w0)
     fast = SingleShootingHessian(tr, SMOOTH, e_ref, adjoint_atol=ADJOINT_ATOL, jacobian=jac)
     assert np.abs(fast.hessian(w0, lam_f, lam_g) - H).max() < 1e-2 * np.abs(block).max()
-    assert fast.gradients == hess.gradients // hess.calls - 1  # the unperturbed one was known
+    assert fast.gradients == hess.gradients - 1  # the unperturbed one was known
 
 
 def test_multiple_shooting_hessian_is_the_lagrangians_second_derivative():
