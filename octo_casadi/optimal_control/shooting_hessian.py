@@ -268,7 +268,8 @@ class ConstraintJacobian:
         w = ca.MX.sym("w", nlp.w.numel())
         X = mesh_fn(w)  # the scaled mesh states (nx, N)
         g, _, _ = tr.task_constraints(tr.model(smoothing), X)
-        self._fn = ca.Function("jac_g_states", [w], [g, ca.jacobian(g, w), X])
+        self.function = ca.Function("jac_g_states", [w], [g, ca.jacobian(g, w), X])
+        """w -> (g, jac_g_w, the scaled mesh states): what one evaluation computes."""
         self.x: np.ndarray | None = None
         self.jac: np.ndarray | None = None
         self.states: np.ndarray | None = None
@@ -276,7 +277,7 @@ class ConstraintJacobian:
         self.callback = _JacG(self)
 
     def evaluate(self, x: np.ndarray) -> tuple[ca.DM, ca.DM]:
-        g, jac, X = self._fn(x)
+        g, jac, X = self.function(x)
         self.x, self.jac, self.states = np.array(x, dtype=float), np.asarray(ca.densify(jac)), np.asarray(X)
         return g, jac
 
@@ -308,10 +309,10 @@ class _JacG(ca.Callback):
         return ("g", "jac_g_x")[i]
 
     def get_sparsity_in(self, i: int) -> ca.Sparsity:
-        return ca.Sparsity.dense(self.owner._fn.size1_in(0), 1) if i == 0 else ca.Sparsity.dense(0, 1)
+        return ca.Sparsity.dense(self.owner.function.size1_in(0), 1) if i == 0 else ca.Sparsity.dense(0, 1)
 
     def get_sparsity_out(self, i: int) -> ca.Sparsity:
-        return self.owner._fn.sparsity_out(i)
+        return self.owner.function.sparsity_out(i)
 
     def eval(self, arg: list[Any]) -> list[Any]:
         return list(self.owner.evaluate(np.asarray(arg[0]).ravel()))
