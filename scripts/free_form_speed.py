@@ -9,6 +9,7 @@ the mesh check by doubling. Issue #16's target for 4 segments: certified within 
     python scripts/free_form_speed.py
     python scripts/free_form_speed.py --segments 8 --target-time 0.5 --hold 0.125 --intervals 4 --mesh 3
     python scripts/free_form_speed.py --method multiple-shooting
+    python scripts/free_form_speed.py --workers 2      # the three starts on two processes
 
 Writes a JSON (default docs/optimal_control/free_form_speed[_<method>_<segments>].json): the NLP's size
 (variables, constraints, Jacobian nonzeros), iterations and Hessians per start, seconds per
@@ -22,6 +23,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import sys
 import time
 from pathlib import Path
@@ -137,7 +139,8 @@ def table(data: dict[str, Any]) -> str:
     head = (
         f"{data['method']}, {data['segments']} segments: {data['variables']} variables, {data['constraints']} "
         f"constraints, {data['jacobian_nonzeros']} Jacobian nonzeros; {data['status']}, certified "
-        f"{data['certified']}, effort {data['effort']:.7g} s, mesh change {change}; load average "
+        f"{data['certified']}, effort {data['effort']:.7g} s, mesh change {change}; "
+        f"{data.get('workers', 1)} worker process(es) for the starts; load average "
         f"{data['load_average_start'][0]:.2f} -> {data['load_average_end'][0]:.2f}"
     )
     return head + "\n\n" + "\n".join(rows)
@@ -157,13 +160,17 @@ def main() -> None:
     p.add_argument("--smoothing", type=_smoothing, default=(0.0,), help="force-velocity smoothing stages (default 0)")
     p.add_argument("--max-iter", type=positive_int, default=60, help="IPOPT iterations per stage (default 60)")
     p.add_argument(
-        "--json", type=Path, help="output JSON (default docs/optimal_control/free_form_speed[_METHOD_N].json)"
+        "--workers", type=positive_int, default=1, help="processes the starts run on (default 1: one after the other)"
+    )
+    p.add_argument(
+        "--json", type=Path, help="output JSON (default docs/optimal_control/free_form_speed[_METHOD_N][_wW].json)"
     )
     args = p.parse_args()
     if args.segments < 3:
         raise ParameterError(f"--segments = {args.segments} is out of range: use an integer >= 3")
     default = args.segments == 4 and args.method == "single-shooting"
     name = "free_form_speed" + ("" if default else f"_{args.method}_{args.segments}")
+    name += "" if args.workers == 1 else f"_w{args.workers}"
     out = args.json or OUT / f"{name}.json"
     check_output_file(out, "--json")
     task = Task("hold", args.target_time, hold=args.hold, report_extra=args.report_extra)
@@ -172,6 +179,7 @@ def main() -> None:
     load_start = list(os.getloadavg())
     print(f"{args.method}, {args.segments} segments, {task.describe()}; load average {load_start[0]:.2f}", flush=True)
     wall, cpu = time.perf_counter(), time.process_time()
+    cpu_children = resource.getrusage(resource.RUSAGE_CHILDREN)
     result = solve_task(
         task,
         arm,
@@ -181,11 +189,15 @@ def main() -> None:
         smoothing=args.smoothing,
         max_iter=args.max_iter,
         progress=True,
+        workers=args.workers,
     )
     wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)  # the pool's workers, ended and waited for
+    cpu += (after.ru_utime + after.ru_stime) - (cpu_children.ru_utime + cpu_children.ru_stime)
     data = summary(result, wall, cpu, (load_start, list(os.getloadavg())))
     data["mesh"] = args.mesh
     data["intervals"] = args.intervals
+    data["workers"] = args.workers
     data["smoothing"] = list(args.smoothing)
     data["versions"] = software_versions()
     data["command"] = " ".join(["python", "scripts/free_form_speed.py", *sys.argv[1:]])

@@ -2,7 +2,8 @@
 
 Each stage is one ``solve_task`` (all three starts and the mesh check unless told otherwise),
 written as the JSON of ``octo-arm free-form --json`` (``TaskResult.to_dict()``) with the stage's
-name, the machine's load and the process's CPU time added:
+name, the machine's load and the CPU time (with the worker processes') added. The three starts run on
+three processes (``--workers``; 1 runs them one after the other):
 
     python scripts/free_form_stages.py run ci4          # 4 segments, the CI hold task (minutes)
     python scripts/free_form_stages.py run doc8         # 8 segments, the documented task (about an hour)
@@ -20,6 +21,7 @@ import argparse
 import json
 import math
 import os
+import resource
 import sys
 import time
 from dataclasses import dataclass
@@ -70,14 +72,21 @@ def arm(n: int) -> oc.ArmParameters:
     return p.replace(geometry=p.geometry.replace(n_segments=n))
 
 
+def _children_cpu() -> float:
+    """CPU seconds of this process's ended children (the starts' worker processes) so far."""
+    used = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return used.ru_utime + used.ru_stime
+
+
 def path_of(name: str) -> Path:
     return OUT / f"free_form_stage_{name}.json"
 
 
-def run(name: str, starts: tuple[str, ...], check_mesh: bool, max_iter: int) -> dict:
+def run(name: str, starts: tuple[str, ...], check_mesh: bool, max_iter: int, workers: int = 1) -> dict:
     st = STAGES[name]
     load0 = os.getloadavg()
     cpu0 = time.process_time()
+    children0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     print(f"stage {name}: {st.segments} segments, {st.task.describe()}, {st.method}, K = {st.intervals}, M = {st.mesh}")
     result = solve_task(
         st.task,
@@ -90,6 +99,7 @@ def run(name: str, starts: tuple[str, ...], check_mesh: bool, max_iter: int) -> 
         check_mesh=check_mesh,
         max_iter=max_iter,
         progress=True,
+        workers=workers,
     )
     print(result.summary())
     data = result.to_dict() | {
@@ -97,7 +107,8 @@ def run(name: str, starts: tuple[str, ...], check_mesh: bool, max_iter: int) -> 
         "stage_why": st.why,
         "intervals": st.intervals,
         "mesh": st.mesh,
-        "cpu_time": time.process_time() - cpu0,
+        "cpu_time": time.process_time() - cpu0 + _children_cpu() - (children0.ru_utime + children0.ru_stime),
+        "workers": workers,
         "load_average": {"start": load0[0], "end": os.getloadavg()[0]},
         "octo_casadi": oc.__version__,
     }
@@ -143,6 +154,7 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("--starts", default="wave,pulse,zero", help="comma list of wave, pulse, zero")
     r.add_argument("--no-mesh-check", action="store_true")
     r.add_argument("--max-iter", type=int, default=80)
+    r.add_argument("--workers", type=int, default=3, help="processes the starts run on (default 3: one per start)")
     r.add_argument("--force", action="store_true", help="rerun a stage already on disk")
     sub.add_parser("report", help="the markdown table of the stages on disk")
     args = ap.parse_args(argv)
@@ -153,7 +165,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{path_of(args.stage)} exists: not rerun (--force reruns it)")
         return 0
     starts = tuple(s.strip() for s in args.starts.split(",") if s.strip())
-    run(args.stage, starts, not args.no_mesh_check, args.max_iter)
+    run(args.stage, starts, not args.no_mesh_check, args.max_iter, args.workers)
     return 0
 
 

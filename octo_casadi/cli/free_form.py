@@ -19,7 +19,13 @@ def free_form_command(args: argparse.Namespace) -> int:
     import json
     import math
 
-    from ..optimal_control.free_form_task import START_KINDS, FreeFormFailure, arm_variant, solve_task
+    from ..optimal_control.free_form_task import (
+        MAX_WORKERS,
+        START_KINDS,
+        FreeFormFailure,
+        arm_variant,
+        solve_task,
+    )
     from ..optimal_control.task import ControlGrid, Task, save_field
     from ..parameters import ArmParameters
     from ..trajectory import atomic_write
@@ -32,6 +38,9 @@ def free_form_command(args: argparse.Namespace) -> int:
         value = getattr(args, name)
         if value is not None and not math.isfinite(value):
             raise ParameterError(f"--{name.replace('_', '-')} = {value!r} is not finite: use a number")
+    workers = len(starts) if args.workers is None else args.workers
+    if workers > MAX_WORKERS:
+        raise ParameterError(f"--workers = {workers} is out of range: use an integer >= 1 and <= {MAX_WORKERS}")
     if args.task == "point" and (args.target_x is None or args.target_y is None):
         raise ParameterError("--task point needs --target-x and --target-y [m]")
     if args.task != "point" and (args.target_x is not None or args.target_y is not None):
@@ -71,6 +80,7 @@ def free_form_command(args: argparse.Namespace) -> int:
             check_mesh=not args.no_mesh_check,
             progress=not args.no_progress,
             continuation=args.continuation,
+            workers=workers,
         )
     except FreeFormFailure as exc:
         advice = "Try: other --starts, more --max-iter or a coarser --mesh"

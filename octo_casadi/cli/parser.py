@@ -253,6 +253,12 @@ def _add_free_form_parser(sub) -> None:
     )
     ffp.add_argument("--starts", default="wave,pulse,zero", metavar="LIST", help="comma list of wave, pulse, zero")
     ffp.add_argument("--max-iter", type=positive_int, default=300, metavar="K", help="IPOPT iterations per stage")
+    ffp.add_argument(
+        "--workers",
+        type=positive_int,
+        metavar="N",
+        help="processes the starts run on (default: one per start; 1: one after the other in this process)",
+    )
     ffp.add_argument("--no-mesh-check", action="store_true", help="skip the mesh-doubling check")
     ffp.add_argument("--no-progress", action="store_true", help="no progress bar")
     ffp.add_argument("--json", metavar="FILE", help="write the result as JSON here")

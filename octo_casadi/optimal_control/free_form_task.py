@@ -26,6 +26,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import asdict, dataclass, field
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -205,6 +206,119 @@ def _distinct(minima: list[dict[str, Any]], rel: float = 1e-3) -> list[dict[str,
     return out
 
 
+MAX_WORKERS = 64
+"""The most processes ``solve_task`` runs its starts on."""
+
+_RANK = {"optimal": 0, "acceptable": 1, "feasible": 2, "not_verified": 3, "solver_failed": 4}
+
+
+def _better(rec: dict[str, Any], sol: Any, best: tuple) -> bool:
+    """Is this start's answer better than ``best``'s: a better status, then a lower effort."""
+    return (_RANK[rec["status"]], sol.effort) < (_RANK[best[1]["status"]], best[0].effort)
+
+
+def build_transcription(
+    task: Task,
+    params: ArmParameters,
+    method: str,
+    grid: ControlGrid,
+    mesh: int,
+    objective: Objective,
+    continuation: str,
+    threads: int = 2,
+) -> Any:
+    """The transcription ``solve_task`` solves the task with (see its docstring); ``threads``: of
+    the shooting transcriptions' maps (1 in a worker process of :mod:`.parallel_starts`)."""
+    if method != "collocation":
+        from .shooting import ShootingTranscription
+
+        return ShootingTranscription(
+            task,
+            params,
+            objective=objective,
+            grid=grid,
+            mesh=mesh,
+            multiple=(method == "multiple-shooting"),
+            threads=threads,
+        )
+    if continuation == "reduced-space":
+        from .reduced_space import ReducedSpaceCollocation
+
+        return ReducedSpaceCollocation(task, params, objective=objective, grid=grid, mesh=mesh)
+    from .mesh_continuation import MeshContinuation
+
+    return MeshContinuation(task, params, objective=objective, grid=grid, mesh=mesh)
+
+
+def solve_start(
+    transcription: Any,
+    model: Any,
+    name: str,
+    start_field: np.ndarray,
+    *,
+    smoothing: tuple[float, ...],
+    max_iter: int,
+    print_level: int,
+    objective_scale: float | None,
+    deferred_eig: bool,
+    progress=None,
+) -> tuple[Any, dict[str, Any], Trajectory | None, dict[str, Any] | None]:
+    """One start of :func:`solve_task`: IPOPT from ``start_field``, then the plain simulation
+    that judges its answer. Returns (solution, record, trajectory, check); a start whose solve
+    raised has only its record (status ``solver_failed``, with the message)."""
+    task = transcription.task
+    t0 = time.perf_counter()
+    try:
+        sol = transcription.solve(
+            start_field,
+            smoothing=smoothing,
+            max_iter=max_iter,
+            progress=progress,
+            print_level=print_level,
+            objective_scale=objective_scale,
+            **({"reduced_hessian": False} if deferred_eig else {}),
+        )
+    except RuntimeError as exc:
+        failed = {
+            "start": name,
+            "status": "solver_failed",
+            "ipopt_status": "error",
+            "effort": None,
+            "verified": False,
+            "message": str(exc)[:300],
+            "wall_time": time.perf_counter() - t0,
+        }
+        return None, failed, None, None
+    t_verify = time.perf_counter()
+    check, traj = verify_field(
+        task,
+        model,
+        transcription.t_grid,
+        sol.activation,
+        step=transcription.h,
+        mesh_times=sol.mesh_times,
+        mesh_states=sol.mesh_states,
+    )
+    t_verify = time.perf_counter() - t_verify
+    verified = bool(check.get("satisfied"))
+    rec = {
+        "start": name,
+        "status": status_of(sol.ipopt_status, verified and bool(check.get("reproduced", True))),
+        "ipopt_status": sol.ipopt_status,
+        "effort": sol.effort,
+        "iterations": sol.iterations,
+        "verified": verified,
+        "reproduced": check.get("reproduced"),
+        "hold_min_straightness": check.get("hold_min_straightness"),
+        "kkt_error": sol.kkt_error,
+        "wall_time": time.perf_counter() - t0,
+        "verify_time": t_verify,
+        "hessians": sum(int(st.get("hessians") or 0) for st in sol.stages),
+        "hessian_time": sum(float(st.get("hessian_time") or 0.0) for st in sol.stages),
+    }
+    return sol, rec, traj, check
+
+
 def solve_task(
     task: Task,
     params: ArmParameters,
@@ -220,6 +334,7 @@ def solve_task(
     progress: bool = False,
     print_level: int = 0,
     continuation: str = "mesh",
+    workers: int = 1,
 ) -> TaskResult:
     """Least-effort field for ``task`` by ``method``; see the module docstring for what is checked.
 
@@ -237,24 +352,14 @@ def solve_task(
         raise ParameterError(
             f"starts = {','.join(starts)!r} is not allowed: use a comma list of {', '.join(START_KINDS)}"
         )
+    if not (isinstance(workers, int) and 1 <= workers <= MAX_WORKERS):
+        raise ParameterError(f"workers = {workers!r} is out of range: use an integer >= 1 and <= {MAX_WORKERS}")
     grid = grid or ControlGrid()
     objective = objective or Objective()
     t_start = time.perf_counter()
-    if method != "collocation":
-        from .shooting import ShootingTranscription
-
-        transcription: Any = ShootingTranscription(
-            task, params, objective=objective, grid=grid, mesh=mesh, multiple=(method == "multiple-shooting")
-        )
-    elif continuation == "reduced-space":
-        from .reduced_space import ReducedSpaceCollocation
-
-        transcription = ReducedSpaceCollocation(task, params, objective=objective, grid=grid, mesh=mesh)
+    if continuation == "reduced-space" and method == "collocation":
         smoothing = (0.0,)
-    else:
-        from .mesh_continuation import MeshContinuation
-
-        transcription = MeshContinuation(task, params, objective=objective, grid=grid, mesh=mesh)
+    transcription = build_transcription(task, params, method, grid, mesh, objective, continuation)
     model = transcription.model(smoothing[-1])
     t_grid, h = transcription.t_grid, transcription.h
     t_wave = time.perf_counter()
@@ -277,72 +382,38 @@ def solve_task(
 
         bar = tqdm(desc="free-form IPOPT", unit="it", leave=False)
 
-    def tick(k: int, f: float) -> None:
+    def tick(k: int, f: float, start: str = "") -> None:
         if bar is not None:
             bar.update()
             # IPOPT's objective: the effort over the scale every start shares (the least wave's)
-            bar.set_postfix_str(f"effort/{'wave' if scale else 'start'} {f:.4g}")
+            bar.set_postfix_str(f"{start + ': ' if start else ''}effort/{'wave' if scale else 'start'} {f:.4g}")
 
     records: list[dict[str, Any]] = []
     best: tuple[Any, dict[str, Any], Trajectory, dict[str, Any]] | None = None
     interrupted = False
+    solve_kw: dict[str, Any] = {
+        "smoothing": smoothing,
+        "max_iter": max_iter,
+        "print_level": print_level,
+        "objective_scale": scale,
+        "deferred_eig": deferred_eig,
+    }
+    done: dict[str, tuple] = {}  # start -> (solution or None, record, trajectory, check), as each finishes
     watch = watch_interrupts()
     watch.__enter__()
     try:
-        for name in starts:
-            if interrupt_requested():
-                interrupted = True
-                break
-            t0 = time.perf_counter()
-            try:
-                sol = transcription.solve(
-                    fields[name],
-                    smoothing=smoothing,
-                    max_iter=max_iter,
-                    progress=tick,
-                    print_level=print_level,
-                    objective_scale=scale,
-                    **({"reduced_hessian": False} if deferred_eig else {}),
+        if workers > 1 and len(starts) > 1:
+            from .parallel_starts import StartSpec, run_starts_in_processes
+
+            spec = StartSpec(task, params, method, grid, mesh, objective, continuation, solve_kw)
+            run_starts_in_processes(spec, {name: fields[name] for name in starts}, workers, tick, done)
+        else:
+            for name in starts:
+                if interrupt_requested():
+                    break
+                done[name] = solve_start(
+                    transcription, model, name, fields[name], progress=partial(tick, start=name), **solve_kw
                 )
-            except RuntimeError as exc:
-                records.append(
-                    {
-                        "start": name,
-                        "status": "solver_failed",
-                        "ipopt_status": "error",
-                        "effort": None,
-                        "verified": False,
-                        "message": str(exc)[:300],
-                        "wall_time": time.perf_counter() - t0,
-                    }
-                )
-                continue
-            t_verify = time.perf_counter()
-            check, traj = verify_field(
-                task, model, t_grid, sol.activation, step=h, mesh_times=sol.mesh_times, mesh_states=sol.mesh_states
-            )
-            t_verify = time.perf_counter() - t_verify
-            verified = bool(check.get("satisfied"))
-            status = status_of(sol.ipopt_status, verified and bool(check.get("reproduced", True)))
-            rec = {
-                "start": name,
-                "status": status,
-                "ipopt_status": sol.ipopt_status,
-                "effort": sol.effort,
-                "iterations": sol.iterations,
-                "verified": verified,
-                "reproduced": check.get("reproduced"),
-                "hold_min_straightness": check.get("hold_min_straightness"),
-                "kkt_error": sol.kkt_error,
-                "wall_time": time.perf_counter() - t0,
-                "verify_time": t_verify,
-                "hessians": sum(int(st.get("hessians") or 0) for st in sol.stages),
-                "hessian_time": sum(float(st.get("hessian_time") or 0.0) for st in sol.stages),
-            }
-            records.append(rec)
-            rank = {"optimal": 0, "acceptable": 1, "feasible": 2, "not_verified": 3, "solver_failed": 4}
-            if best is None or (rank[status], sol.effort) < (rank[best[1]["status"]], best[0].effort):
-                best = (sol, rec, traj, check)
     except KeyboardInterrupt:
         interrupted = True
     finally:
@@ -352,6 +423,12 @@ def solve_task(
             watch.__exit__(None, None, None)
         except KeyboardInterrupt:
             interrupted = True
+    interrupted = interrupted or len(done) < len(starts)
+    for name in (s for s in starts if s in done):  # in the order asked for, however they finished
+        sol_, rec_, traj_, check_ = done[name]
+        records.append(rec_)
+        if sol_ is not None and (best is None or _better(rec_, sol_, best)):
+            best = (sol_, rec_, traj_, check_)
     interrupted = interrupted or interrupt_requested()
     if interrupted and best is None:
         raise KeyboardInterrupt("free-form: interrupted before any start finished; nothing verified to keep")

@@ -76,7 +76,8 @@ class MultipleShootingHessian(LagrangianHessian):
 
     ``tr``: the transcription; ``smoothing``: its stage's force-velocity smoothing;
     ``objective_scale``: e_ref, IPOPT minimises J / e_ref; ``step``, ``state_step``: the
-    forward-difference steps in the activations and in the scaled states.
+    forward-difference steps in the activations and in the scaled states; ``workers``: the threads
+    the intervals' gradients are evaluated on.
     ``hessian(w, lam_f, lam_g)``: the dense matrix in the NLP's variables (vec(U), vec(X));
     ``function()``: the CasADi Function for nlpsol's ``hess_lag`` (upper triangle, block sparse).
     """
@@ -88,10 +89,12 @@ class MultipleShootingHessian(LagrangianHessian):
         objective_scale: float,
         step: float = CONTROL_STEP,
         state_step: float = STATE_STEP,
+        workers: int = 2,
     ) -> None:
         if not tr.multiple:
             raise ValueError("MultipleShootingHessian needs a multiple-shooting transcription (multiple=True)")
         self.tr, self.smoothing, self.e_ref = tr, float(smoothing), float(objective_scale)
+        self.workers = int(workers)
         nx, n, N, K, M = tr.nx, tr.n, tr.N, tr.n_controls, tr.mesh
         self.nx, self.n, self.N, self.K, self.M = nx, n, N, K, M
         self.n_u, self.n_eq = n * K, nx * N
@@ -137,7 +140,7 @@ class MultipleShootingHessian(LagrangianHessian):
 
     def _mapped(self, P: int) -> ca.Function:
         if P not in self._maps:
-            self._maps[P] = self._grad.map(P, "thread", 2)
+            self._maps[P] = self._grad.map(P, "thread", self.workers)
         return self._maps[P]
 
     def hessian(self, w: np.ndarray, lam_f: float, lam_g: np.ndarray) -> np.ndarray:

@@ -270,7 +270,8 @@ class ShootingTranscription(CollocationTranscription):
     'compiled' (the variational equations in C) or 'vm'; ``sensitivity_atol``: see
     :class:`IntervalSensitivity` (our choice: 1e-6, measured on the 4-segment arm at rtol 1e-8:
     A and B within 3e-4 of an rtol 1e-11 integration in scaled units, where they reach 76,
-    at 0.4 of the cost of the default error control).
+    at 0.4 of the cost of the default error control); ``threads``: 1 or 2, the threads of
+    CasADi's maps (:attr:`threads`).
     """
 
     def __init__(
@@ -287,8 +288,16 @@ class ShootingTranscription(CollocationTranscription):
         backend: str = "compiled",
         sensitivity_atol: float | None = 1e-6,
         models: dict[float, ArmModel] | None = None,
+        threads: int = 2,
     ) -> None:
         super().__init__(task, params, objective=objective, grid=grid, mesh=mesh, models=models)
+        if threads not in (1, 2):
+            raise ParameterError(f"threads = {threads!r} is not allowed: use 1 or 2")
+        self.threads = int(threads)
+        """Threads of CasADi's maps (the Hessian's gradients, multiple shooting's intervals): 1 where
+        the starts already run on separate processes. With 2 the Hessian is not reproducible from call
+        to call (measured at one point of the CI problem, three calls: up to 4e-5 of its largest entry
+        with exact adjoints, 1% at ``ADJOINT_ATOL``; on 1 thread the calls were equal)."""
         self.multiple = bool(multiple)
         self.method = "multiple-shooting" if multiple else "single-shooting"
         self.rtol = float(rtol) if rtol is not None else (1e-10 if multiple else 1e-8)
@@ -330,6 +339,7 @@ class ShootingTranscription(CollocationTranscription):
             backend=self.backend,
             sensitivity_atol=self.sensitivity_atol,
             models=self.built_models,
+            threads=self.threads,
         )
         kw = {"reduced_hessian": False, "objective_scale": sol.objective_scale, **kw}
         if self.multiple or sol.lam_g is None or sol.lam_x is None:
@@ -357,7 +367,7 @@ class ShootingTranscription(CollocationTranscription):
         if self.multiple:
             X = ca.MX.sym("X", nx, N)
             X_start = ca.horzcat(x0s, X[:, : N - 1])
-            G = interval.mapped(N)
+            G = interval.mapped(N, workers=self.threads)
             Sc = ca.repmat(sc, 1, N)
             cont = G(X_start * Sc, U_mesh) / Sc - X
             w = ca.vertcat(ca.vec(U), ca.vec(X))
@@ -407,13 +417,13 @@ class ShootingTranscription(CollocationTranscription):
             e_ref = objective_scale_of(field_effort(self.t_grid, self.field_of(w0), self.objective))
         nlp, n_eq, _ = self.build_shooting(smoothing)
         if self.multiple:
-            hess = hess or MultipleShootingHessian(self, smoothing, e_ref)
+            hess = hess or MultipleShootingHessian(self, smoothing, e_ref, workers=self.threads)
             H = hess.hessian(w0, 1.0, lam_g)
             Jg = np.asarray(ca.Function("jg", [nlp.w], [ca.jacobian(nlp.g, nlp.w)])(w0))
             return multiple_shooting_reduced_min_eig(H, Jg, lam_g, lam_x, self.n * self.n_controls, n_eq)
         jac = ConstraintJacobian(self, smoothing)  # its Jacobian is also the Hessian's unperturbed gradient
         jac.evaluate(w0)
-        hess = hess or SingleShootingHessian(self, smoothing, e_ref, jacobian=jac)
+        hess = hess or SingleShootingHessian(self, smoothing, e_ref, jacobian=jac, workers=self.threads)
         return reduced_hessian_min_eig(hess.hessian(w0, 1.0, lam_g), jac.jac, lam_g, lam_x)
 
     def initial_guess_shooting(self, a: np.ndarray, smoothing: float) -> np.ndarray:
@@ -506,10 +516,12 @@ class ShootingTranscription(CollocationTranscription):
             for eps in smoothing:
                 solver_options: dict[str, Any] = {}
                 if self.multiple:
-                    hess = MultipleShootingHessian(self, eps, e_ref)
+                    hess = MultipleShootingHessian(self, eps, e_ref, workers=self.threads)
                 else:  # the Jacobian IPOPT asks for first gives the Hessian's unperturbed gradient
                     jac_g = ConstraintJacobian(self, eps)
-                    hess = SingleShootingHessian(self, eps, e_ref, adjoint_atol=ADJOINT_ATOL, jacobian=jac_g)
+                    hess = SingleShootingHessian(
+                        self, eps, e_ref, adjoint_atol=ADJOINT_ATOL, jacobian=jac_g, workers=self.threads
+                    )
                     solver_options["jac_g"] = jac_g.callback
                 run = run_stages(
                     lambda e: self.build_shooting(e)[0],

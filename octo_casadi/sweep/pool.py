@@ -37,7 +37,7 @@ def run_on_pool(n: int, args: dict[str, tuple], finish, crash) -> None:
     """
     pending = list(args)
     while pending:
-        with _WorkerPool(n) as pool:
+        with WorkerPool(n) as pool:
             flying: dict[Future, str] = {}
             broken = False
             while (pending and not broken) or flying:
@@ -60,17 +60,20 @@ def run_on_pool(n: int, args: dict[str, tuple], finish, crash) -> None:
                         crash(key, f"its worker raised {type(exc).__name__}: {exc}")
 
 
-def _start_worker() -> None:
+def _start_worker(initializer=None, initargs: tuple = ()) -> None:
     """Initializer of a pool worker: Ctrl-C ignored (the driver handles it), and a thread lock for
     tqdm instead of the process-shared one it would create, a named semaphore that a worker killed
-    on Ctrl-C could not unlink (Python's "leaked semaphore" warning at exit)."""
+    on Ctrl-C could not unlink (Python's "leaked semaphore" warning at exit); then ``initializer``."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     tqdm.set_lock(threading.RLock())
+    if initializer is not None:
+        initializer(*initargs)
 
 
-class _WorkerPool:
+class WorkerPool:
     """A spawn process pool whose workers ignore Ctrl-C from their first instruction on, and are
     killed when the block is left by an exception (Ctrl-C), so an interrupted sweep stops at once.
+    ``initializer(*initargs)`` runs in each worker after that (e.g. to receive a progress queue).
 
     The initializer alone leaves a window: a Ctrl-C to the process group while a worker is still
     starting (importing) ends it with a traceback. The pool starts its workers in ``submit``, so
@@ -80,11 +83,13 @@ class _WorkerPool:
     signals cannot be blocked (not POSIX), the driver ignores SIGINT in ``submit`` instead.
     """
 
-    def __init__(self, n: int) -> None:
+    def __init__(self, n: int, initializer=None, initargs: tuple = ()) -> None:
         self._before = {p.pid for p in multiprocessing.active_children()}
-        self._executor = ProcessPoolExecutor(n, mp_context=get_context("spawn"), initializer=_start_worker)
+        self._executor = ProcessPoolExecutor(
+            n, mp_context=get_context("spawn"), initializer=_start_worker, initargs=(initializer, initargs)
+        )
 
-    def __enter__(self) -> _WorkerPool:
+    def __enter__(self) -> WorkerPool:
         return self
 
     def submit(self, fn, *args) -> Future:
