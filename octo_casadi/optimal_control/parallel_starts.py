@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import queue as queue_module
 from concurrent.futures import FIRST_COMPLETED, wait
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from multiprocessing import get_context
 from typing import Any
@@ -121,11 +122,18 @@ def run_starts_in_processes(
 
 
 def _failed(name: str, exc: BaseException) -> dict[str, Any]:
+    why = f"its worker process raised {type(exc).__name__}: {exc}"
+    if isinstance(exc, BrokenProcessPool):
+        why = (
+            "its worker process died (killed, e.g. by the out-of-memory killer, crashed in native code, or failed to "
+            'start: a script that calls solve_task with workers > 1 must do so under `if __name__ == "__main__":`); '
+            "try workers=1"
+        )
     return {
         "start": name,
         "status": "solver_failed",
         "ipopt_status": "error",
         "effort": None,
         "verified": False,
-        "message": f"its worker process raised {type(exc).__name__}: {exc}"[:300],
+        "message": why[:300],
     }
