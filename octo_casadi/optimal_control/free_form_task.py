@@ -342,6 +342,9 @@ def solve_task(
     (:class:`.mesh_continuation.MeshContinuation`); ``'reduced-space'``: an SQP in the controls alone
     with the states marched on the final mesh, then IPOPT on the full NLP from that point
     (:class:`.reduced_space.ReducedSpaceCollocation`; the exact model only: ``smoothing`` is not used).
+    ``workers``: the starts run on this many processes at once (:mod:`.parallel_starts`; 1: one
+    after the other in this process). A script that uses more than 1 must call this under
+    ``if __name__ == "__main__":`` (the workers are spawned and import it).
     """
     if method not in METHODS:
         raise ParameterError(f"method = {method!r} is not allowed: use one of {', '.join(METHODS)}")
