@@ -198,9 +198,12 @@ def is_certified(cert: dict[str, Any]) -> bool:
 
 
 def _distinct(minima: list[dict[str, Any]], rel: float = 1e-3) -> list[dict[str, Any]]:
-    """The verified starts' answers, one per distinct effort (within ``rel``), lowest first."""
+    """The converged starts' answers (``optimal`` or ``acceptable``: verified, and IPOPT's
+    optimality test passed), one per distinct effort (within ``rel``), lowest first. A start that
+    stopped elsewhere (iteration limit, infeasibility declared, Ctrl-C) is no local minimum."""
     out: list[dict[str, Any]] = []
-    for m in sorted((m for m in minima if m["verified"]), key=lambda m: m["effort"]):
+    converged = (m for m in minima if m["verified"] and m["status"] in ("optimal", "acceptable"))
+    for m in sorted(converged, key=lambda m: m["effort"]):
         if not out or abs(m["effort"] - out[-1]["effort"]) > rel * out[-1]["effort"]:
             out.append(m)
     return out

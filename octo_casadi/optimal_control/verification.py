@@ -169,12 +169,21 @@ def wave_field_on(wave: WaveParameters, t_grid: np.ndarray, n: int) -> np.ndarra
     return wave_field(wave, t_grid[:-1], float(t_grid[1] - t_grid[0]), n)
 
 
+WAVE_SCAN_STEP = 0.05
+"""Step of the amplitude scan of :func:`wave_reference` when ac_a = 1 does not do the task (our
+choice: a point task's feasible amplitudes on the CI problem form one interval about 0.09 wide,
+0.34-0.43, measured; a narrower one between two scan points would be missed)."""
+
+
 def wave_reference(task: Task, model: ArmModel, t_grid: np.ndarray, step: float, xtol: float = 1e-6) -> dict[str, Any]:
     """The least wave amplitude (ac_t = T*, sampled on the control grid) that does the task.
 
-    A bracketing root finder (brentq) on the task margin of plain simulations at rtol 1e-8;
-    ``None`` entries when even ac_a = 1 does not do it. ``physically_possible`` and
-    ``impossible_state``: :func:`verify_field`'s check of the least wave's motion.
+    A bracketing root finder (brentq) on the task margin of plain simulations at rtol 1e-8,
+    between 1e-3 and 1. The margin need not grow with the amplitude: a strong wave overshoots a
+    target point. When ac_a = 1 does not do the task, the amplitudes are scanned upwards in steps of
+    :data:`WAVE_SCAN_STEP` and brentq brackets the first one that does (``search``: 'bracket' or
+    'scan'); ``None`` entries when none does. ``physically_possible`` and ``impossible_state``:
+    :func:`verify_field`'s check of the least wave's motion.
     """
     n = model.n_segments
     checks: dict[float, dict[str, Any]] = {}
@@ -190,20 +199,42 @@ def wave_reference(task: Task, model: ArmModel, t_grid: np.ndarray, step: float,
         runs[0] += 1
         return margin(ac_a)
 
-    hi = counted(1.0)
-    if hi < 0:
-        return {"ac_a": None, "effort": None, "runs": runs[0], "message": "no wave with ac_a <= 1 does the task"}
-    lo = counted(1e-3)
-    if lo >= 0:
+    search, lo_a, hi_a = "bracket", 1e-3, 1.0
+    if counted(1.0) < 0:
+        search = "scan"
+        scan = [a for a in np.round(np.arange(WAVE_SCAN_STEP, 1.0, WAVE_SCAN_STEP), 12) if a > lo_a]
+        feasible = None
+        for a in scan:
+            if counted(float(a)) >= 0:
+                feasible = float(a)
+                break
+            lo_a = float(a)
+        if feasible is None:
+            return {
+                "ac_a": None,
+                "effort": None,
+                "runs": runs[0],
+                "search": search,
+                "message": f"no wave with ac_a <= 1 (scanned in steps of {WAVE_SCAN_STEP:g}) does the task",
+            }
+        hi_a = feasible
+    if lo_a == 1e-3 and counted(1e-3) >= 0:
         a_star = 1e-3
     else:
-        a_star = brentq(counted, 1e-3, 1.0, xtol=xtol)
+        a_star = brentq(counted, lo_a, hi_a, xtol=xtol)
         # brentq's root may sit just inside the infeasible side: step to the feasible one
         while counted(a_star) < 0:
             a_star += xtol
     a = wave_field_on(WaveParameters(ac_a=a_star, ac_t=task.target_time), t_grid, n)
     physical = {k: checks[a_star].get(k) for k in ("physically_possible", "impossible_state")}
-    return {"ac_a": a_star, "effort": field_effort(t_grid, a), "runs": runs[0], "field": a, "xtol": xtol} | physical
+    return {
+        "ac_a": a_star,
+        "effort": field_effort(t_grid, a),
+        "runs": runs[0],
+        "field": a,
+        "xtol": xtol,
+        "search": search,
+    } | physical
 
 
 def pulse_field(t_grid: np.ndarray, n: int, task: Task, amplitude: float = 0.3) -> np.ndarray:

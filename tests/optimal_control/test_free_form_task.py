@@ -178,6 +178,41 @@ def test_least_wave_on_the_grid_does_the_task_and_a_smaller_one_does_not():
     assert not verify_field(task, model, t_grid, below, step=0.05)[0]["satisfied"]
 
 
+def test_least_wave_of_a_point_task_is_found_by_the_scan_though_the_strongest_wave_overshoots():
+    """A target point at the CI hold task's least wave's own tip at T*: the strongest wave (ac_a = 1)
+    overshoots it, so the margin is not monotone; the scan finds the least wave that does the task
+    (measured: the feasible amplitudes are about 0.34-0.43), and a slightly smaller one does not."""
+    hold = Task("hold", 0.2, hold=0.05, report_extra=0.0)
+    t_grid = ControlGrid(2).times(hold)
+    model = model4()
+    h = float(t_grid[1] - t_grid[0])
+    least = wave_reference(hold, model, t_grid, h, xtol=1e-4)
+    tip = verify_field(hold, model, t_grid, least["field"], step=h)[0]["tip_at_target"]
+    point = Task("point", 0.2, hold=0.05, target=tuple(tip), tolerance=0.01, report_extra=0.0)
+    ref = wave_reference(point, model, t_grid, h, xtol=1e-4)
+    assert ref["search"] == "scan" and least["search"] == "bracket"
+    assert ref["ac_a"] is not None and ref["ac_a"] < least["ac_a"]
+    assert verify_field(point, model, t_grid, ref["field"], step=h)[0]["satisfied"]
+    below = wave_field_on(oc.WaveParameters(ac_a=ref["ac_a"] - 2e-3, ac_t=0.2), t_grid, N)
+    assert not verify_field(point, model, t_grid, below, step=h)[0]["satisfied"]
+    one = wave_field_on(oc.WaveParameters(ac_a=1.0, ac_t=0.2), t_grid, N)
+    assert not verify_field(point, model, t_grid, one, step=h)[0]["satisfied"]
+
+
+def test_only_converged_starts_count_as_local_minima():
+    from octo_casadi.optimal_control.free_form_task import _distinct
+
+    records = [
+        {"start": "wave", "status": "optimal", "verified": True, "effort": 0.02883},
+        {"start": "pulse", "status": "optimal", "verified": True, "effort": 0.02883 * (1 + 1e-5)},
+        {"start": "zero", "status": "feasible", "verified": True, "effort": 0.02965},
+        {"start": "other", "status": "not_verified", "verified": False, "effort": 0.01},
+    ]
+    assert [m["start"] for m in _distinct(records)] == ["wave"]
+    records[2]["status"] = "acceptable"
+    assert [m["start"] for m in _distinct(records)] == ["wave", "zero"]
+
+
 def test_field_file_round_trips_through_the_simulate_command(tmp_path):
     t_grid = np.array([0.0, 0.05, 0.12, 0.2])
     rng = np.random.default_rng(3)
