@@ -6,6 +6,8 @@ name, the machine's load and the CPU time (with the worker processes') added. Th
 three processes (``--workers``; 1 runs them one after the other):
 
     python scripts/free_form_stages.py run ci4          # 4 segments, the CI hold task (minutes)
+    python scripts/free_form_stages.py run point4       # 4 segments, the CI problem's target-point task
+    python scripts/free_form_stages.py run rest4        # 4 segments, the CI problem's rest task
     python scripts/free_form_stages.py run doc8         # 8 segments, the documented task (about an hour)
     python scripts/free_form_stages.py run doc20 --starts wave --no-mesh-check   # 20 segments (hours)
     python scripts/free_form_stages.py report           # the markdown table of every stage on disk
@@ -48,6 +50,12 @@ class Stage:
     why: str = ""
 
 
+CI_WAVE_TIP = (0.11729128506743085, 0.1573495181973442)
+"""The tip at T* = 0.2 s [m] of the CI hold task's least wave (ac_a = 0.378337, 4 segments, sampled on
+its 2-interval grid), measured by ``wave_reference`` and ``verify_field``: the point task's target."""
+CI_WAVE_KINETIC = 3.4711280588778625e-4
+"""That wave's kinetic energy at T* [J], measured the same way: the rest task's bound is half of it."""
+
 STAGES = {
     "ci4": Stage(
         4,
@@ -55,6 +63,20 @@ STAGES = {
         2,
         1,
         why="the CI hold task: the 4-segment problem whose optimum does not fold the tip",
+    ),
+    "point4": Stage(
+        4,
+        Task("point", 0.2, hold=0.05, target=CI_WAVE_TIP, tolerance=0.01, report_extra=0.0),
+        2,
+        1,
+        why="the target-point task on the CI problem: the tip within 1 cm of the CI hold wave's own tip at T*",
+    ),
+    "rest4": Stage(
+        4,
+        Task("rest", 0.2, hold=0.05, kinetic_bound=0.5 * CI_WAVE_KINETIC, report_extra=0.0),
+        2,
+        1,
+        why="the rest task on the CI problem: S(T*) >= 0.95 with half the CI hold wave's kinetic energy at T*",
     ),
     "doc4": Stage(
         4, Task("hold", 0.5, hold=0.125), 4, 3, why="the documented task on 4 segments: its least wave folds the tip"
