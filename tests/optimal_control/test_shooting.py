@@ -449,3 +449,35 @@ def test_single_shooting_solve_task_certifies_the_ci_hold_optimum_from_every_sta
     assert cert["mesh_change"] < 1e-2
     assert result.reduced_hessian_min_eig is not None and result.reduced_hessian_min_eig > 0
     assert result.effort < 0.5 * result.wave_effort  # well below the least wave's: not a start returned
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", ["point", "rest"])
+def test_single_shooting_solve_task_certifies_the_ci_point_and_rest_tasks(kind):
+    """The target-point and rest tasks of the CI problem certified through ``solve_task``, the three
+    starts on three processes (measured: 317 s and 320 s at a load of 3-6, all starts converged to
+    one minimum; docs/optimal_control.md). The point task's least wave is found by the scan (the
+    strongest wave overshoots), so the effort is compared with a wave that does the same task."""
+    from octo_casadi.optimal_control.free_form_task import solve_task, wave_reference
+
+    hold_tr = transcription()
+    model = hold_tr.model(0.0)
+    ref = wave_reference(hold_tr.task, model, hold_tr.t_grid, hold_tr.h)
+    check, _ = verify_field(hold_tr.task, model, hold_tr.t_grid, ref["field"], step=hold_tr.h)
+    if kind == "point":
+        task = Task("point", 0.2, hold=0.05, target=tuple(check["tip_at_target"]), tolerance=0.01, report_extra=0.0)
+    else:
+        task = Task("rest", 0.2, hold=0.05, kinetic_bound=0.5 * check["kinetic_energy_at_target"], report_extra=0.0)
+    result = solve_task(
+        task, small_params(N), method="single-shooting", grid=ControlGrid(2), mesh=1, smoothing=(0.0,),
+        max_iter=80, workers=3,
+    )  # fmt: skip
+    cert = result.certification
+    assert cert["certified"], cert
+    assert all(r["status"] == "optimal" for r in result.starts), result.starts
+    assert result.wave_effort is not None and result.effort < 0.5 * result.wave_effort
+    if kind == "point":
+        assert result.verification["tip_max_distance"] <= task.tolerance
+    else:
+        assert result.verification["kinetic_energy_at_target"] <= task.kinetic_bound
+        assert result.verification["straightness_at_target"] >= task.threshold
