@@ -197,7 +197,7 @@ def is_certified(cert: dict[str, Any]) -> bool:
     )
 
 
-def _distinct(minima: list[dict[str, Any]], rel: float = 1e-3) -> list[dict[str, Any]]:
+def distinct_minima(minima: list[dict[str, Any]], rel: float = 1e-3) -> list[dict[str, Any]]:
     """The converged starts' answers (``optimal`` or ``acceptable``: verified, and IPOPT's
     optimality test passed), one per distinct effort (within ``rel``), lowest first. A start that
     stopped elsewhere (iteration limit, infeasibility declared, Ctrl-C) is no local minimum."""
@@ -492,7 +492,7 @@ def solve_task(
     }
     certified = is_certified(cert)
     cert["certified"] = certified
-    minima = [{"start": r["start"], "effort": r["effort"], "status": r["status"]} for r in _distinct(records)]
+    minima = [{"start": r["start"], "effort": r["effort"], "status": r["status"]} for r in distinct_minima(records)]
     status = rec["status"]
     if status == "optimal" and not certified:
         status = "not_certified"  # 'optimal' only when every certification check passed

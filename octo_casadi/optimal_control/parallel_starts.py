@@ -113,7 +113,7 @@ def run_starts_in_processes(
                     try:
                         done[name] = fut.result()
                     except Exception as exc:  # the worker died (or raised): this start failed, the others go on
-                        done[name] = (None, _failed(name, exc), None, None)
+                        done[name] = (None, failed_start(name, exc), None, None)
                 check_interrupt()
             drain()
     finally:
@@ -121,7 +121,7 @@ def run_starts_in_processes(
         progress.join_thread()
 
 
-def _failed(name: str, exc: BaseException) -> dict[str, Any]:
+def failed_start(name: str, exc: BaseException) -> dict[str, Any]:
     why = f"its worker process raised {type(exc).__name__}: {exc}"
     if isinstance(exc, BrokenProcessPool):
         why = (

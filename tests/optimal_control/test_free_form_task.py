@@ -200,7 +200,7 @@ def test_least_wave_of_a_point_task_is_found_by_the_scan_though_the_strongest_wa
 
 
 def test_only_converged_starts_count_as_local_minima():
-    from octo_casadi.optimal_control.free_form_task import _distinct
+    from octo_casadi.optimal_control.free_form_task import distinct_minima
 
     records = [
         {"start": "wave", "status": "optimal", "verified": True, "effort": 0.02883},
@@ -208,9 +208,9 @@ def test_only_converged_starts_count_as_local_minima():
         {"start": "zero", "status": "feasible", "verified": True, "effort": 0.02965},
         {"start": "other", "status": "not_verified", "verified": False, "effort": 0.01},
     ]
-    assert [m["start"] for m in _distinct(records)] == ["wave"]
+    assert [m["start"] for m in distinct_minima(records)] == ["wave"]
     records[2]["status"] = "acceptable"
-    assert [m["start"] for m in _distinct(records)] == ["wave", "zero"]
+    assert [m["start"] for m in distinct_minima(records)] == ["wave", "zero"]
 
 
 def test_field_file_round_trips_through_the_simulate_command(tmp_path):

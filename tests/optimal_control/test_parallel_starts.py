@@ -107,10 +107,10 @@ def test_solve_task_refuses_a_bad_workers_count():
 def test_a_start_whose_worker_died_says_why_and_what_to_try():
     from concurrent.futures.process import BrokenProcessPool
 
-    from octo_casadi.optimal_control.parallel_starts import _failed
+    from octo_casadi.optimal_control.parallel_starts import failed_start
 
-    rec = _failed("pulse", BrokenProcessPool("A process in the process pool was terminated abruptly"))
+    rec = failed_start("pulse", BrokenProcessPool("A process in the process pool was terminated abruptly"))
     assert rec["start"] == "pulse" and rec["status"] == "solver_failed" and not rec["verified"]
     assert 'if __name__ == "__main__":' in rec["message"] and "workers=1" in rec["message"]
-    other = _failed("zero", ValueError("bad"))
+    other = failed_start("zero", ValueError("bad"))
     assert other["message"] == "its worker process raised ValueError: bad"
