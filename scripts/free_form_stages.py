@@ -8,7 +8,7 @@ three processes (``--workers``; 1 runs them one after the other):
     python scripts/free_form_stages.py run ci4          # 4 segments, the CI hold task (minutes)
     python scripts/free_form_stages.py run point4       # 4 segments, the CI problem's target-point task
     python scripts/free_form_stages.py run rest4        # 4 segments, the CI problem's rest task
-    python scripts/free_form_stages.py run doc8         # 8 segments, the documented task (about an hour)
+    python scripts/free_form_stages.py run doc8         # 8 segments, the documented task (about 100 minutes)
     python scripts/free_form_stages.py run doc20 --starts wave --no-mesh-check   # 20 segments (hours)
     python scripts/free_form_stages.py report           # the markdown table of every stage on disk
 

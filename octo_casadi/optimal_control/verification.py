@@ -171,8 +171,8 @@ def wave_field_on(wave: WaveParameters, t_grid: np.ndarray, n: int) -> np.ndarra
 
 WAVE_SCAN_STEP = 0.05
 """Step of the amplitude scan of :func:`wave_reference` when ac_a = 1 does not do the task (our
-choice: a point task's feasible amplitudes on the CI problem form one interval about 0.09 wide,
-0.34-0.43, measured; a narrower one between two scan points would be missed)."""
+choice: a point task's feasible amplitudes on the CI problem run from 0.3426 to between 0.40 and
+0.45, measured; a feasible interval narrower than the step, between two scan points, would be missed)."""
 
 
 def wave_reference(task: Task, model: ArmModel, t_grid: np.ndarray, step: float, xtol: float = 1e-6) -> dict[str, Any]:
