@@ -253,6 +253,19 @@ def build_transcription(
     return MeshContinuation(task, params, objective=objective, grid=grid, mesh=mesh)
 
 
+def failed_record(name: str, message: str, wall_time: float | None = None) -> dict[str, Any]:
+    """The record of a start that gave no point (status ``solver_failed``), with why."""
+    rec = {
+        "start": name,
+        "status": "solver_failed",
+        "ipopt_status": "error",
+        "effort": None,
+        "verified": False,
+        "message": message[:300],
+    }
+    return rec if wall_time is None else rec | {"wall_time": wall_time}
+
+
 def solve_start(
     transcription: Any,
     model: Any,
@@ -282,16 +295,7 @@ def solve_start(
             **({"reduced_hessian": False} if deferred_eig else {}),
         )
     except RuntimeError as exc:
-        failed = {
-            "start": name,
-            "status": "solver_failed",
-            "ipopt_status": "error",
-            "effort": None,
-            "verified": False,
-            "message": str(exc)[:300],
-            "wall_time": time.perf_counter() - t0,
-        }
-        return None, failed, None, None
+        return None, failed_record(name, str(exc), time.perf_counter() - t0), None, None
     t_verify = time.perf_counter()
     check, traj = verify_field(
         task,

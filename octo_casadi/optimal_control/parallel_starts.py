@@ -122,6 +122,7 @@ def run_starts_in_processes(
 
 
 def failed_start(name: str, exc: BaseException) -> dict[str, Any]:
+    """The record of a start whose worker raised or died (``exc``), saying why."""
     why = f"its worker process raised {type(exc).__name__}: {exc}"
     if isinstance(exc, BrokenProcessPool):
         why = (
@@ -129,11 +130,6 @@ def failed_start(name: str, exc: BaseException) -> dict[str, Any]:
             'start: a script that calls solve_task with workers > 1 must do so under `if __name__ == "__main__":`); '
             "try workers=1"
         )
-    return {
-        "start": name,
-        "status": "solver_failed",
-        "ipopt_status": "error",
-        "effort": None,
-        "verified": False,
-        "message": why[:300],
-    }
+    from .free_form_task import failed_record
+
+    return failed_record(name, why)

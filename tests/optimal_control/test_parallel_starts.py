@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import functools
 import multiprocessing
-import time
+import signal
 
 import numpy as np
 import pytest
@@ -64,27 +64,28 @@ def test_starts_on_two_processes_give_the_answers_of_one_after_the_other(monkeyp
 
 
 def test_ctrl_c_in_the_driver_stops_the_workers_at_once():
-    """The first reported iteration raises KeyboardInterrupt (what Ctrl-C does in the driver):
-    it propagates within seconds and no worker process is left alive."""
+    """The first reported iteration raises KeyboardInterrupt (what Ctrl-C does in the driver): it
+    propagates, the workers (each still in its IPOPT run of up to 200 iterations) are killed rather
+    than waited for, and none is left alive. Judged by the workers' exit codes, not by a clock."""
     n_segments = 4
     grid = ControlGrid(2)
     t_grid = grid.times(TASK)
     solve_kw = {"smoothing": (0.0,), "max_iter": 200, "print_level": 0, "objective_scale": 0.1, "deferred_eig": True}
     spec = StartSpec(TASK, small_params(n_segments), "single-shooting", grid, 1, Objective(), "mesh", solve_kw)
     fields = {"pulse": pulse_field(t_grid, n_segments, TASK), "zero": np.zeros((len(t_grid) - 1, n_segments))}
-    seen: list[float] = []
+    before = {p.pid for p in multiprocessing.active_children()}
+    workers: list[multiprocessing.Process] = []
 
     def tick(k: int, f: float, start: str) -> None:
-        seen.append(time.perf_counter())
+        workers.extend(p for p in multiprocessing.active_children() if p.pid not in before)
         raise KeyboardInterrupt
 
-    before = {p.pid for p in multiprocessing.active_children()}
     done: dict = {}
     with pytest.raises(KeyboardInterrupt):
         run_starts_in_processes(spec, fields, 2, tick, done)
-    stopped = time.perf_counter()
-    assert seen and stopped - seen[0] < 5.0
+    assert workers  # an iteration was reported while the workers ran
     assert done == {}  # no start had finished: nothing is made up
+    assert all(p.exitcode == -signal.SIGKILL for p in workers), [p.exitcode for p in workers]
     alive = [p for p in multiprocessing.active_children() if p.pid not in before and p.is_alive()]
     assert alive == []
 
