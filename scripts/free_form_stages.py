@@ -9,6 +9,8 @@ three processes (``--workers``; 1 runs them one after the other):
     python scripts/free_form_stages.py run point4       # 4 segments, the CI problem's target-point task
     python scripts/free_form_stages.py run rest4        # 4 segments, the CI problem's rest task
     python scripts/free_form_stages.py run doc8         # 8 segments, the documented task (about 100 minutes)
+    python scripts/free_form_stages.py run point8       # 8 segments, the target-point task of the same window
+    python scripts/free_form_stages.py run rest8        # 8 segments, the rest task of the same window
     python scripts/free_form_stages.py run doc20 --starts wave --no-mesh-check   # 20 segments (hours)
     python scripts/free_form_stages.py report           # the markdown table of every stage on disk
 
@@ -55,6 +57,11 @@ CI_WAVE_TIP = (0.11729128506743085, 0.1573495181973442)
 its 2-interval grid), measured by ``wave_reference`` and ``verify_field``: the point task's target."""
 CI_WAVE_KINETIC = 3.4711280588778625e-4
 """That wave's kinetic energy at T* [J], measured the same way: the rest task's bound is half of it."""
+DOC8_WAVE_TIP = (0.19824114829496758, 0.09491399567922326)
+"""The tip at T* = 0.5 s [m] of the documented task's least wave on 8 segments (ac_a = 0.0919545, sampled
+on its 4-interval grid; doc8's ``wave_ac_a``), measured by ``verify_field``: the 8-segment point task's target."""
+DOC8_WAVE_KINETIC = 3.066508178958242e-05
+"""That wave's kinetic energy at T* [J], measured the same way: the 8-segment rest task's bound is half of it."""
 
 STAGES = {
     "ci4": Stage(
@@ -83,6 +90,20 @@ STAGES = {
     ),
     "doc8": Stage(
         8, Task("hold", 0.5, hold=0.125), 4, 3, why="the documented task; no wave measured on 8 segments folds"
+    ),
+    "point8": Stage(
+        8,
+        Task("point", 0.5, hold=0.125, target=DOC8_WAVE_TIP, tolerance=0.01),
+        4,
+        3,
+        why="the target-point task on 8 segments: the tip within 1 cm of the documented least wave's tip at T*, held",
+    ),
+    "rest8": Stage(
+        8,
+        Task("rest", 0.5, hold=0.125, kinetic_bound=0.5 * DOC8_WAVE_KINETIC),
+        4,
+        3,
+        why="the rest task on 8 segments: S(T*) >= 0.95 with half the documented least wave's kinetic energy at T*",
     ),
     "doc20": Stage(20, Task("hold", 0.5, hold=0.125), 4, 3, why="the documented task on the paper's arm"),
 }
