@@ -57,9 +57,13 @@ CI_WAVE_TIP = (0.11729128506743085, 0.1573495181973442)
 its 2-interval grid), measured by ``wave_reference`` and ``verify_field``: the point task's target."""
 CI_WAVE_KINETIC = 3.4711280588778625e-4
 """That wave's kinetic energy at T* [J], measured the same way: the rest task's bound is half of it."""
-DOC8_WAVE_TIP = (0.19824114829496758, 0.09491399567922326)
-"""The tip at T* = 0.5 s [m] of the documented task's least wave on 8 segments (ac_a = 0.0919545, sampled
-on its 4-interval grid; doc8's ``wave_ac_a``), measured by ``verify_field``: the 8-segment point task's target."""
+DOC8_POINT = (0.23115624, 0.00269314)
+"""The 8-segment point task's target [m]: the middle of the box the tip of the wave at ac_a = 0.3 (ac_t =
+T* = 0.5 s, sampled on the 4-interval grid) sweeps over the window [0.5, 0.625] s, which that tip keeps
+within 7.4 mm of (measured by ``verify_field``). Our choice: the documented least wave's own tip at
+T* cannot be the target as on the CI problem, since on 8 segments the extended arm keeps turning
+through the hold and that tip moves 4 cm (no wave stays within 1 cm of it); from ac_a = 0.3 on
+the tip settles (within 3-7 mm of the box's middle)."""
 DOC8_WAVE_KINETIC = 3.066508178958242e-05
 """That wave's kinetic energy at T* [J], measured the same way: the 8-segment rest task's bound is half of it."""
 
@@ -93,10 +97,10 @@ STAGES = {
     ),
     "point8": Stage(
         8,
-        Task("point", 0.5, hold=0.125, target=DOC8_WAVE_TIP, tolerance=0.01),
+        Task("point", 0.5, hold=0.125, target=DOC8_POINT, tolerance=0.01),
         4,
         3,
-        why="the target-point task on 8 segments: the tip within 1 cm of the documented least wave's tip at T*, held",
+        why="the target-point task on 8 segments: the tip within 1 cm of where the wave at ac_a = 0.3 holds it",
     ),
     "rest8": Stage(
         8,

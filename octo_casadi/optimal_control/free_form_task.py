@@ -24,6 +24,7 @@ The answer's status is that of :func:`.task.status_of`, except that ``optimal`` 
 from __future__ import annotations
 
 import math
+import sys
 import time
 from dataclasses import asdict, dataclass, field
 from functools import partial
@@ -326,6 +327,28 @@ def solve_start(
     return sol, rec, traj, check
 
 
+def _say(message: str) -> None:
+    """One line of progress on stderr, between the bars."""
+    from tqdm import tqdm
+
+    tqdm.write(message, file=sys.stderr)
+
+
+def _least_wave(task: Task, model: Any, t_grid: np.ndarray, h: float, progress: bool) -> dict[str, Any]:
+    """:func:`.verification.wave_reference`, with a bar of its plain simulations when ``progress``."""
+    if not progress:
+        return wave_reference(task, model, t_grid, h)
+    from tqdm import tqdm
+
+    with tqdm(desc="free-form: least wave", unit="simulation", leave=False) as bar:
+
+        def tick(ac_a: float, margin: float) -> None:
+            bar.update()
+            bar.set_postfix_str(f"ac_a {ac_a:.6g} {'does' if margin >= 0 else 'misses'} the task")
+
+        return wave_reference(task, model, t_grid, h, progress=tick)
+
+
 def solve_task(
     task: Task,
     params: ArmParameters,
@@ -373,7 +396,7 @@ def solve_task(
     model = transcription.model(smoothing[-1])
     t_grid, h = transcription.t_grid, transcription.h
     t_wave = time.perf_counter()
-    wave = wave_reference(task, model, t_grid, h)
+    wave = _least_wave(task, model, t_grid, h, progress)
     timing: dict[str, Any] = {"wave_reference": time.perf_counter() - t_wave, "wave_simulations": wave.get("runs")}
     # shooting: the reduced Hessian (one more Hessian, the costly part of a shooting iteration) of the kept start only
     deferred_eig = method != "collocation"
@@ -447,6 +470,8 @@ def solve_task(
     sol, rec, traj, check = best
     if deferred_eig and not interrupted and sol.ipopt_status in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
         t_eig = time.perf_counter()
+        if progress:
+            _say(f"free-form: the reduced Hessian at the kept start ({rec['start']}): one more Hessian")
         sol.reduced_hessian_min_eig = transcription.reduced_hessian_min_eig(
             smoothing[-1], sol.w, sol.lam_g, sol.lam_x, sol.objective_scale
         )
@@ -454,8 +479,16 @@ def solve_task(
     mesh_change = None
     doubled: dict[str, Any] | None = None
     if check_mesh and not interrupted and rec["status"] in ("optimal", "acceptable"):
-        # warm-started from the optimum (each transcription's ``doubled``)
-        fine = transcription.doubled(sol, smoothing=(smoothing[-1],), max_iter=max_iter, progress=tick)
+        # warm-started from the optimum (each transcription's ``doubled``); its own bar (the starts' is closed)
+        if progress:
+            from tqdm import tqdm
+
+            bar = tqdm(desc=f"free-form: mesh check (M = {2 * mesh})", unit="it", leave=False)
+        try:
+            fine = transcription.doubled(sol, smoothing=(smoothing[-1],), max_iter=max_iter, progress=tick)
+        finally:
+            if bar is not None:
+                bar.close()
         mesh_change = abs(fine.effort - sol.effort) / max(sol.effort, 1e-300)
         timing["mesh_check"] = fine.wall_time
         doubled = {

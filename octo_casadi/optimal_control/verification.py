@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -170,20 +171,32 @@ def wave_field_on(wave: WaveParameters, t_grid: np.ndarray, n: int) -> np.ndarra
 
 
 WAVE_SCAN_STEP = 0.05
-"""Step of the amplitude scan of :func:`wave_reference` when ac_a = 1 does not do the task (our
-choice: a point task's feasible amplitudes on the CI problem run from 0.3426 to between 0.40 and
-0.45, measured; a feasible interval narrower than the step, between two scan points, would be missed)."""
+"""Step of the amplitude scan of :func:`wave_reference` (our choice: a point task's feasible
+amplitudes on the CI problem run from 0.3426 to between 0.40 and 0.45, measured; a feasible
+interval narrower than the step, between two scan points, would be missed)."""
 
 
-def wave_reference(task: Task, model: ArmModel, t_grid: np.ndarray, step: float, xtol: float = 1e-6) -> dict[str, Any]:
+def wave_reference(
+    task: Task,
+    model: ArmModel,
+    t_grid: np.ndarray,
+    step: float,
+    xtol: float = 1e-6,
+    progress: Callable[[float, float], None] | None = None,
+) -> dict[str, Any]:
     """The least wave amplitude (ac_t = T*, sampled on the control grid) that does the task.
 
-    A bracketing root finder (brentq) on the task margin of plain simulations at rtol 1e-8,
-    between 1e-3 and 1. The margin need not grow with the amplitude: a strong wave overshoots a
-    target point. When ac_a = 1 does not do the task, the amplitudes are scanned upwards in steps of
-    :data:`WAVE_SCAN_STEP` and brentq brackets the first one that does (``search``: 'bracket' or
+    A bracketing root finder (brentq) on the task margin of plain simulations at rtol 1e-8.
+    For a hold task, between 1e-3 and 1 (``search`` 'bracket'): its margin, S over the window,
+    grows with the amplitude (measured). The margins of the rest and point tasks need not: a
+    strong wave overshoots a target point (on 8 segments a point task of docs/optimal_control.md is
+    met at ac_a = 0.3, missed at 0.4 and met again from 0.6, where brentq on [1e-3, 1] returned
+    0.467), and the kinetic energy at T* need not fall as the amplitude grows. So for them, and
+    for a hold task that ac_a = 1 does not do, the amplitudes are scanned upwards in
+    steps of :data:`WAVE_SCAN_STEP` and brentq brackets the first one that does (``search``
     'scan'); ``None`` entries when none does. ``physically_possible`` and ``impossible_state``:
-    :func:`verify_field`'s check of the least wave's motion.
+    :func:`verify_field`'s check of the least wave's motion. ``progress(ac_a, margin)`` is called
+    after each plain simulation (margin >= 0: the wave does the task).
     """
     n = model.n_segments
     checks: dict[float, dict[str, Any]] = {}
@@ -197,12 +210,15 @@ def wave_reference(task: Task, model: ArmModel, t_grid: np.ndarray, step: float,
 
     def counted(ac_a: float) -> float:
         runs[0] += 1
-        return margin(ac_a)
+        m = margin(ac_a)
+        if progress is not None:
+            progress(ac_a, m)
+        return m
 
     search, lo_a, hi_a = "bracket", 1e-3, 1.0
-    if counted(1.0) < 0:
+    if task.kind != "hold" or counted(1.0) < 0:
         search = "scan"
-        scan = [a for a in np.round(np.arange(WAVE_SCAN_STEP, 1.0, WAVE_SCAN_STEP), 12) if a > lo_a]
+        scan = [a for a in np.round(np.arange(WAVE_SCAN_STEP, 1.0 + 1e-9, WAVE_SCAN_STEP), 12) if a > lo_a]
         feasible = None
         for a in scan:
             if counted(float(a)) >= 0:

@@ -167,8 +167,12 @@ def test_least_wave_on_the_grid_does_the_task_and_a_smaller_one_does_not():
     task = Task("hold", 0.4, hold=0.1, report_extra=0.0)
     t_grid = ControlGrid(4).times(task)
     model = model4()
-    ref = wave_reference(task, model, t_grid, 0.05, xtol=1e-4)
+    seen: list[tuple[float, float]] = []
+    ref = wave_reference(task, model, t_grid, 0.05, xtol=1e-4, progress=lambda a, m: seen.append((a, m)))
     assert ref["ac_a"] is not None and 0 < ref["ac_a"] < 1
+    # the progress callback reports every plain simulation, the last one the least wave, which does the task
+    assert len(seen) == ref["runs"] and seen[-1][0] == ref["ac_a"] and seen[-1][1] >= 0
+    assert any(m < 0 for _, m in seen)
     assert ref["effort"] == pytest.approx(field_effort(t_grid, ref["field"]))
     check = verify_field(task, model, t_grid, ref["field"], step=0.05)[0]
     assert ref["physically_possible"] == check["physically_possible"]
@@ -197,6 +201,24 @@ def test_least_wave_of_a_point_task_is_found_by_the_scan_though_the_strongest_wa
     assert not verify_field(point, model, t_grid, below, step=h)[0]["satisfied"]
     one = wave_field_on(oc.WaveParameters(ac_a=1.0, ac_t=0.2), t_grid, N)
     assert not verify_field(point, model, t_grid, one, step=h)[0]["satisfied"]
+
+
+def test_least_wave_of_a_point_task_is_the_first_that_does_it_though_a_stronger_one_misses():
+    """On 8 segments (the documented window, T* = 0.5 s, H = 0.125 s, K = 4) a target point where
+    the wave at ac_a = 0.3 settles its tip (docs: the point8 stage) is held by that wave, missed by
+    the wave at 0.4 and held again from 0.6 (measured): brentq on [1e-3, 1] would return a crossing
+    near 0.467. The scan must return the first amplitude that does the task, below 0.3."""
+    p = oc.ArmParameters()
+    model = oc.build_arm_model(p.replace(geometry=p.geometry.replace(n_segments=8)))
+    task = Task("point", 0.5, hold=0.125, target=(0.23115624, 0.00269314), tolerance=0.01)
+    t_grid = ControlGrid(4).times(task)
+    h = float(t_grid[1] - t_grid[0]) / 3
+    ref = wave_reference(task, model, t_grid, h, xtol=1e-4)
+    assert ref["search"] == "scan" and 0.25 < ref["ac_a"] < 0.3
+    assert verify_field(task, model, t_grid, ref["field"], step=h)[0]["satisfied"]
+    for ac_a, done in ((ref["ac_a"] - 2e-3, False), (0.4, False), (0.6, True)):
+        wave = wave_field_on(oc.WaveParameters(ac_a=ac_a, ac_t=0.5), t_grid, 8)
+        assert verify_field(task, model, t_grid, wave, step=h)[0]["satisfied"] is done, ac_a
 
 
 def test_only_converged_starts_count_as_local_minima():
