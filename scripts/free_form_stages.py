@@ -12,6 +12,7 @@ three processes (``--workers``; 1 runs them one after the other):
     python scripts/free_form_stages.py run point8       # 8 segments, the target-point task of the same window
     python scripts/free_form_stages.py run rest8        # 8 segments, the rest task of the same window
     python scripts/free_form_stages.py run doc20 --starts wave --no-mesh-check   # 20 segments (hours)
+    python scripts/free_form_stages.py run doc20 --starts "" --start-from doc8   # from the 8-segment answer
     python scripts/free_form_stages.py report           # the markdown table of every stage on disk
 
 Results go to docs/optimal_control/free_form_stage_<name>.json (written atomically); a stage already
@@ -36,7 +37,7 @@ import numpy as np
 import octo_casadi as oc
 from octo_casadi.cli import run_guarded
 from octo_casadi.files import atomic_write
-from octo_casadi.optimal_control import ControlGrid, Task, solve_task
+from octo_casadi.optimal_control import ControlGrid, Task, resample_segments, solve_task
 from octo_casadi.optimal_control.field_shape import field_shape
 
 OUT = Path(__file__).resolve().parents[1] / "docs" / "optimal_control"
@@ -129,8 +130,21 @@ def path_of(name: str) -> Path:
     return OUT / f"free_form_stage_{name}.json"
 
 
-def run(name: str, starts: tuple[str, ...], check_mesh: bool, max_iter: int, workers: int = 1) -> dict:
+def carried_over(source: str, st: Stage) -> np.ndarray:
+    """Stage ``source``'s answer (on disk) as a start for stage ``st``: on the same control grid,
+    carried over to ``st``'s segment count along the arm (``resample_segments``)."""
+    data = json.loads(path_of(source).read_text())
+    t_grid = ControlGrid(st.intervals).times(st.task)
+    if not np.allclose(data["t_grid"], t_grid, rtol=0, atol=1e-9):
+        raise SystemExit(f"--start-from {source}: its control grid {data['t_grid']} is not {t_grid.tolist()}")
+    return resample_segments(np.asarray(data["activation"]), st.segments)
+
+
+def run(
+    name: str, starts: tuple[str, ...], check_mesh: bool, max_iter: int, workers: int = 1, start_from: str | None = None
+) -> dict:
     st = STAGES[name]
+    given = {} if start_from is None else {f"from_{start_from}": carried_over(start_from, st)}
     load0 = os.getloadavg()
     cpu0 = time.process_time()
     children0 = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -147,6 +161,7 @@ def run(name: str, starts: tuple[str, ...], check_mesh: bool, max_iter: int, wor
         max_iter=max_iter,
         progress=True,
         workers=workers,
+        start_fields=given,
     )
     print(result.summary())
     data = result.to_dict() | {
@@ -156,6 +171,7 @@ def run(name: str, starts: tuple[str, ...], check_mesh: bool, max_iter: int, wor
         "mesh": st.mesh,
         "cpu_time": time.process_time() - cpu0 + _children_cpu() - (children0.ru_utime + children0.ru_stime),
         "workers": workers,
+        "start_from": start_from,
         "load_average": {"start": load0[0], "end": os.getloadavg()[0]},
         "octo_casadi": oc.__version__,
     }
@@ -203,6 +219,11 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("--max-iter", type=int, default=80)
     r.add_argument("--workers", type=int, default=3, help="processes the starts run on (default 3: one per start)")
     r.add_argument("--force", action="store_true", help="rerun a stage already on disk")
+    r.add_argument(
+        "--start-from",
+        choices=sorted(STAGES),
+        help="one more start: that stage's answer (on disk), carried over to this stage's segments",
+    )
     sub.add_parser("report", help="the markdown table of the stages on disk")
     args = ap.parse_args(argv)
     if args.command == "report":
@@ -212,7 +233,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{path_of(args.stage)} exists: not rerun (--force reruns it)")
         return 0
     starts = tuple(s.strip() for s in args.starts.split(",") if s.strip())
-    run(args.stage, starts, not args.no_mesh_check, args.max_iter, args.workers)
+    if args.start_from is not None and not path_of(args.start_from).exists():
+        print(f"--start-from {args.start_from}: {path_of(args.start_from)} does not exist: run that stage first")
+        return 2
+    run(args.stage, starts, not args.no_mesh_check, args.max_iter, args.workers, args.start_from)
     return 0
 
 

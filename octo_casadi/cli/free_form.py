@@ -19,6 +19,8 @@ def free_form_command(args: argparse.Namespace) -> int:
     import json
     import math
 
+    import numpy as np
+
     from ..optimal_control.free_form_task import (
         MAX_WORKERS,
         START_KINDS,
@@ -26,7 +28,7 @@ def free_form_command(args: argparse.Namespace) -> int:
         arm_variant,
         solve_task,
     )
-    from ..optimal_control.task import ControlGrid, Task, save_field
+    from ..optimal_control.task import ControlGrid, Task, load_field, resample_segments, save_field
     from ..parameters import ArmParameters
     from ..trajectory import atomic_write
 
@@ -38,7 +40,7 @@ def free_form_command(args: argparse.Namespace) -> int:
         value = getattr(args, name)
         if value is not None and not math.isfinite(value):
             raise ParameterError(f"--{name.replace('_', '-')} = {value!r} is not finite: use a number")
-    workers = len(starts) if args.workers is None else args.workers
+    workers = len(starts) + (args.start_field is not None) if args.workers is None else args.workers
     if workers > MAX_WORKERS:
         raise ParameterError(f"--workers = {workers} is out of range: use an integer >= 1 and <= {MAX_WORKERS}")
     if args.task == "point" and (args.target_x is None or args.target_y is None):
@@ -66,8 +68,23 @@ def free_form_command(args: argparse.Namespace) -> int:
     if args.shear_viscosity is not None:
         with flags_named(**{"MuscleParameters.shear_viscosity": "--shear-viscosity"}):
             arm = arm.replace(muscle=arm.muscle.replace(shear_viscosity=args.shear_viscosity))
+    start_fields = {}
+    if args.start_field is not None:
+        t_file, a_file = load_field(args.start_field)
+        t_grid = ControlGrid(args.intervals).times(task)
+        if t_file.shape != t_grid.shape or not np.allclose(t_file, t_grid, rtol=0, atol=1e-9):
+            raise ParameterError(
+                f"--start-field = {args.start_field!r} has switch times {np.round(t_file, 6).tolist()} s: "
+                f"use a field on this task's grid, {np.round(t_grid, 6).tolist()} s "
+                "(--target-time, --hold, --intervals)"
+            )
+        if a_file.shape[1] != args.segments:
+            print(f"  start 'file': {a_file.shape[1]} segments carried over to {args.segments} along the arm")
+            a_file = resample_segments(a_file, args.segments)
+        start_fields["file"] = a_file
     arm_text = arm_variant(arm)["description"]
-    print(f"octo-arm free-form: {arm_text}, {task.describe()}, {args.method}, starts {','.join(starts)}")
+    names = ",".join((*starts, *start_fields))
+    print(f"octo-arm free-form: {arm_text}, {task.describe()}, {args.method}, starts {names}")
     try:
         result = solve_task(
             task,
@@ -81,6 +98,7 @@ def free_form_command(args: argparse.Namespace) -> int:
             progress=not args.no_progress,
             continuation=args.continuation,
             workers=workers,
+            start_fields=start_fields,
         )
     except FreeFormFailure as exc:
         advice = "Try: other --starts, more --max-iter or a coarser --mesh"

@@ -252,6 +252,12 @@ def _add_free_form_parser(sub) -> None:
         help="collocation: reach --mesh over coarser meshes (default), or by an SQP in the controls then IPOPT",
     )
     ffp.add_argument("--starts", default="wave,pulse,zero", metavar="LIST", help="comma list of wave, pulse, zero")
+    ffp.add_argument(
+        "--start-field",
+        metavar="FIELD.npz",
+        help="one more start, named 'file': a field written by --field on the same control grid "
+        "(another segment count is carried over along the arm)",
+    )
     ffp.add_argument("--max-iter", type=positive_int, default=300, metavar="K", help="IPOPT iterations per stage")
     ffp.add_argument(
         "--workers",

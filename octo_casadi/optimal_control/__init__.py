@@ -9,7 +9,7 @@ from .freeform import FreeFormResult, effort, front_times, solve_free_form, wave
 from .measure import straightness_function
 from .sensitivity import ForwardReach, reach_function, sensitivity_options
 from .target import ReachTarget
-from .task import ControlGrid, Objective, Task, field_effort, load_field, save_field, status_of
+from .task import ControlGrid, Objective, Task, field_effort, load_field, resample_segments, save_field, status_of
 
 
 def solve_task(*args, **kwargs):
@@ -29,6 +29,7 @@ __all__ = [
     "Task",
     "field_effort",
     "load_field",
+    "resample_segments",
     "save_field",
     "solve_task",
     "status_of",

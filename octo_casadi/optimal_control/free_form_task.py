@@ -26,6 +26,7 @@ from __future__ import annotations
 import math
 import sys
 import time
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
 from functools import partial
 from typing import Any
@@ -327,6 +328,25 @@ def solve_start(
     return sol, rec, traj, check
 
 
+def _checked_starts(fields: Mapping[str, np.ndarray], t_grid: np.ndarray, n: int) -> dict[str, np.ndarray]:
+    """The given start fields, each checked against the task's grid (K x n, values in [0, 1])."""
+    out: dict[str, np.ndarray] = {}
+    K = len(t_grid) - 1
+    for name, a in fields.items():
+        if name in START_KINDS or not isinstance(name, str) or not name:
+            raise ParameterError(f"start_fields name {name!r} is not allowed: use a new name, not {START_KINDS}")
+        a = np.asarray(a, dtype=float)
+        if a.shape != (K, n):
+            raise ParameterError(
+                f"start field {name!r} has shape {a.shape}: use ({K}, {n}), this task's {K} control intervals "
+                f"(switch times {np.round(t_grid, 6).tolist()} s) by {n} segments"
+            )
+        if not np.all(np.isfinite(a)) or a.min() < 0 or a.max() > 1:
+            raise ParameterError(f"start field {name!r} holds values outside [0, 1]: activations must lie in [0, 1]")
+        out[name] = a
+    return out
+
+
 def _say(message: str) -> None:
     """One line of progress on stderr, between the bars."""
     from tqdm import tqdm
@@ -365,6 +385,7 @@ def solve_task(
     print_level: int = 0,
     continuation: str = "mesh",
     workers: int = 1,
+    start_fields: Mapping[str, np.ndarray] | None = None,
 ) -> TaskResult:
     """Least-effort field for ``task`` by ``method``; see the module docstring for what is checked.
 
@@ -375,19 +396,23 @@ def solve_task(
     ``workers``: the starts run on this many processes at once (:mod:`.parallel_starts`; 1: one
     after the other in this process). A script that uses more than 1 must call this under
     ``if __name__ == "__main__":`` (the workers are spawned and import it).
+    ``start_fields``: more starts, by name (K x n fields on the task's control grid, e.g. a
+    coarser arm's optimum carried over by :func:`.task.resample_segments`), run after ``starts``;
+    the certification still asks for the three standard starts.
     """
     if method not in METHODS:
         raise ParameterError(f"method = {method!r} is not allowed: use one of {', '.join(METHODS)}")
     if continuation not in CONTINUATIONS:
         raise ParameterError(f"continuation = {continuation!r} is not allowed: use one of {', '.join(CONTINUATIONS)}")
     bad = [s for s in starts if s not in START_KINDS]
-    if bad or not starts:
+    if bad or not (starts or start_fields):
         raise ParameterError(
             f"starts = {','.join(starts)!r} is not allowed: use a comma list of {', '.join(START_KINDS)}"
         )
+    grid = grid or ControlGrid()
+    given = _checked_starts(start_fields or {}, grid.times(task), params.geometry.n_segments)
     if not (isinstance(workers, int) and 1 <= workers <= MAX_WORKERS):
         raise ParameterError(f"workers = {workers!r} is out of range: use an integer >= 1 and <= {MAX_WORKERS}")
-    grid = grid or ControlGrid()
     objective = objective or Objective()
     t_start = time.perf_counter()
     if continuation == "reduced-space" and method == "collocation":
@@ -406,7 +431,8 @@ def solve_task(
         else wave_field_on(WaveParameters(ac_a=0.5, ac_t=task.target_time), t_grid, model.n_segments),
         "pulse": pulse_field(t_grid, model.n_segments, task),
         "zero": np.zeros((len(t_grid) - 1, model.n_segments)),
-    }
+    } | given
+    starts = (*starts, *given)
     # one objective scale for every start: the zero start's own effort is 0 (stages.objective_scale_of)
     scale = wave["effort"] if wave.get("effort") else None
     bar = None

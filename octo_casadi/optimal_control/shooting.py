@@ -539,6 +539,7 @@ class ShootingTranscription(CollocationTranscription):
                     st["hessians"] = hess.calls
                     st["hessian_time"] = hess.seconds
                     st["hessian_blocks_left_out"] = len(getattr(hess, "failed_blocks", ()))
+                    st["hessian_columns_left_out"] = len(getattr(hess, "failed_columns", ()))
                 stages += run.stages
                 total += run.iterations
             run.stages, run.iterations = stages, total

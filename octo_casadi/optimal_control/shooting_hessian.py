@@ -184,14 +184,37 @@ class SingleShootingHessian(LagrangianHessian):
         self.calls = 0
         self.gradients = 0
         """Chained gradients evaluated so far (the cost: each about three plain integrations of its chain)."""
+        self.failed_columns: list[tuple[int, int]] = []
+        """(Hessian call, control index in vec(U)) of every column left out because its chain's
+        integration failed both ways (the forward and the backward difference)."""
 
     def _mapped(self, P: int) -> ca.Function:
         if P not in self._maps:
             self._maps[P] = self._switch.map(P, "thread", self.workers)
         return self._maps[P]
 
+    def _by_column(
+        self, which: np.ndarray, xs: np.ndarray, Xs: np.ndarray, Us: np.ndarray, lam: np.ndarray
+    ) -> np.ndarray:
+        """The mapped call's columns one at a time (n, K P); NaN in a column whose integration failed."""
+        P, K = which.shape[1], self.K
+        Xs1 = Xs[:, : self.N]
+        G = np.full((self.n, K * P), np.nan)
+        for col in range(P):
+            try:
+                G[:, col * K : (col + 1) * K] = np.asarray(
+                    self._switch(which[0, col], xs[:, col], Xs1, Us[:, col * K : (col + 1) * K], lam[:, col])
+                )
+            except RuntimeError:
+                pass
+        return G
+
     def hessian(self, u: np.ndarray, lam_f: float, lam_g: np.ndarray) -> np.ndarray:
-        """The Lagrangian's Hessian (n K x n K, in vec(U) order: U[:, 0], U[:, 1], ...)."""
+        """The Lagrangian's Hessian (n K x n K, in vec(U) order: U[:, 0], U[:, 1], ...).
+
+        A column whose chain IDAS cannot integrate is taken by the backward difference; if that
+        fails too, it is left out (its constraint curvature zero) and recorded in ``failed_columns``.
+        """
         self.calls += 1
         n, K, M, d = self.n, self.K, self.M, self.d
         u = np.asarray(u, dtype=float).ravel()
@@ -223,16 +246,37 @@ class SingleShootingHessian(LagrangianHessian):
             self.gradients += len(items)
             scale = np.abs(lam_g).max()  # the adjoint sweeps' tolerance is for multipliers of at most 1
             lam = np.tile(lam_g[:, None] / scale, (1, P))
-            G = scale * np.asarray(self._mapped(P)(which[None, :], xs, np.tile(Xs, (1, P)), Us, lam))
+            args = (which[None, :], xs, np.tile(Xs, (1, P)), Us, lam)
+            try:
+                G = scale * np.asarray(self._mapped(P)(*args))
+            except RuntimeError:  # IDAS failed in some column: column by column, to keep the others
+                G = scale * self._by_column(*args)
             # (n, K P): one gradient with respect to U per column
-            grads = {}
+            grads, steps = {}, {}
             for col, item in enumerate(order):
                 if item >= 0:
                     grads[items[item]] = G[:, col * K : (col + 1) * K].ravel(order="F")
+                    steps[items[item]] = d
             base = grads[(0, None)] if known is None else known[0].T @ lam_g
+            if not np.isfinite(base).all():
+                raise RuntimeError("the Hessian's unperturbed gradient failed: IDAS could not integrate the chain")
+            for key in [key for key, g in grads.items() if key[1] is not None and not np.isfinite(g).all()]:
+                i, j = key
+                c = self.c_active[i]
+                # the backward difference instead; if that fails too the column is left out (IPOPT's
+                # optimality test is still the exact gradient's: only its step sees the missing curvature)
+                x_c = x0 if c == 0 else X_end[:, c * M - 1]
+                U_b = U.copy()
+                U_b[j, c] -= d
+                self.gradients += 1
+                g_b = scale * self._by_column(np.array([[float(i)]]), x_c[:, None], Xs, U_b, lam[:, :1])
+                grads[key], steps[key] = g_b.ravel(order="F"), -d
+                if not np.isfinite(grads[key]).all():
+                    self.failed_columns.append((self.calls, c * n + j))
+                    grads[key] = base
             for i, c in enumerate(self.c_active):
                 for j in range(n):
-                    H[c * n :, c * n + j] = (grads[(i, j)][c * n :] - base[c * n :]) / d
+                    H[c * n :, c * n + j] = (grads[(i, j)][c * n :] - base[c * n :]) / steps[(i, j)]
             # the block-lower triangle was computed; the block-upper one is its transpose
             blocks = np.repeat(np.arange(K), n)
             strict = np.where(blocks[:, None] > blocks[None, :], H, 0.0)

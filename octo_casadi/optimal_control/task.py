@@ -35,6 +35,7 @@ __all__ = [
     "Task",
     "field_effort",
     "load_field",
+    "resample_segments",
     "save_field",
     "status_of",
     "task_measures",
@@ -257,6 +258,21 @@ def _checked_field(t_grid: np.ndarray, a: np.ndarray, where: str) -> tuple[np.nd
     if not np.all(np.isfinite(a)) or a.min() < 0 or a.max() > 1:
         raise ParameterError(f"{where}: a holds values outside [0, 1]: activations must lie in [0, 1]")
     return t_grid, a
+
+
+def resample_segments(a: np.ndarray, n: int) -> np.ndarray:
+    """A field (K x m) carried over to n segments (K x n): each row linearly interpolated in the
+    segments' relative positions along the arm, (i + 1/2) / m -> (j + 1/2) / n, held at the ends.
+
+    Our choice, for a start only (e.g. a coarser arm's optimum as the start of a finer one's
+    solve): the activation a segment needs is about that of the arm's part it covers."""
+    a = np.asarray(a, dtype=float)
+    if a.ndim != 2 or a.shape[1] < 1:
+        raise ParameterError(f"a has shape {a.shape}: a field is K x n_segments")
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise ParameterError(f"n = {n!r} is out of range: use a whole number of segments >= 1")
+    old, new = (np.arange(a.shape[1]) + 0.5) / a.shape[1], (np.arange(n) + 0.5) / n
+    return np.vstack([np.interp(new, old, row) for row in a])
 
 
 def load_field(path) -> tuple[np.ndarray, np.ndarray]:

@@ -33,6 +33,7 @@ from octo_casadi.optimal_control import (
     load_field,
     save_field,
     solve_free_form,
+    solve_task,
     status_of,
 )
 from octo_casadi.optimal_control.free_form_task import (
@@ -311,6 +312,70 @@ def test_cli_free_form_writes_the_documented_json_and_field(tmp_path):
     assert np.allclose(t_grid, [0.0, 0.1, 0.2, 0.3]) and np.allclose(a, np.asarray(data["activation"]))
     with np.load(out_field) as saved:
         assert json.loads(str(saved["metadata"]))["arm"]["shear_viscosity"] == 9.0
+
+
+def test_a_field_carried_over_to_more_segments_keeps_its_profile_along_the_arm():
+    from octo_casadi.optimal_control import resample_segments
+
+    a = np.array([[0.1, 0.2, 0.3, 0.4], [0.5, 0.5, 0.5, 0.5]])
+    assert np.array_equal(resample_segments(a, 4), a)
+    fine = resample_segments(a, 20)
+    assert fine.shape == (2, 20) and np.allclose(fine[1], 0.5)
+    # a profile linear in the position along the arm stays linear (inside), held at the ends
+    x = (np.arange(20) + 0.5) / 20
+    inside = (x >= 0.125) & (x <= 0.875)
+    assert np.allclose(fine[0, inside], 0.1 + 0.4 * (x[inside] - 0.125))
+    assert np.allclose(fine[0, x < 0.125], 0.1) and np.allclose(fine[0, x > 0.875], 0.4)
+    with pytest.raises(ParameterError, match="n = 0"):
+        resample_segments(a, 0)
+
+
+@pytest.mark.parametrize(
+    "fields, match",
+    [
+        ({"coarse": np.zeros((2, N))}, r"start field 'coarse' has shape \(2, 4\): use \(3, 4\)"),
+        ({"coarse": np.full((3, N), 1.2)}, r"outside \[0, 1\]"),
+        ({"zero": np.zeros((3, N))}, "start_fields name 'zero'"),
+    ],
+)
+def test_bad_start_fields_are_refused_before_any_solve(fields, match):
+    task = Task("hold", 0.2, hold=0.05, report_extra=0.0)
+    with pytest.raises(ParameterError, match=match):
+        solve_task(task, small_params(N), method="single-shooting", grid=ControlGrid(2), mesh=1, start_fields=fields)
+
+
+def test_a_given_start_near_the_certified_ci_optimum_converges_to_it():
+    """The CI hold task's certified optimum rounded to 3 digits (docs/optimal_control.md: effort
+    0.0383724 s) as the only start: IPOPT converges in a few iterations to the same effort, and the
+    answer, one start only, is not certified (the three standard starts did not run)."""
+    task = Task("hold", 0.2, hold=0.05, report_extra=0.0)
+    near = np.array([[0.217, 0.232, 0.112, 0.133], [0.228, 0.268, 0.262, 0.243], [0.0, 0.0, 0.0, 0.0]])
+    result = solve_task(
+        task,
+        small_params(N),
+        method="single-shooting",
+        grid=ControlGrid(2),
+        mesh=1,
+        smoothing=(0.0,),
+        starts=(),
+        start_fields={"rounded": near},
+        check_mesh=False,
+        max_iter=30,
+    )
+    (rec,) = result.starts
+    assert rec["start"] == "rounded" and rec["ipopt_status"] == "Solve_Succeeded" and rec["iterations"] <= 15
+    assert result.effort == pytest.approx(0.0383724, rel=1e-5)
+    assert result.certification["starts"] == 0 and result.status == "not_certified"
+
+
+def test_cli_free_form_refuses_a_start_field_on_another_grid_in_one_line(tmp_path, capsys):
+    save_field(tmp_path / "f.npz", np.array([0.0, 0.1, 0.2]), np.zeros((2, N)))
+    argv = ["free-form", "--target-time", "0.2", "--hold", "0.05", "--segments", str(N), "--intervals", "2"]
+    assert main([*argv, "--start-field", str(tmp_path / "f.npz"), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("octo-arm: error: --start-field = ") and "[0.0, 0.1, 0.2, 0.3]" in err[0]
+    assert main([*argv, "--start-field", str(tmp_path / "missing.npz"), "--no-progress"]) == 2
+    assert "does not exist" in capsys.readouterr().err
 
 
 def test_the_arm_variant_says_whether_it_is_the_papers_model():

@@ -367,6 +367,53 @@ def test_a_failed_interval_integration_leaves_out_only_its_block():
     assert not H[np.ix_(x1u1, x1u1)].any()  # X_1 and U_1 enter no task row, no effort (lam_f = 0): only that block
 
 
+def test_a_failed_single_shooting_column_is_differenced_backwards_or_left_out():
+    """IDAS fails in one perturbed chain (the mapped call raises): the columns are taken one by one,
+    the failing one by the backward difference, which agrees with the forward one to O(d); when that
+    fails too, only that column is left out (no constraint curvature) and recorded."""
+    from octo_casadi.optimal_control.shooting_hessian import SingleShootingHessian
+
+    tr = tiny_single_shooting()
+    a = wave_field_on(oc.WaveParameters(ac_a=0.3, ac_t=0.1), tr.t_grid, N)
+    w0 = tr.initial_guess_shooting(a, SMOOTH)
+    lam_g = np.linspace(0.5, 1.5, tr.build_shooting(SMOOTH)[0].g.numel())
+    hess = SingleShootingHessian(tr, SMOOTH, 0.02, workers=1)
+    H = hess.hessian(w0, 0.7, lam_g)
+    n, K, d = tr.n, tr.n_controls, hess.d
+    U0 = w0.reshape(n, K, order="F")
+    c, j = 0, 2  # the failing column: segment 3's activation in the first interval
+    real = hess._switch
+
+    def failing(signs):
+        def switch(which, x, Xb, U, lam):
+            if any(np.isclose(np.asarray(U)[j, c] - U0[j, c], s * d, rtol=0, atol=1e-9) for s in signs):
+                raise RuntimeError("IDACalcICB returned IDA_LINESEARCH_FAIL")
+            return real(which, x, Xb, U, lam)
+
+        return switch
+
+    def broken(P):
+        def call(*args):
+            raise RuntimeError("IDASolve returned IDA_CONV_FAIL")
+
+        return call
+
+    hess._mapped, hess._switch = broken, failing((1,))
+    H_b = hess.hessian(w0, 0.7, lam_g)
+    col = c * n + j
+    others = [k for k in range(n * K) if k != col]
+    assert hess.failed_columns == []
+    assert np.allclose(H_b[np.ix_(others, others)], H[np.ix_(others, others)], rtol=0, atol=1e-9 * np.abs(H).max())
+    assert np.abs(H_b[:, col] - H[:, col]).max() < 3e-2 * np.abs(H[:, col]).max()
+    assert np.abs(H_b[:, col] - H[:, col]).max() > 0  # it is the other difference
+    hess._switch = failing((1, -1))
+    H_0 = hess.hessian(w0, 0.7, lam_g)
+    assert hess.failed_columns == [(hess.calls, col)]
+    later = slice((c + 1) * n, n * (K - 1))
+    assert not H_0[later, col].any() and np.abs(H[later, col]).max() > 1  # its curvature is gone
+    assert np.allclose(H_0[np.ix_(others, others)], H[np.ix_(others, others)], rtol=0, atol=1e-9 * np.abs(H).max())
+
+
 def test_an_unknown_hessian_is_refused_naming_it():
     tr = transcription(True)
     with pytest.raises(oc.ParameterError, match="hessian = 'newton'.*'exact' or 'limited-memory'"):
