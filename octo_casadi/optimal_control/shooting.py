@@ -456,6 +456,7 @@ class ShootingTranscription(CollocationTranscription):
         objective_scale: float | None = None,
         lam_g0: np.ndarray | None = None,
         lam_x0: np.ndarray | None = None,
+        ipopt_options: dict[str, Any] | None = None,
         **_: Any,
     ) -> CollocationSolution:
         """IPOPT on the shooting NLP, one stage per smoothing value.
@@ -474,6 +475,7 @@ class ShootingTranscription(CollocationTranscription):
         ``lam_g0``, ``lam_x0``: multipliers of this NLP's rows and variables for the scaled
         objective (``objective_scale``), e.g. a coarser mesh's (:meth:`doubled`): the
         first stage is warm-started from the primal-dual point at barrier parameter 1e-6.
+        ``ipopt_options``: further IPOPT options (without the 'ipopt.' prefix), e.g. for a trial.
         """
         if hessian is None:
             hessian = "exact"
@@ -501,7 +503,7 @@ class ShootingTranscription(CollocationTranscription):
                 lambda eps: self.build_shooting(eps)[0],
                 w0,
                 smoothing,
-                ipopt_options={"hessian_approximation": hessian},
+                ipopt_options={"hessian_approximation": hessian, **(ipopt_options or {})},
                 objective_scale=objective_scale,
                 lam_g0=lam_g0,
                 lam_x0=lam_x0,
@@ -527,7 +529,7 @@ class ShootingTranscription(CollocationTranscription):
                     lambda e: self.build_shooting(e)[0],
                     w,
                     (eps,),
-                    ipopt_options={"hessian_approximation": "exact"},
+                    ipopt_options={"hessian_approximation": "exact", **(ipopt_options or {})},
                     solver_options={"hess_lag": hess.function(), **solver_options},
                     lam_g0=lam_g,
                     lam_x0=lam_x,
