@@ -13,6 +13,7 @@ three processes (``--workers``; 1 runs them one after the other):
     python scripts/free_form_stages.py run rest8        # 8 segments, the rest task of the same window
     python scripts/free_form_stages.py run doc20 --starts wave --no-mesh-check   # 20 segments (hours)
     python scripts/free_form_stages.py run doc20 --starts "" --start-from doc8   # from the 8-segment answer
+    python scripts/free_form_stages.py bound doc20 --from doc8   # an upper bound: doc8's answer carried over, scaled
     python scripts/free_form_stages.py report           # the markdown table of every stage on disk
 
 Results go to docs/optimal_control/free_form_stage_<name>.json (written atomically); a stage already
@@ -29,7 +30,7 @@ import os
 import resource
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -39,6 +40,7 @@ from octo_casadi.cli import run_guarded
 from octo_casadi.files import atomic_write
 from octo_casadi.optimal_control import ControlGrid, Task, resample_segments, solve_task
 from octo_casadi.optimal_control.field_shape import field_shape
+from octo_casadi.trajectory import json_clean
 
 OUT = Path(__file__).resolve().parents[1] / "docs" / "optimal_control"
 
@@ -181,6 +183,67 @@ def run(
     return data
 
 
+def bound_path(name: str, source: str) -> Path:
+    return OUT / f"free_form_bound_{name}_from_{source}.json"
+
+
+def bound(name: str, source: str) -> dict:
+    """An upper bound on stage ``name``'s optimal effort without a solve: stage ``source``'s answer
+    carried over to this arm and scaled by the least factor that makes it do the task
+    (``least_scale``), judged by the plain simulation as a solve's answer is, against the least wave."""
+    from tqdm import tqdm
+
+    from octo_casadi.optimal_control.verification import least_scale, wave_reference
+
+    st = STAGES[name]
+    t0, load0 = time.perf_counter(), os.getloadavg()
+    t_grid = ControlGrid(st.intervals).times(st.task)
+    step = float(t_grid[1] - t_grid[0]) / st.mesh
+    model = oc.build_arm_model(arm(st.segments))
+    start = carried_over(source, st)
+    print(f"bound {name}: {source}'s answer carried over to {st.segments} segments, {st.task.describe()}")
+    with tqdm(desc="least wave", unit="simulation") as bar:
+        wave = wave_reference(st.task, model, t_grid, step, progress=lambda a, m: bar.update())
+    with tqdm(desc="least scale", unit="simulation") as bar:
+        scaled = least_scale(st.task, model, t_grid, start, step, progress=lambda k, m: bar.update())
+    if scaled["scale"] is None:
+        raise SystemExit(f"bound {name}: {scaled['message']}")
+    check = scaled["check"]
+    data = {
+        "stage": name,
+        "source": source,
+        "status": "feasible",
+        "what": "no solve: a field the plain simulation checked does the task, so its effort bounds the optimum's "
+        "from above",
+        "scale": scaled["scale"],
+        "effort": scaled["effort"],
+        "wave_ac_a": wave["ac_a"],
+        "wave_effort": wave["effort"],
+        "effort_over_wave": None if not wave["effort"] else scaled["effort"] / wave["effort"],
+        "verification": check,
+        "shape": field_shape(t_grid, scaled["field"], target_time=st.task.target_time),
+        "t_grid": t_grid.tolist(),
+        "activation": scaled["field"].tolist(),
+        "task": asdict(st.task),
+        "segments": st.segments,
+        "intervals": st.intervals,
+        "mesh": st.mesh,
+        "simulations": wave["runs"] + scaled["runs"],
+        "wall_time": time.perf_counter() - t0,
+        "load_average": {"start": load0[0], "end": os.getloadavg()[0]},
+        "octo_casadi": oc.__version__,
+    }
+    body = json.dumps(json_clean(data), indent=1)
+    atomic_write(bound_path(name, source), lambda tmp: Path(tmp).write_text(body))
+    ratio = data["effort_over_wave"]
+    print(
+        f"scale {data['scale']:.6g}: effort {data['effort']:.6g} s, {ratio:.3f} of the least wave's "
+        f"(ac_a {wave['ac_a']:.6g}, {wave['effort']:.6g} s); hold min S {check['hold_min_straightness']:.6f}, "
+        f"physically possible: {check['physically_possible']}\nwrote {bound_path(name, source)}"
+    )
+    return data
+
+
 def row(data: dict) -> str:
     shape = data.get("shape") or field_shape(
         data["t_grid"], np.array(data["activation"]), target_time=data["task"]["target_time"]
@@ -225,9 +288,18 @@ def main(argv: list[str] | None = None) -> int:
         help="one more start: that stage's answer (on disk), carried over to this stage's segments",
     )
     sub.add_parser("report", help="the markdown table of the stages on disk")
+    b = sub.add_parser("bound", help="an upper bound without a solve: another stage's answer carried over and scaled")
+    b.add_argument("stage", choices=sorted(STAGES))
+    b.add_argument("--from", dest="source", required=True, choices=sorted(STAGES), help="the stage whose answer to use")
     args = ap.parse_args(argv)
     if args.command == "report":
         print(report())
+        return 0
+    if args.command == "bound":
+        if not path_of(args.source).exists():
+            print(f"--from {args.source}: {path_of(args.source)} does not exist: run that stage first")
+            return 2
+        bound(args.stage, args.source)
         return 0
     if path_of(args.stage).exists() and not args.force:
         print(f"{path_of(args.stage)} exists: not rerun (--force reruns it)")

@@ -253,6 +253,50 @@ def wave_reference(
     } | physical
 
 
+def least_scale(
+    task: Task,
+    model: ArmModel,
+    t_grid: np.ndarray,
+    a: np.ndarray,
+    step: float,
+    xtol: float = 1e-4,
+    progress: Callable[[float, float], None] | None = None,
+) -> dict[str, Any]:
+    """The least factor k for which the field clip(k a, 0, 1) does the task in a plain simulation
+    (e.g. a coarser arm's optimum, carried over by :func:`.task.resample_segments`, made feasible).
+
+    k is doubled from 1 until the field does the task (or every activation that is on is at 1),
+    then brentq brackets it to ``xtol`` between the last two, as :func:`wave_reference` does for
+    the wave's amplitude (k = 1 if the field already does the task; the margin is taken to grow
+    with k between them, which the returned check confirms at k only). ``progress(k, margin)``:
+    after each plain simulation. Returns ``scale``, ``field``, ``effort``, ``runs``, ``check``
+    (:func:`verify_field`'s at k); ``scale`` None when no k does the task.
+    """
+    a = np.asarray(a, dtype=float)
+    checks: dict[float, dict[str, Any]] = {}
+    margins: dict[float, float] = {}
+
+    def margin(k: float) -> float:
+        if k not in margins:  # brentq asks again for the bracket's ends
+            checks[k] = verify_field(task, model, t_grid, np.clip(k * a, 0.0, 1.0), step=step)[0]
+            margins[k] = _margin(task, checks[k])
+            if progress is not None:
+                progress(k, margins[k])
+        return margins[k]
+
+    lo, k = None, 1.0
+    while margin(k) < 0:
+        if np.all(k * a[a > 1e-9] >= 1.0):
+            return {"scale": None, "runs": len(checks), "message": "no factor makes this field do the task"}
+        lo, k = k, 2.0 * k
+    if lo is not None:
+        k = brentq(margin, lo, k, xtol=xtol)
+        while margin(k) < 0:
+            k += xtol
+    field = np.clip(k * a, 0.0, 1.0)
+    return {"scale": k, "field": field, "effort": field_effort(t_grid, field), "runs": len(checks), "check": checks[k]}
+
+
 def pulse_field(t_grid: np.ndarray, n: int, task: Task, amplitude: float = 0.3) -> np.ndarray:
     """A travelling pulse: segment i is on (``amplitude``) during the control interval when a front
     moving from base to tip in T* passes it, off otherwise (K x n)."""

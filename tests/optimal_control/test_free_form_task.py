@@ -330,6 +330,26 @@ def test_a_field_carried_over_to_more_segments_keeps_its_profile_along_the_arm()
         resample_segments(a, 0)
 
 
+def test_least_scale_makes_a_weak_field_do_the_task_and_no_smaller_factor_does():
+    """The CI hold task's certified optimum rounded to 3 digits, halved: the least factor that makes
+    it do the task again is about 2 (the optimum sits on S = 0.95), and 2e-3 less does not do it."""
+    from octo_casadi.optimal_control.verification import least_scale
+
+    task = Task("hold", 0.2, hold=0.05, report_extra=0.0)
+    t_grid = ControlGrid(2).times(task)
+    model = model4()
+    h = float(t_grid[1] - t_grid[0])
+    near = np.array([[0.217, 0.232, 0.112, 0.133], [0.228, 0.268, 0.262, 0.243], [0.0, 0.0, 0.0, 0.0]])
+    seen: list[float] = []
+    out = least_scale(task, model, t_grid, 0.5 * near, h, progress=lambda k, m: seen.append(k))
+    assert 1.95 < out["scale"] < 2.05 and out["check"]["satisfied"] and out["runs"] == len(seen) == len(set(seen))
+    assert np.allclose(out["field"], out["scale"] * 0.5 * near)
+    assert out["effort"] == pytest.approx(field_effort(t_grid, out["field"]))
+    weaker = (out["scale"] - 2e-3) * 0.5 * near
+    assert not verify_field(task, model, t_grid, weaker, step=h)[0]["satisfied"]
+    assert least_scale(task, model, t_grid, np.zeros_like(near), h)["scale"] is None
+
+
 @pytest.mark.parametrize(
     "fields, match",
     [
