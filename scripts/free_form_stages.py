@@ -146,7 +146,17 @@ def run(
     name: str, starts: tuple[str, ...], check_mesh: bool, max_iter: int, workers: int = 1, start_from: str | None = None
 ) -> dict:
     st = STAGES[name]
-    given = {} if start_from is None else {f"from_{start_from}": carried_over(start_from, st)}
+    given, scale = {}, None
+    if start_from is not None:  # carried over and scaled until it does the task: a feasible start
+        from octo_casadi.optimal_control.verification import least_scale
+
+        t_grid = ControlGrid(st.intervals).times(st.task)
+        step = float(t_grid[1] - t_grid[0]) / st.mesh
+        start = carried_over(start_from, st)
+        scaled = least_scale(st.task, oc.build_arm_model(arm(st.segments)), t_grid, start, step)
+        scale = scaled["scale"]
+        given[f"from_{start_from}"] = start if scale is None else scaled["field"]
+        print(f"start from_{start_from}: {start_from}'s answer carried over, scaled by {scale}")
     load0 = os.getloadavg()
     cpu0 = time.process_time()
     children0 = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -174,6 +184,7 @@ def run(
         "cpu_time": time.process_time() - cpu0 + _children_cpu() - (children0.ru_utime + children0.ru_stime),
         "workers": workers,
         "start_from": start_from,
+        "start_from_scale": scale,
         "load_average": {"start": load0[0], "end": os.getloadavg()[0]},
         "octo_casadi": oc.__version__,
     }
@@ -285,7 +296,8 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument(
         "--start-from",
         choices=sorted(STAGES),
-        help="one more start: that stage's answer (on disk), carried over to this stage's segments",
+        help="one more start: that stage's answer (on disk), carried over to this stage's segments and scaled "
+        "by the least factor that makes it do the task",
     )
     sub.add_parser("report", help="the markdown table of the stages on disk")
     b = sub.add_parser("bound", help="an upper bound without a solve: another stage's answer carried over and scaled")
