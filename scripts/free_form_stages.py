@@ -280,7 +280,26 @@ def report() -> str:
         "| --- | ---: | --- | --- | ---: | ---: | --- | ---: | ---: | ---: | ---: | --- |"
     )
     rows = [row(json.loads(path_of(name).read_text())) for name in STAGES if path_of(name).exists()]
-    return "\n".join([head, *rows])
+    bounds = []
+    for path in sorted(OUT.glob("free_form_bound_*_from_*.json")):
+        b = json.loads(path.read_text())
+        sh = b["shape"]
+        bounds.append(
+            f"| {b['stage']} | {b['segments']} | {b['source']}'s answer x {b['scale']:.4g} | {b['effort']:.6g} "
+            f"| {b['effort_over_wave']:.3f} | {sh['front_speed']:.3g} ({sh['front_correlation']:.2f}) "
+            f"| {b['verification']['hold_min_straightness']:.6f} | {b['verification']['physically_possible']} |"
+        )
+    if bounds:
+        bounds = [
+            "",
+            "Upper bounds without a solve (`bound`):",
+            "",
+            "| stage | segments | field | effort [s] | / least wave | front [segments/s] (correlation) "
+            "| hold min S | physically possible |",
+            "| --- | ---: | --- | ---: | ---: | --- | ---: | --- |",
+            *bounds,
+        ]
+    return "\n".join([head, *rows, *bounds])
 
 
 def main(argv: list[str] | None = None) -> int:
