@@ -324,6 +324,7 @@ def solve_start(
         "verify_time": t_verify,
         "hessians": sum(int(st.get("hessians") or 0) for st in sol.stages),
         "hessian_time": sum(float(st.get("hessian_time") or 0.0) for st in sol.stages),
+        "ipopt_log": [st["log"] for st in sol.stages if "log" in st],
     }
     return sol, rec, traj, check
 

@@ -31,6 +31,7 @@ __all__ = [
     "StageRun",
     "constraint_violation",
     "free_variables",
+    "ipopt_log",
     "objective_scale_of",
     "projected_min_eig",
     "run_stages",
@@ -86,6 +87,26 @@ class StageRun:
     iterates: list[tuple[float, np.ndarray, np.ndarray]] = field(default_factory=list, repr=False)
     """The last stage's iterates (f scaled, w, g), as IPOPT visited them."""
     wall_time: float = 0.0
+
+
+IPOPT_LOG_KEYS = {
+    "obj": "objective",
+    "inf_pr": "inf_pr",
+    "inf_du": "inf_du",
+    "mu": "mu",
+    "alpha_pr": "alpha_pr",
+    "regularization_size": "regularization",
+    "ls_trials": "line_search_trials",
+}
+"""The columns of IPOPT's iteration table kept per stage (CasADi's stats name -> ours)."""
+
+
+def ipopt_log(stats: dict[str, Any]) -> dict[str, list[float]]:
+    """IPOPT's iteration table of one run (iteration 0 first), to 4 significant digits: what a
+    long solve spent its iterations on (the barrier parameter, the step lengths, the Hessian's
+    regularisation), kept in each start's record."""
+    its = stats.get("iterations") or {}
+    return {ours: [float(f"{float(v):.4g}") for v in its[key]] for key, ours in IPOPT_LOG_KEYS.items() if key in its}
 
 
 def free_variables(lam_x: np.ndarray, n: int | None = None) -> np.ndarray:
@@ -216,6 +237,7 @@ def run_stages(
                 "effort": effort_of(w),
                 "wall_time": time.perf_counter() - t_stage,
                 "time_per_iteration": (time.perf_counter() - t_stage) / max(it, 1),
+                "log": ipopt_log(stats),
             }
         )
     assert sol is not None and stats is not None and nlp is not None and recorder is not None

@@ -384,6 +384,9 @@ def test_a_given_start_near_the_certified_ci_optimum_converges_to_it():
     )
     (rec,) = result.starts
     assert rec["start"] == "rounded" and rec["ipopt_status"] == "Solve_Succeeded" and rec["iterations"] <= 15
+    # the record keeps IPOPT's iteration table: iteration 0 to the last, which met tol 1e-6
+    (log,) = rec["ipopt_log"]
+    assert len(log["inf_du"]) == len(log["mu"]) == rec["iterations"] + 1 and log["inf_du"][-1] <= 1e-6
     assert result.effort == pytest.approx(0.0383724, rel=1e-5)
     assert result.certification["starts"] == 0 and result.status == "not_certified"
 
