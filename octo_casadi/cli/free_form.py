@@ -12,7 +12,21 @@ from ..trajectory import check_output_file
 from .guard import EXIT_SOLVER_FAILURE
 from .settings import flags_named
 
-__all__ = ["free_form_command"]
+__all__ = ["free_form_command", "ipopt_option"]
+
+
+def ipopt_option(text: str) -> tuple[str, int | float | str]:
+    """'OPTION=VALUE' of ``--ipopt`` as (option, value): an integer, else a number, else the text."""
+    key, sep, value = text.partition("=")
+    if not sep or not key.strip() or not value.strip():
+        raise ParameterError(f"--ipopt = {text!r} is not allowed: use OPTION=VALUE, e.g. mu_strategy=adaptive")
+    value = value.strip()
+    for kind in (int, float):
+        try:
+            return key.strip(), kind(value)
+        except ValueError:
+            pass
+    return key.strip(), value
 
 
 def free_form_command(args: argparse.Namespace) -> int:
@@ -26,6 +40,7 @@ def free_form_command(args: argparse.Namespace) -> int:
         START_KINDS,
         FreeFormFailure,
         arm_variant,
+        checked_ipopt_options,
         solve_task,
     )
     from ..optimal_control.task import ControlGrid, Task, load_field, resample_segments, save_field
@@ -68,6 +83,10 @@ def free_form_command(args: argparse.Namespace) -> int:
     if args.shear_viscosity is not None:
         with flags_named(**{"MuscleParameters.shear_viscosity": "--shear-viscosity"}):
             arm = arm.replace(muscle=arm.muscle.replace(shear_viscosity=args.shear_viscosity))
+    try:
+        ipopt_options = checked_ipopt_options(dict(ipopt_option(text) for text in args.ipopt))
+    except ParameterError as exc:
+        raise ParameterError(f"--ipopt: {exc}" if not str(exc).startswith("--ipopt") else str(exc)) from None
     start_fields = {}
     if args.start_field is not None:
         t_file, a_file = load_field(args.start_field)
@@ -99,6 +118,7 @@ def free_form_command(args: argparse.Namespace) -> int:
             continuation=args.continuation,
             workers=workers,
             start_fields=start_fields,
+            ipopt_options=ipopt_options,
         )
     except FreeFormFailure as exc:
         advice = "Try: other --starts, more --max-iter or a coarser --mesh"

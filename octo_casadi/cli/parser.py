@@ -260,6 +260,13 @@ def _add_free_form_parser(sub) -> None:
     )
     ffp.add_argument("--max-iter", type=positive_int, default=300, metavar="K", help="IPOPT iterations per stage")
     ffp.add_argument(
+        "--ipopt",
+        action="append",
+        default=[],
+        metavar="OPTION=VALUE",
+        help="a further IPOPT option for every start and the mesh check, e.g. mu_strategy=adaptive (repeatable)",
+    )
+    ffp.add_argument(
         "--workers",
         type=positive_int,
         metavar="N",

@@ -37,6 +37,7 @@ from ..integration.interrupt import interrupt_requested, watch_interrupts
 from ..parameters import ArmParameters, ParameterError, WaveParameters
 from ..trajectory import Trajectory, json_clean
 from .field_shape import field_shape
+from .stages import check_ipopt_options
 from .task import ControlGrid, Objective, Task, status_of
 from .verification import (
     MESH_AGREEMENT,
@@ -50,10 +51,12 @@ from .verification import (
 )
 
 __all__ = [
+    "CERTIFIED_OPTIONS",
     "METHODS",
     "START_KINDS",
     "TaskResult",
     "arm_variant",
+    "checked_ipopt_options",
     "is_certified",
     "solve_task",
     "verify_field",
@@ -280,6 +283,7 @@ def solve_start(
     objective_scale: float | None,
     deferred_eig: bool,
     progress=None,
+    ipopt_options: dict[str, Any] | None = None,
 ) -> tuple[Any, dict[str, Any], Trajectory | None, dict[str, Any] | None]:
     """One start of :func:`solve_task`: IPOPT from ``start_field``, then the plain simulation
     that judges its answer. Returns (solution, record, trajectory, check); a start whose solve
@@ -295,6 +299,7 @@ def solve_start(
             print_level=print_level,
             objective_scale=objective_scale,
             **({"reduced_hessian": False} if deferred_eig else {}),
+            **({"ipopt_options": ipopt_options} if ipopt_options else {}),
         )
     except RuntimeError as exc:
         return None, failed_record(name, str(exc), time.perf_counter() - t0), None, None
@@ -327,6 +332,22 @@ def solve_start(
         "ipopt_log": [st["log"] for st in sol.stages if "log" in st],
     }
     return sol, rec, traj, check
+
+
+CERTIFIED_OPTIONS = ("tol", "constr_viol_tol")
+"""IPOPT options the certification fixes (tol 1e-6, constraint violation 1e-8): not to be changed."""
+
+
+def checked_ipopt_options(options: Mapping[str, Any] | None) -> dict[str, Any]:
+    """Further IPOPT options for :func:`solve_task`, each tried by IPOPT on a tiny NLP
+    (:func:`.stages.check_ipopt_options`); the certification's own tolerances are refused."""
+    fixed = sorted(set(options or {}) & set(CERTIFIED_OPTIONS))
+    if fixed:
+        raise ParameterError(
+            f"IPOPT option {', '.join(fixed)} is not allowed: the certification asks for tol 1e-6 and "
+            "constraint violation 1e-8"
+        )
+    return check_ipopt_options(options)
 
 
 def _checked_starts(fields: Mapping[str, np.ndarray], t_grid: np.ndarray, n: int) -> dict[str, np.ndarray]:
@@ -387,6 +408,7 @@ def solve_task(
     continuation: str = "mesh",
     workers: int = 1,
     start_fields: Mapping[str, np.ndarray] | None = None,
+    ipopt_options: Mapping[str, Any] | None = None,
 ) -> TaskResult:
     """Least-effort field for ``task`` by ``method``; see the module docstring for what is checked.
 
@@ -400,6 +422,10 @@ def solve_task(
     ``start_fields``: more starts, by name (K x n fields on the task's control grid, e.g. a
     coarser arm's optimum carried over by :func:`.task.resample_segments`), run after ``starts``;
     the certification still asks for the three standard starts.
+    ``ipopt_options``: further IPOPT options (without the 'ipopt.' prefix) for every start and the
+    mesh check, e.g. ``{"mu_strategy": "adaptive"}``; each is tried on a tiny NLP first
+    (:func:`.stages.check_ipopt_options`). The certification's tolerances stay tol 1e-6 and
+    constraint violation 1e-8: ``tol`` and ``constr_viol_tol`` are refused here.
     """
     if method not in METHODS:
         raise ParameterError(f"method = {method!r} is not allowed: use one of {', '.join(METHODS)}")
@@ -412,6 +438,7 @@ def solve_task(
         )
     grid = grid or ControlGrid()
     given = _checked_starts(start_fields or {}, grid.times(task), params.geometry.n_segments)
+    extra = checked_ipopt_options(ipopt_options)
     if not (isinstance(workers, int) and 1 <= workers <= MAX_WORKERS):
         raise ParameterError(f"workers = {workers!r} is out of range: use an integer >= 1 and <= {MAX_WORKERS}")
     objective = objective or Objective()
@@ -457,6 +484,7 @@ def solve_task(
         "print_level": print_level,
         "objective_scale": scale,
         "deferred_eig": deferred_eig,
+        **({"ipopt_options": extra} if extra else {}),
     }
     done: dict[str, tuple] = {}  # start -> (solution or None, record, trajectory, check), as each finishes
     watch = watch_interrupts()
@@ -512,7 +540,8 @@ def solve_task(
 
             bar = tqdm(desc=f"free-form: mesh check (M = {2 * mesh})", unit="it", leave=False)
         try:
-            fine = transcription.doubled(sol, smoothing=(smoothing[-1],), max_iter=max_iter, progress=tick)
+            opt_kw = {"ipopt_options": extra} if extra else {}
+            fine = transcription.doubled(sol, smoothing=(smoothing[-1],), max_iter=max_iter, progress=tick, **opt_kw)
         finally:
             if bar is not None:
                 bar.close()

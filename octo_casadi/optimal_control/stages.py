@@ -17,19 +17,21 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
+from ..parameters import ParameterError
 from .iterates import IterateRecorder
 
 __all__ = [
     "NLP",
     "StageRun",
     "constraint_violation",
+    "check_ipopt_options",
     "free_variables",
     "ipopt_log",
     "objective_scale_of",
@@ -99,6 +101,26 @@ IPOPT_LOG_KEYS = {
     "ls_trials": "line_search_trials",
 }
 """The columns of IPOPT's iteration table kept per stage (CasADi's stats name -> ours)."""
+
+
+def check_ipopt_options(options: Mapping[str, Any] | None) -> dict[str, Any]:
+    """IPOPT options (without the 'ipopt.' prefix) as given, each tried on a one-variable NLP first,
+    so that a misspelt name, a setting IPOPT does not know or a value of the wrong type is refused
+    at once (a ParameterError naming it), not by every start of a long solve."""
+    import contextlib
+    import io
+
+    out = dict(options or {})
+    x = ca.MX.sym("x")
+    for key, value in out.items():
+        try:  # IPOPT prints an option's documentation when it refuses a setting: not shown
+            with contextlib.redirect_stdout(io.StringIO()):
+                ca.nlpsol("check", "ipopt", {"x": x, "f": x**2}, {f"ipopt.{key}": value, "ipopt.print_level": 0})
+        except RuntimeError as exc:
+            lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
+            why = lines[-1].split(": ", 1)[-1] if lines else "refused"
+            raise ParameterError(f"IPOPT option {key} = {value!r} is refused by IPOPT ({why})") from None
+    return out
 
 
 def ipopt_log(stats: dict[str, Any]) -> dict[str, list[float]]:

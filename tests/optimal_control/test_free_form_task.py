@@ -401,6 +401,50 @@ def test_cli_free_form_refuses_a_start_field_on_another_grid_in_one_line(tmp_pat
     assert "does not exist" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize(
+    "option, words",
+    [
+        ("mu_strategyy=adaptive", "No such IPOPT option: mu_strategyy"),
+        ("mu_strategy=foo", "mu_strategy = 'foo' is refused by IPOPT"),
+        ("tol=1e-3", "tol is not allowed: the certification asks for tol 1e-6"),
+        ("adaptive", "use OPTION=VALUE"),
+    ],
+)
+def test_cli_free_form_refuses_a_bad_ipopt_option_in_one_line(option, words, capsys):
+    """Refused before any model is built: exit 2, one line on stderr naming --ipopt, nothing of
+    IPOPT's own option documentation on stdout."""
+    argv = ["free-form", "--target-time", "0.2", "--hold", "0.05", "--segments", str(N), "--no-progress"]
+    assert main([*argv, "--ipopt", option]) == 2
+    out, err = capsys.readouterr()
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("octo-arm: error: --ipopt") and words in lines[0], lines
+    assert "Valid Settings" not in out
+
+
+def test_ipopt_options_reach_every_start():
+    """An IPOPT option given to solve_task is used: max_iter = 2 through ``ipopt_options`` stops the
+    start after two iterations though solve_task's own max_iter is 30."""
+    from octo_casadi.cli.free_form import ipopt_option
+
+    assert ipopt_option("max_iter=2") == ("max_iter", 2) and ipopt_option("mu_init=1e-3") == ("mu_init", 1e-3)
+    assert ipopt_option(" mu_strategy = adaptive ") == ("mu_strategy", "adaptive")
+    task = Task("hold", 0.2, hold=0.05, report_extra=0.0)
+    result = solve_task(
+        task,
+        small_params(N),
+        method="single-shooting",
+        grid=ControlGrid(2),
+        mesh=1,
+        smoothing=(0.0,),
+        starts=("zero",),
+        check_mesh=False,
+        max_iter=30,
+        ipopt_options={"max_iter": 2},
+    )
+    (rec,) = result.starts
+    assert rec["iterations"] == 2 and rec["ipopt_status"] == "Maximum_Iterations_Exceeded"
+
+
 def test_the_arm_variant_says_whether_it_is_the_papers_model():
     faithful = arm_variant(small_params(N))
     assert faithful["variant"] == "faithful" and faithful["shear_viscosity"] == 0.0
