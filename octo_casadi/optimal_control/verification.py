@@ -187,13 +187,14 @@ def wave_reference(
     """The least wave amplitude (ac_t = T*, sampled on the control grid) that does the task.
 
     A bracketing root finder (brentq) on the task margin of plain simulations at rtol 1e-8.
-    For a hold task, between 1e-3 and 1 (``search`` 'bracket'): its margin, S over the window,
-    grows with the amplitude (measured). The margins of the rest and point tasks need not: a
-    strong wave overshoots a target point (on 8 segments a point task of docs/optimal_control.md is
-    met at ac_a = 0.3, missed at 0.4 and met again from 0.6, where brentq on [1e-3, 1] returned
-    0.467), and the kinetic energy at T* need not fall as the amplitude grows. So for them, and
-    for a hold task that ac_a = 1 does not do, the amplitudes are scanned upwards in
-    steps of :data:`WAVE_SCAN_STEP` and brentq brackets the first one that does (``search``
+    For a hold task, between 1e-3 and 1 (``search`` 'bracket'): its margin, S over the window, is
+    taken to grow with the amplitude, as S(T*) does (measured on the paper's arm). The margins of
+    the rest and point tasks need not: a strong wave overshoots a target point (on 8 segments
+    the point task of docs/optimal_control.md is met at ac_a = 0.3, missed at 0.4 and met again
+    from 0.6, where brentq on [1e-3, 1] returned 0.467), and the kinetic energy at T* need not
+    fall as the amplitude grows. So for them, and for a hold task that ac_a = 1 does not do, the
+    amplitudes are scanned upwards in steps of :data:`WAVE_SCAN_STEP` and brentq brackets the
+    first one that does (``search``
     'scan'); ``None`` entries when none does. ``physically_possible`` and ``impossible_state``:
     :func:`verify_field`'s check of the least wave's motion. ``progress(ac_a, margin)`` is called
     after each plain simulation (margin >= 0: the wave does the task).
