@@ -330,16 +330,35 @@ def test_a_field_carried_over_to_more_segments_keeps_its_profile_along_the_arm()
         resample_segments(a, 0)
 
 
+CI_HOLD = Task("hold", 0.2, hold=0.05, report_extra=0.0)
+"""The CI hold task (4 segments, ControlGrid(2), M = 1), certified in docs/optimal_control.md."""
+CI_NEAR = np.array([[0.217, 0.232, 0.112, 0.133], [0.228, 0.268, 0.262, 0.243], [0.0, 0.0, 0.0, 0.0]])
+"""Its certified optimum (effort 0.0383724 s) rounded to 3 digits, as the docs give it."""
+
+
+def ci_single_shooting(**kw):
+    """solve_task on the CI hold task by single shooting, without the mesh check."""
+    return solve_task(
+        CI_HOLD,
+        small_params(N),
+        method="single-shooting",
+        grid=ControlGrid(2),
+        mesh=1,
+        smoothing=(0.0,),
+        check_mesh=False,
+        **kw,
+    )
+
+
 def test_least_scale_makes_a_weak_field_do_the_task_and_no_smaller_factor_does():
     """The CI hold task's certified optimum rounded to 3 digits, halved: the least factor that makes
     it do the task again is about 2 (the optimum sits on S = 0.95), and 2e-3 less does not do it."""
     from octo_casadi.optimal_control.verification import least_scale
 
-    task = Task("hold", 0.2, hold=0.05, report_extra=0.0)
+    task, near = CI_HOLD, CI_NEAR
     t_grid = ControlGrid(2).times(task)
     model = model4()
     h = float(t_grid[1] - t_grid[0])
-    near = np.array([[0.217, 0.232, 0.112, 0.133], [0.228, 0.268, 0.262, 0.243], [0.0, 0.0, 0.0, 0.0]])
     seen: list[float] = []
     out = least_scale(task, model, t_grid, 0.5 * near, h, progress=lambda k, m: seen.append(k))
     assert 1.95 < out["scale"] < 2.05 and out["check"]["satisfied"] and out["runs"] == len(seen) == len(set(seen))
@@ -359,29 +378,15 @@ def test_least_scale_makes_a_weak_field_do_the_task_and_no_smaller_factor_does()
     ],
 )
 def test_bad_start_fields_are_refused_before_any_solve(fields, match):
-    task = Task("hold", 0.2, hold=0.05, report_extra=0.0)
     with pytest.raises(ParameterError, match=match):
-        solve_task(task, small_params(N), method="single-shooting", grid=ControlGrid(2), mesh=1, start_fields=fields)
+        ci_single_shooting(start_fields=fields)
 
 
 def test_a_given_start_near_the_certified_ci_optimum_converges_to_it():
     """The CI hold task's certified optimum rounded to 3 digits (docs/optimal_control.md: effort
     0.0383724 s) as the only start: IPOPT converges in a few iterations to the same effort, and the
     answer, one start only, is not certified (the three standard starts did not run)."""
-    task = Task("hold", 0.2, hold=0.05, report_extra=0.0)
-    near = np.array([[0.217, 0.232, 0.112, 0.133], [0.228, 0.268, 0.262, 0.243], [0.0, 0.0, 0.0, 0.0]])
-    result = solve_task(
-        task,
-        small_params(N),
-        method="single-shooting",
-        grid=ControlGrid(2),
-        mesh=1,
-        smoothing=(0.0,),
-        starts=(),
-        start_fields={"rounded": near},
-        check_mesh=False,
-        max_iter=30,
-    )
+    result = ci_single_shooting(starts=(), start_fields={"rounded": CI_NEAR}, max_iter=30)
     (rec,) = result.starts
     assert rec["start"] == "rounded" and rec["ipopt_status"] == "Solve_Succeeded" and rec["iterations"] <= 15
     # the record keeps IPOPT's iteration table: iteration 0 to the last, which met tol 1e-6
@@ -428,19 +433,7 @@ def test_ipopt_options_reach_every_start():
 
     assert ipopt_option("max_iter=2") == ("max_iter", 2) and ipopt_option("mu_init=1e-3") == ("mu_init", 1e-3)
     assert ipopt_option(" mu_strategy = adaptive ") == ("mu_strategy", "adaptive")
-    task = Task("hold", 0.2, hold=0.05, report_extra=0.0)
-    result = solve_task(
-        task,
-        small_params(N),
-        method="single-shooting",
-        grid=ControlGrid(2),
-        mesh=1,
-        smoothing=(0.0,),
-        starts=("zero",),
-        check_mesh=False,
-        max_iter=30,
-        ipopt_options={"max_iter": 2},
-    )
+    result = ci_single_shooting(starts=("zero",), max_iter=30, ipopt_options={"max_iter": 2})
     (rec,) = result.starts
     assert rec["iterations"] == 2 and rec["ipopt_status"] == "Maximum_Iterations_Exceeded"
 
