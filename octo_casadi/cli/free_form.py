@@ -49,8 +49,11 @@ def free_form_command(args: argparse.Namespace) -> int:
 
     starts = tuple(s.strip() for s in args.starts.split(",") if s.strip())
     bad = [s for s in starts if s not in START_KINDS]
-    if bad or not starts:
-        raise ParameterError(f"--starts = {args.starts!r} is not allowed: use a comma list of {', '.join(START_KINDS)}")
+    if bad or not (starts or args.start_field):
+        raise ParameterError(
+            f"--starts = {args.starts!r} is not allowed: use a comma list of {', '.join(START_KINDS)} "
+            "(it may be empty with --start-field)"
+        )
     for name in ("target_time", "hold", "tolerance", "threshold", "target_x", "target_y"):
         value = getattr(args, name)
         if value is not None and not math.isfinite(value):

@@ -396,6 +396,25 @@ def test_a_given_start_near_the_certified_ci_optimum_converges_to_it():
     assert result.certification["starts"] == 0 and result.status == "not_certified"
 
 
+def test_cli_free_form_runs_a_start_field_of_another_segment_count_alone(tmp_path, capsys):
+    """--starts '' with --start-field: the file's field (8 segments, the CI optimum carried over)
+    is carried back to the 4-segment arm and is the only start, named 'file'."""
+    from octo_casadi.optimal_control import resample_segments
+
+    save_field(tmp_path / "f8.npz", ControlGrid(2).times(CI_HOLD), resample_segments(CI_NEAR, 8))
+    argv = ["free-form", "--target-time", "0.2", "--hold", "0.05", "--segments", str(N), "--intervals", "2"]
+    argv += ["--mesh", "1", "--method", "single-shooting", "--starts", "", "--max-iter", "2", "--no-mesh-check"]
+    argv += ["--start-field", str(tmp_path / "f8.npz"), "--no-progress", "--json", str(tmp_path / "r.json")]
+    status = main(argv)
+    out = capsys.readouterr().out
+    assert "start 'file': 8 segments carried over to 4 along the arm" in out and "starts file" in out
+    data = json.loads((tmp_path / "r.json").read_text())
+    (rec,) = data["starts"]
+    # the CLI's two smoothing stages (0.05, then the exact model), each cut at 2 iterations
+    assert rec["start"] == "file" and len(rec["ipopt_log"]) == 2 and 1 <= rec["iterations"] <= 4
+    assert status == (0 if data["status"] in ("optimal", "not_certified", "acceptable", "feasible") else 1)
+
+
 def test_cli_free_form_refuses_a_start_field_on_another_grid_in_one_line(tmp_path, capsys):
     save_field(tmp_path / "f.npz", np.array([0.0, 0.1, 0.2]), np.zeros((2, N)))
     argv = ["free-form", "--target-time", "0.2", "--hold", "0.05", "--segments", str(N), "--intervals", "2"]
