@@ -132,14 +132,24 @@ def path_of(name: str) -> Path:
     return OUT / f"free_form_stage_{name}.json"
 
 
-def carried_over(source: str, st: Stage) -> np.ndarray:
-    """Stage ``source``'s answer (on disk) as a start for stage ``st``: on the same control grid,
-    carried over to ``st``'s segment count along the arm (``resample_segments``)."""
+def carried_over(source: str, st: Stage, model, progress=None) -> tuple[np.ndarray, float, dict]:
+    """Stage ``source``'s answer (on disk) made a feasible field of stage ``st``: on the same control
+    grid, carried over to ``st``'s segment count along the arm (``resample_segments``) and scaled by
+    the least factor that makes it do the task (``least_scale``). Returns (t_grid, mesh step, the
+    ``least_scale`` result); ``progress(k, margin)``: after each plain simulation."""
+    from octo_casadi.optimal_control.verification import least_scale
+
+    if not path_of(source).exists():
+        print(f"{source}: {path_of(source)} does not exist: run that stage first")
+        raise SystemExit(2)
     data = json.loads(path_of(source).read_text())
     t_grid = ControlGrid(st.intervals).times(st.task)
     if not np.allclose(data["t_grid"], t_grid, rtol=0, atol=1e-9):
-        raise SystemExit(f"--start-from {source}: its control grid {data['t_grid']} is not {t_grid.tolist()}")
-    return resample_segments(np.asarray(data["activation"]), st.segments)
+        raise SystemExit(f"{source}: its control grid {data['t_grid']} is not {t_grid.tolist()}")
+    start = resample_segments(np.asarray(data["activation"]), st.segments)
+    step = float(t_grid[1] - t_grid[0]) / st.mesh
+    scaled = least_scale(st.task, model, t_grid, start, step, progress=progress)
+    return t_grid, step, scaled | ({} if scaled["scale"] is not None else {"field": start})
 
 
 def run(
@@ -148,14 +158,9 @@ def run(
     st = STAGES[name]
     given, scale = {}, None
     if start_from is not None:  # carried over and scaled until it does the task: a feasible start
-        from octo_casadi.optimal_control.verification import least_scale
-
-        t_grid = ControlGrid(st.intervals).times(st.task)
-        step = float(t_grid[1] - t_grid[0]) / st.mesh
-        start = carried_over(start_from, st)
-        scaled = least_scale(st.task, oc.build_arm_model(arm(st.segments)), t_grid, start, step)
+        scaled = carried_over(start_from, st, oc.build_arm_model(arm(st.segments)))[2]
         scale = scaled["scale"]
-        given[f"from_{start_from}"] = start if scale is None else scaled["field"]
+        given[f"from_{start_from}"] = scaled["field"]
         print(f"start from_{start_from}: {start_from}'s answer carried over, scaled by {scale}")
     load0 = os.getloadavg()
     cpu0 = time.process_time()
@@ -204,19 +209,16 @@ def bound(name: str, source: str) -> dict:
     (``least_scale``), judged by the plain simulation as a solve's answer is, against the least wave."""
     from tqdm import tqdm
 
-    from octo_casadi.optimal_control.verification import least_scale, wave_reference
+    from octo_casadi.optimal_control.verification import wave_reference
 
     st = STAGES[name]
     t0, load0 = time.perf_counter(), os.getloadavg()
-    t_grid = ControlGrid(st.intervals).times(st.task)
-    step = float(t_grid[1] - t_grid[0]) / st.mesh
-    model = oc.build_arm_model(arm(st.segments))
-    start = carried_over(source, st)
     print(f"bound {name}: {source}'s answer carried over to {st.segments} segments, {st.task.describe()}")
+    model = oc.build_arm_model(arm(st.segments))
+    with tqdm(desc="least scale", unit="simulation") as bar:
+        t_grid, step, scaled = carried_over(source, st, model, progress=lambda k, m: bar.update())
     with tqdm(desc="least wave", unit="simulation") as bar:
         wave = wave_reference(st.task, model, t_grid, step, progress=lambda a, m: bar.update())
-    with tqdm(desc="least scale", unit="simulation") as bar:
-        scaled = least_scale(st.task, model, t_grid, start, step, progress=lambda k, m: bar.update())
     if scaled["scale"] is None:
         raise SystemExit(f"bound {name}: {scaled['message']}")
     check = scaled["check"]
@@ -327,18 +329,12 @@ def main(argv: list[str] | None = None) -> int:
         print(report())
         return 0
     if args.command == "bound":
-        if not path_of(args.source).exists():
-            print(f"--from {args.source}: {path_of(args.source)} does not exist: run that stage first")
-            return 2
         bound(args.stage, args.source)
         return 0
     if path_of(args.stage).exists() and not args.force:
         print(f"{path_of(args.stage)} exists: not rerun (--force reruns it)")
         return 0
     starts = tuple(s.strip() for s in args.starts.split(",") if s.strip())
-    if args.start_from is not None and not path_of(args.start_from).exists():
-        print(f"--start-from {args.start_from}: {path_of(args.start_from)} does not exist: run that stage first")
-        return 2
     run(args.stage, starts, not args.no_mesh_check, args.max_iter, args.workers, args.start_from)
     return 0
 

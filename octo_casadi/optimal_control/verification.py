@@ -162,6 +162,39 @@ def _margin(task: Task, check: dict[str, Any]) -> float:
     return 1.0 - check["tip_max_distance"] / task.tolerance
 
 
+class _MarginSearch:
+    """The task margin (:func:`_margin`) of the plain simulation of ``field_of(x)``, as a function
+    of one number x (a wave's amplitude, a field's scale): each x simulated once (brentq asks
+    again for its bracket's ends), ``runs`` counted, ``progress(x, margin)`` after each run,
+    ``checks[x]`` :func:`verify_field`'s check."""
+
+    def __init__(self, task, model, t_grid, step, field_of, progress) -> None:
+        self.task, self.model, self.t_grid, self.step = task, model, t_grid, step
+        self.field_of, self.progress = field_of, progress
+        self.checks: dict[float, dict[str, Any]] = {}
+        self.margins: dict[float, float] = {}
+
+    @property
+    def runs(self) -> int:
+        return len(self.margins)
+
+    def __call__(self, x: float) -> float:
+        if x not in self.margins:
+            self.checks[x] = verify_field(self.task, self.model, self.t_grid, self.field_of(x), step=self.step)[0]
+            self.margins[x] = _margin(self.task, self.checks[x])
+            if self.progress is not None:
+                self.progress(x, self.margins[x])
+        return self.margins[x]
+
+    def root(self, lo: float, hi: float, xtol: float) -> float:
+        """The first x in [lo, hi] (lo fails, hi does the task) that does it, to ``xtol``: brentq's
+        root, stepped by xtol to the feasible side where it lies just inside the infeasible one."""
+        x = brentq(self, lo, hi, xtol=xtol)
+        while self(x) < 0:
+            x += xtol
+        return x
+
+
 def wave_field_on(wave: WaveParameters, t_grid: np.ndarray, n: int) -> np.ndarray:
     """The travelling wave sampled at the midpoints of the control intervals (K x n)."""
     from .freeform import wave_field
@@ -200,21 +233,14 @@ def wave_reference(
     after each plain simulation (margin >= 0: the wave does the task).
     """
     n = model.n_segments
-    checks: dict[float, dict[str, Any]] = {}
-
-    def margin(ac_a: float) -> float:
-        a = wave_field_on(WaveParameters(ac_a=ac_a, ac_t=task.target_time), t_grid, n)
-        checks[ac_a] = verify_field(task, model, t_grid, a, step=step)[0]
-        return _margin(task, checks[ac_a])
-
-    runs = [0]
-
-    def counted(ac_a: float) -> float:
-        runs[0] += 1
-        m = margin(ac_a)
-        if progress is not None:
-            progress(ac_a, m)
-        return m
+    counted = _MarginSearch(
+        task,
+        model,
+        t_grid,
+        step,
+        lambda ac_a: wave_field_on(WaveParameters(ac_a=ac_a, ac_t=task.target_time), t_grid, n),
+        progress,
+    )
 
     search, lo_a, hi_a = "bracket", 1e-3, 1.0
     if task.kind != "hold" or counted(1.0) < 0:
@@ -230,24 +256,18 @@ def wave_reference(
             return {
                 "ac_a": None,
                 "effort": None,
-                "runs": runs[0],
+                "runs": counted.runs,
                 "search": search,
                 "message": f"no wave with ac_a <= 1 (scanned in steps of {WAVE_SCAN_STEP:g}) does the task",
             }
         hi_a = feasible
-    if lo_a == 1e-3 and counted(1e-3) >= 0:
-        a_star = 1e-3
-    else:
-        a_star = brentq(counted, lo_a, hi_a, xtol=xtol)
-        # brentq's root may sit just inside the infeasible side: step to the feasible one
-        while counted(a_star) < 0:
-            a_star += xtol
+    a_star = 1e-3 if lo_a == 1e-3 and counted(1e-3) >= 0 else counted.root(lo_a, hi_a, xtol)
     a = wave_field_on(WaveParameters(ac_a=a_star, ac_t=task.target_time), t_grid, n)
-    physical = {k: checks[a_star].get(k) for k in ("physically_possible", "impossible_state")}
+    physical = {k: counted.checks[a_star].get(k) for k in ("physically_possible", "impossible_state")}
     return {
         "ac_a": a_star,
         "effort": field_effort(t_grid, a),
-        "runs": runs[0],
+        "runs": counted.runs,
         "field": a,
         "xtol": xtol,
         "search": search,
@@ -274,28 +294,22 @@ def least_scale(
     (:func:`verify_field`'s at k); ``scale`` None when no k does the task.
     """
     a = np.asarray(a, dtype=float)
-    checks: dict[float, dict[str, Any]] = {}
-    margins: dict[float, float] = {}
-
-    def margin(k: float) -> float:
-        if k not in margins:  # brentq asks again for the bracket's ends
-            checks[k] = verify_field(task, model, t_grid, np.clip(k * a, 0.0, 1.0), step=step)[0]
-            margins[k] = _margin(task, checks[k])
-            if progress is not None:
-                progress(k, margins[k])
-        return margins[k]
-
+    margin = _MarginSearch(task, model, t_grid, step, lambda k: np.clip(k * a, 0.0, 1.0), progress)
     lo, k = None, 1.0
     while margin(k) < 0:
         if np.all(k * a[a > 1e-9] >= 1.0):
-            return {"scale": None, "runs": len(checks), "message": "no factor makes this field do the task"}
+            return {"scale": None, "runs": margin.runs, "message": "no factor makes this field do the task"}
         lo, k = k, 2.0 * k
     if lo is not None:
-        k = brentq(margin, lo, k, xtol=xtol)
-        while margin(k) < 0:
-            k += xtol
+        k = margin.root(lo, k, xtol)
     field = np.clip(k * a, 0.0, 1.0)
-    return {"scale": k, "field": field, "effort": field_effort(t_grid, field), "runs": len(checks), "check": checks[k]}
+    return {
+        "scale": k,
+        "field": field,
+        "effort": field_effort(t_grid, field),
+        "runs": margin.runs,
+        "check": margin.checks[k],
+    }
 
 
 def pulse_field(t_grid: np.ndarray, n: int, task: Task, amplitude: float = 0.3) -> np.ndarray:

@@ -171,8 +171,8 @@ def test_least_wave_on_the_grid_does_the_task_and_a_smaller_one_does_not():
     seen: list[tuple[float, float]] = []
     ref = wave_reference(task, model, t_grid, 0.05, xtol=1e-4, progress=lambda a, m: seen.append((a, m)))
     assert ref["ac_a"] is not None and 0 < ref["ac_a"] < 1
-    # the progress callback reports every plain simulation, the last one the least wave, which does the task
-    assert len(seen) == ref["runs"] and seen[-1][0] == ref["ac_a"] and seen[-1][1] >= 0
+    # the progress callback reports every plain simulation, each amplitude once, the least wave's doing the task
+    assert len(seen) == ref["runs"] == len({a for a, _ in seen}) and dict(seen)[ref["ac_a"]] >= 0
     assert any(m < 0 for _, m in seen)
     assert ref["effort"] == pytest.approx(field_effort(t_grid, ref["field"]))
     check = verify_field(task, model, t_grid, ref["field"], step=0.05)[0]
