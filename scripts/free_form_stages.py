@@ -16,6 +16,10 @@ three processes (``--workers``; 1 runs them one after the other):
     python scripts/free_form_stages.py bound doc20 --from doc8   # an upper bound: doc8's answer carried over, scaled
     python scripts/free_form_stages.py report           # the markdown table of every stage on disk
 
+Each start is kept as it runs in the cache (``checkpoints/free_form_stage_<name>``; ``--no-checkpoint``
+not): a run stopped or killed and started again resumes there, its finished starts taken as they
+were. ``--hessian-refresh R`` takes the exact Hessian at every R-th iteration only (SR1 between).
+
 Results go to docs/optimal_control/free_form_stage_<name>.json (written atomically); a stage already
 on disk is not rerun unless ``--force``. Ctrl-C during a stage keeps solve_task's best verified start
 (status ``feasible``, ``certification.interrupted``) and writes it.
@@ -28,6 +32,7 @@ import json
 import math
 import os
 import resource
+import shutil
 import sys
 import time
 from dataclasses import asdict, dataclass
@@ -152,8 +157,22 @@ def carried_over(source: str, st: Stage, model, progress=None) -> tuple[np.ndarr
     return t_grid, step, scaled | ({} if scaled["scale"] is not None else {"field": start})
 
 
+def checkpoint_of(name: str) -> Path:
+    """Where a stage's starts are kept while it runs (``solve_task(checkpoint=...)``): in the cache."""
+    from octo_casadi.codegen.cache import cache_dir
+
+    return cache_dir() / "checkpoints" / f"free_form_stage_{name}"
+
+
 def run(
-    name: str, starts: tuple[str, ...], check_mesh: bool, max_iter: int, workers: int = 1, start_from: str | None = None
+    name: str,
+    starts: tuple[str, ...],
+    check_mesh: bool,
+    max_iter: int,
+    workers: int = 1,
+    start_from: str | None = None,
+    hessian_refresh: int = 1,
+    checkpoint: Path | None = None,
 ) -> dict:
     st = STAGES[name]
     given, scale = {}, None
@@ -166,6 +185,8 @@ def run(
     cpu0 = time.process_time()
     children0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     print(f"stage {name}: {st.segments} segments, {st.task.describe()}, {st.method}, K = {st.intervals}, M = {st.mesh}")
+    if checkpoint is not None:
+        print(f"  its starts are kept in {checkpoint}: a run stopped or killed resumes from there")
     result = solve_task(
         st.task,
         arm(st.segments),
@@ -179,6 +200,8 @@ def run(
         progress=True,
         workers=workers,
         start_fields=given,
+        hessian_refresh=hessian_refresh,
+        checkpoint=checkpoint,
     )
     print(result.summary())
     data = result.to_dict() | {
@@ -190,12 +213,15 @@ def run(
         "workers": workers,
         "start_from": start_from,
         "start_from_scale": scale,
+        "hessian_refresh": hessian_refresh,
         "load_average": {"start": load0[0], "end": os.getloadavg()[0]},
         "octo_casadi": oc.__version__,
     }
     body = json.dumps(data, indent=1)
     atomic_write(path_of(name), lambda tmp: Path(tmp).write_text(body))
     print(f"wrote {path_of(name)}")
+    if checkpoint is not None and not result.certification.get("interrupted"):
+        shutil.rmtree(checkpoint, ignore_errors=True)  # all of it is in the JSON now
     return data
 
 
@@ -320,6 +346,18 @@ def main(argv: list[str] | None = None) -> int:
         help="one more start: that stage's answer (on disk), carried over to this stage's segments and scaled "
         "by the least factor that makes it do the task",
     )
+    r.add_argument(
+        "--hessian-refresh",
+        type=int,
+        default=1,
+        metavar="R",
+        help="the exact Hessian at every R-th IPOPT iteration, SR1 updates in between (default 1: every one)",
+    )
+    r.add_argument(
+        "--no-checkpoint",
+        action="store_true",
+        help="do not keep the starts as they run (by default they are kept in the cache and a rerun resumes them)",
+    )
     sub.add_parser("report", help="the markdown table of the stages on disk")
     b = sub.add_parser("bound", help="an upper bound without a solve: another stage's answer carried over and scaled")
     b.add_argument("stage", choices=sorted(STAGES))
@@ -335,7 +373,20 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{path_of(args.stage)} exists: not rerun (--force reruns it)")
         return 0
     starts = tuple(s.strip() for s in args.starts.split(",") if s.strip())
-    run(args.stage, starts, not args.no_mesh_check, args.max_iter, args.workers, args.start_from)
+    checkpoint = None if args.no_checkpoint else checkpoint_of(args.stage)
+    if args.force and checkpoint is not None and checkpoint.exists():
+        print(f"--force: the kept starts in {checkpoint} are removed, every start is solved afresh")
+        shutil.rmtree(checkpoint)
+    run(
+        args.stage,
+        starts,
+        not args.no_mesh_check,
+        args.max_iter,
+        args.workers,
+        args.start_from,
+        args.hessian_refresh,
+        checkpoint,
+    )
     return 0
 
 

@@ -65,6 +65,12 @@ def free_form_command(args: argparse.Namespace) -> int:
         raise ParameterError("--task point needs --target-x and --target-y [m]")
     if args.task != "point" and (args.target_x is not None or args.target_y is not None):
         raise ParameterError(f"--target-x/--target-y are for --task point, not --task {args.task}")
+    if args.hessian_refresh > 1 and args.method != "single-shooting":
+        raise ParameterError(
+            f"--hessian-refresh = {args.hessian_refresh} is for --method single-shooting only: use 1 with {args.method}"
+        )
+    if args.checkpoint is not None and Path(args.checkpoint).exists() and not Path(args.checkpoint).is_dir():
+        raise ParameterError(f"--checkpoint = {args.checkpoint!r} is a file: give a directory")
     if args.field is not None:
         for other in ("json", "out"):
             if getattr(args, other) is not None and Path(getattr(args, other)).resolve() == Path(args.field).resolve():
@@ -122,6 +128,8 @@ def free_form_command(args: argparse.Namespace) -> int:
             workers=workers,
             start_fields=start_fields,
             ipopt_options=ipopt_options,
+            hessian_refresh=args.hessian_refresh,
+            checkpoint=args.checkpoint,
         )
     except FreeFormFailure as exc:
         advice = "Try: other --starts, more --max-iter or a coarser --mesh"

@@ -267,6 +267,18 @@ def _add_free_form_parser(sub) -> None:
         help="a further IPOPT option for every start and the mesh check, e.g. mu_strategy=adaptive (repeatable)",
     )
     ffp.add_argument(
+        "--hessian-refresh",
+        type=positive_int,
+        default=1,
+        metavar="R",
+        help="single shooting: the exact Hessian at every R-th iteration, SR1 updates in between (default 1)",
+    )
+    ffp.add_argument(
+        "--checkpoint",
+        metavar="DIR",
+        help="keep each start in DIR as it runs; run again with the same DIR to resume (finished starts are kept)",
+    )
+    ffp.add_argument(
         "--workers",
         type=positive_int,
         metavar="N",

@@ -24,12 +24,13 @@ The answer's status is that of :func:`.task.status_of`, except that ``optimal`` 
 from __future__ import annotations
 
 import math
+import os
 import sys
 import time
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
 from functools import partial
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -49,6 +50,9 @@ from .verification import (
     wave_field_on,
     wave_reference,
 )
+
+if TYPE_CHECKING:
+    from .checkpoint import StartCheckpoints
 
 __all__ = [
     "CERTIFIED_OPTIONS",
@@ -284,12 +288,24 @@ def solve_start(
     deferred_eig: bool,
     progress=None,
     ipopt_options: dict[str, Any] | None = None,
+    hessian_refresh: int = 1,
+    checkpoints: StartCheckpoints | None = None,
 ) -> tuple[Any, dict[str, Any], Trajectory | None, dict[str, Any] | None]:
     """One start of :func:`solve_task`: IPOPT from ``start_field``, then the plain simulation
     that judges its answer. Returns (solution, record, trajectory, check); a start whose solve
-    raised has only its record (status ``solver_failed``, with the message)."""
+    raised has only its record (status ``solver_failed``, with the message).
+
+    ``checkpoints``: the start resumes from its latest kept iterate, if there is one; each
+    iterate (shooting) and the finished start are kept there (:mod:`.checkpoint`)."""
     task = transcription.task
     t0 = time.perf_counter()
+    resumed, writer = None, None
+    if checkpoints is not None:
+        kept = checkpoints.latest_iterate(name)
+        if kept is not None:
+            start_field, resumed = kept
+        if getattr(transcription, "method", None) in ("single-shooting", "multiple-shooting"):
+            writer = checkpoints.iterate_writer(name, transcription.t_grid)
     try:
         sol = transcription.solve(
             start_field,
@@ -300,9 +316,12 @@ def solve_start(
             objective_scale=objective_scale,
             **({"reduced_hessian": False} if deferred_eig else {}),
             **({"ipopt_options": ipopt_options} if ipopt_options else {}),
+            **({"hessian_refresh": hessian_refresh} if hessian_refresh != 1 else {}),
+            **({"checkpoint": writer} if writer is not None else {}),
         )
     except RuntimeError as exc:
-        return None, failed_record(name, str(exc), time.perf_counter() - t0), None, None
+        rec = failed_record(name, str(exc), time.perf_counter() - t0)
+        return None, rec | ({"resumed_from_iteration": resumed} if resumed is not None else {}), None, None
     t_verify = time.perf_counter()
     check, traj = verify_field(
         task,
@@ -329,9 +348,24 @@ def solve_start(
         "verify_time": t_verify,
         "hessians": sum(int(st.get("hessians") or 0) for st in sol.stages),
         "hessian_time": sum(float(st.get("hessian_time") or 0.0) for st in sol.stages),
+        "exact_hessians": sum(int(st.get("exact_hessians") or st.get("hessians") or 0) for st in sol.stages),
         "ipopt_log": [st["log"] for st in sol.stages if "log" in st],
     }
+    if resumed is not None:
+        rec["resumed_from_iteration"] = resumed
+    if checkpoints is not None and sol.ipopt_status not in UNFINISHED:
+        checkpoints.save_done(name, (sol, rec, traj, check))
     return sol, rec, traj, check
+
+
+UNFINISHED = (
+    "User_Requested_Stop",
+    "Maximum_Iterations_Exceeded",
+    "Maximum_CpuTime_Exceeded",
+    "Maximum_WallTime_Exceeded",
+)
+"""IPOPT ends of a start that did not finish: with a checkpoint, it resumes from its latest iterate
+(e.g. run again with a larger ``max_iter``) instead of being taken as it ended."""
 
 
 CERTIFIED_OPTIONS = ("tol", "constr_viol_tol")
@@ -409,6 +443,8 @@ def solve_task(
     workers: int = 1,
     start_fields: Mapping[str, np.ndarray] | None = None,
     ipopt_options: Mapping[str, Any] | None = None,
+    hessian_refresh: int = 1,
+    checkpoint: str | os.PathLike | None = None,
 ) -> TaskResult:
     """Least-effort field for ``task`` by ``method``; see the module docstring for what is checked.
 
@@ -426,6 +462,12 @@ def solve_task(
     mesh check, e.g. ``{"mu_strategy": "adaptive"}``; each is tried on a tiny NLP first
     (:func:`.stages.check_ipopt_options`). The certification's tolerances stay tol 1e-6 and
     constraint violation 1e-8: ``tol`` and ``constr_viol_tol`` are refused here.
+    ``hessian_refresh`` (single shooting): the exact Hessian at every ``hessian_refresh``-th iterate,
+    SR1 updates in between (:class:`.hessian_refresh.RefreshedHessian`); 1: exact at every iterate.
+    The certificate's reduced Hessian is always exact.
+    ``checkpoint``: a directory that keeps every start as it runs and once it has finished
+    (:mod:`.checkpoint`); called again with the same directory, the solve takes its finished
+    starts from there and resumes the others from their latest iterates (shooting).
     """
     if method not in METHODS:
         raise ParameterError(f"method = {method!r} is not allowed: use one of {', '.join(METHODS)}")
@@ -439,12 +481,33 @@ def solve_task(
     grid = grid or ControlGrid()
     given = _checked_starts(start_fields or {}, grid.times(task), params.geometry.n_segments)
     extra = checked_ipopt_options(ipopt_options)
+    if not (isinstance(hessian_refresh, int) and not isinstance(hessian_refresh, bool) and hessian_refresh >= 1):
+        raise ParameterError(f"hessian_refresh = {hessian_refresh!r} is out of range: use an integer >= 1")
+    if hessian_refresh > 1 and method != "single-shooting":
+        raise ParameterError(
+            f"hessian_refresh = {hessian_refresh} is for method 'single-shooting' only (method = {method!r}): use 1"
+        )
     if not (isinstance(workers, int) and 1 <= workers <= MAX_WORKERS):
         raise ParameterError(f"workers = {workers!r} is out of range: use an integer >= 1 and <= {MAX_WORKERS}")
     objective = objective or Objective()
     t_start = time.perf_counter()
     if continuation == "reduced-space" and method == "collocation":
         smoothing = (0.0,)
+    kept = None
+    if checkpoint is not None:
+        from .checkpoint import StartCheckpoints
+
+        problem = {
+            "task": asdict(task),
+            "arm": asdict(params),
+            "method": method,
+            "continuation": continuation,
+            "t_grid": grid.times(task),
+            "mesh": mesh,
+            "objective": asdict(objective),
+            "smoothing": list(smoothing),
+        }
+        kept = StartCheckpoints(checkpoint, problem)
     transcription = build_transcription(task, params, method, grid, mesh, objective, continuation)
     model = transcription.model(smoothing[-1])
     t_grid, h = transcription.t_grid, transcription.h
@@ -485,18 +548,27 @@ def solve_task(
         "objective_scale": scale,
         "deferred_eig": deferred_eig,
         **({"ipopt_options": extra} if extra else {}),
+        **({"hessian_refresh": hessian_refresh} if hessian_refresh != 1 else {}),
+        **({"checkpoints": kept} if kept is not None else {}),
     }
     done: dict[str, tuple] = {}  # start -> (solution or None, record, trajectory, check), as each finishes
+    for name in starts if kept is not None else ():
+        finished = kept.finished(name)
+        if finished is not None:
+            done[name] = finished
+            if progress:
+                _say(f"free-form: start {name} taken from its checkpoint ({kept.done_path(name)})")
+    to_run = [name for name in starts if name not in done]
     watch = watch_interrupts()
     watch.__enter__()
     try:
-        if workers > 1 and len(starts) > 1:
+        if workers > 1 and len(to_run) > 1:
             from .parallel_starts import StartSpec, run_starts_in_processes
 
             spec = StartSpec(task, params, method, grid, mesh, objective, continuation, solve_kw)
-            run_starts_in_processes(spec, {name: fields[name] for name in starts}, workers, tick, done)
+            run_starts_in_processes(spec, {name: fields[name] for name in to_run}, workers, tick, done)
         else:
-            for name in starts:
+            for name in to_run:
                 if interrupt_requested():
                     break
                 done[name] = solve_start(
@@ -519,7 +591,8 @@ def solve_task(
             best = (sol_, rec_, traj_, check_)
     interrupted = interrupted or interrupt_requested()
     if interrupted and best is None:
-        raise KeyboardInterrupt("free-form: interrupted before any start finished; nothing verified to keep")
+        resume = "" if kept is None else f" (the starts' latest iterates are in {kept.directory}: run again with it)"
+        raise KeyboardInterrupt(f"free-form: interrupted before any start finished; nothing verified to keep{resume}")
     if best is None:
         raise FreeFormFailure("every start failed: " + "; ".join(r.get("message", "") for r in records))
     sol, rec, traj, check = best
@@ -540,7 +613,7 @@ def solve_task(
 
             bar = tqdm(desc=f"free-form: mesh check (M = {2 * mesh})", unit="it", leave=False)
         try:
-            opt_kw = {"ipopt_options": extra} if extra else {}
+            opt_kw = {k: solve_kw[k] for k in ("ipopt_options", "hessian_refresh") if k in solve_kw}
             fine = transcription.doubled(sol, smoothing=(smoothing[-1],), max_iter=max_iter, progress=tick, **opt_kw)
         finally:
             if bar is not None:
@@ -611,6 +684,8 @@ def solve_task(
         msg += f"; the arm is the damped variant (shear viscosity {alpha:g} N s/m^2), not Y05's model"
     if interrupted:
         msg += "; interrupted (Ctrl-C): the best verified start so far is kept, later starts and checks were skipped"
+        if kept is not None:
+            msg += f" (run again with checkpoint {kept.directory} to resume the others)"
     if status == "not_certified":
         msg += "; optimal for its NLP, but not every certification check passed (see certification)"
     if status == "acceptable":

@@ -19,11 +19,13 @@ __all__ = ["IterateRecorder"]
 class IterateRecorder(ca.Callback):
     """IPOPT iteration callback keeping (f, x, g) of every iterate; stops IPOPT on Ctrl-C."""
 
-    def __init__(self, n_x: int, n_g: int, progress=None) -> None:
+    def __init__(self, n_x: int, n_g: int, progress=None, on_iterate=None) -> None:
         ca.Callback.__init__(self)
         self.n_x, self.n_g = n_x, n_g
         self.progress = progress
         """Called as progress(iteration, f) after every iterate (e.g. a tqdm bar's update)."""
+        self.on_iterate = on_iterate
+        """Called as on_iterate(x) after every iterate (e.g. a checkpoint's writer)."""
         self.iterates: list[tuple[float, np.ndarray, np.ndarray]] = []
         self.construct("iterate_recorder", {})
 
@@ -50,6 +52,8 @@ class IterateRecorder(ca.Callback):
         self.iterates.append(
             (float(value["f"]), np.asarray(value["x"]).ravel().copy(), np.asarray(value["g"]).ravel().copy())
         )
+        if self.on_iterate is not None:
+            self.on_iterate(self.iterates[-1][1])
         if self.progress is not None:
             self.progress(len(self.iterates), float(value["f"]))
         return [1 if interrupt_requested() else 0]  # non-zero: IPOPT stops (User_Requested_Stop)

@@ -45,7 +45,9 @@ by the plain simulator reproduces its states to the integration tolerance.
 from __future__ import annotations
 
 import functools
+import itertools
 import time
+from collections.abc import Callable
 from typing import Any
 
 import casadi as ca
@@ -59,6 +61,7 @@ from ..model.activation import PiecewiseConstantActivation
 from ..model.arm import ArmModel
 from ..parameters import ArmParameters, ParameterError, SolverOptions
 from .collocation import CollocationSolution, CollocationTranscription
+from .hessian_refresh import RefreshedHessian
 from .multiple_shooting_hessian import MultipleShootingHessian, multiple_shooting_reduced_min_eig
 from .sensitivity import newton_jacobian
 from .shooting_hessian import (
@@ -457,6 +460,8 @@ class ShootingTranscription(CollocationTranscription):
         lam_g0: np.ndarray | None = None,
         lam_x0: np.ndarray | None = None,
         ipopt_options: dict[str, Any] | None = None,
+        hessian_refresh: int = 1,
+        checkpoint: Callable[[np.ndarray, int, float], None] | None = None,
         **_: Any,
     ) -> CollocationSolution:
         """IPOPT on the shooting NLP, one stage per smoothing value.
@@ -476,6 +481,11 @@ class ShootingTranscription(CollocationTranscription):
         objective (``objective_scale``), e.g. a coarser mesh's (:meth:`doubled`): the
         first stage is warm-started from the primal-dual point at barrier parameter 1e-6.
         ``ipopt_options``: further IPOPT options (without the 'ipopt.' prefix), e.g. for a trial.
+        ``hessian_refresh``: single shooting's exact Hessian is taken at every ``hessian_refresh``-th
+        iterate and SR1-updated in between (:class:`~.hessian_refresh.RefreshedHessian`); 1: at every one.
+        ``checkpoint(field, iteration, effort)``: called after every IPOPT iteration with that
+        iterate's field (K x n), IPOPT's iteration number (counted on over the stages) and its effort [s]
+        (:meth:`~.checkpoint.StartCheckpoints.iterate_writer`).
         """
         if hessian is None:
             hessian = "exact"
@@ -483,6 +493,12 @@ class ShootingTranscription(CollocationTranscription):
         if hessian not in allowed:
             raise ParameterError(
                 f"hessian = {hessian!r} is not available for {self.method}: use {' or '.join(map(repr, allowed))}"
+            )
+        if not (isinstance(hessian_refresh, int) and hessian_refresh >= 1):
+            raise ParameterError(f"hessian_refresh = {hessian_refresh!r} is out of range: use an integer >= 1")
+        if hessian_refresh > 1 and (self.multiple or hessian != "exact"):
+            raise ParameterError(
+                f"hessian_refresh = {hessian_refresh} is for single shooting's exact Hessian only: use 1 here"
             )
         start = time.perf_counter()
         w0 = self.initial_guess_shooting(start_field, smoothing[0])
@@ -497,6 +513,9 @@ class ShootingTranscription(CollocationTranscription):
             "progress": progress,
             "primal_warm": primal_warm,
         }
+        if checkpoint is not None:
+            count = itertools.count(0)
+            common["on_iterate"] = lambda x: checkpoint(self.field_of(x), next(count), effort_of(x))
         hess = None
         if hessian == "limited-memory":
             run = run_stages(
@@ -524,6 +543,8 @@ class ShootingTranscription(CollocationTranscription):
                     hess = SingleShootingHessian(
                         self, eps, e_ref, adjoint_atol=ADJOINT_ATOL, jacobian=jac_g, workers=self.threads
                     )
+                    if hessian_refresh > 1:
+                        hess = RefreshedHessian(hess, hessian_refresh)
                     solver_options["jac_g"] = jac_g.callback
                 run = run_stages(
                     lambda e: self.build_shooting(e)[0],
@@ -539,6 +560,7 @@ class ShootingTranscription(CollocationTranscription):
                 w, lam_g, lam_x = run.w, run.lam_g, run.lam_x
                 for st in run.stages:
                     st["hessians"] = hess.calls
+                    st["exact_hessians"] = getattr(hess, "exact_calls", hess.calls)
                     st["hessian_time"] = hess.seconds
                     st["hessian_blocks_left_out"] = len(getattr(hess, "failed_blocks", ()))
                     st["hessian_columns_left_out"] = len(getattr(hess, "failed_columns", ()))

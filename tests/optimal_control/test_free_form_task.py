@@ -597,3 +597,22 @@ def test_reduced_space_gradients_match_central_differences_of_the_marched_mesh()
         fd = (problem.at(u + du)["g"] - problem.at(u - du)["g"]) / (2 * step)
         assert np.allclose(entry["dg"][:, j], fd, rtol=1e-3, atol=1e-5 * max(1.0, np.abs(fd).max())), j
     assert np.allclose(entry["df"], 2 * tr.dt * u)  # effort = dt sum a^2, controls ordered as w's
+
+
+@pytest.mark.parametrize(
+    "extra, words",
+    [
+        (["--hessian-refresh", "0"], "--hessian-refresh"),
+        (["--hessian-refresh", "3", "--method", "collocation"], "--hessian-refresh = 3 is for --method single-shooting"),
+        (["--checkpoint", "FILE"], "--checkpoint = "),
+    ],
+)
+def test_cli_free_form_refuses_a_bad_refresh_or_checkpoint_in_one_line(extra, words, tmp_path, capsys):
+    (tmp_path / "file").write_text("not a directory")
+    extra = [str(tmp_path / "file") if x == "FILE" else x for x in extra]
+    argv = ["free-form", "--target-time", "0.2", "--hold", "0.05", "--segments", str(N), "--no-progress"]
+    with pytest.raises(SystemExit) as info:  # argparse's own refusals exit; the command's return 2
+        raise SystemExit(main([*argv, *extra]))
+    assert info.value.code == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and words in lines[0], lines

@@ -1,0 +1,83 @@
+"""Checkpoints of a free-form solve's starts (octo_casadi.optimal_control.checkpoint).
+
+What could be wrong and is checked:
+
+* a checkpoint directory of another problem is refused, naming it; a file is refused;
+* an iterate is kept as a field file ``--start-field`` reads, clipped into [0, 1] (IPOPT relaxes
+  the bounds by 1e-8), with its iteration;
+* a start stopped by ``max_iter`` keeps its latest iterate and no finished result; run again, it
+  resumes from that iterate (its record says from which iteration) and converges; run a third
+  time, the finished start is taken from its file without any IPOPT iteration.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import octo_casadi as oc
+from octo_casadi.optimal_control import ControlGrid, Task, load_field
+from octo_casadi.optimal_control.checkpoint import StartCheckpoints
+from tests.problems import small_params
+
+PROBLEM = {"task": "hold", "segments": 4}
+
+
+def test_another_problems_directory_and_a_file_are_refused(tmp_path):
+    StartCheckpoints(tmp_path / "run", PROBLEM)
+    StartCheckpoints(tmp_path / "run", dict(PROBLEM))  # the same problem: accepted
+    with pytest.raises(oc.ParameterError, match="checkpoint = .*run' holds another problem's starts"):
+        StartCheckpoints(tmp_path / "run", PROBLEM | {"segments": 8})
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(oc.ParameterError, match="checkpoint = .*file' is a file: give a directory"):
+        StartCheckpoints(tmp_path / "file", PROBLEM)
+
+
+def test_an_iterate_is_a_field_file_clipped_into_the_bounds(tmp_path):
+    kept = StartCheckpoints(tmp_path, PROBLEM)
+    t_grid = np.array([0.0, 0.1, 0.2])
+    a = np.array([[-5e-9, 0.5], [1.0 + 5e-9, 0.25]])
+    kept.iterate_writer("wave", t_grid)(a, 7, 0.01)
+    t_file, a_file = load_field(kept.iterate_path("wave"))
+    assert np.array_equal(t_file, t_grid) and np.array_equal(a_file, np.clip(a, 0, 1))
+    field, iteration = kept.latest_iterate("wave")
+    assert iteration == 7 and np.array_equal(field, a_file)
+    assert kept.latest_iterate("zero") is None and kept.finished("wave") is None
+    kept.done_path("wave").write_bytes(b"not a pickle")
+    assert kept.finished("wave") is None  # an unreadable file is not a finished start
+
+
+def test_a_stopped_start_resumes_from_its_checkpoint_and_a_finished_one_is_kept(tmp_path, monkeypatch):
+    from octo_casadi.optimal_control import solve_task
+    from octo_casadi.optimal_control.shooting import ShootingTranscription
+
+    task = Task("hold", 0.2, hold=0.05, report_extra=0.0)
+    common = {
+        "method": "single-shooting",
+        "grid": ControlGrid(2),
+        "mesh": 1,
+        "smoothing": (0.0,),
+        "starts": ("wave",),
+        "check_mesh": False,
+        "checkpoint": tmp_path / "ci",
+    }
+    stopped = solve_task(task, small_params(4), max_iter=3, **common)
+    directory = tmp_path / "ci"
+    assert stopped.starts[0]["ipopt_status"] == "Maximum_Iterations_Exceeded"
+    _, field = load_field(directory / "wave.iterate.npz")
+    with np.load(directory / "wave.iterate.npz") as data:
+        assert json.loads(str(data["metadata"]))["iteration"] == 3
+    assert not (directory / "wave.done.pickle").exists()
+    assert np.allclose(field, stopped.activation, atol=1e-8)  # the last iterate is the returned point
+    resumed = solve_task(task, small_params(4), max_iter=40, **common)
+    rec = resumed.starts[0]
+    assert rec["resumed_from_iteration"] == 3 and rec["ipopt_status"] == "Solve_Succeeded", rec
+    assert (directory / "wave.done.pickle").is_file()
+    # a third run takes the finished start as it was: no IPOPT at all
+    monkeypatch.setattr(ShootingTranscription, "solve", lambda *a, **k: pytest.fail("solved again"))
+    again = solve_task(task, small_params(4), max_iter=40, **common)
+    assert again.effort == resumed.effort and again.starts[0] == rec
+    with pytest.raises(oc.ParameterError, match="holds another problem's starts"):
+        solve_task(Task("hold", 0.2, hold=0.06, report_extra=0.0), small_params(4), max_iter=40, **common)
