@@ -603,7 +603,7 @@ def test_reduced_space_gradients_match_central_differences_of_the_marched_mesh()
     "extra, words",
     [
         (["--hessian-refresh", "0"], "--hessian-refresh"),
-        (["--hessian-refresh", "3", "--method", "collocation"], "--hessian-refresh = 3 is for --method single-shooting"),
+        (["--hessian-refresh", "3", "--method", "collocation"], "--hessian-refresh = 3 is for --method single"),
         (["--checkpoint", "FILE"], "--checkpoint = "),
     ],
 )
