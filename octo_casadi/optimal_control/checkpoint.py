@@ -6,15 +6,19 @@ keep. ``solve_task(checkpoint=DIR)`` keeps in ``DIR``:
 
 - ``problem.json``: what the solve is (the task, the arm, the method, the grids, the objective,
   the smoothing stages); a directory of another problem is refused;
-- ``<start>.iterate.npz``, while the start runs (single and multiple shooting): IPOPT's latest
-  iterate as a field file (:func:`~.task.save_field`, so ``--start-field`` reads it too), with its
-  iteration and effort, rewritten atomically after every iteration;
+- ``<start>.iterate.npz``, while the start runs (single and multiple shooting; not collocation): IPOPT's latest
+  iterate as a field file (``t_grid`` and ``a``, so ``--start-field`` reads it too), with its
+  iteration, effort and stage and (single shooting) its multipliers, rewritten atomically after
+  every iteration;
 - ``<start>.done.pickle``, once the start has finished: its solution, record, verifying
   trajectory and check, as :func:`~.free_form_task.solve_start` returned them.
 
 Run again with the same ``DIR``, a finished start is taken from its file, not solved again, and
-an unfinished one starts from its latest iterate (IPOPT from that point's controls: the
-multipliers and the barrier parameter start afresh). The record of a resumed start says so
+an unfinished one starts from its latest iterate: with single shooting warm, from that iterate's
+controls and multipliers in its own smoothing stage, at the barrier parameter its bound multipliers
+give (:func:`barrier_estimate`); with multiple shooting from the controls alone. Collocation keeps
+its finished starts only.
+The record of a resumed start says so
 (``resumed_from_iteration``); it still counts as its own start (the wave, the pulse, zero) for
 the certification: the path it took began there. The pickles are this package's own files,
 read back only from a directory the user named; they are not an exchange format.
@@ -26,6 +30,7 @@ import hashlib
 import json
 import pickle
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -33,9 +38,42 @@ import numpy as np
 
 from ..files import atomic_write, json_clean
 from ..parameters import ParameterError
-from .task import load_field, save_field
+from .task import load_field
 
-__all__ = ["StartCheckpoints"]
+__all__ = ["KeptIterate", "StartCheckpoints", "barrier_estimate"]
+
+
+@dataclass(frozen=True)
+class KeptIterate:
+    """A start's latest kept iterate: its field (K x n), IPOPT's iteration number, its stage's index
+    in the smoothing stages, and (single shooting) its multipliers for the scaled objective."""
+
+    field: np.ndarray
+    iteration: int
+    stage: int = 0
+    lam_g: np.ndarray | None = None
+    lam_x: np.ndarray | None = None
+
+
+def barrier_estimate(u: np.ndarray, lam_x: np.ndarray, lower: float = 0.0, upper: float = 1.0) -> float:
+    """IPOPT's barrier parameter mu at an iterate, estimated from its bound multipliers.
+
+    On the barrier problem's central path every bound's complementarity product (multiplier times
+    distance to the bound) is mu. CasADi gives one multiplier per variable, the upper bound's minus
+    the lower's, which for a variable far from both bounds is their near-cancelling difference; so
+    the estimate is the median product of the variables within 0.1 of a bound, clipped to
+    [1e-9, 0.1] (IPOPT's own start is 0.1); 0.01 if no variable is that close.
+    """
+    u, lam_x = np.asarray(u, dtype=float).ravel(), np.asarray(lam_x, dtype=float).ravel()
+    near_lower = (u - lower < 0.1) & (lam_x < 0)
+    near_upper = (upper - u < 0.1) & (lam_x > 0)
+    products = np.concatenate(
+        [-lam_x[near_lower] * (u[near_lower] - lower), lam_x[near_upper] * (upper - u[near_upper])]
+    )
+    products = products[products > 0]
+    if products.size == 0:
+        return 1e-2
+    return float(np.clip(np.median(products), 1e-9, 0.1))
 
 
 class StartCheckpoints:
@@ -72,27 +110,45 @@ class StartCheckpoints:
     def done_path(self, start: str) -> Path:
         return self.directory / f"{start}.done.pickle"
 
-    def iterate_writer(self, start: str, t_grid: np.ndarray) -> Callable[[np.ndarray, int, float], None]:
-        """(field K x n, iteration, effort [s]) -> writes ``<start>.iterate.npz`` atomically."""
+    def iterate_writer(self, start: str, t_grid: np.ndarray) -> Callable[[np.ndarray, int, float, dict], None]:
+        """(field K x n, iteration, effort [s], state) -> writes ``<start>.iterate.npz`` atomically;
+        ``state``: the iterate's stage index and, if known, its multipliers ``lam_g`` and ``lam_x``."""
         path = self.iterate_path(start)
+        t_grid = np.asarray(t_grid, dtype=float)
 
-        def write(a: np.ndarray, iteration: int, effort: float) -> None:
+        def write(a: np.ndarray, iteration: int, effort: float, state: dict | None = None) -> None:
+            state = state or {}
             # IPOPT relaxes the bounds by 1e-8: an iterate may lie that far outside [0, 1]
             field = np.clip(np.asarray(a, dtype=float), 0.0, 1.0)
-            meta = {"start": start, "iteration": int(iteration), "effort": float(effort), "problem": self.fingerprint}
-            save_field(path, t_grid, field, metadata=meta)
+            meta = {
+                "start": start,
+                "iteration": int(iteration),
+                "effort": float(effort),
+                "stage": int(state.get("stage", 0)),
+                "problem": self.fingerprint,
+            }
+            duals = {k: np.asarray(state[k], dtype=float) for k in ("lam_g", "lam_x") if state.get(k) is not None}
+
+            def save(tmp: str) -> None:
+                with open(tmp, "wb") as fh:
+                    np.savez(fh, t_grid=t_grid, a=field, metadata=np.array(json.dumps(meta)), **duals)
+
+            atomic_write(path, save)
 
         return write
 
-    def latest_iterate(self, start: str) -> tuple[np.ndarray, int] | None:
-        """(field, iteration) of ``start``'s latest kept iterate, or None."""
+    def latest_iterate(self, start: str) -> KeptIterate | None:
+        """``start``'s latest kept iterate, or None."""
         path = self.iterate_path(start)
         if not path.is_file():
             return None
         _, a = load_field(path)
         with np.load(path, allow_pickle=False) as data:
             meta = json.loads(str(data["metadata"])) if "metadata" in data.files else {}
-        return a, int(meta.get("iteration", 0))
+            duals = {k: np.asarray(data[k]) for k in ("lam_g", "lam_x") if k in data.files}
+        return KeptIterate(
+            a, int(meta.get("iteration", 0)), int(meta.get("stage", 0)), duals.get("lam_g"), duals.get("lam_x")
+        )
 
     def save_done(self, start: str, outcome: tuple) -> None:
         body = pickle.dumps(outcome)

@@ -299,17 +299,28 @@ def solve_start(
     iterate (shooting) and the finished start are kept there (:mod:`.checkpoint`)."""
     task = transcription.task
     t0 = time.perf_counter()
-    resumed, writer = None, None
+    resumed, writer, warm = None, None, {}
     if checkpoints is not None:
         kept = checkpoints.latest_iterate(name)
         if kept is not None:
-            start_field, resumed = kept
+            start_field, resumed = kept.field, kept.iteration
+            if kept.lam_g is not None and kept.lam_x is not None and 0 <= kept.stage < len(smoothing):
+                # single shooting: warm, in the iterate's own stage, at its barrier parameter
+                from .checkpoint import barrier_estimate
+
+                smoothing = smoothing[kept.stage :]
+                u = np.asarray(kept.field, dtype=float).T.ravel(order="F")
+                mu = barrier_estimate(u, kept.lam_x)
+                warm = {"lam_g0": kept.lam_g, "lam_x0": kept.lam_x, "warm_mu_init": mu}
         if getattr(transcription, "method", None) in ("single-shooting", "multiple-shooting"):
             writer = checkpoints.iterate_writer(name, transcription.t_grid)
+            if kept is not None:  # the iterations and stages counted on from where the kept iterate was
+                writer = partial(_counted_on, writer, kept.iteration, kept.stage if warm else 0)
     try:
         sol = transcription.solve(
             start_field,
             smoothing=smoothing,
+            **warm,
             max_iter=max_iter,
             progress=progress,
             print_level=print_level,
@@ -353,9 +364,19 @@ def solve_start(
     }
     if resumed is not None:
         rec["resumed_from_iteration"] = resumed
+        rec["resumed_warm_mu"] = warm.get("warm_mu_init")  # None: resumed from the controls alone
     if checkpoints is not None and sol.ipopt_status not in UNFINISHED:
         checkpoints.save_done(name, (sol, rec, traj, check))
     return sol, rec, traj, check
+
+
+def _counted_on(
+    write, iteration0: int, stage0: int, a: np.ndarray, iteration: int, effort: float, state: dict | None = None
+) -> None:
+    """A resumed start's checkpoint writer: its iterations and stage index counted on from the kept iterate's."""
+    state = dict(state or {})
+    state["stage"] = int(state.get("stage", 0)) + stage0
+    write(a, iteration0 + iteration, effort, state)
 
 
 UNFINISHED = (

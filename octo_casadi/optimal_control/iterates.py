@@ -25,7 +25,7 @@ class IterateRecorder(ca.Callback):
         self.progress = progress
         """Called as progress(iteration, f) after every iterate (e.g. a tqdm bar's update)."""
         self.on_iterate = on_iterate
-        """Called as on_iterate(x) after every iterate (e.g. a checkpoint's writer)."""
+        """Called as on_iterate(x, lam_g, lam_x) after every iterate (e.g. a checkpoint's writer)."""
         self.iterates: list[tuple[float, np.ndarray, np.ndarray]] = []
         self.construct("iterate_recorder", {})
 
@@ -53,7 +53,8 @@ class IterateRecorder(ca.Callback):
             (float(value["f"]), np.asarray(value["x"]).ravel().copy(), np.asarray(value["g"]).ravel().copy())
         )
         if self.on_iterate is not None:
-            self.on_iterate(self.iterates[-1][1])
+            lam_g, lam_x = (np.asarray(value[k]).ravel().copy() for k in ("lam_g", "lam_x"))
+            self.on_iterate(self.iterates[-1][1], lam_g, lam_x)
         if self.progress is not None:
             self.progress(len(self.iterates), float(value["f"]))
         return [1 if interrupt_requested() else 0]  # non-zero: IPOPT stops (User_Requested_Stop)

@@ -461,7 +461,8 @@ class ShootingTranscription(CollocationTranscription):
         lam_x0: np.ndarray | None = None,
         ipopt_options: dict[str, Any] | None = None,
         hessian_refresh: int = 1,
-        checkpoint: Callable[[np.ndarray, int, float], None] | None = None,
+        checkpoint: Callable[[np.ndarray, int, float, dict], None] | None = None,
+        warm_mu_init: float = 1e-6,
         **_: Any,
     ) -> CollocationSolution:
         """IPOPT on the shooting NLP, one stage per smoothing value.
@@ -483,9 +484,11 @@ class ShootingTranscription(CollocationTranscription):
         ``ipopt_options``: further IPOPT options (without the 'ipopt.' prefix), e.g. for a trial.
         ``hessian_refresh``: single shooting's exact Hessian is taken at every ``hessian_refresh``-th
         iterate and SR1-updated in between (:class:`~.hessian_refresh.RefreshedHessian`); 1: at every one.
-        ``checkpoint(field, iteration, effort)``: called after every IPOPT iteration with that
-        iterate's field (K x n), IPOPT's iteration number (counted on over the stages) and its effort [s]
-        (:meth:`~.checkpoint.StartCheckpoints.iterate_writer`).
+        ``checkpoint(field, iteration, effort, state)``: called after every IPOPT iteration with that
+        iterate's field (K x n), IPOPT's iteration number (counted on over the stages), its effort [s]
+        and ``state``: its stage's index and, for single shooting, its multipliers ``lam_g`` and
+        ``lam_x`` (:meth:`~.checkpoint.StartCheckpoints.iterate_writer`).
+        ``warm_mu_init``: the barrier parameter a warm start (``lam_g0``) begins at.
         """
         if hessian is None:
             hessian = "exact"
@@ -512,10 +515,17 @@ class ShootingTranscription(CollocationTranscription):
             "print_level": print_level,
             "progress": progress,
             "primal_warm": primal_warm,
+            "warm_mu_init": warm_mu_init,
         }
         if checkpoint is not None:
             count = itertools.count(0)
-            common["on_iterate"] = lambda x: checkpoint(self.field_of(x), next(count), effort_of(x))
+
+            def keep(x: np.ndarray, lam_g: np.ndarray, lam_x: np.ndarray, stage: int) -> None:
+                # single shooting's variables are the controls alone: its multipliers resume it warm
+                duals = {} if self.multiple else {"lam_g": lam_g, "lam_x": lam_x}
+                checkpoint(self.field_of(x), next(count), effort_of(x), {"stage": stage, **duals})
+
+            common["on_iterate"] = keep
         hess = None
         if hessian == "limited-memory":
             run = run_stages(

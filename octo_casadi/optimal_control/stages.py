@@ -15,6 +15,7 @@ The objective is divided by one scale, the effort of the first stage's start (``
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -187,7 +188,7 @@ def run_stages(
     objective_scale: float | None = None,
     warm_mu_init: float = 1e-6,
     primal_warm: bool = False,
-    on_iterate: Callable[[np.ndarray], None] | None = None,
+    on_iterate: Callable[..., None] | None = None,
 ) -> StageRun:
     """IPOPT on ``build(eps)`` for each eps of ``smoothing``, each stage from the last one's point.
 
@@ -201,7 +202,8 @@ def run_stages(
     e.g. a coarser mesh's, interpolated) and ``objective_scale`` (the scale they were computed for);
     ``primal_warm``: ``w0`` is close to the answer but has no multipliers (IPOPT estimates them, with
     the bounds pushed by only 1e-9). Every warm start begins at the barrier parameter ``warm_mu_init``.
-    ``on_iterate(w)``: called with every iterate of every stage (e.g. a checkpoint's writer).
+    ``on_iterate(w, lam_g, lam_x, stage)``: called with every iterate, its multipliers (for the scaled
+    objective) and its stage's index in ``smoothing`` (e.g. a checkpoint's writer).
     """
     if not smoothing:
         raise ValueError("smoothing is empty: give at least one stage (e.g. (0.0,))")
@@ -215,7 +217,8 @@ def run_stages(
     sol = stats = nlp = recorder = None
     for k, eps in enumerate(smoothing):
         nlp = build(eps)
-        recorder = IterateRecorder(nlp.w.numel(), nlp.g.numel(), progress=progress, on_iterate=on_iterate)
+        hook = None if on_iterate is None else functools.partial(on_iterate, stage=k)
+        recorder = IterateRecorder(nlp.w.numel(), nlp.g.numel(), progress=progress, on_iterate=hook)
         opts: dict[str, Any] = {
             "ipopt.tol": tol,
             "ipopt.constr_viol_tol": constr_viol_tol,

@@ -5,9 +5,11 @@ What could be wrong and is checked:
 * a checkpoint directory of another problem is refused, naming it; a file is refused;
 * an iterate is kept as a field file ``--start-field`` reads, clipped into [0, 1] (IPOPT relaxes
   the bounds by 1e-8), with its iteration;
+* the barrier parameter a warm resume begins at is the central path's complementarity;
 * a start stopped by ``max_iter`` keeps its latest iterate and no finished result; run again, it
-  resumes from that iterate (its record says from which iteration) and converges; run a third
-  time, the finished start is taken from its file without any IPOPT iteration.
+  resumes warm from that iterate (its record says from which iteration) and converges to the
+  minimum of a start that was never stopped; run a third time, the finished start is taken from
+  its file without any IPOPT iteration.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ import pytest
 
 import octo_casadi as oc
 from octo_casadi.optimal_control import ControlGrid, Task, load_field
-from octo_casadi.optimal_control.checkpoint import StartCheckpoints
+from octo_casadi.optimal_control.checkpoint import StartCheckpoints, barrier_estimate
 from tests.problems import small_params
 
 PROBLEM = {"task": "hold", "segments": 4}
@@ -39,14 +41,27 @@ def test_an_iterate_is_a_field_file_clipped_into_the_bounds(tmp_path):
     kept = StartCheckpoints(tmp_path, PROBLEM)
     t_grid = np.array([0.0, 0.1, 0.2])
     a = np.array([[-5e-9, 0.5], [1.0 + 5e-9, 0.25]])
-    kept.iterate_writer("wave", t_grid)(a, 7, 0.01)
+    lam_x = np.array([-1e-3, 0.0, 2e-3, 0.0])
+    kept.iterate_writer("wave", t_grid)(a, 7, 0.01, {"stage": 1, "lam_g": np.array([0.5]), "lam_x": lam_x})
     t_file, a_file = load_field(kept.iterate_path("wave"))
     assert np.array_equal(t_file, t_grid) and np.array_equal(a_file, np.clip(a, 0, 1))
-    field, iteration = kept.latest_iterate("wave")
-    assert iteration == 7 and np.array_equal(field, a_file)
+    it = kept.latest_iterate("wave")
+    assert it.iteration == 7 and it.stage == 1 and np.array_equal(it.field, a_file)
+    assert np.array_equal(it.lam_x, lam_x) and np.array_equal(it.lam_g, [0.5])
     assert kept.latest_iterate("zero") is None and kept.finished("wave") is None
     kept.done_path("wave").write_bytes(b"not a pickle")
     assert kept.finished("wave") is None  # an unreadable file is not a finished start
+
+
+def test_the_barrier_estimate_is_the_central_paths_complementarity():
+    """On IPOPT's central path z_L (u - 0) = z_U (1 - u) = mu for every control; CasADi's lam_x is
+    z_U - z_L. Controls near a bound give mu back; the mid-range ones (near-cancelling) are left out."""
+    mu = 3e-4
+    u = np.array([1e-3, 0.02, 0.5, 0.6, 0.97])
+    lam_x = mu / (1 - u) - mu / u
+    assert barrier_estimate(u, lam_x) == pytest.approx(mu, rel=0.05)
+    assert barrier_estimate(np.array([0.5]), np.array([0.0])) == 1e-2  # nothing near a bound
+    assert barrier_estimate(np.array([1e-12]), np.array([-1.0])) == 1e-9  # clipped from below
 
 
 def test_a_stopped_start_resumes_from_its_checkpoint_and_a_finished_one_is_kept(tmp_path, monkeypatch):
@@ -74,7 +89,13 @@ def test_a_stopped_start_resumes_from_its_checkpoint_and_a_finished_one_is_kept(
     resumed = solve_task(task, small_params(4), max_iter=40, **common)
     rec = resumed.starts[0]
     assert rec["resumed_from_iteration"] == 3 and rec["ipopt_status"] == "Solve_Succeeded", rec
+    assert 1e-9 <= rec["resumed_warm_mu"] <= 0.1  # warm: from the iterate's multipliers
+    # the resumed start reaches the minimum a start never stopped reaches (1e-5: IPOPT's tol)
+    whole = solve_task(task, small_params(4), max_iter=40, **(common | {"checkpoint": None}))
+    assert abs(resumed.effort - whole.effort) <= 1e-5 * whole.effort, (resumed.effort, whole.effort)
     assert (directory / "wave.done.pickle").is_file()
+    with np.load(directory / "wave.iterate.npz") as data:  # counted on from iteration 3
+        assert json.loads(str(data["metadata"]))["iteration"] == 3 + rec["iterations"]
     # a third run takes the finished start as it was: no IPOPT at all
     monkeypatch.setattr(ShootingTranscription, "solve", lambda *a, **k: pytest.fail("solved again"))
     again = solve_task(task, small_params(4), max_iter=40, **common)
