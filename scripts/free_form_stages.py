@@ -15,6 +15,7 @@ three processes (``--workers``; 1 runs them one after the other):
     python scripts/free_form_stages.py run doc20 --starts "" --start-from doc8   # from the 8-segment answer
     python scripts/free_form_stages.py bound doc20 --from doc8   # an upper bound: doc8's answer carried over, scaled
     python scripts/free_form_stages.py report           # the markdown table of every stage on disk
+    python scripts/free_form_stages.py status point8    # where a stage under way (or killed) stands
 
 Each start is kept as it runs in the cache (``checkpoints/free_form_stage_<name>``; ``--no-checkpoint``
 not): a run stopped or killed and started again resumes there, its finished starts taken as they
@@ -330,6 +331,25 @@ def report() -> str:
     return "\n".join([head, *rows, *bounds])
 
 
+def status(name: str) -> str:
+    """The kept starts of stage ``name`` (its checkpoint in the cache), one line each."""
+    from octo_casadi.optimal_control.checkpoint import checkpoint_report
+
+    rows = checkpoint_report(checkpoint_of(name)) if checkpoint_of(name).is_dir() else []
+    if not rows:
+        return (
+            f"{name}: no start kept in {checkpoint_of(name)} (not started, or finished and written to {path_of(name)})"
+        )
+    lines = [f"{name}: kept in {checkpoint_of(name)}"]
+    for r in rows:
+        ended = f", {r['status']} ({r['ipopt_status']})" if r["state"] == "finished" else ""
+        lines.append(
+            f"  {r['start']:<8} {r['state']}{ended}: iteration {r['iteration']}, effort {r['effort']:.6g} s, "
+            f"written {r['written']} UTC"
+        )
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="command", required=True)
@@ -359,12 +379,17 @@ def main(argv: list[str] | None = None) -> int:
         help="do not keep the starts as they run (by default they are kept in the cache and a rerun resumes them)",
     )
     sub.add_parser("report", help="the markdown table of the stages on disk")
+    st = sub.add_parser("status", help="where a stage's kept starts stand (a run under way, stopped or killed)")
+    st.add_argument("stage", choices=sorted(STAGES))
     b = sub.add_parser("bound", help="an upper bound without a solve: another stage's answer carried over and scaled")
     b.add_argument("stage", choices=sorted(STAGES))
     b.add_argument("--from", dest="source", required=True, choices=sorted(STAGES), help="the stage whose answer to use")
     args = ap.parse_args(argv)
     if args.command == "report":
         print(report())
+        return 0
+    if args.command == "status":
+        print(status(args.stage))
         return 0
     if args.command == "bound":
         bound(args.stage, args.source)

@@ -10,7 +10,8 @@ keep. ``solve_task(checkpoint=DIR)`` keeps in ``DIR``:
   iterate as a field file (``t_grid`` and ``a``, so ``--start-field`` reads it too), with its
   iteration, effort and stage and (single shooting) its multipliers, rewritten atomically after
   every iteration;
-- ``<start>.done.pickle``, once the start has finished: its solution, record, verifying
+- ``<start>.done.pickle``, once the start has finished (a given start's name carries a digest
+  of its field: ``file-<digest>``): its solution, record, verifying
   trajectory and check, as :func:`~.free_form_task.solve_start` returned them.
 
 Run again with the same ``DIR``, a finished start is taken from its file, not solved again, and
@@ -29,7 +30,7 @@ from __future__ import annotations
 import hashlib
 import json
 import pickle
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -40,7 +41,7 @@ from ..files import atomic_write, json_clean
 from ..parameters import ParameterError
 from .task import load_field
 
-__all__ = ["KeptIterate", "StartCheckpoints", "barrier_estimate"]
+__all__ = ["KeptIterate", "StartCheckpoints", "barrier_estimate", "checkpoint_report"]
 
 
 @dataclass(frozen=True)
@@ -77,9 +78,19 @@ def barrier_estimate(u: np.ndarray, lam_x: np.ndarray, lower: float = 0.0, upper
 
 
 class StartCheckpoints:
-    """The checkpoint directory of one free-form solve (``problem``: what identifies the solve)."""
+    """The checkpoint directory of one free-form solve (``problem``: what identifies the solve).
 
-    def __init__(self, directory: str | Path, problem: dict[str, Any]) -> None:
+    ``given``: the given starts' fields by name (``solve_task(start_fields=...)``); each is kept
+    under its name and a digest of its field, so that another field given under the same name
+    (another ``--start-field`` file) is a new start, not the old one resumed."""
+
+    def __init__(
+        self, directory: str | Path, problem: dict[str, Any], given: Mapping[str, np.ndarray] | None = None
+    ) -> None:
+        self._tags = {
+            name: hashlib.sha256(np.ascontiguousarray(a, dtype=float).tobytes()).hexdigest()[:10]
+            for name, a in (given or {}).items()
+        }
         self.directory = Path(directory)
         if self.directory.exists() and not self.directory.is_dir():
             raise ParameterError(f"checkpoint = {str(directory)!r} is a file: give a directory")
@@ -104,11 +115,14 @@ class StartCheckpoints:
             text = json.dumps({"fingerprint": self.fingerprint, "problem": json.loads(body)}, indent=1)
             atomic_write(path, lambda tmp: Path(tmp).write_text(text))
 
+    def _stem(self, start: str) -> str:
+        return f"{start}-{self._tags[start]}" if start in self._tags else start
+
     def iterate_path(self, start: str) -> Path:
-        return self.directory / f"{start}.iterate.npz"
+        return self.directory / f"{self._stem(start)}.iterate.npz"
 
     def done_path(self, start: str) -> Path:
-        return self.directory / f"{start}.done.pickle"
+        return self.directory / f"{self._stem(start)}.done.pickle"
 
     def iterate_writer(self, start: str, t_grid: np.ndarray) -> Callable[[np.ndarray, int, float, dict], None]:
         """(field K x n, iteration, effort [s], state) -> writes ``<start>.iterate.npz`` atomically;
@@ -163,3 +177,43 @@ class StartCheckpoints:
             return pickle.loads(path.read_bytes())
         except (OSError, pickle.UnpicklingError, EOFError, AttributeError, ImportError):
             return None
+
+
+def checkpoint_report(directory: str | Path) -> list[dict[str, Any]]:
+    """Where each start kept in ``directory`` stands, one row per start: ``start``, ``state``
+    ('finished' or 'unfinished'), IPOPT's ``iteration`` (unfinished: of the latest kept iterate),
+    its ``effort`` [s], and ``written`` (the file's time, UTC); finished rows add ``status`` and
+    ``ipopt_status``. Empty if nothing is kept there."""
+    import datetime
+
+    directory = Path(directory)
+    rows: dict[str, dict[str, Any]] = {}
+    for path in sorted(directory.glob("*.iterate.npz")):
+        start = path.name.removesuffix(".iterate.npz")
+        with np.load(path, allow_pickle=False) as data:
+            meta = json.loads(str(data["metadata"])) if "metadata" in data.files else {}
+        rows[start] = {
+            "start": start,
+            "state": "unfinished",
+            "iteration": meta.get("iteration"),
+            "effort": meta.get("effort"),
+        }
+        rows[start]["written"] = path.stat().st_mtime
+    for path in sorted(directory.glob("*.done.pickle")):
+        start = path.name.removesuffix(".done.pickle")
+        try:
+            rec = pickle.loads(path.read_bytes())[1]
+        except (OSError, pickle.UnpicklingError, EOFError, AttributeError, ImportError, IndexError, TypeError):
+            continue
+        rows[start] = {
+            "start": start,
+            "state": "finished",
+            "status": rec.get("status"),
+            "ipopt_status": rec.get("ipopt_status"),
+            "iteration": rec.get("iterations"),
+            "effort": rec.get("effort"),
+            "written": path.stat().st_mtime,
+        }
+    for row in rows.values():
+        row["written"] = datetime.datetime.fromtimestamp(row["written"], datetime.UTC).strftime("%Y-%m-%d %H:%M:%S")
+    return list(rows.values())

@@ -528,7 +528,7 @@ def solve_task(
             "objective": asdict(objective),
             "smoothing": list(smoothing),
         }
-        kept = StartCheckpoints(checkpoint, problem)
+        kept = StartCheckpoints(checkpoint, problem, given)
     transcription = build_transcription(task, params, method, grid, mesh, objective, continuation)
     model = transcription.model(smoothing[-1])
     t_grid, h = transcription.t_grid, transcription.h

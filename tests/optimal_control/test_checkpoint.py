@@ -2,14 +2,15 @@
 
 What could be wrong and is checked:
 
-* a checkpoint directory of another problem is refused, naming it; a file is refused;
+* a checkpoint directory of another problem is refused, naming it; a file is refused; another
+  field given under the same start name is a new start;
 * an iterate is kept as a field file ``--start-field`` reads, clipped into [0, 1] (IPOPT relaxes
   the bounds by 1e-8), with its iteration;
 * the barrier parameter a warm resume begins at is the central path's complementarity;
 * a start stopped by ``max_iter`` keeps its latest iterate and no finished result; run again, it
   resumes warm from that iterate (its record says from which iteration) and converges to the
   minimum of a start that was never stopped; run a third time, the finished start is taken from
-  its file without any IPOPT iteration.
+  its file without any IPOPT iteration; ``checkpoint_report`` says where the start stood each time.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ import pytest
 
 import octo_casadi as oc
 from octo_casadi.optimal_control import ControlGrid, Task, load_field
-from octo_casadi.optimal_control.checkpoint import StartCheckpoints, barrier_estimate
+from octo_casadi.optimal_control.checkpoint import StartCheckpoints, barrier_estimate, checkpoint_report
 from tests.problems import small_params
 
 PROBLEM = {"task": "hold", "segments": 4}
@@ -51,6 +52,15 @@ def test_an_iterate_is_a_field_file_clipped_into_the_bounds(tmp_path):
     assert kept.latest_iterate("zero") is None and kept.finished("wave") is None
     kept.done_path("wave").write_bytes(b"not a pickle")
     assert kept.finished("wave") is None  # an unreadable file is not a finished start
+
+
+def test_another_field_given_under_the_same_name_is_a_new_start(tmp_path):
+    one, other = np.zeros((2, 4)), np.full((2, 4), 0.1)
+    first = StartCheckpoints(tmp_path, PROBLEM, {"file": one})
+    first.iterate_writer("file", np.array([0.0, 0.1, 0.2]))(one, 5, 0.0)
+    assert StartCheckpoints(tmp_path, PROBLEM, {"file": one}).latest_iterate("file").iteration == 5
+    assert StartCheckpoints(tmp_path, PROBLEM, {"file": other}).latest_iterate("file") is None
+    assert first.iterate_path("wave").name == "wave.iterate.npz"  # the standard starts keep their names
 
 
 def test_the_barrier_estimate_is_the_central_paths_complementarity():
@@ -85,6 +95,8 @@ def test_a_stopped_start_resumes_from_its_checkpoint_and_a_finished_one_is_kept(
     with np.load(directory / "wave.iterate.npz") as data:
         assert json.loads(str(data["metadata"]))["iteration"] == 3
     assert not (directory / "wave.done.pickle").exists()
+    (row,) = checkpoint_report(directory)
+    assert row["start"] == "wave" and row["state"] == "unfinished" and row["iteration"] == 3
     assert np.allclose(field, stopped.activation, atol=1e-8)  # the last iterate is the returned point
     resumed = solve_task(task, small_params(4), max_iter=40, **common)
     rec = resumed.starts[0]
@@ -94,6 +106,8 @@ def test_a_stopped_start_resumes_from_its_checkpoint_and_a_finished_one_is_kept(
     whole = solve_task(task, small_params(4), max_iter=40, **(common | {"checkpoint": None}))
     assert abs(resumed.effort - whole.effort) <= 1e-5 * whole.effort, (resumed.effort, whole.effort)
     assert (directory / "wave.done.pickle").is_file()
+    (row,) = checkpoint_report(directory)
+    assert row["state"] == "finished" and row["ipopt_status"] == "Solve_Succeeded" and row["effort"] == resumed.effort
     with np.load(directory / "wave.iterate.npz") as data:  # counted on from iteration 3
         assert json.loads(str(data["metadata"]))["iteration"] == 3 + rec["iterations"]
     # a third run takes the finished start as it was: no IPOPT at all
