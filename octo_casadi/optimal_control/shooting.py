@@ -485,7 +485,8 @@ class ShootingTranscription(CollocationTranscription):
         ``hessian_refresh``: single shooting's exact Hessian is taken at every ``hessian_refresh``-th
         iterate and SR1-updated in between (:class:`~.hessian_refresh.RefreshedHessian`); 1: at every one.
         ``checkpoint(field, iteration, effort, state)``: called after every IPOPT iteration with that
-        iterate's field (K x n), IPOPT's iteration number (counted on over the stages), its effort [s]
+        iterate's field (K x n), the iterates so far counted from 0 (over the stages: a later stage's
+        first iterate, the last one's answer, counts once more), its effort [s]
         and ``state``: its stage's index and, for single shooting, its multipliers ``lam_g`` and
         ``lam_x`` (:meth:`~.checkpoint.StartCheckpoints.iterate_writer`).
         ``warm_mu_init``: the barrier parameter a warm start (``lam_g0``) begins at.
@@ -520,10 +521,10 @@ class ShootingTranscription(CollocationTranscription):
         if checkpoint is not None:
             count = itertools.count(0)
 
-            def keep(x: np.ndarray, lam_g: np.ndarray, lam_x: np.ndarray, stage: int) -> None:
+            def keep(x: np.ndarray, lam_g: np.ndarray, lam_x: np.ndarray, stage: int, before: int = 0) -> None:
                 # single shooting's variables are the controls alone: its multipliers resume it warm
                 duals = {} if self.multiple else {"lam_g": lam_g, "lam_x": lam_x}
-                checkpoint(self.field_of(x), next(count), effort_of(x), {"stage": stage, **duals})
+                checkpoint(self.field_of(x), next(count), effort_of(x), {"stage": before + stage, **duals})
 
             common["on_iterate"] = keep
         hess = None
@@ -544,7 +545,9 @@ class ShootingTranscription(CollocationTranscription):
             w, lam_g, lam_x = w0, lam_g0, lam_x0
             stages: list[dict[str, Any]] = []
             total = 0
-            for eps in smoothing:
+            for i, eps in enumerate(smoothing):
+                if checkpoint is not None:  # one run_stages per stage: its stage index counted on
+                    common["on_iterate"] = functools.partial(keep, before=i)
                 solver_options: dict[str, Any] = {}
                 if self.multiple:
                     hess = MultipleShootingHessian(self, eps, e_ref, workers=self.threads)

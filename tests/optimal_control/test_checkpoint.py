@@ -10,7 +10,8 @@ What could be wrong and is checked:
 * a start stopped by ``max_iter`` keeps its latest iterate and no finished result; run again, it
   resumes warm from that iterate (its record says from which iteration) and converges to the
   minimum of a start that was never stopped; run a third time, the finished start is taken from
-  its file without any IPOPT iteration; ``checkpoint_report`` says where the start stood each time.
+  its file without any IPOPT iteration; ``checkpoint_report`` says where the start stood each time;
+* (slow) a start stopped in its second smoothing stage resumes in that stage alone.
 """
 
 from __future__ import annotations
@@ -116,3 +117,23 @@ def test_a_stopped_start_resumes_from_its_checkpoint_and_a_finished_one_is_kept(
     assert again.effort == resumed.effort and again.starts[0] == rec
     with pytest.raises(oc.ParameterError, match="holds another problem's starts"):
         solve_task(Task("hold", 0.2, hold=0.06, report_extra=0.0), small_params(4), max_iter=40, **common)
+
+
+@pytest.mark.slow
+def test_a_start_stopped_in_its_second_smoothing_stage_resumes_in_that_stage(tmp_path):
+    """Two smoothing stages (eps = 0.05, then the exact model), each cut at 1 iteration: the kept
+    iterate is the second stage's, and the resumed start runs that stage alone."""
+    from octo_casadi.optimal_control import solve_task
+
+    task = Task("hold", 0.2, hold=0.05, report_extra=0.0)
+    common = {"method": "single-shooting", "grid": ControlGrid(2), "mesh": 1, "smoothing": (0.05, 0.0)}
+    common |= {"starts": ("wave",), "check_mesh": False, "checkpoint": tmp_path}
+    first = solve_task(task, small_params(4), max_iter=1, **common)
+    assert len(first.starts[0]["ipopt_log"]) == 2
+    with np.load(tmp_path / "wave.iterate.npz") as data:
+        assert json.loads(str(data["metadata"]))["stage"] == 1
+    resumed = solve_task(task, small_params(4), max_iter=1, **common)
+    rec = resumed.starts[0]
+    assert rec["resumed_warm_mu"] is not None and len(rec["ipopt_log"]) == 1  # the exact model's stage only
+    with np.load(tmp_path / "wave.iterate.npz") as data:
+        assert json.loads(str(data["metadata"]))["stage"] == 1  # still the second stage, counted on
