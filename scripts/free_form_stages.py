@@ -17,9 +17,11 @@ three processes (``--workers``; 1 runs them one after the other):
     python scripts/free_form_stages.py report           # the markdown table of every stage on disk
     python scripts/free_form_stages.py status point8    # where a stage under way (or killed) stands
 
-Each start is kept as it runs in the cache (``checkpoints/free_form_stage_<name>``; ``--no-checkpoint``
-not): a run stopped or killed and started again resumes there, its finished starts taken as they
-were. ``--hessian-refresh R`` takes the exact Hessian at every R-th iteration only (SR1 between).
+Each start is kept as it runs in the cache (``checkpoints/free_form_stage_<name>``, or ``--checkpoint
+DIR``, e.g. a directory that outlives the machine's cache; ``--no-checkpoint`` not): a run stopped or
+killed and started again (with the same ``--checkpoint``) resumes there, its finished starts taken as
+they were. ``--hessian-refresh R`` takes the exact Hessian at every R-th iteration only (SR1 between), and
+``--hessian-secant-tol TOL`` brings it forward when the updated one's relative secant error exceeds TOL.
 
 Results go to docs/optimal_control/free_form_stage_<name>.json (written atomically); a stage already
 on disk is not rerun unless ``--force``. Ctrl-C during a stage keeps solve_task's best verified start
@@ -174,6 +176,7 @@ def run(
     start_from: str | None = None,
     hessian_refresh: int = 1,
     checkpoint: Path | None = None,
+    hessian_secant_tol: float | None = None,
 ) -> dict:
     st = STAGES[name]
     given, scale = {}, None
@@ -202,6 +205,7 @@ def run(
         workers=workers,
         start_fields=given,
         hessian_refresh=hessian_refresh,
+        hessian_secant_tol=hessian_secant_tol,
         checkpoint=checkpoint,
     )
     print(result.summary())
@@ -215,6 +219,7 @@ def run(
         "start_from": start_from,
         "start_from_scale": scale,
         "hessian_refresh": hessian_refresh,
+        "hessian_secant_tol": hessian_secant_tol,
         "load_average": {"start": load0[0], "end": os.getloadavg()[0]},
         "octo_casadi": oc.__version__,
     }
@@ -331,16 +336,15 @@ def report() -> str:
     return "\n".join([head, *rows, *bounds])
 
 
-def status(name: str) -> str:
-    """The kept starts of stage ``name`` (its checkpoint in the cache), one line each."""
+def status(name: str, where: Path | None = None) -> str:
+    """The kept starts of stage ``name`` (its checkpoint ``where``, by default in the cache), one line each."""
     from octo_casadi.optimal_control.checkpoint import checkpoint_report
 
-    rows = checkpoint_report(checkpoint_of(name)) if checkpoint_of(name).is_dir() else []
+    where = where or checkpoint_of(name)
+    rows = checkpoint_report(where) if where.is_dir() else []
     if not rows:
-        return (
-            f"{name}: no start kept in {checkpoint_of(name)} (not started, or finished and written to {path_of(name)})"
-        )
-    lines = [f"{name}: kept in {checkpoint_of(name)}"]
+        return f"{name}: no start kept in {where} (not started, or finished and written to {path_of(name)})"
+    lines = [f"{name}: kept in {where}"]
     for r in rows:
         ended = f", {r['status']} ({r['ipopt_status']})" if r["state"] == "finished" else ""
         lines.append(
@@ -374,6 +378,18 @@ def main(argv: list[str] | None = None) -> int:
         help="the exact Hessian at every R-th IPOPT iteration, SR1 updates in between (default 1: every one)",
     )
     r.add_argument(
+        "--hessian-secant-tol",
+        type=float,
+        metavar="TOL",
+        help="with --hessian-refresh R > 1: refresh early when the updated Hessian's relative secant error exceeds TOL",
+    )
+    r.add_argument(
+        "--checkpoint",
+        type=Path,
+        metavar="DIR",
+        help="keep the starts as they run in DIR instead of the cache (a directory that outlives the cache)",
+    )
+    r.add_argument(
         "--no-checkpoint",
         action="store_true",
         help="do not keep the starts as they run (by default they are kept in the cache and a rerun resumes them)",
@@ -381,6 +397,7 @@ def main(argv: list[str] | None = None) -> int:
     sub.add_parser("report", help="the markdown table of the stages on disk")
     st = sub.add_parser("status", help="where a stage's kept starts stand (a run under way, stopped or killed)")
     st.add_argument("stage", choices=sorted(STAGES))
+    st.add_argument("--checkpoint", type=Path, metavar="DIR", help="the run's --checkpoint, if it had one")
     b = sub.add_parser("bound", help="an upper bound without a solve: another stage's answer carried over and scaled")
     b.add_argument("stage", choices=sorted(STAGES))
     b.add_argument("--from", dest="source", required=True, choices=sorted(STAGES), help="the stage whose answer to use")
@@ -389,7 +406,7 @@ def main(argv: list[str] | None = None) -> int:
         print(report())
         return 0
     if args.command == "status":
-        print(status(args.stage))
+        print(status(args.stage, args.checkpoint))
         return 0
     if args.command == "bound":
         bound(args.stage, args.source)
@@ -398,7 +415,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{path_of(args.stage)} exists: not rerun (--force reruns it)")
         return 0
     starts = tuple(s.strip() for s in args.starts.split(",") if s.strip())
-    checkpoint = None if args.no_checkpoint else checkpoint_of(args.stage)
+    if args.no_checkpoint and args.checkpoint is not None:
+        raise oc.ParameterError("--checkpoint and --no-checkpoint exclude each other: use one")
+    checkpoint = None if args.no_checkpoint else (args.checkpoint or checkpoint_of(args.stage))
     if args.force and checkpoint is not None and checkpoint.exists():
         print(f"--force: the kept starts in {checkpoint} are removed, every start is solved afresh")
         shutil.rmtree(checkpoint)
@@ -411,6 +430,7 @@ def main(argv: list[str] | None = None) -> int:
         args.start_from,
         args.hessian_refresh,
         checkpoint,
+        args.hessian_secant_tol,
     )
     return 0
 

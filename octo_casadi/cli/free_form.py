@@ -69,6 +69,13 @@ def free_form_command(args: argparse.Namespace) -> int:
         raise ParameterError(
             f"--hessian-refresh = {args.hessian_refresh} is for --method single-shooting only: use 1 with {args.method}"
         )
+    tol = args.hessian_secant_tol
+    if tol is not None and not (math.isfinite(tol) and tol > 0):
+        raise ParameterError(f"--hessian-secant-tol = {tol!r} is out of range: use a number > 0")
+    if tol is not None and args.hessian_refresh == 1:
+        raise ParameterError(
+            f"--hessian-secant-tol = {tol} needs --hessian-refresh R > 1 (with 1 every Hessian is exact)"
+        )
     if args.checkpoint is not None and Path(args.checkpoint).exists() and not Path(args.checkpoint).is_dir():
         raise ParameterError(f"--checkpoint = {args.checkpoint!r} is a file: give a directory")
     if args.field is not None:
@@ -129,6 +136,7 @@ def free_form_command(args: argparse.Namespace) -> int:
             start_fields=start_fields,
             ipopt_options=ipopt_options,
             hessian_refresh=args.hessian_refresh,
+            hessian_secant_tol=args.hessian_secant_tol,
             checkpoint=args.checkpoint,
         )
     except FreeFormFailure as exc:

@@ -274,6 +274,12 @@ def _add_free_form_parser(sub) -> None:
         help="single shooting: the exact Hessian at every R-th iteration, SR1 updates in between (default 1)",
     )
     ffp.add_argument(
+        "--hessian-secant-tol",
+        type=float,
+        metavar="TOL",
+        help="with --hessian-refresh R > 1: refresh early when the updated Hessian's relative secant error exceeds TOL",
+    )
+    ffp.add_argument(
         "--checkpoint",
         metavar="DIR",
         help="keep each start in DIR as it runs; run again with the same DIR to resume (finished starts are kept)",

@@ -38,6 +38,7 @@ from ..integration.interrupt import interrupt_requested, watch_interrupts
 from ..parameters import ArmParameters, ParameterError, WaveParameters
 from ..trajectory import Trajectory, json_clean
 from .field_shape import field_shape
+from .hessian_refresh import check_refresh
 from .stages import check_ipopt_options
 from .task import ControlGrid, Objective, Task, status_of
 from .verification import (
@@ -289,6 +290,7 @@ def solve_start(
     progress=None,
     ipopt_options: dict[str, Any] | None = None,
     hessian_refresh: int = 1,
+    hessian_secant_tol: float | None = None,
     checkpoints: StartCheckpoints | None = None,
 ) -> tuple[Any, dict[str, Any], Trajectory | None, dict[str, Any] | None]:
     """One start of :func:`solve_task`: IPOPT from ``start_field``, then the plain simulation
@@ -328,6 +330,7 @@ def solve_start(
             **({"reduced_hessian": False} if deferred_eig else {}),
             **({"ipopt_options": ipopt_options} if ipopt_options else {}),
             **({"hessian_refresh": hessian_refresh} if hessian_refresh != 1 else {}),
+            **({"hessian_secant_tol": hessian_secant_tol} if hessian_secant_tol is not None else {}),
             **({"checkpoint": writer} if writer is not None else {}),
         )
     except RuntimeError as exc:
@@ -362,6 +365,9 @@ def solve_start(
         "exact_hessians": sum(int(st.get("exact_hessians") or st.get("hessians") or 0) for st in sol.stages),
         "ipopt_log": [st["log"] for st in sol.stages if "log" in st],
     }
+    if any("secant_errors" in st for st in sol.stages):  # a refreshed Hessian: how good its updates were
+        rec["early_refreshes"] = sum(int(st.get("early_refreshes") or 0) for st in sol.stages)
+        rec["secant_errors"] = [e for st in sol.stages for e in st.get("secant_errors", ())]
     if resumed is not None:
         rec["resumed_from_iteration"] = resumed
         rec["resumed_warm_mu"] = warm.get("warm_mu_init")  # None: resumed from the controls alone
@@ -465,6 +471,7 @@ def solve_task(
     start_fields: Mapping[str, np.ndarray] | None = None,
     ipopt_options: Mapping[str, Any] | None = None,
     hessian_refresh: int = 1,
+    hessian_secant_tol: float | None = None,
     checkpoint: str | os.PathLike | None = None,
 ) -> TaskResult:
     """Least-effort field for ``task`` by ``method``; see the module docstring for what is checked.
@@ -485,7 +492,8 @@ def solve_task(
     constraint violation 1e-8: ``tol`` and ``constr_viol_tol`` are refused here.
     ``hessian_refresh`` (single shooting): the exact Hessian at every ``hessian_refresh``-th iterate,
     SR1 updates in between (:class:`.hessian_refresh.RefreshedHessian`); 1: exact at every iterate.
-    The certificate's reduced Hessian is always exact.
+    ``hessian_secant_tol`` (with ``hessian_refresh`` > 1): refresh early, as soon as the SR1-updated
+    matrix's relative secant error exceeds it. The certificate's reduced Hessian is always exact.
     ``checkpoint``: a directory that keeps every start as it runs and once it has finished
     (:mod:`.checkpoint`); called again with the same directory, the solve takes its finished
     starts from there and resumes the others from their latest iterates (shooting).
@@ -502,11 +510,15 @@ def solve_task(
     grid = grid or ControlGrid()
     given = _checked_starts(start_fields or {}, grid.times(task), params.geometry.n_segments)
     extra = checked_ipopt_options(ipopt_options)
-    if not (isinstance(hessian_refresh, int) and not isinstance(hessian_refresh, bool) and hessian_refresh >= 1):
-        raise ParameterError(f"hessian_refresh = {hessian_refresh!r} is out of range: use an integer >= 1")
-    if hessian_refresh > 1 and method != "single-shooting":
+    check_refresh(
+        hessian_refresh,
+        hessian_secant_tol,
+        method == "single-shooting",
+        f"method 'single-shooting' only (method = {method!r})",
+    )
+    if hessian_secant_tol is not None and hessian_refresh == 1:
         raise ParameterError(
-            f"hessian_refresh = {hessian_refresh} is for method 'single-shooting' only (method = {method!r}): use 1"
+            f"hessian_secant_tol = {hessian_secant_tol} needs hessian_refresh > 1 (with 1 every Hessian is exact)"
         )
     if not (isinstance(workers, int) and 1 <= workers <= MAX_WORKERS):
         raise ParameterError(f"workers = {workers!r} is out of range: use an integer >= 1 and <= {MAX_WORKERS}")
@@ -570,6 +582,7 @@ def solve_task(
         "deferred_eig": deferred_eig,
         **({"ipopt_options": extra} if extra else {}),
         **({"hessian_refresh": hessian_refresh} if hessian_refresh != 1 else {}),
+        **({"hessian_secant_tol": hessian_secant_tol} if hessian_secant_tol is not None else {}),
         **({"checkpoints": kept} if kept is not None else {}),
     }
     done: dict[str, tuple] = {}  # start -> (solution or None, record, trajectory, check), as each finishes
@@ -634,7 +647,9 @@ def solve_task(
 
             bar = tqdm(desc=f"free-form: mesh check (M = {2 * mesh})", unit="it", leave=False)
         try:
-            opt_kw = {k: solve_kw[k] for k in ("ipopt_options", "hessian_refresh") if k in solve_kw}
+            opt_kw = {
+                k: solve_kw[k] for k in ("ipopt_options", "hessian_refresh", "hessian_secant_tol") if k in solve_kw
+            }
             fine = transcription.doubled(sol, smoothing=(smoothing[-1],), max_iter=max_iter, progress=tick, **opt_kw)
         finally:
             if bar is not None:

@@ -61,7 +61,7 @@ from ..model.activation import PiecewiseConstantActivation
 from ..model.arm import ArmModel
 from ..parameters import ArmParameters, ParameterError, SolverOptions
 from .collocation import CollocationSolution, CollocationTranscription
-from .hessian_refresh import RefreshedHessian
+from .hessian_refresh import RefreshedHessian, check_refresh
 from .multiple_shooting_hessian import MultipleShootingHessian, multiple_shooting_reduced_min_eig
 from .sensitivity import newton_jacobian
 from .shooting_hessian import (
@@ -461,6 +461,7 @@ class ShootingTranscription(CollocationTranscription):
         lam_x0: np.ndarray | None = None,
         ipopt_options: dict[str, Any] | None = None,
         hessian_refresh: int = 1,
+        hessian_secant_tol: float | None = None,
         checkpoint: Callable[[np.ndarray, int, float, dict], None] | None = None,
         warm_mu_init: float = 1e-6,
         **_: Any,
@@ -484,6 +485,8 @@ class ShootingTranscription(CollocationTranscription):
         ``ipopt_options``: further IPOPT options (without the 'ipopt.' prefix), e.g. for a trial.
         ``hessian_refresh``: single shooting's exact Hessian is taken at every ``hessian_refresh``-th
         iterate and SR1-updated in between (:class:`~.hessian_refresh.RefreshedHessian`); 1: at every one.
+        ``hessian_secant_tol``: also refresh as soon as the updated matrix's relative secant error
+        exceeds it (None: on the period alone).
         ``checkpoint(field, iteration, effort, state)``: called after every IPOPT iteration with that
         iterate's field (K x n), the iterates so far counted from 0 (over the stages: a later stage's
         first iterate, the last one's answer, counts once more), its effort [s]
@@ -498,12 +501,12 @@ class ShootingTranscription(CollocationTranscription):
             raise ParameterError(
                 f"hessian = {hessian!r} is not available for {self.method}: use {' or '.join(map(repr, allowed))}"
             )
-        if not (isinstance(hessian_refresh, int) and hessian_refresh >= 1):
-            raise ParameterError(f"hessian_refresh = {hessian_refresh!r} is out of range: use an integer >= 1")
-        if hessian_refresh > 1 and (self.multiple or hessian != "exact"):
-            raise ParameterError(
-                f"hessian_refresh = {hessian_refresh} is for single shooting's exact Hessian only: use 1 here"
-            )
+        check_refresh(
+            hessian_refresh,
+            hessian_secant_tol,
+            not self.multiple and hessian == "exact",
+            "single shooting's exact Hessian only",
+        )
         start = time.perf_counter()
         w0 = self.initial_guess_shooting(start_field, smoothing[0])
         effort_of = lambda x: field_effort(self.t_grid, self.field_of(x), self.objective)  # noqa: E731
@@ -557,7 +560,7 @@ class ShootingTranscription(CollocationTranscription):
                         self, eps, e_ref, adjoint_atol=ADJOINT_ATOL, jacobian=jac_g, workers=self.threads
                     )
                     if hessian_refresh > 1:
-                        hess = RefreshedHessian(hess, hessian_refresh)
+                        hess = RefreshedHessian(hess, hessian_refresh, hessian_secant_tol)
                     solver_options["jac_g"] = jac_g.callback
                 run = run_stages(
                     lambda e: self.build_shooting(e)[0],
@@ -574,6 +577,9 @@ class ShootingTranscription(CollocationTranscription):
                 for st in run.stages:
                     st["hessians"] = hess.calls
                     st["exact_hessians"] = getattr(hess, "exact_calls", hess.calls)
+                    if isinstance(hess, RefreshedHessian):
+                        st["early_refreshes"] = hess.early
+                        st["secant_errors"] = [round(e, 6) for e in hess.secant_errors]
                     st["hessian_time"] = hess.seconds
                     st["hessian_blocks_left_out"] = len(getattr(hess, "failed_blocks", ()))
                     st["hessian_columns_left_out"] = len(getattr(hess, "failed_columns", ()))

@@ -605,6 +605,8 @@ def test_reduced_space_gradients_match_central_differences_of_the_marched_mesh()
         (["--hessian-refresh", "0"], "--hessian-refresh"),
         (["--hessian-refresh", "3", "--method", "collocation"], "--hessian-refresh = 3 is for --method single"),
         (["--checkpoint", "FILE"], "--checkpoint = "),
+        (["--hessian-secant-tol", "0.3", "--method", "single-shooting"], "--hessian-secant-tol = 0.3 needs"),
+        (["--hessian-secant-tol", "-1", "--hessian-refresh", "3", "--method", "single-shooting"], "out of range"),
     ],
 )
 def test_cli_free_form_refuses_a_bad_refresh_or_checkpoint_in_one_line(extra, words, tmp_path, capsys):

@@ -6,6 +6,8 @@ What could be wrong and is checked:
 * in between, the SR1 update meets the secant condition C_k s = (J_k - J_{k-1})^T lam_k, from the
   Jacobians IPOPT asked for, and is skipped when its denominator vanishes;
 * the effort's exact curvature is added to the approximated constraint part;
+* with a secant tolerance, the exact Hessian is brought forward exactly when the updated matrix's
+  relative secant error exceeds it, and every secant error is kept;
 * on the CI hold task, IPOPT with it reaches the exact Hessian's optimum (Solve_Succeeded, the
   same effort) with fewer exact Hessians than iterations;
 * a refresh for another method is refused naming the parameter.
@@ -105,6 +107,39 @@ def test_sr1_update_is_skipped_when_the_secant_is_already_met():
     assert np.allclose(H0, H1) and hess.skipped == 1 and hess.updates == 0
 
 
+def run_calls(hess: RefreshedHessian, exact: FakeExact, n: int) -> list[bool]:
+    """n calls at random points; whether each returned the exact Hessian."""
+    rng = np.random.default_rng(3)
+    exact_at = []
+    for _ in range(n):
+        u, lam = rng.uniform(0.2, 0.8, N_W), rng.uniform(0.5, 2.0, 2)
+        exact.jacobian.evaluate(u)
+        before = hess.exact_calls
+        hess.hessian(u, 0.0, lam)
+        exact_at.append(hess.exact_calls > before)
+    return exact_at
+
+
+def test_a_secant_error_above_the_tolerance_brings_the_refresh_forward():
+    """The cube's curvature moves between random points, so each secant error is of order one: a
+    tolerance below every one makes every call exact, one above all of them only the period's."""
+    periodic = RefreshedHessian(FakeExact(), refresh=4)
+    calls = run_calls(periodic, periodic.exact, 8)
+    errors = periodic.secant_errors
+    assert calls == [True, False, False, False, True, False, False, False] and len(errors) == 6
+    assert all(e > 0 for e in errors) and periodic.early == 0
+    low = RefreshedHessian(FakeExact(), refresh=4, secant_tol=0.5 * min(errors))
+    assert all(run_calls(low, low.exact, 8)) and low.early == 7
+    high = RefreshedHessian(FakeExact(), refresh=4, secant_tol=2 * max(errors))
+    assert run_calls(high, high.exact, 8) == calls and high.early == 0
+    mid = sorted(errors)[len(errors) // 2]  # the same points: the first error above mid refreshes there
+    between = RefreshedHessian(FakeExact(), refresh=4, secant_tol=mid)
+    got = run_calls(between, between.exact, 8)
+    updated = [i for i, exact in enumerate(calls) if not exact]  # the calls the errors were met at
+    first = updated[next(k for k, e in enumerate(errors) if e > mid)]
+    assert got[:first] == calls[:first] and got[first] and between.early >= 1, (got, errors, mid)
+
+
 def test_a_refresh_is_refused_for_other_methods_and_bad_values():
     from octo_casadi.optimal_control import ControlGrid, Task, solve_task
     from tests.problems import small_params
@@ -114,6 +149,18 @@ def test_a_refresh_is_refused_for_other_methods_and_bad_values():
         solve_task(task, small_params(4), method="collocation", grid=ControlGrid(2), mesh=1, hessian_refresh=3)
     with pytest.raises(oc.ParameterError, match="hessian_refresh = 0 is out of range"):
         solve_task(task, small_params(4), method="single-shooting", grid=ControlGrid(2), mesh=1, hessian_refresh=0)
+    with pytest.raises(oc.ParameterError, match="hessian_secant_tol = 0.3 needs hessian_refresh > 1"):
+        solve_task(task, small_params(4), method="single-shooting", grid=ControlGrid(2), mesh=1, hessian_secant_tol=0.3)
+    with pytest.raises(oc.ParameterError, match="hessian_secant_tol = 0 is out of range"):
+        solve_task(
+            task,
+            small_params(4),
+            method="single-shooting",
+            grid=ControlGrid(2),
+            mesh=1,
+            hessian_refresh=3,
+            hessian_secant_tol=0,
+        )
 
 
 def test_the_ci_hold_optimum_with_a_refreshed_hessian_is_the_exact_hessians():
