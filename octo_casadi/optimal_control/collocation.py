@@ -516,7 +516,7 @@ class CollocationTranscription(WarmStarting):
         n_u = self.n * self.n_controls
         Jeq = Jg[:n_eq]
         Ju, Jx = Jeq[:, :n_u].toarray(), sp.csc_matrix(Jeq[:, n_u:])
-        free = free_variables(lam_x, n_u)
+        free = free_variables(lam_x, n_u, w0, lbx, ubx)
         if free.size == 0:
             return math.nan
         Zm = np.zeros((w.numel(), free.size))

@@ -194,12 +194,19 @@ class MultipleShootingHessian(LagrangianHessian):
 
 
 def multiple_shooting_reduced_min_eig(
-    H: np.ndarray, Jg: np.ndarray, lam_g: np.ndarray, lam_x: np.ndarray, n_u: int, n_eq: int
+    H: np.ndarray,
+    Jg: np.ndarray,
+    lam_g: np.ndarray,
+    lam_x: np.ndarray,
+    n_u: int,
+    n_eq: int,
+    bounds: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
 ) -> float:
     """Smallest eigenvalue of H on the directions that keep the continuity rows (the first n_eq of
-    Jg, which fix the states from the controls) and move only the free controls (|lam_x| small,
-    among the first n_u variables), the active task rows projected out; NaN if none is left."""
-    free = free_variables(lam_x, n_u)
+    Jg, which fix the states from the controls) and move only the free controls
+    (:func:`~.stages.free_variables` among the first n_u variables; ``bounds``: the point and its
+    lower and upper bounds), the active task rows projected out; NaN if none is left."""
+    free = free_variables(lam_x, n_u, *(bounds or (None, None, None)))
     if free.size == 0:
         return math.nan
     Jg = np.asarray(Jg)

@@ -423,11 +423,13 @@ class ShootingTranscription(CollocationTranscription):
             hess = hess or MultipleShootingHessian(self, smoothing, e_ref, workers=self.threads)
             H = hess.hessian(w0, 1.0, lam_g)
             Jg = np.asarray(ca.Function("jg", [nlp.w], [ca.jacobian(nlp.g, nlp.w)])(w0))
-            return multiple_shooting_reduced_min_eig(H, Jg, lam_g, lam_x, self.n * self.n_controls, n_eq)
+            return multiple_shooting_reduced_min_eig(
+                H, Jg, lam_g, lam_x, self.n * self.n_controls, n_eq, (w0, nlp.lbx, nlp.ubx)
+            )
         jac = ConstraintJacobian(self, smoothing)  # its Jacobian is also the Hessian's unperturbed gradient
         jac.evaluate(w0)
         hess = hess or SingleShootingHessian(self, smoothing, e_ref, jacobian=jac, workers=self.threads)
-        return reduced_hessian_min_eig(hess.hessian(w0, 1.0, lam_g), jac.jac, lam_g, lam_x)
+        return reduced_hessian_min_eig(hess.hessian(w0, 1.0, lam_g), jac.jac, lam_g, lam_x, (w0, nlp.lbx, nlp.ubx))
 
     def initial_guess_shooting(self, a: np.ndarray, smoothing: float) -> np.ndarray:
         """w of field a (K x n): the controls and, for multiple shooting, the chained interval maps' states."""

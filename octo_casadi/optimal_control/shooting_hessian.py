@@ -397,10 +397,17 @@ class _HessLag(ca.Callback):
         return [ca.project(ca.DM(H), self.owner.sparsity)]
 
 
-def reduced_hessian_min_eig(H: np.ndarray, Jg: np.ndarray, lam_g: np.ndarray, lam_x: np.ndarray) -> float:
-    """Smallest eigenvalue of H on the free controls (|lam_x| small), with the active constraints
-    (|lam_g| > 0) projected out; NaN if that space is empty. H and Jg in the NLP's variables."""
-    free = free_variables(lam_x)
+def reduced_hessian_min_eig(
+    H: np.ndarray,
+    Jg: np.ndarray,
+    lam_g: np.ndarray,
+    lam_x: np.ndarray,
+    bounds: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+) -> float:
+    """Smallest eigenvalue of H on the free controls (:func:`~.stages.free_variables`; ``bounds``:
+    the point and its lower and upper bounds), with the active constraints (|lam_g| > 0) projected
+    out; NaN if that space is empty. H and Jg in the NLP's variables."""
+    free = free_variables(lam_x, None, *(bounds or (None, None, None)))
     if free.size == 0:
         return math.nan
     return projected_min_eig(H, np.eye(H.shape[0])[:, free], np.asarray(Jg), lam_g)

@@ -132,12 +132,33 @@ def ipopt_log(stats: dict[str, Any]) -> dict[str, list[float]]:
     return {ours: [float(f"{float(v):.4g}") for v in its[key]] for key, ours in IPOPT_LOG_KEYS.items() if key in its}
 
 
-def free_variables(lam_x: np.ndarray, n: int | None = None) -> np.ndarray:
+def free_variables(
+    lam_x: np.ndarray,
+    n: int | None = None,
+    x: np.ndarray | None = None,
+    lbx: np.ndarray | None = None,
+    ubx: np.ndarray | None = None,
+) -> np.ndarray:
     """Indices among the first ``n`` variables (all by default) off their bounds: |lam_x| below
-    1e-6 of the largest bound multiplier (at least 1e-6)."""
-    lam_x = np.asarray(lam_x, dtype=float).ravel()
-    scale = max(1.0, np.abs(lam_x).max(initial=0.0))
-    return np.flatnonzero(np.abs(lam_x[:n]) < 1e-6 * scale)
+    1e-6 of the largest bound multiplier (at least 1e-6), or, given the point ``x`` and its bounds,
+    below the variable's distance to its nearer bound.
+
+    The second test is strict complementarity read off IPOPT's barrier point: there lam_x times the
+    distance is about the final barrier parameter mu, so a free variable has lam_x ~ mu / distance
+    below its distance once that exceeds sqrt(mu), and a bound-active one a multiplier above sqrt(mu)
+    at a distance below it. The first test alone counts every variable as bound-active when IPOPT
+    stops at a barrier parameter of 1e-7 (measured: the 8-segment rest task, whose controls of 0.03
+    carry lam_x of 3e-6).
+    """
+    lam = np.abs(np.asarray(lam_x, dtype=float).ravel()[:n])
+    scale = max(1.0, np.abs(np.asarray(lam_x, dtype=float)).max(initial=0.0))
+    free = lam < 1e-6 * scale
+    if x is not None and lbx is not None and ubx is not None:
+        m = lam.size
+        xs = np.asarray(x, dtype=float).ravel()[:m]
+        dist = np.minimum(xs - np.asarray(lbx, dtype=float).ravel()[:m], np.asarray(ubx, dtype=float).ravel()[:m] - xs)
+        free |= lam < dist
+    return np.flatnonzero(free)
 
 
 def projected_min_eig(H, Z: np.ndarray, J_task, lam_task: np.ndarray) -> float:

@@ -93,3 +93,29 @@ def test_a_start_without_effort_is_scaled_by_the_floor_unless_given_a_scale():
     for bad in (0.0, -1.0, float("nan")):
         with pytest.raises(ValueError, match="objective_scale"):
             objective_scale_of(0.0, bad)
+
+
+def test_free_variables_are_told_from_bound_active_ones_at_a_coarse_barrier_parameter():
+    """IPOPT converged to barrier parameter 1e-7 (its ``mu_target``; the tolerance 1e-6 accepts it) on
+    min sum (x_i - c_i)^2, x in [0, 1]: the variables with c_i in (0, 1) are free, the others at a
+    bound. Their bound multipliers are about mu / x_i, 5e-6 at x_i = 0.02, which the multiplier test
+    alone (below 1e-6) counts as bound-active; with the point and its bounds every one is told right."""
+    c = np.array([0.02, 0.05, 0.3, 0.9, -0.4, -0.01, 1.3])
+    interior = np.flatnonzero((c > 0) & (c < 1))
+    w = ca.MX.sym("w", c.size)
+    solver = ca.nlpsol(
+        "s",
+        "ipopt",
+        {"x": w, "f": ca.sumsqr(w - c)},
+        {"print_time": False, "ipopt": {"print_level": 0, "mu_target": 1e-7}},
+    )
+    lbx, ubx = np.zeros(c.size), np.ones(c.size)
+    sol = solver(x0=np.full(c.size, 0.5), lbx=lbx, ubx=ubx)
+    assert solver.stats()["return_status"] == "Solve_Succeeded"
+    x, lam_x = np.asarray(sol["x"]).ravel(), np.asarray(sol["lam_x"]).ravel()
+    assert np.allclose(x[interior], c[interior], atol=1e-5)
+    from octo_casadi.optimal_control.stages import free_variables
+
+    assert not set(interior) <= set(free_variables(lam_x))  # the multiplier test alone misses some
+    assert free_variables(lam_x, None, x, lbx, ubx).tolist() == interior.tolist()
+    assert free_variables(lam_x, 3, x, lbx, ubx).tolist() == [i for i in interior if i < 3]
