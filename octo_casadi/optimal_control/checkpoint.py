@@ -157,8 +157,8 @@ class StartCheckpoints:
         if not path.is_file():
             return None
         _, a = load_field(path)
+        meta = iterate_metadata(path)
         with np.load(path, allow_pickle=False) as data:
-            meta = json.loads(str(data["metadata"])) if "metadata" in data.files else {}
             duals = {k: np.asarray(data[k]) for k in ("lam_g", "lam_x") if k in data.files}
         return KeptIterate(
             a, int(meta.get("iteration", 0)), int(meta.get("stage", 0)), duals.get("lam_g"), duals.get("lam_x")
@@ -179,6 +179,12 @@ class StartCheckpoints:
             return None
 
 
+def iterate_metadata(path: Path) -> dict[str, Any]:
+    """The metadata of an iterate file (start, iteration, effort, stage, problem); {} if it has none."""
+    with np.load(path, allow_pickle=False) as data:
+        return json.loads(str(data["metadata"])) if "metadata" in data.files else {}
+
+
 def checkpoint_report(directory: str | Path) -> list[dict[str, Any]]:
     """Where each start kept in ``directory`` stands, one row per start: ``start``, ``state``
     ('finished' or 'unfinished'), IPOPT's ``iteration`` (unfinished: of the latest kept iterate),
@@ -190,15 +196,14 @@ def checkpoint_report(directory: str | Path) -> list[dict[str, Any]]:
     rows: dict[str, dict[str, Any]] = {}
     for path in sorted(directory.glob("*.iterate.npz")):
         start = path.name.removesuffix(".iterate.npz")
-        with np.load(path, allow_pickle=False) as data:
-            meta = json.loads(str(data["metadata"])) if "metadata" in data.files else {}
+        meta = iterate_metadata(path)
         rows[start] = {
             "start": start,
             "state": "unfinished",
             "iteration": meta.get("iteration"),
             "effort": meta.get("effort"),
+            "written": path.stat().st_mtime,
         }
-        rows[start]["written"] = path.stat().st_mtime
     for path in sorted(directory.glob("*.done.pickle")):
         start = path.name.removesuffix(".done.pickle")
         try:

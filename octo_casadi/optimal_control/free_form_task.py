@@ -516,10 +516,6 @@ def solve_task(
         method == "single-shooting",
         f"method 'single-shooting' only (method = {method!r})",
     )
-    if hessian_secant_tol is not None and hessian_refresh == 1:
-        raise ParameterError(
-            f"hessian_secant_tol = {hessian_secant_tol} needs hessian_refresh > 1 (with 1 every Hessian is exact)"
-        )
     if not (isinstance(workers, int) and 1 <= workers <= MAX_WORKERS):
         raise ParameterError(f"workers = {workers!r} is out of range: use an integer >= 1 and <= {MAX_WORKERS}")
     objective = objective or Objective()

@@ -43,14 +43,18 @@ SR1_SKIP = 1e-8
 
 def check_refresh(refresh: object, secant_tol: object, applies: bool, where: str) -> None:
     """Refuse a refresh period that is not an integer >= 1, a secant tolerance that is not a
-    positive number (or None), and either away from single shooting's exact Hessian
-    (``applies`` False; ``where`` names what it was asked for)."""
+    positive number (or None) or comes without a period > 1, and either away from single
+    shooting's exact Hessian (``applies`` False; ``where`` names what it was asked for)."""
     if not (isinstance(refresh, int) and not isinstance(refresh, bool) and refresh >= 1):
         raise ParameterError(f"hessian_refresh = {refresh!r} is out of range: use an integer >= 1")
     if secant_tol is not None and not (
         isinstance(secant_tol, int | float) and not isinstance(secant_tol, bool) and 0 < secant_tol < float("inf")
     ):
         raise ParameterError(f"hessian_secant_tol = {secant_tol!r} is out of range: use a number > 0, or None")
+    if secant_tol is not None and refresh == 1:
+        raise ParameterError(
+            f"hessian_secant_tol = {secant_tol} needs hessian_refresh > 1 (with 1 every Hessian is exact)"
+        )
     if not applies:
         if refresh > 1:
             raise ParameterError(f"hessian_refresh = {refresh} is for {where}: use 1")
