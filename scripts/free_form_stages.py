@@ -6,9 +6,11 @@ name, the machine's load and the CPU time (with the worker processes') added. Th
 three processes (``--workers``; 1 runs them one after the other):
 
     python scripts/free_form_stages.py run ci4          # 4 segments, the CI hold task (minutes)
+    python scripts/free_form_stages.py run ci4ms --max-iter 50   # the same by multiple shooting (an hour)
     python scripts/free_form_stages.py run point4       # 4 segments, the CI problem's target-point task
     python scripts/free_form_stages.py run rest4        # 4 segments, the CI problem's rest task
     python scripts/free_form_stages.py run doc8         # 8 segments, the documented task (about 100 minutes)
+    python scripts/free_form_stages.py run doc8col      # the same by collocation (M = 24, reduced space)
     python scripts/free_form_stages.py run point8       # 8 segments, the target-point task of the same window
     python scripts/free_form_stages.py run rest8        # 8 segments, the rest task of the same window
     python scripts/free_form_stages.py run doc20 --starts wave --no-mesh-check   # 20 segments (hours)
@@ -61,6 +63,8 @@ class Stage:
     mesh: int
     method: str = "single-shooting"
     why: str = ""
+    continuation: str = "mesh"
+    """Collocation only: how its mesh is reached (``solve_task``'s ``continuation``)."""
 
 
 CI_WAVE_TIP = (0.11729128506743085, 0.1573495181973442)
@@ -86,6 +90,15 @@ STAGES = {
         1,
         why="the CI hold task: the 4-segment problem whose optimum does not fold the tip",
     ),
+    "ci4ms": Stage(
+        4,
+        Task("hold", 0.2, hold=0.05, report_extra=0.0),
+        2,
+        1,
+        method="multiple-shooting",
+        why="the CI hold task by multiple shooting (its interval-block Hessian): the same optimum by another "
+        "transcription",
+    ),
     "point4": Stage(
         4,
         Task("point", 0.2, hold=0.05, target=CI_WAVE_TIP, tolerance=0.01, report_extra=0.0),
@@ -105,6 +118,16 @@ STAGES = {
     ),
     "doc8": Stage(
         8, Task("hold", 0.5, hold=0.125), 4, 3, why="the documented task; no wave measured on 8 segments folds"
+    ),
+    "doc8col": Stage(
+        8,
+        Task("hold", 0.5, hold=0.125),
+        4,
+        24,
+        method="collocation",
+        continuation="reduced-space",
+        why="the documented task by collocation: M = 24 (h = 5.2 ms), the reduced-space route; measured: M = 12 does "
+        "not reproduce S to 1e-4, and M = 24 reached by mesh continuation does not converge",
     ),
     "point8": Stage(
         8,
@@ -195,6 +218,7 @@ def run(
         st.task,
         arm(st.segments),
         method=st.method,
+        continuation=st.continuation,
         grid=ControlGrid(st.intervals),
         mesh=st.mesh,
         smoothing=(0.0,),

@@ -365,6 +365,9 @@ def solve_start(
         "exact_hessians": sum(int(st.get("exact_hessians") or st.get("hessians") or 0) for st in sol.stages),
         "ipopt_log": [st["log"] for st in sol.stages if "log" in st],
     }
+    reduced = [st["reduced_space"] for st in sol.stages if "reduced_space" in st]
+    if reduced:  # the reduced-space route: what its SQP did before IPOPT (status, iterations, time)
+        rec["reduced_space"] = reduced[-1]
     if any("secant_errors" in st for st in sol.stages):  # a refreshed Hessian: how good its updates were
         rec["early_refreshes"] = sum(int(st.get("early_refreshes") or 0) for st in sol.stages)
         rec["secant_errors"] = [e for st in sol.stages for e in st.get("secant_errors", ())]

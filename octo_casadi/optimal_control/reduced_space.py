@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from typing import Any
 
 import casadi as ca
@@ -153,9 +154,12 @@ class ReducedSpaceCollocation:
         start_field: np.ndarray,
         eps: float = 0.0,
         objective_scale: float | None = None,
+        progress: Callable[[int, float], None] | None = None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, dict[str, Any]]:
         """SLSQP in the controls: (w, lam_task, lam_x, e_ref, info), the multipliers in IPOPT's sign
-        convention for the objective effort / e_ref."""
+        convention for the objective effort / e_ref. ``progress(k, f)``: after each SLSQP iteration
+        (k from 1, f the scaled effort), as IPOPT's iterations are reported (one SLSQP iteration of
+        the 8-segment arm on M = 24 marches for seconds)."""
         from scipy.optimize import minimize, nnls
 
         t0 = time.perf_counter()
@@ -179,6 +183,13 @@ class ReducedSpaceCollocation:
             return derivatives(at(u))["dc"]
 
         u0 = np.asarray(w[:n_u], dtype=float)
+        done = [0]
+
+        def iterated(u: np.ndarray) -> None:
+            done[0] += 1
+            if progress is not None:
+                progress(done[0], effort(u))
+
         res = minimize(
             effort,
             u0,
@@ -187,6 +198,7 @@ class ReducedSpaceCollocation:
             bounds=[(0.0, 1.0)] * n_u,
             constraints=[{"type": "ineq", "fun": cons, "jac": cons_jac}],
             options={"maxiter": self.sqp_iterations, "ftol": 1e-12},
+            callback=iterated,
         )
         u = np.clip(res.x, 0.0, 1.0)
         entry = derivatives(at(u))
@@ -229,7 +241,9 @@ class ReducedSpaceCollocation:
     ) -> CollocationSolution:
         eps = 0.0
         with threadpool_limits(1, user_api="blas"):  # small dense solves: OpenBLAS's threads only contend (march)
-            w, lam_task, lam_x, e_ref, info = self.reduced_solve(tr, start_field, eps, kw.pop("objective_scale", None))
+            w, lam_task, lam_x, e_ref, info = self.reduced_solve(
+                tr, start_field, eps, kw.pop("objective_scale", None), progress=kw.get("progress")
+            )
         self.reduced = info
         lam_g = np.concatenate([tr.adjoint_multipliers(w, lam_task, e_ref), lam_task])
         kw.pop("smoothing", None)

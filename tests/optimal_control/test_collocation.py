@@ -397,6 +397,9 @@ def test_collocation_certifies_the_ci_hold_optimum_and_agrees_with_single_shooti
     assert cert["straightness_difference"] <= 1e-4 and cert["state_difference_in_L"] <= 1e-3, cert
     assert res.mesh_change is not None and res.mesh_change < 0.01, cert["mesh_doubled"]
     assert res.reduced_hessian_min_eig > 0
+    for r in (r for r in res.starts if r["ipopt_status"] != "error"):  # each start says what its SQP did
+        sqp = r["reduced_space"]
+        assert sqp["sqp_iterations"] >= 1 and 0 < sqp["wall_time"] <= r["wall_time"], r
     _, _, shooting = ci_single_shooting_solution()
     assert shooting.ipopt_status == "Solve_Succeeded"
     assert abs(res.effort - shooting.effort) <= 0.01 * shooting.effort, (res.effort, shooting.effort)

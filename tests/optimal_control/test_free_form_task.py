@@ -534,8 +534,13 @@ def test_reduced_space_optimum_is_a_kkt_point_that_ipopt_accepts():
     task = Task("hold", 0.2, hold=0.05)
     rs = ReducedSpaceCollocation(task, damped_params(), grid=ControlGrid(2), mesh=2)
     wave = wave_reference(task, rs.model(0.0), rs.t_grid, rs.h, xtol=1e-5)
-    sol = rs.solve(wave["field"], max_iter=20)
+    ticks: list[tuple[int, float]] = []
+    sol = rs.solve(wave["field"], max_iter=20, progress=lambda k, f: ticks.append((k, f)))
     assert rs.reduced["sqp_success"], rs.reduced
+    # progress: one tick per SLSQP iteration (the scaled effort), then IPOPT's own
+    n = rs.reduced["sqp_iterations"]
+    assert [k for k, _ in ticks[:n]] == list(range(1, n + 1)), ticks
+    assert ticks[n - 1][1] == pytest.approx(sol.effort / sol.objective_scale, rel=1e-4)
     assert sol.ipopt_status == "Solve_Succeeded" and sol.iterations <= 3, (sol.ipopt_status, sol.iterations)
     assert sol.kkt_error <= 1e-6 and sol.constraint_violation <= 1e-8
     assert sol.effort < 0.9 * wave["effort"]  # the free field is well below the wave on this grid

@@ -224,24 +224,20 @@ def test_tip_and_rest_tasks_hold_in_the_plain_simulation(kind):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    reason="measured: collocation on this mesh (M = 3, h = 42 ms) converges (effort 0.00082079 s) but is not "
-    "certified: the plain simulation differs by 8.3e-4 in S and 0.013 L in the states (docs/optimal_control.md)",
-    strict=True,
-)
-def test_collocation_and_multiple_shooting_agree_on_the_four_segment_optimum():
-    from octo_casadi.optimal_control.free_form_task import solve_task
-    from octo_casadi.parameters import ArmParameters
+def test_collocation_and_multiple_shooting_agree_on_the_ci_optimum():
+    """Two transcriptions that share nothing but the model and the task: collocation's certified
+    optimum of the CI hold task (its own states on M = 32, three starts, the mesh check) and
+    multiple shooting's (the integrator's interval maps, M = 1) within 1% in effort and within
+    0.01 in every activation of the field. (On the documented 4-segment problem, T* = 0.5 s, no
+    transcription is certified: its least wave folds the tip, docs/optimal_control.md.)"""
+    from tests.optimal_control.test_collocation import ci_collocation_result
 
-    arm = ArmParameters()
-    arm = arm.replace(geometry=arm.geometry.replace(n_segments=N))
-    task = Task("hold", 0.5, hold=0.125)
-    common = {"grid": ControlGrid(4), "mesh": 3, "starts": ("wave",)}
-    colloc = solve_task(task, arm, method="collocation", **common)
-    shoot = solve_task(task, arm, method="multiple-shooting", smoothing=(0.0,), **common)
-    assert shoot.certification["certified"], shoot.certification
+    colloc = ci_collocation_result()
     assert colloc.certification["certified"], colloc.certification
-    assert abs(colloc.effort - shoot.effort) <= 0.01 * shoot.effort
+    tr, ref, shoot = ci_solution(True)
+    assert_converged_and_reproduced(tr, shoot, ref)
+    assert abs(colloc.effort - shoot.effort) <= 0.01 * shoot.effort, (colloc.effort, shoot.effort)
+    assert np.allclose(colloc.activation, shoot.activation, rtol=0, atol=1e-2), (colloc.activation, shoot.activation)
 
 
 @cache
