@@ -67,6 +67,10 @@ class Stage:
     """Collocation only: how its mesh is reached (``solve_task``'s ``continuation``)."""
 
 
+CI_HOLD = Task("hold", 0.2, hold=0.05, report_extra=0.0)
+"""The CI hold task (4 segments, T* = 0.2 s, H = 0.05 s, no report past the window): stages ci4 and ci4ms."""
+DOC_HOLD = Task("hold", 0.5, hold=0.125)
+"""The documented hold task (T* = 0.5 s, H = 0.125 s): stages doc4, doc8, doc8col and doc20."""
 CI_WAVE_TIP = (0.11729128506743085, 0.1573495181973442)
 """The tip at T* = 0.2 s [m] of the CI hold task's least wave (ac_a = 0.378337, 4 segments, sampled on
 its 2-interval grid), measured by ``wave_reference`` and ``verify_field``: the point task's target."""
@@ -85,14 +89,14 @@ DOC8_WAVE_KINETIC = 3.066508178958242e-05
 STAGES = {
     "ci4": Stage(
         4,
-        Task("hold", 0.2, hold=0.05, report_extra=0.0),
+        CI_HOLD,
         2,
         1,
         why="the CI hold task: the 4-segment problem whose optimum does not fold the tip",
     ),
     "ci4ms": Stage(
         4,
-        Task("hold", 0.2, hold=0.05, report_extra=0.0),
+        CI_HOLD,
         2,
         1,
         method="multiple-shooting",
@@ -113,15 +117,11 @@ STAGES = {
         1,
         why="the rest task on the CI problem: S(T*) >= 0.95 with half the CI hold wave's kinetic energy at T*",
     ),
-    "doc4": Stage(
-        4, Task("hold", 0.5, hold=0.125), 4, 3, why="the documented task on 4 segments: its least wave folds the tip"
-    ),
-    "doc8": Stage(
-        8, Task("hold", 0.5, hold=0.125), 4, 3, why="the documented task; no wave measured on 8 segments folds"
-    ),
+    "doc4": Stage(4, DOC_HOLD, 4, 3, why="the documented task on 4 segments: its least wave folds the tip"),
+    "doc8": Stage(8, DOC_HOLD, 4, 3, why="the documented task; no wave measured on 8 segments folds"),
     "doc8col": Stage(
         8,
-        Task("hold", 0.5, hold=0.125),
+        DOC_HOLD,
         4,
         24,
         method="collocation",
@@ -143,7 +143,7 @@ STAGES = {
         3,
         why="the rest task on 8 segments: S(T*) >= 0.95 with half the documented least wave's kinetic energy at T*",
     ),
-    "doc20": Stage(20, Task("hold", 0.5, hold=0.125), 4, 3, why="the documented task on the paper's arm"),
+    "doc20": Stage(20, DOC_HOLD, 4, 3, why="the documented task on the paper's arm"),
 }
 """The staged problems (docs/optimal_control.md, "The answer staged over segment counts")."""
 

@@ -22,6 +22,7 @@ Same interface as :class:`~.mesh_continuation.MeshContinuation` for :func:`.free
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from collections.abc import Callable
@@ -183,12 +184,10 @@ class ReducedSpaceCollocation:
             return derivatives(at(u))["dc"]
 
         u0 = np.asarray(w[:n_u], dtype=float)
-        done = [0]
+        count = itertools.count(1)
 
         def iterated(u: np.ndarray) -> None:
-            done[0] += 1
-            if progress is not None:
-                progress(done[0], effort(u))
+            progress(next(count), effort(u))
 
         res = minimize(
             effort,
@@ -198,7 +197,7 @@ class ReducedSpaceCollocation:
             bounds=[(0.0, 1.0)] * n_u,
             constraints=[{"type": "ineq", "fun": cons, "jac": cons_jac}],
             options={"maxiter": self.sqp_iterations, "ftol": 1e-12},
-            callback=iterated,
+            callback=None if progress is None else iterated,
         )
         u = np.clip(res.x, 0.0, 1.0)
         entry = derivatives(at(u))
