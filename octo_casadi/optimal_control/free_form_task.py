@@ -562,7 +562,9 @@ def solve_task(
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(desc="free-form IPOPT", unit="it", leave=False)
+        sqp_first = method == "collocation" and continuation == "reduced-space"
+        # the reduced-space route ticks its SQP's iterations first, then IPOPT's, on the same bar
+        bar = tqdm(desc="free-form SQP, then IPOPT" if sqp_first else "free-form IPOPT", unit="it", leave=False)
 
     def tick(k: int, f: float, start: str = "") -> None:
         if bar is not None:

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import sys
 import time
 from collections.abc import Callable
 from typing import Any
@@ -244,6 +245,16 @@ class ReducedSpaceCollocation:
                 tr, start_field, eps, kw.pop("objective_scale", None), progress=kw.get("progress")
             )
         self.reduced = info
+        if not info["sqp_success"] and kw.get("progress") is not None:
+            from tqdm import tqdm
+
+            tqdm.write(
+                f"reduced-space SQP: {info['sqp_status']} after {info['sqp_iterations']} iterations, smallest task "
+                f"margin {info['smallest_task_margin']:.3g} (< 0: the task is not met there); IPOPT on the full NLP "
+                "starts from that point, not from an SQP optimum (to try: another start, or more SQP iterations, "
+                f"ReducedSpaceCollocation(sqp_iterations=...), now {self.sqp_iterations})",
+                file=sys.stderr,
+            )
         lam_g = np.concatenate([tr.adjoint_multipliers(w, lam_task, e_ref), lam_task])
         kw.pop("smoothing", None)
         sol = tr.solve(

@@ -523,6 +523,24 @@ def test_certified_only_when_every_item_passes():
         assert not is_certified({**passing, key: value}), key
 
 
+def test_an_unconverged_reduced_space_sqp_says_so_before_ipopt_starts(capsys):
+    """SLSQP stopped at its iteration limit (2) leaves a point that misses the task (measured: task margin
+    -8.4, scaled); the record says the SQP did not converge and a line on stderr says where IPOPT starts."""
+    from octo_casadi.optimal_control.reduced_space import ReducedSpaceCollocation
+
+    task = Task("hold", 0.2, hold=0.05)
+    rs = ReducedSpaceCollocation(task, damped_params(), grid=ControlGrid(2), mesh=2, sqp_iterations=2)
+    wave = wave_reference(task, rs.model(0.0), rs.t_grid, rs.h, xtol=1e-5)
+    sol = rs.solve(wave["field"], max_iter=1, progress=lambda k, f: None)
+    info = rs.reduced
+    assert not info["sqp_success"] and info["sqp_iterations"] == 2, info
+    assert info["smallest_task_margin"] < 0, info  # the SQP's last iterate does not do the task
+    err = capsys.readouterr().err
+    assert "reduced-space SQP: Iteration limit reached after 2 iterations" in err, err
+    assert "not from an SQP optimum" in err and "sqp_iterations=...), now 2" in err, err
+    assert sol.ipopt_status != "Solve_Succeeded"  # one IPOPT iteration from there certifies nothing
+
+
 @pytest.mark.slow
 def test_reduced_space_optimum_is_a_kkt_point_that_ipopt_accepts():
     """The SQP in the controls (states marched on the mesh) ends at a point of the full collocation NLP
